@@ -1,0 +1,243 @@
+"""The ``hforce`` command line: thin commands; errors become exit codes here only.
+
+Exit codes: 0 all checks pass (or the run did what was asked), 1 a check
+failed (or the arm bounced, chattered or exceeded f_c_max), 2 bad input or
+usage. Data goes to stdout, progress and errors to stderr.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+from enum import Enum
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+
+from . import report
+from .config import load_config
+from .errors import ConfigError, UsageError
+
+app = typer.Typer(
+    name="hforce",
+    help=(
+        "Design and verify hybrid position/force controllers with hysteresis "
+        "(Carloni, Sanfelice, Teel, Melchiorri).\n\n"
+        "\b\nExamples:\n  hforce design configs/paper_example.yaml\n  hforce simulate --plot fig7.png\n"
+        "  hforce sweep --kc 1..500 --json"
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    rich_markup_mode=None,
+    pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+
+class Law(str, Enum):
+    hybrid = "hybrid"
+    disc = "disc"
+
+
+class Contact(str, Enum):
+    kelvin_voigt = "kelvin-voigt"
+    unilateral = "unilateral"
+
+
+class Method(str, Enum):
+    exact = "exact"
+    ivp = "ivp"
+
+
+# ---------------------------------------------------------------------------
+# shared plumbing
+
+
+def _stdout() -> Console:
+    c = Console(highlight=False)
+    if not c.is_terminal:
+        c = Console(highlight=False, width=200, no_color=True, emoji=False)
+    return c
+
+
+def _stderr() -> Console:
+    return Console(stderr=True, highlight=False)
+
+
+def _fail(message: str) -> typer.Exit:
+    sys.stderr.write(message.rstrip("\n") + "\n")
+    return typer.Exit(2)
+
+
+@contextlib.contextmanager
+def _input_errors():
+    """Turn bad input into a one-line message per problem and exit code 2."""
+    try:
+        yield
+    except ConfigError as e:
+        raise _fail("\n".join(f"hforce: error: {p}" for p in e.problems)) from None
+    except UsageError as e:
+        raise _fail(f"hforce: error: {e}") from None
+
+
+def _write(path: Path, text: str, what: str) -> None:
+    from .io import write_text_atomic
+
+    try:
+        write_text_atomic(path, text)
+    except OSError as e:
+        raise _fail(f"hforce: error: {path}: cannot write the {what}: {e.strerror or e}") from None
+    _stderr().print(f"wrote {what} to {path}")
+
+
+def _plot(path: Path, draw) -> None:
+    if path.suffix.lower() != ".png":
+        raise _fail(f"hforce: error: --plot {path}: expected a file name ending in .png, found {path.suffix or 'no suffix'!r}")
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        raise _fail("hforce: error: --plot needs matplotlib: pip install 'hybridforce[plot]'") from None
+    try:
+        draw(path)
+    except OSError as e:
+        raise _fail(f"hforce: error: {path}: cannot write the plot: {e.strerror or e}") from None
+    _stderr().print(f"wrote plot to {path}")
+
+
+def _x0(value: Optional[str]) -> Optional[tuple[float, float]]:
+    if value is None:
+        return None
+    parts = value.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        x = (float(parts[0]), float(parts[1]))
+    except ValueError:
+        raise typer.BadParameter(f"expected two numbers X1,X2 (mm, mm/s), found {value!r}") from None
+    if not all(map(_finite, x)):
+        raise typer.BadParameter(f"expected finite numbers, found {value!r}")
+    return x
+
+
+def _finite(v: float) -> bool:
+    return v == v and abs(v) != float("inf")
+
+
+def _positive(value: float) -> float:
+    if not (_finite(value) and value > 0):
+        raise typer.BadParameter(f"expected a positive number, found {value}")
+    return value
+
+
+ConfigArg = typer.Argument(None, help="YAML file (environment, or a design from 'hforce design -o'). Default: the paper's worked example.", show_default=False)
+JsonOpt = typer.Option(False, "--json", help="Print one JSON document on stdout, and nothing else.")
+
+
+def _load_design(config: Optional[Path]):
+    from .design import design
+
+    with _input_errors():
+        cfg = load_config(config)
+    return design(cfg)
+
+
+# ---------------------------------------------------------------------------
+# design
+
+
+@app.command("design")
+def design_cmd(
+    config: Optional[Path] = ConfigArg,
+    json_: bool = JsonOpt,
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="Write the complete design as YAML (every controller key explicit, P_f included).", show_default=False),
+) -> None:
+    """Synthesise the hybrid controller of Section V and check every condition it relies on.
+
+    Reads k_c, b_c and f_c^d (and any controller key you fix) from YAML, runs
+    Lemma 5.1 and items a)-e), and prints each value with its admissible range.
+    Exit code 0 when every check passes, 1 when one fails, 2 for bad input.
+
+    \b
+    Examples:
+      hforce design                          # the paper's worked example
+      hforce design configs/stiff.yaml --json
+      hforce design env.yaml -o design.yaml  # then: hforce simulate design.yaml
+    """
+    d = _load_design(config)
+    if output is not None:
+        from .config import dump_config_yaml
+
+        header = (f"hforce design of {d.source}: every controller key explicit, P_f included.", "Units: mm, s, N. Re-run: hforce design THIS_FILE")
+        _write(output, dump_config_yaml(d.to_config_mapping(), header=header), "design")
+    if json_:
+        sys.stdout.write(report.to_json(d.to_dict()) + "\n")
+    else:
+        out = _stdout()
+        for t in report.design_tables(d, plain=not out.is_terminal):
+            out.print(t)
+    raise typer.Exit(0 if d.ok else 1)
+
+
+# ---------------------------------------------------------------------------
+# simulate
+
+
+@app.command("simulate")
+def simulate_cmd(
+    config: Optional[Path] = ConfigArg,
+    x0: Optional[str] = typer.Option(None, "--x0", help="Initial state X1,X2 in mm and mm/s.  [default: -1,0 (Fig. 7)]", callback=_x0, show_default=False),
+    q0: int = typer.Option(0, "--q0", min=0, max=1, help="Initial logic state: 0 position control, 1 force control."),
+    law: Law = typer.Option(Law.hybrid, "--law", help="hybrid: H_c with hysteresis; disc: Section III's position-switched law."),
+    contact: Contact = typer.Option(Contact.kelvin_voigt, "--contact", help="kelvin-voigt: eq. (5); unilateral: eq. (5) clamped at 0."),
+    t_max: float = typer.Option(10.0, "--t-max", help="Final time (s).", callback=_positive),
+    j_max: int = typer.Option(1000, "--j-max", min=1, help="Jump limit; reaching it is reported as Zeno/chattering."),
+    method: Method = typer.Option(Method.exact, "--method", help="exact: closed form; ivp: scipy solve_ivp (cross-check)."),
+    json_: bool = JsonOpt,
+    csv_file: Optional[Path] = typer.Option(None, "--csv", help="Write dense samples t, j, x1, x2, q, f_c.", show_default=False),
+    plot_file: Optional[Path] = typer.Option(None, "--plot", help="Draw the Fig. 7 picture (phase plane and time plots) as PNG.", show_default=False),
+) -> None:
+    """Simulate the closed loop H_cl on hybrid time (t, j) and say what happened.
+
+    Did the arm bounce off the surface, how hard did it hit, how did the force
+    settle? With no CONFIG, runs the paper's worked example from x0 = (-1, 0),
+    q0 = 0 (Fig. 7). Exit code 1 when the arm bounced, chattered (hit j_max),
+    diverged or exceeded f_c_max; 2 for bad input.
+
+    \b
+    Examples:
+      hforce simulate --plot fig7.png
+      hforce simulate configs/stiff.yaml --x0 -0.5,0 --law disc --json
+      hforce simulate design.yaml --csv run.csv
+    """
+    from .simulate import simulate
+
+    d = _load_design(config)
+    if not d.ok:
+        failed = ", ".join(c.name for c in d.checks if not c.passed)
+        _stderr().print(f"warning: the design fails its checks ({failed}); simulating it anyway")
+    start = x0 if x0 is not None else (-1.0, 0.0)
+    r = simulate(d.loop_params(), start, q0, law=law.value, contact=contact.value, t_max=t_max, j_max=j_max, method=method.value, f_c_max=d.f_c_max)
+    if csv_file is not None:
+        _write(csv_file, report.simulation_csv(r), "samples")
+    if plot_file is not None:
+        _plot(plot_file, lambda p: r.plot(p, design=d))
+    if json_:
+        sys.stdout.write(report.to_json(r.to_dict()) + "\n")
+    else:
+        out = _stdout()
+        for t in report.simulation_tables(r, plain=not out.is_terminal):
+            out.print(t)
+    m = r.metrics
+    bad = m.bounced or m.termination in ("j_max", "non_finite", "event_limit") or bool(m.exceeds_f_c_max)
+    raise typer.Exit(1 if bad else 0)
+
+
+def main() -> None:
+    """Entry point of the ``hforce`` console script."""
+    app(prog_name="hforce")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

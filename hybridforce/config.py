@@ -1,0 +1,714 @@
+"""Configuration: the only module that reads YAML.
+
+A file becomes frozen dataclasses here, and every input check happens here,
+once, where the input enters. Numerics downstream trust these values.
+
+Units are the paper's: mm, s, N (unit mass).
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import numbers
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from hybridforce.errors import ConfigError, Problem
+from hybridforce.io import write_text_atomic
+
+__all__ = [
+    "Config",
+    "ControllerSpec",
+    "Environment",
+    "Setpoint",
+    "config_from_mapping",
+    "config_to_mapping",
+    "default_config",
+    "dump_config_yaml",
+    "load_config",
+    "write_text_atomic",
+]
+
+# NOTE: the loader (load_config and friends) is implemented below the dataclasses.
+
+
+@dataclass(frozen=True)
+class Environment:
+    """Kelvin-Voigt contact, eq. (5): f_c = k_c x1 + b_c x2 for x1 >= 0.
+
+    Attributes
+    ----------
+    k_c : float
+        Stiffness, N/mm, > 0.
+    b_c : float
+        Damping, N s/mm, > 0.
+    """
+
+    k_c: float
+    b_c: float
+
+
+@dataclass(frozen=True)
+class Setpoint:
+    """Force set-point f_c^d (N, > 0) and optional maximum force f̂_c (N, > f_c_d)."""
+
+    f_c_d: float
+    f_c_max: float | None = None
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """Controller keys. ``None`` means "synthesise it" (Section V).
+
+    Defaults come from the paper's worked example (Section VII): k_p = 2,
+    k_d = 0.5, k_f = omega^2 / k_c with omega = 20 rad/s, x1_d = 2 x1_d_min,
+    gamma1 at 0.86 of [gamma1_min, gamma1_max], gamma2 at the middle of
+    [gamma2_min, gamma2_max].
+    """
+
+    k_p: float = 2.0
+    k_d: float = 0.5
+    k_f: float | None = None
+    force_bandwidth: float = 20.0
+    rho: float | None = None
+    margin: float | None = None
+    x1_d: float | None = None
+    x1_d_factor: float = 2.0
+    gamma1: float | None = None
+    gamma1_position: float = 0.86
+    gamma2: float | None = None
+    gamma2_position: float = 0.5
+    P_f: tuple[tuple[float, float], tuple[float, float]] | None = None
+
+
+@dataclass(frozen=True)
+class Config:
+    """A whole input file: environment, set-point and controller keys.
+
+    ``source`` is the file it came from (``"<defaults>"`` for the built-in
+    worked example); ``given`` lists the dotted keys the file set explicitly.
+    """
+
+    environment: Environment
+    setpoint: Setpoint
+    controller: ControllerSpec = field(default_factory=ControllerSpec)
+    source: str = "<defaults>"
+    given: frozenset[str] = frozenset()
+
+
+def default_config() -> Config:
+    """The paper's worked example (Section VII): k_c 10, b_c 0.3, f_c_d 5, k_f 40."""
+    return Config(Environment(k_c=10.0, b_c=0.3), Setpoint(f_c_d=5.0))
+
+
+# --------------------------------------------------------------------------
+# Schema: every key of the input file, what it admits and what it means.
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Range:
+    """An interval of admissible finite numbers and its name in messages."""
+
+    text: str
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = True
+    high_open: bool = True
+
+    def contains(self, x: float) -> bool:
+        """Whether the finite number ``x`` lies in the interval."""
+        above = x > self.low if self.low_open else x >= self.low
+        below = x < self.high if self.high_open else x <= self.high
+        return above and below
+
+
+_NUMBER = _Range("a number")
+_POSITIVE = _Range("a positive number", low=0.0)
+_OPEN_UNIT = _Range("a number in (0, 1)", low=0.0, high=1.0)
+_HALF_OPEN_UNIT = _Range("a number in [0, 1)", low=0.0, high=1.0, low_open=False)
+_CLOSED_UNIT = _Range("a number in [0, 1]", low=0.0, high=1.0, low_open=False, high_open=False)
+_MATRIX_TEXT = "a symmetric 2x2 matrix [[a, c], [c, b]]"
+
+
+@dataclass(frozen=True)
+class _Key:
+    """One key of a section: its admissible values (``None``: the 2x2 P_f) and its doc."""
+
+    name: str
+    kind: _Range | None
+    doc: str
+    required: bool = False
+
+
+@dataclass(frozen=True)
+class _Section:
+    """One top-level section of the file and its keys, in the dataclass's field order."""
+
+    name: str
+    keys: tuple[_Key, ...]
+    required: bool
+
+    @property
+    def expected(self) -> str:
+        """What the section should be, for messages."""
+        required = [k.name for k in self.keys if k.required]
+        if not required:
+            return "a mapping (every key optional)"
+        return "a mapping with " + " and ".join(required)
+
+
+_SECTIONS: tuple[_Section, ...] = (
+    _Section(
+        "environment",
+        (
+            _Key("k_c", _POSITIVE, "N/mm, contact stiffness, eq. (5)", required=True),
+            _Key("b_c", _POSITIVE, "N s/mm, contact damping, eq. (5)", required=True),
+        ),
+        required=True,
+    ),
+    _Section(
+        "setpoint",
+        (
+            _Key("f_c_d", _POSITIVE, "N, desired contact force", required=True),
+            _Key("f_c_max", _POSITIVE, "N, maximum contact force, > f_c_d"),
+        ),
+        required=True,
+    ),
+    _Section(
+        "controller",
+        (
+            _Key("k_p", _POSITIVE, "N/mm, position-loop stiffness gain, eq. (6)"),
+            _Key("k_d", _POSITIVE, "N s/mm, position-loop damping gain, eq. (6)"),
+            _Key("k_f", _POSITIVE, "force-loop gain, eq. (7)"),
+            _Key("force_bandwidth", _POSITIVE, "rad/s, omega in k_f = omega^2 / k_c"),
+            _Key("rho", _OPEN_UNIT, "p2/p1 of P_f, Lemma 5.1"),
+            _Key("margin", _HALF_OPEN_UNIT, "alternative to rho and P_f (see hybridforce.design)"),
+            _Key("x1_d", _POSITIVE, "mm, position set-point, item c)"),
+            _Key("x1_d_factor", _POSITIVE, "x1_d = x1_d_factor * x1_d_min, item c)"),
+            _Key("gamma1", _NUMBER, "N, force -> position threshold, items a)-b)"),
+            _Key("gamma1_position", _CLOSED_UNIT, "gamma1 at this fraction of [gamma1_min, gamma1_max]"),
+            _Key("gamma2", _NUMBER, "N, position -> force threshold, items d)-e)"),
+            _Key("gamma2_position", _CLOSED_UNIT, "gamma2 at this fraction of [gamma2_min, gamma2_max]"),
+            _Key("P_f", None, "Lyapunov matrix [[a, c], [c, b]] of Lemma 5.1"),
+        ),
+        required=False,
+    ),
+)
+
+# (key given explicitly, the default-valued key it overrides, what both set)
+_OVERRIDES: tuple[tuple[str, str, str], ...] = (
+    ("k_f", "force_bandwidth", "both set the force gain k_f"),
+    ("x1_d", "x1_d_factor", "both set x1_d"),
+    ("gamma1", "gamma1_position", "both set gamma1"),
+    ("gamma2", "gamma2_position", "both set gamma2"),
+)
+# Groups of controller keys of which a file may give at most one, and why.
+_EXCLUSIVE: tuple[tuple[tuple[str, ...], str], ...] = (
+    *(((key, fallback), why) for key, fallback, why in _OVERRIDES),
+    (("rho", "margin", "P_f"), "each one chooses P_f"),
+)
+_SYMMETRY_TOL = 1e-12
+_HEADER = (
+    "hybridforce configuration (Carloni et al., hybrid position/force control).",
+    "Units: mm, s, N (unit mass). Controller keys left out are synthesised (Section V).",
+)
+
+
+# --------------------------------------------------------------------------
+# Public API
+# --------------------------------------------------------------------------
+
+
+def load_config(path: str | os.PathLike[str] | None) -> Config:
+    """Read and check a YAML input file.
+
+    Every problem in the file is collected before anything is raised, so one
+    run reports them all, each with its 1-based line number where known.
+
+    Parameters
+    ----------
+    path : str, os.PathLike or None
+        The YAML file. ``None`` gives :func:`default_config`, the paper's worked
+        example (Section VII).
+
+    Returns
+    -------
+    Config
+        The checked configuration; ``source`` is ``path`` as given and
+        ``given`` holds the dotted keys the file set.
+
+    Raises
+    ------
+    ConfigError
+        If the file is missing, unreadable, not UTF-8, not valid YAML or has any
+        bad key or value; ``ConfigError.problems`` lists every one of them.
+
+    See Also
+    --------
+    config_from_mapping : the same checks on an already-parsed mapping.
+
+    Examples
+    --------
+    >>> cfg = load_config("configs/paper_example.yaml")  # doctest: +SKIP
+    >>> cfg.environment.k_c  # doctest: +SKIP
+    10.0
+    """
+    if path is None:
+        return default_config()
+    source = os.fsdecode(path)
+    text = _read_text(source)
+    problems: list[Problem] = []
+    node, data = _parse_yaml(text, source)
+    if node is None:
+        raise ConfigError(
+            Problem(source, "", "a mapping with 'environment' and 'setpoint'", "an empty file")
+        )
+    lines = _key_lines(node, source, problems)
+    return _check(data, source, lines, problems)
+
+
+def config_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Config:
+    """Check an already-parsed mapping and build a :class:`Config` from it.
+
+    Applies exactly the checks of :func:`load_config`; problems carry no line
+    numbers.
+
+    Parameters
+    ----------
+    data : Mapping
+        ``{"environment": {...}, "setpoint": {...}, "controller": {...}}``, the
+        shape of the YAML file. Ints are taken as floats; bools are not numbers.
+    source : str, optional
+        Name used in problems and stored as ``Config.source``.
+
+    Returns
+    -------
+    Config
+
+    Raises
+    ------
+    ConfigError
+        With every problem found.
+    """
+    return _check(data, source, {}, [])
+
+
+def config_to_mapping(cfg: Config, *, only_given: bool = False) -> dict[str, dict[str, Any]]:
+    """The inverse of :func:`config_from_mapping`: a plain, YAML-ready mapping.
+
+    Keys whose value is ``None`` are left out, and so is a default-valued key
+    that an explicit one overrides (``force_bandwidth`` when ``k_f`` is set,
+    ``x1_d_factor`` when ``x1_d`` is, ``gamma1_position``/``gamma2_position``
+    when ``gamma1``/``gamma2`` are), so the result always loads back.
+
+    Parameters
+    ----------
+    cfg : Config
+    only_given : bool, optional
+        Keep only the required keys and those in ``cfg.given``, i.e. what the
+        file said rather than every default.
+
+    Returns
+    -------
+    dict
+        ``{section: {key: value}}`` with floats, and ``P_f`` as a list of two
+        lists. The ``controller`` section is left out when it is empty.
+    """
+    overridden = {fallback for key, fallback, _ in _OVERRIDES if getattr(cfg.controller, key) is not None}
+    out: dict[str, dict[str, Any]] = {}
+    for section in _SECTIONS:
+        values = getattr(cfg, section.name)
+        body: dict[str, Any] = {}
+        for spec in section.keys:
+            value = getattr(values, spec.name)
+            path = f"{section.name}.{spec.name}"
+            if value is None or (section.name == "controller" and spec.name in overridden):
+                continue
+            if only_given and not spec.required and path not in cfg.given:
+                continue
+            body[spec.name] = [list(row) for row in value] if spec.kind is None else value
+        if body or section.required:
+            out[section.name] = body
+    return out
+
+
+def dump_config_yaml(cfg_mapping: Mapping[str, Any], header: tuple[str, ...] = _HEADER) -> str:
+    """YAML text for a config mapping, with a comment header and unit comments.
+
+    Parameters
+    ----------
+    cfg_mapping : Mapping
+        Typically the output of :func:`config_to_mapping`.
+    header : tuple of str, optional
+        Comment lines written first (without the ``#``).
+
+    Returns
+    -------
+    str
+        Text that :func:`load_config` reads back to the same values (floats are
+        written with ``repr`` precision).
+    """
+    docs = {(s.name, k.name): k.doc for s in _SECTIONS for k in s.keys}
+    out = [f"# {line}".rstrip() for line in header]
+    for section, body in cfg_mapping.items():
+        if not isinstance(body, Mapping):
+            out.append(f"{section}: {_yaml_flow(body)}")
+            continue
+        out.append(f"{section}:" + ("" if body else " {}"))
+        for key, value in body.items():
+            doc = docs.get((section, key))
+            comment = f"  # {doc}" if doc else ""
+            out.append(f"  {key}: {_yaml_flow(value)}{comment}")
+    return "\n".join(out) + "\n"
+
+
+# --------------------------------------------------------------------------
+# Reading and parsing
+# --------------------------------------------------------------------------
+
+
+def _read_text(source: str) -> str:
+    """The file's text, or a ConfigError saying why it cannot be had."""
+    file = Path(source)
+    try:
+        raw = file.read_bytes()
+    except (FileNotFoundError, NotADirectoryError) as exc:
+        raise ConfigError(Problem(source, "", "an existing YAML file", "no such file")) from exc
+    except IsADirectoryError as exc:
+        raise ConfigError(Problem(source, "", "a YAML file", "a directory")) from exc
+    except OSError as exc:
+        if file.is_dir():  # Windows reports a directory as PermissionError
+            raise ConfigError(Problem(source, "", "a YAML file", "a directory")) from exc
+        reason = exc.strerror or type(exc).__name__
+        raise ConfigError(
+            Problem(source, "", "a readable YAML file", f"a file that cannot be read ({reason})")
+        ) from exc
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        found = f"byte 0x{raw[exc.start]:02x}, which is not UTF-8"
+        raise ConfigError(Problem(source, "", "a UTF-8 text file", found, line=line)) from exc
+
+
+def _parse_yaml(text: str, source: str) -> tuple[yaml.Node | None, Any]:
+    """Compose the YAML node tree (for line numbers) and construct the data from it."""
+    loader = yaml.SafeLoader(text)
+    try:
+        node = loader.get_single_node()
+        data = loader.construct_document(node) if node is not None else None
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        line = mark.line + 1 if mark is not None else None
+        hint = exc.context or ""
+        if hint and exc.context_mark is not None and exc.context_mark.line + 1 != line:
+            hint += f" on line {exc.context_mark.line + 1}"
+        found = (exc.problem or str(exc).splitlines()[0]).removeprefix("but ").removeprefix("found ")
+        if "'\\t'" in found:
+            hint = "YAML indents with spaces, never tabs"
+        raise ConfigError(Problem(source, "", "valid YAML", found, hint, line)) from exc
+    except yaml.reader.ReaderError as exc:
+        line = text[: exc.position].count("\n") + 1
+        found = f"the unacceptable character #x{ord(exc.character):04x}"
+        raise ConfigError(Problem(source, "", "valid YAML", found, exc.reason, line)) from exc
+    except yaml.YAMLError as exc:
+        raise ConfigError(Problem(source, "", "valid YAML", str(exc).splitlines()[0])) from exc
+    except RecursionError as exc:
+        raise ConfigError(Problem(source, "", "valid YAML", "nesting too deep to read")) from exc
+    finally:
+        loader.dispose()
+    return node, data
+
+
+def _key_lines(root: yaml.Node, source: str, problems: list[Problem]) -> dict[str, int]:
+    """Map each dotted key path to its 1-based line; report keys given twice."""
+    lines: dict[str, int] = {}
+
+    def walk(node: yaml.Node, prefix: str, on_path: frozenset[int]) -> None:
+        if id(node) in on_path:  # a recursive alias
+            return
+        on_path = on_path | {id(node)}
+        if isinstance(node, yaml.MappingNode):
+            for key_node, value_node in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge" or not isinstance(key_node, yaml.ScalarNode):
+                    continue
+                path = f"{prefix}.{key_node.value}" if prefix else key_node.value
+                line = key_node.start_mark.line + 1
+                if path in lines:
+                    for stale in [p for p in lines if p.startswith((f"{path}.", f"{path}["))]:
+                        del lines[stale]  # the last one wins: report its own keys only
+                    problems.append(
+                        Problem(
+                            source,
+                            path,
+                            "each key at most once",
+                            f"'{key_node.value}' again",
+                            f"first given on line {lines[path]}; the last one would win",
+                            line,
+                        )
+                    )
+                lines[path] = line
+                walk(value_node, path, on_path)
+        elif isinstance(node, yaml.SequenceNode):
+            for i, item in enumerate(node.value):
+                lines.setdefault(f"{prefix}[{i}]", item.start_mark.line + 1)
+                walk(item, f"{prefix}[{i}]", on_path)
+
+    lines[""] = root.start_mark.line + 1
+    walk(root, "", frozenset())
+    return lines
+
+
+# --------------------------------------------------------------------------
+# Checking
+# --------------------------------------------------------------------------
+
+
+@dataclass
+class _Problems:
+    """The problems of one input, collected with line numbers where known."""
+
+    source: str
+    lines: Mapping[str, int]
+    items: list[Problem] = field(default_factory=list)
+
+    def add(self, key: str, expected: str, found: str, hint: str = "", *, at: str | None = None) -> None:
+        """Record a problem at ``key`` (line looked up at ``at``, default ``key``)."""
+        line = self.lines.get(key if at is None else at)
+        self.items.append(Problem(self.source, key, expected, found, hint, line))
+
+
+def _check(data: Any, source: str, lines: Mapping[str, int], problems: list[Problem]) -> Config:
+    """Check parsed data against the schema; build the Config or raise every problem."""
+    report = _Problems(source, lines, problems)
+    if not isinstance(data, Mapping):
+        report.add("", "a mapping with 'environment' and 'setpoint'", _describe(data))
+        raise ConfigError(_in_file_order(report.items))
+
+    misspelt = _check_unknown(data, "", [s.name for s in _SECTIONS], report)
+    values: dict[str, dict[str, Any]] = {}
+    raw: dict[str, Any] = {}
+    given: set[str] = set()
+    for section in _SECTIONS:
+        values[section.name] = {}
+        if section.name not in data:
+            if section.required:
+                hint = _missing_hint("section", section.name, misspelt)
+                report.add(section.name, section.expected, "nothing", hint)
+            continue
+        body = {} if data[section.name] is None else data[section.name]
+        if not isinstance(body, Mapping):
+            report.add(section.name, section.expected, _describe(body))
+            continue
+        misspelt = _check_unknown(body, section.name, [k.name for k in section.keys], report)
+        for spec in section.keys:
+            path = f"{section.name}.{spec.name}"
+            if spec.name not in body:
+                if spec.required:
+                    hint = _missing_hint("key", path, misspelt)
+                    report.add(path, _expected(spec), "nothing", hint, at=section.name)
+                continue
+            given.add(path)
+            raw[path] = body[spec.name]
+            if spec.kind is None:
+                value = _check_matrix(raw[path], path, report)
+            else:
+                value = _check_number(raw[path], spec.kind, path, report)
+            if value is not None:
+                values[section.name][spec.name] = value
+
+    _check_exclusive(given, report)
+    f_c_d = values["setpoint"].get("f_c_d")
+    f_c_max = values["setpoint"].get("f_c_max")
+    if f_c_d is not None and f_c_max is not None and not f_c_max > f_c_d:
+        report.add(
+            "setpoint.f_c_max",
+            f"a number greater than setpoint.f_c_d = {_fmt_number(f_c_d)}",
+            _describe(raw["setpoint.f_c_max"]),
+        )
+
+    if report.items:
+        raise ConfigError(_in_file_order(report.items))
+    return Config(
+        environment=Environment(**values["environment"]),
+        setpoint=Setpoint(**values["setpoint"]),
+        controller=ControllerSpec(**values["controller"]),
+        source=source,
+        given=frozenset(given),
+    )
+
+
+def _in_file_order(problems: list[Problem]) -> list[Problem]:
+    """Problems sorted by line (stable), those without a line last."""
+    return sorted(problems, key=lambda p: (p.line is None, p.line or 0))
+
+
+def _check_unknown(body: Mapping[Any, Any], prefix: str, known: list[str], report: _Problems) -> dict[str, str]:
+    """Report every key of ``body`` not in ``known``; return {known key: its look-alike}."""
+    where = f"a key of {prefix}" if prefix else "a section name"
+    look_alikes: dict[str, str] = {}
+    for key in body:
+        if isinstance(key, str) and key in known:
+            continue
+        name = _key_name(key)
+        path = f"{prefix}.{name}" if prefix else name
+        by_case = [k for k in known if k.lower() == name.lower()]
+        close = by_case or difflib.get_close_matches(name, known, n=1)
+        if close:
+            look_alikes.setdefault(close[0], name)
+            hint = f"did you mean '{close[0]}'?"
+        else:
+            hint = ("the keys are " if prefix else "the sections are ") + ", ".join(known)
+        found = repr(key) if isinstance(key, str) else _describe(key)
+        report.add(path, where, found, hint)
+    return look_alikes
+
+
+def _missing_hint(what: str, path: str, look_alikes: Mapping[str, str]) -> str:
+    """Hint for a missing required section or key, naming a misspelt look-alike if any."""
+    hint = f"the {what} is required"
+    look_alike = look_alikes.get(path.rpartition(".")[2])
+    return f"{hint}; is '{look_alike}' a misspelling?" if look_alike else hint
+
+
+def _check_exclusive(given: set[str], report: _Problems) -> None:
+    """Report each group of controller keys of which more than one is given."""
+    for group, why in _EXCLUSIVE:
+        paths = [f"controller.{k}" for k in group if f"controller.{k}" in given]
+        if len(paths) < 2:
+            continue
+        paths.sort(key=lambda p: report.lines.get(p, 0))
+        found = [f"{p} (line {report.lines[p]})" if p in report.lines else p for p in paths]
+        expected = "only one of " + ", ".join(f"controller.{k}" for k in group)
+        report.add(paths[-1], expected, ", ".join(found[:-1]) + " and " + found[-1], why)
+
+
+def _check_number(value: Any, kind: _Range, path: str, report: _Problems) -> float | None:
+    """The value as a float if it is a number in ``kind``; else report it and return None."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        report.add(path, kind.text, _describe(value), _number_hint(value))
+        return None
+    try:
+        x = float(value)
+    except OverflowError:
+        report.add(path, "a finite number", "an integer too large for a float")
+        return None
+    if not math.isfinite(x):
+        report.add(path, "a finite number", _describe(x))
+        return None
+    if not kind.contains(x):
+        report.add(path, kind.text, _describe(value))
+        return None
+    return x
+
+
+def _check_matrix(value: Any, path: str, report: _Problems) -> tuple[tuple[float, float], tuple[float, float]] | None:
+    """P_f as a symmetric tuple of tuples, or None after reporting what is wrong."""
+    if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):
+        value = value.tolist()  # a numpy array passed to config_from_mapping
+    if not isinstance(value, (list, tuple)):
+        report.add(path, _MATRIX_TEXT, _describe(value))
+        return None
+    shape = _shape_problem(value)
+    if shape:
+        report.add(path, _MATRIX_TEXT, shape)
+        return None
+    entries = [
+        [_check_number(item, _NUMBER, f"{path}[{i}][{j}]", report) for j, item in enumerate(row)]
+        for i, row in enumerate(value)
+    ]
+    if any(x is None for row in entries for x in row):
+        return None
+    (a, c_upper), (c_lower, b) = entries
+    scale = max(1.0, abs(a), abs(b), abs(c_upper), abs(c_lower))
+    if abs(c_upper - c_lower) > _SYMMETRY_TOL * scale:
+        found = f"P_f[0][1] = {_fmt_number(c_upper)} but P_f[1][0] = {_fmt_number(c_lower)}"
+        report.add(path, "a symmetric matrix", found)
+        return None
+    c = 0.5 * (c_upper + c_lower)
+    return ((a, c), (c, b))
+
+
+def _shape_problem(value: list[Any] | tuple[Any, ...]) -> str:
+    """Why ``value`` is not two rows of two entries ("" if it is)."""
+    if len(value) != 2:
+        return f"a list of {len(value)} row{'s' if len(value) != 1 else ''}"
+    for i, row in enumerate(value):
+        if not isinstance(row, (list, tuple)):
+            return f"{_describe(row)} as row {i}"
+        if len(row) != 2:
+            return f"a row of {len(row)} entr{'ies' if len(row) != 1 else 'y'} (row {i})"
+    return ""
+
+
+def _expected(spec: _Key) -> str:
+    """What a key's value should be, for messages."""
+    return _MATRIX_TEXT if spec.kind is None else spec.kind.text
+
+
+# --------------------------------------------------------------------------
+# Formatting values for messages and YAML
+# --------------------------------------------------------------------------
+
+
+def _describe(value: Any) -> str:
+    """A short, repr-like description of a found value: 'abc' (a string), -2, .nan."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return f"{str(value).lower()} (a boolean)"
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    if isinstance(value, numbers.Real):
+        x = float(value)
+        if math.isnan(x):
+            return ".nan"
+        if math.isinf(x):
+            return ".inf" if x > 0 else "-.inf"
+        return repr(x)
+    if isinstance(value, str):
+        shown = value if len(value) <= 40 else value[:37] + "..."
+        return f"{shown!r} (a string)"
+    if isinstance(value, Mapping):
+        return "a mapping"
+    if isinstance(value, (list, tuple)):
+        return f"a list of {len(value)} item{'s' if len(value) != 1 else ''}"
+    return f"{str(value)[:40]!r} (a {type(value).__name__})"
+
+
+def _number_hint(value: Any) -> str:
+    """For a string that reads as a number (YAML 1.1 takes 1e3 as text), how to write it."""
+    if not isinstance(value, str):
+        return ""
+    try:
+        x = float(value.strip())
+    except ValueError:
+        return ""
+    if not math.isfinite(x):
+        return ""
+    return f"YAML reads this as text; write {_yaml_flow(x)} for a number"
+
+
+def _fmt_number(x: float) -> str:
+    """A float in full precision without a trailing '.0': 5.0 -> '5'."""
+    text = repr(float(x))
+    return text[:-2] if text.endswith(".0") else text
+
+
+def _key_name(key: Any) -> str:
+    """A mapping key as written in YAML, for dotted paths."""
+    if key is None or isinstance(key, bool):
+        return "null" if key is None else str(key).lower()
+    return str(key)
+
+
+def _yaml_flow(value: Any) -> str:
+    """One value in YAML flow style, numbers as PyYAML reads them back."""
+    return yaml.safe_dump(value, default_flow_style=True, width=math.inf).removesuffix("...\n").strip()

@@ -1,0 +1,526 @@
+"""Section V synthesis, made exact: Lemma 5.1, items a)-e), and the checks.
+
+The paper's printed formulas are garbled in places; this module implements
+the corrected statement in ``shared/notes/section-v.md`` (§2, §3, §4):
+
+* P_f = R(beta) diag(p1, p2) R(beta)^T with beta = arctan(-k_c/b_c), p1 = 1,
+  p2 = rho (eq. (10)); Q_f = -(A_F^T P_f + P_f A_F) (eq. (11)).
+* The admissible rho are those with Q_f > 0. Q_f is affine in rho, so
+  det Q_f is a quadratic in rho: its roots are computed exactly and polished
+  by bracketing root finding, never found on a grid.
+* r_max = x1_F^2 (a - c^2/b), x2* = (c/b) x1_F, and items a)-e).
+
+References
+----------
+R. Carloni, R. G. Sanfelice, A. R. Teel, C. Melchiorri, "A Hybrid Control
+Strategy for Robust Contact Detection and Force Regulation", Section V.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq, minimize_scalar
+
+from .config import Config, ControllerSpec
+
+# ---------------------------------------------------------------------------
+# Lemma 5.1
+
+
+def beta_angle(k_c: float, b_c: float) -> float:
+    """beta = arctan(-k_c / b_c) (rad), the angle of eq. (10)."""
+    return math.atan(-k_c / b_c)
+
+
+def lyapunov_matrix(rho: float, k_c: float, b_c: float) -> np.ndarray:
+    """P_f = R diag(1, rho) R^T, eq. (10), shape (2, 2).
+
+    Its eigenvector for p2 = rho is (1/k_c, -1/b_c) up to scale: the
+    direction of the switching lines, eq. (9).
+    """
+    b = beta_angle(k_c, b_c)
+    s, c = math.sin(b), math.cos(b)
+    R = np.array([[-s, -c], [c, -s]])
+    return R @ np.diag([1.0, rho]) @ R.T
+
+
+def force_loop_matrix(k_c: float, b_c: float, k_f: float) -> np.ndarray:
+    """A_F of the force-controlled loop in contact, z' = A_F z (note §2)."""
+    return np.array([[0.0, 1.0], [-k_f * k_c, -k_f * b_c]])
+
+
+def q_matrix(P: np.ndarray, k_c: float, b_c: float, k_f: float) -> np.ndarray:
+    """Q_f = -(A_F^T P_f + P_f A_F), which is eq. (11) written out."""
+    A = force_loop_matrix(k_c, b_c, k_f)
+    Q = -(A.T @ P + P @ A)
+    return 0.5 * (Q + Q.T)
+
+
+def _quadratic_roots(a2: float, a1: float, a0: float) -> list[float]:
+    """Real roots of a2 r^2 + a1 r + a0, by the cancellation-free formula."""
+    if a2 == 0.0:
+        return [] if a1 == 0.0 else [-a0 / a1]
+    disc = a1 * a1 - 4.0 * a2 * a0
+    if disc < 0.0:
+        return []
+    q = -0.5 * (a1 + math.copysign(math.sqrt(disc), a1))
+    roots = [q / a2]
+    if q != 0.0:
+        roots.append(a0 / q)
+    return sorted(roots)
+
+
+def _admissible_intervals(breaks, ok, lo, hi) -> list[tuple[float, float]]:
+    """Maximal sub-intervals of (lo, hi) between ``breaks`` whose midpoints satisfy ``ok``."""
+    pts = sorted({lo, hi, *[b for b in breaks if lo < b < hi]})
+    out: list[tuple[float, float]] = []
+    for a, b in zip(pts[:-1], pts[1:]):
+        if ok(0.5 * (a + b)):
+            if out and out[-1][1] == a:
+                out[-1] = (out[-1][0], b)
+            else:
+                out.append((a, b))
+    return out
+
+
+def _polish(f, r: float, lo: float, hi: float) -> float:
+    """Refine a root r of f by bracketing root finding near r, inside [lo, hi]."""
+    w = max(abs(r) * 1e-6, 1e-300)
+    for _ in range(40):
+        a, b = max(lo, r - w), min(hi, r + w)
+        fa, fb = f(a), f(b)
+        if fa == 0.0:
+            return a
+        if fb == 0.0:
+            return b
+        if fa * fb < 0.0:
+            return brentq(f, a, b, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=200)
+        if a == lo and b == hi:
+            break
+        w *= 4.0
+    return r
+
+
+def rho_interval(k_c: float, b_c: float, k_f: float) -> tuple[float, float] | None:
+    """The admissible interval of rho = p2/p1 in (0, 1) for which Q_f > 0.
+
+    Q_f(rho) is affine in rho, so Q_f > 0 (Q11 > 0, Q22 > 0, det > 0) is one
+    quadratic and two linear conditions: their roots bound the interval
+    exactly. Returns the widest admissible interval, or None if there is none.
+    """
+    Q0 = q_matrix(lyapunov_matrix(0.0, k_c, b_c), k_c, b_c, k_f)
+    D = q_matrix(lyapunov_matrix(1.0, k_c, b_c), k_c, b_c, k_f) - Q0
+
+    def det(r: float) -> float:
+        Q = Q0 + r * D
+        return Q[0, 0] * Q[1, 1] - Q[0, 1] * Q[1, 0]
+
+    a2 = D[0, 0] * D[1, 1] - D[0, 1] ** 2
+    a1 = Q0[0, 0] * D[1, 1] + Q0[1, 1] * D[0, 0] - 2.0 * Q0[0, 1] * D[0, 1]
+    a0 = Q0[0, 0] * Q0[1, 1] - Q0[0, 1] ** 2
+    breaks = [_polish(det, r, 0.0, 1.0) for r in _quadratic_roots(a2, a1, a0) if 0.0 < r < 1.0]
+    for i in (0, 1):
+        if D[i, i] != 0.0:
+            breaks.append(-Q0[i, i] / D[i, i])
+
+    def ok(r: float) -> bool:
+        Q = Q0 + r * D
+        return Q[0, 0] > 0.0 and Q[1, 1] > 0.0 and det(r) > 0.0
+
+    spans = _admissible_intervals(breaks, ok, 0.0, 1.0)
+    if not spans:
+        return None
+    return max(spans, key=lambda s: s[1] - s[0])
+
+
+def k_f_interval(P: np.ndarray, k_c: float, b_c: float) -> tuple[float, float] | None:
+    """The exact k_f interval with Q_f > 0 for a given P_f (note §2).
+
+    Q_f > 0 exactly when c k_f > 0, k_f > c/(b b_c) and
+    -(b k_c - c b_c)^2 k_f^2 + 2 [a (b k_c + c b_c) - 2 c^2 k_c] k_f - a^2 > 0.
+    Returns None when no k_f > 0 works.
+    """
+    a, b, c = float(P[0, 0]), float(P[1, 1]), float(P[0, 1])
+    a2 = -((b * k_c - c * b_c) ** 2)
+    a1 = 2.0 * (a * (b * k_c + c * b_c) - 2.0 * c * c * k_c)
+    a0 = -(a * a)
+    breaks = list(_quadratic_roots(a2, a1, a0))
+    if b != 0.0:
+        breaks.append(c / (b * b_c))
+
+    def ok(kf: float) -> bool:
+        return bool(np.all(np.linalg.eigvalsh(q_matrix(P, k_c, b_c, kf)) > 0.0))
+
+    hi = max([1.0, *[abs(x) for x in breaks]]) * 4.0
+    spans = _admissible_intervals([x for x in breaks if x > 0], ok, 0.0, hi)
+    if not spans:
+        return None
+    return max(spans, key=lambda s: s[1] - s[0])
+
+
+def k_f_eq12(P: np.ndarray, k_c: float, b_c: float) -> float:
+    """The upper bound printed as eq. (12) (the vertex of the det parabola, note §2)."""
+    a, b, c = float(P[0, 0]), float(P[1, 1]), float(P[0, 1])
+    den = (b * k_c - c * b_c) ** 2
+    return (-2.0 * c * c * k_c + a * b * k_c + a * c * b_c) / den if den > 0 else math.inf
+
+
+def decay_rate(P: np.ndarray, Q: np.ndarray) -> float:
+    """Guaranteed decay rate lambda_min(Q_f) / lambda_max(P_f) of V_F (1/s)."""
+    return float(np.linalg.eigvalsh(Q)[0] / np.linalg.eigvalsh(P)[-1])
+
+
+def impact_velocity_bound(P: np.ndarray, x1_F: float) -> float:
+    """x2* = (c/b) x1_F (mm/s): where L_VF(r_max) touches x1 = 0 (note §3, item d)."""
+    return float(P[0, 1] / P[1, 1] * x1_F)
+
+
+def r_max_of(P: np.ndarray, x1_F: float) -> float:
+    """r_max = x1_F^2 (a - c^2/b): the largest level of V_F inside x1 >= 0 (note §3)."""
+    a, b, c = float(P[0, 0]), float(P[1, 1]), float(P[0, 1])
+    return x1_F * x1_F * (a - c * c / b)
+
+
+def gamma1_max_of(P: np.ndarray, k_c: float, b_c: float, f_c_d: float, r_max: float) -> float:
+    """gamma1_max = f_c_d - sqrt(r_max w^T P_f^{-1} w), w = (k_c, b_c): item b)."""
+    w = np.array([k_c, b_c])
+    return float(f_c_d - math.sqrt(max(r_max, 0.0) * float(w @ np.linalg.solve(P, w))))
+
+
+def best_rho(k_c: float, b_c: float, k_f: float, span: tuple[float, float]) -> float:
+    """The rho in ``span`` that maximises lambda_min(Q_f)/lambda_max(P_f) (note §4)."""
+    lo, hi = span
+
+    def neg(r: float) -> float:
+        P = lyapunov_matrix(r, k_c, b_c)
+        return -decay_rate(P, q_matrix(P, k_c, b_c, k_f))
+
+    res = minimize_scalar(neg, bounds=(lo, hi), method="bounded", options={"xatol": (hi - lo) * 1e-10})
+    return float(res.x)
+
+
+def rho_for_x2_star(k_c: float, b_c: float, x1_F: float, target: float) -> float | None:
+    """The rho in (0, 1) with x2*(rho) = target, or None (x2* falls as rho grows)."""
+
+    def f(r: float) -> float:
+        return impact_velocity_bound(lyapunov_matrix(r, k_c, b_c), x1_F) - target
+
+    lo, hi = 1e-15, 1.0 - 1e-15
+    if f(lo) * f(hi) > 0.0:
+        return None
+    return float(brentq(f, lo, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=200))
+
+
+# ---------------------------------------------------------------------------
+# Numerical (not formula) checks of the level set
+
+
+def _ellipse(P: np.ndarray, r: float, n: int = 721) -> tuple[np.ndarray, np.ndarray]:
+    """Points z on z^T P z = r, and the angles that parametrise them."""
+    L = np.linalg.cholesky(P)
+    th = np.linspace(0.0, 2.0 * math.pi, n)
+    u = np.vstack([np.cos(th), np.sin(th)]) * math.sqrt(max(r, 0.0))
+    return np.linalg.solve(L.T, u), th
+
+
+def min_over_level_set(P: np.ndarray, r: float, w: np.ndarray) -> float:
+    """min of w . z over the ellipse z^T P z <= r, by sampling and 1-D refinement.
+
+    Used to check L_VF(r_max) and ell_gamma1 numerically, independently of the
+    closed forms of item b) and r_max.
+    """
+    L = np.linalg.cholesky(P)
+    sr = math.sqrt(max(r, 0.0))
+
+    def val(t: float) -> float:
+        z = np.linalg.solve(L.T, np.array([math.cos(t), math.sin(t)]) * sr)
+        return float(w @ z)
+
+    z, th = _ellipse(P, r)
+    vals = w @ z
+    i = int(np.argmin(vals))
+    a, b = th[max(i - 1, 0)], th[min(i + 1, len(th) - 1)]
+    res = minimize_scalar(val, bounds=(a, b), method="bounded", options={"xatol": 1e-13})
+    return float(min(res.fun, vals[i]))
+
+
+# ---------------------------------------------------------------------------
+# The design
+
+
+@dataclass(frozen=True)
+class Check:
+    """One condition the design relies on: name, verdict, value and its bound."""
+
+    name: str
+    passed: bool
+    value: float | None
+    bound: str
+    detail: str = ""
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "passed": self.passed, "value": self.value, "bound": self.bound, "detail": self.detail}
+
+
+@dataclass(frozen=True, eq=False)
+class Design:
+    """A complete hybrid controller H_c for one environment (Section V).
+
+    Attributes hold the paper's symbols; :meth:`to_dict` gives the JSON
+    interface. ``given`` lists the controller keys taken from the input,
+    ``synthesised`` those computed here.
+    """
+
+    k_c: float
+    b_c: float
+    f_c_d: float
+    f_c_max: float | None
+    k_p: float
+    k_d: float
+    k_f: float
+    x1_d: float
+    gamma1: float
+    gamma2: float
+    P_f: np.ndarray
+    Q_f: np.ndarray
+    rho: float
+    rho_interval: tuple[float, float] | None
+    beta: float
+    x1_F: float
+    x2_star: float
+    x2_star_sup: float | None
+    r_max: float
+    gamma1_min: float
+    gamma1_max: float
+    x1_d_min: float
+    gamma2_min: float
+    gamma2_max: float
+    k_f_interval: tuple[float, float] | None
+    k_f_eq12: float
+    decay_rate: float
+    checks: tuple[Check, ...]
+    rho_rule: str
+    source: str = "<defaults>"
+    given: tuple[str, ...] = ()
+    synthesised: tuple[str, ...] = ()
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return all(c.passed for c in self.checks)
+
+    @property
+    def x1_P(self) -> float:
+        return self.k_p * self.x1_d / (self.k_p + self.k_c)
+
+    def loop_params(self):
+        """The :class:`~hybridforce.model.LoopParams` of this design."""
+        from .model import LoopParams
+
+        return LoopParams(self.k_c, self.b_c, self.k_p, self.k_d, self.k_f, self.x1_d, self.f_c_d, self.gamma1, self.gamma2)
+
+    def controller_dict(self) -> dict:
+        return {"k_p": self.k_p, "k_d": self.k_d, "k_f": self.k_f, "x1_d": self.x1_d, "gamma1": self.gamma1, "gamma2": self.gamma2}
+
+    def to_dict(self) -> dict:
+        iv = lambda s: None if s is None else [s[0], s[1]]  # noqa: E731
+        return {
+            "source": self.source,
+            "environment": {"k_c": self.k_c, "b_c": self.b_c},
+            "setpoint": {"f_c_d": self.f_c_d, "f_c_max": self.f_c_max},
+            "controller": self.controller_dict(),
+            "lyapunov": {
+                "P_f": self.P_f.tolist(),
+                "Q_f": self.Q_f.tolist(),
+                "rho": self.rho,
+                "rho_interval": iv(self.rho_interval),
+                "rho_rule": self.rho_rule,
+                "beta": self.beta,
+                "decay_rate": self.decay_rate,
+            },
+            "bounds": {
+                "x1_F": self.x1_F,
+                "x2_star": self.x2_star,
+                "x2_star_sup": self.x2_star_sup,
+                "r_max": self.r_max,
+                "gamma1_min": self.gamma1_min,
+                "gamma1_max": self.gamma1_max,
+                "x1_d_min": self.x1_d_min,
+                "gamma2_min": self.gamma2_min,
+                "gamma2_max": self.gamma2_max,
+                "k_f_interval": iv(self.k_f_interval),
+                "k_f_eq12": self.k_f_eq12,
+            },
+            "given": list(self.given),
+            "synthesised": list(self.synthesised),
+            "checks": [c.to_dict() for c in self.checks],
+            "ok": self.ok,
+        }
+
+    def to_config_mapping(self) -> dict:
+        """The design in the input format, every controller key explicit (``design -o``)."""
+        env = {"k_c": self.k_c, "b_c": self.b_c}
+        sp = {"f_c_d": self.f_c_d}
+        if self.f_c_max is not None:
+            sp["f_c_max"] = self.f_c_max
+        ctl = {**self.controller_dict(), "P_f": self.P_f.tolist()}
+        return {"environment": env, "setpoint": sp, "controller": ctl}
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.6g}"
+
+
+def _rel_tol(scale: float) -> float:
+    return 1e-9 * max(abs(scale), 1e-300)
+
+
+def design(cfg: Config) -> Design:
+    """Synthesise (or complete) a hybrid controller from a configuration.
+
+    Keys given in ``cfg.controller`` are used as given and checked; absent
+    ones are synthesised by Section V (note §3, §4). An infeasible request is
+    not an error: it comes back as a design whose checks fail.
+
+    Parameters
+    ----------
+    cfg : Config
+        Environment (k_c, b_c), set-point (f_c_d, f_c_max) and controller keys.
+
+    Returns
+    -------
+    Design
+    """
+    env, sp, ctl = cfg.environment, cfg.setpoint, cfg.controller
+    k_c, b_c, f_c_d = env.k_c, env.b_c, sp.f_c_d
+    given: list[str] = []
+    synth: list[str] = []
+    x1_F = f_c_d / k_c
+    beta = beta_angle(k_c, b_c)
+
+    # k_f -------------------------------------------------------------------
+    if ctl.k_f is not None:
+        k_f = ctl.k_f
+        given.append("k_f")
+    else:
+        k_f = ctl.force_bandwidth**2 / k_c
+        synth.append("k_f")
+    span = rho_interval(k_c, b_c, k_f)
+    x2_sup = impact_velocity_bound(lyapunov_matrix(span[0], k_c, b_c), x1_F) if span else None
+
+    # P_f -------------------------------------------------------------------
+    if ctl.P_f is not None:
+        P = np.array(ctl.P_f, dtype=float)
+        ev = np.linalg.eigvalsh(P)
+        rho = float(ev[0] / ev[1]) if ev[1] > 0 else math.nan
+        rule = "given P_f"
+        given.append("P_f")
+    else:
+        synth.append("P_f")
+        if ctl.rho is not None:
+            rho, rule = ctl.rho, "given rho"
+            given.append("rho")
+        elif ctl.margin is not None:
+            rule = f"x2* = (1 - {ctl.margin:g}) x2*_sup"
+            target = (1.0 - ctl.margin) * (x2_sup if x2_sup is not None else math.nan)
+            r = rho_for_x2_star(k_c, b_c, x1_F, target) if x2_sup is not None else None
+            rho = r if r is not None else (span[1] if span else 0.5)
+            given.append("margin")
+        elif span is not None:
+            rho, rule = best_rho(k_c, b_c, k_f, span), "max decay rate lambda_min(Q_f)/lambda_max(P_f)"
+            synth.append("rho")
+        else:
+            # no admissible rho: report the best over (0, 1); the Q_f check fails
+            rho, rule = best_rho(k_c, b_c, k_f, (1e-9, 1.0 - 1e-9)), "no admissible rho (best over (0, 1))"
+            synth.append("rho")
+        P = lyapunov_matrix(rho, k_c, b_c)
+
+    Q = q_matrix(P, k_c, b_c, k_f)
+    a, b, c = float(P[0, 0]), float(P[1, 1]), float(P[0, 1])
+    P_pd = bool(np.all(np.linalg.eigvalsh(P) > 0.0))
+    r_max = r_max_of(P, x1_F) if b > 0 else math.nan
+    x2_star = impact_velocity_bound(P, x1_F) if b > 0 else math.nan
+    g1_min = 0.0
+    g1_max = gamma1_max_of(P, k_c, b_c, f_c_d, r_max) if P_pd else math.nan
+    x1d_min = x2_star * b_c * (ctl.k_p + k_c) / (ctl.k_p * k_c)
+    g2_min = b_c * x2_star
+
+    if ctl.x1_d is not None:
+        x1_d = ctl.x1_d
+        given.append("x1_d")
+    else:
+        x1_d = ctl.x1_d_factor * x1d_min
+        synth.append("x1_d")
+    g2_max = k_c * min(ctl.k_p * x1_d / (ctl.k_p + k_c), x1_F)
+
+    if ctl.gamma1 is not None:
+        gamma1 = ctl.gamma1
+        given.append("gamma1")
+    else:
+        gamma1 = g1_min + ctl.gamma1_position * (g1_max - g1_min)
+        synth.append("gamma1")
+    if ctl.gamma2 is not None:
+        gamma2 = ctl.gamma2
+        given.append("gamma2")
+    else:
+        gamma2 = g2_min + ctl.gamma2_position * (g2_max - g2_min)
+        synth.append("gamma2")
+
+    checks = _checks(cfg, ctl, k_f, P, Q, rho, span, x1_F, r_max, gamma1, gamma2, g1_min, g1_max, x1_d, x1d_min, g2_min, g2_max)
+    given = [k for k in ("k_p", "k_d") if f"controller.{k}" in cfg.given] + given
+    synth = [k for k in ("k_p", "k_d") if f"controller.{k}" not in cfg.given] + synth
+    return Design(
+        k_c=k_c, b_c=b_c, f_c_d=f_c_d, f_c_max=sp.f_c_max, k_p=ctl.k_p, k_d=ctl.k_d, k_f=k_f,
+        x1_d=x1_d, gamma1=gamma1, gamma2=gamma2, P_f=P, Q_f=Q, rho=rho, rho_interval=span, beta=beta,
+        x1_F=x1_F, x2_star=x2_star, x2_star_sup=x2_sup, r_max=r_max, gamma1_min=g1_min, gamma1_max=g1_max,
+        x1_d_min=x1d_min, gamma2_min=g2_min, gamma2_max=g2_max, k_f_interval=k_f_interval(P, k_c, b_c),
+        k_f_eq12=k_f_eq12(P, k_c, b_c), decay_rate=decay_rate(P, Q) if P_pd else math.nan,
+        checks=tuple(checks), rho_rule=rule, source=cfg.source, given=tuple(given), synthesised=tuple(synth),
+    )  # fmt: skip
+
+
+def _checks(cfg, ctl: ControllerSpec, k_f, P, Q, rho, span, x1_F, r_max, g1, g2, g1_min, g1_max, x1_d, x1d_min, g2_min, g2_max):
+    """Every condition of Section V, each with its value and bound."""
+    k_c, b_c, f_c_d = cfg.environment.k_c, cfg.environment.b_c, cfg.setpoint.f_c_d
+    out: list[Check] = []
+    evP = np.linalg.eigvalsh(P)
+    evQ = np.linalg.eigvalsh(Q)
+    out.append(Check("P_f positive definite", bool(evP[0] > 0), float(evP[0]), "lambda_min(P_f) > 0"))
+    out.append(Check("Q_f positive definite (Lemma 5.1, eq. (11))", bool(evQ[0] > 0), float(evQ[0]), "lambda_min(Q_f) > 0", f"k_f = {_fmt(k_f)}"))
+    if span is None:
+        out.append(Check("rho in admissible interval", False, float(rho), "empty: no P_f of eq. (10) has Q_f > 0 for this k_f"))
+    else:
+        inside = span[0] < rho < span[1]
+        out.append(Check("rho in admissible interval", bool(inside), float(rho), f"({_fmt(span[0])}, {_fmt(span[1])})"))
+    # eq. (9): (1/k_c, -1/b_c) is an eigenvector of P_f
+    v = np.array([1.0 / k_c, -1.0 / b_c])
+    v /= np.linalg.norm(v)
+    Pv = P @ v
+    resid = float(np.linalg.norm(Pv - (v @ Pv) * v) / max(np.linalg.norm(P, 2), 1e-300))
+    out.append(Check("eq. (9) eigenvector (1/k_c, -1/b_c) of P_f", resid <= 1e-9, resid, "<= 1e-9 (relative residual)"))
+    # eq. (13)
+    a, c = float(P[0, 0]), float(P[0, 1])
+    lam = float(v @ Pv)
+    other = float(np.trace(P) - lam)
+    out.append(Check("eq. (13) p2 < p1", bool(lam < other), lam / other if other else math.inf, "p2/p1 < 1", "p2: eigenvalue along (1/k_c, -1/b_c)"))
+    ratio = a / c if c > 0 else math.inf
+    out.append(Check("eq. (13) a/c < 2 k_c/b_c", bool(ratio < 2 * k_c / b_c), ratio, f"< {_fmt(2 * k_c / b_c)}"))
+    out.append(Check("gamma1 in [gamma1_min, gamma1_max]", bool(g1_min <= g1 <= g1_max), g1, f"[{_fmt(g1_min)}, {_fmt(g1_max)}]"))
+    out.append(Check("gamma2 in [gamma2_min, gamma2_max]", bool(g2_min <= g2 <= g2_max), g2, f"[{_fmt(g2_min)}, {_fmt(g2_max)}]"))
+    out.append(Check("gamma1 < gamma2", bool(g1 < g2), g1, f"< {_fmt(g2)}"))
+    out.append(Check("x1_d >= x1_d_min", bool(x1_d >= x1d_min * (1 - 1e-12)), x1_d, f">= {_fmt(x1d_min)}"))
+    if evP[0] > 0 and r_max > 0:
+        x1_low = x1_F + min_over_level_set(P, r_max, np.array([1.0, 0.0]))
+        out.append(Check("L_VF(r_max) inside x1 >= 0", bool(x1_low >= -_rel_tol(x1_F)), x1_low, ">= 0 (min x1 over the level set, numerical)"))
+        f_low = f_c_d + min_over_level_set(P, r_max, np.array([k_c, b_c]))
+        out.append(Check("ell_gamma1 misses L_VF(r_max)", bool(f_low > g1), f_low, f"> gamma1 = {_fmt(g1)} (min f_c over the level set, numerical)"))
+    else:
+        out.append(Check("L_VF(r_max) inside x1 >= 0", False, None, "needs P_f > 0 and r_max > 0"))
+        out.append(Check("ell_gamma1 misses L_VF(r_max)", False, None, "needs P_f > 0 and r_max > 0"))
+    if cfg.setpoint.f_c_max is not None:
+        fm = cfg.setpoint.f_c_max
+        out.append(Check("0 < f_c_d < f_c_max", bool(0 < f_c_d < fm), f_c_d, f"(0, {_fmt(fm)})"))
+    return out

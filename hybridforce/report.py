@@ -1,0 +1,183 @@
+"""Results -> rich tables, JSON, CSV and Markdown. No numerics here."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+from rich import box
+from rich.markup import escape
+from rich.table import Table
+from rich.text import Text
+
+from . import paper
+
+
+def jsonable(obj: Any) -> Any:
+    """Plain JSON values: numpy to Python, non-finite floats to null, tuples to lists."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        x = float(obj)
+        return x if math.isfinite(x) else None
+    return obj
+
+
+def to_json(obj: Any) -> str:
+    """One JSON document (strict: no NaN), for stdout."""
+    return json.dumps(jsonable(obj), indent=2, allow_nan=False)
+
+
+def fmt(x: Any, digits: int = 4) -> str:
+    """A number for a table: 4 significant digits, '-' for None/NaN."""
+    if x is None:
+        return "-"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, (int, np.integer)):
+        return str(int(x))
+    if isinstance(x, (float, np.floating)):
+        if not math.isfinite(x):
+            return "-"
+        return f"{x:.{digits}g}"
+    return str(x)
+
+
+def _interval(lo, hi, digits=4) -> str:
+    return f"[{fmt(lo, digits)}, {fmt(hi, digits)}]"
+
+
+def table(title: str, columns: Sequence[str], rows: Iterable[Sequence[Any]], plain: bool = False, header: bool = True) -> Table:
+    """A rich table; ``plain`` for output that is not a terminal (ASCII, no colour)."""
+    t = Table(title=title, box=box.ASCII2 if plain else box.SIMPLE_HEAVY, title_justify="left", show_header=header)
+    for c in columns:
+        t.add_column(c, overflow="fold")
+    for r in rows:
+        t.add_row(*[v if isinstance(v, Text) else escape(v if isinstance(v, str) else fmt(v)) for v in r])
+    return t
+
+
+def verdict(ok: bool, plain: bool) -> Text:
+    return Text("PASS" if ok else "FAIL", style="" if plain else ("green" if ok else "bold red"))
+
+
+# ---------------------------------------------------------------------------
+# design
+
+
+def design_tables(d, plain: bool = False) -> list[Table]:
+    """The design as two tables: values with their admissible ranges, then the checks."""
+    worked = paper.is_worked_example(d.k_c, d.b_c, d.f_c_d, d.k_f, d.k_p, d.k_d)
+    pp = paper.WORKED_EXAMPLE if worked else {}
+
+    def pv(key):
+        v = pp.get(key)
+        return fmt(v) if v is not None else ""
+
+    src = lambda key: "given" if key in d.given else "synthesised"  # noqa: E731
+    rows = [
+        ("environment k_c", "N/mm", fmt(d.k_c), "> 0", "input", pv("k_c")),
+        ("environment b_c", "N s/mm", fmt(d.b_c), "> 0", "input", pv("b_c")),
+        ("set-point f_c^d", "N", fmt(d.f_c_d), f"(0, {fmt(d.f_c_max)})" if d.f_c_max else "> 0", "input", pv("f_c_d")),
+        ("k_p, k_d", "", f"{fmt(d.k_p)}, {fmt(d.k_d)}", "> 0", "given" if "k_p" in d.given or "k_d" in d.given else "default (Sec. VII)", pv("k_p")),
+        ("k_f", "", fmt(d.k_f), _interval(*d.k_f_interval) if d.k_f_interval else "empty", src("k_f"), pv("k_f")),
+        ("  eq. (12) printed bound", "", "", f"(0, {fmt(d.k_f_eq12)})", "paper's formula", ""),
+        ("beta = arctan(-k_c/b_c)", "rad", fmt(d.beta, 6), "", "", ""),
+        ("rho = p2/p1", "", fmt(d.rho, 6), _interval(*d.rho_interval, digits=6) if d.rho_interval else "empty", d.rho_rule, ""),
+        ("P_f = [a c; c b]", "", _matrix(d.P_f), "P_f > 0, eq. (9)", src("P_f"), "a 2, b 0.01, c 0.06" if worked else ""),
+        ("Q_f", "", _matrix(d.Q_f), "Q_f > 0", "eq. (11)", ""),
+        ("x1_F = f_c^d/k_c", "mm", fmt(d.x1_F), "", "", ""),
+        ("x2* (max impact velocity)", "mm/s", fmt(d.x2_star), f"<= x2*_sup = {fmt(d.x2_star_sup)}", "", pv("x2_star")),
+        ("r_max", "", fmt(d.r_max), "", "", pv("r_max")),
+        ("gamma1", "N", fmt(d.gamma1), _interval(d.gamma1_min, d.gamma1_max), src("gamma1"), pv("gamma1")),
+        ("  gamma1_max", "N", fmt(d.gamma1_max), "", "item b)", pv("gamma1_max")),
+        ("x1_d", "mm", fmt(d.x1_d), f">= x1_d_min = {fmt(d.x1_d_min)}", src("x1_d"), pv("x1_d")),
+        ("  x1_d_min", "mm", fmt(d.x1_d_min), "", "item c)", pv("x1_d_min")),
+        ("gamma2", "N", fmt(d.gamma2), _interval(d.gamma2_min, d.gamma2_max), src("gamma2"), pv("gamma2")),
+        ("  gamma2_min", "N", fmt(d.gamma2_min), "", "item d)", pv("gamma2_min")),
+        ("  gamma2_max", "N", fmt(d.gamma2_max), "", "item e)", pv("gamma2_max")),
+    ]
+    cols = ["quantity", "unit", "value", "admissible", "source"]
+    if worked:
+        cols.append("paper (Sec. VII)")
+    else:
+        rows = [r[:5] for r in rows]
+    t1 = table(f"hforce design: {d.source}", cols, rows, plain)
+    t2 = checks_table(d.checks, plain, title=f"checks: {'all pass' if d.ok else 'FAILED'}")
+    return [t1, t2]
+
+
+def checks_table(checks, plain: bool = False, title: str = "checks") -> Table:
+    rows = [(c.name, verdict(c.passed, plain), fmt(c.value, 6), c.bound, c.detail) for c in checks]
+    return table(title, ["check", "result", "value", "bound", "detail"], rows, plain)
+
+
+def _matrix(M) -> str:
+    return f"[{fmt(M[0, 0])} {fmt(M[0, 1])}; {fmt(M[1, 0])} {fmt(M[1, 1])}]"
+
+
+# ---------------------------------------------------------------------------
+# simulate
+
+
+def simulation_tables(r, plain: bool = False) -> list[Table]:
+    """A run as a summary table and its event list."""
+    m = r.metrics
+    p = r.params
+    rows = [
+        ("law / contact / method", f"{r.law} / {r.contact} / {r.method}"),
+        ("start x0, q0", f"({fmt(r.x0[0])} mm, {fmt(r.x0[1])} mm/s), q0 = {r.q0}"),
+        ("bounced", ("yes, " + str(m.bounces) + " times") if m.bounced else "no"),
+        ("jumps", fmt(m.jumps)),
+        ("impact velocity", f"{fmt(m.impact_velocity)} mm/s" if m.impact_velocity is not None else "no impact from x1 < 0"),
+        ("peak penetration", f"{fmt(m.peak_penetration)} mm"),
+        ("peak force", f"{fmt(m.peak_force)} N" + (f" (f_c_max {fmt(r.f_c_max)}: {'EXCEEDED' if m.exceeds_f_c_max else 'ok'})" if r.f_c_max else "")),
+        ("force overshoot", f"{fmt(100 * m.force_overshoot, 3)} % of f_c^d" if m.force_overshoot is not None else "-"),
+        ("settling time (2 %)", f"{fmt(m.settling_time)} s" if m.settling_time is not None else "not settled"),
+        ("final state", f"({fmt(m.final_state[0], 6)} mm, {fmt(m.final_state[1], 3)} mm/s), q = {m.final_q}"),
+        ("final force", f"{fmt(m.final_force, 6)} N (set-point {fmt(p.f_c_d)} N)"),
+        ("termination", f"{m.termination}: {r.message}"),
+    ]
+    t1 = table("hforce simulate", ["", ""], rows, plain, header=False)
+    ev = [(fmt(e.t, 6), str(e.j), e.kind, fmt(e.x[0], 6), fmt(e.x[1], 6), str(e.q)) for e in r.events[:50]]
+    title = "events" + (f" (first 50 of {len(r.events)})" if len(r.events) > 50 else "")
+    t2 = table(title, ["t (s)", "j", "kind", "x1 (mm)", "x2 (mm/s)", "q after"], ev, plain)
+    return [t1, t2]
+
+
+def csv_text(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
+    """CSV text with a header row; floats with repr precision, None as empty."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    for r in rows:
+        w.writerow(["" if v is None else (repr(float(v)) if isinstance(v, (float, np.floating)) else v) for v in r])
+    return buf.getvalue()
+
+
+def simulation_csv(r) -> str:
+    """Dense samples of a run: t, j, x1, x2, q, f_c."""
+    a = r.arc
+    rows = zip(a.dense_t, a.dense_j, a.dense_x[:, 0], a.dense_x[:, 1], a.dense_q, a.dense_f_c)
+    return csv_text(["t", "j", "x1", "x2", "q", "f_c"], ((t, int(j), x1, x2, int(q), f) for t, j, x1, x2, q, f in rows))
+
+
+def markdown_table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
+    """A GitHub-flavoured Markdown table."""
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    for r in rows:
+        out.append("| " + " | ".join(v if isinstance(v, str) else fmt(v) for v in r) + " |")
+    return "\n".join(out) + "\n"

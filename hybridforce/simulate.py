@@ -1,0 +1,637 @@
+"""Exact hybrid-time simulation of the closed loop H_cl (Section IV-D).
+
+The flow is piecewise affine (:mod:`hybridforce.model`), so each piece is
+integrated in closed form and each event (the surface x1 = 0, a threshold
+f_c = gamma) is the first upward root of ``g(t) = n . x(t) + o`` along the
+closed-form solution. ``g`` is a constant plus a combination of
+``e^{-dt/2} C(t)`` and ``e^{-dt/2} S(t)``; its derivative has the same form,
+so its critical points are known in closed form. Between two critical points
+``g`` is monotone, and a sign change there brackets exactly one root, which
+Brent's method locates to machine precision. No event can be missed between
+samples, because there are no samples: no step size appears anywhere.
+
+Hybrid time: a jump keeps x and t, changes q and adds one to j. Jumps have
+priority on C ∩ D. A state that *arrives* in D (at the start, or at an
+impact with b_c x2 >= gamma2) jumps at that instant.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .model import (
+    ContactModel,
+    Flow,
+    Guard,
+    LoopParams,
+    SwitchingLaw,
+    contact_model,
+    controllers,
+    cs,
+    piece_flow,
+    switching_law,
+)
+
+_EPS4 = 4.0 * np.finfo(float).eps
+TERMINATIONS = ("t_max", "j_max", "non_finite", "settled", "event_limit")
+
+
+# ---------------------------------------------------------------------------
+# Closed form along one piece
+
+
+def flow_state(f: Flow, x1: float, x2: float, t: float) -> tuple[float, float]:
+    """State after time t (s) on the piece ``f`` from (x1, x2)."""
+    if f.k > 0.0:
+        xe = f.u / f.k
+        y0 = x1 - xe
+        ec, es = cs(f, t)
+        h = 0.5 * f.d
+        return (xe + ec * y0 + es * (x2 + h * y0), ec * x2 - es * (h * x2 + f.k * y0))
+    # k = 0: x2' = -d x2 + u; only d = 0 occurs in H_cl
+    if f.d == 0.0:
+        return (x1 + x2 * t + 0.5 * f.u * t * t, x2 + f.u * t)
+    e = math.exp(-f.d * t)
+    ve = f.u / f.d
+    return (x1 + ve * t + (x2 - ve) * (1.0 - e) / f.d, ve + (x2 - ve) * e)
+
+
+def flow_states(f: Flow, x1: float, x2: float, t: np.ndarray) -> np.ndarray:
+    """Vectorised :func:`flow_state`: states at times ``t`` (shape (n,)) -> (n, 2)."""
+    t = np.asarray(t, dtype=float)
+    if f.k > 0.0:
+        xe = f.u / f.k
+        y0 = x1 - xe
+        h = 0.5 * f.d
+        s = f.s
+        if s < 0.0:
+            w = math.sqrt(-s)
+            e = np.exp(-h * t)
+            ec, es = e * np.cos(w * t), e * np.sin(w * t) / w
+        elif s > 0.0:
+            mu = math.sqrt(s)
+            e1, e2 = np.exp((mu - h) * t), np.exp((-mu - h) * t)
+            small = mu * t < 1.0
+            ec = 0.5 * (e1 + e2)
+            es = np.where(small, np.exp(-h * t) * np.sinh(mu * t) / mu, 0.5 * (e1 - e2) / mu)
+        else:
+            e = np.exp(-h * t)
+            ec, es = e, e * t
+        return np.column_stack([xe + ec * y0 + es * (x2 + h * y0), ec * x2 - es * (h * x2 + f.k * y0)])
+    if f.d == 0.0:
+        return np.column_stack([x1 + x2 * t + 0.5 * f.u * t * t, x2 + f.u * t])
+    e = np.exp(-f.d * t)
+    ve = f.u / f.d
+    return np.column_stack([x1 + ve * t + (x2 - ve) * (1.0 - e) / f.d, ve + (x2 - ve) * e])
+
+
+class _Scalar:
+    """g(t) = n . x(t) + o along one piece, with its critical points in closed form."""
+
+    __slots__ = ("f", "g_inf", "P", "Q", "crit", "amp", "w", "phi", "quad")
+
+    def __init__(self, f: Flow, x1: float, x2: float, n1: float, n2: float, o: float):
+        self.f = f
+        self.w = 0.0
+        self.amp = None
+        if f.k > 0.0:
+            k, d = f.k, f.d
+            h = 0.5 * d
+            xe = f.u / k
+            y0 = x1 - xe
+            self.g_inf = n1 * xe + o
+            P = n1 * y0 + n2 * x2
+            Q = n1 * (x2 + h * y0) + n2 * (-h * x2 - k * y0)
+            self.P, self.Q = P, Q
+            s = f.s
+            a1 = Q - h * P  # g' = e^{-dt/2} (a1 C + b1 S)
+            b1 = s * P - h * Q
+            self.quad = None
+            if s < 0.0:
+                w = math.sqrt(-s)
+                self.w = w
+                self.phi = math.atan2(b1 / w, a1)
+                self.amp = math.hypot(P, Q / w)
+                self.crit = None
+            elif s > 0.0:
+                mu = math.sqrt(s)
+                r = -a1 * mu / b1 if b1 != 0.0 else math.inf
+                self.crit = [math.atanh(r) / mu] if 0.0 < r < 1.0 else []
+            else:
+                self.crit = [-a1 / b1] if b1 != 0.0 and -a1 / b1 > 0.0 else []
+        else:
+            # constant acceleration (d = 0): g is a quadratic in t
+            u = f.u
+            c0 = n1 * x1 + n2 * x2 + o
+            c1 = n1 * x2 + n2 * u
+            c2 = 0.5 * n1 * u
+            self.quad = (c0, c1, c2)
+            self.g_inf = math.nan
+            self.crit = [-c1 / (2.0 * c2)] if c2 != 0.0 and -c1 / (2.0 * c2) > 0.0 else []
+
+    def __call__(self, t: float) -> float:
+        if self.quad is not None:
+            c0, c1, c2 = self.quad
+            return c0 + t * (c1 + t * c2)
+        ec, es = cs(self.f, t)
+        return self.g_inf + ec * self.P + es * self.Q
+
+    def breakpoints(self, T: float):
+        """Yield the critical points of g in (0, T), in order, then T."""
+        if self.crit is not None:
+            for c in sorted(self.crit):
+                if 0.0 < c < T:
+                    yield c
+            yield T
+            return
+        w = self.w
+        base = self.phi + 0.5 * math.pi
+        m = math.floor(-base / math.pi) + 1
+        while True:
+            c = (base + m * math.pi) / w
+            if c >= T:
+                break
+            if c > 0.0:
+                yield c
+            m += 1
+        yield T
+
+    def decayed_below(self, t: float) -> bool:
+        """True when g can no longer reach 0 after t (decaying oscillation, g_inf < 0)."""
+        if self.amp is None or self.g_inf >= 0.0:
+            return False
+        return self.amp * math.exp(-0.5 * self.f.d * t) < -self.g_inf
+
+
+def _brent(g, a: float, b: float) -> float:
+    return brentq(g, a, b, xtol=1e-300, rtol=_EPS4, maxiter=200)
+
+
+def first_up_root(f: Flow, x1: float, x2: float, guard: Guard, T: float) -> float | None:
+    """First t in (0, T] where ``guard`` goes from < 0 to >= 0, or None.
+
+    A piece that starts on (or past) the guard, moving away, does not fire
+    at t = 0: the event that put it there was already applied.
+    """
+    g = _Scalar(f, x1, x2, guard.n1, guard.n2, guard.o)
+    ta, ga = 0.0, g(0.0)
+    first = True
+    for tb in g.breakpoints(T):
+        gb = g(tb)
+        if ga < 0.0 <= gb:
+            return _brent(g, ta, tb) if gb != 0.0 else tb
+        if not first and g.decayed_below(tb) and gb < 0.0:
+            return None
+        first = False
+        ta, ga = tb, gb
+    return None
+
+
+def all_roots(f: Flow, x1: float, x2: float, n1: float, n2: float, o: float, T: float) -> list[float]:
+    """Every root of n . x(t) + o in (0, T], either direction."""
+    g = _Scalar(f, x1, x2, n1, n2, o)
+    out = []
+    ta, ga = 0.0, g(0.0)
+    for tb in g.breakpoints(T):
+        gb = g(tb)
+        if ga * gb < 0.0:
+            out.append(_brent(g, ta, tb))
+        elif gb == 0.0:
+            out.append(tb)
+        ta, ga = tb, gb
+        if g.amp is not None and g.amp * math.exp(-0.5 * f.d * tb) < abs(g.g_inf):
+            break
+    return out
+
+
+def extremes(f: Flow, x1: float, x2: float, n1: float, n2: float, o: float, T: float) -> tuple[float, float]:
+    """(min, max) of n . x(t) + o over [0, T], exactly (endpoints and critical points)."""
+    g = _Scalar(f, x1, x2, n1, n2, o)
+    lo = hi = g(0.0)
+    for tb in g.breakpoints(T):
+        v = g(tb)
+        lo, hi = min(lo, v), max(hi, v)
+        if g.amp is not None:
+            a = g.amp * math.exp(-0.5 * f.d * tb)
+            if g.g_inf - a >= lo and g.g_inf + a <= hi:
+                break
+    return lo, hi
+
+
+# ---------------------------------------------------------------------------
+# Results
+
+
+@dataclass(frozen=True)
+class Event:
+    """One event point of the hybrid arc.
+
+    ``kind`` is ``contact`` (x1 reaches the surface, or the unilateral
+    surface is touched again), ``release`` (contact is lost) or ``jump``
+    (q changes). ``x`` is the state at the event, ``q`` the mode after it,
+    ``j`` the jump counter after it.
+    """
+
+    t: float
+    j: int
+    kind: str
+    x: tuple[float, float]
+    q: int
+
+    def to_dict(self) -> dict:
+        return {"t": self.t, "j": self.j, "kind": self.kind, "x": list(self.x), "q": self.q}
+
+
+@dataclass(frozen=True, eq=False)
+class Piece:
+    """One flow interval [t0, t1] at fixed (j, q, contact) with its closed-form flow."""
+
+    t0: float
+    t1: float
+    j: int
+    q: int
+    contact: bool
+    side: bool
+    flow: Flow
+    x0: tuple[float, float]
+
+
+@dataclass(frozen=True, eq=False)
+class HybridArc:
+    """The solution on its hybrid time domain.
+
+    ``t``, ``j``, ``x`` (n, 2), ``q`` hold every piece boundary (before and
+    after each jump, so a jump appears as two points with the same t).
+    ``dense_*`` hold samples for plotting, with ``dense_f_c`` the contact
+    force; an empty array when dense output was not asked for.
+    """
+
+    t: np.ndarray
+    j: np.ndarray
+    x: np.ndarray
+    q: np.ndarray
+    dense_t: np.ndarray
+    dense_j: np.ndarray
+    dense_x: np.ndarray
+    dense_q: np.ndarray
+    dense_f_c: np.ndarray
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """What happened, in numbers (units: mm, mm/s, N, s)."""
+
+    bounced: bool
+    bounces: int
+    jumps: int
+    impact_velocity: float | None
+    peak_penetration: float
+    peak_force: float
+    exceeds_f_c_max: bool | None
+    force_overshoot: float | None
+    settling_time: float | None
+    final_state: tuple[float, float]
+    final_q: int
+    final_force: float
+    termination: str
+
+    def to_dict(self) -> dict:
+        return {
+            "bounced": self.bounced,
+            "bounces": self.bounces,
+            "jumps": self.jumps,
+            "impact_velocity": self.impact_velocity,
+            "peak_penetration": self.peak_penetration,
+            "peak_force": self.peak_force,
+            "exceeds_f_c_max": self.exceeds_f_c_max,
+            "force_overshoot": self.force_overshoot,
+            "settling_time": self.settling_time,
+            "final_state": list(self.final_state),
+            "final_q": self.final_q,
+            "final_force": self.final_force,
+            "termination": self.termination,
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """A simulation of H_cl: arc, events, metrics and how it ended.
+
+    Failures are data: ``termination`` is one of ``t_max``, ``j_max``
+    (Zeno or chattering: the run hit the jump limit), ``non_finite``,
+    ``settled`` (stopped early inside a certified set) or ``event_limit``;
+    ``message`` says it in words.
+    """
+
+    params: LoopParams
+    x0: tuple[float, float]
+    q0: int
+    law: str
+    contact: str
+    method: str
+    t_max: float
+    j_max: int
+    arc: HybridArc
+    events: tuple[Event, ...]
+    metrics: Metrics
+    message: str
+    f_c_max: float | None = None
+    pieces: tuple[Piece, ...] = field(default=(), repr=False)
+
+    @property
+    def termination(self) -> str:
+        return self.metrics.termination
+
+    def to_dict(self, events: bool = True) -> dict:
+        p = self.params
+        out = {
+            "method": self.method,
+            "law": self.law,
+            "contact": self.contact,
+            "x0": list(self.x0),
+            "q0": self.q0,
+            "t_max": self.t_max,
+            "j_max": self.j_max,
+            "environment": {"k_c": p.k_c, "b_c": p.b_c},
+            "setpoint": {"f_c_d": p.f_c_d, "f_c_max": self.f_c_max},
+            "controller": {"k_p": p.k_p, "k_d": p.k_d, "k_f": p.k_f, "x1_d": p.x1_d, "gamma1": p.gamma1, "gamma2": p.gamma2},
+            **self.metrics.to_dict(),
+            "message": self.message,
+        }
+        if events:
+            out["events"] = [e.to_dict() for e in self.events]
+        return out
+
+    def plot(self, path=None, design=None, **kw):
+        """Draw the Fig. 7 picture (phase plane and time plots); see :mod:`hybridforce.plots`."""
+        from . import plots
+
+        return plots.plot_simulation(self, path=path, design=design, **kw)
+
+
+# ---------------------------------------------------------------------------
+# The simulator
+
+
+@dataclass(frozen=True)
+class StopInside:
+    """Stop early once q = 1, in contact, inside {V_F <= r}: nothing can happen after.
+
+    Used by analyses that only need the verdict (bounce or not); ``r`` must be
+    a level whose sub-level set lies in x1 >= 0 and misses ell_gamma1.
+    """
+
+    P: np.ndarray
+    x1_F: float
+    r: float
+
+    def __call__(self, x1: float, x2: float, q: int, contact: bool) -> bool:
+        if q != 1 or not contact:
+            return False
+        z1 = x1 - self.x1_F
+        P = self.P
+        return P[0, 0] * z1 * z1 + 2.0 * P[0, 1] * z1 * x2 + P[1, 1] * x2 * x2 <= self.r
+
+
+def simulate(
+    params: LoopParams,
+    x0: tuple[float, float] = (-1.0, 0.0),
+    q0: int = 0,
+    *,
+    law: str = "hybrid",
+    contact: str = "kelvin-voigt",
+    t_max: float = 10.0,
+    j_max: int = 1000,
+    method: str = "exact",
+    dense: bool = True,
+    f_c_max: float | None = None,
+    stop: StopInside | None = None,
+) -> SimulationResult:
+    """Simulate H_cl from (x0, q0) on hybrid time.
+
+    Parameters
+    ----------
+    params : LoopParams
+        Plant, contact and controller numbers.
+    x0 : (float, float)
+        Initial position (mm) and velocity (mm/s).
+    q0 : {0, 1}
+        Initial logic state (0: position control, 1: force control).
+    law : str
+        ``hybrid`` (H_c, Section IV), ``disc`` (Section III) or ``threshold``.
+    contact : str
+        ``kelvin-voigt`` (eq. (5)) or ``unilateral``.
+    t_max : float
+        Final flow time (s).
+    j_max : int
+        Jump limit; reaching it ends the run as Zeno/chattering.
+    method : {"exact", "ivp"}
+        Closed form (default) or scipy ``solve_ivp`` (:mod:`hybridforce.reference`).
+    dense : bool
+        Also return samples for plotting.
+    f_c_max : float, optional
+        Maximum allowed force, for the ``exceeds_f_c_max`` verdict.
+    stop : StopInside, optional
+        Early stop for verdict-only analyses.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    if method == "ivp":
+        from .reference import simulate_ivp
+
+        return simulate_ivp(params, x0, q0, law=law, contact=contact, t_max=t_max, j_max=j_max, dense=dense, f_c_max=f_c_max, stop=stop)
+    if method != "exact":
+        raise ValueError(f"unknown method {method!r}; expected 'exact' or 'ivp'")
+    model = contact_model(contact, params.k_c, params.b_c)
+    sw = switching_law(law, params)
+    ctrl = controllers(params)
+    run = _Run(params, model, sw, ctrl, float(x0[0]), float(x0[1]), int(q0), float(t_max), int(j_max), stop)
+    run.go()
+    return run.result(law, contact, dense, f_c_max)
+
+
+class _Run:
+    """Mutable state of one exact run; :meth:`result` freezes it."""
+
+    def __init__(self, p, model: ContactModel, sw: SwitchingLaw, ctrl, x1, x2, q0, t_max, j_max, stop):
+        self.p, self.model, self.sw, self.ctrl = p, model, sw, ctrl
+        self.x0 = (x1, x2)
+        self.q0 = q0
+        self.t_max, self.j_max, self.stop = t_max, j_max, stop
+        self.t, self.j, self.x1, self.x2 = 0.0, 0, x1, x2
+        self.events: list[Event] = []
+        self.pieces: list[Piece] = []
+        self.points: list[tuple[float, int, float, float, int]] = []
+        self.bounces = 0
+        self.touched = False
+        self.impact: float | None = None
+        self.termination = "t_max"
+
+    def _jump(self, q: int) -> None:
+        self.points.append((self.t, self.j, self.x1, self.x2, self.q))
+        self.j += 1
+        self.q = q
+        self.events.append(Event(self.t, self.j, "jump", (self.x1, self.x2), q))
+        self.points.append((self.t, self.j, self.x1, self.x2, self.q))
+
+    def go(self) -> None:
+        x1, x2, q = self.x1, self.x2, self.q0
+        c = self.ctrl[q]
+        acc = c(x1, x2, self.model.kv(x1, x2)) - self.model.kv(x1, x2)
+        self.side, self.contact = self.model.classify(x1, x2, acc)
+        self.touched = self.side and self.contact
+        self.q = q
+        self.points.append((0.0, 0, x1, x2, q))
+        fc = self.model.force(x1, x2, self.contact)
+        qn = self.sw.initial_q(q, x1, x2, fc, self.side)
+        if qn != q:
+            self._jump(qn)
+        limit = 20 * self.j_max + 10_000
+        for _ in range(limit):
+            if self.j >= self.j_max:
+                self.termination = "j_max"
+                return
+            if self.stop is not None and self.stop(self.x1, self.x2, self.q, self.contact):
+                self.termination = "settled"
+                return
+            f = piece_flow(self.ctrl[self.q], self.model, self.contact)
+            guards = self.model.guards(self.side, self.contact) + self.sw.guards(self.q, self.side, self.contact, self.model)
+            T = self.t_max - self.t
+            tau, hit = T, None
+            for gd in guards:
+                r = first_up_root(f, self.x1, self.x2, gd, tau)
+                if r is not None and (r < tau or hit is None):
+                    tau, hit = r, gd
+            x1n, x2n = flow_state(f, self.x1, self.x2, tau)
+            self.pieces.append(Piece(self.t, self.t + tau, self.j, self.q, self.contact, self.side, f, (self.x1, self.x2)))
+            self.t += tau
+            self.x1, self.x2 = x1n, x2n
+            if not (math.isfinite(x1n) and math.isfinite(x2n)):
+                self.termination = "non_finite"
+                self.points.append((self.t, self.j, x1n, x2n, self.q))
+                return
+            if hit is None:
+                self.termination = "t_max"
+                self.points.append((self.t, self.j, x1n, x2n, self.q))
+                return
+            if hit.kind == "jump":
+                self._jump(hit.q)
+                continue
+            was_side = self.side
+            self.side, self.contact = bool(hit.side), bool(hit.contact)
+            if was_side and not self.side and self.touched:
+                self.bounces += 1
+            if hit.kind in ("contact", "release"):
+                self.points.append((self.t, self.j, x1n, x2n, self.q))
+                self.events.append(Event(self.t, self.j, hit.kind, (x1n, x2n), self.q))
+                if hit.kind == "contact":
+                    if not was_side and self.impact is None:
+                        self.impact = x2n
+                    self.touched = True
+            fc = self.model.force(x1n, x2n, self.contact)
+            qn = self.sw.settle(self.q, x1n, x2n, fc, self.side)
+            if qn != self.q:
+                self._jump(qn)
+        self.termination = "event_limit"
+
+    def result(self, law: str, contact: str, dense: bool, f_c_max: float | None) -> SimulationResult:
+        if not self.points or self.points[-1][0] != self.t or self.points[-1][1] != self.j:
+            self.points.append((self.t, self.j, self.x1, self.x2, self.q))
+        pts = np.array([(t, j, a, b, q) for t, j, a, b, q in self.points], dtype=float)
+        arc_kw = dict(t=pts[:, 0], j=pts[:, 1].astype(int), x=pts[:, 2:4], q=pts[:, 4].astype(int))
+        arc = HybridArc(**arc_kw, **(_dense(self.pieces, self.model) if dense else _empty_dense()))
+        metrics = self._metrics(f_c_max)
+        return SimulationResult(
+            params=self.p, x0=self.x0, q0=self.q0, law=law, contact=contact, method="exact", t_max=self.t_max,
+            j_max=self.j_max, arc=arc, events=tuple(self.events), metrics=metrics,
+            message=termination_message(metrics.termination, self.t, self.j), f_c_max=f_c_max, pieces=tuple(self.pieces),
+        )  # fmt: skip
+
+    def _metrics(self, f_c_max: float | None) -> Metrics:
+        kc, bc, fd = self.p.k_c, self.p.b_c, self.p.f_c_d
+        pen, peak = 0.0, 0.0
+        for pc in self.pieces:
+            T = pc.t1 - pc.t0
+            if pc.side:
+                pen = max(pen, extremes(pc.flow, *pc.x0, 1.0, 0.0, 0.0, T)[1])
+            if pc.contact:
+                peak = max(peak, extremes(pc.flow, *pc.x0, kc, bc, 0.0, T)[1])
+        final_force = self.model.force(self.x1, self.x2, self.contact)
+        touched_any = any(pc.contact for pc in self.pieces) or self.contact
+        return Metrics(
+            bounced=self.bounces > 0,
+            bounces=self.bounces,
+            jumps=self.j,
+            impact_velocity=self.impact,
+            peak_penetration=pen,
+            peak_force=peak,
+            exceeds_f_c_max=None if f_c_max is None else bool(peak > f_c_max),
+            force_overshoot=max(0.0, peak - fd) / fd if touched_any else None,
+            settling_time=settling_time(self.pieces, kc, bc, fd, final_force),
+            final_state=(self.x1, self.x2),
+            final_q=self.q,
+            final_force=final_force,
+            termination=self.termination,
+        )
+
+
+def settling_time(pieces, k_c: float, b_c: float, f_c_d: float, final_force: float, band: float = 0.02) -> float | None:
+    """Time after which f_c stays within +-band*f_c_d of f_c_d to the end, or None."""
+    lo, hi = (1.0 - band) * f_c_d, (1.0 + band) * f_c_d
+    if not pieces or not (lo <= final_force <= hi):
+        return None
+    for pc in reversed(pieces):
+        T = pc.t1 - pc.t0
+        if not pc.contact:
+            return pc.t1
+        mn, mx = extremes(pc.flow, *pc.x0, k_c, b_c, 0.0, T)
+        if lo <= mn and mx <= hi:
+            continue
+        roots = all_roots(pc.flow, *pc.x0, k_c, b_c, -hi, T) + all_roots(pc.flow, *pc.x0, k_c, b_c, -lo, T)
+        return pc.t0 + max(roots) if roots else pc.t1
+    return pieces[0].t0
+
+
+def termination_message(term: str, t: float, j: int) -> str:
+    """A sentence for each way a run can end."""
+    return {
+        "t_max": f"reached t_max at t = {t:.6g} s after {j} jumps",
+        "j_max": f"Zeno or chattering: hit the jump limit j_max = {j} at t = {t:.6g} s",
+        "non_finite": f"state became non-finite at t = {t:.6g} s",
+        "settled": f"stopped at t = {t:.6g} s inside the certified set (force control, V_F <= r)",
+        "event_limit": f"too many contact events without jumps by t = {t:.6g} s (grazing contact)",
+    }[term]
+
+
+def _empty_dense() -> dict:
+    e = np.empty(0)
+    return dict(dense_t=e, dense_j=e.astype(int), dense_x=np.empty((0, 2)), dense_q=e.astype(int), dense_f_c=e)
+
+
+def _dense(pieces, model: ContactModel, per_period: int = 24, min_pts: int = 12, max_pts: int = 2000) -> dict:
+    """Samples of every piece for plotting, resolving each piece's time scale."""
+    ts, js, xs, qs, fs = [], [], [], [], []
+    for pc in pieces:
+        T = pc.t1 - pc.t0
+        f = pc.flow
+        scale = 2.0 * math.pi / math.sqrt(f.k) if f.k > 0 else max(T, 1e-12)
+        n = int(min(max_pts, max(min_pts, math.ceil(per_period * T / scale) + 1)))
+        tt = np.linspace(0.0, T, n)
+        xx = flow_states(f, *pc.x0, tt)
+        ts.append(pc.t0 + tt)
+        js.append(np.full(n, pc.j))
+        qs.append(np.full(n, pc.q))
+        xs.append(xx)
+        fs.append(model.kv(xx[:, 0], xx[:, 1]) if pc.contact else np.zeros(n))
+    if not ts:
+        return _empty_dense()
+    return dict(
+        dense_t=np.concatenate(ts), dense_j=np.concatenate(js), dense_x=np.vstack(xs),
+        dense_q=np.concatenate(qs), dense_f_c=np.concatenate(fs),
+    )  # fmt: skip

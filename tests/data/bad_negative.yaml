@@ -1,0 +1,8 @@
+# expect: 8: controller.k_d: expected a positive number, found -2
+environment:
+  k_c: 10.0
+  b_c: 0.3
+setpoint:
+  f_c_d: 5.0
+controller:
+  k_d: -2
