@@ -234,6 +234,110 @@ def simulate_cmd(
     raise typer.Exit(1 if bad else 0)
 
 
+# ---------------------------------------------------------------------------
+# sweep
+
+
+class Bounce(str, Enum):
+    x1 = "x1"
+    force = "force"
+
+
+def _progress(label: str, total: int):
+    """A rich progress bar on stderr; returns (advance(done, total), close())."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    prog = Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=_stderr(), transient=True)
+    task = prog.add_task(label, total=total)
+    prog.start()
+    return (lambda done, tot: prog.update(task, completed=done)), prog.stop
+
+
+@app.command("sweep")
+def sweep_cmd(
+    config: Optional[Path] = typer.Argument(None, help="Sweep YAML (a 'sweep:' section, e.g. configs/table1.yaml). Options override it.", show_default=False),
+    kc: Optional[str] = typer.Option(None, "--kc", help="Stiffnesses: a list 1,5,10 or a range A..B (1-2-5 series inside it).  [default: Table I's rows]", show_default=False),
+    points: Optional[int] = typer.Option(None, "--points", help="With a range: N log-spaced values instead of the 1-2-5 series.", show_default=False),
+    bc: Optional[float] = typer.Option(None, "--bc", help="Contact damping b_c (N s/mm).  [default: 0.3]", show_default=False),
+    fd: Optional[float] = typer.Option(None, "--fd", help="Desired force f_c^d (N).  [default: 5]", show_default=False),
+    force_bandwidth: Optional[float] = typer.Option(None, "--force-bandwidth", help="omega (rad/s): k_f = omega^2/k_c for rows without a paper k_f.  [default: 20]", show_default=False),
+    contact: Optional[Contact] = typer.Option(None, "--contact", help="Contact model of the frontier runs.  [default: kelvin-voigt]", show_default=False),
+    bounce: Optional[Bounce] = typer.Option(None, "--bounce", help="x1: back to x1 < 0 after contact (the paper); force: f_c < 0.  [default: x1]", show_default=False),
+    printed_kf: bool = typer.Option(False, "--printed-kf", help="Use Table I's k_f as printed (16 for k_c = 10, a misprint) instead of the text's 40."),
+    search_range: Optional[float] = typer.Option(None, "--search-range", help="Farthest start tried by the frontier search (mm).  [default: 100]", show_default=False),
+    jobs: int = typer.Option(1, "--jobs", "-j", min=1, help="Worker processes (rows in parallel); the result does not depend on it."),
+    json_: bool = JsonOpt,
+    csv_file: Optional[Path] = typer.Option(None, "--csv", help="Write the table as CSV.", show_default=False),
+    md_file: Optional[Path] = typer.Option(None, "--markdown", help="Write the table as Markdown.", show_default=False),
+    plot_file: Optional[Path] = typer.Option(None, "--plot", help="Draw Fig. 8 (trajectories for several k_c) and the frontiers against k_c, as PNG.", show_default=False),
+) -> None:
+    """Regenerate the paper's Table I, H_cl against the disc. law, beside the printed numbers.
+
+    For each stiffness: the Section V design (k_f, x1_d, x2*, gamma1, gamma2)
+    and the no-bounce frontiers, as start positions x1^0 < 0 (mm): certified
+    (free flight hits the surface at x2*) and simulated (far end of the largest
+    no-bounce interval from the surface), for H_cl and for disc. Deviations
+    from the paper over 5 % are marked '*'. Exit code 1 when a row's design
+    fails a check.
+
+    \b
+    Examples:
+      hforce sweep                           # Table I's rows
+      hforce sweep --kc 1..500 --jobs 2
+      hforce sweep --kc 1..1000 --points 20 --plot frontiers.png
+      hforce sweep configs/table1.yaml --markdown table1.md
+    """
+    from . import sweep as sw
+    from .config import load_sweep_config
+
+    with _input_errors():
+        base = load_sweep_config(config) if config is not None else {}
+    given = {"b_c": bc, "f_c_d": fd, "force_bandwidth": force_bandwidth, "search_range": search_range}
+    for key, v in given.items():
+        if v is not None and not (_finite(v) and v > 0):
+            raise _fail(f"hforce: error: --{key.replace('_', '-')}: expected a positive number, found {v}")
+    opts_kw = {k: base[k] for k in ("b_c", "f_c_d", "k_p", "k_d", "force_bandwidth", "search_range", "t_max", "contact", "bounce") if k in base}
+    opts_kw.update({k: v for k, v in given.items() if v is not None})
+    if contact is not None:
+        opts_kw["contact"] = contact.value
+    if bounce is not None:
+        opts_kw["bounce"] = bounce.value
+    opts = sw.SweepOptions(printed_k_f=printed_kf, **opts_kw)
+    spec = kc if kc is not None else base.get("k_c")
+    npts = points if points is not None else base.get("points")
+    try:
+        if spec is None:
+            if npts is not None:
+                raise ValueError("--points needs a range A..B for --kc")
+            k_cs = [r.k_c for r in sw.paper.TABLE_I]
+        elif isinstance(spec, list):
+            k_cs = spec
+        else:
+            k_cs = sw.parse_kc(spec, npts)
+    except ValueError as e:
+        raise _fail(f"hforce: error: --kc: {e}") from None
+    advance, close = _progress("sweep", len(k_cs))
+    try:
+        rows = sw.sweep(k_cs, opts, jobs=jobs, progress=advance)
+    finally:
+        close()
+    if csv_file is not None:
+        _write(csv_file, report.sweep_csv(rows), "table")
+    if md_file is not None:
+        _write(md_file, report.sweep_markdown(rows), "table")
+    if plot_file is not None:
+        from . import plots
+
+        _plot(plot_file, lambda p: plots.plot_sweep(rows, sw.run_sweep_trajectories(rows, opts=opts), path=p))
+    if json_:
+        doc = {"options": opts.__dict__, "rows": [r.to_dict() for r in rows]}
+        sys.stdout.write(report.to_json(doc) + "\n")
+    else:
+        out = _stdout()
+        out.print(report.sweep_table(rows, plain=not out.is_terminal))
+    raise typer.Exit(0 if all(r.design_ok for r in rows) else 1)
+
+
 def main() -> None:
     """Entry point of the ``hforce`` console script."""
     app(prog_name="hforce")

@@ -189,7 +189,7 @@ _SECTIONS: tuple[_Section, ...] = (
             _Key("k_f", _POSITIVE, "force-loop gain, eq. (7)"),
             _Key("force_bandwidth", _POSITIVE, "rad/s, omega in k_f = omega^2 / k_c"),
             _Key("rho", _OPEN_UNIT, "p2/p1 of P_f, Lemma 5.1"),
-            _Key("margin", _HALF_OPEN_UNIT, "alternative to rho and P_f (see hybridforce.design)"),
+            _Key("margin", _HALF_OPEN_UNIT, "P_f such that x2* = (1 - margin) x2*_sup"),
             _Key("x1_d", _POSITIVE, "mm, position set-point, item c)"),
             _Key("x1_d_factor", _POSITIVE, "x1_d = x1_d_factor * x1_d_min, item c)"),
             _Key("gamma1", _NUMBER, "N, force -> position threshold, items a)-b)"),
@@ -263,13 +263,12 @@ def load_config(path: str | os.PathLike[str] | None) -> Config:
     if path is None:
         return default_config()
     source = os.fsdecode(path)
-    text = _read_text(source)
-    problems: list[Problem] = []
-    node, data = _parse_yaml(text, source)
+    node, data = _parse_yaml(_read_text(source), source)
     if node is None:
         raise ConfigError(
             Problem(source, "", "a mapping with 'environment' and 'setpoint'", "an empty file")
         )
+    problems: list[Problem] = []
     lines = _key_lines(node, source, problems)
     return _check(data, source, lines, problems)
 
@@ -306,11 +305,13 @@ def config_to_mapping(cfg: Config, *, only_given: bool = False) -> dict[str, dic
     Keys whose value is ``None`` are left out, and so is a default-valued key
     that an explicit one overrides (``force_bandwidth`` when ``k_f`` is set,
     ``x1_d_factor`` when ``x1_d`` is, ``gamma1_position``/``gamma2_position``
-    when ``gamma1``/``gamma2`` are), so the result always loads back.
+    when ``gamma1``/``gamma2`` are), so the mapping of a valid config loads
+    back to the same values.
 
     Parameters
     ----------
     cfg : Config
+        The configuration to write out.
     only_given : bool, optional
         Keep only the required keys and those in ``cfg.given``, i.e. what the
         file said rather than every default.
@@ -345,7 +346,8 @@ def dump_config_yaml(cfg_mapping: Mapping[str, Any], header: tuple[str, ...] = _
     Parameters
     ----------
     cfg_mapping : Mapping
-        Typically the output of :func:`config_to_mapping`.
+        Typically the output of :func:`config_to_mapping`. Numpy scalars and
+        arrays, and tuples, are written as plain numbers and lists.
     header : tuple of str, optional
         Comment lines written first (without the ``#``).
 
@@ -362,10 +364,9 @@ def dump_config_yaml(cfg_mapping: Mapping[str, Any], header: tuple[str, ...] = _
             out.append(f"{section}: {_yaml_flow(body)}")
             continue
         out.append(f"{section}:" + ("" if body else " {}"))
-        for key, value in body.items():
-            doc = docs.get((section, key))
-            comment = f"  # {doc}" if doc else ""
-            out.append(f"  {key}: {_yaml_flow(value)}{comment}")
+        entries = [(f"  {key}: {_yaml_flow(value)}", docs.get((section, key))) for key, value in body.items()]
+        width = min(max((len(e) for e, _ in entries), default=0), 28)
+        out += [f"{entry:<{width}}  # {doc}" if doc else entry for entry, doc in entries]
     return "\n".join(out) + "\n"
 
 
@@ -711,4 +712,89 @@ def _key_name(key: Any) -> str:
 
 def _yaml_flow(value: Any) -> str:
     """One value in YAML flow style, numbers as PyYAML reads them back."""
-    return yaml.safe_dump(value, default_flow_style=True, width=math.inf).removesuffix("...\n").strip()
+    text = yaml.safe_dump(_plain(value), default_flow_style=True, width=math.inf)
+    return text.removesuffix("...\n").strip()
+
+
+def _plain(value: Any) -> Any:
+    """Numpy scalars and arrays, and tuples, as the plain types safe_dump writes."""
+    if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [_plain(item) for item in value]
+    if isinstance(value, Mapping):
+        return {key: _plain(item) for key, item in value.items()}
+    return value
+
+
+# --------------------------------------------------------------------------
+# Sweep files (hforce sweep CONFIG): one 'sweep' section
+# --------------------------------------------------------------------------
+
+_SWEEP_NUMBERS: tuple[tuple[str, _Range, str], ...] = (
+    ("b_c", _POSITIVE, "N s/mm, contact damping of every row"),
+    ("f_c_d", _POSITIVE, "N, desired force of every row"),
+    ("k_p", _POSITIVE, "position gain of every row"),
+    ("k_d", _POSITIVE, "position damping gain of every row"),
+    ("force_bandwidth", _POSITIVE, "rad/s, k_f = omega^2/k_c for rows without a paper k_f"),
+    ("search_range", _POSITIVE, "mm, farthest start tried by the frontier search"),
+    ("t_max", _POSITIVE, "s, length of each frontier run"),
+)
+_SWEEP_CHOICES = {"contact": ("kelvin-voigt", "unilateral"), "bounce": ("x1", "force")}
+
+
+def load_sweep_config(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read a sweep file: ``sweep: {k_c: [..] or "A..B", points, b_c, f_c_d, ...}``.
+
+    Returns a dict of the keys given, numbers as floats, ``k_c`` as a list of
+    floats or a range string, and ``points`` as an int. Raises
+    :class:`ConfigError` with every problem found.
+    """
+    source = os.fsdecode(path)
+    node, data = _parse_yaml(_read_text(source), source)
+    if node is None:
+        raise ConfigError(Problem(source, "", "a mapping with a 'sweep' section", "an empty file"))
+    problems: list[Problem] = []
+    lines = _key_lines(node, source, problems)
+    report = _Problems(source, lines, problems)
+    if not isinstance(data, Mapping) or not isinstance(data.get("sweep"), Mapping):
+        found = _describe(data.get("sweep")) if isinstance(data, Mapping) and "sweep" in data else "no 'sweep' section"
+        report.add("sweep" if isinstance(data, Mapping) and "sweep" in data else "", "a mapping with a 'sweep' section", found)
+        if isinstance(data, Mapping):
+            _check_unknown(data, "", ["sweep"], report)
+        raise ConfigError(_in_file_order(report.items))
+    _check_unknown(data, "", ["sweep"], report)
+    body = data["sweep"]
+    known = ["k_c", "points", *[k for k, _, _ in _SWEEP_NUMBERS], *_SWEEP_CHOICES]
+    _check_unknown(body, "sweep", known, report)
+    out: dict[str, Any] = {}
+    for key, kind, _doc in _SWEEP_NUMBERS:
+        if key in body:
+            v = _check_number(body[key], kind, f"sweep.{key}", report)
+            if v is not None:
+                out[key] = v
+    for key, choices in _SWEEP_CHOICES.items():
+        if key in body:
+            if body[key] in choices:
+                out[key] = body[key]
+            else:
+                report.add(f"sweep.{key}", "one of " + ", ".join(choices), _describe(body[key]))
+    if "points" in body:
+        v = body["points"]
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            report.add("sweep.points", "a whole number >= 1", _describe(v))
+        else:
+            out["points"] = v
+    if "k_c" in body:
+        v = body["k_c"]
+        if isinstance(v, str) and ".." in v:
+            out["k_c"] = v
+        elif isinstance(v, list) and v:
+            ks = [_check_number(x, _POSITIVE, f"sweep.k_c[{i}]", report) for i, x in enumerate(v)]
+            if all(k is not None for k in ks):
+                out["k_c"] = ks
+        else:
+            report.add("sweep.k_c", "a list of positive numbers or a range 'A..B'", _describe(v))
+    if report.items:
+        raise ConfigError(_in_file_order(report.items))
+    return out

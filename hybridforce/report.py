@@ -181,3 +181,62 @@ def markdown_table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
     for r in rows:
         out.append("| " + " | ".join(v if isinstance(v, str) else fmt(v) for v in r) + " |")
     return "\n".join(out) + "\n"
+
+
+# ---------------------------------------------------------------------------
+# sweep (Table I)
+
+SWEEP_COLUMNS = (
+    "k_c", "k_f", "x1_d", "x1_d paper", "x2*", "x2* paper", "gamma1", "gamma2",
+    "H_cl certified", "H_cl simulated", "H_cl first bounce", "H_cl paper",
+    "disc simulated", "disc first bounce", "disc paper",
+)  # fmt: skip
+
+
+def _with_dev(value, dev, digits=4) -> str:
+    if value is None:
+        return "none"
+    s = fmt(value, digits)
+    if dev is not None:
+        s += f" ({100 * dev:+.0f}%)" + ("*" if abs(dev) > 0.05 else "")
+    return s
+
+
+def sweep_cells(r) -> list[str]:
+    """One Table I row as strings, deviations from the paper in parentheses, '*' over 5 %."""
+    p = r.paper or {}
+    dv = r.deviation or {}
+    return [
+        fmt(r.k_c), fmt(r.k_f) + ("" if p.get("k_f") in (None, r.k_f) else f" (printed {fmt(p['k_f'])})"),
+        _with_dev(r.x1_d, dv.get("x1_d"), 5), fmt(p.get("x1_d"), 5) if p else "-",
+        _with_dev(r.x2_star, dv.get("x2_star"), 5), fmt(p.get("x2_star"), 5) if p else "-",
+        fmt(r.gamma1), fmt(r.gamma2),
+        _with_dev(r.hcl_certified, dv.get("hcl_certified")), _with_dev(r.hcl_simulated, dv.get("hcl_simulated")),
+        fmt(r.hcl_first_bounce) if r.hcl_first_bounce is not None else "none", fmt(p.get("hcl")) if p else "-",
+        _with_dev(r.disc_simulated, dv.get("disc_simulated")),
+        fmt(r.disc_first_bounce) if r.disc_first_bounce is not None else "none", fmt(p.get("disc")) if p else "-",
+    ]  # fmt: skip
+
+
+def sweep_table(rows, plain: bool = False, title: str = "Table I, regenerated") -> Table:
+    return table(title, SWEEP_COLUMNS, [sweep_cells(r) for r in rows], plain)
+
+
+def sweep_markdown(rows) -> str:
+    return markdown_table(SWEEP_COLUMNS, [sweep_cells(r) for r in rows])
+
+
+SWEEP_CSV_KEYS = (
+    "k_c", "b_c", "f_c_d", "k_f", "k_p", "k_d", "x1_d", "x2_star", "gamma1", "gamma2",
+    "hcl_certified", "hcl_simulated", "hcl_first_bounce", "disc_simulated", "disc_first_bounce",
+)  # fmt: skip
+
+
+def sweep_csv(rows) -> str:
+    hdr = list(SWEEP_CSV_KEYS) + ["paper_x1_d", "paper_x2_star", "paper_k_f", "paper_hcl", "paper_disc"]
+    out = []
+    for r in rows:
+        d = r.to_dict()
+        p = r.paper or {}
+        out.append([d[k] for k in SWEEP_CSV_KEYS] + [p.get(k) for k in ("x1_d", "x2_star", "k_f", "hcl", "disc")])
+    return csv_text(hdr, out)

@@ -191,6 +191,24 @@ def first_up_root(f: Flow, x1: float, x2: float, guard: Guard, T: float) -> floa
     return None
 
 
+def enters_at_once(f: Flow, x1: float, x2: float, guard: Guard) -> bool:
+    """True when the flow of ``f`` from a point *on* ``guard``'s line enters g >= 0 at once.
+
+    Decided by the direction of the flow (g' > 0, or g' = 0 < g''), not by the
+    sign of g at the point, which is rounding noise on the line.
+    """
+    a = -f.k * x1 - f.d * x2 + f.u
+    g1 = guard.n1 * x2 + guard.n2 * a
+    if g1 != 0.0:
+        return g1 > 0.0
+    return guard.n1 * a + guard.n2 * (-f.k * x2 - f.d * a) > 0.0
+
+
+def _reverse(g: Guard, h: Guard | None) -> bool:
+    """True when ``g`` watches the line of ``h`` from its other side."""
+    return h is not None and g.n1 == -h.n1 and g.n2 == -h.n2 and g.o == -h.o
+
+
 def all_roots(f: Flow, x1: float, x2: float, n1: float, n2: float, o: float, T: float) -> list[float]:
     """Every root of n . x(t) + o in (0, T], either direction."""
     g = _Scalar(f, x1, x2, n1, n2, o)
@@ -298,6 +316,7 @@ class Metrics:
     final_q: int
     final_force: float
     termination: str
+    min_contact_force: float | None = None
 
     def to_dict(self) -> dict:
         return {
@@ -314,6 +333,7 @@ class Metrics:
             "final_q": self.final_q,
             "final_force": self.final_force,
             "termination": self.termination,
+            "min_contact_force": self.min_contact_force,
         }
 
 
@@ -457,7 +477,14 @@ def simulate(
 
 
 class _Run:
-    """Mutable state of one exact run; :meth:`result` freezes it."""
+    """Mutable state of one exact run; :meth:`result` freezes it.
+
+    :meth:`go` is the event loop (the hybrid semantics). :meth:`_locate`,
+    :meth:`_extent`, :meth:`_settling` and :meth:`_dense_kw` are the
+    closed-form numerics, which :mod:`hybridforce.reference` replaces.
+    """
+
+    method = "exact"
 
     def __init__(self, p, model: ContactModel, sw: SwitchingLaw, ctrl, x1, x2, q0, t_max, j_max, stop):
         self.p, self.model, self.sw, self.ctrl = p, model, sw, ctrl
@@ -472,6 +499,7 @@ class _Run:
         self.touched = False
         self.impact: float | None = None
         self.termination = "t_max"
+        self.on: Guard | None = None  # guard of the event just applied: x lies on its line
 
     def _jump(self, q: int) -> None:
         self.points.append((self.t, self.j, self.x1, self.x2, self.q))
@@ -502,13 +530,12 @@ class _Run:
                 return
             f = piece_flow(self.ctrl[self.q], self.model, self.contact)
             guards = self.model.guards(self.side, self.contact) + self.sw.guards(self.q, self.side, self.contact, self.model)
-            T = self.t_max - self.t
-            tau, hit = T, None
-            for gd in guards:
-                r = first_up_root(f, self.x1, self.x2, gd, tau)
-                if r is not None and (r < tau or hit is None):
-                    tau, hit = r, gd
-            x1n, x2n = flow_state(f, self.x1, self.x2, tau)
+            hit = self._at_once(f, guards)
+            if hit is not None:
+                tau, x1n, x2n = 0.0, self.x1, self.x2
+            else:
+                tau, hit, x1n, x2n = self._locate(f, guards, self.t_max - self.t)
+            self.on = hit
             self.pieces.append(Piece(self.t, self.t + tau, self.j, self.q, self.contact, self.side, f, (self.x1, self.x2)))
             self.t += tau
             self.x1, self.x2 = x1n, x2n
@@ -540,28 +567,58 @@ class _Run:
                 self._jump(qn)
         self.termination = "event_limit"
 
-    def result(self, law: str, contact: str, dense: bool, f_c_max: float | None) -> SimulationResult:
-        if not self.points or self.points[-1][0] != self.t or self.points[-1][1] != self.j:
-            self.points.append((self.t, self.j, self.x1, self.x2, self.q))
-        pts = np.array([(t, j, a, b, q) for t, j, a, b, q in self.points], dtype=float)
-        arc_kw = dict(t=pts[:, 0], j=pts[:, 1].astype(int), x=pts[:, 2:4], q=pts[:, 4].astype(int))
-        arc = HybridArc(**arc_kw, **(_dense(self.pieces, self.model) if dense else _empty_dense()))
-        metrics = self._metrics(f_c_max)
-        return SimulationResult(
-            params=self.p, x0=self.x0, q0=self.q0, law=law, contact=contact, method="exact", t_max=self.t_max,
-            j_max=self.j_max, arc=arc, events=tuple(self.events), metrics=metrics,
-            message=termination_message(metrics.termination, self.t, self.j), f_c_max=f_c_max, pieces=tuple(self.pieces),
-        )  # fmt: skip
+    def _at_once(self, f: Flow, guards: list[Guard]) -> Guard | None:
+        """A guard that fires at t = 0: x is on its line and the flow enters it."""
+        for gd in guards:
+            if (gd.value(self.x1, self.x2) == 0.0 or _reverse(gd, self.on)) and enters_at_once(f, self.x1, self.x2, gd):
+                return gd
+        return None
 
-    def _metrics(self, f_c_max: float | None) -> Metrics:
-        kc, bc, fd = self.p.k_c, self.p.b_c, self.p.f_c_d
-        pen, peak = 0.0, 0.0
+    def _locate(self, f: Flow, guards: list[Guard], T: float) -> tuple[float, Guard | None, float, float]:
+        """(tau, guard or None, x1, x2): the first guard to fire on the piece within T, in closed form."""
+        tau, hit = T, None
+        for gd in guards:
+            r = first_up_root(f, self.x1, self.x2, gd, tau)
+            if r is not None and (r < tau or hit is None):
+                tau, hit = r, gd
+        x1n, x2n = flow_state(f, self.x1, self.x2, tau)
+        return tau, hit, x1n, x2n
+
+    def _extent(self) -> tuple[float, float, float]:
+        """(max x1 on the surface side, max f_c, min f_c in contact) over the pieces, exactly."""
+        kc, bc = self.p.k_c, self.p.b_c
+        pen, peak, low = 0.0, 0.0, math.inf
         for pc in self.pieces:
             T = pc.t1 - pc.t0
             if pc.side:
                 pen = max(pen, extremes(pc.flow, *pc.x0, 1.0, 0.0, 0.0, T)[1])
             if pc.contact:
-                peak = max(peak, extremes(pc.flow, *pc.x0, kc, bc, 0.0, T)[1])
+                mn, mx = extremes(pc.flow, *pc.x0, kc, bc, 0.0, T)
+                peak, low = max(peak, mx), min(low, mn)
+        return pen, peak, low
+
+    def _settling(self, final_force: float) -> float | None:
+        return settling_time(self.pieces, self.p.k_c, self.p.b_c, self.p.f_c_d, final_force)
+
+    def _dense_kw(self) -> dict:
+        return _dense(self.pieces, self.model)
+
+    def result(self, law: str, contact: str, dense: bool, f_c_max: float | None) -> SimulationResult:
+        if not self.points or self.points[-1][0] != self.t or self.points[-1][1] != self.j:
+            self.points.append((self.t, self.j, self.x1, self.x2, self.q))
+        pts = np.array([(t, j, a, b, q) for t, j, a, b, q in self.points], dtype=float)
+        arc_kw = dict(t=pts[:, 0], j=pts[:, 1].astype(int), x=pts[:, 2:4], q=pts[:, 4].astype(int))
+        arc = HybridArc(**arc_kw, **(self._dense_kw() if dense else _empty_dense()))
+        metrics = self._metrics(f_c_max)
+        return SimulationResult(
+            params=self.p, x0=self.x0, q0=self.q0, law=law, contact=contact, method=self.method, t_max=self.t_max,
+            j_max=self.j_max, arc=arc, events=tuple(self.events), metrics=metrics,
+            message=termination_message(metrics.termination, self.t, self.j), f_c_max=f_c_max, pieces=tuple(self.pieces),
+        )  # fmt: skip
+
+    def _metrics(self, f_c_max: float | None) -> Metrics:
+        fd = self.p.f_c_d
+        pen, peak, low = self._extent()
         final_force = self.model.force(self.x1, self.x2, self.contact)
         touched_any = any(pc.contact for pc in self.pieces) or self.contact
         return Metrics(
@@ -573,11 +630,12 @@ class _Run:
             peak_force=peak,
             exceeds_f_c_max=None if f_c_max is None else bool(peak > f_c_max),
             force_overshoot=max(0.0, peak - fd) / fd if touched_any else None,
-            settling_time=settling_time(self.pieces, kc, bc, fd, final_force),
+            settling_time=self._settling(final_force),
             final_state=(self.x1, self.x2),
             final_q=self.q,
             final_force=final_force,
             termination=self.termination,
+            min_contact_force=low if math.isfinite(low) else None,
         )
 
 

@@ -1,0 +1,164 @@
+"""Verdicts built on the simulator: bounce tests, certified sets, frontiers.
+
+* :func:`certified_distance` — Theorem 6.3's K0 along the x1 axis: the start
+  (x1, 0) whose position-controlled free flight reaches the surface at exactly
+  the admissible impact velocity x2* (note §5, "certified").
+* :func:`frontier` — the far end of the largest no-bounce interval [-d, 0)
+  (note §5, "simulated"). The set of bouncing starts is not an interval, so
+  the search scans outward first and refines only the first bracket it finds.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .model import Guard, LoopParams, kappa_P, piece_flow, KelvinVoigt
+from .simulate import StopInside, first_up_root, simulate
+
+BOUNCE_DEFINITIONS = ("x1", "force")
+
+
+def free_flight_impact(p: LoopParams, d: float) -> float | None:
+    """Impact velocity x2 (mm/s) at x1 = 0 of the kappa_P free flight from rest at (-d, 0).
+
+    Exact: the first root of x1(t) on the closed-form piece q = 0, x1 < 0.
+    """
+    f = piece_flow(kappa_P(p), KelvinVoigt(p.k_c, p.b_c), contact=False)
+    g = Guard(1.0, 0.0, 0.0, "contact")
+    T = 1e3 * max(1.0, 1.0 / math.sqrt(p.k_p))
+    t = first_up_root(f, -d, 0.0, g, T)
+    if t is None:
+        return None
+    from .simulate import flow_state
+
+    return flow_state(f, -d, 0.0, t)[1]
+
+
+def certified_distance(p: LoopParams, x2_star: float) -> float:
+    """Distance d (mm) with free-flight impact velocity from (-d, 0) equal to x2*.
+
+    The impact velocity grows with d (the PD free flight from rest is a
+    monotone approach), so d is the unique root; every start in [-d, 0) hits
+    the surface no faster than x2*.
+    """
+
+    def f(d: float) -> float:
+        v = free_flight_impact(p, d)
+        return (v if v is not None else 0.0) - x2_star
+
+    hi = max(1e-9, p.x1_d)
+    while f(hi) < 0.0:
+        hi *= 2.0
+        if hi > 1e9:
+            raise ValueError("no start reaches the admissible impact velocity")
+    return float(brentq(f, 0.0, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=200))
+
+
+def safe_level(P: np.ndarray, k_c: float, b_c: float, f_c_d: float, gamma1: float, r_max: float, law: str) -> float | None:
+    """A level r with {V_F <= r} inside x1 >= 0 and, for the hybrid law, f_c > gamma1 on it.
+
+    Under kappa_F, V_F decreases, so such a set is invariant: once a run is
+    inside it with q = 1 in contact, nothing can happen any more. The level is
+    shrunk by 1e-9 so that the conclusion does not hang on rounding.
+    """
+    if law not in ("hybrid", "disc") or not (r_max > 0):
+        return None
+    w = np.array([k_c, b_c])
+    wPw = float(w @ np.linalg.solve(P, w))
+    floor = gamma1 if law == "hybrid" else 0.0
+    r_f = (f_c_d - floor) ** 2 / wPw if f_c_d > floor else 0.0
+    r = min(r_max, r_f) * (1.0 - 1e-9)
+    return r if r > 0 else None
+
+
+def stop_for(design, law: str) -> StopInside | None:
+    """The early stop of :func:`safe_level` for a design, or None."""
+    r = safe_level(design.P_f, design.k_c, design.b_c, design.f_c_d, design.gamma1, design.r_max, law)
+    return None if r is None else StopInside(design.P_f, design.x1_F, r)
+
+
+def bounced(result, definition: str = "x1") -> bool:
+    """The bounce verdict: ``x1`` returns to x1 < 0 after first contact (the paper's),
+    ``force``: the contact force turns negative (the arm would pull the surface)."""
+    if definition == "x1":
+        return result.metrics.bounced
+    if definition == "force":
+        return result.metrics.bounced or (result.metrics.min_contact_force is not None and result.metrics.min_contact_force < 0.0)
+    raise ValueError(f"unknown bounce definition {definition!r}; expected one of {BOUNCE_DEFINITIONS}")
+
+
+def bounce_test(design, law: str = "hybrid", contact: str = "kelvin-voigt", t_max: float = 10.0, definition: str = "x1") -> Callable[[float], bool]:
+    """A function d -> does the start (-d, 0), q0 = 0 bounce? (exact simulation)."""
+    p = design.loop_params()
+    stop = stop_for(design, law) if definition == "x1" or contact == "unilateral" else None
+
+    def test(d: float) -> bool:
+        r = simulate(p, (-d, 0.0), 0, law=law, contact=contact, t_max=t_max, dense=False, stop=stop)
+        return bounced(r, definition)
+
+    return test
+
+
+@dataclass(frozen=True)
+class Frontier:
+    """Result of a frontier search along the x1 axis (distances in mm, > 0).
+
+    ``clean`` is the far end d of the largest no-bounce interval [-d, 0);
+    ``first_bounce`` the nearest bouncing start found (None if none bounces
+    within ``search_range``); ``runs`` the number of simulations used.
+    """
+
+    clean: float
+    first_bounce: float | None
+    runs: int
+    search_range: float
+
+
+def frontier(bounces: Callable[[float], bool], scale: float, search_range: float = 100.0, growth: float = 0.02, rtol: float = 1e-7) -> Frontier:
+    """Search outward from the surface for the first bouncing start, then refine.
+
+    Parameters
+    ----------
+    bounces : callable
+        d -> True when the start at distance d bounces.
+    scale : float
+        A distance scale (mm), e.g. the certified distance; the scan starts
+        at scale/20 and steps by max(scale/20, growth * d).
+    search_range : float
+        Largest distance tried (mm).
+    growth : float
+        Relative step once d >> scale: islands of bouncing starts narrower
+        than this fraction of their distance can be stepped over.
+    rtol : float
+        Relative width of the final bracket [clean, first_bounce].
+    """
+    h0 = max(scale, 1e-12) / 20.0
+    runs = 0
+    last_clean = 0.0
+    d = min(h0, search_range)
+    hit = None
+    while True:
+        runs += 1
+        if bounces(d):
+            hit = d
+            break
+        last_clean = d
+        if d >= search_range:
+            break
+        d = min(search_range, d + max(h0, growth * d))
+    if hit is None:
+        return Frontier(search_range, None, runs, search_range)
+    a, b = last_clean, hit
+    while b - a > rtol * b:
+        m = 0.5 * (a + b)
+        runs += 1
+        if bounces(m):
+            b = m
+        else:
+            a = m
+    return Frontier(a, b, runs, search_range)

@@ -1,0 +1,249 @@
+"""Table I: the design and the no-bounce frontiers, swept over the stiffness k_c.
+
+Each row is a design (Section V) for one k_c, and four frontier searches
+(note §5): the certified start (free flight reaching the surface at x2*),
+and the simulated no-bounce frontier for H_cl and for the discontinuous law.
+Rows are independent, so ``jobs > 1`` runs them in processes; a row's
+numbers never depend on where it ran.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import paper
+from .analysis import bounce_test, certified_distance, frontier
+from .config import Config, ControllerSpec, Environment, Setpoint
+from .design import design
+
+DEVIATION_MARK = 0.05
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """Everything a row needs besides k_c (units: N s/mm, N, rad/s, mm, s)."""
+
+    b_c: float = 0.3
+    f_c_d: float = 5.0
+    k_p: float = 2.0
+    k_d: float = 0.5
+    force_bandwidth: float = 20.0
+    paper_k_f: bool = True
+    printed_k_f: bool = False
+    contact: str = "kelvin-voigt"
+    bounce: str = "x1"
+    search_range: float = 100.0
+    t_max: float = 10.0
+
+
+@dataclass(frozen=True)
+class RowSpec:
+    k_c: float
+    k_f: float
+    k_f_source: str
+    paper: paper.TableRow | None
+
+
+@dataclass(frozen=True)
+class Row:
+    """One row of the regenerated Table I. Frontier values are starts x1^0 < 0 (mm)."""
+
+    k_c: float
+    b_c: float
+    f_c_d: float
+    k_f: float
+    k_f_source: str
+    k_p: float
+    k_d: float
+    x1_d: float
+    x2_star: float
+    gamma1: float
+    gamma2: float
+    design_ok: bool
+    hcl_certified: float
+    hcl_simulated: float
+    hcl_first_bounce: float | None
+    disc_simulated: float
+    disc_first_bounce: float | None
+    runs: int
+    paper: dict | None = None
+    deviation: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {
+            "k_c": self.k_c, "b_c": self.b_c, "f_c_d": self.f_c_d, "k_f": self.k_f, "k_f_source": self.k_f_source,
+            "k_p": self.k_p, "k_d": self.k_d, "x1_d": self.x1_d, "x2_star": self.x2_star,
+            "gamma1": self.gamma1, "gamma2": self.gamma2, "design_ok": self.design_ok,
+            "hcl_certified": self.hcl_certified, "hcl_simulated": self.hcl_simulated,
+            "hcl_first_bounce": self.hcl_first_bounce, "disc_simulated": self.disc_simulated,
+            "disc_first_bounce": self.disc_first_bounce, "runs": self.runs,
+            "paper": self.paper, "deviation": self.deviation,
+        }  # fmt: skip
+
+
+def series_125(lo: float, hi: float) -> list[float]:
+    """The 1-2-5 series inside [lo, hi]: 1..500 -> 1, 2, 5, 10, ..., 500."""
+    out = []
+    e = math.floor(math.log10(lo)) - 1
+    while True:
+        for m in (1.0, 2.0, 5.0):
+            v = float(f"{m}e{e}")
+            if v > hi * (1 + 1e-12):
+                return out
+            if v >= lo * (1 - 1e-12):
+                out.append(v)
+        e += 1
+
+
+def parse_kc(text: str, points: int | None = None) -> list[float]:
+    """Parse ``--kc``: a list ``1,5,10`` or a range ``A..B`` (1-2-5 series, or N log-spaced).
+
+    Raises ValueError with a one-line reason for a reversed or empty range,
+    or a non-positive or non-numeric value.
+    """
+    text = text.strip()
+    if ".." in text:
+        a, _, b = text.partition("..")
+        try:
+            lo, hi = float(a), float(b)
+        except ValueError:
+            raise ValueError(f"expected a range A..B of numbers, found {text!r}") from None
+        if not (lo > 0 and hi > 0 and math.isfinite(lo) and math.isfinite(hi)):
+            raise ValueError(f"expected positive stiffnesses, found {text!r}")
+        if lo > hi:
+            raise ValueError(f"expected A <= B in the range A..B, found {text!r} (reversed)")
+        if points is not None:
+            if points < 1:
+                raise ValueError(f"expected --points >= 1, found {points}")
+            vals = [lo] if points == 1 else [float(v) for v in np.geomspace(lo, hi, points)]
+        else:
+            vals = series_125(lo, hi)
+        if not vals:
+            raise ValueError(f"the range {text!r} holds no value of the 1-2-5 series; give --points N")
+        return vals
+    if points is not None:
+        raise ValueError("--points needs a range A..B for --kc")
+    vals = []
+    for part in text.split(","):
+        try:
+            v = float(part)
+        except ValueError:
+            raise ValueError(f"expected a number in --kc, found {part.strip()!r}") from None
+        if not (v > 0 and math.isfinite(v)):
+            raise ValueError(f"expected positive stiffnesses in --kc, found {part.strip()!r}")
+        vals.append(v)
+    if not vals:
+        raise ValueError("expected at least one stiffness in --kc")
+    return vals
+
+
+def row_specs(k_cs: Sequence[float], opts: SweepOptions) -> list[RowSpec]:
+    """k_f for each row: Table I's column where the row is the paper's, else omega^2/k_c."""
+    same_table = opts.b_c == paper.TABLE_I_CONSTANTS["b_c"] and opts.f_c_d == paper.TABLE_I_CONSTANTS["f_c_d"] and opts.k_p == 2.0 and opts.k_d == 0.5
+    out = []
+    for k_c in k_cs:
+        pr = paper.table_row(k_c)
+        if pr is not None and same_table and opts.paper_k_f:
+            kf = pr.k_f_printed if opts.printed_k_f else pr.k_f
+            src = "Table I (printed)" if opts.printed_k_f or kf == pr.k_f_printed else "text (Table I misprint 16)"
+            out.append(RowSpec(k_c, kf, src, pr))
+        else:
+            out.append(RowSpec(k_c, opts.force_bandwidth**2 / k_c, f"omega^2/k_c, omega = {opts.force_bandwidth:g}", pr if same_table else None))
+    return out
+
+
+def _dev(value: float | None, printed: float | None) -> float | None:
+    if value is None or printed is None or printed == 0:
+        return None
+    return (value - printed) / abs(printed)
+
+
+def compute_row(spec: RowSpec, opts: SweepOptions) -> Row:
+    """Design one row and search its frontiers (exact simulation)."""
+    cfg = Config(
+        Environment(spec.k_c, opts.b_c),
+        Setpoint(opts.f_c_d),
+        ControllerSpec(k_p=opts.k_p, k_d=opts.k_d, k_f=spec.k_f),
+        source=f"sweep k_c={spec.k_c:g}",
+    )
+    d = design(cfg)
+    p = d.loop_params()
+    dc = certified_distance(p, d.x2_star)
+    fr = {}
+    for law in ("hybrid", "disc"):
+        test = bounce_test(d, law, opts.contact, opts.t_max, opts.bounce)
+        fr[law] = frontier(test, dc, opts.search_range)
+    neg = lambda v: None if v is None else -v  # noqa: E731
+    pr = spec.paper
+    pdict = None
+    dev = {}
+    if pr is not None:
+        pdict = {"x1_d": pr.x1_d, "x2_star": pr.x2_star, "k_f": pr.k_f_printed, "hcl": pr.hcl, "disc": pr.disc}
+        dev = {
+            "x1_d": _dev(d.x1_d, pr.x1_d),
+            "x2_star": _dev(d.x2_star, pr.x2_star),
+            "hcl_certified": _dev(-dc, pr.hcl),
+            "hcl_simulated": _dev(-fr["hybrid"].clean, pr.hcl),
+            "disc_simulated": _dev(-fr["disc"].clean, pr.disc),
+        }
+    return Row(
+        k_c=spec.k_c, b_c=opts.b_c, f_c_d=opts.f_c_d, k_f=spec.k_f, k_f_source=spec.k_f_source, k_p=opts.k_p, k_d=opts.k_d,
+        x1_d=d.x1_d, x2_star=d.x2_star, gamma1=d.gamma1, gamma2=d.gamma2, design_ok=d.ok, hcl_certified=-dc,
+        hcl_simulated=-fr["hybrid"].clean, hcl_first_bounce=neg(fr["hybrid"].first_bounce),
+        disc_simulated=-fr["disc"].clean, disc_first_bounce=neg(fr["disc"].first_bounce),
+        runs=fr["hybrid"].runs + fr["disc"].runs, paper=pdict, deviation=dev,
+    )  # fmt: skip
+
+
+def _row_job(args):
+    return compute_row(*args)
+
+
+def sweep(k_cs: Sequence[float], opts: SweepOptions = SweepOptions(), jobs: int = 1, progress: Callable[[int, int], None] | None = None) -> list[Row]:
+    """Regenerate Table I for the stiffnesses ``k_cs``.
+
+    Parameters
+    ----------
+    k_cs : sequence of float
+        Stiffnesses (N/mm).
+    opts : SweepOptions
+    jobs : int
+        Worker processes; the rows are identical for every value.
+    progress : callable, optional
+        Called as progress(done, total) after each row.
+
+    Returns
+    -------
+    list of Row, in the order of ``k_cs``.
+    """
+    specs = row_specs(k_cs, opts)
+    rows: list[Row] = []
+    if jobs <= 1 or len(specs) <= 1:
+        for i, s in enumerate(specs):
+            rows.append(compute_row(s, opts))
+            if progress:
+                progress(i + 1, len(specs))
+        return rows
+    with ProcessPoolExecutor(max_workers=jobs) as ex:
+        for i, r in enumerate(ex.map(_row_job, [(s, opts) for s in specs])):
+            rows.append(r)
+            if progress:
+                progress(i + 1, len(specs))
+    return rows
+
+
+def run_sweep_trajectories(rows: Sequence[Row], x0: tuple[float, float] = (-1.0, 0.0), opts: SweepOptions = SweepOptions()):
+    """Fig. 8: one H_cl trajectory per row from ``x0``; returns {label: (result, design)}."""
+    from .simulate import simulate
+
+    out = {}
+    for r in rows:
+        cfg = Config(Environment(r.k_c, r.b_c), Setpoint(r.f_c_d), ControllerSpec(k_p=r.k_p, k_d=r.k_d, k_f=r.k_f))
+        d = design(cfg)
+        out[f"k_c = {r.k_c:g} N/mm"] = (simulate(d.loop_params(), x0, 0, contact=opts.contact, t_max=opts.t_max), d)
+    return out
