@@ -39,6 +39,7 @@ app = typer.Typer(
 class Law(str, Enum):
     hybrid = "hybrid"
     disc = "disc"
+    threshold = "threshold"
 
 
 class Contact(str, Enum):
@@ -189,7 +190,7 @@ def simulate_cmd(
     config: Optional[Path] = ConfigArg,
     x0: Optional[str] = typer.Option(None, "--x0", help="Initial state X1,X2 in mm and mm/s.  [default: -1,0 (Fig. 7)]", callback=_x0, show_default=False),
     q0: int = typer.Option(0, "--q0", min=0, max=1, help="Initial logic state: 0 position control, 1 force control."),
-    law: Law = typer.Option(Law.hybrid, "--law", help="hybrid: H_c with hysteresis; disc: Section III's position-switched law."),
+    law: Law = typer.Option(Law.hybrid, "--law", help="hybrid: H_c with hysteresis; disc: Section III's position-switched law; threshold: force switch without hysteresis."),
     contact: Contact = typer.Option(Contact.kelvin_voigt, "--contact", help="kelvin-voigt: eq. (5); unilateral: eq. (5) clamped at 0."),
     t_max: float = typer.Option(10.0, "--t-max", help="Final time (s).", callback=_positive),
     j_max: int = typer.Option(1000, "--j-max", min=1, help="Jump limit; reaching it is reported as Zeno/chattering."),
@@ -197,6 +198,10 @@ def simulate_cmd(
     json_: bool = JsonOpt,
     csv_file: Optional[Path] = typer.Option(None, "--csv", help="Write dense samples t, j, x1, x2, q, f_c.", show_default=False),
     plot_file: Optional[Path] = typer.Option(None, "--plot", help="Draw the Fig. 7 picture (phase plane and time plots) as PNG.", show_default=False),
+    sigma: Optional[float] = typer.Option(None, "--sigma", help="Force-measurement noise sd (N): run the sampled, noisy loop (Fig. 9).", show_default=False),
+    sigma_x: float = typer.Option(0.0, "--sigma-x", help="Position-measurement noise sd (mm), with --sigma."),
+    seed: int = typer.Option(0, "--seed", help="Noise seed, with --sigma."),
+    rate: float = typer.Option(1000.0, "--rate", help="Controller rate (Hz, zero-order hold), with --sigma."),
 ) -> None:
     """Simulate the closed loop H_cl on hybrid time (t, j) and say what happened.
 
@@ -210,19 +215,29 @@ def simulate_cmd(
       hforce simulate --plot fig7.png
       hforce simulate configs/stiff.yaml --x0 -0.5,0 --law disc --json
       hforce simulate design.yaml --csv run.csv
+      hforce simulate --sigma 0.5 --seed 1 --plot fig9.png   # noisy, sampled at 1 kHz
     """
     from .simulate import simulate
 
+    _noise_values([sigma] if sigma is not None else [], sigma_x, rate, 1)
     d = _load_design(config)
     if not d.ok:
         failed = ", ".join(c.name for c in d.checks if not c.passed)
         _stderr().print(f"warning: the design fails its checks ({failed}); simulating it anyway")
     start = x0 if x0 is not None else (-1.0, 0.0)
-    r = simulate(d.loop_params(), start, q0, law=law.value, contact=contact.value, t_max=t_max, j_max=j_max, method=method.value, f_c_max=d.f_c_max)
+    p = d.loop_params()
+    r = simulate(p, start, q0, law=law.value, contact=contact.value, t_max=t_max, j_max=j_max, method=method.value, f_c_max=d.f_c_max)
+    clean = None
+    if sigma is not None:
+        from .noise import sampled_result
+
+        if contact.value != "kelvin-voigt":
+            raise _fail("hforce: error: --sigma: the sampled, noisy loop supports --contact kelvin-voigt only")
+        clean, r = r, sampled_result(p, start, q0, law.value, t_max, rate, sigma, sigma_x, seed, d.f_c_max)
     if csv_file is not None:
         _write(csv_file, report.simulation_csv(r), "samples")
     if plot_file is not None:
-        _plot(plot_file, lambda p: r.plot(p, design=d))
+        _plot(plot_file, lambda path: r.plot(path, design=d, noise_free=clean))
     if json_:
         sys.stdout.write(report.to_json(r.to_dict()) + "\n")
     else:
@@ -336,6 +351,109 @@ def sweep_cmd(
         out = _stdout()
         out.print(report.sweep_table(rows, plain=not out.is_terminal))
     raise typer.Exit(0 if all(r.design_ok for r in rows) else 1)
+
+
+# ---------------------------------------------------------------------------
+# noise
+
+
+class SampledLaw(str, Enum):
+    hybrid = "hybrid"
+    threshold = "threshold"
+    disc = "disc"
+
+
+def _noise_values(sigmas, sigma_x, rate, runs) -> None:
+    for s in sigmas:
+        if not (_finite(s) and s >= 0):
+            raise _fail(f"hforce: error: --sigma: expected numbers >= 0, found {s}")
+    if not (_finite(sigma_x) and sigma_x >= 0):
+        raise _fail(f"hforce: error: --sigma-x: expected a number >= 0, found {sigma_x}")
+    if not (_finite(rate) and rate > 0):
+        raise _fail(f"hforce: error: --rate: expected a positive rate in Hz, found {rate}")
+    if runs < 1:
+        raise _fail(f"hforce: error: --runs: expected a whole number >= 1, found {runs}")
+
+
+def _float_list(text: str, what: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise _fail(f"hforce: error: {what}: expected comma-separated numbers, found {text!r}") from None
+
+
+@app.command("noise")
+def noise_cmd(
+    config: Optional[Path] = ConfigArg,
+    sigma: str = typer.Option("0,0.01,0.5,1,2", "--sigma", help="Force-noise sds (N), comma-separated (Fig. 9 uses 0.01, 0.5, 1, 2)."),
+    runs: int = typer.Option(100, "--runs", help="Runs per (law, sigma)."),
+    law: str = typer.Option("hybrid,threshold,disc", "--law", help="Laws, comma-separated: hybrid, threshold (no hysteresis), disc."),
+    sigma_x: float = typer.Option(0.0, "--sigma-x", help="Position-noise sd (mm)."),
+    seed: int = typer.Option(0, "--seed", help="Noise seed: same seed, same result, on any machine and any --jobs."),
+    t_max: float = typer.Option(10.0, "--t-max", help="Length of each run (s).", callback=_positive),
+    rate: float = typer.Option(1000.0, "--rate", help="Controller rate (Hz), zero-order hold."),
+    x0: Optional[str] = typer.Option(None, "--x0", help="Initial state X1,X2 (mm, mm/s).  [default: -1,0]", callback=_x0, show_default=False),
+    q0: int = typer.Option(0, "--q0", min=0, max=1, help="Initial logic state."),
+    jobs: int = typer.Option(1, "--jobs", "-j", min=1, help="Worker processes; the result does not depend on it."),
+    json_: bool = JsonOpt,
+    csv_file: Optional[Path] = typer.Option(None, "--csv", help="Write the results as CSV.", show_default=False),
+    plot_file: Optional[Path] = typer.Option(None, "--plot", help="Bounce rate and switches against sigma, and a Fig. 9 phase portrait, as PNG.", show_default=False),
+) -> None:
+    """Monte Carlo study of measurement noise (Theorem 6.4, Fig. 9): what hysteresis buys.
+
+    The controller is sampled at --rate with a zero-order hold and sees the
+    force (and position) plus Gaussian noise; the plant flows exactly between
+    samples. For each law and sigma: bounce rate, switches, force error over
+    the last second, peak force. Exit code 1 when a hybrid run bounced.
+
+    \b
+    Examples:
+      hforce noise --runs 200
+      hforce noise --sigma 0,0.5,1 --law hybrid,threshold --runs 1000 --jobs 2 --json
+      hforce noise configs/stiff.yaml --sigma-x 0.001 --plot noise.png
+    """
+    from . import noise as nz
+
+    sigmas = _float_list(sigma, "--sigma")
+    laws = [v.strip() for v in law.split(",") if v.strip()]
+    for v in laws:
+        if v not in nz.SAMPLED_LAWS:
+            raise _fail(f"hforce: error: --law: expected hybrid, threshold or disc, found {v!r}")
+    if not sigmas or not laws:
+        raise _fail("hforce: error: --sigma and --law need at least one value each")
+    _noise_values(sigmas, sigma_x, rate, runs)
+    d = _load_design(config)
+    p = d.loop_params()
+    start = x0 if x0 is not None else (-1.0, 0.0)
+    advance, close = _progress("noise", len(laws) * len(sigmas))
+    try:
+        res = nz.noise_study(p, sigmas, laws, runs=runs, x0=start, q0=q0, sigma_x=sigma_x, seed=seed, t_max=t_max, rate=rate, f_c_max=d.f_c_max, jobs=jobs, progress=advance)
+    finally:
+        close()
+    if csv_file is not None:
+        keys = list(res[0].to_dict())
+        _write(csv_file, report.csv_text(keys, [list(r.to_dict().values()) for r in res]), "results")
+    if plot_file is not None:
+        from . import plots
+
+        def draw(path):
+            traces = [nz.sampled_result(p, start, q0, "hybrid", t_max, rate, s, sigma_x, seed) for s in sigmas if s > 0]
+            from .simulate import simulate
+
+            clean = simulate(p, start, q0, t_max=t_max)
+            plots.plot_noise(res, traces, clean, design=d, path=path)
+
+        _plot(plot_file, draw)
+    if json_:
+        doc = {"controller": d.controller_dict(), "rate": rate, "seed": seed, "x0": list(start), "t_max": t_max, "results": [r.to_dict() for r in res]}
+        sys.stdout.write(report.to_json(doc) + "\n")
+    else:
+        out = _stdout()
+        rows = [(r.law, r.sigma, r.runs, r.bounce_rate, r.switches_mean, r.switches_max, r.force_error_mean, r.force_error_sd, r.peak_force_max, r.exceed_rate) for r in res]
+        cols = ["law", "sigma (N)", "runs", "bounce rate", "switches mean", "switches max", "f_c error mean (N)", "f_c error sd (N)", "peak f_c max (N)", "share > f_c_max"]
+        out.print(report.table(f"hforce noise: {rate:g} Hz, sigma_x {sigma_x:g} mm, seed {seed}", cols, rows, plain=not out.is_terminal))
+    bad = any(r.law == "hybrid" and r.bounce_rate > 0 for r in res)
+    raise typer.Exit(1 if bad else 0)
 
 
 def main() -> None:

@@ -1,0 +1,361 @@
+"""Sampled, noisy closed loop: Theorem 6.4 and Fig. 9, vectorised across runs.
+
+The controller runs at ``rate`` Hz with a zero-order hold. At each sample it
+sees the true contact force and position plus independent Gaussian noise
+(``sigma`` in N, ``sigma_x`` in mm); the switching logic and both controllers
+use only these measured values. Between samples the plant flows exactly
+under the held input: x2' = u - f_c(x), which is affine on each side of the
+surface, so each interval is integrated in closed form and the surface
+crossing inside it is located by bisection on the closed form.
+
+All runs of one study advance together as numpy arrays. Noise comes from
+``numpy.random.default_rng(SeedSequence([seed, *key]))``, so a result depends
+only on the seed and the study's key, never on the machine or on ``jobs``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .model import LoopParams
+
+SAMPLED_LAWS = ("hybrid", "disc", "threshold")
+
+
+@dataclass(frozen=True, eq=False)
+class SampledRuns:
+    """Outcome of ``runs`` sampled runs (arrays of shape (runs,)), plus traces of run 0.
+
+    Attributes
+    ----------
+    bounces, switches : int arrays
+        Returns to x1 < 0 after first contact; changes of q.
+    peak_force : float array
+        Largest true f_c seen (N), at samples and surface crossings.
+    err_mean, err_sd : float arrays
+        Mean and sd of the true f_c - f_c_d over the last second (N).
+    impact_velocity : float array
+        x2 at the first crossing into x1 >= 0 (NaN if none).
+    final_x, final_q : arrays
+    trace_t, trace_x, trace_q, trace_f : arrays
+        Samples of the first ``trace`` runs, shape (trace, n) (or empty).
+    """
+
+    bounces: np.ndarray
+    switches: np.ndarray
+    peak_force: np.ndarray
+    err_mean: np.ndarray
+    err_sd: np.ndarray
+    impact_velocity: np.ndarray
+    final_x: np.ndarray
+    final_q: np.ndarray
+    trace_t: np.ndarray
+    trace_x: np.ndarray
+    trace_q: np.ndarray
+    trace_f: np.ndarray
+
+
+def _contact_flow(x1, x2, u, k, d, t):
+    """Closed form of x'' = u - k x1 - d x2 over time t (arrays), underdamped-safe."""
+    xe = u / k
+    y0 = x1 - xe
+    h = 0.5 * d
+    s = h * h - k
+    if s < 0:
+        w = math.sqrt(-s)
+        e = np.exp(-h * t)
+        ec, es = e * np.cos(w * t), e * np.sin(w * t) / w
+    elif s > 0:
+        mu = math.sqrt(s)
+        e = np.exp(-h * t)
+        ec, es = e * np.cosh(mu * t), e * np.sinh(mu * t) / mu
+    else:
+        e = np.exp(-h * t)
+        ec, es = e, e * t
+    return xe + ec * y0 + es * (x2 + h * y0), ec * x2 - es * (h * x2 + k * y0)
+
+
+def _step(x1, x2, u, side, t, k_c, b_c, euler):
+    """Advance by t (array) on the region given by ``side`` (bool array)."""
+    if euler:
+        f = np.where(side, k_c * x1 + b_c * x2, 0.0)
+        return x1 + t * x2, x2 + t * (u - f)
+    a1, a2 = _contact_flow(x1, x2, u, k_c, b_c, t)
+    f1 = x1 + x2 * t + 0.5 * u * t * t
+    f2 = x2 + u * t
+    return np.where(side, a1, f1), np.where(side, a2, f2)
+
+
+def run_sampled(
+    p: LoopParams,
+    x0: tuple[float, float] | np.ndarray,
+    q0: int = 0,
+    *,
+    law: str = "hybrid",
+    runs: int = 1,
+    t_max: float = 10.0,
+    rate: float = 1000.0,
+    sigma: float = 0.0,
+    sigma_x: float = 0.0,
+    seed: int = 0,
+    key: tuple[int, ...] = (),
+    integrator: str = "exact",
+    trace: int = 0,
+) -> SampledRuns:
+    """Simulate ``runs`` sampled closed loops at once (Kelvin-Voigt contact, eq. (5)).
+
+    Parameters
+    ----------
+    p : LoopParams
+    x0 : (2,) or (runs, 2) array
+        Initial states (mm, mm/s); one per run, or one for all.
+    q0 : int
+        Initial logic state.
+    law : {"hybrid", "disc", "threshold"}
+        hybrid: q 0 -> 1 at measured f_c >= gamma2, 1 -> 0 at <= gamma1;
+        disc: kappa_F while measured x1 >= 0; threshold: kappa_F while
+        measured f_c >= gamma2 (no hysteresis).
+    rate : float
+        Controller rate (Hz), zero-order hold.
+    sigma, sigma_x : float
+        Standard deviations of the force (N) and position (mm) noise.
+    seed : int
+        Seed; with ``key`` it fixes every noise sample.
+    integrator : {"exact", "euler"}
+        "exact": closed-form flow between samples; "euler": one explicit
+        Euler step per sample (the naive simulation, for comparison only).
+    trace : int
+        Number of runs whose samples are kept (for plots and single runs).
+    """
+    if law not in SAMPLED_LAWS:
+        raise ValueError(f"unknown law {law!r}; expected one of {SAMPLED_LAWS}")
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), *[int(k) for k in key]]))
+    h = 1.0 / rate
+    n = int(round(t_max * rate))
+    X = np.broadcast_to(np.asarray(x0, dtype=float), (runs, 2))
+    x1, x2 = X[:, 0].copy(), X[:, 1].copy()
+    kc, bc, fd = p.k_c, p.b_c, p.f_c_d
+    side = x1 >= 0.0
+    q = np.full(runs, int(q0))
+    touched = side.copy()
+    bounces = np.zeros(runs, dtype=int)
+    switches = np.zeros(runs, dtype=int)
+    peak = np.where(side, kc * x1 + bc * x2, 0.0)
+    impact = np.full(runs, np.nan)
+    last = max(0, n - int(round(rate)))
+    esum = np.zeros(runs)
+    esq = np.zeros(runs)
+    ecount = 0
+    euler = integrator == "euler"
+    tr = min(trace, runs)
+    tt = np.arange(n + 1) * h
+    tx = np.empty((tr, n + 1, 2))
+    tq = np.empty((tr, n + 1), dtype=int)
+    tf = np.empty((tr, n + 1))
+    for k in range(n + 1):
+        f_true = np.where(side, kc * x1 + bc * x2, 0.0)
+        if tr:
+            tx[:, k, 0], tx[:, k, 1], tf[:, k] = x1[:tr], x2[:tr], f_true[:tr]
+        if k >= last:
+            e = f_true - fd
+            esum += e
+            esq += e * e
+            ecount += 1
+        if k == n:
+            if tr:
+                tq[:, k] = q[:tr]
+            break
+        f_m = f_true + sigma * rng.standard_normal(runs) if sigma > 0 else f_true
+        x1_m = x1 + sigma_x * rng.standard_normal(runs) if sigma_x > 0 else x1
+        if law == "hybrid":
+            qn = np.where((q == 0) & (f_m >= p.gamma2), 1, np.where((q == 1) & (f_m <= p.gamma1), 0, q))
+        elif law == "disc":
+            qn = (x1_m >= 0.0).astype(int)
+        else:
+            qn = (f_m >= p.gamma2).astype(int)
+        switches += qn != q
+        q = qn
+        if tr:
+            tq[:, k] = q[:tr]
+        u = np.where(q == 0, -p.k_p * (x1_m - p.x1_d) - p.k_d * x2, f_m + p.k_f * (fd - f_m))
+        # flow for one period, splitting at surface crossings
+        rem = np.full(runs, h)
+        for _ in range(4):
+            y1, y2 = _step(x1, x2, u, side, rem, kc, bc, euler)
+            cross = np.where(side, y1 < 0.0, y1 >= 0.0) & (rem > 0)
+            if not euler:
+                # free flight can rise through the surface and fall back within the period
+                tv = np.where(u < 0, -x2 / np.where(u < 0, u, -1.0), -1.0)
+                dip = (~side) & (~cross) & (rem > 0) & (tv > 0) & (tv < rem) & (x1 + x2 * tv + 0.5 * u * tv * tv >= 0.0)
+                cross_end = np.where(dip, tv, rem)
+                cross = cross | dip
+            else:
+                cross_end = rem
+            if not cross.any():
+                x1, x2 = y1, y2
+                break
+            lo = np.zeros(runs)
+            hi = cross_end.copy()
+            for _b in range(60):
+                mid = 0.5 * (lo + hi)
+                m1, _ = _step(x1, x2, u, side, mid, kc, bc, euler)
+                past = np.where(side, m1 < 0.0, m1 >= 0.0)
+                hi = np.where(past, mid, hi)
+                lo = np.where(past, lo, mid)
+            tau = np.where(cross, hi, rem)
+            z1, z2 = _step(x1, x2, u, side, tau, kc, bc, euler)
+            entering = cross & ~side
+            leaving = cross & side
+            impact = np.where(entering & np.isnan(impact) & (x1 < 0), z2, impact)
+            bounces += leaving & touched
+            touched |= entering
+            z1 = np.where(cross, 0.0, z1)
+            peak = np.maximum(peak, np.where(entering, bc * z2, 0.0))
+            side = np.where(cross, ~side, side)
+            x1, x2 = z1, z2
+            rem = np.where(cross, rem - tau, 0.0)
+            if not (rem > 0).any():
+                break
+        else:
+            x1, x2 = _step(x1, x2, u, side, rem, kc, bc, euler)
+        peak = np.maximum(peak, np.where(side, kc * x1 + bc * x2, 0.0))
+    mean = esum / max(ecount, 1)
+    sd = np.sqrt(np.maximum(esq / max(ecount, 1) - mean * mean, 0.0))
+    return SampledRuns(
+        bounces=bounces, switches=switches, peak_force=peak, err_mean=mean, err_sd=sd, impact_velocity=impact,
+        final_x=np.column_stack([x1, x2]), final_q=q, trace_t=tt if tr else np.empty(0),
+        trace_x=tx, trace_q=tq, trace_f=tf,
+    )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class NoiseResult:
+    """One (law, sigma) cell of a Monte Carlo study (forces in N)."""
+
+    law: str
+    sigma: float
+    sigma_x: float
+    runs: int
+    bounce_rate: float
+    switches_mean: float
+    switches_max: int
+    force_error_mean: float
+    force_error_sd: float
+    peak_force_max: float
+    exceed_rate: float | None
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+def summarise(law: str, sigma: float, sigma_x: float, r: SampledRuns, f_c_max: float | None) -> NoiseResult:
+    """Reduce the runs of one cell to its reported statistics."""
+    n = len(r.bounces)
+    return NoiseResult(
+        law=law, sigma=sigma, sigma_x=sigma_x, runs=n, bounce_rate=float(np.mean(r.bounces > 0)),
+        switches_mean=float(np.mean(r.switches)), switches_max=int(np.max(r.switches)),
+        force_error_mean=float(np.mean(r.err_mean)), force_error_sd=float(np.mean(r.err_sd)),
+        peak_force_max=float(np.max(r.peak_force)),
+        exceed_rate=None if f_c_max is None else float(np.mean(r.peak_force > f_c_max)),
+    )  # fmt: skip
+
+
+def _cell(args):
+    p, x0, q0, law, li, sigma, si, sigma_x, runs, t_max, rate, seed, f_c_max = args
+    r = run_sampled(p, x0, q0, law=law, runs=runs, t_max=t_max, rate=rate, sigma=sigma, sigma_x=sigma_x, seed=seed, key=(li, si))
+    return summarise(law, sigma, sigma_x, r, f_c_max)
+
+
+def noise_study(
+    p: LoopParams,
+    sigmas,
+    laws=("hybrid", "threshold", "disc"),
+    *,
+    runs: int = 100,
+    x0=(-1.0, 0.0),
+    q0: int = 0,
+    sigma_x: float = 0.0,
+    seed: int = 0,
+    t_max: float = 10.0,
+    rate: float = 1000.0,
+    f_c_max: float | None = None,
+    jobs: int = 1,
+    progress=None,
+) -> list[NoiseResult]:
+    """Monte Carlo over (law, sigma): every cell's runs advance together.
+
+    The noise of cell (law i, sigma j) is seeded by (seed, i, j), with i and j
+    the indices in the *canonical* orders of ``SAMPLED_LAWS`` and ``sigmas``,
+    so results do not depend on ``jobs``.
+    """
+    cells = [
+        (p, tuple(x0), q0, law, SAMPLED_LAWS.index(law), float(s), j, sigma_x, runs, t_max, rate, seed, f_c_max)
+        for law in laws
+        for j, s in enumerate(sigmas)
+    ]
+    out: list[NoiseResult] = []
+    if jobs <= 1 or len(cells) <= 1:
+        for i, c in enumerate(cells):
+            out.append(_cell(c))
+            if progress:
+                progress(i + 1, len(cells))
+        return out
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=jobs) as ex:
+        for i, r in enumerate(ex.map(_cell, cells)):
+            out.append(r)
+            if progress:
+                progress(i + 1, len(cells))
+    return out
+
+
+def sampled_result(p: LoopParams, x0, q0: int, law: str, t_max: float, rate: float, sigma: float, sigma_x: float, seed: int, f_c_max=None):
+    """One noisy run as a :class:`~hybridforce.simulate.SimulationResult` (method ``sampled``).
+
+    Events are read off the samples: a jump is a change of q between samples,
+    a contact/release a change of side. Times are sample times.
+    """
+    from .simulate import Event, HybridArc, Metrics, SimulationResult, _empty_dense
+
+    r = run_sampled(p, x0, q0, law=law, runs=1, t_max=t_max, rate=rate, sigma=sigma, sigma_x=sigma_x, seed=seed, trace=1)
+    t, X, Q, F = r.trace_t, r.trace_x[0], r.trace_q[0], r.trace_f[0]
+    events = []
+    j = 0
+    side = X[:, 0] >= 0
+    qprev = int(q0)
+    for k in range(len(t)):
+        if k and side[k] != side[k - 1]:
+            events.append(Event(float(t[k]), j, "contact" if side[k] else "release", (float(X[k, 0]), float(X[k, 1])), int(Q[k - 1])))
+        if Q[k] != qprev:
+            j += 1
+            events.append(Event(float(t[k]), j, "jump", (float(X[k, 0]), float(X[k, 1])), int(Q[k])))
+            qprev = int(Q[k])
+    js = np.zeros(len(t), dtype=int)
+    for e in events:
+        if e.kind == "jump":
+            js[t >= e.t] = e.j
+    e = _empty_dense()
+    arc = HybridArc(t=t, j=js, x=X, q=Q, dense_t=t, dense_j=js, dense_x=X, dense_q=Q, dense_f_c=F)
+    lo, hi = 0.98 * p.f_c_d, 1.02 * p.f_c_d
+    outside = np.nonzero((F < lo) | (F > hi))[0]
+    settle = None if (outside.size and outside[-1] == len(F) - 1) else (float(t[outside[-1] + 1]) if outside.size else 0.0)
+    iv = float(r.impact_velocity[0])
+    contact_f = F[side]
+    m = Metrics(
+        bounced=bool(r.bounces[0] > 0), bounces=int(r.bounces[0]), jumps=int(r.switches[0]),
+        impact_velocity=None if math.isnan(iv) else iv, peak_penetration=float(max(0.0, X[:, 0].max())),
+        peak_force=float(r.peak_force[0]), exceeds_f_c_max=None if f_c_max is None else bool(r.peak_force[0] > f_c_max),
+        force_overshoot=max(0.0, float(r.peak_force[0]) - p.f_c_d) / p.f_c_d if side.any() else None,
+        settling_time=settle, final_state=(float(X[-1, 0]), float(X[-1, 1])), final_q=int(Q[-1]),
+        final_force=float(F[-1]), termination="t_max",
+        min_contact_force=float(contact_f.min()) if contact_f.size else None,
+    )  # fmt: skip
+    msg = f"sampled at {rate:g} Hz, sigma = {sigma:g} N, sigma_x = {sigma_x:g} mm, seed {seed}; reached t_max = {t_max:g} s after {m.jumps} switches"
+    return SimulationResult(
+        params=p, x0=tuple(map(float, x0)), q0=q0, law=law, contact="kelvin-voigt", method="sampled", t_max=t_max,
+        j_max=0, arc=arc, events=tuple(events), metrics=m, message=msg, f_c_max=f_c_max,
+    )  # fmt: skip
