@@ -426,7 +426,12 @@ def design(cfg: Config) -> Design:
         elif ctl.margin is not None:
             rule = f"x2* = (1 - {ctl.margin:g}) x2*_sup"
             target = (1.0 - ctl.margin) * (x2_sup if x2_sup is not None else math.nan)
-            r = rho_for_x2_star(k_c, b_c, x1_F, target) if x2_sup is not None else None
+            if ctl.margin == 0.0 and span is not None:
+                # x2*_sup is attained only at the open end span[0], where Q_f is singular:
+                # take that end exactly, so the rho check fails whatever the rounding.
+                r = span[0]
+            else:
+                r = rho_for_x2_star(k_c, b_c, x1_F, target) if x2_sup is not None else None
             rho = r if r is not None else (span[1] if span else 0.5)
             given.append("margin")
         elif span is not None:

@@ -77,7 +77,7 @@ def flow_states(f: Flow, x1: float, x2: float, t: np.ndarray) -> np.ndarray:
             e1, e2 = np.exp((mu - h) * t), np.exp((-mu - h) * t)
             small = mu * t < 1.0
             ec = 0.5 * (e1 + e2)
-            es = np.where(small, np.exp(-h * t) * np.sinh(mu * t) / mu, 0.5 * (e1 - e2) / mu)
+            es = np.where(small, np.exp(-h * t) * np.sinh(np.minimum(mu * t, 1.0)) / mu, 0.5 * (e1 - e2) / mu)
         else:
             e = np.exp(-h * t)
             ec, es = e, e * t
@@ -672,16 +672,20 @@ def _empty_dense() -> dict:
     return dict(dense_t=e, dense_j=e.astype(int), dense_x=np.empty((0, 2)), dense_q=e.astype(int), dense_f_c=e)
 
 
-def _dense(pieces, model: ContactModel, per_period: int = 24, min_pts: int = 12, max_pts: int = 2000) -> dict:
-    """Samples of every piece for plotting, resolving each piece's time scale."""
+def _dense(pieces, model: ContactModel, per_period: int = 24, min_pts: int = 12, max_pts: int = 2000, states=None) -> dict:
+    """Samples of every piece for plotting, resolving each piece's time scale.
+
+    ``states(i, tt)`` gives the states (n, 2) of piece i at local times tt;
+    the closed form by default.
+    """
     ts, js, xs, qs, fs = [], [], [], [], []
-    for pc in pieces:
+    for i, pc in enumerate(pieces):
         T = pc.t1 - pc.t0
         f = pc.flow
         scale = 2.0 * math.pi / math.sqrt(f.k) if f.k > 0 else max(T, 1e-12)
         n = int(min(max_pts, max(min_pts, math.ceil(per_period * T / scale) + 1)))
         tt = np.linspace(0.0, T, n)
-        xx = flow_states(f, *pc.x0, tt)
+        xx = flow_states(f, *pc.x0, tt) if states is None else states(i, tt)
         ts.append(pc.t0 + tt)
         js.append(np.full(n, pc.j))
         qs.append(np.full(n, pc.q))

@@ -305,7 +305,10 @@ def test_load_config_none_is_the_worked_example() -> None:
     assert (cfg.source, cfg.given) == ("<defaults>", frozenset())
 
 
-@pytest.mark.parametrize("path", sorted(CONFIGS.glob("*.yaml")), ids=lambda p: p.stem)
+ENV_CONFIGS = [p for p in sorted(CONFIGS.glob("*.yaml")) if p.stem != "table1"]
+
+
+@pytest.mark.parametrize("path", ENV_CONFIGS, ids=lambda p: p.stem)
 def test_shipped_configs_load(path: Path) -> None:
     cfg = load_config(path)
     assert cfg.environment.b_c == pytest.approx(0.3)
@@ -417,6 +420,16 @@ def test_config_to_mapping_drops_overridden_defaults() -> None:
     assert controller["P_f"] == [[2.0, 0.06], [0.06, 0.01]]
 
 
+def test_dump_accepts_numpy_values_and_tuples() -> None:
+    mapping = {**MINIMAL, "controller": {"k_f": np.float64(40.0), "P_f": ((2.0, 0.06), (0.06, 0.01))}}
+    mapping["environment"] = {"k_c": np.int64(10), "b_c": np.float32(0.5)}
+    text = dump_config_yaml(mapping, header=("a design", "second line"))
+    assert text.startswith("# a design\n# second line\n")
+    cfg = config_from_mapping(yaml.safe_load(text))
+    assert (cfg.environment.k_c, cfg.environment.b_c, cfg.controller.k_f) == (10.0, 0.5, 40.0)
+    assert cfg.controller.P_f == ((2.0, 0.06), (0.06, 0.01))
+
+
 def test_dumped_yaml_loads_from_a_file(tmp_path: Path) -> None:
     cfg = load_config(CONFIGS / "very_stiff.yaml")
     path = tmp_path / "out.yaml"
@@ -486,3 +499,22 @@ def test_failure_before_the_rename_leaves_the_old_file(
     monkeypatch.undo()
     assert path.read_text(encoding="utf-8") == "old\n"
     assert os.listdir(tmp_path) == ["out.yaml"]
+
+
+def test_shipped_sweep_file_loads() -> None:
+    from hybridforce.config import load_sweep_config
+
+    spec = load_sweep_config(CONFIGS / "table1.yaml")
+    assert spec["k_c"] == [1.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0]  # Table I's rows
+
+
+def test_sweep_file_problems_are_all_reported(tmp_path: Path) -> None:
+    from hybridforce.config import load_sweep_config
+
+    f = tmp_path / "s.yaml"
+    f.write_text("sweep:\n  k_c: [1, -5]\n  b_cc: 0.3\n  contact: rubber\n")
+    with pytest.raises(ConfigError) as e:
+        load_sweep_config(f)
+    keys = [p.key for p in e.value.problems]
+    assert keys == ["sweep.k_c[1]", "sweep.b_cc", "sweep.contact"]
+    assert "did you mean 'b_c'?" in str(e.value)
