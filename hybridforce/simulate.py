@@ -672,7 +672,7 @@ def _empty_dense() -> dict:
     return dict(dense_t=e, dense_j=e.astype(int), dense_x=np.empty((0, 2)), dense_q=e.astype(int), dense_f_c=e)
 
 
-def _dense(pieces, model: ContactModel, per_period: int = 24, min_pts: int = 12, max_pts: int = 2000, states=None) -> dict:
+def _dense(pieces, model: ContactModel, per_period: int = 64, min_pts: int = 12, max_pts: int = 2000, states=None) -> dict:
     """Samples of every piece for plotting, resolving each piece's time scale.
 
     ``states(i, tt)`` gives the states (n, 2) of piece i at local times tt;

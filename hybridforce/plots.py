@@ -1,0 +1,1136 @@
+"""Results -> matplotlib figures (Fig. 7, Fig. 8 and the Fig. 9 look).
+
+This module only draws. It reads :class:`~hybridforce.simulate.SimulationResult`
+and :class:`~hybridforce.design.Design` values and computes nothing beyond cheap
+geometry: the level-set ellipse L_VF(r_max), the switching lines ell_gamma and
+axis limits. It is imported only when a plot is asked for.
+
+Figures are built with :class:`matplotlib.figure.Figure` directly, never through
+``pyplot``: nothing is registered in pyplot's global figure list, no GUI backend
+is touched (rendering is Agg, headless) and the caller owns the returned figure.
+
+Units are the paper's: mm, mm/s, N, s.
+
+References
+----------
+R. Carloni, R. G. Sanfelice, A. R. Teel, C. Melchiorri, "A Hybrid Control
+Strategy for Robust Contact Detection and Force Regulation", Sections III-V
+(the lines ell_gamma1, ell_gamma2 and the level set L_VF(r_max), Fig. 6) and
+Section VII (Figs. 7-9).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import secrets
+import stat
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+
+__all__ = ["plot_simulation", "plot_phase_portraits", "plot_sweep", "plot_noise", "level_set_ellipse", "save_figure"]
+
+# q = 0 (kappa_P) and q = 1 (kappa_F): one colour each, everywhere.
+Q_COLOURS = {0: "#1f5fa8", 1: "#d1342b"}
+Q_LABELS = {0: r"$q = 0$: position control $\kappa_P$", 1: r"$q = 1$: force control $\kappa_F$"}
+_GAMMA_STYLE = {1: dict(color="#7b3f9e", ls=(0, (6, 2, 1, 2)), lw=1.3), 2: dict(color="#1a8a5a", ls=(0, (6, 2, 1, 2)), lw=1.3)}
+_ELLIPSE_COLOUR = "#e08a00"
+_ENV_COLOUR = "#f1ead9"
+_X2STAR_COLOUR = "#0b8a8a"
+_LAW_NAMES = {
+    "hybrid": r"hybrid law $\mathcal{H}_c$",
+    "disc": "discontinuous law (Sec. III)",
+    "threshold": "force threshold without hysteresis",
+}
+_CONTACT_NAMES = {"kelvin-voigt": "Kelvin-Voigt contact, eq. (5)", "unilateral": "unilateral contact"}
+_MAX_JUMP_LINES = 40
+_MAX_JUMP_MARKERS = 25
+
+
+# ---------------------------------------------------------------------------
+# Geometry (cheap, no dynamics)
+
+
+def level_set_ellipse(P: np.ndarray, centre: tuple[float, float], r: float, n: int = 361) -> np.ndarray:
+    """Points of the ellipse {x : (x - c)^T P (x - c) = r}, shape (n, 2).
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        Symmetric positive definite matrix (P_f of Lemma 5.1).
+    centre : (float, float)
+        Centre c, (x1_F, 0) for L_VF (mm, mm/s).
+    r : float
+        Level, r_max for the largest level set inside x1 >= 0.
+    """
+    lam, V = np.linalg.eigh(np.asarray(P, dtype=float))
+    if not (lam[0] > 0.0 and r > 0.0 and math.isfinite(r)):
+        raise ValueError(f"level set needs P positive definite and r > 0; got eigenvalues {lam.tolist()} and r = {r!r}")
+    th = np.linspace(0.0, 2.0 * math.pi, n)
+    u = np.vstack([np.cos(th), np.sin(th)]) * np.sqrt(r / lam)[:, None]
+    return (V @ u).T + np.asarray(centre, dtype=float)
+
+
+@dataclass(frozen=True)
+class _Box:
+    """An axis-aligned rectangle in the phase plane (mm, mm/s)."""
+
+    x0: float
+    x1: float
+    y0: float
+    y1: float
+
+    @staticmethod
+    def of(pts: np.ndarray) -> _Box | None:
+        pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        if len(pts) == 0:
+            return None
+        return _Box(float(pts[:, 0].min()), float(pts[:, 0].max()), float(pts[:, 1].min()), float(pts[:, 1].max()))
+
+    def union(self, other: _Box | None) -> _Box:
+        if other is None:
+            return self
+        return _Box(min(self.x0, other.x0), max(self.x1, other.x1), min(self.y0, other.y0), max(self.y1, other.y1))
+
+    @property
+    def w(self) -> float:
+        return self.x1 - self.x0
+
+    @property
+    def h(self) -> float:
+        return self.y1 - self.y0
+
+    def padded(self, fx: float, fy: float | None = None, min_w: float = 1e-3, min_h: float = 1e-3) -> _Box:
+        fy = fx if fy is None else fy
+        w, h = max(self.w, min_w), max(self.h, min_h)
+        cx, cy = 0.5 * (self.x0 + self.x1), 0.5 * (self.y0 + self.y1)
+        return _Box(cx - w * (0.5 + fx), cx + w * (0.5 + fx), cy - h * (0.5 + fy), cy + h * (0.5 + fy))
+
+
+def _union(boxes) -> _Box | None:
+    out = None
+    for b in boxes:
+        if b is not None:
+            out = b if out is None else out.union(b)
+    return out
+
+
+# ---------------------------------------------------------------------------
+# Input checks and small helpers
+
+
+def _as_runs(result) -> list:
+    """A result or a sequence of results -> a non-empty list."""
+    if isinstance(result, Sequence) and not isinstance(result, (str, bytes)):
+        runs = list(result)
+        if not runs:
+            raise ValueError("plot_simulation: got an empty list of results; expected at least one SimulationResult")
+        return runs
+    return [result]
+
+
+def _check_dense(r, what: str) -> None:
+    """Raise a clear ValueError when a result has no dense samples to draw."""
+    arc = getattr(r, "arc", None)
+    if arc is None:
+        raise ValueError(f"{what}: expected a SimulationResult, got {type(r).__name__}")
+    n = len(arc.dense_t)
+    if n == 0 or len(arc.dense_x) == 0:
+        raise ValueError(
+            f"{what} has no dense samples (arc.dense_t is empty): simulate it with dense=True to plot it"
+        )
+    if not (len(arc.dense_x) == n == len(arc.dense_q) == len(arc.dense_f_c)):
+        raise ValueError(
+            f"{what}: dense arrays disagree in length: dense_t {n}, dense_x {len(arc.dense_x)}, "
+            f"dense_q {len(arc.dense_q)}, dense_f_c {len(arc.dense_f_c)}"
+        )
+
+
+def _g(x: float, digits: int = 3) -> str:
+    """A number with ``digits`` significant figures, without trailing noise."""
+    return f"{x:.{digits}g}"
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
+def _x1_P(p) -> float:
+    return p.k_p * p.x1_d / (p.k_p + p.k_c)
+
+
+def _events(r, kind: str) -> np.ndarray:
+    pts = [e.x for e in r.events if e.kind == kind]
+    return np.array(pts, dtype=float).reshape(-1, 2)
+
+
+def _design_geometry(d, p) -> dict:
+    """Ellipse points and the marks a design adds, or {} when there is none or it is degenerate."""
+    if d is None:
+        return {}
+    out: dict = {}
+    try:
+        out["ellipse"] = level_set_ellipse(d.P_f, (d.x1_F, 0.0), d.r_max)
+    except (ValueError, np.linalg.LinAlgError):
+        pass
+    if d.x2_star is not None and math.isfinite(d.x2_star):
+        out["x2_star"] = float(d.x2_star)
+    return out
+
+
+# ---------------------------------------------------------------------------
+# Limits and the zoom inset
+
+
+def _view_boxes(runs, params_list, geoms) -> tuple[_Box, _Box | None]:
+    """The main view (whole trajectories and geometry) and the detail box near the surface.
+
+    The detail box holds the design geometry (ellipse, equilibria, x2*) and the
+    part of every trajectory with x1 >= 0, plus a sliver of x1 < 0 so the surface
+    shows. It is None when there is nothing to zoom on.
+    """
+    traj = _union(_Box.of(r.arc.dense_x) for r in runs)
+    starts = _Box.of(np.array([r.x0 for r in runs], dtype=float))
+    pts = []
+    for p in params_list:
+        pts += [(p.x1_F, 0.0), (_x1_P(p), 0.0)]
+    for g in geoms:
+        if "x2_star" in g:
+            pts.append((0.0, g["x2_star"]))
+    marks = _Box.of(np.array(pts, dtype=float))
+    ell = _union(_Box.of(g["ellipse"]) for g in geoms if "ellipse" in g)
+    geom = _union([marks, ell])
+    contact_parts = []
+    for r in runs:
+        x = r.arc.dense_x
+        contact_parts.append(_Box.of(x[x[:, 0] >= 0.0]))
+    contact = _union(contact_parts)
+    main = _union([traj, starts, geom, _Box(0.0, 0.0, 0.0, 0.0)])
+    main = main.padded(0.05, 0.07, min_w=max(abs(main.x0), abs(main.x1), 1e-3) * 0.2, min_h=max(abs(main.y0), abs(main.y1), 1e-3) * 0.2)
+    if ell is None and contact is None:
+        return main, None
+    detail = _union([geom, contact])
+    sliver = 0.12 * max(detail.x1, detail.w, 1e-9)
+    detail = detail.union(_Box(-sliver, -sliver, 0.0, 0.0))
+    detail = detail.padded(0.06, 0.07, min_w=1e-6, min_h=1e-6)
+    return main, detail
+
+
+def _needs_inset(main: _Box, detail: _Box | None) -> bool:
+    """Zoom when the surface region would be squeezed below ~35 % of the main view."""
+    if detail is None:
+        return False
+    return detail.w < 0.35 * main.w or detail.h < 0.35 * main.h
+
+
+def _path_points(runs, main: _Box, per_run: int = 600, curves=()) -> np.ndarray:
+    """Points spread evenly along every trajectory and curve, in axes fraction of ``main`` (geometry only)."""
+    out = []
+    for x in [r.arc.dense_x for r in runs] + [np.asarray(c, dtype=float) for c in curves]:
+        x = x[np.all(np.isfinite(x), axis=1)]
+        f = np.column_stack([(x[:, 0] - main.x0) / main.w, (x[:, 1] - main.y0) / main.h])
+        if len(f) > 1:
+            s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(f, axis=0).T))])
+            if s[-1] > 0:
+                u = np.linspace(0.0, s[-1], per_run)
+                f = np.column_stack([np.interp(u, s, f[:, 0]), np.interp(u, s, f[:, 1])])
+        out.append(f)
+    for r in runs:
+        marks = np.array([r.x0, *[e.x for e in r.events]], dtype=float).reshape(-1, 2)
+        fm = np.column_stack([(marks[:, 0] - main.x0) / main.w, (marks[:, 1] - main.y0) / main.h])
+        out.append(np.repeat(fm, 20, axis=0))
+    return np.vstack(out) if out else np.empty((0, 2))
+
+
+def _place_zoom(main: _Box, detail: _Box, runs, tolerance: float = 0.01, curves=()) -> list[float] | None:
+    """Where an inset hides (almost) nothing: [x, y, w, h] in axes fraction, or None.
+
+    Candidate rectangles leave room for the inset's tick labels inside the
+    main axes. A candidate is scored by the share of trajectory length (and
+    event markers) it would cover and by its overlap with the zoomed region;
+    None means no place is free enough and the zoom gets its own panel.
+    """
+    pts = _path_points(runs, main, curves=curves)
+    zx0, zx1 = (detail.x0 - main.x0) / main.w, (detail.x1 - main.x0) / main.w
+    zy0, zy1 = (detail.y0 - main.y0) / main.h, (detail.y1 - main.y0) / main.h
+    m = 0.025  # clearance around the inset, and room for its tick labels (0.06 left, 0.07 below)
+    for size in (0.46, 0.4):
+        scored = []
+        for i, cx in enumerate(np.linspace(0.075, 0.985 - size, 4)):
+            for k, cy in enumerate(np.linspace(0.085, 0.985 - size, 4)):
+                x0, x1, y0, y1 = cx - 0.06 - m, cx + size + m, cy - 0.07 - m, cy + size + m
+                inside = (pts[:, 0] > x0) & (pts[:, 0] < x1) & (pts[:, 1] > y0) & (pts[:, 1] < y1)
+                ox = max(0.0, min(x1, zx1) - max(x0, zx0))
+                oy = max(0.0, min(y1, zy1) - max(y0, zy0))
+                score = (float(inside.mean()) if len(pts) else 0.0) + 10.0 * ox * oy / (size * size)
+                scored.append((score, i + k, [float(cx), float(cy), size, size]))
+        score, _, rect = min(scored, key=lambda s: s[:2])
+        if score <= tolerance:
+            return rect
+    return None
+
+
+def _indicate(ax, axz, detail: _Box, inset: bool) -> None:
+    """Outline the zoomed region in ``ax``; connect it to an inset, not to a side panel."""
+    if inset:
+        ax.indicate_inset_zoom(axz, edgecolor="0.3", alpha=0.8)
+    else:
+        ax.indicate_inset([detail.x0, detail.y0, detail.w, detail.h], edgecolor="0.3", alpha=0.8)
+
+
+# ---------------------------------------------------------------------------
+# Drawing pieces
+
+
+class _Legend:
+    """Legend entries collected once per label, sorted by a rank (trajectory first, geometry last)."""
+
+    def __init__(self):
+        self._items: dict[str, tuple[int, int, object]] = {}
+
+    def add(self, label: str, handle, rank: int = 50) -> None:
+        if label not in self._items:
+            self._items[label] = (rank, len(self._items), handle)
+
+    def _sorted(self):
+        return sorted(self._items.items(), key=lambda kv: kv[1][:2])
+
+    @property
+    def handles(self) -> list:
+        return [v[2] for _, v in self._sorted()]
+
+    @property
+    def labels(self) -> list[str]:
+        return [k for k, _ in self._sorted()]
+
+
+def _q_mask(q: np.ndarray, qq: int) -> np.ndarray:
+    """Samples drawn in the colour of ``qq``: where q == qq, plus the first sample after each such run.
+
+    The extra sample joins a segment to the next one, so sampled runs (one
+    sample per switch) draw without gaps; exact arcs repeat the jump point, so
+    for them it adds nothing visible.
+    """
+    m = q == qq
+    m[1:] |= m[:-1]
+    return m
+
+
+def _draw_trajectory(ax, r, *, ls="-", lw=1.8, alpha=1.0, leg: _Legend | None = None, colour=None, zorder=3):
+    """One trajectory in the phase plane, coloured by q unless ``colour`` is given."""
+    x, q = r.arc.dense_x, r.arc.dense_q
+    if colour is not None:
+        (h,) = ax.plot(x[:, 0], x[:, 1], color=colour, ls=ls, lw=lw, alpha=alpha, zorder=zorder)
+        return h
+    for qq in (0, 1):
+        m = _q_mask(q, qq)
+        if not m.any():
+            continue
+        (h,) = ax.plot(np.where(m, x[:, 0], np.nan), np.where(m, x[:, 1], np.nan), color=Q_COLOURS[qq], ls=ls, lw=lw, alpha=alpha, zorder=zorder)
+        if leg is not None:
+            leg.add(Q_LABELS[qq], Line2D([], [], color=Q_COLOURS[qq], lw=2.2), rank=qq)
+    return None
+
+
+def _draw_events(ax, r, leg: _Legend | None, *, small: bool = False, colour=None, alpha=1.0, start_label: str | None = None):
+    """Jump, contact and release markers, and the start x0."""
+    s = 0.7 if small else 1.0
+    c = _events(r, "contact")
+    if len(c):
+        h = ax.scatter(c[:, 0], c[:, 1], s=90 * s, marker="^", facecolor="white", edgecolor="black", lw=1.2, zorder=6, alpha=alpha)
+        if leg is not None:
+            leg.add("contact: $x_1$ reaches 0", h, rank=11)
+    rl = _events(r, "release")
+    if len(rl):
+        h = ax.scatter(rl[:, 0], rl[:, 1], s=90 * s, marker="v", facecolor="#bbbbbb", edgecolor="black", lw=1.2, zorder=6, alpha=alpha)
+        if leg is not None:
+            leg.add("release: contact lost", h, rank=12)
+    jp = _events(r, "jump")
+    if small and len(jp) > _MAX_JUMP_MARKERS:
+        jp = jp[:0]  # a chattering run: its colour by q shows the switches; markers would hide the path
+        if leg is not None:
+            leg.add(f"(jumps not marked on runs with more than {_MAX_JUMP_MARKERS})", Line2D([], [], ls=""), rank=13)
+    if len(jp):
+        h = ax.scatter(jp[:, 0], jp[:, 1], s=34 * s, marker="D", facecolor=colour or "#ffd21f", edgecolor="black", lw=0.9, zorder=7, alpha=alpha)
+        if leg is not None:
+            leg.add("jump: $q$ switches", h, rank=13)
+    h = ax.scatter([r.x0[0]], [r.x0[1]], s=60 * s, marker="o", facecolor=colour or "black", edgecolor="black", zorder=8, alpha=alpha)
+    if leg is not None:
+        leg.add(start_label or rf"start $x^0$ = ({_g(r.x0[0])}, {_g(r.x0[1])}), $q^0$ = {r.q0}", h, rank=10)
+
+
+def _draw_environment(ax, view: _Box, leg: _Legend | None):
+    """Shade x1 >= 0 and draw the surface x1 = 0."""
+    ax.axvspan(0.0, max(view.x1, 0.0) + abs(view.w), color=_ENV_COLOUR, zorder=0, lw=0)
+    ax.axvline(0.0, color="black", lw=1.1, zorder=1)
+    ax.axhline(0.0, color="0.6", lw=0.6, zorder=1)
+    if leg is not None:
+        leg.add(r"work environment $x_1 \geq 0$, surface $x_1 = 0$", Patch(facecolor=_ENV_COLOUR, edgecolor="black", lw=1.0), rank=20)
+
+
+def _gamma_line(p, gamma: float, x_hi: float) -> tuple[np.ndarray, np.ndarray]:
+    """ell_gamma: x2 = -(k_c/b_c) x1 + gamma/b_c for 0 <= x1 <= x_hi (f_c = 0 for x1 < 0)."""
+    x = np.array([0.0, max(x_hi, 0.0)])
+    return x, (gamma - p.k_c * x) / p.b_c
+
+
+def _unused_gammas(law: str) -> set[int]:
+    """Which thresholds a law ignores: the disc. law switches on x1 = 0, the threshold law on gamma2 only."""
+    return {"disc": {1, 2}, "threshold": {1}}.get(law, set())
+
+
+def _draw_gammas(ax, p, view: _Box, leg: _Legend | None, *, label_lines: bool, which=(1, 2), colour=None, lw=None, zorder=2, law: str = "hybrid"):
+    """The switching lines ell_gamma1 and ell_gamma2, drawn for x1 >= 0 only."""
+    unused = _unused_gammas(law)
+    for i in which:
+        gamma = p.gamma1 if i == 1 else p.gamma2
+        st = dict(_GAMMA_STYLE[i])
+        if colour is not None:
+            st["color"] = colour
+        if lw is not None:
+            st["lw"] = lw
+        if i in unused:
+            st["alpha"] = 0.45
+        x, y = _gamma_line(p, gamma, view.x1 + abs(view.w))
+        ax.plot(x, y, zorder=zorder, **st)
+        if leg is not None and colour is None:
+            note = f" (not used by the {law} law)" if i in unused else ""
+            leg.add(rf"$\ell_{{\gamma_{i}}}$: $f_c = \gamma_{i}$ = {_g(gamma)} N{note}", Line2D([], [], **st), rank=20 + i)
+        if label_lines:
+            _label_line(ax, p, gamma, view, rf"$\ell_{{\gamma_{i}}}$", st["color"])
+
+
+def _label_line(ax, p, gamma, view: _Box, text: str, colour):
+    """Write ``text`` beside ell_gamma near the top of the view, if it is visible there."""
+    for frac in (0.93, 0.8, 0.6, 0.4, 0.2, 0.07):
+        y = view.y0 + frac * view.h
+        x = (gamma - p.b_c * y) / p.k_c
+        if 0.0 <= x <= view.x1 and x >= view.x0:
+            ax.annotate(text, (x, y), xytext=(5, 0), textcoords="offset points", color=colour, fontsize=11, va="center", ha="left", zorder=9)
+            return
+
+
+def _draw_design(ax, geom: dict, d, leg: _Legend | None, *, colour=None, label_x2: bool = False, lw=1.8):
+    """L_VF(r_max) and the impact-velocity bound x2* on x1 = 0."""
+    if "ellipse" in geom:
+        e = geom["ellipse"]
+        c = colour or _ELLIPSE_COLOUR
+        if colour is None:
+            ax.fill(e[:, 0], e[:, 1], color=c, alpha=0.13, zorder=1, lw=0)
+        ax.plot(e[:, 0], e[:, 1], color=c, lw=lw, zorder=2, ls="-" if colour is None else ":")
+        if leg is not None and colour is None:
+            leg.add(rf"level set $L_{{V_F}}(r_{{\max}})$, $r_{{\max}}$ = {_g(d.r_max)}", Patch(facecolor=(*_rgb(c), 0.13), edgecolor=c, lw=1.8), rank=23)
+    if "x2_star" in geom and colour is None:
+        xs = geom["x2_star"]
+        ax.plot([0.0, 0.0], [0.0, xs], color=_X2STAR_COLOUR, lw=4.0, alpha=0.55, zorder=4, solid_capstyle="butt")
+        ax.scatter([0.0], [xs], marker="_", s=260, color=_X2STAR_COLOUR, lw=2.5, zorder=5)
+        if leg is not None:
+            leg.add(rf"impact velocities $0 \leq x_2 \leq x_2^*$ = {_g(xs)} mm/s on $x_1 = 0$", Line2D([], [], color=_X2STAR_COLOUR, lw=4.0, alpha=0.7), rank=24)
+        if label_x2:
+            ax.annotate(r"$x_2^*$", (0.0, xs), xytext=(-6, 0), textcoords="offset points", ha="right", va="center", color=_X2STAR_COLOUR, fontsize=11, zorder=9)
+
+
+def _rgb(c) -> tuple[float, float, float]:
+    from matplotlib.colors import to_rgb
+
+    return to_rgb(c)
+
+
+def _draw_equilibria(ax, p, leg: _Legend | None, *, colour=None, only_F: bool = False, s=1.0):
+    """(x1_P, 0): position-loop equilibrium in contact; (x1_F, 0): force set-point (Fig. 6)."""
+    if not only_F:
+        h = ax.scatter([_x1_P(p)], [0.0], marker="s", s=55 * s, facecolor="white", edgecolor=Q_COLOURS[0], lw=1.8, zorder=8)
+        if leg is not None:
+            leg.add(rf"$(x_1^P, 0)$ = ({_g(_x1_P(p))}, 0): position-control equilibrium", h, rank=14)
+    h = ax.scatter([p.x1_F], [0.0], marker="*", s=170 * s, facecolor=colour or Q_COLOURS[1], edgecolor="black", lw=0.7, zorder=8)
+    if leg is not None and colour is None:
+        leg.add(rf"$(x_1^F, 0)$ = ({_g(p.x1_F)}, 0): force set-point", h, rank=15)
+
+
+def _phase_layers(ax, view: _Box, runs, noise_free, p, d, geom, leg: _Legend | None, *, detail: bool):
+    """Everything of the Fig. 7 phase plane, drawn into ``ax`` for the given view."""
+    many = len(runs) > 1 or noise_free is not None
+    every = runs + ([noise_free] if noise_free is not None else [])
+    same = len({(tuple(r.x0), r.q0) for r in every}) == 1
+    start = None if same else r"start $x^0$ of each run"
+    _draw_environment(ax, view, leg)
+    _draw_gammas(ax, p, view, leg, label_lines=detail, law=(noise_free or runs[0]).law)
+    _draw_design(ax, geom, d, leg, label_x2=detail)
+    for r in runs:
+        _draw_trajectory(ax, r, lw=1.3 if many else 1.9, alpha=0.55 if many else 1.0, leg=leg)
+        _draw_events(ax, r, leg, small=many, alpha=0.8 if many else 1.0, start_label=start)
+    if noise_free is not None:
+        _draw_trajectory(ax, noise_free, ls=(0, (5, 2.5)), lw=2.0, alpha=1.0, leg=leg, zorder=4)
+        _draw_events(ax, noise_free, leg, start_label=start)
+    _draw_equilibria(ax, p, leg)
+    ax.set_xlim(view.x0, view.x1)
+    ax.set_ylim(view.y0, view.y1)
+
+
+# ---------------------------------------------------------------------------
+# Time plots
+
+
+def _time_trace(ax, t, y, q, *, ls="-", lw=1.5, alpha=1.0, colour=None):
+    if colour is not None:
+        ax.plot(t, y, color=colour, ls=ls, lw=lw, alpha=alpha)
+        return
+    for qq in (0, 1):
+        m = _q_mask(q, qq)
+        if m.any():
+            ax.plot(t, np.where(m, y, np.nan), color=Q_COLOURS[qq], ls=ls, lw=lw, alpha=alpha)
+
+
+def _right_labels(ax, items: list[tuple[float, str, str]], gap: float = 0.13):
+    """Labels for horizontal reference lines, in the right margin, pushed apart so they never collide."""
+    if not items:
+        return
+    lo, hi = ax.get_ylim()
+    span = hi - lo if hi > lo else 1.0
+    pos = sorted(((y - lo) / span, text, c) for y, text, c in items)
+    fr = [min(max(f, 0.0), 1.0) for f, _, _ in pos]
+    for i in range(1, len(fr)):
+        fr[i] = max(fr[i], fr[i - 1] + gap)
+    if fr[-1] > 1.0:
+        fr[-1] = 1.0
+        for i in range(len(fr) - 2, -1, -1):
+            fr[i] = min(fr[i], fr[i + 1] - gap)
+    for f, (_, text, c) in zip(fr, pos):
+        ax.annotate(text, (1.0, f), xycoords="axes fraction", xytext=(5, 0), textcoords="offset points", ha="left", va="center", fontsize=9.5, color=c, annotation_clip=False)
+
+
+def _time_window(runs) -> tuple[float, float, str]:
+    """The t range to show: the whole run, or up to the end of the transient when every run settled early."""
+    t0 = min(float(r.arc.dense_t[0]) for r in runs)
+    t_end = max(float(r.arc.dense_t[-1]) for r in runs)
+    acts = []
+    for r in runs:
+        m = r.metrics
+        if m.settling_time is None or m.termination not in ("t_max", "settled"):
+            return t0, t_end, ""
+        acts.append(max([m.settling_time, *[e.t for e in r.events]]))
+    act = max(acts)
+    if not act > t0:
+        return t0, t_end, ""
+    show = max(1.6 * act, act + 0.3 * (act - t0), t0 + 0.15 * (t_end - t0))
+    if show >= 0.7 * t_end:
+        return t0, t_end, ""
+    settled = max(r.metrics.settling_time for r in runs)
+    return t0, show, f"; shown to {_g(show)} s of {_g(t_end)} s (the force stays within 2 % of $f_c^d$ after {_g(settled)} s)"
+
+
+def _draw_time(axes, runs, noise_free, p, d, f_c_max):
+    """x1, x2, f_c and q against t (s), sharing the t axis."""
+    ax1, ax2, axf, axq = axes
+    many = len(runs) > 1 or noise_free is not None
+    styles = [(r, "-", 1.1 if many else 1.6, 0.55 if many else 1.0) for r in runs]
+    if noise_free is not None:
+        styles.append((noise_free, (0, (5, 2.5)), 1.8, 1.0))
+    for r, ls, lw, alpha in styles:
+        a = r.arc
+        t, q = a.dense_t, a.dense_q
+        _time_trace(ax1, t, a.dense_x[:, 0], q, ls=ls, lw=lw, alpha=alpha)
+        _time_trace(ax2, t, a.dense_x[:, 1], q, ls=ls, lw=lw, alpha=alpha)
+        _time_trace(axf, t, a.dense_f_c, q, ls=ls, lw=lw, alpha=alpha)
+        axq.plot(a.t, a.q, drawstyle="steps-post", color="0.15", ls=ls, lw=lw, alpha=alpha)
+    # jump instants of a single run, as faint vertical lines across the plots
+    if not many:
+        jt = [e.t for e in runs[0].events if e.kind == "jump"]
+        if len(jt) <= _MAX_JUMP_LINES:
+            for ax in axes:
+                for tj in jt:
+                    ax.axvline(tj, color="0.55", lw=0.7, ls=":", zorder=0)
+    ref = dict(lw=1.0, zorder=1)
+    ax1.axhline(0.0, color="black", **ref)
+    ax1.axhline(p.x1_F, color="0.35", ls="--", **ref)
+    ax2.axhline(0.0, color="0.6", lw=0.6)
+    axf.axhline(p.f_c_d, color="0.2", ls="--", **ref)
+    unused = _unused_gammas((noise_free or runs[0]).law)
+    axf.axhline(p.gamma1, color=_GAMMA_STYLE[1]["color"], ls=":", lw=1.4, alpha=0.45 if 1 in unused else 1.0)
+    axf.axhline(p.gamma2, color=_GAMMA_STYLE[2]["color"], ls=":", lw=1.4, alpha=0.45 if 2 in unused else 1.0)
+    if f_c_max is not None:
+        axf.axhline(f_c_max, color="#b00000", ls="-.", lw=1.2)
+    x2s = None if d is None else d.x2_star
+    if x2s is not None and math.isfinite(x2s):
+        ax2.axhline(x2s, color=_X2STAR_COLOUR, ls=":", lw=1.2)
+    ax1.set_ylabel(r"$x_1$ (mm)")
+    ax2.set_ylabel(r"$x_2$ (mm/s)")
+    axf.set_ylabel(r"$f_c$ (N)")
+    axq.set_ylabel(r"$q$")
+    axq.set_yticks([0, 1], [r"0: $\kappa_P$", r"1: $\kappa_F$"])
+    axq.set_ylim(-0.25, 1.25)
+    t_start, t_show, note = _time_window(runs + ([noise_free] if noise_free is not None else []))
+    axq.set_xlabel(r"$t$ (s)" + note)
+    axq.set_xlim(t_start, t_show if t_show > t_start else t_start + 1.0)
+    for ax in axes:
+        ax.grid(True, color="0.9", lw=0.6)
+        ax.margins(y=0.08)
+    for ax in axes[:-1]:
+        ax.tick_params(labelbottom=False)
+    # labels of the reference lines, outside the data, after the limits are final
+    _right_labels(ax1, [(0.0, "surface", "black"), (p.x1_F, r"$x_1^F$", "0.35")])
+    items = [(p.f_c_d, r"$f_c^d$", "0.2"), (p.gamma1, r"$\gamma_1$", _GAMMA_STYLE[1]["color"]), (p.gamma2, r"$\gamma_2$", _GAMMA_STYLE[2]["color"])]
+    if f_c_max is not None:
+        items.append((f_c_max, r"$\hat f_c$", "#b00000"))
+    _right_labels(axf, items)
+    if x2s is not None and math.isfinite(x2s):
+        _right_labels(ax2, [(x2s, r"$x_2^*$", _X2STAR_COLOUR)])
+
+
+# ---------------------------------------------------------------------------
+# Titles
+
+
+def _header(r) -> str:
+    p = r.params
+    law = _LAW_NAMES.get(r.law, r.law)
+    contact = _CONTACT_NAMES.get(r.contact, r.contact)
+    return (
+        f"{law}, {contact}:  $k_c$ = {_g(p.k_c, 4)} N/mm, $b_c$ = {_g(p.b_c, 4)} N s/mm, $f_c^d$ = {_g(p.f_c_d, 4)} N,  "
+        f"$k_f$ = {_g(p.k_f, 4)}, $\\gamma_1$ = {_g(p.gamma1)} N, $\\gamma_2$ = {_g(p.gamma2)} N, $x_1^d$ = {_g(p.x1_d)} mm"
+    )
+
+
+def _verdict(r, d=None, short: bool = False) -> str:
+    """What happened, in words: bounces, jumps, impact velocity, settling."""
+    m = r.metrics
+    parts = ["no bounce" if not m.bounced else f"bounced {_plural(m.bounces, 'time')}", _plural(m.jumps, "jump")]
+    if m.impact_velocity is None:
+        parts.append("no impact")
+    else:
+        s = f"impact {_g(m.impact_velocity)} mm/s"
+        if d is not None and d.x2_star is not None and math.isfinite(d.x2_star):
+            s += (r" $\leq$ " if m.impact_velocity <= d.x2_star else " > ") + rf"$x_2^*$ = {_g(d.x2_star)}"
+        parts.append(s)
+    if not short:
+        parts.append(f"settled (2 %) at {_g(m.settling_time)} s" if m.settling_time is not None else "force not settled")
+        if m.exceeds_f_c_max:
+            parts.append(rf"peak $f_c$ {_g(m.peak_force)} N > $\hat f_c$")
+        if m.termination not in ("t_max", "settled"):
+            parts.append(r.message)
+    return ", ".join(parts)
+
+
+def _many_verdict(runs) -> str:
+    n = len(runs)
+    nb = sum(1 for r in runs if r.metrics.bounced)
+    js = [r.metrics.jumps for r in runs]
+    jr = f"{min(js)}" if min(js) == max(js) else f"{min(js)}-{max(js)}"
+    return f"{n} runs: {nb} bounced, jumps {jr}"
+
+
+# ---------------------------------------------------------------------------
+# Saving
+
+
+def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 110) -> None:
+    """Save ``fig`` atomically: a temporary file in the same directory, then :func:`os.replace`.
+
+    The format follows the file's extension (PNG when it has none). A reader
+    sees the old file or the new one, never half of one; on any failure the
+    temporary file is removed and an existing ``path`` is left as it was. An
+    existing file keeps its permission bits; a new one gets ``0o666 & ~umask``.
+    """
+    target = os.path.realpath(os.fspath(path))
+    directory, name = os.path.split(target)
+    ext = os.path.splitext(name)[1].lstrip(".").lower() or "png"
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0)
+    while True:
+        tmp = os.path.join(directory, f".{name}.{secrets.token_hex(4)}.tmp")
+        try:
+            fd = os.open(tmp, flags, 0o666)
+            break
+        except FileExistsError:
+            continue
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fig.savefig(fh, format=ext, dpi=dpi)
+            fh.flush()
+            os.fsync(fh.fileno())
+        with contextlib.suppress(FileNotFoundError):
+            os.chmod(tmp, stat.S_IMODE(os.stat(target).st_mode))
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+# ---------------------------------------------------------------------------
+# The phase-plane block shared by the figures
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """Views of one phase plane: main, detail, and how the detail is shown (inset, side panel or not at all)."""
+
+    main: _Box
+    detail: _Box | None
+    rect: list[float] | None
+    panel: bool
+
+    @property
+    def zoom(self) -> bool:
+        return self.rect is not None or self.panel
+
+
+def _plan(runs, params_list, geoms, *, per_run: bool = False) -> _Plan:
+    """Choose the views; with ``per_run`` (several designs) the zoom covers the runs that are small in the main view."""
+    main, detail = _view_boxes(runs, params_list, geoms)
+    if per_run and len(runs) > 1:
+        own = [_view_boxes([r], [p], [g])[1] for r, p, g in zip(runs, params_list, geoms)]
+        detail = _union(b for b in own if b is not None and _needs_inset(main, b))
+    if not _needs_inset(main, detail):
+        return _Plan(main, detail, None, False)
+    rect = _place_zoom(main, detail, runs, curves=[g["ellipse"] for g in geoms if "ellipse" in g])
+    return _Plan(main, detail, rect, rect is None)
+
+
+def _phase_axes(fig, spec, plan: _Plan):
+    """The main phase axes in ``spec`` and, when zooming, the inset or a side panel."""
+    if plan.panel:
+        sub = spec.subgridspec(1, 2, width_ratios=[1.2, 0.85], wspace=0.17)
+        ax, axz = fig.add_subplot(sub[0], label="phase"), fig.add_subplot(sub[1], label="zoom")
+        axz.set_title("zoom near the surface", fontsize=11)
+        axz.set_xlabel(r"$x_1$ (mm)")
+        axz.set_ylabel(r"$x_2$ (mm/s)")
+        return ax, axz
+    ax = fig.add_subplot(spec, label="phase")
+    if plan.rect is None:
+        return ax, None
+    axz = ax.inset_axes(plan.rect, zorder=20, label="zoom")  # above every artist of the main axes
+    axz.tick_params(labelsize=8)
+    axz.set_title("zoom near the surface", fontsize=9, pad=3)
+    return ax, axz
+
+
+def _fill_phase(ax, axz, plan: _Plan, draw) -> None:
+    """Call ``draw(axes, view, main)`` for the main view and the zoom, then outline the zoomed region."""
+    draw(ax, plan.main, True)
+    if axz is not None:
+        draw(axz, plan.detail, False)
+        _indicate(ax, axz, plan.detail, plan.rect is not None)
+    ax.set_xlabel(r"$x_1$: position (mm)")
+    ax.set_ylabel(r"$x_2$: velocity (mm/s)")
+
+
+def _phase_legend(lax, leg: _Legend, ncol: int, fontsize: float = 9) -> None:
+    lax.set_label("legend")
+    lax.axis("off")
+    lax.legend(leg.handles, leg.labels, loc="upper center", ncol=ncol, fontsize=fontsize, frameon=False, borderaxespad=0.0, columnspacing=1.5, handlelength=2.2)
+
+
+def _fig7_phase(fig, spec, legend_spec, plan: _Plan, runs, noise_free, p, design, geom, runs_label: str | None = None) -> None:
+    """The Fig. 7 phase plane (with zoom) in ``spec`` and its legend in ``legend_spec``."""
+    ax, axz = _phase_axes(fig, spec, plan)
+    leg = _Legend()
+
+    def draw(a, view, main):
+        _phase_layers(a, view, runs, noise_free, p, design, geom, leg if main else None, detail=not (main and plan.zoom))
+
+    _fill_phase(ax, axz, plan, draw)
+    ax.set_title("phase plane", fontsize=11)
+    if noise_free is not None:
+        leg.add("noise-free run (dashed)", Line2D([], [], color="0.2", ls=(0, (5, 2.5)), lw=2.0), rank=3)
+    if len(runs) > 1 or noise_free is not None:
+        leg.add(runs_label or f"{_plural(len(runs), 'run')} (solid, transparent)", Line2D([], [], color="0.2", lw=1.3, alpha=0.6), rank=4)
+    _phase_legend(fig.add_subplot(legend_spec), leg, 3 if plan.panel else 2)
+
+
+def _check_runs(runs, noise_free) -> None:
+    for i, r in enumerate(runs):
+        _check_dense(r, "result" if len(runs) == 1 else f"result[{i}]")
+    if noise_free is not None:
+        _check_dense(noise_free, "noise_free")
+
+
+# ---------------------------------------------------------------------------
+# Public figures
+
+
+def plot_simulation(result, path=None, design=None, title: str | None = None, noise_free=None) -> Figure:
+    """Draw one run as in Fig. 7: the phase plane and x1, x2, f_c, q against t.
+
+    The phase plane (x1 in mm, x2 in mm/s) shows the trajectory coloured by q,
+    the switching lines ell_gamma1 and ell_gamma2 (Section III, drawn for
+    x1 >= 0 where f_c = k_c x1 + b_c x2), the surface x1 = 0 with the work
+    environment shaded, the equilibria (x1_P, 0) and (x1_F, 0), the jump,
+    contact and release points and the start x0. With a design it adds the
+    level set L_VF(r_max) = {x : (x - (x1_F, 0))^T P_f (x - (x1_F, 0)) = r_max}
+    and the admissible impact velocities 0 <= x2 <= x2* on x1 = 0 (Fig. 6).
+    When the region near the surface would be too small to read, a zoom
+    shows it: an inset where it hides no data, else a panel beside.
+
+    Parameters
+    ----------
+    result : SimulationResult or sequence of SimulationResult
+        The run, with dense samples. A sequence (e.g. noisy runs, Fig. 9)
+        is drawn solid with transparency; geometry comes from the first.
+    path : str or os.PathLike, optional
+        Where to write the figure (PNG unless the extension says otherwise),
+        atomically.
+    design : Design, optional
+        Adds L_VF(r_max) and x2*.
+    title : str, optional
+        Replaces the first title line (law, contact model, parameters); the
+        verdict line is always shown.
+    noise_free : SimulationResult, optional
+        A noise-free run drawn dashed over the others (Fig. 9).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Raises
+    ------
+    ValueError
+        If a result has no dense samples (simulate with ``dense=True``).
+    """
+    runs = _as_runs(result)
+    _check_runs(runs, noise_free)
+    r0 = noise_free if noise_free is not None else runs[0]
+    p = r0.params
+    geom = _design_geometry(design, p)
+    every = runs + ([noise_free] if noise_free is not None else [])
+    plan = _plan(every, [p], [geom])
+
+    fig = Figure(figsize=(20.5 if plan.panel else 15.5, 8.8))
+    outer = fig.add_gridspec(1, 2, width_ratios=[2.05 if plan.panel else 1.2, 1.0], left=0.05 if plan.panel else 0.055, right=0.96, top=0.885, bottom=0.065, wspace=0.12 if plan.panel else 0.15)
+    left = outer[0].subgridspec(2, 1, height_ratios=[4.6, 1.0], hspace=0.16)
+    right = outer[1].subgridspec(4, 1, height_ratios=[1, 1, 1, 0.62], hspace=0.1)
+    _fig7_phase(fig, left[0], left[1], plan, runs, noise_free, p, design, geom)
+    taxes = [fig.add_subplot(right[0], label="time:x1")]
+    taxes += [fig.add_subplot(right[i], sharex=taxes[0], label=f"time:{n}") for i, n in ((1, "x2"), (2, "f_c"), (3, "q"))]
+    _draw_time(taxes, runs, noise_free, p, design, r0.f_c_max)
+    taxes[0].set_title(r"time plots (colour: $q$)", fontsize=11)
+
+    head = title if title is not None else _header(r0)
+    if noise_free is not None:
+        verdict = f"noise-free: {_verdict(noise_free, design)}  |  {_many_verdict(runs)}"
+    elif len(runs) > 1:
+        verdict = _many_verdict(runs)
+    else:
+        verdict = _verdict(runs[0], design)
+    fig.suptitle(f"{head}\n{verdict}", fontsize=11.5, y=0.985)
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
+def plot_phase_portraits(results_by_label: Mapping[str, object], designs: Mapping[str, object] | None = None, path=None, title: str | None = None) -> Figure:
+    """Several trajectories in one phase plane, as in Fig. 8 (e.g. one per stiffness).
+
+    Each run gets its own colour, with its switching line ell_gamma2 (dash-dot,
+    x1 >= 0), its force set-point (x1_F, 0) (star) and its jumps (diamonds);
+    with a design for its label, also its level set L_VF(r_max) (dotted).
+
+    Parameters
+    ----------
+    results_by_label : mapping of str to SimulationResult
+        Runs with dense samples, keyed by their legend label.
+    designs : mapping of str to Design, optional
+        Designs keyed by the same labels (any subset).
+    path : str or os.PathLike, optional
+        Where to write the figure, atomically.
+    title : str, optional
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Raises
+    ------
+    ValueError
+        If there are no results, or a result has no dense samples.
+    """
+    if not results_by_label:
+        raise ValueError("plot_phase_portraits: got no results; expected a mapping label -> SimulationResult")
+    for k, r in results_by_label.items():
+        _check_dense(r, f"result {k!r}")
+    designs = dict(designs or {})
+    labels = list(results_by_label)
+    runs = [results_by_label[k] for k in labels]
+    geoms = [_design_geometry(designs.get(k), r.params) for k, r in zip(labels, runs)]
+    geoms = [{k: v for k, v in g.items() if k == "ellipse"} for g in geoms]
+    plan = _plan(runs, [r.params for r in runs], geoms, per_run=True)
+    from matplotlib import colormaps
+
+    cmap = colormaps["tab10"]
+    colours = [cmap(i % 10) for i in range(len(runs))]
+
+    fig = Figure(figsize=(17.0 if plan.panel else 11.0, 9.6))
+    gs = fig.add_gridspec(2, 1, height_ratios=[4.4, 1.0], left=0.07, right=0.98, top=0.93, bottom=0.045, hspace=0.14)
+    ax, axz = _phase_axes(fig, gs[0], plan)
+    leg = _Legend()
+
+    def draw(a, view: _Box, main: bool):
+        _draw_environment(a, view, None)
+        for lab, r, g, c in zip(labels, runs, geoms, colours):
+            _draw_gammas(a, r.params, view, None, label_lines=False, which=(2,), colour=c, lw=1.1)
+            _draw_design(a, g, designs.get(lab), None, colour=c, lw=1.3)
+            h = _draw_trajectory(a, r, colour=c, lw=1.8)
+            _draw_events(a, r, None, small=True, colour=c)
+            _draw_equilibria(a, r.params, None, colour=c, only_F=True)
+            if main:
+                leg.add(f"{lab}: {_verdict(r, designs.get(lab), short=True)}", h, rank=0)
+        a.set_xlim(view.x0, view.x1)
+        a.set_ylim(view.y0, view.y1)
+
+    _fill_phase(ax, axz, plan, draw)
+    leg.add(r"work environment $x_1 \geq 0$, surface $x_1 = 0$", Patch(facecolor=_ENV_COLOUR, edgecolor="black", lw=1.0), rank=60)
+    leg.add(r"$\ell_{\gamma_2}$ of each run ($x_1 \geq 0$), dash-dot", Line2D([], [], color="0.3", ls=_GAMMA_STYLE[2]["ls"], lw=1.1))
+    if any("ellipse" in g for g in geoms):
+        leg.add(r"$L_{V_F}(r_{\max})$ of each run, dotted", Line2D([], [], color="0.3", ls=":", lw=1.3))
+    leg.add(r"force set-point $(x_1^F, 0)$", Line2D([], [], marker="*", ls="", ms=12, mfc="0.5", mec="black"))
+    leg.add("jump ($q$ switches)", Line2D([], [], marker="D", ls="", ms=6, mfc="0.5", mec="black"))
+    leg.add(r"start $x^0$", Line2D([], [], marker="o", ls="", ms=6, mfc="0.5", mec="black"))
+    if any(len(_events(r, "contact")) for r in runs):
+        leg.add("contact ($x_1$ reaches 0)", Line2D([], [], marker="^", ls="", ms=8, mfc="white", mec="black"))
+    _phase_legend(fig.add_subplot(gs[1]), leg, 2, fontsize=9.5)
+    fig.suptitle(title if title is not None else "phase portraits (Fig. 8): one trajectory per run", fontsize=12)
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
+def plot_sweep(rows, trajectories: Mapping[str, tuple], path=None, title: str | None = None) -> Figure:
+    """Fig. 8 for a stiffness sweep: :func:`plot_phase_portraits` of ``{label: (result, design)}``.
+
+    Parameters
+    ----------
+    rows : sequence of sweep rows
+        The regenerated Table I rows (used for the title only).
+    trajectories : mapping of str to (SimulationResult, Design)
+        One run per row, as returned by ``sweep.run_sweep_trajectories``.
+    path : str or os.PathLike, optional
+        Where to write the figure, atomically.
+    title : str, optional
+        Figure title.
+    """
+    rows = list(rows)
+    results = {k: v[0] for k, v in trajectories.items()}
+    designs = {k: v[1] for k, v in trajectories.items() if v[1] is not None}
+    if title is None:
+        n = len(results)
+        title = rf"Fig. 8: $\mathcal{{H}}_{{cl}}$ trajectories for {n} {'stiffness' if n == 1 else 'stiffnesses'} of the sweep ({_plural(len(rows), 'row')})"
+    top = plot_phase_portraits(results, designs, title=title)
+    bottom = plot_frontiers(rows)
+    if path is not None:
+        _save_stacked([top, bottom], path)
+    return top
+
+
+def plot_frontiers(rows) -> Figure:
+    """Table I's last columns against k_c (log axes): distance |x1^0| of each frontier (mm).
+
+    H_cl certified and simulated, disc. simulated, with the paper's printed
+    (H_cl) and (disc.) columns as open markers where the row has them.
+    """
+    fig = Figure(figsize=(17.0, 5.2))
+    ax = fig.add_subplot(1, 1, 1)
+    kc = np.array([r.k_c for r in rows])
+    series = [
+        ("H_cl certified (free flight hits the surface at x2*)", [r.hcl_certified for r in rows], "C0", "-", "o"),
+        ("H_cl simulated (largest no-bounce interval)", [r.hcl_simulated for r in rows], "C3", "-", "s"),
+        ("disc. simulated", [r.disc_simulated for r in rows], "C2", "--", "^"),
+    ]
+    for label, vals, c, ls, m in series:
+        v = np.abs(np.array(vals, dtype=float))
+        ax.plot(kc, v, color=c, ls=ls, marker=m, label=label)
+    none = [r.k_c for r in rows if r.hcl_first_bounce is None]
+    if none:
+        ax.plot(none, [abs(r.hcl_simulated) for r in rows if r.hcl_first_bounce is None], ls="", marker="$\\uparrow$", ms=14, color="C3", label="no bounce within the search range (a lower bound)")
+    pk = [(r.k_c, r.paper) for r in rows if r.paper]
+    if pk:
+        ax.plot([k for k, _ in pk], [abs(p["hcl"]) for _, p in pk], ls="", marker="o", mfc="none", mec="C0", ms=11, mew=1.6, label="paper, (H_cl) column")
+        ax.plot([k for k, _ in pk], [abs(p["disc"]) for _, p in pk], ls="", marker="^", mfc="none", mec="C2", ms=11, mew=1.6, label="paper, (disc.) column")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(r"contact stiffness $k_c$ (N/mm)")
+    ax.set_ylabel(r"farthest no-bounce start $|x_1^0|$ (mm)")
+    ax.set_title("Table I, last columns: no-bounce frontiers against stiffness (starts from rest, q0 = 0)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="lower left", fontsize=9.5)
+    fig.subplots_adjust(left=0.07, right=0.98, top=0.9, bottom=0.13)
+    return fig
+
+
+def _save_stacked(figs, path, dpi: int = 110) -> None:
+    """Render figures and stack them vertically into one PNG, atomically."""
+    import io as _io
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    imgs = []
+    for f in figs:
+        canvas = FigureCanvasAgg(f)
+        f.set_dpi(dpi)
+        canvas.draw()
+        imgs.append(np.asarray(canvas.buffer_rgba()))
+    w = max(i.shape[1] for i in imgs)
+    padded = [np.pad(i, ((0, 0), (0, w - i.shape[1]), (0, 0)), constant_values=255) for i in imgs]
+    stacked = np.vstack(padded)
+    out = Figure(figsize=(w / dpi, stacked.shape[0] / dpi), dpi=dpi)
+    out.figimage(stacked, 0, 0)
+    save_figure(out, path, dpi=dpi)
+
+
+def plot_noise(results, traces, clean, design=None, path=None, title: str | None = None, sigmas=None) -> Figure:
+    """Fig. 9 and the Monte Carlo summary: noisy runs (solid) over the noise-free one (dashed).
+
+    Left: the phase plane of :func:`plot_simulation` with the noisy ``traces``
+    drawn solid and transparent and ``clean`` dashed. Right: bounce rate and
+    switches (mean, and max as open markers) against the force-noise sd sigma,
+    one line per switching law, from the study ``results``.
+
+    Parameters
+    ----------
+    results : sequence of NoiseResult
+        Cells (law, sigma) of ``noise.noise_study``.
+    traces : sequence of SimulationResult
+        Noisy runs with dense samples (one per sigma > 0, say).
+    clean : SimulationResult
+        The noise-free run.
+    design : Design, optional
+        Adds L_VF(r_max) and x2* to the phase plane.
+    path : str or os.PathLike, optional
+        Where to write the figure, atomically.
+    title : str, optional
+        Replaces the first title line.
+    sigmas : sequence of float, optional
+        The force-noise sd of each trace (N), for the legend.
+    """
+    traces = list(traces)
+    _check_dense(clean, "clean")
+    for i, r in enumerate(traces):
+        _check_dense(r, f"traces[{i}]")
+    runs = traces if traces else [clean]
+    noise_free = clean if traces else None
+    p = clean.params
+    geom = _design_geometry(design, p)
+    plan = _plan(runs + ([clean] if traces else []), [p], [geom])
+    fig = Figure(figsize=(20.5 if plan.panel else 15.5, 8.8))
+    outer = fig.add_gridspec(1, 2, width_ratios=[2.05 if plan.panel else 1.2, 0.85], left=0.05, right=0.97, top=0.885, bottom=0.065, wspace=0.16)
+    left = outer[0].subgridspec(2, 1, height_ratios=[4.6, 1.0], hspace=0.16)
+    right = outer[1].subgridspec(2, 1, hspace=0.12)
+    label = None
+    if sigmas is not None and traces:
+        label = rf"noisy runs, $\sigma$ = {', '.join(_g(float(v)) for v in sigmas)} N (solid, transparent)"
+    _fig7_phase(fig, left[0], left[1], plan, runs, noise_free, p, design, geom, runs_label=label)
+
+    axb = fig.add_subplot(right[0], label="bounce rate")
+    axs = fig.add_subplot(right[1], sharex=axb, label="switches")
+    results = list(results)
+    sigmas = sorted({float(r.sigma) for r in results})
+    xpos = {s: i for i, s in enumerate(sigmas)}
+    law_colours = {"hybrid": Q_COLOURS[1], "threshold": "#6a6a6a", "disc": "#e08a00"}
+    for law in dict.fromkeys(r.law for r in results):
+        cells = sorted((r for r in results if r.law == law), key=lambda r: r.sigma)
+        xs = [xpos[float(r.sigma)] for r in cells]
+        c = law_colours.get(law, None)
+        name = _LAW_NAMES.get(law, law)
+        axb.plot(xs, [100.0 * r.bounce_rate for r in cells], marker="o", color=c, lw=1.8, label=name)
+        axs.plot(xs, [max(r.switches_mean, 1e-1) for r in cells], marker="o", color=c, lw=1.8, label=f"{name}: mean")
+        axs.plot(xs, [max(r.switches_max, 1e-1) for r in cells], marker="o", mfc="white", ls="", color=c, label=f"{name}: max")
+    axb.set_ylabel("runs that bounced (%)")
+    axb.set_ylim(-5, 105)
+    axb.set_title(f"Monte Carlo: {results[0].runs} runs per cell" if results else "Monte Carlo", fontsize=11)
+    axs.set_yscale("log")
+    axs.set_ylabel("switches of $q$ per run")
+    axs.set_xlabel(r"force-noise sd $\sigma$ (N)")
+    axs.set_xticks(range(len(sigmas)), [_g(s) for s in sigmas])
+    axb.tick_params(labelbottom=False)
+    for a in (axb, axs):
+        a.grid(True, color="0.9", lw=0.6)
+        a.legend(fontsize=8.5, loc="best", framealpha=0.9)
+    head = title if title is not None else _header(clean) + " — measurement noise (Fig. 9)"
+    verdict = f"noise-free: {_verdict(clean, design)}" + (f"  |  {_many_verdict(traces)}" if traces else "")
+    fig.suptitle(f"{head}\n{verdict}", fontsize=11.5, y=0.985)
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
+# ---------------------------------------------------------------------------
+# Basin of initial states (hforce basin)
+
+_BASIN_COLOURS = ("#b9dfb0", "#e8887f", "#c9c9c9")  # no bounce & converged, bounced, not converged
+_BASIN_LABELS = ("no bounce, reaches $f_c^d$", "bounced", "no bounce, not converged")
+
+
+def plot_basin(results: Sequence, design=None, path=None, title: str | None = None) -> Figure:
+    """The grid of initial states coloured by outcome, one panel per law, with the certified sets.
+
+    Parameters
+    ----------
+    results : sequence of :class:`~hybridforce.basin.BasinResult`
+        One per law (hybrid and disc. side by side when both are given).
+    design : Design, optional
+        For L_VF(r_max) (q0 = 1) and the lines ell_gamma1, ell_gamma2.
+    path : path-like, optional
+        Where to save the figure (PNG).
+    """
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+
+    results = list(results)
+    n = len(results)
+    fig = Figure(figsize=(6.4 * n + 0.6, 5.6), layout="constrained")
+    axes = fig.subplots(1, n, squeeze=False)[0]
+    cmap = ListedColormap(_BASIN_COLOURS)
+    norm = BoundaryNorm([-0.5, 0.5, 1.5, 2.5], 3)
+    for ax, r in zip(axes, results):
+        code = np.where(r.bounced, 1, np.where(r.converged, 0, 2))
+        hx = 0.5 * (r.x1[1] - r.x1[0])
+        hy = 0.5 * (r.x2[1] - r.x2[0])
+        ext = (r.x1[0] - hx, r.x1[-1] + hx, r.x2[0] - hy, r.x2[-1] + hy)
+        ax.imshow(code, origin="lower", extent=ext, aspect="auto", cmap=cmap, norm=norm, interpolation="nearest", zorder=0)
+        handles = [Patch(facecolor=c, edgecolor="0.5", label=lab) for c, lab in zip(_BASIN_COLOURS, _BASIN_LABELS)]
+        ax.axvline(0.0, color="black", lw=1.2, zorder=3)
+        handles.append(Line2D([], [], color="black", lw=1.2, label="surface $x_1 = 0$"))
+        if design is not None:
+            xs = np.array([0.0, ext[1]])
+            for i, gamma in ((1, design.gamma1), (2, design.gamma2)):
+                st = dict(_GAMMA_STYLE[i])
+                ax.plot(xs, (gamma - design.k_c * xs) / design.b_c, zorder=3, **st)
+                handles.append(Line2D([], [], **st, label=rf"$\ell_{{\gamma_{i}}}$: $f_c = \gamma_{i}$ = {_g(gamma)} N"))
+        if r.certified.any():
+            if r.certificate.startswith("L_VF") and design is not None:
+                e = level_set_ellipse(design.P_f, (design.x1_F, 0.0), design.r_max)
+                ax.plot(e[:, 0], e[:, 1], color=_ELLIPSE_COLOUR, lw=2.0, zorder=4)
+            else:
+                ax.contour(r.x1, r.x2, r.certified.astype(float), levels=[0.5], colors=[_ELLIPSE_COLOUR], linewidths=2.0, zorder=4)
+            name = "$L_{V_F}(r_{max})$" if r.certificate.startswith("L_VF") else "$K_0$"
+            handles.append(Line2D([], [], color=_ELLIPSE_COLOUR, lw=2.0, label=f"certified set {name}"))
+        if r.reference_mask.any():
+            ax.contour(r.x1, r.x2, r.reference_mask.astype(float), levels=[0.5], colors=[_ELLIPSE_COLOUR], linewidths=1.5, linestyles="dashed", zorder=4)
+            handles.append(Line2D([], [], color=_ELLIPSE_COLOUR, lw=1.5, ls="--", label=r"$K_0$ of $\mathcal{H}_c$ (not a certificate here)"))
+        bad = r.certified & (r.bounced | ~r.converged)
+        if bad.any():
+            iy, ix = np.nonzero(bad)
+            ax.plot(r.x1[ix], r.x2[iy], "kx", ms=5, zorder=5)
+            handles.append(Line2D([], [], color="black", marker="x", ls="", label="DEFECT: certified start failed"))
+        ax.set_xlim(ext[0], ext[1])
+        ax.set_ylim(ext[2], ext[3])
+        ax.set_xlabel("$x_1^0$ (mm)")
+        ax.set_ylabel("$x_2^0$ (mm/s)")
+        law = _LAW_NAMES.get(r.law, r.law)
+        ax.set_title(
+            f"{law}, $q_0 = {r.q0}$\nno bounce {100 * r.no_bounce_fraction:.1f} %, certified {100 * r.certified_fraction:.1f} %"
+            + (f", {r.certified_bounced} certified bounced" if r.certified_bounced else ""),
+            fontsize=10.5,
+        )
+        ax.legend(handles=handles, fontsize=8, loc="upper left", framealpha=0.9)
+    g = results[0].grid if results else None
+    head = title if title is not None else (f"Initial states reaching $f_c^d$ without bouncing ({g.n} x {g.n} grid, $t_{{max}}$ = {_g(results[0].t_max)} s)" if g else "basin")
+    fig.suptitle(head, fontsize=11.5)
+    if path is not None:
+        save_figure(fig, path)
+    return fig
