@@ -162,3 +162,58 @@ def frontier(bounces: Callable[[float], bool], scale: float, search_range: float
         else:
             a = m
     return Frontier(a, b, runs, search_range)
+
+
+def scan_points(scale: float, search_range: float, growth: float = 0.02) -> np.ndarray:
+    """The outward scan of :func:`frontier` as an array of distances (mm)."""
+    h0 = max(scale, 1e-12) / 20.0
+    pts = []
+    d = min(h0, search_range)
+    while True:
+        pts.append(d)
+        if d >= search_range:
+            break
+        d = min(search_range, d + max(h0, growth * d))
+    return np.array(pts)
+
+
+def frontier_batch(bounces: Callable[[np.ndarray], np.ndarray], scale: float, search_range: float = 100.0, growth: float = 0.02, rounds: int = 3, width: int = 64) -> Frontier:
+    """:func:`frontier` for a vectorised test: d (array) -> bounced (bool array).
+
+    The same outward scan, evaluated at once; the first bracket is then refined
+    by ``rounds`` rounds of ``width`` evenly spaced starts.
+    """
+    pts = scan_points(scale, search_range, growth)
+    b = np.asarray(bounces(pts), dtype=bool)
+    runs = len(pts)
+    if not b.any():
+        return Frontier(search_range, None, runs, search_range)
+    i = int(np.argmax(b))
+    lo, hi = (pts[i - 1] if i else 0.0), pts[i]
+    for _ in range(rounds):
+        grid = np.linspace(lo, hi, width + 2)[1:-1]
+        bb = np.asarray(bounces(grid), dtype=bool)
+        runs += len(grid)
+        if bb.any():
+            k = int(np.argmax(bb))
+            lo, hi = (grid[k - 1] if k else lo), grid[k]
+        else:
+            lo = grid[-1]
+    return Frontier(lo, hi, runs, search_range)
+
+
+def sampled_bounce_test(design, law: str = "disc", rate: float = 1000.0, integrator: str = "exact", t_max: float = 10.0, definition: str = "x1"):
+    """A vectorised d -> bounced test on the sampled loop (ZOH at ``rate``, or explicit Euler)."""
+    from .noise import run_sampled
+
+    p = design.loop_params()
+
+    def test(d: np.ndarray) -> np.ndarray:
+        x0 = np.column_stack([-np.asarray(d, dtype=float), np.zeros(len(d))])
+        r = run_sampled(p, x0, 0, law=law, runs=len(d), t_max=t_max, rate=rate, integrator=integrator)
+        out = r.bounces > 0
+        if definition == "force":
+            out = out | (r.min_force < 0)
+        return out
+
+    return test

@@ -223,7 +223,7 @@ def simulate_cmd(
     d = _load_design(config)
     if not d.ok:
         failed = ", ".join(c.name for c in d.checks if not c.passed)
-        _stderr().print(f"warning: the design fails its checks ({failed}); simulating it anyway")
+        sys.stderr.write(f"warning: the design fails its checks ({failed}); simulating it anyway\n")
     start = x0 if x0 is not None else (-1.0, 0.0)
     p = d.loop_params()
     r = simulate(p, start, q0, law=law.value, contact=contact.value, t_max=t_max, j_max=j_max, method=method.value, f_c_max=d.f_c_max)
@@ -253,6 +253,12 @@ def simulate_cmd(
 # sweep
 
 
+class Integrator(str, Enum):
+    exact = "exact"
+    sampled = "sampled"
+    euler = "euler"
+
+
 class Bounce(str, Enum):
     x1 = "x1"
     force = "force"
@@ -280,6 +286,8 @@ def sweep_cmd(
     bounce: Optional[Bounce] = typer.Option(None, "--bounce", help="x1: back to x1 < 0 after contact (the paper); force: f_c < 0.  [default: x1]", show_default=False),
     printed_kf: bool = typer.Option(False, "--printed-kf", help="Use Table I's k_f as printed (16 for k_c = 10, a misprint) instead of the text's 40."),
     search_range: Optional[float] = typer.Option(None, "--search-range", help="Farthest start tried by the frontier search (mm).  [default: 100]", show_default=False),
+    integrator: Integrator = typer.Option(Integrator.exact, "--integrator", help="Frontier runs: exact (continuous controller, closed form); sampled (controller at --rate, ZOH, exact plant); euler (explicit Euler at 1/--rate). Variants for the reproduction report."),
+    rate: float = typer.Option(1000.0, "--rate", help="Controller rate (Hz) for --integrator sampled|euler."),
     jobs: int = typer.Option(1, "--jobs", "-j", min=1, help="Worker processes (rows in parallel); the result does not depend on it."),
     json_: bool = JsonOpt,
     csv_file: Optional[Path] = typer.Option(None, "--csv", help="Write the table as CSV.", show_default=False),
@@ -317,6 +325,12 @@ def sweep_cmd(
         opts_kw["contact"] = contact.value
     if bounce is not None:
         opts_kw["bounce"] = bounce.value
+    if integrator is not Integrator.exact:
+        if not (_finite(rate) and rate > 0):
+            raise _fail(f"hforce: error: --rate: expected a positive rate in Hz, found {rate}")
+        if opts_kw.get("contact", "kelvin-voigt") != "kelvin-voigt":
+            raise _fail("hforce: error: --integrator sampled|euler supports --contact kelvin-voigt only")
+        opts_kw.update(integrator=integrator.value, rate=rate)
     opts = sw.SweepOptions(printed_k_f=printed_kf, **opts_kw)
     spec = kc if kc is not None else base.get("k_c")
     npts = points if points is not None else base.get("points")
@@ -454,6 +468,153 @@ def noise_cmd(
         out.print(report.table(f"hforce noise: {rate:g} Hz, sigma_x {sigma_x:g} mm, seed {seed}", cols, rows, plain=not out.is_terminal))
     bad = any(r.law == "hybrid" and r.bounce_rate > 0 for r in res)
     raise typer.Exit(1 if bad else 0)
+
+
+# ---------------------------------------------------------------------------
+# verify
+
+
+def _count(value: int, what: str) -> int:
+    if value < 2:
+        raise _fail(f"hforce: error: {what}: expected a whole number >= 2, found {value}")
+    return value
+
+
+@app.command("verify")
+def verify_cmd(
+    config: Optional[Path] = ConfigArg,
+    impacts: int = typer.Option(201, "--impacts", help="Impact velocities sampled in [0, x2*] (Remark 5.2)."),
+    starts: int = typer.Option(101, "--starts", help="Starts (-d, 0) sampled in K0 along the x1 axis."),
+    t_max: float = typer.Option(20.0, "--t-max", help="Length of each simulation (s).", callback=_positive),
+    json_: bool = JsonOpt,
+) -> None:
+    """Verify any design: every check of 'hforce design', plus simulation evidence for Remark 5.2.
+
+    Keys given in CONFIG are checked as given; absent ones are synthesised as
+    'hforce design' does, and the output says which is which. Then, by exact
+    simulation: impacts at every sampled v in [0, x2*] switch to force control
+    inside L_VF(r_max), never bounce and regulate f_c to f_c^d; every sampled
+    start of K0 lands without bouncing. Exit code 0 when every check passes,
+    1 when one fails, 2 for bad input.
+
+    \b
+    Examples:
+      hforce verify configs/paper_printed.yaml   # the printed P_f: fails Q_f
+      hforce design -o d.yaml && hforce verify d.yaml
+      hforce verify configs/stiff.yaml --json
+    """
+    from .verify import verify
+
+    _count(impacts, "--impacts")
+    _count(starts, "--starts")
+    with _input_errors():
+        cfg = load_config(config)
+    rep = verify(cfg, impacts=impacts, starts=starts, t_max=t_max)
+    if json_:
+        sys.stdout.write(report.to_json(rep.to_dict()) + "\n")
+    else:
+        out = _stdout()
+        plain = not out.is_terminal
+        d = rep.design
+        values = {**d.controller_dict(), "P_f": d.P_f}
+        rows = [(k, report._matrix(v) if k == "P_f" else report.fmt(v, 6), "given" if k in d.given else "synthesised") for k, v in values.items()]
+        rows.append(("given", ", ".join(d.given) or "-", ""))
+        rows.append(("synthesised", ", ".join(d.synthesised) or "-", ""))
+        out.print(report.table(f"hforce verify: {d.source}", ["key", "value", "source"], rows, plain))
+        out.print(report.checks_table(rep.checks, plain, title=f"checks: {'all pass' if rep.ok else 'FAILED'}"))
+    raise typer.Exit(0 if rep.ok else 1)
+
+
+# ---------------------------------------------------------------------------
+# basin
+
+
+class BasinLaw(str, Enum):
+    hybrid = "hybrid"
+    disc = "disc"
+    both = "both"
+
+
+@app.command("basin")
+def basin_cmd(
+    config: Optional[Path] = ConfigArg,
+    x1: Optional[str] = typer.Option(None, "--x1", help="Range of x1 (mm), A..B.  [default: -2 d_cert..2 x1_F]", show_default=False),
+    x2: Optional[str] = typer.Option(None, "--x2", help="Range of x2 (mm/s), C..D.  [default: -2 x2*..2 x2*]", show_default=False),
+    grid: int = typer.Option(50, "--grid", help="Points per axis (N x N grid), >= 2."),
+    law: BasinLaw = typer.Option(BasinLaw.hybrid, "--law", help="hybrid: H_c; disc: Section III's law; both: side by side."),
+    q0: int = typer.Option(0, "--q0", min=0, max=1, help="Initial logic state of every run."),
+    t_max: float = typer.Option(20.0, "--t-max", help="Length of each run (s); runs stop early inside a certified invariant set.", callback=_positive),
+    jobs: int = typer.Option(1, "--jobs", "-j", min=1, help="Worker processes (grid rows in parallel); the result does not depend on it."),
+    json_: bool = JsonOpt,
+    csv_file: Optional[Path] = typer.Option(None, "--csv", help="Write one row per grid point: x1, x2, bounced, jumps, converged, certified, law.", show_default=False),
+    plot_file: Optional[Path] = typer.Option(None, "--plot", help="Draw the grid coloured by outcome, with the certified sets, as PNG.", show_default=False),
+) -> None:
+    """Which initial states reach the force set-point without bouncing, against the certified sets.
+
+    Simulates H_cl (exact) from every point of an N x N grid of initial states
+    with logic state q0 and sets the outcome against the design's certified
+    estimates: K0 (starts whose free flight reaches the surface at impact
+    velocity <= x2*) for q0 = 0, L_VF(r_max) for q0 = 1. A certified start
+    that bounces is a defect: reported on stderr, exit code 1. Bad ranges or
+    grid sizes: exit code 2.
+
+    \b
+    Examples:
+      hforce basin --grid 200 --jobs 2 --plot basin.png
+      hforce basin configs/stiff.yaml --law both --json
+      hforce basin --x1 -5..1 --x2 -10..10 --q0 1 --csv basin.csv
+    """
+    from . import basin as bs
+
+    if grid < 2:
+        raise _fail(f"hforce: error: --grid: expected a whole number >= 2, found {grid}")
+    try:
+        r1 = bs.parse_range(x1, "--x1") if x1 is not None else None
+        r2 = bs.parse_range(x2, "--x2") if x2 is not None else None
+    except ValueError as e:
+        raise _fail(f"hforce: error: {e}") from None
+    if plot_file is not None and plot_file.suffix.lower() != ".png":
+        raise _fail(f"hforce: error: --plot {plot_file}: expected a file name ending in .png, found {plot_file.suffix or 'no suffix'!r}")
+    d = _load_design(config)
+    dg = bs.default_grid(d, q0, grid)
+    try:
+        g = bs.Grid(r1 if r1 is not None else dg.x1, r2 if r2 is not None else dg.x2, grid)
+    except ValueError as e:
+        raise _fail(f"hforce: error: {e}") from None
+    laws = ["hybrid", "disc"] if law.value == "both" else [law.value]
+    if not bs.certificate_valid(d):
+        failed = ", ".join(c.name for c in d.checks if not c.passed)
+        sys.stderr.write(f"warning: the design fails its checks ({failed}): no certified set to compare with\n")
+    advance, close = _progress("basin", grid * len(laws))
+    results = []
+    try:
+        for i, lw in enumerate(laws):
+            results.append(bs.basin(d, g, lw, q0, t_max=t_max, jobs=jobs, progress=lambda k, n, i=i: advance(i * grid + k, grid * len(laws))))
+    finally:
+        close()
+    doc = bs.basin_doc(d, results)
+    if csv_file is not None:
+        _write(csv_file, report.csv_text(bs.CSV_COLUMNS, (row for r in results for row in r.csv_rows())), "grid")
+    if plot_file is not None:
+        from . import plots
+
+        _plot(plot_file, lambda path: plots.plot_basin(results, design=d, path=path))
+    for r in results:
+        if r.defect:
+            pts = "; ".join(f"({x:.6g}, {y:.6g})" for x, y in r.defect_points())
+            sys.stderr.write(
+                f"hforce: DEFECT: {r.law} law, q0 = {r.q0}: {r.certified_bounced} certified starts bounced and "
+                f"{r.certified_not_converged} did not converge, e.g. {pts}\n"
+            )
+    if json_:
+        sys.stdout.write(report.to_json(doc) + "\n")
+    else:
+        out = _stdout()
+        cols = ["law", "no bounce", "no bounce & converged", "certified", "certified bounced", "certified not converged", "certified set"]
+        rows = [(r.law, r.no_bounce_fraction, r.success_fraction, r.certified_fraction, r.certified_bounced, r.certified_not_converged, r.certificate) for r in results]
+        title = f"hforce basin: {d.source}, q0 = {q0}, {grid} x {grid} grid, x1 in [{g.x1[0]:.4g}, {g.x1[1]:.4g}] mm, x2 in [{g.x2[0]:.4g}, {g.x2[1]:.4g}] mm/s"
+        out.print(report.table(title, cols, rows, plain=not out.is_terminal))
+    raise typer.Exit(1 if doc["defect"] else 0)
 
 
 def main() -> None:

@@ -39,6 +39,8 @@ class SampledRuns:
         Mean and sd of the true f_c - f_c_d over the last second (N).
     impact_velocity : float array
         x2 at the first crossing into x1 >= 0 (NaN if none).
+    min_force : float array
+        Smallest true f_c seen in contact (N; +inf if never in contact).
     final_x, final_q : arrays
     trace_t, trace_x, trace_q, trace_f : arrays
         Samples of the first ``trace`` runs, shape (trace, n) (or empty).
@@ -50,6 +52,7 @@ class SampledRuns:
     err_mean: np.ndarray
     err_sd: np.ndarray
     impact_velocity: np.ndarray
+    min_force: np.ndarray
     final_x: np.ndarray
     final_q: np.ndarray
     trace_t: np.ndarray
@@ -144,6 +147,7 @@ def run_sampled(
     bounces = np.zeros(runs, dtype=int)
     switches = np.zeros(runs, dtype=int)
     peak = np.where(side, kc * x1 + bc * x2, 0.0)
+    low = np.where(side, kc * x1 + bc * x2, np.inf)
     impact = np.full(runs, np.nan)
     last = max(0, n - int(round(rate)))
     esum = np.zeros(runs)
@@ -214,6 +218,7 @@ def run_sampled(
             touched |= entering
             z1 = np.where(cross, 0.0, z1)
             peak = np.maximum(peak, np.where(entering, bc * z2, 0.0))
+            low = np.minimum(low, np.where(leaving, bc * z2, np.inf))
             side = np.where(cross, ~side, side)
             x1, x2 = z1, z2
             rem = np.where(cross, rem - tau, 0.0)
@@ -222,11 +227,12 @@ def run_sampled(
         else:
             x1, x2 = _step(x1, x2, u, side, rem, kc, bc, euler)
         peak = np.maximum(peak, np.where(side, kc * x1 + bc * x2, 0.0))
+        low = np.minimum(low, np.where(side, kc * x1 + bc * x2, np.inf))
     mean = esum / max(ecount, 1)
     sd = np.sqrt(np.maximum(esq / max(ecount, 1) - mean * mean, 0.0))
     return SampledRuns(
         bounces=bounces, switches=switches, peak_force=peak, err_mean=mean, err_sd=sd, impact_velocity=impact,
-        final_x=np.column_stack([x1, x2]), final_q=q, trace_t=tt if tr else np.empty(0),
+        min_force=low, final_x=np.column_stack([x1, x2]), final_q=q, trace_t=tt if tr else np.empty(0),
         trace_x=tx, trace_q=tq, trace_f=tf,
     )  # fmt: skip
 

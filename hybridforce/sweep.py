@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import paper
-from .analysis import bounce_test, certified_distance, frontier
+from .analysis import bounce_test, certified_distance, frontier, frontier_batch, sampled_bounce_test
 from .config import Config, ControllerSpec, Environment, Setpoint
 from .design import design
 
@@ -39,6 +39,8 @@ class SweepOptions:
     bounce: str = "x1"
     search_range: float = 100.0
     t_max: float = 10.0
+    integrator: str = "exact"
+    rate: float = 1000.0
 
 
 @dataclass(frozen=True)
@@ -176,8 +178,12 @@ def compute_row(spec: RowSpec, opts: SweepOptions) -> Row:
     dc = certified_distance(p, d.x2_star)
     fr = {}
     for law in ("hybrid", "disc"):
-        test = bounce_test(d, law, opts.contact, opts.t_max, opts.bounce)
-        fr[law] = frontier(test, dc, opts.search_range)
+        if opts.integrator == "exact":
+            test = bounce_test(d, law, opts.contact, opts.t_max, opts.bounce)
+            fr[law] = frontier(test, dc, opts.search_range)
+        else:
+            test = sampled_bounce_test(d, law, opts.rate, "euler" if opts.integrator == "euler" else "exact", opts.t_max, opts.bounce)
+            fr[law] = frontier_batch(test, dc, opts.search_range)
     neg = lambda v: None if v is None else -v  # noqa: E731
     pr = spec.paper
     pdict = None

@@ -168,15 +168,22 @@ def test_phase_portraits(tmp_path):
         plot_phase_portraits({}, None)
 
 
-def test_plot_sweep_takes_result_design_pairs():
+def test_plot_sweep_takes_result_design_pairs(tmp_path):
     pairs = {}
     for kc in (1.0, 100.0):
         d = design(Config(Environment(kc, 0.3), Setpoint(5.0)))
         pairs[f"k_c = {kc:g} N/mm"] = (simulate(d.loop_params(), (-1.0, 0.0), 0), d)
-    fig = plot_sweep([object(), object()], pairs)
+    from hybridforce.sweep import SweepOptions, compute_row, row_specs
+
+    rows = [compute_row(s, SweepOptions(search_range=5.0)) for s in row_specs([1.0, 100.0], SweepOptions(search_range=5.0))]
+    out = tmp_path / "sweep.png"
+    fig = plot_sweep(rows, pairs, path=out)
     assert "2 stiffnesses" in _suptitle(fig)
     # k_c = 1 and k_c = 100 differ 100x in scale: the small run gets a zoom
     _axes(fig, "zoom")
+    # one PNG holds Fig. 8 above the frontiers against k_c
+    assert out.read_bytes().startswith(PNG_MAGIC)
+    assert _leftovers(tmp_path) == []
 
 
 @dataclass(frozen=True)

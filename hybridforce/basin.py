@@ -1,0 +1,385 @@
+"""Grids of initial states: where does H_cl reach the set-point without bouncing?
+
+:func:`basin` simulates the closed loop (exact, closed form) from every point
+of an N x N grid of initial states (x1, x2) with a fixed q0, and sets the
+outcome against the certified estimates of the design:
+
+* q0 = 0, hybrid law: K0, the starts x1 < 0 whose position-controlled free
+  flight (kappa_P, no contact) reaches the surface x1 = 0 at an impact
+  velocity in [0, x2*], together with the surface points (0, x2), 0 <= x2 <= x2*
+  (Remark 5.2, Theorem 6.3). Along the x1 axis this is [-d_cert, 0), with
+  d_cert from :func:`~hybridforce.analysis.certified_distance`.
+* q0 = 1, either law: L_VF(r_max) = {x : V_F(x) <= r_max} (Lemma 5.1, note §3).
+* q0 = 0, disc. law: no certified set (Section III's law has none). K0 of
+  H_c is still computed, for comparison only.
+
+A certificate is used only when the design passes every check; otherwise the
+certified set is empty and :attr:`BasinResult.certificate` says why.
+
+A run is *converged* when it ended inside a certified invariant set (the early
+stop of :func:`~hybridforce.analysis.stop_for`, termination ``settled``) or,
+at t_max, q = 1 and the state is within ``tol`` (relative to x1_F) of the
+equilibrium (x1_F, 0): |x1 - x1_F| <= tol x1_F and |x2| <= tol x1_F (per s).
+
+References
+----------
+R. Carloni, R. G. Sanfelice, A. R. Teel, C. Melchiorri, "A Hybrid Control
+Strategy for Robust Contact Detection and Force Regulation", Remark 5.2 and
+Theorem 6.3.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from .analysis import certified_distance, stop_for
+from .model import Guard, KelvinVoigt, contact_model, controllers, kappa_P, piece_flow, switching_law
+from .simulate import _Run, first_up_root, flow_state
+
+LAWS = ("hybrid", "disc")
+
+
+@dataclass(frozen=True)
+class Grid:
+    """An N x N grid: x1 in [x1[0], x1[1]] (mm), x2 in [x2[0], x2[1]] (mm/s), both ends included."""
+
+    x1: tuple[float, float]
+    x2: tuple[float, float]
+    n: int
+
+    def __post_init__(self):
+        for name, (a, b) in (("x1", self.x1), ("x2", self.x2)):
+            if not (math.isfinite(a) and math.isfinite(b)) or not a < b:
+                raise ValueError(f"--{name}: expected a range A..B with finite A < B, found {a:g}..{b:g}")
+        if int(self.n) != self.n or self.n < 2:
+            raise ValueError(f"--grid: expected a whole number >= 2, found {self.n}")
+
+    def axes(self) -> tuple[np.ndarray, np.ndarray]:
+        """The grid values (x1 (n,), x2 (n,))."""
+        return np.linspace(*self.x1, self.n), np.linspace(*self.x2, self.n)
+
+    def to_dict(self) -> dict:
+        return {"x1": list(self.x1), "x2": list(self.x2), "n": self.n}
+
+
+def parse_range(text: str, what: str) -> tuple[float, float]:
+    """'A..B' -> (A, B) with finite A < B; ValueError naming ``what`` otherwise."""
+    parts = text.split("..")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        a, b = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise ValueError(f"{what}: expected a range A..B (e.g. -5..1), found {text!r}") from None
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise ValueError(f"{what}: expected finite numbers, found {text!r}")
+    if not a < b:
+        raise ValueError(f"{what}: expected A < B, found {text!r}")
+    return a, b
+
+
+def certificate_valid(design) -> bool:
+    """True when the design's certified sets can be trusted: every check passes."""
+    return bool(design.ok) and math.isfinite(design.r_max) and design.r_max > 0 and math.isfinite(design.x2_star) and design.x2_star > 0
+
+
+def default_grid(design, q0: int = 0, n: int = 50) -> Grid:
+    """x1 in [-2 d_cert, 2 x1_F], x2 in [-2 x2*, 2 x2*] (widened to hold L_VF(r_max) for q0 = 1)."""
+    x2s = design.x2_star if math.isfinite(design.x2_star) and design.x2_star > 0 else 5.0
+    try:
+        dc = certified_distance(design.loop_params(), x2s)
+    except (ValueError, ArithmeticError):
+        dc = math.nan
+    if not (math.isfinite(dc) and dc > 0):
+        dc = max(1.0, design.x1_d)
+    x2_hi = 2.0 * x2s
+    if q0 == 1 and math.isfinite(design.r_max) and design.r_max > 0:
+        P = design.P_f
+        det = float(P[0, 0] * P[1, 1] - P[0, 1] ** 2)
+        if det > 0:
+            x2_hi = max(x2_hi, 1.2 * math.sqrt(design.r_max * P[0, 0] / det))
+    return Grid((-2.0 * dc, 2.0 * design.x1_F), (-x2_hi, x2_hi), n)
+
+
+def impact_velocity(p, x1: float, x2: float) -> float | None:
+    """Velocity (mm/s) at which the kappa_P free flight from (x1 < 0, x2) first reaches x1 = 0, or None."""
+    f = piece_flow(kappa_P(p), KelvinVoigt(p.k_c, p.b_c), contact=False)
+    T = 1e3 * max(1.0, 1.0 / math.sqrt(p.k_p))
+    t = first_up_root(f, x1, x2, Guard(1.0, 0.0, 0.0, "contact"), T)
+    return None if t is None else flow_state(f, x1, x2, t)[1]
+
+
+def in_K0(p, x2_star: float, x1: float, x2: float) -> bool:
+    """The start (x1, x2), q0 = 0, is in K0: its free flight hits x1 = 0 at a velocity in [0, x2*]."""
+    if x1 > 0.0:
+        return False
+    if x1 == 0.0:
+        return 0.0 <= x2 <= x2_star
+    v = impact_velocity(p, x1, x2)
+    return v is not None and 0.0 <= v <= x2_star
+
+
+def in_level_set(P: np.ndarray, x1_F: float, r: float, x1: float, x2: float) -> bool:
+    """V_F(x) = (x - (x1_F, 0))^T P_f (x - (x1_F, 0)) <= r."""
+    z = x1 - x1_F
+    return P[0, 0] * z * z + 2.0 * P[0, 1] * z * x2 + P[1, 1] * x2 * x2 <= r
+
+
+@dataclass(frozen=True)
+class _Job:
+    """Everything one worker needs for one grid row (picklable)."""
+
+    params: object
+    law: str
+    q0: int
+    x1: tuple[float, ...]
+    x2: float
+    t_max: float
+    j_max: int
+    tol: float
+    stop: object
+    x1_F: float
+    x2_star: float
+    P: np.ndarray
+    r_max: float
+    certify: str  # "K0", "L_VF", or ""
+    reference: str  # the set computed for comparison only, or ""
+
+
+def _row(job: _Job) -> tuple[list[bool], list[int], list[bool], list[bool], list[bool]]:
+    """Simulate one grid row: (bounced, jumps, converged, certified, reference set)."""
+    b, j, c, cert, ref = [], [], [], [], []
+    p = job.params
+    model = contact_model("kelvin-voigt", p.k_c, p.b_c)
+    sw = switching_law(job.law, p)
+    ctrl = controllers(p)
+    for x1 in job.x1:
+        # the event loop of simulate(..., method="exact") without its metrics, which
+        # a verdict does not need (they cost as much as the run): same semantics
+        run = _Run(p, model, sw, ctrl, float(x1), float(job.x2), job.q0, job.t_max, job.j_max, job.stop)
+        run.go()
+        term, fx1, fx2 = run.termination, run.x1, run.x2
+        conv = term == "settled" or (
+            term == "t_max" and run.q == 1 and abs(fx1 - job.x1_F) <= job.tol * job.x1_F and abs(fx2) <= job.tol * job.x1_F
+        )
+        b.append(run.bounces > 0)
+        j.append(int(run.j))
+        c.append(bool(conv))
+        sets = {}
+        for name in {job.certify, job.reference} - {""}:
+            if name == "K0":
+                sets[name] = in_K0(p, job.x2_star, x1, job.x2)
+            else:
+                sets[name] = bool(in_level_set(job.P, job.x1_F, job.r_max, x1, job.x2))
+        cert.append(sets.get(job.certify, False))
+        ref.append(sets.get(job.reference, False))
+    return b, j, c, cert, ref
+
+
+@dataclass(frozen=True, eq=False)
+class BasinResult:
+    """Outcome of every grid point for one law; arrays have shape (n, n), rows x2, columns x1.
+
+    ``certificate`` names the certified set used (``K0``, ``L_VF(r_max)``) or
+    says why there is none; ``reference`` is a set drawn for comparison only
+    (K0 of H_c, for the disc. law with q0 = 0), with mask ``reference_mask``.
+    """
+
+    law: str
+    q0: int
+    grid: Grid
+    x1: np.ndarray
+    x2: np.ndarray
+    bounced: np.ndarray
+    jumps: np.ndarray
+    converged: np.ndarray
+    certified: np.ndarray
+    certificate: str
+    reference: str
+    reference_mask: np.ndarray
+    t_max: float
+    tol: float
+
+    @property
+    def no_bounce_fraction(self) -> float:
+        return float(np.mean(~self.bounced))
+
+    @property
+    def success_fraction(self) -> float:
+        """Share of starts that reach the set-point without bouncing."""
+        return float(np.mean(~self.bounced & self.converged))
+
+    @property
+    def converged_fraction(self) -> float:
+        return float(np.mean(self.converged))
+
+    @property
+    def certified_fraction(self) -> float:
+        return float(np.mean(self.certified))
+
+    @property
+    def certified_bounced(self) -> int:
+        """Certified starts that bounced: a defect of the design or of the code."""
+        return int(np.sum(self.certified & self.bounced))
+
+    @property
+    def certified_not_converged(self) -> int:
+        """Certified starts that did not reach the set-point: also a defect."""
+        return int(np.sum(self.certified & ~self.converged))
+
+    @property
+    def defect(self) -> bool:
+        return self.certified_bounced > 0 or self.certified_not_converged > 0
+
+    def defect_points(self, limit: int = 5) -> list[tuple[float, float]]:
+        """Up to ``limit`` certified starts (x1, x2) that bounced or did not converge."""
+        iy, ix = np.nonzero(self.certified & (self.bounced | ~self.converged))
+        return [(float(self.x1[i]), float(self.x2[k])) for k, i in list(zip(iy, ix))[:limit]]
+
+    def summary(self) -> dict:
+        return {
+            "law": self.law,
+            "no_bounce_fraction": self.no_bounce_fraction,
+            "success_fraction": self.success_fraction,
+            "converged_fraction": self.converged_fraction,
+            "certified_fraction": self.certified_fraction,
+            "certified_set": self.certificate,
+            "certified_points": int(np.sum(self.certified)),
+            "certified_bounced": self.certified_bounced,
+            "certified_not_converged": self.certified_not_converged,
+            "defect": self.defect,
+            "defect_points": [list(x) for x in self.defect_points()],
+        }
+
+    def csv_rows(self):
+        """(x1, x2, bounced, jumps, converged, certified, law) for every grid point, x2 outer."""
+        for k, x2 in enumerate(self.x2):
+            for i, x1 in enumerate(self.x1):
+                yield (float(x1), float(x2), int(self.bounced[k, i]), int(self.jumps[k, i]), int(self.converged[k, i]), int(self.certified[k, i]), self.law)
+
+
+CSV_COLUMNS = ("x1", "x2", "bounced", "jumps", "converged", "certified", "law")
+
+
+def basin(
+    design,
+    grid: Grid,
+    law: str = "hybrid",
+    q0: int = 0,
+    *,
+    t_max: float = 20.0,
+    j_max: int = 1000,
+    tol: float = 1e-3,
+    jobs: int = 1,
+    progress: Callable[[int, int], None] | None = None,
+) -> BasinResult:
+    """Simulate H_cl from every point of ``grid`` and classify the outcome.
+
+    Parameters
+    ----------
+    design : Design
+        The controller (:func:`~hybridforce.design.design`).
+    grid : Grid
+        Initial states x1 (mm), x2 (mm/s).
+    law : {"hybrid", "disc"}
+    q0 : {0, 1}
+        Initial logic state of every run.
+    t_max : float
+        Final time of each run (s); runs stop earlier inside a certified invariant set.
+    j_max : int
+        Jump limit (a run that reaches it is not converged).
+    tol : float
+        Convergence tolerance, relative to x1_F.
+    jobs : int
+        Worker processes (grid rows in parallel); the result does not depend on it.
+    progress : callable, optional
+        progress(done_rows, total_rows).
+
+    Returns
+    -------
+    BasinResult
+    """
+    if law not in LAWS:
+        raise ValueError(f"unknown law {law!r}; expected one of {LAWS}")
+    if q0 not in (0, 1):
+        raise ValueError(f"q0: expected 0 or 1, found {q0}")
+    valid = certificate_valid(design)
+    if q0 == 1:
+        certify, ref = ("L_VF", "") if valid else ("", "")
+    elif law == "hybrid":
+        certify, ref = ("K0", "") if valid else ("", "")
+    else:
+        certify, ref = "", ("K0" if valid else "")
+    if not valid:
+        failed = [c.name for c in design.checks if not c.passed]
+        certificate = "none: the design fails its checks (" + ", ".join(failed) + ")" if failed else "none: r_max or x2* is not positive"
+    elif certify == "K0":
+        certificate = "K0: free flight (kappa_P) reaches x1 = 0 at impact velocity in [0, x2*]"
+    elif certify == "L_VF":
+        certificate = "L_VF(r_max): V_F(x) <= r_max"
+    else:
+        certificate = "none: Section III's disc. law has no certified set for q0 = 0 (K0 of H_c shown for comparison)"
+    reference = "K0 of H_c (comparison only)" if ref else ""
+    stop = stop_for(design, law) if valid else None
+    xs, ys = grid.axes()
+    p = design.loop_params()
+    base = dict(
+        params=p, law=law, q0=q0, x1=tuple(float(v) for v in xs), t_max=t_max, j_max=j_max, tol=tol, stop=stop,
+        x1_F=design.x1_F, x2_star=design.x2_star, P=np.asarray(design.P_f, dtype=float), r_max=design.r_max,
+        certify=certify, reference=ref,
+    )  # fmt: skip
+    work = [_Job(x2=float(y), **base) for y in ys]
+    rows = []
+    if jobs <= 1:
+        for k, w in enumerate(work):
+            rows.append(_row(w))
+            if progress:
+                progress(k + 1, len(work))
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as ex:
+            for k, r in enumerate(ex.map(_row, work, chunksize=max(1, len(work) // (8 * jobs)))):
+                rows.append(r)
+                if progress:
+                    progress(k + 1, len(work))
+    arr = lambda i, dt: np.array([r[i] for r in rows], dtype=dt)  # noqa: E731
+    return BasinResult(
+        law=law, q0=q0, grid=grid, x1=xs, x2=ys, bounced=arr(0, bool), jumps=arr(1, int), converged=arr(2, bool),
+        certified=arr(3, bool), certificate=certificate, reference=reference, reference_mask=arr(4, bool), t_max=t_max, tol=tol,
+    )  # fmt: skip
+
+
+def basins(design, grid: Grid, laws: Sequence[str], q0: int = 0, **kw) -> list[BasinResult]:
+    """:func:`basin` for each law in ``laws``."""
+    return [basin(design, grid, law, q0, **kw) for law in laws]
+
+
+def basin_doc(design, results: Sequence[BasinResult]) -> dict:
+    """The JSON document of ``hforce basin``.
+
+    Top-level fractions are those of the first law (hybrid when both are
+    asked for); ``by_law`` has every law's.
+    """
+    first = results[0]
+    s = first.summary()
+    return {
+        "source": design.source,
+        "controller": design.controller_dict(),
+        "grid": first.grid.to_dict(),
+        "q0": first.q0,
+        "t_max": first.t_max,
+        "converged_tol": first.tol,
+        "law": first.law,
+        "no_bounce_fraction": s["no_bounce_fraction"],
+        "success_fraction": s["success_fraction"],
+        "certified_fraction": s["certified_fraction"],
+        "certified_set": s["certified_set"],
+        "certified_bounced": s["certified_bounced"],
+        "certified_not_converged": s["certified_not_converged"],
+        "defect": any(r.defect for r in results),
+        "by_law": {r.law: r.summary() for r in results},
+    }

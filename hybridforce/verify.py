@@ -1,0 +1,295 @@
+"""Verify any design: every check of Section V, plus simulation evidence for Remark 5.2.
+
+:func:`verify` takes any configuration: a design from ``hforce design -o``, a
+gain set from a colleague, the paper's printed example. Keys given are checked
+as given; absent keys are synthesised as :func:`~hybridforce.design.design`
+does. To the design's checks it adds three checks by exact simulation
+(kappa_P/kappa_F, Kelvin-Voigt contact, no early stop, to t_max):
+
+* ``Remark 5.2: impacts v <= x2* switch inside L_VF(r_max)``: from (0, v),
+  q0 = 0, for v sampled in [0, x2*], the first jump to q = 1 (at ell_gamma2)
+  happens at a state with V_F(x) <= r_max (1 + 1e-9).
+* ``Remark 5.2: impacts v <= x2* do not bounce, f_c -> f_c_d``: the same runs
+  never leave the surface after contact and end, at t_max, in q = 1 with
+  |f_c - f_c_d| <= tol f_c_d.
+* ``K0: certified starts (-d, 0), 0 < d <= d_cert, do not bounce, f_c -> f_c_d``:
+  K0 along the x1 axis (d_cert from
+  :func:`~hybridforce.analysis.certified_distance`).
+
+A design too broken for the evidence to mean anything (P_f not positive
+definite, r_max or x2* not positive and finite) gets these checks failed with
+a detail saying why; :func:`verify` never raises on a bad design.
+
+References
+----------
+R. Carloni, R. G. Sanfelice, A. R. Teel, C. Melchiorri, "A Hybrid Control
+Strategy for Robust Contact Detection and Force Regulation", Section V
+(Lemma 5.1, items a)-e), Remark 5.2) and Theorem 6.3.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .analysis import certified_distance, safe_level
+from .config import Config
+from .design import Check, Design, design
+from .simulate import simulate
+
+CHECK_SWITCH = "Remark 5.2: impacts v <= x2* switch inside L_VF(r_max)"
+CHECK_IMPACT = "Remark 5.2: impacts v <= x2* do not bounce, f_c -> f_c_d"
+CHECK_K0 = "K0: certified starts (-d, 0), 0 < d <= d_cert, do not bounce, f_c -> f_c_d"
+CONTROLLER_KEYS = ("k_p", "k_d", "k_f", "P_f", "x1_d", "gamma1", "gamma2")
+
+
+@dataclass(frozen=True, eq=False)
+class VerifyReport:
+    """The verdict on one design: the design's checks, then the simulation checks.
+
+    ``evidence`` holds the numbers behind the simulation checks (sample counts,
+    ranges, worst cases) for the JSON output.
+    """
+
+    design: Design
+    checks: tuple[Check, ...]
+    evidence: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return all(c.passed for c in self.checks)
+
+    @property
+    def given(self) -> tuple[str, ...]:
+        return self.design.given
+
+    @property
+    def synthesised(self) -> tuple[str, ...]:
+        return self.design.synthesised
+
+    def to_dict(self) -> dict:
+        d = self.design
+        return {
+            "source": d.source,
+            "environment": {"k_c": d.k_c, "b_c": d.b_c},
+            "setpoint": {"f_c_d": d.f_c_d, "f_c_max": d.f_c_max},
+            "controller": {**d.controller_dict(), "P_f": d.P_f.tolist()},
+            "given": list(d.given),
+            "synthesised": list(d.synthesised),
+            "bounds": {"x1_F": d.x1_F, "x2_star": d.x2_star, "r_max": d.r_max},
+            "checks": [c.to_dict() for c in self.checks],
+            "ok": self.ok,
+            "evidence": self.evidence,
+        }
+
+
+def _g(x: float) -> str:
+    return f"{x:.4g}"
+
+
+def _V(d: Design, x1: float, x2: float) -> float:
+    """V_F(x) = (x - (x1_F, 0))^T P_f (x - (x1_F, 0))."""
+    z = np.array([x1 - d.x1_F, x2])
+    return float(z @ d.P_f @ z)
+
+
+def _first_switch(r) -> tuple[float, float] | None:
+    """The state at the first jump to q = 1, or None."""
+    for e in r.events:
+        if e.kind == "jump" and e.q == 1:
+            return e.x
+    return None
+
+
+def _settled(r, d: Design, tol: float, r_safe: float | None) -> bool:
+    """At t_max, q = 1 and |f_c - f_c_d| <= tol f_c_d, or inside the certified invariant set {V_F <= r_safe}."""
+    m = r.metrics
+    if m.termination != "t_max" or m.final_q != 1:
+        return False
+    if abs(m.final_force - d.f_c_d) <= tol * d.f_c_d:
+        return True
+    return r_safe is not None and m.final_state[0] >= 0.0 and _V(d, *m.final_state) <= r_safe
+
+
+def _safe_level(d: Design) -> float | None:
+    """The level of :func:`~hybridforce.analysis.safe_level`, if Lemma 5.1 holds (Q_f > 0), else None.
+
+    Inside it, in force control, V_F decreases to 0: f_c -> f_c_d is certified
+    even when the decay is too slow to show by t_max.
+    """
+    if not np.linalg.eigvalsh(d.Q_f)[0] > 0:
+        return None
+    return safe_level(d.P_f, d.k_c, d.b_c, d.f_c_d, d.gamma1, d.r_max, "hybrid")
+
+
+def _blocked(d: Design) -> str | None:
+    """Why the simulation evidence cannot be computed for ``d``, or None."""
+    ev = np.linalg.eigvalsh(d.P_f)
+    if not np.all(np.isfinite(d.P_f)) or not ev[0] > 0:
+        return f"not computed: P_f is not positive definite (lambda_min = {_g(float(ev[0]))}), so V_F and L_VF(r_max) are undefined"
+    if not (math.isfinite(d.r_max) and d.r_max > 0):
+        return f"not computed: r_max = {_g(d.r_max)} is not a positive level"
+    if not (math.isfinite(d.x2_star) and d.x2_star > 0):
+        return f"not computed: x2* = {_g(d.x2_star)} mm/s is not a positive impact velocity (c/b <= 0)"
+    return None
+
+
+def _impact_checks(d: Design, n: int, t_max: float, tol: float) -> tuple[list[Check], dict]:
+    p = d.loop_params()
+    r_safe = _safe_level(d)
+    vs = np.linspace(0.0, d.x2_star, n)
+    worst_ratio, worst_v = -math.inf, math.nan
+    no_switch: list[float] = []
+    outside: list[float] = []
+    bounced: list[float] = []
+    unsettled: list[float] = []
+    worst_err, worst_err_v = -math.inf, math.nan
+    slow = 0
+    for v in vs:
+        r = simulate(p, (0.0, float(v)), 0, law="hybrid", t_max=t_max, dense=False)
+        x = _first_switch(r)
+        if x is None:
+            no_switch.append(float(v))
+        else:
+            ratio = _V(d, *x) / d.r_max
+            if ratio > worst_ratio:
+                worst_ratio, worst_v = ratio, float(v)
+            if ratio > 1.0 + 1e-9:
+                outside.append(float(v))
+        if r.metrics.bounced:
+            bounced.append(float(v))
+        err = abs(r.metrics.final_force - d.f_c_d) / d.f_c_d
+        if err > worst_err or not math.isfinite(err):
+            worst_err, worst_err_v = err, float(v)
+        if not _settled(r, d, tol, r_safe):
+            unsettled.append(float(v))
+        elif err > tol:
+            slow += 1
+    tried = f"{n} impact velocities v in [0, {_g(d.x2_star)}] mm/s from (0, v), q0 = 0"
+    if no_switch or outside:
+        bad = (f"{len(no_switch)} never switch to q = 1 (first at v = {_g(no_switch[0])}); " if no_switch else "") + (
+            f"{len(outside)} switch outside L_VF(r_max) (first at v = {_g(outside[0])}); " if outside else ""
+        )
+        detail = f"{tried}: {bad}worst V_F/r_max at the switch {_g(worst_ratio)} at v = {_g(worst_v)}"
+    else:
+        detail = f"{tried}; worst V_F/r_max at the switch {_g(worst_ratio)} at v = {_g(worst_v)} mm/s"
+    c1 = Check(CHECK_SWITCH, not no_switch and not outside, worst_ratio if math.isfinite(worst_ratio) else None, "V_F/r_max <= 1 + 1e-9 at the switch", detail)
+    fails = sorted(set(bounced) | set(unsettled))
+    if fails:
+        bad = (f"{len(bounced)} bounce (first at v = {_g(bounced[0])}); " if bounced else "") + (
+            f"{len(unsettled)} miss f_c_d at t = {_g(t_max)} s (first at v = {_g(unsettled[0])}); " if unsettled else ""
+        )
+        detail = f"{tried}: {bad}worst |f_c - f_c_d|/f_c_d {_g(worst_err)} at v = {_g(worst_err_v)}"
+    else:
+        detail = f"{tried}: none bounces; worst |f_c - f_c_d|/f_c_d at t = {_g(t_max)} s is {_g(worst_err)} at v = {_g(worst_err_v)} mm/s"
+    if slow:
+        detail += f"; {slow} of {n} end outside the tolerance but inside the certified invariant set V_F <= {_g(r_safe)} (slow decay, convergence by Lemma 5.1)"
+    c2 = Check(CHECK_IMPACT, not fails, float(len(fails)), f"0 of {n} bounce or miss f_c_d (|f_c - f_c_d| <= {tol:g} f_c_d at t_max, or inside the certified set)", detail)
+    ev = {
+        "impacts": {
+            "n": n, "v": [0.0, d.x2_star], "t_max": t_max, "tol": tol, "worst_switch_ratio": worst_ratio, "worst_switch_v": worst_v,
+            "no_switch": no_switch, "switch_outside": outside, "bounced": bounced, "missed_set_point": unsettled,
+            "worst_force_error": worst_err, "worst_force_error_v": worst_err_v, "converged_by_invariant_set": slow,
+        }
+    }  # fmt: skip
+    return [c1, c2], ev
+
+
+def _k0_check(d: Design, n: int, t_max: float, tol: float) -> tuple[Check, dict]:
+    p = d.loop_params()
+    r_safe = _safe_level(d)
+    try:
+        dc = certified_distance(p, d.x2_star)
+    except (ValueError, ArithmeticError) as e:
+        return Check(CHECK_K0, False, None, "d_cert > 0", f"not computed: no certified distance ({e})"), {}
+    ds = dc * np.arange(1, n + 1) / n
+    bounced: list[float] = []
+    unsettled: list[float] = []
+    worst_err, worst_err_d = -math.inf, math.nan
+    slow = 0
+    worst_ratio, worst_ratio_d = -math.inf, math.nan
+    worst_v = 0.0
+    for dist in ds:
+        r = simulate(p, (-float(dist), 0.0), 0, law="hybrid", t_max=t_max, dense=False)
+        m = r.metrics
+        if m.bounced:
+            bounced.append(float(dist))
+        err = abs(m.final_force - d.f_c_d) / d.f_c_d
+        if err > worst_err or not math.isfinite(err):
+            worst_err, worst_err_d = err, float(dist)
+        if not _settled(r, d, tol, r_safe):
+            unsettled.append(float(dist))
+        elif err > tol:
+            slow += 1
+        if m.impact_velocity is not None:
+            worst_v = max(worst_v, m.impact_velocity)
+        x = _first_switch(r)
+        if x is not None and _V(d, *x) / d.r_max > worst_ratio:
+            worst_ratio, worst_ratio_d = _V(d, *x) / d.r_max, float(dist)
+    tried = f"{n} starts (-d, 0), q0 = 0, d in (0, {_g(dc)}] mm (impact velocity up to {_g(worst_v)} mm/s, x2* = {_g(d.x2_star)})"
+    fails = sorted(set(bounced) | set(unsettled))
+    if fails:
+        bad = (f"{len(bounced)} bounce (nearest at d = {_g(bounced[0])}); " if bounced else "") + (
+            f"{len(unsettled)} miss f_c_d at t = {_g(t_max)} s (nearest at d = {_g(unsettled[0])}); " if unsettled else ""
+        )
+        detail = f"{tried}: {bad}worst |f_c - f_c_d|/f_c_d {_g(worst_err)} at d = {_g(worst_err_d)}"
+    else:
+        detail = (
+            f"{tried}: none bounces; worst |f_c - f_c_d|/f_c_d at t = {_g(t_max)} s is {_g(worst_err)} at d = {_g(worst_err_d)} mm; "
+            f"worst V_F/r_max at the switch {_g(worst_ratio)} at d = {_g(worst_ratio_d)} mm"
+        )
+    if slow:
+        detail += f"; {slow} of {n} end outside the tolerance but inside the certified invariant set V_F <= {_g(r_safe)} (slow decay, convergence by Lemma 5.1)"
+    ev = {
+        "k0": {
+            "n": n, "d_cert": dc, "t_max": t_max, "tol": tol, "bounced": bounced, "missed_set_point": unsettled,
+            "worst_force_error": worst_err, "worst_force_error_d": worst_err_d, "converged_by_invariant_set": slow, "max_impact_velocity": worst_v,
+            "worst_switch_ratio": worst_ratio, "worst_switch_d": worst_ratio_d,
+        }
+    }  # fmt: skip
+    return Check(CHECK_K0, not fails, float(len(fails)), f"0 of {n} bounce or miss f_c_d (|f_c - f_c_d| <= {tol:g} f_c_d at t_max, or inside the certified set)", detail), ev
+
+
+def verify(cfg: Config, *, impacts: int = 201, starts: int = 101, t_max: float = 20.0, tol: float = 1e-3) -> VerifyReport:
+    """Check a design, given or synthesised, and add simulation evidence for Remark 5.2.
+
+    Parameters
+    ----------
+    cfg : Config
+        Any configuration; absent controller keys are synthesised (Section V).
+    impacts : int
+        Impact velocities sampled in [0, x2*] (both ends included).
+    starts : int
+        Starts (-d, 0) sampled in K0 along the x1 axis, d = d_cert k/starts.
+    t_max : float
+        Length of each run (s).
+    tol : float
+        Force-convergence tolerance, relative to f_c_d, at t_max.
+
+    Returns
+    -------
+    VerifyReport
+    """
+    d = design(cfg)
+    checks = list(d.checks)
+    evidence: dict = {}
+    why = _blocked(d)
+    if why is not None:
+        checks += [Check(name, False, None, "simulation", why) for name in (CHECK_SWITCH, CHECK_IMPACT, CHECK_K0)]
+        evidence["not_computed"] = why
+    else:
+        try:
+            cs, ev = _impact_checks(d, impacts, t_max, tol)
+            checks += cs
+            evidence.update(ev)
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
+            checks += [Check(name, False, None, "simulation", f"not computed: the simulation failed ({e})") for name in (CHECK_SWITCH, CHECK_IMPACT)]
+        try:
+            c, ev = _k0_check(d, starts, t_max, tol)
+            checks.append(c)
+            evidence.update(ev)
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
+            checks.append(Check(CHECK_K0, False, None, "simulation", f"not computed: the simulation failed ({e})"))
+    return VerifyReport(d, tuple(checks), evidence)

@@ -1,0 +1,125 @@
+"""hforce verify: design checks plus simulation evidence for Remark 5.2 (issue 6)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from hybridforce.cli import app
+from hybridforce.config import config_from_mapping, load_config
+from hybridforce.design import design
+from hybridforce.verify import CHECK_IMPACT, CHECK_K0, CHECK_SWITCH, verify
+
+ROOT = Path(__file__).resolve().parents[1]
+PRINTED = ROOT / "configs" / "paper_printed.yaml"
+runner = CliRunner()
+
+ENV = {"environment": {"k_c": 10.0, "b_c": 0.3}, "setpoint": {"f_c_d": 5.0}}
+
+
+def _invoke(*args):
+    return runner.invoke(app, list(args))
+
+
+@pytest.mark.parametrize("cfg", [None, ROOT / "configs" / "stiff.yaml"])
+def test_synthesised_designs_pass(cfg):
+    rep = verify(load_config(cfg), impacts=41, starts=21)
+    assert rep.ok, [c for c in rep.checks if not c.passed]
+    names = [c.name for c in rep.checks]
+    assert {CHECK_SWITCH, CHECK_IMPACT, CHECK_K0} <= set(names)
+    sw = next(c for c in rep.checks if c.name == CHECK_SWITCH)
+    # the worst switch is inside L_VF(r_max), and the detail says what was tried
+    assert 0.0 < sw.value <= 1.0 + 1e-9
+    assert "41 impact velocities" in sw.detail and "worst V_F/r_max" in sw.detail
+
+
+def test_every_design_check_is_included():
+    cfg = load_config(None)
+    rep = verify(cfg, impacts=11, starts=11)
+    assert [c.name for c in rep.checks[: len(design(cfg).checks)]] == [c.name for c in design(cfg).checks]
+
+
+def test_paper_printed_fails_naming_q_f():
+    rep = verify(load_config(PRINTED), impacts=11, starts=11)
+    assert not rep.ok
+    failed = [c.name for c in rep.checks if not c.passed]
+    assert any("Q_f" in n for n in failed)
+    assert any("gamma1" in n for n in failed)
+    # every controller key is given in the printed example
+    assert set(rep.given) >= {"k_f", "P_f", "gamma1", "gamma2", "x1_d"}
+    assert rep.synthesised == ()
+
+
+def test_given_and_synthesised_reported():
+    cfg = config_from_mapping({**ENV, "controller": {"k_f": 40.0, "gamma2": 2.0}})
+    rep = verify(cfg, impacts=11, starts=11)
+    assert "gamma2" in rep.given and "k_f" in rep.given
+    assert "gamma1" in rep.synthesised and "P_f" in rep.synthesised
+    assert rep.design.gamma2 == 2.0
+
+
+def test_broken_design_fails_without_crashing():
+    # P_f not positive definite: the evidence cannot be computed, and says why
+    cfg = config_from_mapping({**ENV, "controller": {"k_f": 40.0, "P_f": [[1.0, 2.0], [2.0, 1.0]]}})
+    rep = verify(cfg, impacts=11, starts=11)
+    assert not rep.ok
+    for name in (CHECK_SWITCH, CHECK_IMPACT, CHECK_K0):
+        c = next(c for c in rep.checks if c.name == name)
+        assert not c.passed and "not computed" in c.detail
+    json.dumps(rep.to_dict(), allow_nan=True)
+
+
+def test_cli_design_output_passes(tmp_path):
+    out = tmp_path / "d.yaml"
+    r = _invoke("design", "-o", str(out))
+    assert r.exit_code == 0, r.output
+    r = _invoke("verify", str(out), "--json", "--impacts", "21", "--starts", "11")
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert doc["ok"] is True
+    assert {"checks", "ok", "given", "synthesised", "controller"} <= set(doc)
+    assert set(doc["checks"][0]) == {"name", "passed", "value", "bound", "detail"}
+    # a complete design from 'design -o' has every controller key given
+    assert {"k_f", "P_f", "gamma1", "gamma2", "x1_d"} <= set(doc["given"])
+
+
+def test_cli_paper_printed_exit_1_json():
+    r = _invoke("verify", str(PRINTED), "--json", "--impacts", "11", "--starts", "11")
+    assert r.exit_code == 1, r.output
+    doc = json.loads(r.stdout)
+    assert doc["ok"] is False
+    assert any("Q_f" in c["name"] and not c["passed"] for c in doc["checks"])
+
+
+def test_cli_table_lists_given_and_checks():
+    r = _invoke("verify", str(PRINTED), "--impacts", "11", "--starts", "11")
+    assert r.exit_code == 1
+    assert "given" in r.stdout and "Q_f positive definite" in r.stdout and "FAIL" in r.stdout
+    assert "Remark 5.2" in r.stdout
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["verify", str(ROOT / "tests" / "data" / "bad_negative.yaml")],
+        ["verify", "/nonexistent/file.yaml"],
+        ["verify", "--impacts", "1"],
+        ["verify", "--t-max", "-1"],
+    ],
+)
+def test_cli_bad_input_exit_2(args):
+    r = _invoke(*args)
+    assert r.exit_code == 2, r.output
+
+
+def test_slow_force_loop_counts_certified_set():
+    # k_c = 500: the force loop decays slowly (k_f b_c / 2 = 0.12 1/s), so f_c is not
+    # within 1e-3 of f_c_d by 20 s; convergence is then certified by the invariant set
+    rep = verify(load_config(ROOT / "configs" / "very_stiff.yaml"), impacts=11, starts=11)
+    c = next(c for c in rep.checks if c.name == CHECK_IMPACT)
+    assert c.passed and "certified invariant set" in c.detail
+    assert math.isfinite(rep.evidence["impacts"]["worst_force_error"])
