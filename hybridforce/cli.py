@@ -148,7 +148,7 @@ def _load_design(config: Optional[Path]):
 # design
 
 
-@app.command("design")
+@app.command("design", short_help="Section V synthesis from k_c, b_c, f_c^d, and every check it relies on.")
 def design_cmd(
     config: Optional[Path] = ConfigArg,
     json_: bool = JsonOpt,
@@ -185,7 +185,7 @@ def design_cmd(
 # simulate
 
 
-@app.command("simulate")
+@app.command("simulate", short_help="Simulate H_cl exactly on hybrid time: bounce, impact, force settling.")
 def simulate_cmd(
     config: Optional[Path] = ConfigArg,
     x0: Optional[str] = typer.Option(None, "--x0", help="Initial state X1,X2 in mm and mm/s.  [default: -1,0 (Fig. 7)]", callback=_x0, show_default=False),
@@ -274,7 +274,7 @@ def _progress(label: str, total: int):
     return (lambda done, tot: prog.update(task, completed=done)), prog.stop
 
 
-@app.command("sweep")
+@app.command("sweep", short_help="Regenerate Table I (H_cl vs the disc. law) beside the printed numbers.")
 def sweep_cmd(
     config: Optional[Path] = typer.Argument(None, help="Sweep YAML (a 'sweep:' section, e.g. configs/table1.yaml). Options override it.", show_default=False),
     kc: Optional[str] = typer.Option(None, "--kc", help="Stiffnesses: a list 1,5,10 or a range A..B (1-2-5 series inside it).  [default: Table I's rows]", show_default=False),
@@ -396,7 +396,7 @@ def _float_list(text: str, what: str) -> list[float]:
         raise _fail(f"hforce: error: {what}: expected comma-separated numbers, found {text!r}") from None
 
 
-@app.command("noise")
+@app.command("noise", short_help="Monte Carlo study of measurement noise: what hysteresis buys.")
 def noise_cmd(
     config: Optional[Path] = ConfigArg,
     sigma: str = typer.Option("0,0.01,0.5,1,2", "--sigma", help="Force-noise sds (N), comma-separated (Fig. 9 uses 0.01, 0.5, 1, 2)."),
@@ -480,7 +480,7 @@ def _count(value: int, what: str) -> int:
     return value
 
 
-@app.command("verify")
+@app.command("verify", short_help="Check any design: design checks plus simulation evidence (Remark 5.2).")
 def verify_cmd(
     config: Optional[Path] = ConfigArg,
     impacts: int = typer.Option(201, "--impacts", help="Impact velocities sampled in [0, x2*] (Remark 5.2)."),
@@ -535,7 +535,7 @@ class BasinLaw(str, Enum):
     both = "both"
 
 
-@app.command("basin")
+@app.command("basin", short_help="Grid of initial states: which reach f_c^d without bouncing.")
 def basin_cmd(
     config: Optional[Path] = ConfigArg,
     x1: Optional[str] = typer.Option(None, "--x1", help="Range of x1 (mm), A..B.  [default: -2 d_cert..2 x1_F]", show_default=False),

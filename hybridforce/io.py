@@ -34,12 +34,17 @@ def write_text_atomic(path: str | os.PathLike[str], text: str, *, encoding: str 
     UnicodeEncodeError
         If ``text`` cannot be encoded; ``path`` is then untouched.
     """
+    write_bytes_atomic(path, text.encode(encoding))
+
+
+def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically; see :func:`write_text_atomic`."""
     target = os.path.realpath(os.fspath(path))
     directory, name = os.path.split(target)
     tmp, fd = _create_temp(directory, name)
     try:
-        with os.fdopen(fd, "w", encoding=encoding) as handle:
-            handle.write(text)
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
             handle.flush()
             os.fsync(handle.fileno())
         with contextlib.suppress(FileNotFoundError):

@@ -21,11 +21,8 @@ Section VII (Figs. 7-9).
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
-import secrets
-import stat
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -638,29 +635,14 @@ def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 110) ->
     temporary file is removed and an existing ``path`` is left as it was. An
     existing file keeps its permission bits; a new one gets ``0o666 & ~umask``.
     """
-    target = os.path.realpath(os.fspath(path))
-    directory, name = os.path.split(target)
-    ext = os.path.splitext(name)[1].lstrip(".").lower() or "png"
-    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0)
-    while True:
-        tmp = os.path.join(directory, f".{name}.{secrets.token_hex(4)}.tmp")
-        try:
-            fd = os.open(tmp, flags, 0o666)
-            break
-        except FileExistsError:
-            continue
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format=ext, dpi=dpi)
-            fh.flush()
-            os.fsync(fh.fileno())
-        with contextlib.suppress(FileNotFoundError):
-            os.chmod(tmp, stat.S_IMODE(os.stat(target).st_mode))
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    import io
+
+    from .io import write_bytes_atomic
+
+    ext = os.path.splitext(os.fspath(path))[1].lstrip(".").lower() or "png"
+    buf = io.BytesIO()
+    fig.savefig(buf, format=ext, dpi=dpi)
+    write_bytes_atomic(path, buf.getvalue())
 
 
 # ---------------------------------------------------------------------------
