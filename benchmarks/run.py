@@ -1,0 +1,353 @@
+"""Benchmark harness: exact against ivp simulation, the Table I sweep, noise, basin.
+
+Run from the repository root::
+
+    python benchmarks/run.py            # full, a few minutes
+    python benchmarks/run.py --quick    # under a minute
+    python benchmarks/run.py --json     # one JSON document on stdout
+
+Everything runs in one process, and the same process first times a fixed
+reference workload (small numpy operations and a scalar Python loop, the two
+kinds of work this package does). Every figure is also given in units of
+that reference (``*_ref``, figure / reference seconds), so that numbers from
+different machines can be compared. Short items are timed best-of-k with
+``time.perf_counter``. Progress goes to stderr, results to stdout.
+
+Keys of the JSON document: ``reference``, ``simulate.{exact_per_run_s,
+ivp_per_run_s, speedup}``, ``sweep.{exact_s, ivp_s, speedup, ivp_subset}``,
+``noise.{runs, per_study_s, per_run_ms}``, ``basin.{grid, seconds}``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import math
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import numpy as np  # noqa: E402
+
+from hybridforce import paper  # noqa: E402
+from hybridforce.analysis import bounced, certified_distance, frontier, stop_for  # noqa: E402
+from hybridforce.config import Config, ControllerSpec, Environment, Setpoint  # noqa: E402
+from hybridforce.design import design  # noqa: E402
+from hybridforce.simulate import simulate  # noqa: E402
+from hybridforce.sweep import SweepOptions, row_specs, sweep  # noqa: E402
+
+T_MAX = 10.0
+
+
+def log(msg: str) -> None:
+    sys.stderr.write(msg + "\n")
+    sys.stderr.flush()
+
+
+def best_of(k: int, fn) -> tuple[float, object]:
+    """Smallest wall time (s) of k calls of fn(), and the last result."""
+    best, out = math.inf, None
+    for _ in range(k):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def reference_workload() -> float:
+    """A fixed workload (a checksum is returned so nothing is optimised away)."""
+    rng = np.random.default_rng(12345)
+    a = rng.standard_normal(500)
+    s = 0.0
+    for _ in range(16000):  # small-array numpy, as in the vectorised noise loop
+        b = np.where(a > 0.0, np.exp(-a), np.cos(a))
+        s += float(b.sum())
+    x = 0.0
+    for i in range(800_000):  # scalar Python and math, as in the exact simulator
+        x = 0.999 * x + math.sin(i * 1e-3)
+    return s + x
+
+
+def make_design(k_c: float, k_f: float):
+    return design(Config(Environment(k_c, 0.3), Setpoint(5.0), ControllerSpec(k_p=2.0, k_d=0.5, k_f=k_f)))
+
+
+def ref_units(seconds: float, ref: float) -> float:
+    return seconds / ref
+
+
+# ---------------------------------------------------------------------------
+# (1) simulate: exact against ivp on the same runs
+
+
+def bench_simulate(ref: float, quick: bool) -> dict:
+    # The worked example (k_c 10, k_f 40) and Table I's k_c 100 (k_f 4) and 500 (k_f 0.8).
+    designs = {10.0: 40.0, 100.0: 4.0, 500.0: 0.8}
+    starts = [((-1.0, 0.0), 0), ((-3.0, 0.0), 0), ((-0.5, 5.0), 0), ((0.2, 0.0), 0)]
+    cases = []
+    for k_c, k_f in designs.items():
+        p = make_design(k_c, k_f).loop_params()
+        for x0, q0 in starts:
+            for law in ("hybrid", "disc"):
+                cases.append((p, x0, q0, law))
+    n = len(cases)
+
+    def run_all(method):
+        return [simulate(p, x0, q0, law=law, t_max=T_MAX, method=method) for p, x0, q0, law in cases]
+
+    run_all("exact")  # warm-up (imports, caches)
+    k_exact, k_ivp = (3, 1) if quick else (7, 3)
+    te, ex = best_of(k_exact, lambda: run_all("exact"))
+    log(f"  simulate exact: {n} runs, best of {k_exact}: {te:.3f} s")
+    ti, iv = best_of(k_ivp, lambda: run_all("ivp"))
+    log(f"  simulate ivp:   {n} runs, best of {k_ivp}: {ti:.3f} s")
+    agree = sum(a.metrics.bounced == b.metrics.bounced and a.metrics.jumps == b.metrics.jumps for a, b in zip(ex, iv))
+    per_e, per_i = te / n, ti / n
+    return {
+        "runs": n,
+        "t_max": T_MAX,
+        "set": "designs k_c = 10 (k_f 40), 100 (k_f 4), 500 (k_f 0.8); starts (-1,0), (-3,0), (-0.5,5), (0.2,0), q0 = 0; laws hybrid, disc; dense output on",
+        "repeats": {"exact": k_exact, "ivp": k_ivp},
+        "exact_per_run_s": per_e,
+        "ivp_per_run_s": per_i,
+        "speedup": per_i / per_e,
+        "verdicts_agree": f"{agree}/{n}",
+        "in_reference_units": {"exact_per_run": ref_units(per_e, ref), "ivp_per_run": ref_units(per_i, ref)},
+    }
+
+
+# ---------------------------------------------------------------------------
+# (2) sweep: Table I with exact; its frontier runs replayed with ivp
+
+
+class _Recorder:
+    def __init__(self, fn):
+        self.fn, self.calls = fn, []
+
+    def __call__(self, d):
+        self.calls.append(d)
+        return self.fn(d)
+
+
+def frontier_runs(opts: SweepOptions) -> list[tuple]:
+    """Every (design, law, distance) that the default sweep's frontier searches simulate.
+
+    Rebuilt here with the same functions as sweep.compute_row, recording each
+    start the search asks about, so the ivp replay runs exactly the same starts.
+    """
+    out = []
+    for spec in row_specs([r.k_c for r in paper.TABLE_I], opts):
+        d = make_design(spec.k_c, spec.k_f)
+        p = d.loop_params()
+        dc = certified_distance(p, d.x2_star)
+        for law in ("hybrid", "disc"):
+            stop = stop_for(d, law)
+
+            def test(dist, p=p, law=law, stop=stop):
+                r = simulate(p, (-dist, 0.0), 0, law=law, contact=opts.contact, t_max=opts.t_max, dense=False, stop=stop)
+                return bounced(r, opts.bounce)
+
+            rec = _Recorder(test)
+            frontier(rec, dc, opts.search_range)
+            out += [(spec.k_c, p, law, stop, dist) for dist in rec.calls]
+    return out
+
+
+def bench_sweep(ref: float, quick: bool) -> dict:
+    opts = SweepOptions()
+    k_cs = [r.k_c for r in paper.TABLE_I]
+    k = 1 if quick else 3
+    sweep(k_cs[:1], opts)  # warm-up
+    ts, rows = best_of(k, lambda: sweep(k_cs, opts))
+    total_runs = sum(r.runs for r in rows)
+    log(f"  sweep exact: {len(rows)} rows, {total_runs} frontier runs, best of {k}: {ts:.3f} s")
+
+    runs = frontier_runs(opts)
+    if len(runs) != total_runs:
+        log(f"  warning: replay has {len(runs)} runs, the sweep reported {total_runs}")
+    target = 24 if quick else 240
+    stride = max(1, len(runs) // target)
+    subset = runs[::stride]
+
+    def replay(method):
+        return [bounced(simulate(p, (-dist, 0.0), 0, law=law, t_max=opts.t_max, dense=False, stop=stop, method=method), opts.bounce) for _, p, law, stop, dist in subset]
+
+    te, ve = best_of(1 if quick else 3, lambda: replay("exact"))
+    ti, vi = best_of(1, lambda: replay("ivp"))
+    speedup = ti / te
+    full_ivp = stride == 1
+    log(f"  sweep frontier runs, subset {len(subset)}/{len(runs)}: exact {te:.3f} s, ivp {ti:.3f} s")
+    return {
+        "rows": k_cs,
+        "exact_s": ts,
+        "frontier_runs": total_runs,
+        "repeats": k,
+        "ivp_s": ts * speedup,
+        "ivp_s_is_estimate": not full_ivp,
+        "speedup": speedup,
+        "ivp_subset": {
+            "what": (
+                "the full ivp sweep is too slow to run here; every "
+                f"{stride}th frontier run of the exact sweep (all rows, both laws) was replayed "
+                "with method exact and method ivp on identical starts; speedup = ivp/exact on that "
+                "subset, and ivp_s = exact_s * speedup is an estimate"
+            )
+            if not full_ivp
+            else "all frontier runs replayed",
+            "runs": len(subset),
+            "of_runs": len(runs),
+            "exact_s": te,
+            "ivp_s": ti,
+            "verdicts_agree": f"{sum(a == b for a, b in zip(ve, vi))}/{len(subset)}",
+            "disagreements": [
+                {"k_c": kc, "law": law, "start": -dist, "exact_bounced": a, "ivp_bounced": b}
+                for (kc, _, law, _, dist), a, b in zip(subset, ve, vi)
+                if a != b
+            ],
+            "verdict_note": (
+                "starts just beyond a frontier re-cross x1 = 0 by a shallow dip; solve_ivp checks an event's sign "
+                "only at step ends (max_step a quarter time scale), so ivp can miss the release that the exact "
+                "method finds (reference.py: verdicts agree except on grazing contact)"
+            ),
+        },
+        "in_reference_units": {"exact": ref_units(ts, ref), "ivp_estimate": ref_units(ts * speedup, ref)},
+    }
+
+
+# ---------------------------------------------------------------------------
+# (3) noise: one (law, sigma) cell of 1000 runs
+
+
+def bench_noise(ref: float, quick: bool) -> dict:
+    from hybridforce.noise import noise_study
+
+    p = make_design(10.0, 40.0).loop_params()
+    runs, law, sigma, rate = 1000, "hybrid", 1.0, 1000.0
+    k = 1 if quick else 2
+    t, res = best_of(k, lambda: noise_study(p, [sigma], [law], runs=runs, t_max=T_MAX, rate=rate, seed=0))
+    log(f"  noise: {runs} runs x {T_MAX:g} s at {rate:g} Hz, best of {k}: {t:.3f} s")
+    return {
+        "runs": runs,
+        "law": law,
+        "sigma": sigma,
+        "t_max": T_MAX,
+        "rate": rate,
+        "repeats": k,
+        "per_study_s": t,
+        "per_run_ms": 1e3 * t / runs,
+        "switches_mean": res[0].switches_mean,
+        "in_reference_units": {"per_study": ref_units(t, ref)},
+    }
+
+
+# ---------------------------------------------------------------------------
+# (4) basin: a 200 x 200 grid, if hybridforce.basin exists
+
+
+def bench_basin(ref: float, quick: bool) -> dict:
+    if importlib.util.find_spec("hybridforce.basin") is None:
+        return {"skipped": "hybridforce.basin does not exist yet"}
+    try:
+        from hybridforce import basin as B
+
+        d = make_design(10.0, 40.0)
+        n = 200
+        grid = B.default_grid(d, 0, n=n)
+        k = 1 if quick else 2
+        t, res = best_of(k, lambda: B.basin(d, grid, "hybrid", 0))
+    except Exception as e:  # the module is being written concurrently; report, do not crash
+        return {"skipped": f"hybridforce.basin failed: {type(e).__name__}: {e}"}
+    log(f"  basin: {n}x{n} grid, best of {k}: {t:.3f} s")
+    return {
+        "grid": f"{n}x{n}",
+        "points": n * n,
+        "law": "hybrid",
+        "q0": 0,
+        "design": "worked example (k_c 10, k_f 40), default grid",
+        "repeats": k,
+        "seconds": t,
+        "per_point_ms": 1e3 * t / (n * n),
+        "in_reference_units": {"seconds": ref_units(t, ref)},
+    }
+
+
+# ---------------------------------------------------------------------------
+
+
+def machine() -> dict:
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        load = None
+    return {"python": platform.python_version(), "numpy": np.__version__, "platform": platform.platform(), "cpus": os.cpu_count(), "loadavg_1min_at_start": load}
+
+
+def text_report(doc: dict) -> str:
+    r = doc["reference"]["seconds"]
+    s, w, n, b = doc["simulate"], doc["sweep"], doc["noise"], doc["basin"]
+    lines = [
+        f"hybridforce benchmarks ({doc['mode']}), python {doc['machine']['python']}, numpy {doc['machine']['numpy']}, "
+        f"{doc['machine']['cpus']} cpus, load {doc['machine']['loadavg_1min_at_start']}",
+        f"reference workload: {r:.4f} s  (figures in [] are in units of it)",
+        "",
+        f"simulate ({s['runs']} runs of {s['t_max']:g} s): exact {1e3 * s['exact_per_run_s']:.3f} ms/run "
+        f"[{s['in_reference_units']['exact_per_run']:.4f}], ivp {1e3 * s['ivp_per_run_s']:.1f} ms/run "
+        f"[{s['in_reference_units']['ivp_per_run']:.3f}], speedup {s['speedup']:.0f}x, verdicts agree {s['verdicts_agree']}",
+        f"sweep (Table I, {len(w['rows'])} rows, {w['frontier_runs']} frontier runs): exact {w['exact_s']:.3f} s "
+        f"[{w['in_reference_units']['exact']:.2f}]; ivp {'~' if w['ivp_s_is_estimate'] else ''}{w['ivp_s']:.0f} s, speedup {w['speedup']:.0f}x",
+        f"   ivp subset: {w['ivp_subset']['runs']}/{w['ivp_subset']['of_runs']} runs, exact {w['ivp_subset']['exact_s']:.3f} s, "
+        f"ivp {w['ivp_subset']['ivp_s']:.2f} s, verdicts agree {w['ivp_subset']['verdicts_agree']}",
+        f"   ({w['ivp_subset']['what']})",
+        *(
+            f"   disagreement: k_c {x['k_c']:g}, {x['law']}, start {x['start']:.6g} mm: exact bounced={x['exact_bounced']}, ivp bounced={x['ivp_bounced']}"
+            for x in w["ivp_subset"]["disagreements"]
+        ),
+        f"noise ({n['runs']} runs x {n['t_max']:g} s at {n['rate']:g} Hz, law {n['law']}, sigma {n['sigma']:g} N): "
+        f"{n['per_study_s']:.3f} s [{n['in_reference_units']['per_study']:.2f}], {n['per_run_ms']:.2f} ms/run",
+    ]
+    if "skipped" in b:
+        lines.append(f"basin: skipped ({b['skipped']})")
+    else:
+        lines.append(f"basin ({b['grid']}): {b['seconds']:.3f} s [{b['in_reference_units']['seconds']:.2f}], {b['per_point_ms']:.3f} ms/point")
+    lines.append(f"total wall time {doc['total_s']:.1f} s")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="fewer repeats and a smaller ivp subset: under a minute")
+    ap.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+    args = ap.parse_args(argv)
+    t_all = time.perf_counter()
+    log("reference workload ...")
+    reference_workload()
+    ref, _ = best_of(3 if args.quick else 5, reference_workload)
+    log(f"  reference: {ref:.4f} s")
+    doc = {"mode": "quick" if args.quick else "full", "machine": machine()}
+    doc["reference"] = {
+        "seconds": ref,
+        "workload": "16000 x np.where/exp/cos/sum on 500 floats, then 800000 scalar Python steps with math.sin; best of k",
+    }
+    log("simulate ...")
+    doc["simulate"] = bench_simulate(ref, args.quick)
+    log("sweep ...")
+    doc["sweep"] = bench_sweep(ref, args.quick)
+    log("noise ...")
+    doc["noise"] = bench_noise(ref, args.quick)
+    log("basin ...")
+    doc["basin"] = bench_basin(ref, args.quick)
+    doc["total_s"] = time.perf_counter() - t_all
+    if args.json:
+        sys.stdout.write(json.dumps(doc, indent=2) + "\n")
+    else:
+        sys.stdout.write(text_report(doc) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
