@@ -1,4 +1,4 @@
-"""The closed loop H_cl on scipy's ``solve_ivp``, for cross-checks (Section IV-D).
+"""The closed loop H_cl on scipy's ``solve_ivp`` solver DOP853, for cross-checks (Section IV-D).
 
 The hybrid semantics are those of :mod:`hybridforce.simulate` by construction:
 the event loop (region changes, arrival in D, jumps, bounce counting) is
@@ -8,14 +8,27 @@ the event loop (region changes, arrival in D, jumps, bounce counting) is
   (4) under the controller of q, x2' = kappa(x, f_c, q) - f_c, with f_c from
   the contact model in the current region: the right-hand side is built from
   the model objects, not from the closed-form :class:`~hybridforce.model.Flow`.
-* Each guard ``n . x + o`` is one terminal event with ``direction = +1``
-  (crossing from < 0 to >= 0). The located event *is* the event: its state is
-  handed to the event loop, which applies the guard's effect; membership is
-  never re-tested a hair short of the guard, so a restart on a guard does not
-  fire it again. A restart on the *reverse* of that guard (the threshold law
-  switching back) is decided by the flow's direction in the shared loop
-  (``_Run._at_once``), not by the solver's sign test at t = 0.
-* A solver failure (``status = -1``) ends the run as ``non_finite``.
+* The solver is stepped by hand (``DOP853.step``), and after every step each
+  guard ``g = n . x + o`` is tested on that step's dense output: the event is
+  the first t where g goes from < 0 to >= 0 (direction +1), located by
+  Brent's method on the interpolant (xtol = rtol = 4 eps, as ``solve_ivp``
+  locates events). A step is at most a quarter of the piece's time scale
+  1/sqrt(k), and ``g' = n . x'`` solves the same linear ODE as x, so its
+  zeros are at least pi/w >= pi/sqrt(k) apart (w <= sqrt(k) the damped
+  frequency; a non-oscillating piece, or k = 0, has at most one): g has at
+  most one critical point inside a step.
+  A sign change of g' between the step ends (g' from the right-hand side)
+  brackets it; it is located on the interpolant too, and g is then tested
+  on both monotone halves. So a shallow dip above the guard within one step
+  (a grazing re-crossing) is found, where a sign test at the step ends only
+  (``solve_ivp``'s events) misses it.
+* The located event *is* the event: its state is handed to the event loop,
+  which applies the guard's effect; membership is never re-tested a hair
+  short of the guard, and the test is strict (g < 0 before), so a restart on
+  a guard does not fire it again. A restart on the *reverse* of that guard
+  (the threshold law switching back) is decided by the flow's direction in
+  the shared loop (``_Run._at_once``), not by a sign test at t = 0.
+* A solver failure (step status ``failed``) ends the run as ``non_finite``.
 * Metrics come from the solver's dense output: fine samples, with extremes
   and band crossings polished on the interpolant.
 
@@ -30,19 +43,21 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import DOP853, OdeSolution
 from scipy.optimize import brentq, minimize_scalar
 
 from .model import Flow, Guard, LoopParams, contact_model, controllers, switching_law
 from .simulate import SimulationResult, StopInside, _dense, _Run
 
-METHOD = "DOP853"
+METHOD = "DOP853"  # the solver class below; solve_ivp's name for it
 RTOL = 1e-10
 ATOL = 1e-12
 SAMPLES_PER_PERIOD = 200
 MIN_SAMPLES = 64
 MAX_SAMPLES = 20_000
 SETTLING_BAND = 0.02  # as simulate.settling_time
+MAX_STEP = 0.25  # in units of the piece's time scale: < pi, so at most one critical point of a guard per step
+_XTOL = 4.0 * np.finfo(float).eps  # as solve_ivp locates events
 
 
 def simulate_ivp(
@@ -58,13 +73,15 @@ def simulate_ivp(
     f_c_max: float | None = None,
     stop: StopInside | None = None,
 ) -> SimulationResult:
-    """Simulate H_cl from (x0, q0) with ``solve_ivp`` and event functions.
+    """Simulate H_cl from (x0, q0) with scipy's DOP853 and guards tested on its dense output.
 
     Same parameters and result as :func:`hybridforce.simulate.simulate`
     (which calls this for ``method="ivp"``); the result has ``method="ivp"``.
     Event times agree with the exact method to about the solver tolerance
-    (rtol 1e-10); verdicts (bounces, jumps, termination) agree exactly except
-    on grazing contact.
+    (rtol 1e-10). Verdicts (bounces, jumps, termination) agree exactly, also
+    on grazing contact (a shallow re-crossing inside one solver step is found
+    by bracketing the guard's extremum), unless the extremum is within the
+    solver tolerance of the guard.
 
     Parameters
     ----------
@@ -98,15 +115,47 @@ def simulate_ivp(
     return run.result(law, contact, dense, f_c_max)
 
 
-def _event(g: Guard):
-    """The guard as a terminal, upward solve_ivp event function."""
+def _root(fun, a: float, b: float) -> float:
+    """Root of ``fun`` in [a, b] where it goes from < 0 to >= 0, by Brent's method.
 
-    def ev(t, y):
-        return g.n1 * y[0] + g.n2 * y[1] + g.o
+    The sign test that chose [a, b] used values carried from the step ends;
+    if the interpolant disagrees at an end (rounding), the root is that end.
+    """
+    fa = fun(a)
+    if fa >= 0.0:
+        return a
+    fb = fun(b)
+    if fb <= 0.0:
+        return b
+    return brentq(fun, a, b, xtol=_XTOL, rtol=_XTOL)
 
-    ev.terminal = True
-    ev.direction = 1.0
-    return ev
+
+def _first_up(sol, gd: Guard, accel, ta: float, tb: float, ga: float, gb: float, da: float, db: float) -> float | None:
+    """First t in (ta, tb] where ``gd`` goes from < 0 to >= 0 along one step, or None.
+
+    ``sol`` is the step's interpolant and ``accel(x1, x2)`` the acceleration;
+    ``ga, gb`` are g and ``da, db`` are g' = n . x' at the step ends. g has at
+    most one critical point in the step (:data:`MAX_STEP`), where g' changes sign.
+    """
+    n1, n2, o = gd.n1, gd.n2, gd.o
+
+    def g(t):
+        y = sol(t)
+        return n1 * float(y[0]) + n2 * float(y[1]) + o
+
+    def dg(t):
+        y1, y2 = (float(v) for v in sol(t))
+        return n1 * y2 + n2 * accel(y1, y2)
+
+    if da > 0.0 > db and ga < 0.0 and gb < 0.0:  # a maximum inside: a dip above the guard?
+        tc = _root(lambda t: -dg(t), ta, tb)
+        return _root(g, ta, tc) if g(tc) >= 0.0 else None
+    if da < 0.0 < db and ga >= 0.0 and gb >= 0.0:  # a minimum inside: below the guard and back?
+        tc = _root(dg, ta, tb)
+        return _root(g, tc, tb) if g(tc) < 0.0 else None
+    if ga < 0.0 <= gb:  # exactly one upward root in the step
+        return tb if gb == 0.0 else _root(g, ta, tb)
+    return None
 
 
 def _n_samples(f: Flow, T: float) -> int:
@@ -116,7 +165,7 @@ def _n_samples(f: Flow, T: float) -> int:
 
 
 class _IvpRun(_Run):
-    """The event loop of :class:`_Run` with solve_ivp numerics."""
+    """The event loop of :class:`_Run` with DOP853 numerics, stepped by hand."""
 
     method = "ivp"
 
@@ -130,21 +179,51 @@ class _IvpRun(_Run):
             return 0.0, None, x1, x2
         u, model, contact = self.ctrl[self.q], self.model, self.contact
 
-        def rhs(t, y):
-            fc = model.force(y[0], y[1], contact)
-            return [y[1], u(y[0], y[1], fc) - fc]
+        def accel(y1, y2):
+            fc = model.force(y1, y2, contact)
+            return u(y1, y2, fc) - fc
 
-        events = [_event(g) for g in guards]
-        # steps of a quarter time scale, so that a guard crossed twice within one step is not missed
-        sol = solve_ivp(rhs, (0.0, T), [x1, x2], method=METHOD, rtol=RTOL, atol=ATOL, events=events, dense_output=True, max_step=0.25 * f.time_scale)
-        self.sols[len(self.pieces)] = sol.sol
-        if sol.status == -1:  # solver failure: reported as a non-finite state
-            return float(sol.t[-1]), None, math.nan, math.nan
-        if sol.status == 1:
-            i = min((i for i, te in enumerate(sol.t_events) if te.size), key=lambda i: sol.t_events[i][0])
-            y = sol.y_events[i][0]
-            return float(sol.t_events[i][0]), guards[i], float(y[0]), float(y[1])
-        return T, None, float(sol.y[0, -1]), float(sol.y[1, -1])
+        def rhs(t, y):
+            return [y[1], accel(y[0], y[1])]
+
+        solver = DOP853(rhs, 0.0, [x1, x2], T, rtol=RTOL, atol=ATOL, max_step=MAX_STEP * f.time_scale)
+        ts, steps = [0.0], []
+        # per guard: g and g' = n . x' at the current step start
+        gs = [g.value(x1, x2) for g in guards]
+        ds = [g.n1 * x2 + g.n2 * accel(x1, x2) for g in guards]
+        while solver.status == "running":
+            solver.step()
+            if solver.status == "failed":  # reported as a non-finite state
+                self._keep(ts, steps)
+                return ts[-1], None, math.nan, math.nan
+            ta, tb = solver.t_old, solver.t
+            y1, y2 = float(solver.y[0]), float(solver.y[1])
+            a = accel(y1, y2)
+            sol = solver.dense_output()
+            hit, te = None, tb
+            for i, gd in enumerate(guards):
+                gb = gd.value(y1, y2)
+                db = gd.n1 * y2 + gd.n2 * a
+                r = _first_up(sol, gd, accel, ta, tb, gs[i], gb, ds[i], db)
+                if r is not None and (r < te or hit is None):
+                    hit, te = gd, r
+                gs[i], ds[i] = gb, db
+            if hit is not None:
+                if te > ts[-1] or not steps:
+                    ts.append(te)
+                    steps.append(sol)
+                self._keep(ts, steps)
+                y = sol(te)
+                return float(te), hit, float(y[0]), float(y[1])
+            ts.append(tb)
+            steps.append(sol)
+        self._keep(ts, steps)
+        return T, None, float(solver.y[0]), float(solver.y[1])
+
+    def _keep(self, ts, steps) -> None:
+        """Store the dense output of the piece being located (local time [0, ts[-1]])."""
+        if steps:
+            self.sols[len(self.pieces)] = OdeSolution(ts, steps)
 
     # -- dense output ------------------------------------------------------
 

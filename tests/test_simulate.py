@@ -22,8 +22,9 @@ from scipy.optimize import brentq
 
 from hybridforce.config import Config, ControllerSpec, Environment, Setpoint, default_config
 from hybridforce.design import design
-from hybridforce.model import Flow, Guard, KelvinVoigt, kappa_P, piece_flow
-from hybridforce.simulate import StopInside, enters_at_once, first_up_root, flow_state, simulate
+from hybridforce.model import Flow, Guard, KelvinVoigt, kappa_F, kappa_P, piece_flow
+from hybridforce.reference import MAX_STEP
+from hybridforce.simulate import StopInside, all_roots, enters_at_once, first_up_root, flow_state, simulate
 
 # Table I's environments (b_c = 0.3, f_c_d = 5) with k_f = 430, 40, 4, 0.8
 # (k_c = 10: the text's 40, not the table's misprinted 16; note §4).
@@ -199,6 +200,90 @@ def test_threshold_jumps_are_checked():
                 n_arr += _arrival(ex, i)
                 n_thr += not _arrival(ex, i)
     assert n_thr >= 20 and n_arr >= 10
+
+
+# ---------------------------------------------------------------------------
+# grazing: a guard crossed and crossed back inside one solver step
+
+# Starts just beyond a no-bounce frontier of the Table I sweep (benchmarks/run.py,
+# sweep.ivp_subset; design with k_f of the row, k_p 2, k_d 0.5), where the event
+# that decides the bounce is a shallow crossing: the release x1 = 0 (disc) or the
+# switch back to kappa_P at f_c = gamma1 (hybrid). Continued on its piece's flow,
+# the guard is crossed back within one solver step, so a sign test at the step
+# ends alone (solve_ivp's events) reports no event and no bounce.
+GRAZES = [
+    (50.0, 8.0, "disc", -1.9),
+    (10.0, 40.0, "disc", -41.11690256787672),
+    (20.0, 20.0, "hybrid", -8.438192747817586),
+    (20.0, 20.0, "disc", -9.304357086597893),
+    (100.0, 4.0, "disc", -0.620682637546905),
+    (200.0, 2.0, "hybrid", -0.21203801557450475),
+    (500.0, 0.8, "disc", -0.05305753324880169),
+]
+
+
+@functools.cache
+def graze_runs(k_c: float, k_f: float, law: str, x1_0: float):
+    d = design(Config(Environment(k_c, 0.3), Setpoint(5.0), ControllerSpec(k_f=k_f)))
+    assert d.ok
+    return tuple(simulate(d.loop_params(), (x1_0, 0.0), 0, law=law, t_max=10.0, method=m) for m in ("exact", "ivp"))
+
+
+def _deciding(res) -> tuple[int, tuple[float, float, float]]:
+    """(index, guard line n1, n2, o) of the event a graze case turns on: the first release, or jump back to q = 0."""
+    p = res.params
+    if res.law == "disc":
+        return next(i for i, e in enumerate(res.events) if e.kind == "release"), (-1.0, 0.0, 0.0)
+    return next(i for i, e in enumerate(res.events) if e.kind == "jump" and e.q == 0), (-p.k_c, -p.b_c, p.gamma1)
+
+
+@pytest.mark.parametrize("case", GRAZES, ids=lambda c: f"kc{c[0]:g}-{c[2]}-{c[3]:.6g}")
+def test_grazing_cases_graze(case):
+    """The cases are what they claim: the deciding crossing is undone within one solver step (max_step)."""
+    ex = graze_runs(*case)[0]
+    i, line = _deciding(ex)
+    pc = ex.pieces[_piece_before(ex, i)]
+    T, step = pc.t1 - pc.t0, MAX_STEP * pc.flow.time_scale
+    roots = [r for r in all_roots(pc.flow, *pc.x0, *line, T + step) if r > 0.5 * T]  # not the start on the line
+    assert abs(roots[0] - T) <= 1e-9 * T
+    assert len(roots) >= 2 and roots[1] - T < step, (roots, T, step)
+
+
+@pytest.mark.parametrize("case", GRAZES, ids=lambda c: f"kc{c[0]:g}-{c[2]}-{c[3]:.6g}")
+def test_grazing_exact_matches_ivp(case):
+    """On a shallow re-crossing inside one step both methods see the same bounce and the same events."""
+    ex, iv = graze_runs(*case)
+    assert ex.metrics.bounced
+    for key in ("bounced", "bounces", "jumps", "termination", "final_q"):
+        assert getattr(ex.metrics, key) == getattr(iv.metrics, key), key
+    assert [(e.kind, e.q, e.j) for e in ex.events] == [(e.kind, e.q, e.j) for e in iv.events]
+    for a, b in zip(ex.events, iv.events):
+        assert abs(a.t - b.t) <= 1e-6, (a, b)
+        assert np.allclose(a.x, b.x, rtol=1e-6, atol=1e-6), (a, b)
+
+
+@settings(max_examples=25, deadline=None)
+@given(depth=st.floats(1e-7, 1e-2), lead=st.floats(1.5, 8.0))
+def test_ivp_finds_a_dip_below_the_surface(depth, lead):
+    """In contact under kappa_F (disc law), x1 dips to -depth and comes back: both methods release there.
+
+    The start is the state ``lead`` half-widths of the dip before its bottom
+    (-depth, 0), by the closed form run backwards; a dip of depth 1e-7 mm lasts
+    microseconds, far less than a solver step.
+    """
+    p = designed(10.0).loop_params()
+    f = piece_flow(kappa_F(p), KelvinVoigt(p.k_c, p.b_c), contact=True)
+    half = np.sqrt(2.0 * depth / (f.u - f.k * -depth))  # x1'' = u - k x1 at the bottom
+    tau = lead * half
+    assume(tau < 0.5 * f.time_scale)
+    x0 = flow_state(f, -depth, 0.0, -tau)
+    assume(x0[0] > 0.0)
+    ex, iv = (simulate(p, x0, 1, law="disc", t_max=2.0 * tau, method=m) for m in ("exact", "ivp"))
+    assert [e.kind for e in ex.events][:2] == ["release", "jump"]
+    assert [(e.kind, e.q, e.j) for e in ex.events] == [(e.kind, e.q, e.j) for e in iv.events]
+    for a, b in zip(ex.events, iv.events):
+        assert abs(a.t - b.t) <= 1e-6 * max(1.0, tau) + 1e-3 * half, (a, b, half)
+    assert ex.metrics.bounced == iv.metrics.bounced
 
 
 # ---------------------------------------------------------------------------
