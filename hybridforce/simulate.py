@@ -92,7 +92,7 @@ def flow_states(f: Flow, x1: float, x2: float, t: np.ndarray) -> np.ndarray:
 class _Scalar:
     """g(t) = n . x(t) + o along one piece, with its critical points in closed form."""
 
-    __slots__ = ("f", "g_inf", "P", "Q", "crit", "amp", "w", "phi", "quad")
+    __slots__ = ("f", "g_inf", "P", "Q", "A1", "B1", "crit", "amp", "w", "phi", "quad")
 
     def __init__(self, f: Flow, x1: float, x2: float, n1: float, n2: float, o: float):
         self.f = f
@@ -110,6 +110,7 @@ class _Scalar:
             s = f.s
             a1 = Q - h * P  # g' = e^{-dt/2} (a1 C + b1 S)
             b1 = s * P - h * Q
+            self.A1, self.B1 = a1, b1
             self.quad = None
             if s < 0.0:
                 w = math.sqrt(-s)
@@ -140,6 +141,14 @@ class _Scalar:
         ec, es = cs(self.f, t)
         return self.g_inf + ec * self.P + es * self.Q
 
+    def with_slope(self, t: float) -> tuple[float, float]:
+        """(g(t), g'(t)) from one evaluation of the closed form."""
+        if self.quad is not None:
+            c0, c1, c2 = self.quad
+            return c0 + t * (c1 + t * c2), c1 + 2.0 * t * c2
+        ec, es = cs(self.f, t)
+        return self.g_inf + ec * self.P + es * self.Q, ec * self.A1 + es * self.B1
+
     def breakpoints(self, T: float):
         """Yield the critical points of g in (0, T), in order, then T."""
         if self.crit is not None:
@@ -167,7 +176,37 @@ class _Scalar:
         return self.amp * math.exp(-0.5 * self.f.d * t) < -self.g_inf
 
 
-def _brent(g, a: float, b: float) -> float:
+def _brent(g: "_Scalar", a: float, b: float) -> float:
+    """The root of g in [a, b], where g is monotone and changes sign.
+
+    Safeguarded Newton (``rtsafe``): g' is known in closed form, a Newton step
+    is taken when it stays inside the bracket and shrinks fast enough, else the
+    bracket is bisected. Converged when the step is a few ulps of t.
+    """
+    sign = 1.0 if g(a) < 0.0 else -1.0
+    lo, hi = a, b
+    x = 0.5 * (lo + hi)
+    dx_old = dx = hi - lo
+    f, df = g.with_slope(x)
+    f, df = sign * f, sign * df
+    for _ in range(200):
+        if f == 0.0:
+            return x
+        if f < 0.0:
+            lo = x
+        else:
+            hi = x
+        if ((x - hi) * df - f) * ((x - lo) * df - f) > 0.0 or abs(2.0 * f) > abs(dx_old * df):
+            dx_old, dx = dx, 0.5 * (hi - lo)
+            xn = lo + dx
+        else:
+            dx_old, dx = dx, f / df
+            xn = x - dx
+        if xn == x or abs(dx) <= _EPS4 * abs(xn):
+            return xn
+        x = xn
+        f, df = g.with_slope(x)
+        f, df = sign * f, sign * df
     return brentq(g, a, b, xtol=1e-300, rtol=_EPS4, maxiter=200)
 
 
