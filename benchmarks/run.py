@@ -210,9 +210,8 @@ def bench_sweep(ref: float, quick: bool) -> dict:
                 if a != b
             ],
             "verdict_note": (
-                "starts just beyond a frontier re-cross x1 = 0 by a shallow dip; solve_ivp checks an event's sign "
-                "only at step ends (max_step a quarter time scale), so ivp can miss the release that the exact "
-                "method finds (reference.py: verdicts agree except on grazing contact)"
+                "starts just beyond a frontier re-cross x1 = 0 by a shallow dip; both methods must see it "
+                "(reference.py checks each guard's turning points inside every solver step)"
             ),
         },
         "in_reference_units": {"exact": ref_units(ts, ref), "ivp_estimate": ref_units(ts * speedup, ref)},
