@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .model import LoopParams
+from .simulate import affine_states
 
 SAMPLED_LAWS = ("hybrid", "disc", "threshold")
 
@@ -61,34 +62,13 @@ class SampledRuns:
     trace_f: np.ndarray
 
 
-def _contact_flow(x1, x2, u, k, d, t):
-    """Closed form of x'' = u - k x1 - d x2 over time t (arrays), underdamped-safe."""
-    xe = u / k
-    y0 = x1 - xe
-    h = 0.5 * d
-    s = h * h - k
-    if s < 0:
-        w = math.sqrt(-s)
-        e = np.exp(-h * t)
-        ec, es = e * np.cos(w * t), e * np.sin(w * t) / w
-    elif s > 0:
-        mu = math.sqrt(s)
-        e = np.exp(-h * t)
-        ec, es = e * np.cosh(mu * t), e * np.sinh(mu * t) / mu
-    else:
-        e = np.exp(-h * t)
-        ec, es = e, e * t
-    return xe + ec * y0 + es * (x2 + h * y0), ec * x2 - es * (h * x2 + k * y0)
-
-
 def _step(x1, x2, u, side, t, k_c, b_c, euler):
     """Advance by t (array) on the region given by ``side`` (bool array)."""
     if euler:
         f = np.where(side, k_c * x1 + b_c * x2, 0.0)
         return x1 + t * x2, x2 + t * (u - f)
-    a1, a2 = _contact_flow(x1, x2, u, k_c, b_c, t)
-    f1 = x1 + x2 * t + 0.5 * u * t * t
-    f2 = x2 + u * t
+    a1, a2 = affine_states(k_c, b_c, u, x1, x2, t)
+    f1, f2 = affine_states(0.0, 0.0, u, x1, x2, t)
     return np.where(side, a1, f1), np.where(side, a2, f2)
 
 

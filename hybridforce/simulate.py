@@ -60,14 +60,19 @@ def flow_state(f: Flow, x1: float, x2: float, t: float) -> tuple[float, float]:
     return (x1 + ve * t + (x2 - ve) * (1.0 - e) / f.d, ve + (x2 - ve) * e)
 
 
-def flow_states(f: Flow, x1: float, x2: float, t: np.ndarray) -> np.ndarray:
-    """Vectorised :func:`flow_state`: states at times ``t`` (shape (n,)) -> (n, 2)."""
+def affine_states(k: float, d: float, u, x1, x2, t) -> tuple[np.ndarray, np.ndarray]:
+    """Closed form of x1' = x2, x2' = -k x1 - d x2 + u, numpy-broadcast over u, x1, x2, t.
+
+    The :class:`~hybridforce.model.Flow` formula (cosh/cos/1 and sinh/sin/t,
+    scaled by e^{-dt/2}), overflow-safe for long overdamped intervals.
+    Returns (x1(t), x2(t)).
+    """
     t = np.asarray(t, dtype=float)
-    if f.k > 0.0:
-        xe = f.u / f.k
+    if k > 0.0:
+        xe = u / k
         y0 = x1 - xe
-        h = 0.5 * f.d
-        s = f.s
+        h = 0.5 * d
+        s = h * h - k
         if s < 0.0:
             w = math.sqrt(-s)
             e = np.exp(-h * t)
@@ -81,12 +86,17 @@ def flow_states(f: Flow, x1: float, x2: float, t: np.ndarray) -> np.ndarray:
         else:
             e = np.exp(-h * t)
             ec, es = e, e * t
-        return np.column_stack([xe + ec * y0 + es * (x2 + h * y0), ec * x2 - es * (h * x2 + f.k * y0)])
-    if f.d == 0.0:
-        return np.column_stack([x1 + x2 * t + 0.5 * f.u * t * t, x2 + f.u * t])
-    e = np.exp(-f.d * t)
-    ve = f.u / f.d
-    return np.column_stack([x1 + ve * t + (x2 - ve) * (1.0 - e) / f.d, ve + (x2 - ve) * e])
+        return xe + ec * y0 + es * (x2 + h * y0), ec * x2 - es * (h * x2 + k * y0)
+    if d == 0.0:
+        return x1 + x2 * t + 0.5 * u * t * t, x2 + u * t
+    e = np.exp(-d * t)
+    ve = u / d
+    return x1 + ve * t + (x2 - ve) * (1.0 - e) / d, ve + (x2 - ve) * e
+
+
+def flow_states(f: Flow, x1: float, x2: float, t: np.ndarray) -> np.ndarray:
+    """Vectorised :func:`flow_state`: states at times ``t`` (shape (n,)) -> (n, 2)."""
+    return np.column_stack(affine_states(f.k, f.d, f.u, x1, x2, t))
 
 
 class _Scalar:
