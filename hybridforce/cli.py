@@ -265,10 +265,13 @@ class Bounce(str, Enum):
 
 
 def _progress(label: str, total: int):
-    """A rich progress bar on stderr; returns (advance(done, total), close())."""
+    """A rich progress bar on stderr (when it is a terminal); returns (advance(done, total), close())."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    prog = Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=_stderr(), transient=True)
+    console = _stderr()
+    if not console.is_terminal:
+        return (lambda done, tot: None), (lambda: None)
+    prog = Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console, transient=True)
     task = prog.add_task(label, total=total)
     prog.start()
     return (lambda done, tot: prog.update(task, completed=done)), prog.stop
