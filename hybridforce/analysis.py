@@ -18,7 +18,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .model import Guard, LoopParams, kappa_P, piece_flow, KelvinVoigt
-from .simulate import StopInside, first_up_root, simulate
+from .simulate import StopInside, first_up_root, simulate, verdict
 
 BOUNCE_DEFINITIONS = ("x1", "force")
 
@@ -98,6 +98,8 @@ def bounce_test(design, law: str = "hybrid", contact: str = "kelvin-voigt", t_ma
     stop = stop_for(design, law) if definition == "x1" or contact == "unilateral" else None
 
     def test(d: float) -> bool:
+        if definition == "x1":
+            return verdict(p, (-d, 0.0), 0, law=law, contact=contact, t_max=t_max, stop=stop).bounced
         r = simulate(p, (-d, 0.0), 0, law=law, contact=contact, t_max=t_max, dense=False, stop=stop)
         return bounced(r, definition)
 

@@ -38,8 +38,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .analysis import certified_distance, stop_for
-from .model import Guard, KelvinVoigt, contact_model, controllers, kappa_P, piece_flow, switching_law
-from .simulate import _Run, first_up_root, flow_state
+from .model import Guard, KelvinVoigt, kappa_P, piece_flow
+from .simulate import first_up_root, flow_state, verdict
 
 LAWS = ("hybrid", "disc")
 
@@ -155,20 +155,14 @@ def _row(job: _Job) -> tuple[list[bool], list[int], list[bool], list[bool], list
     """Simulate one grid row: (bounced, jumps, converged, certified, reference set)."""
     b, j, c, cert, ref = [], [], [], [], []
     p = job.params
-    model = contact_model("kelvin-voigt", p.k_c, p.b_c)
-    sw = switching_law(job.law, p)
-    ctrl = controllers(p)
     for x1 in job.x1:
-        # the event loop of simulate(..., method="exact") without its metrics, which
-        # a verdict does not need (they cost as much as the run): same semantics
-        run = _Run(p, model, sw, ctrl, float(x1), float(job.x2), job.q0, job.t_max, job.j_max, job.stop)
-        run.go()
-        term, fx1, fx2 = run.termination, run.x1, run.x2
+        run = verdict(p, (float(x1), float(job.x2)), job.q0, law=job.law, t_max=job.t_max, j_max=job.j_max, stop=job.stop)
+        term, (fx1, fx2) = run.termination, run.final_state
         conv = term == "settled" or (
-            term == "t_max" and run.q == 1 and abs(fx1 - job.x1_F) <= job.tol * job.x1_F and abs(fx2) <= job.tol * job.x1_F
+            term == "t_max" and run.final_q == 1 and abs(fx1 - job.x1_F) <= job.tol * job.x1_F and abs(fx2) <= job.tol * job.x1_F
         )
-        b.append(run.bounces > 0)
-        j.append(int(run.j))
+        b.append(run.bounced)
+        j.append(int(run.jumps))
         c.append(bool(conv))
         sets = {}
         for name in {job.certify, job.reference} - {""}:

@@ -444,7 +444,7 @@ def design(cfg: Config) -> Design:
         P = lyapunov_matrix(rho, k_c, b_c)
 
     Q = q_matrix(P, k_c, b_c, k_f)
-    a, b, c = float(P[0, 0]), float(P[1, 1]), float(P[0, 1])
+    b = float(P[1, 1])
     P_pd = bool(np.all(np.linalg.eigvalsh(P) > 0.0))
     r_max = r_max_of(P, x1_F) if b > 0 else math.nan
     x2_star = impact_velocity_bound(P, x1_F) if b > 0 else math.nan

@@ -525,6 +525,40 @@ def simulate(
     return run.result(law, contact, dense, f_c_max)
 
 
+@dataclass(frozen=True)
+class Verdict:
+    """The outcome of a run without its arc or metrics: what a frontier or a grid needs."""
+
+    bounced: bool
+    bounces: int
+    jumps: int
+    final_state: tuple[float, float]
+    final_q: int
+    termination: str
+
+
+def verdict(
+    params: LoopParams,
+    x0: tuple[float, float],
+    q0: int = 0,
+    *,
+    law: str = "hybrid",
+    contact: str = "kelvin-voigt",
+    t_max: float = 10.0,
+    j_max: int = 1000,
+    stop: StopInside | None = None,
+) -> Verdict:
+    """Run :func:`simulate` (exact) and keep only the verdict.
+
+    The same event loop, without dense samples or metrics (which cost as much
+    as the run itself), for analyses that simulate thousands of starts.
+    """
+    model = contact_model(contact, params.k_c, params.b_c)
+    run = _Run(params, model, switching_law(law, params), controllers(params), float(x0[0]), float(x0[1]), int(q0), float(t_max), int(j_max), stop)
+    run.go()
+    return Verdict(run.bounces > 0, run.bounces, run.j, (run.x1, run.x2), run.q, run.termination)
+
+
 class _Run:
     """Mutable state of one exact run; :meth:`result` freezes it.
 
