@@ -947,7 +947,6 @@ def plot_frontiers(rows) -> Figure:
 
 def _save_stacked(figs, path, dpi: int = 110) -> None:
     """Render figures and stack them vertically into one PNG, atomically."""
-
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     imgs = []
