@@ -305,7 +305,7 @@ def sampled_result(p: LoopParams, x0, q0: int, law: str, t_max: float, rate: flo
     Events are read off the samples: a jump is a change of q between samples,
     a contact/release a change of side. Times are sample times.
     """
-    from .simulate import Event, HybridArc, Metrics, SimulationResult, _empty_dense
+    from .simulate import Event, HybridArc, Metrics, SimulationResult
 
     r = run_sampled(p, x0, q0, law=law, runs=1, t_max=t_max, rate=rate, sigma=sigma, sigma_x=sigma_x, seed=seed, trace=1)
     t, X, Q, F = r.trace_t, r.trace_x[0], r.trace_q[0], r.trace_f[0]
@@ -324,8 +324,16 @@ def sampled_result(p: LoopParams, x0, q0: int, law: str, t_max: float, rate: flo
     for e in events:
         if e.kind == "jump":
             js[t >= e.t] = e.j
-    e = _empty_dense()
-    arc = HybridArc(t=t, j=js, x=X, q=Q, dense_t=t, dense_j=js, dense_x=X, dense_q=Q, dense_f_c=F)
+    # the hybrid time domain: the start, both sides of every jump (same t), the end
+    pts = [(float(t[0]), 0, X[0], int(q0))]
+    for e in events:
+        if e.kind == "jump":
+            pts += [(e.t, e.j - 1, np.array(e.x), 1 - e.q), (e.t, e.j, np.array(e.x), e.q)]
+    pts.append((float(t[-1]), int(js[-1]), X[-1], int(Q[-1])))
+    arc = HybridArc(
+        t=np.array([a[0] for a in pts]), j=np.array([a[1] for a in pts]), x=np.array([a[2] for a in pts]),
+        q=np.array([a[3] for a in pts]), dense_t=t, dense_j=js, dense_x=X, dense_q=Q, dense_f_c=F,
+    )  # fmt: skip
     lo, hi = 0.98 * p.f_c_d, 1.02 * p.f_c_d
     outside = np.nonzero((F < lo) | (F > hi))[0]
     settle = None if (outside.size and outside[-1] == len(F) - 1) else (float(t[outside[-1] + 1]) if outside.size else 0.0)

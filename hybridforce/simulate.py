@@ -433,6 +433,8 @@ class SimulationResult:
         }
         if events:
             out["events"] = [e.to_dict() for e in self.events]
+            a = self.arc
+            out["arc"] = {"t": a.t.tolist(), "j": a.j.tolist(), "x": a.x.tolist(), "q": a.q.tolist()}
         return out
 
     def plot(self, path=None, design=None, **kw):

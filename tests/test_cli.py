@@ -284,3 +284,18 @@ def test_simulate_csv_has_the_documented_header(tmp_path: Path) -> None:
     t = [float(r[0]) for r in rows[1:]]
     assert t == sorted(t) and t[0] == pytest.approx(0.0, abs=1e-12)
     assert {int(r[4]) for r in rows[1:]} <= {0, 1}
+
+
+@pytest.mark.parametrize("extra", [[], ["--sigma", "0.5", "--seed", "2"]], ids=["exact", "sampled"])
+def test_simulate_json_arc_is_the_hybrid_time_domain(extra) -> None:
+    """`arc` lists piece boundaries: a jump is two points with the same t and consecutive j."""
+    result = run("simulate", "--json", *extra)
+    assert result.exit_code == 0
+    arc = json.loads(result.stdout)["arc"]
+    t, j, q = arc["t"], arc["j"], arc["q"]
+    assert len(t) == len(j) == len(q) == len(arc["x"])
+    assert t == sorted(t) and t[0] == 0.0 and t[-1] == 10.0
+    jumps = [k for k in range(1, len(j)) if j[k] != j[k - 1]]
+    assert jumps, "the worked example switches once"
+    for k in jumps:
+        assert t[k] == t[k - 1] and j[k] == j[k - 1] + 1 and q[k] != q[k - 1]
