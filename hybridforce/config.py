@@ -32,10 +32,9 @@ __all__ = [
     "default_config",
     "dump_config_yaml",
     "load_config",
+    "load_sweep_config",
     "write_text_atomic",
 ]
-
-# NOTE: the loader (load_config and friends) is implemented below the dataclasses.
 
 
 @dataclass(frozen=True)
