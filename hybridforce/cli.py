@@ -520,7 +520,12 @@ def verify_cmd(
         plain = not out.is_terminal
         d = rep.design
         values = {**d.controller_dict(), "P_f": d.P_f}
-        rows = [(k, report._matrix(v) if k == "P_f" else report.fmt(v, 6), "given" if k in d.given else "synthesised") for k, v in values.items()]
+        def source(k: str) -> str:
+            if k in d.given:
+                return "given"
+            return "default (Sec. VII)" if k in ("k_p", "k_d") else "synthesised (Sec. V)"
+
+        rows = [(k, report.matrix_text(v) if k == "P_f" else report.fmt(v, 6), source(k)) for k, v in values.items()]
         rows.append(("given", ", ".join(d.given) or "-", ""))
         rows.append(("synthesised", ", ".join(d.synthesised) or "-", ""))
         out.print(report.table(f"hforce verify: {d.source}", ["key", "value", "source"], rows, plain))

@@ -97,8 +97,8 @@ def design_tables(d, plain: bool = False) -> list[Table]:
         ("  eq. (12) printed bound", "", "", f"(0, {fmt(d.k_f_eq12)})", "paper's formula", ""),
         ("beta = arctan(-k_c/b_c)", "rad", fmt(d.beta, 6), "", "", ""),
         ("rho = p2/p1", "", fmt(d.rho, 6), _interval(*d.rho_interval, digits=6) if d.rho_interval else "empty", d.rho_rule, ""),
-        ("P_f = [a c; c b]", "", _matrix(d.P_f), "P_f > 0, eq. (9)", src("P_f"), "a 2, b 0.01, c 0.06" if worked else ""),
-        ("Q_f", "", _matrix(d.Q_f), "Q_f > 0", "eq. (11)", ""),
+        ("P_f = [a c; c b]", "", matrix_text(d.P_f), "P_f > 0, eq. (9)", src("P_f"), "a 2, b 0.01, c 0.06" if worked else ""),
+        ("Q_f", "", matrix_text(d.Q_f), "Q_f > 0", "eq. (11)", ""),
         ("x1_F = f_c^d/k_c", "mm", fmt(d.x1_F), "", "", ""),
         ("x2* (max impact velocity)", "mm/s", fmt(d.x2_star), f"<= x2*_sup = {fmt(d.x2_star_sup)}", "", pv("x2_star")),
         ("r_max", "", fmt(d.r_max), "", "", pv("r_max")),
@@ -125,7 +125,8 @@ def checks_table(checks, plain: bool = False, title: str = "checks") -> Table:
     return table(title, ["check", "result", "value", "bound", "detail"], rows, plain)
 
 
-def _matrix(M) -> str:
+def matrix_text(M) -> str:
+    """A 2x2 matrix on one line: [a c; c b]."""
     return f"[{fmt(M[0, 0])} {fmt(M[0, 1])}; {fmt(M[1, 0])} {fmt(M[1, 1])}]"
 
 

@@ -136,120 +136,106 @@ def _blocked(d: Design) -> str | None:
     return None
 
 
-def _impact_checks(d: Design, n: int, t_max: float, tol: float) -> tuple[list[Check], dict]:
-    p = d.loop_params()
-    r_safe = _safe_level(d)
-    vs = np.linspace(0.0, d.x2_star, n)
-    worst_ratio, worst_v = -math.inf, math.nan
-    no_switch: list[float] = []
-    outside: list[float] = []
-    bounced: list[float] = []
-    unsettled: list[float] = []
-    worst_err, worst_err_v = -math.inf, math.nan
-    slow = 0
-    for v in vs:
-        r = simulate(p, (0.0, float(v)), 0, law="hybrid", t_max=t_max, dense=False)
+class _Tally:
+    """Outcomes of a family of runs indexed by one parameter (v or d): what failed, and the worst cases."""
+
+    def __init__(self, d: Design, tol: float, symbol: str, unit: str):
+        self.d, self.tol, self.symbol, self.unit = d, tol, symbol, unit
+        self.r_safe = _safe_level(d)
+        self.bounced: list[float] = []
+        self.unsettled: list[float] = []
+        self.no_switch: list[float] = []
+        self.outside: list[float] = []
+        self.slow = 0
+        self.worst_err, self.worst_err_at = -math.inf, math.nan
+        self.worst_ratio, self.worst_ratio_at = -math.inf, math.nan
+        self.max_impact = 0.0
+
+    def add(self, at: float, r) -> None:
+        d, m = self.d, r.metrics
         x = _first_switch(r)
         if x is None:
-            no_switch.append(float(v))
+            self.no_switch.append(at)
         else:
             ratio = _V(d, *x) / d.r_max
-            if ratio > worst_ratio:
-                worst_ratio, worst_v = ratio, float(v)
+            if ratio > self.worst_ratio:
+                self.worst_ratio, self.worst_ratio_at = ratio, at
             if ratio > 1.0 + 1e-9:
-                outside.append(float(v))
-        if r.metrics.bounced:
-            bounced.append(float(v))
-        err = abs(r.metrics.final_force - d.f_c_d) / d.f_c_d
-        if err > worst_err or not math.isfinite(err):
-            worst_err, worst_err_v = err, float(v)
-        if not _settled(r, d, tol, r_safe):
-            unsettled.append(float(v))
-        elif err > tol:
-            slow += 1
+                self.outside.append(at)
+        if m.bounced:
+            self.bounced.append(at)
+        err = abs(m.final_force - d.f_c_d) / d.f_c_d
+        if err > self.worst_err or not math.isfinite(err):
+            self.worst_err, self.worst_err_at = err, at
+        if not _settled(r, d, self.tol, self.r_safe):
+            self.unsettled.append(at)
+        elif err > self.tol:
+            self.slow += 1
+        if m.impact_velocity is not None:
+            self.max_impact = max(self.max_impact, m.impact_velocity)
+
+    def _at(self, x: float) -> str:
+        return f"{self.symbol} = {_g(x)} {self.unit}"
+
+    def switch_detail(self, tried: str) -> str:
+        bad = (f"{len(self.no_switch)} never switch to q = 1 (first at {self._at(self.no_switch[0])}); " if self.no_switch else "") + (
+            f"{len(self.outside)} switch outside L_VF(r_max) (first at {self._at(self.outside[0])}); " if self.outside else ""
+        )
+        sep = ": " if bad else "; "
+        return f"{tried}{sep}{bad}worst V_F/r_max at the switch {_g(self.worst_ratio)} at {self._at(self.worst_ratio_at)}"
+
+    def landing_check(self, name: str, n: int, t_max: float, tried: str, extra: str = "") -> Check:
+        """'No bounce and f_c -> f_c_d' over the family, with its worst case."""
+        fails = sorted(set(self.bounced) | set(self.unsettled))
+        err = f"worst |f_c - f_c_d|/f_c_d at t = {_g(t_max)} s is {_g(self.worst_err)} at {self._at(self.worst_err_at)}"
+        if fails:
+            bad = (f"{len(self.bounced)} bounce (first at {self._at(self.bounced[0])}); " if self.bounced else "") + (
+                f"{len(self.unsettled)} miss f_c_d at t = {_g(t_max)} s (first at {self._at(self.unsettled[0])}); " if self.unsettled else ""
+            )
+            detail = f"{tried}: {bad}{err}"
+        else:
+            detail = f"{tried}: none bounces; {err}{extra}"
+        if self.slow:
+            detail += f"; {self.slow} of {n} end outside the tolerance but inside the certified invariant set V_F <= {_g(self.r_safe)} (slow decay, convergence by Lemma 5.1)"
+        bound = f"0 of {n} bounce or miss f_c_d (|f_c - f_c_d| <= {self.tol:g} f_c_d at t_max, or inside the certified set)"
+        return Check(name, not fails, float(len(fails)), bound, detail)
+
+    def evidence(self) -> dict:
+        return {
+            "bounced": self.bounced, "missed_set_point": self.unsettled, "no_switch": self.no_switch,
+            "switch_outside": self.outside, "worst_force_error": self.worst_err, "worst_force_error_at": self.worst_err_at,
+            "worst_switch_ratio": self.worst_ratio, "worst_switch_at": self.worst_ratio_at,
+            "converged_by_invariant_set": self.slow, "max_impact_velocity": self.max_impact,
+        }  # fmt: skip
+
+
+def _impact_checks(d: Design, n: int, t_max: float, tol: float) -> tuple[list[Check], dict]:
+    """Remark 5.2: impacts (0, v), v in [0, x2*], switch inside L_VF(r_max), land and regulate."""
+    p = d.loop_params()
+    tally = _Tally(d, tol, "v", "mm/s")
+    for v in np.linspace(0.0, d.x2_star, n):
+        tally.add(float(v), simulate(p, (0.0, float(v)), 0, law="hybrid", t_max=t_max, dense=False))
     tried = f"{n} impact velocities v in [0, {_g(d.x2_star)}] mm/s from (0, v), q0 = 0"
-    if no_switch or outside:
-        bad = (f"{len(no_switch)} never switch to q = 1 (first at v = {_g(no_switch[0])}); " if no_switch else "") + (
-            f"{len(outside)} switch outside L_VF(r_max) (first at v = {_g(outside[0])}); " if outside else ""
-        )
-        detail = f"{tried}: {bad}worst V_F/r_max at the switch {_g(worst_ratio)} at v = {_g(worst_v)}"
-    else:
-        detail = f"{tried}; worst V_F/r_max at the switch {_g(worst_ratio)} at v = {_g(worst_v)} mm/s"
-    c1 = Check(CHECK_SWITCH, not no_switch and not outside, worst_ratio if math.isfinite(worst_ratio) else None, "V_F/r_max <= 1 + 1e-9 at the switch", detail)
-    fails = sorted(set(bounced) | set(unsettled))
-    if fails:
-        bad = (f"{len(bounced)} bounce (first at v = {_g(bounced[0])}); " if bounced else "") + (
-            f"{len(unsettled)} miss f_c_d at t = {_g(t_max)} s (first at v = {_g(unsettled[0])}); " if unsettled else ""
-        )
-        detail = f"{tried}: {bad}worst |f_c - f_c_d|/f_c_d {_g(worst_err)} at v = {_g(worst_err_v)}"
-    else:
-        detail = f"{tried}: none bounces; worst |f_c - f_c_d|/f_c_d at t = {_g(t_max)} s is {_g(worst_err)} at v = {_g(worst_err_v)} mm/s"
-    if slow:
-        detail += f"; {slow} of {n} end outside the tolerance but inside the certified invariant set V_F <= {_g(r_safe)} (slow decay, convergence by Lemma 5.1)"
-    c2 = Check(CHECK_IMPACT, not fails, float(len(fails)), f"0 of {n} bounce or miss f_c_d (|f_c - f_c_d| <= {tol:g} f_c_d at t_max, or inside the certified set)", detail)
-    ev = {
-        "impacts": {
-            "n": n, "v": [0.0, d.x2_star], "t_max": t_max, "tol": tol, "worst_switch_ratio": worst_ratio, "worst_switch_v": worst_v,
-            "no_switch": no_switch, "switch_outside": outside, "bounced": bounced, "missed_set_point": unsettled,
-            "worst_force_error": worst_err, "worst_force_error_v": worst_err_v, "converged_by_invariant_set": slow,
-        }
-    }  # fmt: skip
-    return [c1, c2], ev
+    ratio = tally.worst_ratio if math.isfinite(tally.worst_ratio) else None
+    c1 = Check(CHECK_SWITCH, not tally.no_switch and not tally.outside, ratio, "V_F/r_max <= 1 + 1e-9 at the switch", tally.switch_detail(tried))
+    c2 = tally.landing_check(CHECK_IMPACT, n, t_max, tried)
+    return [c1, c2], {"impacts": {"n": n, "v": [0.0, d.x2_star], "t_max": t_max, "tol": tol, **tally.evidence()}}
 
 
 def _k0_check(d: Design, n: int, t_max: float, tol: float) -> tuple[Check, dict]:
+    """K0 along the x1 axis: starts (-d, 0), 0 < d <= d_cert, land without bouncing and regulate."""
     p = d.loop_params()
-    r_safe = _safe_level(d)
     try:
         dc = certified_distance(p, d.x2_star)
     except (ValueError, ArithmeticError) as e:
         return Check(CHECK_K0, False, None, "d_cert > 0", f"not computed: no certified distance ({e})"), {}
-    ds = dc * np.arange(1, n + 1) / n
-    bounced: list[float] = []
-    unsettled: list[float] = []
-    worst_err, worst_err_d = -math.inf, math.nan
-    slow = 0
-    worst_ratio, worst_ratio_d = -math.inf, math.nan
-    worst_v = 0.0
-    for dist in ds:
-        r = simulate(p, (-float(dist), 0.0), 0, law="hybrid", t_max=t_max, dense=False)
-        m = r.metrics
-        if m.bounced:
-            bounced.append(float(dist))
-        err = abs(m.final_force - d.f_c_d) / d.f_c_d
-        if err > worst_err or not math.isfinite(err):
-            worst_err, worst_err_d = err, float(dist)
-        if not _settled(r, d, tol, r_safe):
-            unsettled.append(float(dist))
-        elif err > tol:
-            slow += 1
-        if m.impact_velocity is not None:
-            worst_v = max(worst_v, m.impact_velocity)
-        x = _first_switch(r)
-        if x is not None and _V(d, *x) / d.r_max > worst_ratio:
-            worst_ratio, worst_ratio_d = _V(d, *x) / d.r_max, float(dist)
-    tried = f"{n} starts (-d, 0), q0 = 0, d in (0, {_g(dc)}] mm (impact velocity up to {_g(worst_v)} mm/s, x2* = {_g(d.x2_star)})"
-    fails = sorted(set(bounced) | set(unsettled))
-    if fails:
-        bad = (f"{len(bounced)} bounce (nearest at d = {_g(bounced[0])}); " if bounced else "") + (
-            f"{len(unsettled)} miss f_c_d at t = {_g(t_max)} s (nearest at d = {_g(unsettled[0])}); " if unsettled else ""
-        )
-        detail = f"{tried}: {bad}worst |f_c - f_c_d|/f_c_d {_g(worst_err)} at d = {_g(worst_err_d)}"
-    else:
-        detail = (
-            f"{tried}: none bounces; worst |f_c - f_c_d|/f_c_d at t = {_g(t_max)} s is {_g(worst_err)} at d = {_g(worst_err_d)} mm; "
-            f"worst V_F/r_max at the switch {_g(worst_ratio)} at d = {_g(worst_ratio_d)} mm"
-        )
-    if slow:
-        detail += f"; {slow} of {n} end outside the tolerance but inside the certified invariant set V_F <= {_g(r_safe)} (slow decay, convergence by Lemma 5.1)"
-    ev = {
-        "k0": {
-            "n": n, "d_cert": dc, "t_max": t_max, "tol": tol, "bounced": bounced, "missed_set_point": unsettled,
-            "worst_force_error": worst_err, "worst_force_error_d": worst_err_d, "converged_by_invariant_set": slow, "max_impact_velocity": worst_v,
-            "worst_switch_ratio": worst_ratio, "worst_switch_d": worst_ratio_d,
-        }
-    }  # fmt: skip
-    return Check(CHECK_K0, not fails, float(len(fails)), f"0 of {n} bounce or miss f_c_d (|f_c - f_c_d| <= {tol:g} f_c_d at t_max, or inside the certified set)", detail), ev
+    tally = _Tally(d, tol, "d", "mm")
+    for dist in dc * np.arange(1, n + 1) / n:
+        tally.add(float(dist), simulate(p, (-float(dist), 0.0), 0, law="hybrid", t_max=t_max, dense=False))
+    tried = f"{n} starts (-d, 0), q0 = 0, d in (0, {_g(dc)}] mm (impact velocity up to {_g(tally.max_impact)} mm/s, x2* = {_g(d.x2_star)})"
+    extra = f"; worst V_F/r_max at the switch {_g(tally.worst_ratio)} at d = {_g(tally.worst_ratio_at)} mm"
+    check = tally.landing_check(CHECK_K0, n, t_max, tried, extra)
+    return check, {"k0": {"n": n, "d_cert": dc, "t_max": t_max, "tol": tol, **tally.evidence()}}
 
 
 def verify(cfg: Config, *, impacts: int = 201, starts: int = 101, t_max: float = 20.0, tol: float = 1e-3) -> VerifyReport:
