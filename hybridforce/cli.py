@@ -36,6 +36,21 @@ app = typer.Typer(
 )
 
 
+def _version(value: bool) -> None:
+    if value:
+        from . import __version__
+
+        sys.stdout.write(f"hforce {__version__}\n")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _main(
+    version: bool = typer.Option(False, "--version", help="Print the version and exit.", callback=_version, is_eager=True),
+) -> None:
+    """Design and verify hybrid position/force controllers with hysteresis."""
+
+
 class Law(str, Enum):
     hybrid = "hybrid"
     disc = "disc"

@@ -299,3 +299,11 @@ def test_simulate_json_arc_is_the_hybrid_time_domain(extra) -> None:
     assert jumps, "the worked example switches once"
     for k in jumps:
         assert t[k] == t[k - 1] and j[k] == j[k - 1] + 1 and q[k] != q[k - 1]
+
+
+def test_version() -> None:
+    from hybridforce import __version__
+
+    result = run("--version")
+    assert result.exit_code == 0
+    assert result.stdout.strip() == f"hforce {__version__}"
