@@ -193,13 +193,17 @@ def _brent(g: "_Scalar", a: float, b: float) -> float:
     is taken when it stays inside the bracket and shrinks fast enough, else the
     bracket is bisected. Converged when the step is a few ulps of t.
     """
+    if g.quad is not None:
+        r = _quadratic_root_in(g.quad, a, b)
+        if r is not None:
+            return r
     sign = 1.0 if g(a) < 0.0 else -1.0
     lo, hi = a, b
     x = 0.5 * (lo + hi)
     dx_old = dx = hi - lo
     f, df = g.with_slope(x)
     f, df = sign * f, sign * df
-    for _ in range(200):
+    for _ in range(2000):
         if f == 0.0:
             return x
         if f < 0.0:
@@ -217,7 +221,22 @@ def _brent(g: "_Scalar", a: float, b: float) -> float:
         x = xn
         f, df = g.with_slope(x)
         f, df = sign * f, sign * df
-    return brentq(g, a, b, xtol=1e-300, rtol=_EPS4, maxiter=200)
+    return brentq(g, a, b, xtol=1e-300, rtol=_EPS4, maxiter=2000)
+
+
+def _quadratic_root_in(c: tuple[float, float, float], a: float, b: float) -> float | None:
+    """The root of c0 + c1 t + c2 t^2 in [a, b], by the cancellation-free formula, or None."""
+    c0, c1, c2 = c
+    if c2 == 0.0:
+        roots = [-c0 / c1] if c1 != 0.0 else []
+    else:
+        disc = c1 * c1 - 4.0 * c2 * c0
+        if disc < 0.0:
+            return None
+        q = -0.5 * (c1 + math.copysign(math.sqrt(disc), c1))
+        roots = [q / c2] + ([c0 / q] if q != 0.0 else [])
+    inside = [r for r in roots if a <= r <= b]
+    return min(inside) if inside else None
 
 
 def first_up_root(f: Flow, x1: float, x2: float, guard: Guard, T: float) -> float | None:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hybridforce.model import Flow, Guard
@@ -36,6 +36,8 @@ def pieces(draw):
 
 
 @settings(max_examples=300, deadline=None)
+# found by hypothesis: a root at t ~ 1e-112 on a constant-acceleration piece (Newton halves its way there)
+@example(f=Flow(0.0, 0.0, -1.0), x1=3.8005986140313505e-225, x2=0.0, n1=-1.0, n2=0.0, o=0.0)
 @given(
     f=pieces(),
     x1=st.floats(-5, 5, **finite),
