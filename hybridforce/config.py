@@ -632,7 +632,7 @@ def _check_matrix(value: Any, path: str, report: _Problems) -> tuple[tuple[float
         found = f"P_f[0][1] = {_fmt_number(c_upper)} but P_f[1][0] = {_fmt_number(c_lower)}"
         report.add(path, "a symmetric matrix", found)
         return None
-    c = 0.5 * c_upper + 0.5 * c_lower  # no overflow near the float limit
+    c = c_upper if c_upper == c_lower else c_upper + 0.5 * (c_lower - c_upper)  # exact when equal; no overflow
     return ((a, c), (c, b))
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hybridforce import config as config_module
@@ -380,8 +380,14 @@ def same_values(a: Config, b: Config) -> bool:
     return (a.environment, a.setpoint, a.controller) == (b.environment, b.setpoint, b.controller)
 
 
+_EDGE = {"environment": {"k_c": 1.0, "b_c": 1.0}, "setpoint": {"f_c_d": 1.0}}
+
+
 @settings(max_examples=200, deadline=None)
 @given(valid_mappings())
+# found by hypothesis: averaging the off-diagonal overflowed near the float limit, or underflowed a denormal
+@example({**_EDGE, "controller": {"P_f": [[0.0, 8.98846567431158e307], [8.98846567431158e307, 0.0]]}})
+@example({**_EDGE, "controller": {"P_f": [[0.0, 5e-324], [5e-324, 0.0]]}})
 def test_mapping_round_trip(mapping: dict) -> None:
     cfg = config_from_mapping(mapping)
     assert cfg.given == {f"{s}.{k}" for s, body in mapping.items() for k in body}
