@@ -63,8 +63,8 @@ def _interval(lo, hi, digits=4) -> str:
 def table(title: str, columns: Sequence[str], rows: Iterable[Sequence[Any]], plain: bool = False, header: bool = True) -> Table:
     """A rich table; ``plain`` for output that is not a terminal (ASCII, no colour)."""
     t = Table(title=title, box=box.ASCII2 if plain else box.SIMPLE_HEAVY, title_justify="left", show_header=header)
-    for c in columns:
-        t.add_column(c, overflow="fold")
+    for i, c in enumerate(columns):
+        t.add_column(c, overflow="fold", no_wrap=i == 0)
     for r in rows:
         t.add_row(*[v if isinstance(v, Text) else escape(v if isinstance(v, str) else fmt(v)) for v in r])
     return t
@@ -89,18 +89,18 @@ def design_tables(d, plain: bool = False) -> list[Table]:
 
     src = lambda key: "given" if key in d.given else "synthesised"  # noqa: E731
     rows = [
-        ("environment k_c", "N/mm", fmt(d.k_c), "> 0", "input", pv("k_c")),
-        ("environment b_c", "N s/mm", fmt(d.b_c), "> 0", "input", pv("b_c")),
-        ("set-point f_c^d", "N", fmt(d.f_c_d), f"(0, {fmt(d.f_c_max)})" if d.f_c_max else "> 0", "input", pv("f_c_d")),
-        ("k_p, k_d", "", f"{fmt(d.k_p)}, {fmt(d.k_d)}", "> 0", "given" if "k_p" in d.given or "k_d" in d.given else "default (Sec. VII)", pv("k_p")),
+        ("k_c", "N/mm", fmt(d.k_c), "> 0", "input", pv("k_c")),
+        ("b_c", "N s/mm", fmt(d.b_c), "> 0", "input", pv("b_c")),
+        ("f_c^d", "N", fmt(d.f_c_d), f"(0, {fmt(d.f_c_max)})" if d.f_c_max else "> 0", "input", pv("f_c_d")),
+        ("k_p, k_d", "", f"{fmt(d.k_p)}, {fmt(d.k_d)}", "> 0", "given" if "k_p" in d.given or "k_d" in d.given else "default", pv("k_p")),
         ("k_f", "", fmt(d.k_f), _interval(*d.k_f_interval) if d.k_f_interval else "empty", src("k_f"), pv("k_f")),
-        ("  eq. (12) printed bound", "", "", f"(0, {fmt(d.k_f_eq12)})", "paper's formula", ""),
-        ("beta = arctan(-k_c/b_c)", "rad", fmt(d.beta, 6), "", "", ""),
-        ("rho = p2/p1", "", fmt(d.rho, 6), _interval(*d.rho_interval, digits=6) if d.rho_interval else "empty", d.rho_rule, ""),
-        ("P_f = [a c; c b]", "", matrix_text(d.P_f), "P_f > 0, eq. (9)", src("P_f"), "a 2, b 0.01, c 0.06" if worked else ""),
+        ("  eq. (12) bound", "", "", f"(0, {fmt(d.k_f_eq12)})", "as printed", ""),
+        ("beta", "rad", fmt(d.beta, 6), "", "arctan(-k_c/b_c)", ""),
+        ("rho = p2/p1", "", fmt(d.rho, 6), _interval(*d.rho_interval, digits=6) if d.rho_interval else "empty", "max decay rate" if d.rho_rule.startswith("max decay") else d.rho_rule, ""),
+        ("P_f [a c; c b]", "", matrix_text(d.P_f), "P_f > 0, eq. (9)", src("P_f"), "a 2, b 0.01, c 0.06" if worked else ""),
         ("Q_f", "", matrix_text(d.Q_f), "Q_f > 0", "eq. (11)", ""),
-        ("x1_F = f_c^d/k_c", "mm", fmt(d.x1_F), "", "", ""),
-        ("x2* (max impact velocity)", "mm/s", fmt(d.x2_star), f"<= x2*_sup = {fmt(d.x2_star_sup)}", "", pv("x2_star")),
+        ("x1_F", "mm", fmt(d.x1_F), "", "f_c^d/k_c", ""),
+        ("x2* (impact speed)", "mm/s", fmt(d.x2_star), f"<= x2*_sup = {fmt(d.x2_star_sup)}", "", pv("x2_star")),
         ("r_max", "", fmt(d.r_max), "", "", pv("r_max")),
         ("gamma1", "N", fmt(d.gamma1), _interval(d.gamma1_min, d.gamma1_max), src("gamma1"), pv("gamma1")),
         ("  gamma1_max", "N", fmt(d.gamma1_max), "", "item b)", pv("gamma1_max")),
