@@ -381,7 +381,8 @@ def sweep_cmd(
         sys.stdout.write(report.to_json(doc) + "\n")
     else:
         out = _stdout()
-        out.print(report.sweep_table(rows, plain=not out.is_terminal))
+        for t in report.sweep_tables(rows, plain=not out.is_terminal):
+            out.print(t)
     raise typer.Exit(0 if all(r.design_ok for r in rows) else 1)
 
 

@@ -203,6 +203,13 @@ def _with_dev(value, dev, digits=4) -> str:
     return s
 
 
+def _frontier_cell(value, first_bounce, dev) -> str:
+    """A simulated frontier; with no bounce in the search range it is only a bound (no deviation)."""
+    if first_bounce is None:
+        return f"<= {fmt(value)} (no bounce in range)"
+    return _with_dev(value, dev)
+
+
 def sweep_cells(r) -> list[str]:
     """One Table I row as strings, deviations from the paper in parentheses, '*' over 5 %."""
     p = r.paper or {}
@@ -212,15 +219,28 @@ def sweep_cells(r) -> list[str]:
         _with_dev(r.x1_d, dv.get("x1_d"), 5), fmt(p.get("x1_d"), 5) if p else "-",
         _with_dev(r.x2_star, dv.get("x2_star"), 5), fmt(p.get("x2_star"), 5) if p else "-",
         fmt(r.gamma1), fmt(r.gamma2),
-        _with_dev(r.hcl_certified, dv.get("hcl_certified")), _with_dev(r.hcl_simulated, dv.get("hcl_simulated")),
+        _with_dev(r.hcl_certified, dv.get("hcl_certified")), _frontier_cell(r.hcl_simulated, r.hcl_first_bounce, dv.get("hcl_simulated")),
         fmt(r.hcl_first_bounce) if r.hcl_first_bounce is not None else "none", fmt(p.get("hcl")) if p else "-",
-        _with_dev(r.disc_simulated, dv.get("disc_simulated")),
+        _frontier_cell(r.disc_simulated, r.disc_first_bounce, dv.get("disc_simulated")),
         fmt(r.disc_first_bounce) if r.disc_first_bounce is not None else "none", fmt(p.get("disc")) if p else "-",
     ]  # fmt: skip
 
 
 def sweep_table(rows, plain: bool = False, title: str = "Table I, regenerated") -> Table:
+    """The whole of Table I in one table (wide: for files and wide terminals)."""
     return table(title, SWEEP_COLUMNS, [sweep_cells(r) for r in rows], plain)
+
+
+def sweep_tables(rows, plain: bool = False) -> list[Table]:
+    """Table I as two narrower tables: the design columns, then the frontier columns (mm)."""
+    cells = [sweep_cells(r) for r in rows]
+    design_cols = [0, 1, 2, 3, 4, 5, 6, 7]
+    frontier_cols = [0, 8, 9, 10, 11, 12, 13, 14]
+    pick = lambda idx: ([SWEEP_COLUMNS[i] for i in idx], [[c[i] for i in idx] for c in cells])  # noqa: E731
+    h1, r1 = pick(design_cols)
+    h2, r2 = pick(frontier_cols)
+    note = " (starts x1^0 < 0 in mm; deviation from the paper in parentheses, * over 5 %)"
+    return [table("Table I, regenerated: design", h1, r1, plain), table("Table I, regenerated: no-bounce frontiers" + note, h2, r2, plain)]
 
 
 def sweep_markdown(rows) -> str:
