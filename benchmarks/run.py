@@ -74,7 +74,9 @@ def reference_workload() -> float:
 
 
 def make_design(k_c: float, k_f: float):
-    return design(Config(Environment(k_c, 0.3), Setpoint(5.0), ControllerSpec(k_p=2.0, k_d=0.5, k_f=k_f)))
+    return design(
+        Config(Environment(k_c, 0.3), Setpoint(5.0), ControllerSpec(k_p=2.0, k_d=0.5, k_f=k_f))
+    )
 
 
 def ref_units(seconds: float, ref: float) -> float:
@@ -98,7 +100,9 @@ def bench_simulate(ref: float, quick: bool) -> dict:
     n = len(cases)
 
     def run_all(method):
-        return [simulate(p, x0, q0, law=law, t_max=T_MAX, method=method) for p, x0, q0, law in cases]
+        return [
+            simulate(p, x0, q0, law=law, t_max=T_MAX, method=method) for p, x0, q0, law in cases
+        ]
 
     run_all("exact")  # warm-up (imports, caches)
     k_exact, k_ivp = (3, 1) if quick else (7, 3)
@@ -106,7 +110,10 @@ def bench_simulate(ref: float, quick: bool) -> dict:
     log(f"  simulate exact: {n} runs, best of {k_exact}: {te:.3f} s")
     ti, iv = best_of(k_ivp, lambda: run_all("ivp"))
     log(f"  simulate ivp:   {n} runs, best of {k_ivp}: {ti:.3f} s")
-    agree = sum(a.metrics.bounced == b.metrics.bounced and a.metrics.jumps == b.metrics.jumps for a, b in zip(ex, iv))
+    agree = sum(
+        a.metrics.bounced == b.metrics.bounced and a.metrics.jumps == b.metrics.jumps
+        for a, b in zip(ex, iv)
+    )
     per_e, per_i = te / n, ti / n
     return {
         "runs": n,
@@ -117,7 +124,10 @@ def bench_simulate(ref: float, quick: bool) -> dict:
         "ivp_per_run_s": per_i,
         "speedup": per_i / per_e,
         "verdicts_agree": f"{agree}/{n}",
-        "in_reference_units": {"exact_per_run": ref_units(per_e, ref), "ivp_per_run": ref_units(per_i, ref)},
+        "in_reference_units": {
+            "exact_per_run": ref_units(per_e, ref),
+            "ivp_per_run": ref_units(per_i, ref),
+        },
     }
 
 
@@ -149,7 +159,16 @@ def frontier_runs(opts: SweepOptions) -> list[tuple]:
             stop = stop_for(d, law)
 
             def test(dist, p=p, law=law, stop=stop):
-                r = simulate(p, (-dist, 0.0), 0, law=law, contact=opts.contact, t_max=opts.t_max, dense=False, stop=stop)
+                r = simulate(
+                    p,
+                    (-dist, 0.0),
+                    0,
+                    law=law,
+                    contact=opts.contact,
+                    t_max=opts.t_max,
+                    dense=False,
+                    stop=stop,
+                )
                 return bounced(r, opts.bounce)
 
             rec = _Recorder(test)
@@ -175,13 +194,30 @@ def bench_sweep(ref: float, quick: bool) -> dict:
     subset = runs[::stride]
 
     def replay(method):
-        return [bounced(simulate(p, (-dist, 0.0), 0, law=law, t_max=opts.t_max, dense=False, stop=stop, method=method), opts.bounce) for _, p, law, stop, dist in subset]
+        return [
+            bounced(
+                simulate(
+                    p,
+                    (-dist, 0.0),
+                    0,
+                    law=law,
+                    t_max=opts.t_max,
+                    dense=False,
+                    stop=stop,
+                    method=method,
+                ),
+                opts.bounce,
+            )
+            for _, p, law, stop, dist in subset
+        ]
 
     te, ve = best_of(1 if quick else 3, lambda: replay("exact"))
     ti, vi = best_of(1, lambda: replay("ivp"))
     speedup = ti / te
     full_ivp = stride == 1
-    log(f"  sweep frontier runs, subset {len(subset)}/{len(runs)}: exact {te:.3f} s, ivp {ti:.3f} s")
+    log(
+        f"  sweep frontier runs, subset {len(subset)}/{len(runs)}: exact {te:.3f} s, ivp {ti:.3f} s"
+    )
     return {
         "rows": k_cs,
         "exact_s": ts,
@@ -214,7 +250,10 @@ def bench_sweep(ref: float, quick: bool) -> dict:
                 "(reference.py checks each guard's turning points inside every solver step)"
             ),
         },
-        "in_reference_units": {"exact": ref_units(ts, ref), "ivp_estimate": ref_units(ts * speedup, ref)},
+        "in_reference_units": {
+            "exact": ref_units(ts, ref),
+            "ivp_estimate": ref_units(ts * speedup, ref),
+        },
     }
 
 
@@ -228,7 +267,9 @@ def bench_noise(ref: float, quick: bool) -> dict:
     p = make_design(10.0, 40.0).loop_params()
     runs, law, sigma, rate = 1000, "hybrid", 1.0, 1000.0
     k = 1 if quick else 2
-    t, res = best_of(k, lambda: noise_study(p, [sigma], [law], runs=runs, t_max=T_MAX, rate=rate, seed=0))
+    t, res = best_of(
+        k, lambda: noise_study(p, [sigma], [law], runs=runs, t_max=T_MAX, rate=rate, seed=0)
+    )
     log(f"  noise: {runs} runs x {T_MAX:g} s at {rate:g} Hz, best of {k}: {t:.3f} s")
     return {
         "runs": runs,
@@ -283,7 +324,13 @@ def machine() -> dict:
         load = os.getloadavg()[0]
     except OSError:
         load = None
-    return {"python": platform.python_version(), "numpy": np.__version__, "platform": platform.platform(), "cpus": os.cpu_count(), "loadavg_1min_at_start": load}
+    return {
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "platform": platform.platform(),
+        "cpus": os.cpu_count(),
+        "loadavg_1min_at_start": load,
+    }
 
 
 def text_report(doc: dict) -> str:
@@ -312,14 +359,22 @@ def text_report(doc: dict) -> str:
     if "skipped" in b:
         lines.append(f"basin: skipped ({b['skipped']})")
     else:
-        lines.append(f"basin ({b['grid']}): {b['seconds']:.3f} s [{b['in_reference_units']['seconds']:.2f}], {b['per_point_ms']:.3f} ms/point")
+        lines.append(
+            f"basin ({b['grid']}): {b['seconds']:.3f} s [{b['in_reference_units']['seconds']:.2f}], {b['per_point_ms']:.3f} ms/point"
+        )
     lines.append(f"total wall time {doc['total_s']:.1f} s")
     return "\n".join(lines)
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="fewer repeats and a smaller ivp subset: under a minute")
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="fewer repeats and a smaller ivp subset: under a minute",
+    )
     ap.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     args = ap.parse_args(argv)
     t_all = time.perf_counter()

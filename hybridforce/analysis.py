@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from .model import Guard, LoopParams, kappa_P, piece_flow, KelvinVoigt
+from .model import Guard, KelvinVoigt, LoopParams, kappa_P, piece_flow
 from .simulate import StopInside, first_up_root, simulate, verdict
 
 BOUNCE_DEFINITIONS = ("x1", "force")
@@ -59,7 +59,9 @@ def certified_distance(p: LoopParams, x2_star: float) -> float:
     return float(brentq(f, 0.0, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=200))
 
 
-def safe_level(P: np.ndarray, k_c: float, b_c: float, f_c_d: float, gamma1: float, r_max: float, law: str) -> float | None:
+def safe_level(
+    P: np.ndarray, k_c: float, b_c: float, f_c_d: float, gamma1: float, r_max: float, law: str
+) -> float | None:
     """A level r with {V_F <= r} inside x1 >= 0 and, for the hybrid law, f_c > gamma1 on it.
 
     Under kappa_F, V_F decreases, so such a set is invariant: once a run is
@@ -78,7 +80,9 @@ def safe_level(P: np.ndarray, k_c: float, b_c: float, f_c_d: float, gamma1: floa
 
 def stop_for(design, law: str) -> StopInside | None:
     """The early stop of :func:`safe_level` for a design, or None."""
-    r = safe_level(design.P_f, design.k_c, design.b_c, design.f_c_d, design.gamma1, design.r_max, law)
+    r = safe_level(
+        design.P_f, design.k_c, design.b_c, design.f_c_d, design.gamma1, design.r_max, law
+    )
     return None if r is None else StopInside(design.P_f, design.x1_F, r)
 
 
@@ -88,18 +92,30 @@ def bounced(result, definition: str = "x1") -> bool:
     if definition == "x1":
         return result.metrics.bounced
     if definition == "force":
-        return result.metrics.bounced or (result.metrics.min_contact_force is not None and result.metrics.min_contact_force < 0.0)
-    raise ValueError(f"unknown bounce definition {definition!r}; expected one of {BOUNCE_DEFINITIONS}")
+        return result.metrics.bounced or (
+            result.metrics.min_contact_force is not None and result.metrics.min_contact_force < 0.0
+        )
+    raise ValueError(
+        f"unknown bounce definition {definition!r}; expected one of {BOUNCE_DEFINITIONS}"
+    )
 
 
-def bounce_test(design, law: str = "hybrid", contact: str = "kelvin-voigt", t_max: float = 10.0, definition: str = "x1") -> Callable[[float], bool]:
+def bounce_test(
+    design,
+    law: str = "hybrid",
+    contact: str = "kelvin-voigt",
+    t_max: float = 10.0,
+    definition: str = "x1",
+) -> Callable[[float], bool]:
     """A function d -> does the start (-d, 0), q0 = 0 bounce? (exact simulation)."""
     p = design.loop_params()
     stop = stop_for(design, law) if definition == "x1" or contact == "unilateral" else None
 
     def test(d: float) -> bool:
         if definition == "x1":
-            return verdict(p, (-d, 0.0), 0, law=law, contact=contact, t_max=t_max, stop=stop).bounced
+            return verdict(
+                p, (-d, 0.0), 0, law=law, contact=contact, t_max=t_max, stop=stop
+            ).bounced
         r = simulate(p, (-d, 0.0), 0, law=law, contact=contact, t_max=t_max, dense=False, stop=stop)
         return bounced(r, definition)
 
@@ -121,7 +137,13 @@ class Frontier:
     search_range: float
 
 
-def frontier(bounces: Callable[[float], bool], scale: float, search_range: float = 100.0, growth: float = 0.02, rtol: float = 1e-7) -> Frontier:
+def frontier(
+    bounces: Callable[[float], bool],
+    scale: float,
+    search_range: float = 100.0,
+    growth: float = 0.02,
+    rtol: float = 1e-7,
+) -> Frontier:
     """Search outward from the surface for the first bouncing start, then refine.
 
     Parameters
@@ -179,7 +201,14 @@ def scan_points(scale: float, search_range: float, growth: float = 0.02) -> np.n
     return np.array(pts)
 
 
-def frontier_batch(bounces: Callable[[np.ndarray], np.ndarray], scale: float, search_range: float = 100.0, growth: float = 0.02, rounds: int = 3, width: int = 64) -> Frontier:
+def frontier_batch(
+    bounces: Callable[[np.ndarray], np.ndarray],
+    scale: float,
+    search_range: float = 100.0,
+    growth: float = 0.02,
+    rounds: int = 3,
+    width: int = 64,
+) -> Frontier:
     """:func:`frontier` for a vectorised test: d (array) -> bounced (bool array).
 
     The same outward scan, evaluated at once; the first bracket is then refined
@@ -204,7 +233,14 @@ def frontier_batch(bounces: Callable[[np.ndarray], np.ndarray], scale: float, se
     return Frontier(lo, hi, runs, search_range)
 
 
-def sampled_bounce_test(design, law: str = "disc", rate: float = 1000.0, integrator: str = "exact", t_max: float = 10.0, definition: str = "x1"):
+def sampled_bounce_test(
+    design,
+    law: str = "disc",
+    rate: float = 1000.0,
+    integrator: str = "exact",
+    t_max: float = 10.0,
+    definition: str = "x1",
+):
     """A vectorised d -> bounced test on the sampled loop (ZOH at ``rate``, or explicit Euler)."""
     from .noise import run_sampled
 
@@ -212,7 +248,9 @@ def sampled_bounce_test(design, law: str = "disc", rate: float = 1000.0, integra
 
     def test(d: np.ndarray) -> np.ndarray:
         x0 = np.column_stack([-np.asarray(d, dtype=float), np.zeros(len(d))])
-        r = run_sampled(p, x0, 0, law=law, runs=len(d), t_max=t_max, rate=rate, integrator=integrator)
+        r = run_sampled(
+            p, x0, 0, law=law, runs=len(d), t_max=t_max, rate=rate, integrator=integrator
+        )
         out = r.bounces > 0
         if definition == "force":
             out = out | (r.min_force < 0)

@@ -55,7 +55,9 @@ class Grid:
     def __post_init__(self):
         for name, (a, b) in (("x1", self.x1), ("x2", self.x2)):
             if not (math.isfinite(a) and math.isfinite(b)) or not a < b:
-                raise ValueError(f"--{name}: expected a range A..B with finite A < B, found {a:g}..{b:g}")
+                raise ValueError(
+                    f"--{name}: expected a range A..B with finite A < B, found {a:g}..{b:g}"
+                )
         if int(self.n) != self.n or self.n < 2:
             raise ValueError(f"--grid: expected a whole number >= 2, found {self.n}")
 
@@ -85,7 +87,13 @@ def parse_range(text: str, what: str) -> tuple[float, float]:
 
 def certificate_valid(design) -> bool:
     """True when the design's certified sets can be trusted: every check passes."""
-    return bool(design.ok) and math.isfinite(design.r_max) and design.r_max > 0 and math.isfinite(design.x2_star) and design.x2_star > 0
+    return (
+        bool(design.ok)
+        and math.isfinite(design.r_max)
+        and design.r_max > 0
+        and math.isfinite(design.x2_star)
+        and design.x2_star > 0
+    )
 
 
 def default_grid(design, q0: int = 0, n: int = 50) -> Grid:
@@ -156,10 +164,21 @@ def _row(job: _Job) -> tuple[list[bool], list[int], list[bool], list[bool], list
     b, j, c, cert, ref = [], [], [], [], []
     p = job.params
     for x1 in job.x1:
-        run = verdict(p, (float(x1), float(job.x2)), job.q0, law=job.law, t_max=job.t_max, j_max=job.j_max, stop=job.stop)
+        run = verdict(
+            p,
+            (float(x1), float(job.x2)),
+            job.q0,
+            law=job.law,
+            t_max=job.t_max,
+            j_max=job.j_max,
+            stop=job.stop,
+        )
         term, (fx1, fx2) = run.termination, run.final_state
         conv = term == "settled" or (
-            term == "t_max" and run.final_q == 1 and abs(fx1 - job.x1_F) <= job.tol * job.x1_F and abs(fx2) <= job.tol * job.x1_F
+            term == "t_max"
+            and run.final_q == 1
+            and abs(fx1 - job.x1_F) <= job.tol * job.x1_F
+            and abs(fx2) <= job.tol * job.x1_F
         )
         b.append(run.bounced)
         j.append(int(run.jumps))
@@ -254,7 +273,15 @@ class BasinResult:
         """(x1, x2, bounced, jumps, converged, certified, law) for every grid point, x2 outer."""
         for k, x2 in enumerate(self.x2):
             for i, x1 in enumerate(self.x1):
-                yield (float(x1), float(x2), int(self.bounced[k, i]), int(self.jumps[k, i]), int(self.converged[k, i]), int(self.certified[k, i]), self.law)
+                yield (
+                    float(x1),
+                    float(x2),
+                    int(self.bounced[k, i]),
+                    int(self.jumps[k, i]),
+                    int(self.converged[k, i]),
+                    int(self.certified[k, i]),
+                    self.law,
+                )
 
 
 CSV_COLUMNS = ("x1", "x2", "bounced", "jumps", "converged", "certified", "law")
@@ -311,7 +338,11 @@ def basin(
         certify, ref = "", ("K0" if valid else "")
     if not valid:
         failed = [c.name for c in design.checks if not c.passed]
-        certificate = "none: the design fails its checks (" + ", ".join(failed) + ")" if failed else "none: r_max or x2* is not positive"
+        certificate = (
+            "none: the design fails its checks (" + ", ".join(failed) + ")"
+            if failed
+            else "none: r_max or x2* is not positive"
+        )
     elif certify == "K0":
         certificate = "K0: free flight (kappa_P) reaches x1 = 0 at impact velocity in [0, x2*]"
     elif certify == "L_VF":

@@ -46,7 +46,9 @@ def _version(value: bool) -> None:
 
 @app.callback()
 def _main(
-    version: bool = typer.Option(False, "--version", help="Print the version and exit.", callback=_version, is_eager=True),
+    version: bool = typer.Option(
+        False, "--version", help="Print the version and exit.", callback=_version, is_eager=True
+    ),
 ) -> None:
     """Design and verify hybrid position/force controllers with hysteresis."""
 
@@ -110,11 +112,15 @@ def _write(path: Path, text: str, what: str) -> None:
 
 def _plot(path: Path, draw) -> None:
     if path.suffix.lower() != ".png":
-        raise _fail(f"hforce: error: --plot {path}: expected a file name ending in .png, found {path.suffix or 'no suffix'!r}")
+        raise _fail(
+            f"hforce: error: --plot {path}: expected a file name ending in .png, found {path.suffix or 'no suffix'!r}"
+        )
     try:
         import matplotlib  # noqa: F401
     except ImportError:
-        raise _fail("hforce: error: --plot needs matplotlib: pip install 'hybridforce[plot]'") from None
+        raise _fail(
+            "hforce: error: --plot needs matplotlib: pip install 'hybridforce[plot]'"
+        ) from None
     try:
         draw(path)
     except OSError as e:
@@ -131,7 +137,9 @@ def _x0(value: Optional[str]) -> Optional[tuple[float, float]]:
             raise ValueError
         x = (float(parts[0]), float(parts[1]))
     except ValueError:
-        raise typer.BadParameter(f"expected two numbers X1,X2 (mm, mm/s), found {value!r}") from None
+        raise typer.BadParameter(
+            f"expected two numbers X1,X2 (mm, mm/s), found {value!r}"
+        ) from None
     if not all(map(_finite, x)):
         raise typer.BadParameter(f"expected finite numbers, found {value!r}")
     return x
@@ -147,7 +155,11 @@ def _positive(value: float) -> float:
     return value
 
 
-ConfigArg = typer.Argument(None, help="YAML file (environment, or a design from 'hforce design -o'). Default: the paper's worked example.", show_default=False)
+ConfigArg = typer.Argument(
+    None,
+    help="YAML file (environment, or a design from 'hforce design -o'). Default: the paper's worked example.",
+    show_default=False,
+)
 JsonOpt = typer.Option(False, "--json", help="Print one JSON document on stdout, and nothing else.")
 
 
@@ -163,11 +175,19 @@ def _load_design(config: Optional[Path]):
 # design
 
 
-@app.command("design", short_help="Section V synthesis from k_c, b_c, f_c^d, and every check it relies on.")
+@app.command(
+    "design", short_help="Section V synthesis from k_c, b_c, f_c^d, and every check it relies on."
+)
 def design_cmd(
     config: Optional[Path] = ConfigArg,
     json_: bool = JsonOpt,
-    output: Optional[Path] = typer.Option(None, "-o", "--output", help="Write the complete design as YAML (every controller key explicit, P_f included).", show_default=False),
+    output: Optional[Path] = typer.Option(
+        None,
+        "-o",
+        "--output",
+        help="Write the complete design as YAML (every controller key explicit, P_f included).",
+        show_default=False,
+    ),
 ) -> None:
     """Synthesise the hybrid controller of Section V and check every condition it relies on.
 
@@ -185,7 +205,10 @@ def design_cmd(
     if output is not None:
         from .config import dump_config_yaml
 
-        header = (f"hforce design of {d.source}: every controller key explicit, P_f included.", "Units: mm, s, N. Re-run: hforce design THIS_FILE")
+        header = (
+            f"hforce design of {d.source}: every controller key explicit, P_f included.",
+            "Units: mm, s, N. Re-run: hforce design THIS_FILE",
+        )
         _write(output, dump_config_yaml(d.to_config_mapping(), header=header), "design")
     if json_:
         sys.stdout.write(report.to_json(d.to_dict()) + "\n")
@@ -200,23 +223,61 @@ def design_cmd(
 # simulate
 
 
-@app.command("simulate", short_help="Simulate H_cl exactly on hybrid time: bounce, impact, force settling.")
+@app.command(
+    "simulate", short_help="Simulate H_cl exactly on hybrid time: bounce, impact, force settling."
+)
 def simulate_cmd(
     config: Optional[Path] = ConfigArg,
-    x0: Optional[str] = typer.Option(None, "--x0", help="Initial state X1,X2 in mm and mm/s.  [default: -1,0 (Fig. 7)]", callback=_x0, show_default=False),
-    q0: int = typer.Option(0, "--q0", min=0, max=1, help="Initial logic state: 0 position control, 1 force control."),
-    law: Law = typer.Option(Law.hybrid, "--law", help="hybrid: H_c with hysteresis; disc: Section III's position-switched law; threshold: force switch without hysteresis."),
-    contact: Contact = typer.Option(Contact.kelvin_voigt, "--contact", help="kelvin-voigt: eq. (5); unilateral: eq. (5) clamped at 0."),
+    x0: Optional[str] = typer.Option(
+        None,
+        "--x0",
+        help="Initial state X1,X2 in mm and mm/s.  [default: -1,0 (Fig. 7)]",
+        callback=_x0,
+        show_default=False,
+    ),
+    q0: int = typer.Option(
+        0, "--q0", min=0, max=1, help="Initial logic state: 0 position control, 1 force control."
+    ),
+    law: Law = typer.Option(
+        Law.hybrid,
+        "--law",
+        help="hybrid: H_c with hysteresis; disc: Section III's position-switched law; threshold: force switch without hysteresis.",
+    ),
+    contact: Contact = typer.Option(
+        Contact.kelvin_voigt,
+        "--contact",
+        help="kelvin-voigt: eq. (5); unilateral: eq. (5) clamped at 0.",
+    ),
     t_max: float = typer.Option(10.0, "--t-max", help="Final time (s).", callback=_positive),
-    j_max: int = typer.Option(1000, "--j-max", min=1, help="Jump limit; reaching it is reported as Zeno/chattering."),
-    method: Method = typer.Option(Method.exact, "--method", help="exact: closed form; ivp: scipy solve_ivp (cross-check)."),
+    j_max: int = typer.Option(
+        1000, "--j-max", min=1, help="Jump limit; reaching it is reported as Zeno/chattering."
+    ),
+    method: Method = typer.Option(
+        Method.exact, "--method", help="exact: closed form; ivp: scipy solve_ivp (cross-check)."
+    ),
     json_: bool = JsonOpt,
-    csv_file: Optional[Path] = typer.Option(None, "--csv", help="Write dense samples t, j, x1, x2, q, f_c.", show_default=False),
-    plot_file: Optional[Path] = typer.Option(None, "--plot", help="Draw the Fig. 7 picture (phase plane and time plots) as PNG.", show_default=False),
-    sigma: Optional[float] = typer.Option(None, "--sigma", help="Force-measurement noise sd (N): run the sampled, noisy loop (Fig. 9).", show_default=False),
-    sigma_x: float = typer.Option(0.0, "--sigma-x", help="Position-measurement noise sd (mm), with --sigma."),
+    csv_file: Optional[Path] = typer.Option(
+        None, "--csv", help="Write dense samples t, j, x1, x2, q, f_c.", show_default=False
+    ),
+    plot_file: Optional[Path] = typer.Option(
+        None,
+        "--plot",
+        help="Draw the Fig. 7 picture (phase plane and time plots) as PNG.",
+        show_default=False,
+    ),
+    sigma: Optional[float] = typer.Option(
+        None,
+        "--sigma",
+        help="Force-measurement noise sd (N): run the sampled, noisy loop (Fig. 9).",
+        show_default=False,
+    ),
+    sigma_x: float = typer.Option(
+        0.0, "--sigma-x", help="Position-measurement noise sd (mm), with --sigma."
+    ),
     seed: int = typer.Option(0, "--seed", help="Noise seed, with --sigma."),
-    rate: float = typer.Option(1000.0, "--rate", help="Controller rate (Hz, zero-order hold), with --sigma."),
+    rate: float = typer.Option(
+        1000.0, "--rate", help="Controller rate (Hz, zero-order hold), with --sigma."
+    ),
 ) -> None:
     """Simulate the closed loop H_cl on hybrid time (t, j) and say what happened.
 
@@ -241,14 +302,29 @@ def simulate_cmd(
         sys.stderr.write(f"warning: the design fails its checks ({failed}); simulating it anyway\n")
     start = x0 if x0 is not None else (-1.0, 0.0)
     p = d.loop_params()
-    r = simulate(p, start, q0, law=law.value, contact=contact.value, t_max=t_max, j_max=j_max, method=method.value, f_c_max=d.f_c_max)
+    r = simulate(
+        p,
+        start,
+        q0,
+        law=law.value,
+        contact=contact.value,
+        t_max=t_max,
+        j_max=j_max,
+        method=method.value,
+        f_c_max=d.f_c_max,
+    )
     clean = None
     if sigma is not None:
         from .noise import sampled_result
 
         if contact.value != "kelvin-voigt":
-            raise _fail("hforce: error: --sigma: the sampled, noisy loop supports --contact kelvin-voigt only")
-        clean, r = r, sampled_result(p, start, q0, law.value, t_max, rate, sigma, sigma_x, seed, d.f_c_max)
+            raise _fail(
+                "hforce: error: --sigma: the sampled, noisy loop supports --contact kelvin-voigt only"
+            )
+        clean, r = (
+            r,
+            sampled_result(p, start, q0, law.value, t_max, rate, sigma, sigma_x, seed, d.f_c_max),
+        )
     if csv_file is not None:
         _write(csv_file, report.simulation_csv(r), "samples")
     if plot_file is not None:
@@ -260,7 +336,11 @@ def simulate_cmd(
         for t in report.simulation_tables(r, plain=not out.is_terminal):
             out.print(t)
     m = r.metrics
-    bad = m.bounced or m.termination in ("j_max", "non_finite", "event_limit") or bool(m.exceeds_f_c_max)
+    bad = (
+        m.bounced
+        or m.termination in ("j_max", "non_finite", "event_limit")
+        or bool(m.exceeds_f_c_max)
+    )
     raise typer.Exit(1 if bad else 0)
 
 
@@ -286,31 +366,103 @@ def _progress(label: str, total: int):
     console = _stderr()
     if not console.is_terminal:
         return (lambda done, tot: None), (lambda: None)
-    prog = Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console, transient=True)
+    prog = Progress(
+        TextColumn(label),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=console,
+        transient=True,
+    )
     task = prog.add_task(label, total=total)
     prog.start()
     return (lambda done, tot: prog.update(task, completed=done)), prog.stop
 
 
-@app.command("sweep", short_help="Regenerate Table I (H_cl vs the disc. law) beside the printed numbers.")
+@app.command(
+    "sweep", short_help="Regenerate Table I (H_cl vs the disc. law) beside the printed numbers."
+)
 def sweep_cmd(
-    config: Optional[Path] = typer.Argument(None, help="Sweep YAML (a 'sweep:' section, e.g. configs/table1.yaml). Options override it.", show_default=False),
-    kc: Optional[str] = typer.Option(None, "--kc", help="Stiffnesses: a list 1,5,10 or a range A..B (1-2-5 series inside it).  [default: Table I's rows]", show_default=False),
-    points: Optional[int] = typer.Option(None, "--points", help="With a range: N log-spaced values instead of the 1-2-5 series.", show_default=False),
-    bc: Optional[float] = typer.Option(None, "--bc", help="Contact damping b_c (N s/mm).  [default: 0.3]", show_default=False),
-    fd: Optional[float] = typer.Option(None, "--fd", help="Desired force f_c^d (N).  [default: 5]", show_default=False),
-    force_bandwidth: Optional[float] = typer.Option(None, "--force-bandwidth", help="omega (rad/s): k_f = omega^2/k_c for rows without a paper k_f.  [default: 20]", show_default=False),
-    contact: Optional[Contact] = typer.Option(None, "--contact", help="Contact model of the frontier runs.  [default: kelvin-voigt]", show_default=False),
-    bounce: Optional[Bounce] = typer.Option(None, "--bounce", help="x1: back to x1 < 0 after contact (the paper); force: f_c < 0.  [default: x1]", show_default=False),
-    printed_kf: bool = typer.Option(False, "--printed-kf", help="Use Table I's k_f as printed (16 for k_c = 10, a misprint) instead of the text's 40."),
-    search_range: Optional[float] = typer.Option(None, "--search-range", help="Farthest start tried by the frontier search (mm).  [default: 100]", show_default=False),
-    integrator: Integrator = typer.Option(Integrator.exact, "--integrator", help="Frontier runs: exact (continuous controller, closed form); sampled (controller at --rate, ZOH, exact plant); euler (explicit Euler at 1/--rate). Variants for the reproduction report."),
-    rate: float = typer.Option(1000.0, "--rate", help="Controller rate (Hz) for --integrator sampled|euler."),
-    jobs: int = typer.Option(1, "--jobs", "-j", min=1, help="Worker processes (rows in parallel); the result does not depend on it."),
+    config: Optional[Path] = typer.Argument(
+        None,
+        help="Sweep YAML (a 'sweep:' section, e.g. configs/table1.yaml). Options override it.",
+        show_default=False,
+    ),
+    kc: Optional[str] = typer.Option(
+        None,
+        "--kc",
+        help="Stiffnesses: a list 1,5,10 or a range A..B (1-2-5 series inside it).  [default: Table I's rows]",
+        show_default=False,
+    ),
+    points: Optional[int] = typer.Option(
+        None,
+        "--points",
+        help="With a range: N log-spaced values instead of the 1-2-5 series.",
+        show_default=False,
+    ),
+    bc: Optional[float] = typer.Option(
+        None, "--bc", help="Contact damping b_c (N s/mm).  [default: 0.3]", show_default=False
+    ),
+    fd: Optional[float] = typer.Option(
+        None, "--fd", help="Desired force f_c^d (N).  [default: 5]", show_default=False
+    ),
+    force_bandwidth: Optional[float] = typer.Option(
+        None,
+        "--force-bandwidth",
+        help="omega (rad/s): k_f = omega^2/k_c for rows without a paper k_f.  [default: 20]",
+        show_default=False,
+    ),
+    contact: Optional[Contact] = typer.Option(
+        None,
+        "--contact",
+        help="Contact model of the frontier runs.  [default: kelvin-voigt]",
+        show_default=False,
+    ),
+    bounce: Optional[Bounce] = typer.Option(
+        None,
+        "--bounce",
+        help="x1: back to x1 < 0 after contact (the paper); force: f_c < 0.  [default: x1]",
+        show_default=False,
+    ),
+    printed_kf: bool = typer.Option(
+        False,
+        "--printed-kf",
+        help="Use Table I's k_f as printed (16 for k_c = 10, a misprint) instead of the text's 40.",
+    ),
+    search_range: Optional[float] = typer.Option(
+        None,
+        "--search-range",
+        help="Farthest start tried by the frontier search (mm).  [default: 100]",
+        show_default=False,
+    ),
+    integrator: Integrator = typer.Option(
+        Integrator.exact,
+        "--integrator",
+        help="Frontier runs: exact (continuous controller, closed form); sampled (controller at --rate, ZOH, exact plant); euler (explicit Euler at 1/--rate). Variants for the reproduction report.",
+    ),
+    rate: float = typer.Option(
+        1000.0, "--rate", help="Controller rate (Hz) for --integrator sampled|euler."
+    ),
+    jobs: int = typer.Option(
+        1,
+        "--jobs",
+        "-j",
+        min=1,
+        help="Worker processes (rows in parallel); the result does not depend on it.",
+    ),
     json_: bool = JsonOpt,
-    csv_file: Optional[Path] = typer.Option(None, "--csv", help="Write the table as CSV.", show_default=False),
-    md_file: Optional[Path] = typer.Option(None, "--markdown", help="Write the table as Markdown.", show_default=False),
-    plot_file: Optional[Path] = typer.Option(None, "--plot", help="Draw Fig. 8 (trajectories for several k_c) and the frontiers against k_c, as PNG.", show_default=False),
+    csv_file: Optional[Path] = typer.Option(
+        None, "--csv", help="Write the table as CSV.", show_default=False
+    ),
+    md_file: Optional[Path] = typer.Option(
+        None, "--markdown", help="Write the table as Markdown.", show_default=False
+    ),
+    plot_file: Optional[Path] = typer.Option(
+        None,
+        "--plot",
+        help="Draw Fig. 8 (trajectories for several k_c) and the frontiers against k_c, as PNG.",
+        show_default=False,
+    ),
 ) -> None:
     """Regenerate the paper's Table I, H_cl against the disc. law, beside the printed numbers.
 
@@ -333,11 +485,32 @@ def sweep_cmd(
 
     with _input_errors():
         base = load_sweep_config(config) if config is not None else {}
-    given = {"b_c": bc, "f_c_d": fd, "force_bandwidth": force_bandwidth, "search_range": search_range}
+    given = {
+        "b_c": bc,
+        "f_c_d": fd,
+        "force_bandwidth": force_bandwidth,
+        "search_range": search_range,
+    }
     for key, v in given.items():
         if v is not None and not (_finite(v) and v > 0):
-            raise _fail(f"hforce: error: --{key.replace('_', '-')}: expected a positive number, found {v}")
-    opts_kw = {k: base[k] for k in ("b_c", "f_c_d", "k_p", "k_d", "force_bandwidth", "search_range", "t_max", "contact", "bounce") if k in base}
+            raise _fail(
+                f"hforce: error: --{key.replace('_', '-')}: expected a positive number, found {v}"
+            )
+    opts_kw = {
+        k: base[k]
+        for k in (
+            "b_c",
+            "f_c_d",
+            "k_p",
+            "k_d",
+            "force_bandwidth",
+            "search_range",
+            "t_max",
+            "contact",
+            "bounce",
+        )
+        if k in base
+    }
     opts_kw.update({k: v for k, v in given.items() if v is not None})
     if contact is not None:
         opts_kw["contact"] = contact.value
@@ -347,7 +520,9 @@ def sweep_cmd(
         if not (_finite(rate) and rate > 0):
             raise _fail(f"hforce: error: --rate: expected a positive rate in Hz, found {rate}")
         if opts_kw.get("contact", "kelvin-voigt") != "kelvin-voigt":
-            raise _fail("hforce: error: --integrator sampled|euler supports --contact kelvin-voigt only")
+            raise _fail(
+                "hforce: error: --integrator sampled|euler supports --contact kelvin-voigt only"
+            )
         opts_kw.update(integrator=integrator.value, rate=rate)
     opts = sw.SweepOptions(printed_k_f=printed_kf, **opts_kw)
     spec = kc if kc is not None else base.get("k_c")
@@ -375,7 +550,10 @@ def sweep_cmd(
     if plot_file is not None:
         from . import plots
 
-        _plot(plot_file, lambda p: plots.plot_sweep(rows, sw.run_sweep_trajectories(rows, opts=opts), path=p))
+        _plot(
+            plot_file,
+            lambda p: plots.plot_sweep(rows, sw.run_sweep_trajectories(rows, opts=opts), path=p),
+        )
     if json_:
         doc = {"options": opts.__dict__, "rows": [r.to_dict() for r in rows]}
         sys.stdout.write(report.to_json(doc) + "\n")
@@ -412,25 +590,54 @@ def _float_list(text: str, what: str) -> list[float]:
     try:
         return [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
-        raise _fail(f"hforce: error: {what}: expected comma-separated numbers, found {text!r}") from None
+        raise _fail(
+            f"hforce: error: {what}: expected comma-separated numbers, found {text!r}"
+        ) from None
 
 
 @app.command("noise", short_help="Monte Carlo study of measurement noise: what hysteresis buys.")
 def noise_cmd(
     config: Optional[Path] = ConfigArg,
-    sigma: str = typer.Option("0,0.01,0.5,1,2", "--sigma", help="Force-noise sds (N), comma-separated (Fig. 9 uses 0.01, 0.5, 1, 2)."),
+    sigma: str = typer.Option(
+        "0,0.01,0.5,1,2",
+        "--sigma",
+        help="Force-noise sds (N), comma-separated (Fig. 9 uses 0.01, 0.5, 1, 2).",
+    ),
     runs: int = typer.Option(100, "--runs", help="Runs per (law, sigma)."),
-    law: str = typer.Option("hybrid,threshold,disc", "--law", help="Laws, comma-separated: hybrid, threshold (no hysteresis), disc."),
+    law: str = typer.Option(
+        "hybrid,threshold,disc",
+        "--law",
+        help="Laws, comma-separated: hybrid, threshold (no hysteresis), disc.",
+    ),
     sigma_x: float = typer.Option(0.0, "--sigma-x", help="Position-noise sd (mm)."),
-    seed: int = typer.Option(0, "--seed", help="Noise seed: same seed, same result, on any machine and any --jobs."),
-    t_max: float = typer.Option(10.0, "--t-max", help="Length of each run (s).", callback=_positive),
+    seed: int = typer.Option(
+        0, "--seed", help="Noise seed: same seed, same result, on any machine and any --jobs."
+    ),
+    t_max: float = typer.Option(
+        10.0, "--t-max", help="Length of each run (s).", callback=_positive
+    ),
     rate: float = typer.Option(1000.0, "--rate", help="Controller rate (Hz), zero-order hold."),
-    x0: Optional[str] = typer.Option(None, "--x0", help="Initial state X1,X2 (mm, mm/s).  [default: -1,0]", callback=_x0, show_default=False),
+    x0: Optional[str] = typer.Option(
+        None,
+        "--x0",
+        help="Initial state X1,X2 (mm, mm/s).  [default: -1,0]",
+        callback=_x0,
+        show_default=False,
+    ),
     q0: int = typer.Option(0, "--q0", min=0, max=1, help="Initial logic state."),
-    jobs: int = typer.Option(1, "--jobs", "-j", min=1, help="Worker processes; the result does not depend on it."),
+    jobs: int = typer.Option(
+        1, "--jobs", "-j", min=1, help="Worker processes; the result does not depend on it."
+    ),
     json_: bool = JsonOpt,
-    csv_file: Optional[Path] = typer.Option(None, "--csv", help="Write the results as CSV.", show_default=False),
-    plot_file: Optional[Path] = typer.Option(None, "--plot", help="Bounce rate and switches against sigma, and a Fig. 9 phase portrait, as PNG.", show_default=False),
+    csv_file: Optional[Path] = typer.Option(
+        None, "--csv", help="Write the results as CSV.", show_default=False
+    ),
+    plot_file: Optional[Path] = typer.Option(
+        None,
+        "--plot",
+        help="Bounce rate and switches against sigma, and a Fig. 9 phase portrait, as PNG.",
+        show_default=False,
+    ),
 ) -> None:
     """Monte Carlo study of measurement noise (Theorem 6.4, Fig. 9): what hysteresis buys.
 
@@ -460,17 +667,37 @@ def noise_cmd(
     start = x0 if x0 is not None else (-1.0, 0.0)
     advance, close = _progress("noise", len(laws) * len(sigmas))
     try:
-        res = nz.noise_study(p, sigmas, laws, runs=runs, x0=start, q0=q0, sigma_x=sigma_x, seed=seed, t_max=t_max, rate=rate, f_c_max=d.f_c_max, jobs=jobs, progress=advance)
+        res = nz.noise_study(
+            p,
+            sigmas,
+            laws,
+            runs=runs,
+            x0=start,
+            q0=q0,
+            sigma_x=sigma_x,
+            seed=seed,
+            t_max=t_max,
+            rate=rate,
+            f_c_max=d.f_c_max,
+            jobs=jobs,
+            progress=advance,
+        )
     finally:
         close()
     if csv_file is not None:
         keys = list(res[0].to_dict())
-        _write(csv_file, report.csv_text(keys, [list(r.to_dict().values()) for r in res]), "results")
+        _write(
+            csv_file, report.csv_text(keys, [list(r.to_dict().values()) for r in res]), "results"
+        )
     if plot_file is not None:
         from . import plots
 
         def draw(path):
-            traces = [nz.sampled_result(p, start, q0, "hybrid", t_max, rate, s, sigma_x, seed) for s in sigmas if s > 0]
+            traces = [
+                nz.sampled_result(p, start, q0, "hybrid", t_max, rate, s, sigma_x, seed)
+                for s in sigmas
+                if s > 0
+            ]
             from .simulate import simulate
 
             clean = simulate(p, start, q0, t_max=t_max)
@@ -478,13 +705,52 @@ def noise_cmd(
 
         _plot(plot_file, draw)
     if json_:
-        doc = {"controller": d.controller_dict(), "rate": rate, "seed": seed, "x0": list(start), "t_max": t_max, "results": [r.to_dict() for r in res]}
+        doc = {
+            "controller": d.controller_dict(),
+            "rate": rate,
+            "seed": seed,
+            "x0": list(start),
+            "t_max": t_max,
+            "results": [r.to_dict() for r in res],
+        }
         sys.stdout.write(report.to_json(doc) + "\n")
     else:
         out = _stdout()
-        rows = [(r.law, r.sigma, r.runs, r.bounce_rate, r.switches_mean, r.switches_max, r.force_error_mean, r.force_error_sd, r.peak_force_max, r.exceed_rate) for r in res]
-        cols = ["law", "sigma (N)", "runs", "bounce rate", "switches mean", "switches max", "f_c error mean (N)", "f_c error sd (N)", "peak f_c max (N)", "share > f_c_max"]
-        out.print(report.table(f"hforce noise: {rate:g} Hz, sigma_x {sigma_x:g} mm, seed {seed}", cols, rows, plain=not out.is_terminal))
+        rows = [
+            (
+                r.law,
+                r.sigma,
+                r.runs,
+                r.bounce_rate,
+                r.switches_mean,
+                r.switches_max,
+                r.force_error_mean,
+                r.force_error_sd,
+                r.peak_force_max,
+                r.exceed_rate,
+            )
+            for r in res
+        ]
+        cols = [
+            "law",
+            "sigma (N)",
+            "runs",
+            "bounce rate",
+            "switches mean",
+            "switches max",
+            "f_c error mean (N)",
+            "f_c error sd (N)",
+            "peak f_c max (N)",
+            "share > f_c_max",
+        ]
+        out.print(
+            report.table(
+                f"hforce noise: {rate:g} Hz, sigma_x {sigma_x:g} mm, seed {seed}",
+                cols,
+                rows,
+                plain=not out.is_terminal,
+            )
+        )
     bad = any(r.law == "hybrid" and r.bounce_rate > 0 for r in res)
     raise typer.Exit(1 if bad else 0)
 
@@ -499,12 +765,20 @@ def _count(value: int, what: str) -> int:
     return value
 
 
-@app.command("verify", short_help="Check any design: design checks plus simulation evidence (Remark 5.2).")
+@app.command(
+    "verify", short_help="Check any design: design checks plus simulation evidence (Remark 5.2)."
+)
 def verify_cmd(
     config: Optional[Path] = ConfigArg,
-    impacts: int = typer.Option(201, "--impacts", help="Impact velocities sampled in [0, x2*] (Remark 5.2)."),
-    starts: int = typer.Option(101, "--starts", help="Starts (-d, 0) sampled in K0 along the x1 axis."),
-    t_max: float = typer.Option(20.0, "--t-max", help="Length of each simulation (s).", callback=_positive),
+    impacts: int = typer.Option(
+        201, "--impacts", help="Impact velocities sampled in [0, x2*] (Remark 5.2)."
+    ),
+    starts: int = typer.Option(
+        101, "--starts", help="Starts (-d, 0) sampled in K0 along the x1 axis."
+    ),
+    t_max: float = typer.Option(
+        20.0, "--t-max", help="Length of each simulation (s).", callback=_positive
+    ),
     json_: bool = JsonOpt,
 ) -> None:
     """Verify any design: every check of 'hforce design', plus simulation evidence for Remark 5.2.
@@ -536,16 +810,26 @@ def verify_cmd(
         plain = not out.is_terminal
         d = rep.design
         values = {**d.controller_dict(), "P_f": d.P_f}
+
         def source(k: str) -> str:
             if k in d.given:
                 return "given"
             return "default (Sec. VII)" if k in ("k_p", "k_d") else "synthesised (Sec. V)"
 
-        rows = [(k, report.matrix_text(v) if k == "P_f" else report.fmt(v, 6), source(k)) for k, v in values.items()]
+        rows = [
+            (k, report.matrix_text(v) if k == "P_f" else report.fmt(v, 6), source(k))
+            for k, v in values.items()
+        ]
         rows.append(("given", ", ".join(d.given) or "-", ""))
         rows.append(("synthesised", ", ".join(d.synthesised) or "-", ""))
-        out.print(report.table(f"hforce verify: {d.source}", ["key", "value", "source"], rows, plain))
-        out.print(report.checks_table(rep.checks, plain, title=f"checks: {'all pass' if rep.ok else 'FAILED'}"))
+        out.print(
+            report.table(f"hforce verify: {d.source}", ["key", "value", "source"], rows, plain)
+        )
+        out.print(
+            report.checks_table(
+                rep.checks, plain, title=f"checks: {'all pass' if rep.ok else 'FAILED'}"
+            )
+        )
     raise typer.Exit(0 if rep.ok else 1)
 
 
@@ -562,16 +846,46 @@ class BasinLaw(str, Enum):
 @app.command("basin", short_help="Grid of initial states: which reach f_c^d without bouncing.")
 def basin_cmd(
     config: Optional[Path] = ConfigArg,
-    x1: Optional[str] = typer.Option(None, "--x1", help="Range of x1 (mm), A..B.  [default: -2 d_cert..2 x1_F]", show_default=False),
-    x2: Optional[str] = typer.Option(None, "--x2", help="Range of x2 (mm/s), C..D.  [default: -2 x2*..2 x2*]", show_default=False),
+    x1: Optional[str] = typer.Option(
+        None,
+        "--x1",
+        help="Range of x1 (mm), A..B.  [default: -2 d_cert..2 x1_F]",
+        show_default=False,
+    ),
+    x2: Optional[str] = typer.Option(
+        None, "--x2", help="Range of x2 (mm/s), C..D.  [default: -2 x2*..2 x2*]", show_default=False
+    ),
     grid: int = typer.Option(50, "--grid", help="Points per axis (N x N grid), >= 2."),
-    law: BasinLaw = typer.Option(BasinLaw.hybrid, "--law", help="hybrid: H_c; disc: Section III's law; both: side by side."),
+    law: BasinLaw = typer.Option(
+        BasinLaw.hybrid, "--law", help="hybrid: H_c; disc: Section III's law; both: side by side."
+    ),
     q0: int = typer.Option(0, "--q0", min=0, max=1, help="Initial logic state of every run."),
-    t_max: float = typer.Option(20.0, "--t-max", help="Length of each run (s); runs stop early inside a certified invariant set.", callback=_positive),
-    jobs: int = typer.Option(1, "--jobs", "-j", min=1, help="Worker processes (grid rows in parallel); the result does not depend on it."),
+    t_max: float = typer.Option(
+        20.0,
+        "--t-max",
+        help="Length of each run (s); runs stop early inside a certified invariant set.",
+        callback=_positive,
+    ),
+    jobs: int = typer.Option(
+        1,
+        "--jobs",
+        "-j",
+        min=1,
+        help="Worker processes (grid rows in parallel); the result does not depend on it.",
+    ),
     json_: bool = JsonOpt,
-    csv_file: Optional[Path] = typer.Option(None, "--csv", help="Write one row per grid point: x1, x2, bounced, jumps, converged, certified, law.", show_default=False),
-    plot_file: Optional[Path] = typer.Option(None, "--plot", help="Draw the grid coloured by outcome, with the certified sets, as PNG.", show_default=False),
+    csv_file: Optional[Path] = typer.Option(
+        None,
+        "--csv",
+        help="Write one row per grid point: x1, x2, bounced, jumps, converged, certified, law.",
+        show_default=False,
+    ),
+    plot_file: Optional[Path] = typer.Option(
+        None,
+        "--plot",
+        help="Draw the grid coloured by outcome, with the certified sets, as PNG.",
+        show_default=False,
+    ),
 ) -> None:
     """Which initial states reach the force set-point without bouncing, against the certified sets.
 
@@ -598,7 +912,9 @@ def basin_cmd(
     except ValueError as e:
         raise _fail(f"hforce: error: {e}") from None
     if plot_file is not None and plot_file.suffix.lower() != ".png":
-        raise _fail(f"hforce: error: --plot {plot_file}: expected a file name ending in .png, found {plot_file.suffix or 'no suffix'!r}")
+        raise _fail(
+            f"hforce: error: --plot {plot_file}: expected a file name ending in .png, found {plot_file.suffix or 'no suffix'!r}"
+        )
     d = _load_design(config)
     dg = bs.default_grid(d, q0, grid)
     try:
@@ -608,17 +924,33 @@ def basin_cmd(
     laws = ["hybrid", "disc"] if law.value == "both" else [law.value]
     if not bs.certificate_valid(d):
         failed = ", ".join(c.name for c in d.checks if not c.passed)
-        sys.stderr.write(f"warning: the design fails its checks ({failed}): no certified set to compare with\n")
+        sys.stderr.write(
+            f"warning: the design fails its checks ({failed}): no certified set to compare with\n"
+        )
     advance, close = _progress("basin", grid * len(laws))
     results = []
     try:
         for i, lw in enumerate(laws):
-            results.append(bs.basin(d, g, lw, q0, t_max=t_max, jobs=jobs, progress=lambda k, n, i=i: advance(i * grid + k, grid * len(laws))))
+            results.append(
+                bs.basin(
+                    d,
+                    g,
+                    lw,
+                    q0,
+                    t_max=t_max,
+                    jobs=jobs,
+                    progress=lambda k, n, i=i: advance(i * grid + k, grid * len(laws)),
+                )
+            )
     finally:
         close()
     doc = bs.basin_doc(d, results)
     if csv_file is not None:
-        _write(csv_file, report.csv_text(bs.CSV_COLUMNS, (row for r in results for row in r.csv_rows())), "grid")
+        _write(
+            csv_file,
+            report.csv_text(bs.CSV_COLUMNS, (row for r in results for row in r.csv_rows())),
+            "grid",
+        )
     if plot_file is not None:
         from . import plots
 
@@ -634,8 +966,27 @@ def basin_cmd(
         sys.stdout.write(report.to_json(doc) + "\n")
     else:
         out = _stdout()
-        cols = ["law", "no bounce", "no bounce & converged", "certified", "certified bounced", "certified not converged", "certified set"]
-        rows = [(r.law, r.no_bounce_fraction, r.success_fraction, r.certified_fraction, r.certified_bounced, r.certified_not_converged, r.certificate) for r in results]
+        cols = [
+            "law",
+            "no bounce",
+            "no bounce & converged",
+            "certified",
+            "certified bounced",
+            "certified not converged",
+            "certified set",
+        ]
+        rows = [
+            (
+                r.law,
+                r.no_bounce_fraction,
+                r.success_fraction,
+                r.certified_fraction,
+                r.certified_bounced,
+                r.certified_not_converged,
+                r.certificate,
+            )
+            for r in results
+        ]
         title = f"hforce basin: {d.source}, q0 = {q0}, {grid} x {grid} grid, x1 in [{g.x1[0]:.4g}, {g.x1[1]:.4g}] mm, x2 in [{g.x2[0]:.4g}, {g.x2[1]:.4g}] mm/s"
         out.print(report.table(title, cols, rows, plain=not out.is_terminal))
     raise typer.Exit(1 if doc["defect"] else 0)

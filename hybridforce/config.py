@@ -192,9 +192,17 @@ _SECTIONS: tuple[_Section, ...] = (
             _Key("x1_d", _POSITIVE, "mm, position set-point, item c)"),
             _Key("x1_d_factor", _POSITIVE, "x1_d = x1_d_factor * x1_d_min, item c)"),
             _Key("gamma1", _NUMBER, "N, force -> position threshold, items a)-b)"),
-            _Key("gamma1_position", _CLOSED_UNIT, "gamma1 at this fraction of [gamma1_min, gamma1_max]"),
+            _Key(
+                "gamma1_position",
+                _CLOSED_UNIT,
+                "gamma1 at this fraction of [gamma1_min, gamma1_max]",
+            ),
             _Key("gamma2", _NUMBER, "N, position -> force threshold, items d)-e)"),
-            _Key("gamma2_position", _CLOSED_UNIT, "gamma2 at this fraction of [gamma2_min, gamma2_max]"),
+            _Key(
+                "gamma2_position",
+                _CLOSED_UNIT,
+                "gamma2 at this fraction of [gamma2_min, gamma2_max]",
+            ),
             _Key("P_f", None, "Lyapunov matrix [[a, c], [c, b]] of Lemma 5.1"),
         ),
         required=False,
@@ -321,7 +329,9 @@ def config_to_mapping(cfg: Config, *, only_given: bool = False) -> dict[str, dic
         ``{section: {key: value}}`` with floats, and ``P_f`` as a list of two
         lists. The ``controller`` section is left out when it is empty.
     """
-    overridden = {fallback for key, fallback, _ in _OVERRIDES if getattr(cfg.controller, key) is not None}
+    overridden = {
+        fallback for key, fallback, _ in _OVERRIDES if getattr(cfg.controller, key) is not None
+    }
     out: dict[str, dict[str, Any]] = {}
     for section in _SECTIONS:
         values = getattr(cfg, section.name)
@@ -363,7 +373,10 @@ def dump_config_yaml(cfg_mapping: Mapping[str, Any], header: tuple[str, ...] = _
             out.append(f"{section}: {_yaml_flow(body)}")
             continue
         out.append(f"{section}:" + ("" if body else " {}"))
-        entries = [(f"  {key}: {_yaml_flow(value)}", docs.get((section, key))) for key, value in body.items()]
+        entries = [
+            (f"  {key}: {_yaml_flow(value)}", docs.get((section, key)))
+            for key, value in body.items()
+        ]
         width = min(max((len(e) for e, _ in entries), default=0), 28)
         out += [f"{entry:<{width}}  # {doc}" if doc else entry for entry, doc in entries]
     return "\n".join(out) + "\n"
@@ -410,7 +423,9 @@ def _parse_yaml(text: str, source: str) -> tuple[yaml.Node | None, Any]:
         hint = exc.context or ""
         if hint and exc.context_mark is not None and exc.context_mark.line + 1 != line:
             hint += f" on line {exc.context_mark.line + 1}"
-        found = (exc.problem or str(exc).splitlines()[0]).removeprefix("but ").removeprefix("found ")
+        found = (
+            (exc.problem or str(exc).splitlines()[0]).removeprefix("but ").removeprefix("found ")
+        )
         if "'\\t'" in found:
             hint = "YAML indents with spaces, never tabs"
         raise ConfigError(Problem(source, "", "valid YAML", found, hint, line)) from exc
@@ -437,7 +452,9 @@ def _key_lines(root: yaml.Node, source: str, problems: list[Problem]) -> dict[st
         on_path = on_path | {id(node)}
         if isinstance(node, yaml.MappingNode):
             for key_node, value_node in node.value:
-                if key_node.tag == "tag:yaml.org,2002:merge" or not isinstance(key_node, yaml.ScalarNode):
+                if key_node.tag == "tag:yaml.org,2002:merge" or not isinstance(
+                    key_node, yaml.ScalarNode
+                ):
                     continue
                 path = f"{prefix}.{key_node.value}" if prefix else key_node.value
                 line = key_node.start_mark.line + 1
@@ -479,7 +496,9 @@ class _Problems:
     lines: Mapping[str, int]
     items: list[Problem] = field(default_factory=list)
 
-    def add(self, key: str, expected: str, found: str, hint: str = "", *, at: str | None = None) -> None:
+    def add(
+        self, key: str, expected: str, found: str, hint: str = "", *, at: str | None = None
+    ) -> None:
         """Record a problem at ``key`` (line looked up at ``at``, default ``key``)."""
         line = self.lines.get(key if at is None else at)
         self.items.append(Problem(self.source, key, expected, found, hint, line))
@@ -550,7 +569,9 @@ def _in_file_order(problems: list[Problem]) -> list[Problem]:
     return sorted(problems, key=lambda p: (p.line is None, p.line or 0))
 
 
-def _check_unknown(body: Mapping[Any, Any], prefix: str, known: list[str], report: _Problems) -> dict[str, str]:
+def _check_unknown(
+    body: Mapping[Any, Any], prefix: str, known: list[str], report: _Problems
+) -> dict[str, str]:
     """Report every key of ``body`` not in ``known``; return {known key: its look-alike}."""
     where = f"a key of {prefix}" if prefix else "a section name"
     look_alikes: dict[str, str] = {}
@@ -609,7 +630,9 @@ def _check_number(value: Any, kind: _Range, path: str, report: _Problems) -> flo
     return x
 
 
-def _check_matrix(value: Any, path: str, report: _Problems) -> tuple[tuple[float, float], tuple[float, float]] | None:
+def _check_matrix(
+    value: Any, path: str, report: _Problems
+) -> tuple[tuple[float, float], tuple[float, float]] | None:
     """P_f as a symmetric tuple of tuples, or None after reporting what is wrong."""
     if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):
         value = value.tolist()  # a numpy array passed to config_from_mapping
@@ -632,7 +655,9 @@ def _check_matrix(value: Any, path: str, report: _Problems) -> tuple[tuple[float
         found = f"P_f[0][1] = {_fmt_number(c_upper)} but P_f[1][0] = {_fmt_number(c_lower)}"
         report.add(path, "a symmetric matrix", found)
         return None
-    c = c_upper if c_upper == c_lower else c_upper + 0.5 * (c_lower - c_upper)  # exact when equal; no overflow
+    c = (
+        c_upper if c_upper == c_lower else c_upper + 0.5 * (c_lower - c_upper)
+    )  # exact when equal; no overflow
     return ((a, c), (c, b))
 
 
@@ -757,8 +782,16 @@ def load_sweep_config(path: str | os.PathLike[str]) -> dict[str, Any]:
     lines = _key_lines(node, source, problems)
     report = _Problems(source, lines, problems)
     if not isinstance(data, Mapping) or not isinstance(data.get("sweep"), Mapping):
-        found = _describe(data.get("sweep")) if isinstance(data, Mapping) and "sweep" in data else "no 'sweep' section"
-        report.add("sweep" if isinstance(data, Mapping) and "sweep" in data else "", "a mapping with a 'sweep' section", found)
+        found = (
+            _describe(data.get("sweep"))
+            if isinstance(data, Mapping) and "sweep" in data
+            else "no 'sweep' section"
+        )
+        report.add(
+            "sweep" if isinstance(data, Mapping) and "sweep" in data else "",
+            "a mapping with a 'sweep' section",
+            found,
+        )
         if isinstance(data, Mapping):
             _check_unknown(data, "", ["sweep"], report)
         raise ConfigError(_in_file_order(report.items))

@@ -198,7 +198,9 @@ def best_rho(k_c: float, b_c: float, k_f: float, span: tuple[float, float]) -> f
         P = lyapunov_matrix(r, k_c, b_c)
         return -decay_rate(P, q_matrix(P, k_c, b_c, k_f))
 
-    res = minimize_scalar(neg, bounds=(lo, hi), method="bounded", options={"xatol": (hi - lo) * 1e-10})
+    res = minimize_scalar(
+        neg, bounds=(lo, hi), method="bounded", options={"xatol": (hi - lo) * 1e-10}
+    )
     return float(res.x)
 
 
@@ -262,7 +264,13 @@ class Check:
     detail: str = ""
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "passed": self.passed, "value": self.value, "bound": self.bound, "detail": self.detail}
+        return {
+            "name": self.name,
+            "passed": self.passed,
+            "value": self.value,
+            "bound": self.bound,
+            "detail": self.detail,
+        }
 
 
 @dataclass(frozen=True, eq=False)
@@ -320,10 +328,27 @@ class Design:
         """The :class:`~hybridforce.model.LoopParams` of this design."""
         from .model import LoopParams
 
-        return LoopParams(self.k_c, self.b_c, self.k_p, self.k_d, self.k_f, self.x1_d, self.f_c_d, self.gamma1, self.gamma2)
+        return LoopParams(
+            self.k_c,
+            self.b_c,
+            self.k_p,
+            self.k_d,
+            self.k_f,
+            self.x1_d,
+            self.f_c_d,
+            self.gamma1,
+            self.gamma2,
+        )
 
     def controller_dict(self) -> dict:
-        return {"k_p": self.k_p, "k_d": self.k_d, "k_f": self.k_f, "x1_d": self.x1_d, "gamma1": self.gamma1, "gamma2": self.gamma2}
+        return {
+            "k_p": self.k_p,
+            "k_d": self.k_d,
+            "k_f": self.k_f,
+            "x1_d": self.x1_d,
+            "gamma1": self.gamma1,
+            "gamma2": self.gamma2,
+        }
 
     def to_dict(self) -> dict:
         iv = lambda s: None if s is None else [s[0], s[1]]  # noqa: E731
@@ -435,11 +460,17 @@ def design(cfg: Config) -> Design:
             rho = r if r is not None else (span[1] if span else 0.5)
             given.append("margin")
         elif span is not None:
-            rho, rule = best_rho(k_c, b_c, k_f, span), "max decay rate lambda_min(Q_f)/lambda_max(P_f)"
+            rho, rule = (
+                best_rho(k_c, b_c, k_f, span),
+                "max decay rate lambda_min(Q_f)/lambda_max(P_f)",
+            )
             synth.append("rho")
         else:
             # no admissible rho: report the best over (0, 1); the Q_f check fails
-            rho, rule = best_rho(k_c, b_c, k_f, (1e-9, 1.0 - 1e-9)), "no admissible rho (best over (0, 1))"
+            rho, rule = (
+                best_rho(k_c, b_c, k_f, (1e-9, 1.0 - 1e-9)),
+                "no admissible rho (best over (0, 1))",
+            )
             synth.append("rho")
         P = lyapunov_matrix(rho, k_c, b_c)
 
@@ -474,7 +505,25 @@ def design(cfg: Config) -> Design:
         gamma2 = g2_min + ctl.gamma2_position * (g2_max - g2_min)
         synth.append("gamma2")
 
-    checks = _checks(cfg, ctl, k_f, P, Q, rho, span, x1_F, r_max, gamma1, gamma2, g1_min, g1_max, x1_d, x1d_min, g2_min, g2_max)
+    checks = _checks(
+        cfg,
+        ctl,
+        k_f,
+        P,
+        Q,
+        rho,
+        span,
+        x1_F,
+        r_max,
+        gamma1,
+        gamma2,
+        g1_min,
+        g1_max,
+        x1_d,
+        x1d_min,
+        g2_min,
+        g2_max,
+    )
     given = [k for k in ("k_p", "k_d") if f"controller.{k}" in cfg.given] + given
     synth = [k for k in ("k_p", "k_d") if f"controller.{k}" not in cfg.given] + synth
     return Design(
@@ -487,44 +536,140 @@ def design(cfg: Config) -> Design:
     )  # fmt: skip
 
 
-def _checks(cfg, ctl: ControllerSpec, k_f, P, Q, rho, span, x1_F, r_max, g1, g2, g1_min, g1_max, x1_d, x1d_min, g2_min, g2_max):
+def _checks(
+    cfg,
+    ctl: ControllerSpec,
+    k_f,
+    P,
+    Q,
+    rho,
+    span,
+    x1_F,
+    r_max,
+    g1,
+    g2,
+    g1_min,
+    g1_max,
+    x1_d,
+    x1d_min,
+    g2_min,
+    g2_max,
+):
     """Every condition of Section V, each with its value and bound."""
     k_c, b_c, f_c_d = cfg.environment.k_c, cfg.environment.b_c, cfg.setpoint.f_c_d
     out: list[Check] = []
     evP = np.linalg.eigvalsh(P)
     evQ = np.linalg.eigvalsh(Q)
-    out.append(Check("P_f positive definite", bool(evP[0] > 0), float(evP[0]), "lambda_min(P_f) > 0"))
-    out.append(Check("Q_f positive definite (Lemma 5.1, eq. (11))", bool(evQ[0] > 0), float(evQ[0]), "lambda_min(Q_f) > 0", f"k_f = {_fmt(k_f)}"))
+    out.append(
+        Check("P_f positive definite", bool(evP[0] > 0), float(evP[0]), "lambda_min(P_f) > 0")
+    )
+    out.append(
+        Check(
+            "Q_f positive definite (Lemma 5.1, eq. (11))",
+            bool(evQ[0] > 0),
+            float(evQ[0]),
+            "lambda_min(Q_f) > 0",
+            f"k_f = {_fmt(k_f)}",
+        )
+    )
     if span is None:
-        out.append(Check("rho in admissible interval", False, float(rho), "empty: no P_f of eq. (10) has Q_f > 0 for this k_f"))
+        out.append(
+            Check(
+                "rho in admissible interval",
+                False,
+                float(rho),
+                "empty: no P_f of eq. (10) has Q_f > 0 for this k_f",
+            )
+        )
     else:
         inside = span[0] < rho < span[1]
-        out.append(Check("rho in admissible interval", bool(inside), float(rho), f"({_fmt(span[0])}, {_fmt(span[1])})"))
+        out.append(
+            Check(
+                "rho in admissible interval",
+                bool(inside),
+                float(rho),
+                f"({_fmt(span[0])}, {_fmt(span[1])})",
+            )
+        )
     # eq. (9): (1/k_c, -1/b_c) is an eigenvector of P_f
     v = np.array([1.0 / k_c, -1.0 / b_c])
     v /= np.linalg.norm(v)
     Pv = P @ v
     resid = float(np.linalg.norm(Pv - (v @ Pv) * v) / max(np.linalg.norm(P, 2), 1e-300))
-    out.append(Check("eq. (9) eigenvector (1/k_c, -1/b_c) of P_f", resid <= 1e-9, resid, "<= 1e-9 (relative residual)"))
+    out.append(
+        Check(
+            "eq. (9) eigenvector (1/k_c, -1/b_c) of P_f",
+            resid <= 1e-9,
+            resid,
+            "<= 1e-9 (relative residual)",
+        )
+    )
     # eq. (13)
     a, c = float(P[0, 0]), float(P[0, 1])
     lam = float(v @ Pv)
     other = float(np.trace(P) - lam)
-    out.append(Check("eq. (13) p2 < p1", bool(lam < other), lam / other if other else math.inf, "p2/p1 < 1", "p2: eigenvalue along (1/k_c, -1/b_c)"))
+    out.append(
+        Check(
+            "eq. (13) p2 < p1",
+            bool(lam < other),
+            lam / other if other else math.inf,
+            "p2/p1 < 1",
+            "p2: eigenvalue along (1/k_c, -1/b_c)",
+        )
+    )
     ratio = a / c if c > 0 else math.inf
-    out.append(Check("eq. (13) a/c < 2 k_c/b_c", bool(ratio < 2 * k_c / b_c), ratio, f"< {_fmt(2 * k_c / b_c)}"))
-    out.append(Check("gamma1 in [gamma1_min, gamma1_max]", bool(g1_min <= g1 <= g1_max), g1, f"[{_fmt(g1_min)}, {_fmt(g1_max)}]"))
-    out.append(Check("gamma2 in [gamma2_min, gamma2_max]", bool(g2_min <= g2 <= g2_max), g2, f"[{_fmt(g2_min)}, {_fmt(g2_max)}]"))
+    out.append(
+        Check(
+            "eq. (13) a/c < 2 k_c/b_c",
+            bool(ratio < 2 * k_c / b_c),
+            ratio,
+            f"< {_fmt(2 * k_c / b_c)}",
+        )
+    )
+    out.append(
+        Check(
+            "gamma1 in [gamma1_min, gamma1_max]",
+            bool(g1_min <= g1 <= g1_max),
+            g1,
+            f"[{_fmt(g1_min)}, {_fmt(g1_max)}]",
+        )
+    )
+    out.append(
+        Check(
+            "gamma2 in [gamma2_min, gamma2_max]",
+            bool(g2_min <= g2 <= g2_max),
+            g2,
+            f"[{_fmt(g2_min)}, {_fmt(g2_max)}]",
+        )
+    )
     out.append(Check("gamma1 < gamma2", bool(g1 < g2), g1, f"< {_fmt(g2)}"))
-    out.append(Check("x1_d >= x1_d_min", bool(x1_d >= x1d_min * (1 - 1e-12)), x1_d, f">= {_fmt(x1d_min)}"))
+    out.append(
+        Check("x1_d >= x1_d_min", bool(x1_d >= x1d_min * (1 - 1e-12)), x1_d, f">= {_fmt(x1d_min)}")
+    )
     if evP[0] > 0 and r_max > 0:
         x1_low = x1_F + min_over_level_set(P, r_max, np.array([1.0, 0.0]))
-        out.append(Check("L_VF(r_max) inside x1 >= 0", bool(x1_low >= -_rel_tol(x1_F)), x1_low, ">= 0 (min x1 over the level set, numerical)"))
+        out.append(
+            Check(
+                "L_VF(r_max) inside x1 >= 0",
+                bool(x1_low >= -_rel_tol(x1_F)),
+                x1_low,
+                ">= 0 (min x1 over the level set, numerical)",
+            )
+        )
         f_low = f_c_d + min_over_level_set(P, r_max, np.array([k_c, b_c]))
-        out.append(Check("ell_gamma1 misses L_VF(r_max)", bool(f_low > g1), f_low, f"> gamma1 = {_fmt(g1)} (min f_c over the level set, numerical)"))
+        out.append(
+            Check(
+                "ell_gamma1 misses L_VF(r_max)",
+                bool(f_low > g1),
+                f_low,
+                f"> gamma1 = {_fmt(g1)} (min f_c over the level set, numerical)",
+            )
+        )
     else:
         out.append(Check("L_VF(r_max) inside x1 >= 0", False, None, "needs P_f > 0 and r_max > 0"))
-        out.append(Check("ell_gamma1 misses L_VF(r_max)", False, None, "needs P_f > 0 and r_max > 0"))
+        out.append(
+            Check("ell_gamma1 misses L_VF(r_max)", False, None, "needs P_f > 0 and r_max > 0")
+        )
     if cfg.setpoint.f_c_max is not None:
         fm = cfg.setpoint.f_c_max
         out.append(Check("0 < f_c_d < f_c_max", bool(0 < f_c_d < fm), f_c_d, f"(0, {_fmt(fm)})"))

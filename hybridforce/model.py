@@ -302,7 +302,9 @@ def contact_model(name: str, k_c: float, b_c: float) -> ContactModel:
     try:
         return CONTACT_MODELS[name](k_c, b_c)
     except KeyError:
-        raise ValueError(f"unknown contact model {name!r}; expected one of {sorted(CONTACT_MODELS)}") from None
+        raise ValueError(
+            f"unknown contact model {name!r}; expected one of {sorted(CONTACT_MODELS)}"
+        ) from None
 
 
 # ---------------------------------------------------------------------------
@@ -398,7 +400,9 @@ def switching_law(name: str, p: LoopParams) -> SwitchingLaw:
     try:
         return LAWS[name](p)
     except KeyError:
-        raise ValueError(f"unknown switching law {name!r}; expected one of {sorted(LAWS)}") from None
+        raise ValueError(
+            f"unknown switching law {name!r}; expected one of {sorted(LAWS)}"
+        ) from None
 
 
 def piece_flow(control: AffineControl, model: ContactModel, contact: bool) -> Flow:

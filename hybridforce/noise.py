@@ -155,7 +155,9 @@ def run_sampled(
         f_m = f_true + sigma * rng.standard_normal(runs) if sigma > 0 else f_true
         x1_m = x1 + sigma_x * rng.standard_normal(runs) if sigma_x > 0 else x1
         if law == "hybrid":
-            qn = np.where((q == 0) & (f_m >= p.gamma2), 1, np.where((q == 1) & (f_m <= p.gamma1), 0, q))
+            qn = np.where(
+                (q == 0) & (f_m >= p.gamma2), 1, np.where((q == 1) & (f_m <= p.gamma1), 0, q)
+            )
         elif law == "disc":
             qn = (x1_m >= 0.0).astype(int)
         else:
@@ -173,7 +175,14 @@ def run_sampled(
             if not euler:
                 # free flight can rise through the surface and fall back within the period
                 tv = np.where(u < 0, -x2 / np.where(u < 0, u, -1.0), -1.0)
-                dip = (~side) & (~cross) & (rem > 0) & (tv > 0) & (tv < rem) & (x1 + x2 * tv + 0.5 * u * tv * tv >= 0.0)
+                dip = (
+                    (~side)
+                    & (~cross)
+                    & (rem > 0)
+                    & (tv > 0)
+                    & (tv < rem)
+                    & (x1 + x2 * tv + 0.5 * u * tv * tv >= 0.0)
+                )
                 cross_end = np.where(dip, tv, rem)
                 cross = cross | dip
             else:
@@ -237,7 +246,9 @@ class NoiseResult:
         return dict(self.__dict__)
 
 
-def summarise(law: str, sigma: float, sigma_x: float, r: SampledRuns, f_c_max: float | None) -> NoiseResult:
+def summarise(
+    law: str, sigma: float, sigma_x: float, r: SampledRuns, f_c_max: float | None
+) -> NoiseResult:
     """Reduce the runs of one cell to its reported statistics."""
     n = len(r.bounces)
     return NoiseResult(
@@ -251,7 +262,19 @@ def summarise(law: str, sigma: float, sigma_x: float, r: SampledRuns, f_c_max: f
 
 def _cell(args):
     p, x0, q0, law, li, sigma, si, sigma_x, runs, t_max, rate, seed, f_c_max = args
-    r = run_sampled(p, x0, q0, law=law, runs=runs, t_max=t_max, rate=rate, sigma=sigma, sigma_x=sigma_x, seed=seed, key=(li, si))
+    r = run_sampled(
+        p,
+        x0,
+        q0,
+        law=law,
+        runs=runs,
+        t_max=t_max,
+        rate=rate,
+        sigma=sigma,
+        sigma_x=sigma_x,
+        seed=seed,
+        key=(li, si),
+    )
     return summarise(law, sigma, sigma_x, r, f_c_max)
 
 
@@ -278,7 +301,21 @@ def noise_study(
     so results do not depend on ``jobs``.
     """
     cells = [
-        (p, tuple(x0), q0, law, SAMPLED_LAWS.index(law), float(s), j, sigma_x, runs, t_max, rate, seed, f_c_max)
+        (
+            p,
+            tuple(x0),
+            q0,
+            law,
+            SAMPLED_LAWS.index(law),
+            float(s),
+            j,
+            sigma_x,
+            runs,
+            t_max,
+            rate,
+            seed,
+            f_c_max,
+        )
         for law in laws
         for j, s in enumerate(sigmas)
     ]
@@ -299,7 +336,18 @@ def noise_study(
     return out
 
 
-def sampled_result(p: LoopParams, x0, q0: int, law: str, t_max: float, rate: float, sigma: float, sigma_x: float, seed: int, f_c_max=None):
+def sampled_result(
+    p: LoopParams,
+    x0,
+    q0: int,
+    law: str,
+    t_max: float,
+    rate: float,
+    sigma: float,
+    sigma_x: float,
+    seed: int,
+    f_c_max=None,
+):
     """One noisy run as a :class:`~hybridforce.simulate.SimulationResult` (method ``sampled``).
 
     Events are read off the samples: a jump is a change of q between samples,
@@ -307,7 +355,19 @@ def sampled_result(p: LoopParams, x0, q0: int, law: str, t_max: float, rate: flo
     """
     from .simulate import Event, HybridArc, Metrics, SimulationResult
 
-    r = run_sampled(p, x0, q0, law=law, runs=1, t_max=t_max, rate=rate, sigma=sigma, sigma_x=sigma_x, seed=seed, trace=1)
+    r = run_sampled(
+        p,
+        x0,
+        q0,
+        law=law,
+        runs=1,
+        t_max=t_max,
+        rate=rate,
+        sigma=sigma,
+        sigma_x=sigma_x,
+        seed=seed,
+        trace=1,
+    )
     t, X, Q, F = r.trace_t, r.trace_x[0], r.trace_q[0], r.trace_f[0]
     events = []
     j = 0
@@ -315,10 +375,20 @@ def sampled_result(p: LoopParams, x0, q0: int, law: str, t_max: float, rate: flo
     qprev = int(q0)
     for k in range(len(t)):
         if k and side[k] != side[k - 1]:
-            events.append(Event(float(t[k]), j, "contact" if side[k] else "release", (float(X[k, 0]), float(X[k, 1])), int(Q[k - 1])))
+            events.append(
+                Event(
+                    float(t[k]),
+                    j,
+                    "contact" if side[k] else "release",
+                    (float(X[k, 0]), float(X[k, 1])),
+                    int(Q[k - 1]),
+                )
+            )
         if Q[k] != qprev:
             j += 1
-            events.append(Event(float(t[k]), j, "jump", (float(X[k, 0]), float(X[k, 1])), int(Q[k])))
+            events.append(
+                Event(float(t[k]), j, "jump", (float(X[k, 0]), float(X[k, 1])), int(Q[k]))
+            )
             qprev = int(Q[k])
     js = np.zeros(len(t), dtype=int)
     for e in events:
@@ -336,7 +406,11 @@ def sampled_result(p: LoopParams, x0, q0: int, law: str, t_max: float, rate: flo
     )  # fmt: skip
     lo, hi = 0.98 * p.f_c_d, 1.02 * p.f_c_d
     outside = np.nonzero((F < lo) | (F > hi))[0]
-    settle = None if (outside.size and outside[-1] == len(F) - 1) else (float(t[outside[-1] + 1]) if outside.size else 0.0)
+    settle = (
+        None
+        if (outside.size and outside[-1] == len(F) - 1)
+        else (float(t[outside[-1] + 1]) if outside.size else 0.0)
+    )
     iv = float(r.impact_velocity[0])
     contact_f = F[side]
     m = Metrics(

@@ -76,7 +76,16 @@ def table_row(k_c: float) -> TableRow | None:
     return None
 
 
-def is_worked_example(k_c: float, b_c: float, f_c_d: float, k_f: float, k_p: float, k_d: float) -> bool:
+def is_worked_example(
+    k_c: float, b_c: float, f_c_d: float, k_f: float, k_p: float, k_d: float
+) -> bool:
     """True when these are the numbers of Section VII's worked example."""
     w = WORKED_EXAMPLE
-    return (k_c, b_c, f_c_d, k_f, k_p, k_d) == (w["k_c"], w["b_c"], w["f_c_d"], w["k_f"], w["k_p"], w["k_d"])
+    return (k_c, b_c, f_c_d, k_f, k_p, k_d) == (
+        w["k_c"],
+        w["b_c"],
+        w["f_c_d"],
+        w["k_f"],
+        w["k_p"],
+        w["k_d"],
+    )

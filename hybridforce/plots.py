@@ -31,12 +31,22 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-__all__ = ["plot_simulation", "plot_phase_portraits", "plot_sweep", "plot_noise", "level_set_ellipse", "save_figure"]
+__all__ = [
+    "plot_simulation",
+    "plot_phase_portraits",
+    "plot_sweep",
+    "plot_noise",
+    "level_set_ellipse",
+    "save_figure",
+]
 
 # q = 0 (kappa_P) and q = 1 (kappa_F): one colour each, everywhere.
 Q_COLOURS = {0: "#1f5fa8", 1: "#d1342b"}
 Q_LABELS = {0: r"$q = 0$: position control $\kappa_P$", 1: r"$q = 1$: force control $\kappa_F$"}
-_GAMMA_STYLE = {1: dict(color="#7b3f9e", ls=(0, (6, 2, 1, 2)), lw=1.3), 2: dict(color="#1a8a5a", ls=(0, (6, 2, 1, 2)), lw=1.3)}
+_GAMMA_STYLE = {
+    1: dict(color="#7b3f9e", ls=(0, (6, 2, 1, 2)), lw=1.3),
+    2: dict(color="#1a8a5a", ls=(0, (6, 2, 1, 2)), lw=1.3),
+}
 _ELLIPSE_COLOUR = "#e08a00"
 _ENV_COLOUR = "#f1ead9"
 _X2STAR_COLOUR = "#0b8a8a"
@@ -45,7 +55,10 @@ _LAW_NAMES = {
     "disc": "discontinuous law (Sec. III)",
     "threshold": "force threshold without hysteresis",
 }
-_CONTACT_NAMES = {"kelvin-voigt": "Kelvin-Voigt contact, eq. (5)", "unilateral": "unilateral contact"}
+_CONTACT_NAMES = {
+    "kelvin-voigt": "Kelvin-Voigt contact, eq. (5)",
+    "unilateral": "unilateral contact",
+}
 _MAX_JUMP_LINES = 40
 _MAX_JUMP_MARKERS = 25
 
@@ -54,7 +67,9 @@ _MAX_JUMP_MARKERS = 25
 # Geometry (cheap, no dynamics)
 
 
-def level_set_ellipse(P: np.ndarray, centre: tuple[float, float], r: float, n: int = 361) -> np.ndarray:
+def level_set_ellipse(
+    P: np.ndarray, centre: tuple[float, float], r: float, n: int = 361
+) -> np.ndarray:
     """Points of the ellipse {x : (x - c)^T P (x - c) = r}, shape (n, 2).
 
     Parameters
@@ -68,7 +83,9 @@ def level_set_ellipse(P: np.ndarray, centre: tuple[float, float], r: float, n: i
     """
     lam, V = np.linalg.eigh(np.asarray(P, dtype=float))
     if not (lam[0] > 0.0 and r > 0.0 and math.isfinite(r)):
-        raise ValueError(f"level set needs P positive definite and r > 0; got eigenvalues {lam.tolist()} and r = {r!r}")
+        raise ValueError(
+            f"level set needs P positive definite and r > 0; got eigenvalues {lam.tolist()} and r = {r!r}"
+        )
     th = np.linspace(0.0, 2.0 * math.pi, n)
     u = np.vstack([np.cos(th), np.sin(th)]) * np.sqrt(r / lam)[:, None]
     return (V @ u).T + np.asarray(centre, dtype=float)
@@ -89,12 +106,22 @@ class _Box:
         pts = pts[np.all(np.isfinite(pts), axis=1)]
         if len(pts) == 0:
             return None
-        return _Box(float(pts[:, 0].min()), float(pts[:, 0].max()), float(pts[:, 1].min()), float(pts[:, 1].max()))
+        return _Box(
+            float(pts[:, 0].min()),
+            float(pts[:, 0].max()),
+            float(pts[:, 1].min()),
+            float(pts[:, 1].max()),
+        )
 
     def union(self, other: _Box | None) -> _Box:
         if other is None:
             return self
-        return _Box(min(self.x0, other.x0), max(self.x1, other.x1), min(self.y0, other.y0), max(self.y1, other.y1))
+        return _Box(
+            min(self.x0, other.x0),
+            max(self.x1, other.x1),
+            min(self.y0, other.y0),
+            max(self.y1, other.y1),
+        )
 
     @property
     def w(self) -> float:
@@ -104,11 +131,15 @@ class _Box:
     def h(self) -> float:
         return self.y1 - self.y0
 
-    def padded(self, fx: float, fy: float | None = None, min_w: float = 1e-3, min_h: float = 1e-3) -> _Box:
+    def padded(
+        self, fx: float, fy: float | None = None, min_w: float = 1e-3, min_h: float = 1e-3
+    ) -> _Box:
         fy = fx if fy is None else fy
         w, h = max(self.w, min_w), max(self.h, min_h)
         cx, cy = 0.5 * (self.x0 + self.x1), 0.5 * (self.y0 + self.y1)
-        return _Box(cx - w * (0.5 + fx), cx + w * (0.5 + fx), cy - h * (0.5 + fy), cy + h * (0.5 + fy))
+        return _Box(
+            cx - w * (0.5 + fx), cx + w * (0.5 + fx), cy - h * (0.5 + fy), cy + h * (0.5 + fy)
+        )
 
 
 def _union(boxes) -> _Box | None:
@@ -128,7 +159,9 @@ def _as_runs(result) -> list:
     if isinstance(result, Sequence) and not isinstance(result, (str, bytes)):
         runs = list(result)
         if not runs:
-            raise ValueError("plot_simulation: got an empty list of results; expected at least one SimulationResult")
+            raise ValueError(
+                "plot_simulation: got an empty list of results; expected at least one SimulationResult"
+            )
         return runs
     return [result]
 
@@ -210,7 +243,12 @@ def _view_boxes(runs, params_list, geoms) -> tuple[_Box, _Box | None]:
         contact_parts.append(_Box.of(x[x[:, 0] >= 0.0]))
     contact = _union(contact_parts)
     main = _union([traj, starts, geom, _Box(0.0, 0.0, 0.0, 0.0)])
-    main = main.padded(0.05, 0.07, min_w=max(abs(main.x0), abs(main.x1), 1e-3) * 0.2, min_h=max(abs(main.y0), abs(main.y1), 1e-3) * 0.2)
+    main = main.padded(
+        0.05,
+        0.07,
+        min_w=max(abs(main.x0), abs(main.x1), 1e-3) * 0.2,
+        min_h=max(abs(main.y0), abs(main.y1), 1e-3) * 0.2,
+    )
     if ell is None and contact is None:
         return main, None
     detail = _union([geom, contact])
@@ -246,7 +284,9 @@ def _path_points(runs, main: _Box, per_run: int = 600, curves=()) -> np.ndarray:
     return np.vstack(out) if out else np.empty((0, 2))
 
 
-def _place_zoom(main: _Box, detail: _Box, runs, tolerance: float = 0.01, curves=()) -> list[float] | None:
+def _place_zoom(
+    main: _Box, detail: _Box, runs, tolerance: float = 0.01, curves=()
+) -> list[float] | None:
     """Where an inset hides (almost) nothing: [x, y, w, h] in axes fraction, or None.
 
     Candidate rectangles leave room for the inset's tick labels inside the
@@ -320,7 +360,9 @@ def _q_mask(q: np.ndarray, qq: int) -> np.ndarray:
     return m
 
 
-def _draw_trajectory(ax, r, *, ls="-", lw=1.8, alpha=1.0, leg: _Legend | None = None, colour=None, zorder=3):
+def _draw_trajectory(
+    ax, r, *, ls="-", lw=1.8, alpha=1.0, leg: _Legend | None = None, colour=None, zorder=3
+):
     """One trajectory in the phase plane, coloured by q unless ``colour`` is given."""
     x, q = r.arc.dense_x, r.arc.dense_q
     if colour is not None:
@@ -330,37 +372,103 @@ def _draw_trajectory(ax, r, *, ls="-", lw=1.8, alpha=1.0, leg: _Legend | None = 
         m = _q_mask(q, qq)
         if not m.any():
             continue
-        (h,) = ax.plot(np.where(m, x[:, 0], np.nan), np.where(m, x[:, 1], np.nan), color=Q_COLOURS[qq], ls=ls, lw=lw, alpha=alpha, zorder=zorder)
+        (h,) = ax.plot(
+            np.where(m, x[:, 0], np.nan),
+            np.where(m, x[:, 1], np.nan),
+            color=Q_COLOURS[qq],
+            ls=ls,
+            lw=lw,
+            alpha=alpha,
+            zorder=zorder,
+        )
         if leg is not None:
             leg.add(Q_LABELS[qq], Line2D([], [], color=Q_COLOURS[qq], lw=2.2), rank=qq)
     return None
 
 
-def _draw_events(ax, r, leg: _Legend | None, *, small: bool = False, colour=None, alpha=1.0, start_label: str | None = None):
+def _draw_events(
+    ax,
+    r,
+    leg: _Legend | None,
+    *,
+    small: bool = False,
+    colour=None,
+    alpha=1.0,
+    start_label: str | None = None,
+):
     """Jump, contact and release markers, and the start x0."""
     s = 0.7 if small else 1.0
     c = _events(r, "contact")
     if len(c):
-        h = ax.scatter(c[:, 0], c[:, 1], s=90 * s, marker="^", facecolor="white", edgecolor="black", lw=1.2, zorder=6, alpha=alpha)
+        h = ax.scatter(
+            c[:, 0],
+            c[:, 1],
+            s=90 * s,
+            marker="^",
+            facecolor="white",
+            edgecolor="black",
+            lw=1.2,
+            zorder=6,
+            alpha=alpha,
+        )
         if leg is not None:
             leg.add("contact: $x_1$ reaches 0", h, rank=11)
     rl = _events(r, "release")
     if len(rl):
-        h = ax.scatter(rl[:, 0], rl[:, 1], s=90 * s, marker="v", facecolor="#bbbbbb", edgecolor="black", lw=1.2, zorder=6, alpha=alpha)
+        h = ax.scatter(
+            rl[:, 0],
+            rl[:, 1],
+            s=90 * s,
+            marker="v",
+            facecolor="#bbbbbb",
+            edgecolor="black",
+            lw=1.2,
+            zorder=6,
+            alpha=alpha,
+        )
         if leg is not None:
             leg.add("release: contact lost", h, rank=12)
     jp = _events(r, "jump")
     if small and len(jp) > _MAX_JUMP_MARKERS:
-        jp = jp[:0]  # a chattering run: its colour by q shows the switches; markers would hide the path
+        jp = jp[
+            :0
+        ]  # a chattering run: its colour by q shows the switches; markers would hide the path
         if leg is not None:
-            leg.add(f"(jumps not marked on runs with more than {_MAX_JUMP_MARKERS})", Line2D([], [], ls=""), rank=13)
+            leg.add(
+                f"(jumps not marked on runs with more than {_MAX_JUMP_MARKERS})",
+                Line2D([], [], ls=""),
+                rank=13,
+            )
     if len(jp):
-        h = ax.scatter(jp[:, 0], jp[:, 1], s=34 * s, marker="D", facecolor=colour or "#ffd21f", edgecolor="black", lw=0.9, zorder=7, alpha=alpha)
+        h = ax.scatter(
+            jp[:, 0],
+            jp[:, 1],
+            s=34 * s,
+            marker="D",
+            facecolor=colour or "#ffd21f",
+            edgecolor="black",
+            lw=0.9,
+            zorder=7,
+            alpha=alpha,
+        )
         if leg is not None:
             leg.add("jump: $q$ switches", h, rank=13)
-    h = ax.scatter([r.x0[0]], [r.x0[1]], s=60 * s, marker="o", facecolor=colour or "black", edgecolor="black", zorder=8, alpha=alpha)
+    h = ax.scatter(
+        [r.x0[0]],
+        [r.x0[1]],
+        s=60 * s,
+        marker="o",
+        facecolor=colour or "black",
+        edgecolor="black",
+        zorder=8,
+        alpha=alpha,
+    )
     if leg is not None:
-        leg.add(start_label or rf"start $x^0$ = ({_g(r.x0[0])}, {_g(r.x0[1])}), $q^0$ = {r.q0}", h, rank=10)
+        leg.add(
+            start_label or rf"start $x^0$ = ({_g(r.x0[0])}, {_g(r.x0[1])}), $q^0$ = {r.q0}",
+            h,
+            rank=10,
+        )
 
 
 def _draw_environment(ax, view: _Box, leg: _Legend | None):
@@ -369,7 +477,11 @@ def _draw_environment(ax, view: _Box, leg: _Legend | None):
     ax.axvline(0.0, color="black", lw=1.1, zorder=1)
     ax.axhline(0.0, color="0.6", lw=0.6, zorder=1)
     if leg is not None:
-        leg.add(r"work environment $x_1 \geq 0$, surface $x_1 = 0$", Patch(facecolor=_ENV_COLOUR, edgecolor="black", lw=1.0), rank=20)
+        leg.add(
+            r"work environment $x_1 \geq 0$, surface $x_1 = 0$",
+            Patch(facecolor=_ENV_COLOUR, edgecolor="black", lw=1.0),
+            rank=20,
+        )
 
 
 def _gamma_line(p, gamma: float, x_hi: float) -> tuple[np.ndarray, np.ndarray]:
@@ -383,7 +495,19 @@ def _unused_gammas(law: str) -> set[int]:
     return {"disc": {1, 2}, "threshold": {1}}.get(law, set())
 
 
-def _draw_gammas(ax, p, view: _Box, leg: _Legend | None, *, label_lines: bool, which=(1, 2), colour=None, lw=None, zorder=2, law: str = "hybrid"):
+def _draw_gammas(
+    ax,
+    p,
+    view: _Box,
+    leg: _Legend | None,
+    *,
+    label_lines: bool,
+    which=(1, 2),
+    colour=None,
+    lw=None,
+    zorder=2,
+    law: str = "hybrid",
+):
     """The switching lines ell_gamma1 and ell_gamma2, drawn for x1 >= 0 only."""
     unused = _unused_gammas(law)
     for i in which:
@@ -399,7 +523,11 @@ def _draw_gammas(ax, p, view: _Box, leg: _Legend | None, *, label_lines: bool, w
         ax.plot(x, y, zorder=zorder, **st)
         if leg is not None and colour is None:
             note = f" (not used by the {law} law)" if i in unused else ""
-            leg.add(rf"$\ell_{{\gamma_{i}}}$: $f_c = \gamma_{i}$ = {_g(gamma)} N{note}", Line2D([], [], **st), rank=20 + i)
+            leg.add(
+                rf"$\ell_{{\gamma_{i}}}$: $f_c = \gamma_{i}$ = {_g(gamma)} N{note}",
+                Line2D([], [], **st),
+                rank=20 + i,
+            )
         if label_lines:
             _label_line(ax, p, gamma, view, rf"$\ell_{{\gamma_{i}}}$", st["color"])
 
@@ -410,11 +538,23 @@ def _label_line(ax, p, gamma, view: _Box, text: str, colour):
         y = view.y0 + frac * view.h
         x = (gamma - p.b_c * y) / p.k_c
         if 0.0 <= x <= view.x1 and x >= view.x0:
-            ax.annotate(text, (x, y), xytext=(5, 0), textcoords="offset points", color=colour, fontsize=11, va="center", ha="left", zorder=9)
+            ax.annotate(
+                text,
+                (x, y),
+                xytext=(5, 0),
+                textcoords="offset points",
+                color=colour,
+                fontsize=11,
+                va="center",
+                ha="left",
+                zorder=9,
+            )
             return
 
 
-def _draw_design(ax, geom: dict, d, leg: _Legend | None, *, colour=None, label_x2: bool = False, lw=1.8):
+def _draw_design(
+    ax, geom: dict, d, leg: _Legend | None, *, colour=None, label_x2: bool = False, lw=1.8
+):
     """L_VF(r_max) and the impact-velocity bound x2* on x1 = 0."""
     if "ellipse" in geom:
         e = geom["ellipse"]
@@ -423,15 +563,41 @@ def _draw_design(ax, geom: dict, d, leg: _Legend | None, *, colour=None, label_x
             ax.fill(e[:, 0], e[:, 1], color=c, alpha=0.13, zorder=1, lw=0)
         ax.plot(e[:, 0], e[:, 1], color=c, lw=lw, zorder=2, ls="-" if colour is None else ":")
         if leg is not None and colour is None:
-            leg.add(rf"level set $L_{{V_F}}(r_{{\max}})$, $r_{{\max}}$ = {_g(d.r_max)}", Patch(facecolor=(*_rgb(c), 0.13), edgecolor=c, lw=1.8), rank=23)
+            leg.add(
+                rf"level set $L_{{V_F}}(r_{{\max}})$, $r_{{\max}}$ = {_g(d.r_max)}",
+                Patch(facecolor=(*_rgb(c), 0.13), edgecolor=c, lw=1.8),
+                rank=23,
+            )
     if "x2_star" in geom and colour is None:
         xs = geom["x2_star"]
-        ax.plot([0.0, 0.0], [0.0, xs], color=_X2STAR_COLOUR, lw=4.0, alpha=0.55, zorder=4, solid_capstyle="butt")
+        ax.plot(
+            [0.0, 0.0],
+            [0.0, xs],
+            color=_X2STAR_COLOUR,
+            lw=4.0,
+            alpha=0.55,
+            zorder=4,
+            solid_capstyle="butt",
+        )
         ax.scatter([0.0], [xs], marker="_", s=260, color=_X2STAR_COLOUR, lw=2.5, zorder=5)
         if leg is not None:
-            leg.add(rf"impact velocities $0 \leq x_2 \leq x_2^*$ = {_g(xs)} mm/s on $x_1 = 0$", Line2D([], [], color=_X2STAR_COLOUR, lw=4.0, alpha=0.7), rank=24)
+            leg.add(
+                rf"impact velocities $0 \leq x_2 \leq x_2^*$ = {_g(xs)} mm/s on $x_1 = 0$",
+                Line2D([], [], color=_X2STAR_COLOUR, lw=4.0, alpha=0.7),
+                rank=24,
+            )
         if label_x2:
-            ax.annotate(r"$x_2^*$", (0.0, xs), xytext=(-6, 0), textcoords="offset points", ha="right", va="center", color=_X2STAR_COLOUR, fontsize=11, zorder=9)
+            ax.annotate(
+                r"$x_2^*$",
+                (0.0, xs),
+                xytext=(-6, 0),
+                textcoords="offset points",
+                ha="right",
+                va="center",
+                color=_X2STAR_COLOUR,
+                fontsize=11,
+                zorder=9,
+            )
 
 
 def _rgb(c) -> tuple[float, float, float]:
@@ -443,15 +609,37 @@ def _rgb(c) -> tuple[float, float, float]:
 def _draw_equilibria(ax, p, leg: _Legend | None, *, colour=None, only_F: bool = False, s=1.0):
     """(x1_P, 0): position-loop equilibrium in contact; (x1_F, 0): force set-point (Fig. 6)."""
     if not only_F:
-        h = ax.scatter([_x1_P(p)], [0.0], marker="s", s=55 * s, facecolor="white", edgecolor=Q_COLOURS[0], lw=1.8, zorder=8)
+        h = ax.scatter(
+            [_x1_P(p)],
+            [0.0],
+            marker="s",
+            s=55 * s,
+            facecolor="white",
+            edgecolor=Q_COLOURS[0],
+            lw=1.8,
+            zorder=8,
+        )
         if leg is not None:
-            leg.add(rf"$(x_1^P, 0)$ = ({_g(_x1_P(p))}, 0): position-control equilibrium", h, rank=14)
-    h = ax.scatter([p.x1_F], [0.0], marker="*", s=170 * s, facecolor=colour or Q_COLOURS[1], edgecolor="black", lw=0.7, zorder=8)
+            leg.add(
+                rf"$(x_1^P, 0)$ = ({_g(_x1_P(p))}, 0): position-control equilibrium", h, rank=14
+            )
+    h = ax.scatter(
+        [p.x1_F],
+        [0.0],
+        marker="*",
+        s=170 * s,
+        facecolor=colour or Q_COLOURS[1],
+        edgecolor="black",
+        lw=0.7,
+        zorder=8,
+    )
     if leg is not None and colour is None:
         leg.add(rf"$(x_1^F, 0)$ = ({_g(p.x1_F)}, 0): force set-point", h, rank=15)
 
 
-def _phase_layers(ax, view: _Box, runs, noise_free, p, d, geom, leg: _Legend | None, *, detail: bool):
+def _phase_layers(
+    ax, view: _Box, runs, noise_free, p, d, geom, leg: _Legend | None, *, detail: bool
+):
     """Everything of the Fig. 7 phase plane, drawn into ``ax`` for the given view."""
     many = len(runs) > 1 or noise_free is not None
     every = runs + ([noise_free] if noise_free is not None else [])
@@ -500,7 +688,18 @@ def _right_labels(ax, items: list[tuple[float, str, str]], gap: float = 0.13):
         for i in range(len(fr) - 2, -1, -1):
             fr[i] = min(fr[i], fr[i + 1] - gap)
     for f, (_, text, c) in zip(fr, pos):
-        ax.annotate(text, (1.0, f), xycoords="axes fraction", xytext=(5, 0), textcoords="offset points", ha="left", va="center", fontsize=9.5, color=c, annotation_clip=False)
+        ax.annotate(
+            text,
+            (1.0, f),
+            xycoords="axes fraction",
+            xytext=(5, 0),
+            textcoords="offset points",
+            ha="left",
+            va="center",
+            fontsize=9.5,
+            color=c,
+            annotation_clip=False,
+        )
 
 
 def _time_window(runs) -> tuple[float, float, str]:
@@ -520,7 +719,11 @@ def _time_window(runs) -> tuple[float, float, str]:
     if show >= 0.7 * t_end:
         return t0, t_end, ""
     settled = max(r.metrics.settling_time for r in runs)
-    return t0, show, f"; shown to {_g(show)} s of {_g(t_end)} s (the force stays within 2 % of $f_c^d$ after {_g(settled)} s)"
+    return (
+        t0,
+        show,
+        f"; shown to {_g(show)} s of {_g(t_end)} s (the force stays within 2 % of $f_c^d$ after {_g(settled)} s)",
+    )
 
 
 def _draw_time(axes, runs, noise_free, p, d, f_c_max):
@@ -550,8 +753,12 @@ def _draw_time(axes, runs, noise_free, p, d, f_c_max):
     ax2.axhline(0.0, color="0.6", lw=0.6)
     axf.axhline(p.f_c_d, color="0.2", ls="--", **ref)
     unused = _unused_gammas((noise_free or runs[0]).law)
-    axf.axhline(p.gamma1, color=_GAMMA_STYLE[1]["color"], ls=":", lw=1.4, alpha=0.45 if 1 in unused else 1.0)
-    axf.axhline(p.gamma2, color=_GAMMA_STYLE[2]["color"], ls=":", lw=1.4, alpha=0.45 if 2 in unused else 1.0)
+    axf.axhline(
+        p.gamma1, color=_GAMMA_STYLE[1]["color"], ls=":", lw=1.4, alpha=0.45 if 1 in unused else 1.0
+    )
+    axf.axhline(
+        p.gamma2, color=_GAMMA_STYLE[2]["color"], ls=":", lw=1.4, alpha=0.45 if 2 in unused else 1.0
+    )
     if f_c_max is not None:
         axf.axhline(f_c_max, color="#b00000", ls="-.", lw=1.2)
     x2s = None if d is None else d.x2_star
@@ -573,7 +780,11 @@ def _draw_time(axes, runs, noise_free, p, d, f_c_max):
         ax.tick_params(labelbottom=False)
     # labels of the reference lines, outside the data, after the limits are final
     _right_labels(ax1, [(0.0, "surface", "black"), (p.x1_F, r"$x_1^F$", "0.35")])
-    items = [(p.f_c_d, r"$f_c^d$", "0.2"), (p.gamma1, r"$\gamma_1$", _GAMMA_STYLE[1]["color"]), (p.gamma2, r"$\gamma_2$", _GAMMA_STYLE[2]["color"])]
+    items = [
+        (p.f_c_d, r"$f_c^d$", "0.2"),
+        (p.gamma1, r"$\gamma_1$", _GAMMA_STYLE[1]["color"]),
+        (p.gamma2, r"$\gamma_2$", _GAMMA_STYLE[2]["color"]),
+    ]
     if f_c_max is not None:
         items.append((f_c_max, r"$\hat f_c$", "#b00000"))
     _right_labels(axf, items)
@@ -598,16 +809,25 @@ def _header(r) -> str:
 def _verdict(r, d=None, short: bool = False) -> str:
     """What happened, in words: bounces, jumps, impact velocity, settling."""
     m = r.metrics
-    parts = ["no bounce" if not m.bounced else f"bounced {_plural(m.bounces, 'time')}", _plural(m.jumps, "jump")]
+    parts = [
+        "no bounce" if not m.bounced else f"bounced {_plural(m.bounces, 'time')}",
+        _plural(m.jumps, "jump"),
+    ]
     if m.impact_velocity is None:
         parts.append("no impact")
     else:
         s = f"impact {_g(m.impact_velocity)} mm/s"
         if d is not None and d.x2_star is not None and math.isfinite(d.x2_star):
-            s += (r" $\leq$ " if m.impact_velocity <= d.x2_star else " > ") + rf"$x_2^*$ = {_g(d.x2_star)}"
+            s += (
+                r" $\leq$ " if m.impact_velocity <= d.x2_star else " > "
+            ) + rf"$x_2^*$ = {_g(d.x2_star)}"
         parts.append(s)
     if not short:
-        parts.append(f"settled (2 %) at {_g(m.settling_time)} s" if m.settling_time is not None else "force not settled")
+        parts.append(
+            f"settled (2 %) at {_g(m.settling_time)} s"
+            if m.settling_time is not None
+            else "force not settled"
+        )
         if m.exceeds_f_c_max:
             parts.append(rf"peak $f_c$ {_g(m.peak_force)} N > $\hat f_c$")
         if m.termination not in ("t_max", "settled"):
@@ -706,23 +926,60 @@ def _fill_phase(ax, axz, plan: _Plan, draw) -> None:
 def _phase_legend(lax, leg: _Legend, ncol: int, fontsize: float = 9) -> None:
     lax.set_label("legend")
     lax.axis("off")
-    lax.legend(leg.handles, leg.labels, loc="upper center", ncol=ncol, fontsize=fontsize, frameon=False, borderaxespad=0.0, columnspacing=1.5, handlelength=2.2)
+    lax.legend(
+        leg.handles,
+        leg.labels,
+        loc="upper center",
+        ncol=ncol,
+        fontsize=fontsize,
+        frameon=False,
+        borderaxespad=0.0,
+        columnspacing=1.5,
+        handlelength=2.2,
+    )
 
 
-def _fig7_phase(fig, spec, legend_spec, plan: _Plan, runs, noise_free, p, design, geom, runs_label: str | None = None) -> None:
+def _fig7_phase(
+    fig,
+    spec,
+    legend_spec,
+    plan: _Plan,
+    runs,
+    noise_free,
+    p,
+    design,
+    geom,
+    runs_label: str | None = None,
+) -> None:
     """The Fig. 7 phase plane (with zoom) in ``spec`` and its legend in ``legend_spec``."""
     ax, axz = _phase_axes(fig, spec, plan)
     leg = _Legend()
 
     def draw(a, view, main):
-        _phase_layers(a, view, runs, noise_free, p, design, geom, leg if main else None, detail=not (main and plan.zoom))
+        _phase_layers(
+            a,
+            view,
+            runs,
+            noise_free,
+            p,
+            design,
+            geom,
+            leg if main else None,
+            detail=not (main and plan.zoom),
+        )
 
     _fill_phase(ax, axz, plan, draw)
     ax.set_title("phase plane", fontsize=11)
     if noise_free is not None:
-        leg.add("noise-free run (dashed)", Line2D([], [], color="0.2", ls=(0, (5, 2.5)), lw=2.0), rank=3)
+        leg.add(
+            "noise-free run (dashed)", Line2D([], [], color="0.2", ls=(0, (5, 2.5)), lw=2.0), rank=3
+        )
     if len(runs) > 1 or noise_free is not None:
-        leg.add(runs_label or f"{_plural(len(runs), 'run')} (solid, transparent)", Line2D([], [], color="0.2", lw=1.3, alpha=0.6), rank=4)
+        leg.add(
+            runs_label or f"{_plural(len(runs), 'run')} (solid, transparent)",
+            Line2D([], [], color="0.2", lw=1.3, alpha=0.6),
+            rank=4,
+        )
     _phase_legend(fig.add_subplot(legend_spec), leg, 3 if plan.panel else 2)
 
 
@@ -737,7 +994,9 @@ def _check_runs(runs, noise_free) -> None:
 # Public figures
 
 
-def plot_simulation(result, path=None, design=None, title: str | None = None, noise_free=None) -> Figure:
+def plot_simulation(
+    result, path=None, design=None, title: str | None = None, noise_free=None
+) -> Figure:
     """Draw one run as in Fig. 7: the phase plane and x1, x2, f_c, q against t.
 
     The phase plane (x1 in mm, x2 in mm/s) shows the trajectory coloured by q,
@@ -784,12 +1043,24 @@ def plot_simulation(result, path=None, design=None, title: str | None = None, no
     plan = _plan(every, [p], [geom])
 
     fig = Figure(figsize=(20.5 if plan.panel else 15.5, 8.8))
-    outer = fig.add_gridspec(1, 2, width_ratios=[2.05 if plan.panel else 1.2, 1.0], left=0.05 if plan.panel else 0.055, right=0.96, top=0.885, bottom=0.065, wspace=0.12 if plan.panel else 0.15)
+    outer = fig.add_gridspec(
+        1,
+        2,
+        width_ratios=[2.05 if plan.panel else 1.2, 1.0],
+        left=0.05 if plan.panel else 0.055,
+        right=0.96,
+        top=0.885,
+        bottom=0.065,
+        wspace=0.12 if plan.panel else 0.15,
+    )
     left = outer[0].subgridspec(2, 1, height_ratios=[4.6, 1.0], hspace=0.16)
     right = outer[1].subgridspec(4, 1, height_ratios=[1, 1, 1, 0.62], hspace=0.1)
     _fig7_phase(fig, left[0], left[1], plan, runs, noise_free, p, design, geom)
     taxes = [fig.add_subplot(right[0], label="time:x1")]
-    taxes += [fig.add_subplot(right[i], sharex=taxes[0], label=f"time:{n}") for i, n in ((1, "x2"), (2, "f_c"), (3, "q"))]
+    taxes += [
+        fig.add_subplot(right[i], sharex=taxes[0], label=f"time:{n}")
+        for i, n in ((1, "x2"), (2, "f_c"), (3, "q"))
+    ]
     _draw_time(taxes, runs, noise_free, p, design, r0.f_c_max)
     taxes[0].set_title(r"time plots (colour: $q$)", fontsize=11)
 
@@ -806,7 +1077,12 @@ def plot_simulation(result, path=None, design=None, title: str | None = None, no
     return fig
 
 
-def plot_phase_portraits(results_by_label: Mapping[str, object], designs: Mapping[str, object] | None = None, path=None, title: str | None = None) -> Figure:
+def plot_phase_portraits(
+    results_by_label: Mapping[str, object],
+    designs: Mapping[str, object] | None = None,
+    path=None,
+    title: str | None = None,
+) -> Figure:
     """Several trajectories in one phase plane, as in Fig. 8 (e.g. one per stiffness).
 
     Each run gets its own colour, with its switching line ell_gamma2 (dash-dot,
@@ -834,7 +1110,9 @@ def plot_phase_portraits(results_by_label: Mapping[str, object], designs: Mappin
         If there are no results, or a result has no dense samples.
     """
     if not results_by_label:
-        raise ValueError("plot_phase_portraits: got no results; expected a mapping label -> SimulationResult")
+        raise ValueError(
+            "plot_phase_portraits: got no results; expected a mapping label -> SimulationResult"
+        )
     for k, r in results_by_label.items():
         _check_dense(r, f"result {k!r}")
     designs = dict(designs or {})
@@ -849,7 +1127,9 @@ def plot_phase_portraits(results_by_label: Mapping[str, object], designs: Mappin
     colours = [cmap(i % 10) for i in range(len(runs))]
 
     fig = Figure(figsize=(17.0 if plan.panel else 11.0, 9.6))
-    gs = fig.add_gridspec(2, 1, height_ratios=[4.4, 1.0], left=0.07, right=0.98, top=0.93, bottom=0.045, hspace=0.14)
+    gs = fig.add_gridspec(
+        2, 1, height_ratios=[4.4, 1.0], left=0.07, right=0.98, top=0.93, bottom=0.045, hspace=0.14
+    )
     ax, axz = _phase_axes(fig, gs[0], plan)
     leg = _Legend()
 
@@ -867,23 +1147,43 @@ def plot_phase_portraits(results_by_label: Mapping[str, object], designs: Mappin
         a.set_ylim(view.y0, view.y1)
 
     _fill_phase(ax, axz, plan, draw)
-    leg.add(r"work environment $x_1 \geq 0$, surface $x_1 = 0$", Patch(facecolor=_ENV_COLOUR, edgecolor="black", lw=1.0), rank=60)
-    leg.add(r"$\ell_{\gamma_2}$ of each run ($x_1 \geq 0$), dash-dot", Line2D([], [], color="0.3", ls=_GAMMA_STYLE[2]["ls"], lw=1.1))
+    leg.add(
+        r"work environment $x_1 \geq 0$, surface $x_1 = 0$",
+        Patch(facecolor=_ENV_COLOUR, edgecolor="black", lw=1.0),
+        rank=60,
+    )
+    leg.add(
+        r"$\ell_{\gamma_2}$ of each run ($x_1 \geq 0$), dash-dot",
+        Line2D([], [], color="0.3", ls=_GAMMA_STYLE[2]["ls"], lw=1.1),
+    )
     if any("ellipse" in g for g in geoms):
-        leg.add(r"$L_{V_F}(r_{\max})$ of each run, dotted", Line2D([], [], color="0.3", ls=":", lw=1.3))
-    leg.add(r"force set-point $(x_1^F, 0)$", Line2D([], [], marker="*", ls="", ms=12, mfc="0.5", mec="black"))
+        leg.add(
+            r"$L_{V_F}(r_{\max})$ of each run, dotted", Line2D([], [], color="0.3", ls=":", lw=1.3)
+        )
+    leg.add(
+        r"force set-point $(x_1^F, 0)$",
+        Line2D([], [], marker="*", ls="", ms=12, mfc="0.5", mec="black"),
+    )
     leg.add("jump ($q$ switches)", Line2D([], [], marker="D", ls="", ms=6, mfc="0.5", mec="black"))
     leg.add(r"start $x^0$", Line2D([], [], marker="o", ls="", ms=6, mfc="0.5", mec="black"))
     if any(len(_events(r, "contact")) for r in runs):
-        leg.add("contact ($x_1$ reaches 0)", Line2D([], [], marker="^", ls="", ms=8, mfc="white", mec="black"))
+        leg.add(
+            "contact ($x_1$ reaches 0)",
+            Line2D([], [], marker="^", ls="", ms=8, mfc="white", mec="black"),
+        )
     _phase_legend(fig.add_subplot(gs[1]), leg, 2, fontsize=9.5)
-    fig.suptitle(title if title is not None else "phase portraits (Fig. 8): one trajectory per run", fontsize=12)
+    fig.suptitle(
+        title if title is not None else "phase portraits (Fig. 8): one trajectory per run",
+        fontsize=12,
+    )
     if path is not None:
         save_figure(fig, path)
     return fig
 
 
-def plot_sweep(rows, trajectories: Mapping[str, tuple], path=None, title: str | None = None) -> Figure:
+def plot_sweep(
+    rows, trajectories: Mapping[str, tuple], path=None, title: str | None = None
+) -> Figure:
     """Fig. 8 for a stiffness sweep: :func:`plot_phase_portraits` of ``{label: (result, design)}``.
 
     Parameters
@@ -920,8 +1220,20 @@ def plot_frontiers(rows) -> Figure:
     ax = fig.add_subplot(1, 1, 1)
     kc = np.array([r.k_c for r in rows])
     series = [
-        ("H_cl certified (free flight hits the surface at x2*)", [r.hcl_certified for r in rows], "C0", "-", "o"),
-        ("H_cl simulated (largest no-bounce interval)", [r.hcl_simulated for r in rows], "C3", "-", "s"),
+        (
+            "H_cl certified (free flight hits the surface at x2*)",
+            [r.hcl_certified for r in rows],
+            "C0",
+            "-",
+            "o",
+        ),
+        (
+            "H_cl simulated (largest no-bounce interval)",
+            [r.hcl_simulated for r in rows],
+            "C3",
+            "-",
+            "s",
+        ),
         ("disc. simulated", [r.disc_simulated for r in rows], "C2", "--", "^"),
     ]
     for label, vals, c, ls, m in series:
@@ -929,16 +1241,46 @@ def plot_frontiers(rows) -> Figure:
         ax.plot(kc, v, color=c, ls=ls, marker=m, label=label)
     none = [r.k_c for r in rows if r.hcl_first_bounce is None]
     if none:
-        ax.plot(none, [abs(r.hcl_simulated) for r in rows if r.hcl_first_bounce is None], ls="", marker="$\\uparrow$", ms=14, color="C3", label="no bounce within the search range (a lower bound)")
+        ax.plot(
+            none,
+            [abs(r.hcl_simulated) for r in rows if r.hcl_first_bounce is None],
+            ls="",
+            marker="$\\uparrow$",
+            ms=14,
+            color="C3",
+            label="no bounce within the search range (a lower bound)",
+        )
     pk = [(r.k_c, r.paper) for r in rows if r.paper]
     if pk:
-        ax.plot([k for k, _ in pk], [abs(p["hcl"]) for _, p in pk], ls="", marker="o", mfc="none", mec="C0", ms=11, mew=1.6, label="paper, (H_cl) column")
-        ax.plot([k for k, _ in pk], [abs(p["disc"]) for _, p in pk], ls="", marker="^", mfc="none", mec="C2", ms=11, mew=1.6, label="paper, (disc.) column")
+        ax.plot(
+            [k for k, _ in pk],
+            [abs(p["hcl"]) for _, p in pk],
+            ls="",
+            marker="o",
+            mfc="none",
+            mec="C0",
+            ms=11,
+            mew=1.6,
+            label="paper, (H_cl) column",
+        )
+        ax.plot(
+            [k for k, _ in pk],
+            [abs(p["disc"]) for _, p in pk],
+            ls="",
+            marker="^",
+            mfc="none",
+            mec="C2",
+            ms=11,
+            mew=1.6,
+            label="paper, (disc.) column",
+        )
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel(r"contact stiffness $k_c$ (N/mm)")
     ax.set_ylabel(r"farthest no-bounce start $|x_1^0|$ (mm)")
-    ax.set_title("Table I, last columns: no-bounce frontiers against stiffness (starts from rest, q0 = 0)")
+    ax.set_title(
+        "Table I, last columns: no-bounce frontiers against stiffness (starts from rest, q0 = 0)"
+    )
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(loc="lower left", fontsize=9.5)
     fig.subplots_adjust(left=0.07, right=0.98, top=0.9, bottom=0.13)
@@ -963,7 +1305,9 @@ def _save_stacked(figs, path, dpi: int = 110) -> None:
     save_figure(out, path, dpi=dpi)
 
 
-def plot_noise(results, traces, clean, design=None, path=None, title: str | None = None, sigmas=None) -> Figure:
+def plot_noise(
+    results, traces, clean, design=None, path=None, title: str | None = None, sigmas=None
+) -> Figure:
     """Fig. 9 and the Monte Carlo summary: noisy runs (solid) over the noise-free one (dashed).
 
     Left: the phase plane of :func:`plot_simulation` with the noisy ``traces``
@@ -998,7 +1342,16 @@ def plot_noise(results, traces, clean, design=None, path=None, title: str | None
     geom = _design_geometry(design, p)
     plan = _plan(runs + ([clean] if traces else []), [p], [geom])
     fig = Figure(figsize=(20.5 if plan.panel else 15.5, 8.8))
-    outer = fig.add_gridspec(1, 2, width_ratios=[2.05 if plan.panel else 1.2, 0.85], left=0.05, right=0.97, top=0.885, bottom=0.065, wspace=0.16)
+    outer = fig.add_gridspec(
+        1,
+        2,
+        width_ratios=[2.05 if plan.panel else 1.2, 0.85],
+        left=0.05,
+        right=0.97,
+        top=0.885,
+        bottom=0.065,
+        wspace=0.16,
+    )
     left = outer[0].subgridspec(2, 1, height_ratios=[4.6, 1.0], hspace=0.16)
     right = outer[1].subgridspec(2, 1, hspace=0.12)
     label = None
@@ -1017,12 +1370,31 @@ def plot_noise(results, traces, clean, design=None, path=None, title: str | None
         xs = [xpos[float(r.sigma)] for r in cells]
         c = law_colours.get(law, None)
         name = _LAW_NAMES.get(law, law)
-        axb.plot(xs, [100.0 * r.bounce_rate for r in cells], marker="o", color=c, lw=1.8, label=name)
-        axs.plot(xs, [max(r.switches_mean, 1e-1) for r in cells], marker="o", color=c, lw=1.8, label=f"{name}: mean")
-        axs.plot(xs, [max(r.switches_max, 1e-1) for r in cells], marker="o", mfc="white", ls="", color=c, label=f"{name}: max")
+        axb.plot(
+            xs, [100.0 * r.bounce_rate for r in cells], marker="o", color=c, lw=1.8, label=name
+        )
+        axs.plot(
+            xs,
+            [max(r.switches_mean, 1e-1) for r in cells],
+            marker="o",
+            color=c,
+            lw=1.8,
+            label=f"{name}: mean",
+        )
+        axs.plot(
+            xs,
+            [max(r.switches_max, 1e-1) for r in cells],
+            marker="o",
+            mfc="white",
+            ls="",
+            color=c,
+            label=f"{name}: max",
+        )
     axb.set_ylabel("runs that bounced (%)")
     axb.set_ylim(-5, 105)
-    axb.set_title(f"Monte Carlo: {results[0].runs} runs per cell" if results else "Monte Carlo", fontsize=11)
+    axb.set_title(
+        f"Monte Carlo: {results[0].runs} runs per cell" if results else "Monte Carlo", fontsize=11
+    )
     axs.set_yscale("log")
     axs.set_ylabel("switches of $q$ per run")
     axs.set_xlabel(r"force-noise sd $\sigma$ (N)")
@@ -1032,7 +1404,9 @@ def plot_noise(results, traces, clean, design=None, path=None, title: str | None
         a.grid(True, color="0.9", lw=0.6)
         a.legend(fontsize=8.5, loc="best", framealpha=0.9)
     head = title if title is not None else _header(clean) + " — measurement noise (Fig. 9)"
-    verdict = f"noise-free: {_verdict(clean, design)}" + (f"  |  {_many_verdict(traces)}" if traces else "")
+    verdict = f"noise-free: {_verdict(clean, design)}" + (
+        f"  |  {_many_verdict(traces)}" if traces else ""
+    )
     fig.suptitle(f"{head}\n{verdict}", fontsize=11.5, y=0.985)
     if path is not None:
         save_figure(fig, path)
@@ -1071,8 +1445,20 @@ def plot_basin(results: Sequence, design=None, path=None, title: str | None = No
         hx = 0.5 * (r.x1[1] - r.x1[0])
         hy = 0.5 * (r.x2[1] - r.x2[0])
         ext = (r.x1[0] - hx, r.x1[-1] + hx, r.x2[0] - hy, r.x2[-1] + hy)
-        ax.imshow(code, origin="lower", extent=ext, aspect="auto", cmap=cmap, norm=norm, interpolation="nearest", zorder=0)
-        handles = [Patch(facecolor=c, edgecolor="0.5", label=lab) for c, lab in zip(_BASIN_COLOURS, _BASIN_LABELS)]
+        ax.imshow(
+            code,
+            origin="lower",
+            extent=ext,
+            aspect="auto",
+            cmap=cmap,
+            norm=norm,
+            interpolation="nearest",
+            zorder=0,
+        )
+        handles = [
+            Patch(facecolor=c, edgecolor="0.5", label=lab)
+            for c, lab in zip(_BASIN_COLOURS, _BASIN_LABELS)
+        ]
         ax.axvline(0.0, color="black", lw=1.2, zorder=3)
         handles.append(Line2D([], [], color="black", lw=1.2, label="surface $x_1 = 0$"))
         if design is not None:
@@ -1080,23 +1466,62 @@ def plot_basin(results: Sequence, design=None, path=None, title: str | None = No
             for i, gamma in ((1, design.gamma1), (2, design.gamma2)):
                 st = dict(_GAMMA_STYLE[i])
                 ax.plot(xs, (gamma - design.k_c * xs) / design.b_c, zorder=3, **st)
-                handles.append(Line2D([], [], **st, label=rf"$\ell_{{\gamma_{i}}}$: $f_c = \gamma_{i}$ = {_g(gamma)} N"))
+                handles.append(
+                    Line2D(
+                        [],
+                        [],
+                        **st,
+                        label=rf"$\ell_{{\gamma_{i}}}$: $f_c = \gamma_{i}$ = {_g(gamma)} N",
+                    )
+                )
         if r.certified.any():
             if r.certificate.startswith("L_VF") and design is not None:
                 e = level_set_ellipse(design.P_f, (design.x1_F, 0.0), design.r_max)
                 ax.plot(e[:, 0], e[:, 1], color=_ELLIPSE_COLOUR, lw=2.0, zorder=4)
             else:
-                ax.contour(r.x1, r.x2, r.certified.astype(float), levels=[0.5], colors=[_ELLIPSE_COLOUR], linewidths=2.0, zorder=4)
+                ax.contour(
+                    r.x1,
+                    r.x2,
+                    r.certified.astype(float),
+                    levels=[0.5],
+                    colors=[_ELLIPSE_COLOUR],
+                    linewidths=2.0,
+                    zorder=4,
+                )
             name = "$L_{V_F}(r_{max})$" if r.certificate.startswith("L_VF") else "$K_0$"
-            handles.append(Line2D([], [], color=_ELLIPSE_COLOUR, lw=2.0, label=f"certified set {name}"))
+            handles.append(
+                Line2D([], [], color=_ELLIPSE_COLOUR, lw=2.0, label=f"certified set {name}")
+            )
         if r.reference_mask.any():
-            ax.contour(r.x1, r.x2, r.reference_mask.astype(float), levels=[0.5], colors=[_ELLIPSE_COLOUR], linewidths=1.5, linestyles="dashed", zorder=4)
-            handles.append(Line2D([], [], color=_ELLIPSE_COLOUR, lw=1.5, ls="--", label=r"$K_0$ of $\mathcal{H}_c$ (not a certificate here)"))
+            ax.contour(
+                r.x1,
+                r.x2,
+                r.reference_mask.astype(float),
+                levels=[0.5],
+                colors=[_ELLIPSE_COLOUR],
+                linewidths=1.5,
+                linestyles="dashed",
+                zorder=4,
+            )
+            handles.append(
+                Line2D(
+                    [],
+                    [],
+                    color=_ELLIPSE_COLOUR,
+                    lw=1.5,
+                    ls="--",
+                    label=r"$K_0$ of $\mathcal{H}_c$ (not a certificate here)",
+                )
+            )
         bad = r.certified & (r.bounced | ~r.converged)
         if bad.any():
             iy, ix = np.nonzero(bad)
             ax.plot(r.x1[ix], r.x2[iy], "kx", ms=5, zorder=5)
-            handles.append(Line2D([], [], color="black", marker="x", ls="", label="DEFECT: certified start failed"))
+            handles.append(
+                Line2D(
+                    [], [], color="black", marker="x", ls="", label="DEFECT: certified start failed"
+                )
+            )
         ax.set_xlim(ext[0], ext[1])
         ax.set_ylim(ext[2], ext[3])
         ax.set_xlabel("$x_1^0$ (mm)")
@@ -1109,7 +1534,15 @@ def plot_basin(results: Sequence, design=None, path=None, title: str | None = No
         )
         ax.legend(handles=handles, fontsize=8, loc="upper left", framealpha=0.9)
     g = results[0].grid if results else None
-    head = title if title is not None else (f"Initial states reaching $f_c^d$ without bouncing ({g.n} x {g.n} grid, $t_{{max}}$ = {_g(results[0].t_max)} s)" if g else "basin")
+    head = (
+        title
+        if title is not None
+        else (
+            f"Initial states reaching $f_c^d$ without bouncing ({g.n} x {g.n} grid, $t_{{max}}$ = {_g(results[0].t_max)} s)"
+            if g
+            else "basin"
+        )
+    )
     fig.suptitle(head, fontsize=11.5)
     if path is not None:
         save_figure(fig, path)

@@ -110,7 +110,18 @@ def simulate_ivp(
     """
     model = contact_model(contact, params.k_c, params.b_c)
     sw = switching_law(law, params)
-    run = _IvpRun(params, model, sw, controllers(params), float(x0[0]), float(x0[1]), int(q0), float(t_max), int(j_max), stop)
+    run = _IvpRun(
+        params,
+        model,
+        sw,
+        controllers(params),
+        float(x0[0]),
+        float(x0[1]),
+        int(q0),
+        float(t_max),
+        int(j_max),
+        stop,
+    )
     run.go()
     return run.result(law, contact, dense, f_c_max)
 
@@ -130,7 +141,9 @@ def _root(fun, a: float, b: float) -> float:
     return brentq(fun, a, b, xtol=_XTOL, rtol=_XTOL)
 
 
-def _first_up(sol, gd: Guard, accel, ta: float, tb: float, ga: float, gb: float, da: float, db: float) -> float | None:
+def _first_up(
+    sol, gd: Guard, accel, ta: float, tb: float, ga: float, gb: float, da: float, db: float
+) -> float | None:
     """First t in (ta, tb] where ``gd`` goes from < 0 to >= 0 along one step, or None.
 
     ``sol`` is the step's interpolant and ``accel(x1, x2)`` the acceleration;
@@ -186,7 +199,9 @@ class _IvpRun(_Run):
         def rhs(t, y):
             return [y[1], accel(y[0], y[1])]
 
-        solver = DOP853(rhs, 0.0, [x1, x2], T, rtol=RTOL, atol=ATOL, max_step=MAX_STEP * f.time_scale)
+        solver = DOP853(
+            rhs, 0.0, [x1, x2], T, rtol=RTOL, atol=ATOL, max_step=MAX_STEP * f.time_scale
+        )
         ts, steps = [0.0], []
         # per guard: g and g' = n . x' at the current step start
         gs = [g.value(x1, x2) for g in guards]
@@ -253,7 +268,12 @@ class _IvpRun(_Run):
             return best
         a, b = tt[max(k - 1, 0)], tt[min(k + 1, len(tt) - 1)]
         g = self._value(i, w)
-        r = minimize_scalar(lambda t: -sign * g(t), bounds=(a, b), method="bounded", options={"xatol": 1e-14 * max(1.0, b)})
+        r = minimize_scalar(
+            lambda t: -sign * g(t),
+            bounds=(a, b),
+            method="bounded",
+            options={"xatol": 1e-14 * max(1.0, b)},
+        )
         return float(sign * max(sign * best, -r.fun))
 
     def _extent(self):
@@ -291,7 +311,9 @@ class _IvpRun(_Run):
                 return pc.t1
             edge = hi if f[k] > hi else lo
             g = self._value(i, (kc, bc))
-            return pc.t0 + brentq(lambda t: g(t) - edge, tt[k], tt[k + 1], xtol=1e-15)
+            return pc.t0 + brentq(
+                lambda t, g=g, edge=edge: g(t) - edge, tt[k], tt[k + 1], xtol=1e-15
+            )
         return self.pieces[0].t0
 
     def _dense_kw(self):

@@ -60,13 +60,26 @@ def _interval(lo, hi, digits=4) -> str:
     return f"[{fmt(lo, digits)}, {fmt(hi, digits)}]"
 
 
-def table(title: str, columns: Sequence[str], rows: Iterable[Sequence[Any]], plain: bool = False, header: bool = True) -> Table:
+def table(
+    title: str,
+    columns: Sequence[str],
+    rows: Iterable[Sequence[Any]],
+    plain: bool = False,
+    header: bool = True,
+) -> Table:
     """A rich table; ``plain`` for output that is not a terminal (ASCII, no colour)."""
-    t = Table(title=title, box=box.ASCII2 if plain else box.SIMPLE_HEAVY, title_justify="left", show_header=header)
+    t = Table(
+        title=title,
+        box=box.ASCII2 if plain else box.SIMPLE_HEAVY,
+        title_justify="left",
+        show_header=header,
+    )
     for i, c in enumerate(columns):
         t.add_column(c, overflow="fold", no_wrap=i == 0)
     for r in rows:
-        t.add_row(*[v if isinstance(v, Text) else escape(v if isinstance(v, str) else fmt(v)) for v in r])
+        t.add_row(
+            *[v if isinstance(v, Text) else escape(v if isinstance(v, str) else fmt(v)) for v in r]
+        )
     return t
 
 
@@ -91,22 +104,78 @@ def design_tables(d, plain: bool = False) -> list[Table]:
     rows = [
         ("k_c", "N/mm", fmt(d.k_c), "> 0", "input", pv("k_c")),
         ("b_c", "N s/mm", fmt(d.b_c), "> 0", "input", pv("b_c")),
-        ("f_c^d", "N", fmt(d.f_c_d), f"(0, {fmt(d.f_c_max)})" if d.f_c_max else "> 0", "input", pv("f_c_d")),
-        ("k_p, k_d", "", f"{fmt(d.k_p)}, {fmt(d.k_d)}", "> 0", "given" if "k_p" in d.given or "k_d" in d.given else "default", pv("k_p")),
-        ("k_f", "", fmt(d.k_f), _interval(*d.k_f_interval) if d.k_f_interval else "empty", src("k_f"), pv("k_f")),
+        (
+            "f_c^d",
+            "N",
+            fmt(d.f_c_d),
+            f"(0, {fmt(d.f_c_max)})" if d.f_c_max else "> 0",
+            "input",
+            pv("f_c_d"),
+        ),
+        (
+            "k_p, k_d",
+            "",
+            f"{fmt(d.k_p)}, {fmt(d.k_d)}",
+            "> 0",
+            "given" if "k_p" in d.given or "k_d" in d.given else "default",
+            pv("k_p"),
+        ),
+        (
+            "k_f",
+            "",
+            fmt(d.k_f),
+            _interval(*d.k_f_interval) if d.k_f_interval else "empty",
+            src("k_f"),
+            pv("k_f"),
+        ),
         ("  eq. (12) bound", "", "", f"(0, {fmt(d.k_f_eq12)})", "as printed", ""),
         ("beta", "rad", fmt(d.beta, 6), "", "arctan(-k_c/b_c)", ""),
-        ("rho = p2/p1", "", fmt(d.rho, 6), _interval(*d.rho_interval, digits=6) if d.rho_interval else "empty", "max decay rate" if d.rho_rule.startswith("max decay") else d.rho_rule, ""),
-        ("P_f [a c; c b]", "", matrix_text(d.P_f), "P_f > 0, eq. (9)", src("P_f"), "a 2, b 0.01, c 0.06" if worked else ""),
+        (
+            "rho = p2/p1",
+            "",
+            fmt(d.rho, 6),
+            _interval(*d.rho_interval, digits=6) if d.rho_interval else "empty",
+            "max decay rate" if d.rho_rule.startswith("max decay") else d.rho_rule,
+            "",
+        ),
+        (
+            "P_f [a c; c b]",
+            "",
+            matrix_text(d.P_f),
+            "P_f > 0, eq. (9)",
+            src("P_f"),
+            "a 2, b 0.01, c 0.06" if worked else "",
+        ),
         ("Q_f", "", matrix_text(d.Q_f), "Q_f > 0", "eq. (11)", ""),
         ("x1_F", "mm", fmt(d.x1_F), "", "f_c^d/k_c", ""),
-        ("x2* (impact speed)", "mm/s", fmt(d.x2_star), f"<= x2*_sup = {fmt(d.x2_star_sup)}", "", pv("x2_star")),
+        (
+            "x2* (impact speed)",
+            "mm/s",
+            fmt(d.x2_star),
+            f"<= x2*_sup = {fmt(d.x2_star_sup)}",
+            "",
+            pv("x2_star"),
+        ),
         ("r_max", "", fmt(d.r_max), "", "", pv("r_max")),
-        ("gamma1", "N", fmt(d.gamma1), _interval(d.gamma1_min, d.gamma1_max), src("gamma1"), pv("gamma1")),
+        (
+            "gamma1",
+            "N",
+            fmt(d.gamma1),
+            _interval(d.gamma1_min, d.gamma1_max),
+            src("gamma1"),
+            pv("gamma1"),
+        ),
         ("  gamma1_max", "N", fmt(d.gamma1_max), "", "item b)", pv("gamma1_max")),
         ("x1_d", "mm", fmt(d.x1_d), f">= x1_d_min = {fmt(d.x1_d_min)}", src("x1_d"), pv("x1_d")),
         ("  x1_d_min", "mm", fmt(d.x1_d_min), "", "item c)", pv("x1_d_min")),
-        ("gamma2", "N", fmt(d.gamma2), _interval(d.gamma2_min, d.gamma2_max), src("gamma2"), pv("gamma2")),
+        (
+            "gamma2",
+            "N",
+            fmt(d.gamma2),
+            _interval(d.gamma2_min, d.gamma2_max),
+            src("gamma2"),
+            pv("gamma2"),
+        ),
         ("  gamma2_min", "N", fmt(d.gamma2_min), "", "item d)", pv("gamma2_min")),
         ("  gamma2_max", "N", fmt(d.gamma2_max), "", "item e)", pv("gamma2_max")),
     ]
@@ -143,17 +212,44 @@ def simulation_tables(r, plain: bool = False) -> list[Table]:
         ("start x0, q0", f"({fmt(r.x0[0])} mm, {fmt(r.x0[1])} mm/s), q0 = {r.q0}"),
         ("bounced", ("yes, " + str(m.bounces) + " times") if m.bounced else "no"),
         ("jumps", fmt(m.jumps)),
-        ("impact velocity", f"{fmt(m.impact_velocity)} mm/s" if m.impact_velocity is not None else "no impact from x1 < 0"),
+        (
+            "impact velocity",
+            f"{fmt(m.impact_velocity)} mm/s"
+            if m.impact_velocity is not None
+            else "no impact from x1 < 0",
+        ),
         ("peak penetration", f"{fmt(m.peak_penetration)} mm"),
-        ("peak force", f"{fmt(m.peak_force)} N" + (f" (f_c_max {fmt(r.f_c_max)}: {'EXCEEDED' if m.exceeds_f_c_max else 'ok'})" if r.f_c_max else "")),
-        ("force overshoot", f"{fmt(100 * m.force_overshoot, 3)} % of f_c^d" if m.force_overshoot is not None else "-"),
-        ("settling time (2 %)", f"{fmt(m.settling_time)} s" if m.settling_time is not None else "not settled"),
-        ("final state", f"({fmt(m.final_state[0], 6)} mm, {fmt(m.final_state[1], 3)} mm/s), q = {m.final_q}"),
+        (
+            "peak force",
+            f"{fmt(m.peak_force)} N"
+            + (
+                f" (f_c_max {fmt(r.f_c_max)}: {'EXCEEDED' if m.exceeds_f_c_max else 'ok'})"
+                if r.f_c_max
+                else ""
+            ),
+        ),
+        (
+            "force overshoot",
+            f"{fmt(100 * m.force_overshoot, 3)} % of f_c^d"
+            if m.force_overshoot is not None
+            else "-",
+        ),
+        (
+            "settling time (2 %)",
+            f"{fmt(m.settling_time)} s" if m.settling_time is not None else "not settled",
+        ),
+        (
+            "final state",
+            f"({fmt(m.final_state[0], 6)} mm, {fmt(m.final_state[1], 3)} mm/s), q = {m.final_q}",
+        ),
         ("final force", f"{fmt(m.final_force, 6)} N (set-point {fmt(p.f_c_d)} N)"),
         ("termination", f"{m.termination}: {r.message}"),
     ]
     t1 = table("hforce simulate", ["", ""], rows, plain, header=False)
-    ev = [(fmt(e.t, 6), str(e.j), e.kind, fmt(e.x[0], 6), fmt(e.x[1], 6), str(e.q)) for e in r.events[:50]]
+    ev = [
+        (fmt(e.t, 6), str(e.j), e.kind, fmt(e.x[0], 6), fmt(e.x[1], 6), str(e.q))
+        for e in r.events[:50]
+    ]
     title = "events" + (f" (first 50 of {len(r.events)})" if len(r.events) > 50 else "")
     t2 = table(title, ["t (s)", "j", "kind", "x1 (mm)", "x2 (mm/s)", "q after"], ev, plain)
     return [t1, t2]
@@ -165,7 +261,12 @@ def csv_text(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(header)
     for r in rows:
-        w.writerow(["" if v is None else (repr(float(v)) if isinstance(v, (float, np.floating)) else v) for v in r])
+        w.writerow(
+            [
+                "" if v is None else (repr(float(v)) if isinstance(v, (float, np.floating)) else v)
+                for v in r
+            ]
+        )
     return buf.getvalue()
 
 
@@ -173,7 +274,10 @@ def simulation_csv(r) -> str:
     """Dense samples of a run: t, j, x1, x2, q, f_c."""
     a = r.arc
     rows = zip(a.dense_t, a.dense_j, a.dense_x[:, 0], a.dense_x[:, 1], a.dense_q, a.dense_f_c)
-    return csv_text(["t", "j", "x1", "x2", "q", "f_c"], ((t, int(j), x1, x2, int(q), f) for t, j, x1, x2, q, f in rows))
+    return csv_text(
+        ["t", "j", "x1", "x2", "q", "f_c"],
+        ((t, int(j), x1, x2, int(q), f) for t, j, x1, x2, q, f in rows),
+    )
 
 
 def markdown_table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
@@ -240,7 +344,10 @@ def sweep_tables(rows, plain: bool = False) -> list[Table]:
     h1, r1 = pick(design_cols)
     h2, r2 = pick(frontier_cols)
     note = " (starts x1^0 < 0 in mm; deviation from the paper in parentheses, * over 5 %)"
-    return [table("Table I, regenerated: design", h1, r1, plain), table("Table I, regenerated: no-bounce frontiers" + note, h2, r2, plain)]
+    return [
+        table("Table I, regenerated: design", h1, r1, plain),
+        table("Table I, regenerated: no-bounce frontiers" + note, h2, r2, plain),
+    ]
 
 
 def sweep_markdown(rows) -> str:
@@ -254,10 +361,19 @@ SWEEP_CSV_KEYS = (
 
 
 def sweep_csv(rows) -> str:
-    hdr = list(SWEEP_CSV_KEYS) + ["paper_x1_d", "paper_x2_star", "paper_k_f", "paper_hcl", "paper_disc"]
+    hdr = list(SWEEP_CSV_KEYS) + [
+        "paper_x1_d",
+        "paper_x2_star",
+        "paper_k_f",
+        "paper_hcl",
+        "paper_disc",
+    ]
     out = []
     for r in rows:
         d = r.to_dict()
         p = r.paper or {}
-        out.append([d[k] for k in SWEEP_CSV_KEYS] + [p.get(k) for k in ("x1_d", "x2_star", "k_f", "hcl", "disc")])
+        out.append(
+            [d[k] for k in SWEEP_CSV_KEYS]
+            + [p.get(k) for k in ("x1_d", "x2_star", "k_f", "hcl", "disc")]
+        )
     return csv_text(hdr, out)

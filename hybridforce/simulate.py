@@ -82,7 +82,9 @@ def affine_states(k: float, d: float, u, x1, x2, t) -> tuple[np.ndarray, np.ndar
             e1, e2 = np.exp((mu - h) * t), np.exp((-mu - h) * t)
             small = mu * t < 1.0
             ec = 0.5 * (e1 + e2)
-            es = np.where(small, np.exp(-h * t) * np.sinh(np.minimum(mu * t, 1.0)) / mu, 0.5 * (e1 - e2) / mu)
+            es = np.where(
+                small, np.exp(-h * t) * np.sinh(np.minimum(mu * t, 1.0)) / mu, 0.5 * (e1 - e2) / mu
+            )
         else:
             e = np.exp(-h * t)
             ec, es = e, e * t
@@ -186,7 +188,7 @@ class _Scalar:
         return self.amp * math.exp(-0.5 * self.f.d * t) < -self.g_inf
 
 
-def _brent(g: "_Scalar", a: float, b: float) -> float:
+def _brent(g: _Scalar, a: float, b: float) -> float:
     """The root of g in [a, b], where g is monotone and changes sign.
 
     Safeguarded Newton (``rtsafe``): g' is known in closed form, a Newton step
@@ -277,7 +279,9 @@ def _reverse(g: Guard, h: Guard | None) -> bool:
     return h is not None and g.n1 == -h.n1 and g.n2 == -h.n2 and g.o == -h.o
 
 
-def all_roots(f: Flow, x1: float, x2: float, n1: float, n2: float, o: float, T: float) -> list[float]:
+def all_roots(
+    f: Flow, x1: float, x2: float, n1: float, n2: float, o: float, T: float
+) -> list[float]:
     """Every root of n . x(t) + o in (0, T], either direction."""
     g = _Scalar(f, x1, x2, n1, n2, o)
     out = []
@@ -294,7 +298,9 @@ def all_roots(f: Flow, x1: float, x2: float, n1: float, n2: float, o: float, T: 
     return out
 
 
-def extremes(f: Flow, x1: float, x2: float, n1: float, n2: float, o: float, T: float) -> tuple[float, float]:
+def extremes(
+    f: Flow, x1: float, x2: float, n1: float, n2: float, o: float, T: float
+) -> tuple[float, float]:
     """(min, max) of n . x(t) + o over [0, T], exactly (endpoints and critical points)."""
     g = _Scalar(f, x1, x2, n1, n2, o)
     lo = hi = g(0.0)
@@ -446,14 +452,26 @@ class SimulationResult:
             "j_max": self.j_max,
             "environment": {"k_c": p.k_c, "b_c": p.b_c},
             "setpoint": {"f_c_d": p.f_c_d, "f_c_max": self.f_c_max},
-            "controller": {"k_p": p.k_p, "k_d": p.k_d, "k_f": p.k_f, "x1_d": p.x1_d, "gamma1": p.gamma1, "gamma2": p.gamma2},
+            "controller": {
+                "k_p": p.k_p,
+                "k_d": p.k_d,
+                "k_f": p.k_f,
+                "x1_d": p.x1_d,
+                "gamma1": p.gamma1,
+                "gamma2": p.gamma2,
+            },
             **self.metrics.to_dict(),
             "message": self.message,
         }
         if events:
             out["events"] = [e.to_dict() for e in self.events]
             a = self.arc
-            out["arc"] = {"t": a.t.tolist(), "j": a.j.tolist(), "x": a.x.tolist(), "q": a.q.tolist()}
+            out["arc"] = {
+                "t": a.t.tolist(),
+                "j": a.j.tolist(),
+                "x": a.x.tolist(),
+                "q": a.q.tolist(),
+            }
         return out
 
     def plot(self, path=None, design=None, **kw):
@@ -535,13 +553,26 @@ def simulate(
     if method == "ivp":
         from .reference import simulate_ivp
 
-        return simulate_ivp(params, x0, q0, law=law, contact=contact, t_max=t_max, j_max=j_max, dense=dense, f_c_max=f_c_max, stop=stop)
+        return simulate_ivp(
+            params,
+            x0,
+            q0,
+            law=law,
+            contact=contact,
+            t_max=t_max,
+            j_max=j_max,
+            dense=dense,
+            f_c_max=f_c_max,
+            stop=stop,
+        )
     if method != "exact":
         raise ValueError(f"unknown method {method!r}; expected 'exact' or 'ivp'")
     model = contact_model(contact, params.k_c, params.b_c)
     sw = switching_law(law, params)
     ctrl = controllers(params)
-    run = _Run(params, model, sw, ctrl, float(x0[0]), float(x0[1]), int(q0), float(t_max), int(j_max), stop)
+    run = _Run(
+        params, model, sw, ctrl, float(x0[0]), float(x0[1]), int(q0), float(t_max), int(j_max), stop
+    )
     run.go()
     return run.result(law, contact, dense, f_c_max)
 
@@ -575,7 +606,18 @@ def verdict(
     as the run itself), for analyses that simulate thousands of starts.
     """
     model = contact_model(contact, params.k_c, params.b_c)
-    run = _Run(params, model, switching_law(law, params), controllers(params), float(x0[0]), float(x0[1]), int(q0), float(t_max), int(j_max), stop)
+    run = _Run(
+        params,
+        model,
+        switching_law(law, params),
+        controllers(params),
+        float(x0[0]),
+        float(x0[1]),
+        int(q0),
+        float(t_max),
+        int(j_max),
+        stop,
+    )
     run.go()
     return Verdict(run.bounces > 0, run.bounces, run.j, (run.x1, run.x2), run.q, run.termination)
 
@@ -590,7 +632,9 @@ class _Run:
 
     method = "exact"
 
-    def __init__(self, p, model: ContactModel, sw: SwitchingLaw, ctrl, x1, x2, q0, t_max, j_max, stop):
+    def __init__(
+        self, p, model: ContactModel, sw: SwitchingLaw, ctrl, x1, x2, q0, t_max, j_max, stop
+    ):
         self.p, self.model, self.sw, self.ctrl = p, model, sw, ctrl
         self.x0 = (x1, x2)
         self.q0 = q0
@@ -633,14 +677,27 @@ class _Run:
                 self.termination = "settled"
                 return
             f = piece_flow(self.ctrl[self.q], self.model, self.contact)
-            guards = self.model.guards(self.side, self.contact) + self.sw.guards(self.q, self.side, self.contact, self.model)
+            guards = self.model.guards(self.side, self.contact) + self.sw.guards(
+                self.q, self.side, self.contact, self.model
+            )
             hit = self._at_once(f, guards)
             if hit is not None:
                 tau, x1n, x2n = 0.0, self.x1, self.x2
             else:
                 tau, hit, x1n, x2n = self._locate(f, guards, self.t_max - self.t)
             self.on = hit
-            self.pieces.append(Piece(self.t, self.t + tau, self.j, self.q, self.contact, self.side, f, (self.x1, self.x2)))
+            self.pieces.append(
+                Piece(
+                    self.t,
+                    self.t + tau,
+                    self.j,
+                    self.q,
+                    self.contact,
+                    self.side,
+                    f,
+                    (self.x1, self.x2),
+                )
+            )
             self.t += tau
             self.x1, self.x2 = x1n, x2n
             if not (math.isfinite(x1n) and math.isfinite(x2n)):
@@ -674,11 +731,15 @@ class _Run:
     def _at_once(self, f: Flow, guards: list[Guard]) -> Guard | None:
         """A guard that fires at t = 0: x is on its line and the flow enters it."""
         for gd in guards:
-            if (gd.value(self.x1, self.x2) == 0.0 or _reverse(gd, self.on)) and enters_at_once(f, self.x1, self.x2, gd):
+            if (gd.value(self.x1, self.x2) == 0.0 or _reverse(gd, self.on)) and enters_at_once(
+                f, self.x1, self.x2, gd
+            ):
                 return gd
         return None
 
-    def _locate(self, f: Flow, guards: list[Guard], T: float) -> tuple[float, Guard | None, float, float]:
+    def _locate(
+        self, f: Flow, guards: list[Guard], T: float
+    ) -> tuple[float, Guard | None, float, float]:
         """(tau, guard or None, x1, x2): the first guard to fire on the piece within T, in closed form."""
         tau, hit = T, None
         for gd in guards:
@@ -707,7 +768,9 @@ class _Run:
     def _dense_kw(self) -> dict:
         return _dense(self.pieces, self.model)
 
-    def result(self, law: str, contact: str, dense: bool, f_c_max: float | None) -> SimulationResult:
+    def result(
+        self, law: str, contact: str, dense: bool, f_c_max: float | None
+    ) -> SimulationResult:
         if not self.points or self.points[-1][0] != self.t or self.points[-1][1] != self.j:
             self.points.append((self.t, self.j, self.x1, self.x2, self.q))
         pts = np.array([(t, j, a, b, q) for t, j, a, b, q in self.points], dtype=float)
@@ -743,7 +806,9 @@ class _Run:
         )
 
 
-def settling_time(pieces, k_c: float, b_c: float, f_c_d: float, final_force: float, band: float = 0.02) -> float | None:
+def settling_time(
+    pieces, k_c: float, b_c: float, f_c_d: float, final_force: float, band: float = 0.02
+) -> float | None:
     """Time after which f_c stays within +-band*f_c_d of f_c_d to the end, or None."""
     lo, hi = (1.0 - band) * f_c_d, (1.0 + band) * f_c_d
     if not pieces or not (lo <= final_force <= hi):
@@ -755,7 +820,9 @@ def settling_time(pieces, k_c: float, b_c: float, f_c_d: float, final_force: flo
         mn, mx = extremes(pc.flow, *pc.x0, k_c, b_c, 0.0, T)
         if lo <= mn and mx <= hi:
             continue
-        roots = all_roots(pc.flow, *pc.x0, k_c, b_c, -hi, T) + all_roots(pc.flow, *pc.x0, k_c, b_c, -lo, T)
+        roots = all_roots(pc.flow, *pc.x0, k_c, b_c, -hi, T) + all_roots(
+            pc.flow, *pc.x0, k_c, b_c, -lo, T
+        )
         return pc.t0 + max(roots) if roots else pc.t1
     return pieces[0].t0
 
@@ -773,10 +840,23 @@ def termination_message(term: str, t: float, j: int) -> str:
 
 def _empty_dense() -> dict:
     e = np.empty(0)
-    return dict(dense_t=e, dense_j=e.astype(int), dense_x=np.empty((0, 2)), dense_q=e.astype(int), dense_f_c=e)
+    return dict(
+        dense_t=e,
+        dense_j=e.astype(int),
+        dense_x=np.empty((0, 2)),
+        dense_q=e.astype(int),
+        dense_f_c=e,
+    )
 
 
-def _dense(pieces, model: ContactModel, per_period: int = 64, min_pts: int = 12, max_pts: int = 2000, states=None) -> dict:
+def _dense(
+    pieces,
+    model: ContactModel,
+    per_period: int = 64,
+    min_pts: int = 12,
+    max_pts: int = 2000,
+    states=None,
+) -> dict:
     """Samples of every piece for plotting, resolving each piece's time scale.
 
     ``states(i, tt)`` gives the states (n, 2) of piece i at local times tt;

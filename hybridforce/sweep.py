@@ -126,7 +126,9 @@ def parse_kc(text: str, points: int | None = None) -> list[float]:
         else:
             vals = series_125(lo, hi)
         if not vals:
-            raise ValueError(f"the range {text!r} holds no value of the 1-2-5 series; give --points N")
+            raise ValueError(
+                f"the range {text!r} holds no value of the 1-2-5 series; give --points N"
+            )
         return vals
     if points is not None:
         raise ValueError("--points needs a range A..B for --kc")
@@ -146,16 +148,32 @@ def parse_kc(text: str, points: int | None = None) -> list[float]:
 
 def row_specs(k_cs: Sequence[float], opts: SweepOptions) -> list[RowSpec]:
     """k_f for each row: Table I's column where the row is the paper's, else omega^2/k_c."""
-    same_table = opts.b_c == paper.TABLE_I_CONSTANTS["b_c"] and opts.f_c_d == paper.TABLE_I_CONSTANTS["f_c_d"] and opts.k_p == 2.0 and opts.k_d == 0.5
+    same_table = (
+        opts.b_c == paper.TABLE_I_CONSTANTS["b_c"]
+        and opts.f_c_d == paper.TABLE_I_CONSTANTS["f_c_d"]
+        and opts.k_p == 2.0
+        and opts.k_d == 0.5
+    )
     out = []
     for k_c in k_cs:
         pr = paper.table_row(k_c)
         if pr is not None and same_table and opts.paper_k_f:
             kf = pr.k_f_printed if opts.printed_k_f else pr.k_f
-            src = "Table I (printed)" if opts.printed_k_f or kf == pr.k_f_printed else "text (Table I misprint 16)"
+            src = (
+                "Table I (printed)"
+                if opts.printed_k_f or kf == pr.k_f_printed
+                else "text (Table I misprint 16)"
+            )
             out.append(RowSpec(k_c, kf, src, pr))
         else:
-            out.append(RowSpec(k_c, opts.force_bandwidth**2 / k_c, f"omega^2/k_c, omega = {opts.force_bandwidth:g}", pr if same_table else None))
+            out.append(
+                RowSpec(
+                    k_c,
+                    opts.force_bandwidth**2 / k_c,
+                    f"omega^2/k_c, omega = {opts.force_bandwidth:g}",
+                    pr if same_table else None,
+                )
+            )
     return out
 
 
@@ -182,14 +200,27 @@ def compute_row(spec: RowSpec, opts: SweepOptions) -> Row:
             test = bounce_test(d, law, opts.contact, opts.t_max, opts.bounce)
             fr[law] = frontier(test, dc, opts.search_range)
         else:
-            test = sampled_bounce_test(d, law, opts.rate, "euler" if opts.integrator == "euler" else "exact", opts.t_max, opts.bounce)
+            test = sampled_bounce_test(
+                d,
+                law,
+                opts.rate,
+                "euler" if opts.integrator == "euler" else "exact",
+                opts.t_max,
+                opts.bounce,
+            )
             fr[law] = frontier_batch(test, dc, opts.search_range)
     neg = lambda v: None if v is None else -v  # noqa: E731
     pr = spec.paper
     pdict = None
     dev = {}
     if pr is not None:
-        pdict = {"x1_d": pr.x1_d, "x2_star": pr.x2_star, "k_f": pr.k_f_printed, "hcl": pr.hcl, "disc": pr.disc}
+        pdict = {
+            "x1_d": pr.x1_d,
+            "x2_star": pr.x2_star,
+            "k_f": pr.k_f_printed,
+            "hcl": pr.hcl,
+            "disc": pr.disc,
+        }
         dev = {
             "x1_d": _dev(d.x1_d, pr.x1_d),
             "x2_star": _dev(d.x2_star, pr.x2_star),
@@ -210,7 +241,12 @@ def _row_job(args):
     return compute_row(*args)
 
 
-def sweep(k_cs: Sequence[float], opts: SweepOptions = SweepOptions(), jobs: int = 1, progress: Callable[[int, int], None] | None = None) -> list[Row]:
+def sweep(
+    k_cs: Sequence[float],
+    opts: SweepOptions = SweepOptions(),
+    jobs: int = 1,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[Row]:
     """Regenerate Table I for the stiffnesses ``k_cs``.
 
     Parameters
@@ -243,13 +279,22 @@ def sweep(k_cs: Sequence[float], opts: SweepOptions = SweepOptions(), jobs: int 
     return rows
 
 
-def run_sweep_trajectories(rows: Sequence[Row], x0: tuple[float, float] = (-1.0, 0.0), opts: SweepOptions = SweepOptions()):
+def run_sweep_trajectories(
+    rows: Sequence[Row], x0: tuple[float, float] = (-1.0, 0.0), opts: SweepOptions = SweepOptions()
+):
     """Fig. 8: one H_cl trajectory per row from ``x0``; returns {label: (result, design)}."""
     from .simulate import simulate
 
     out = {}
     for r in rows:
-        cfg = Config(Environment(r.k_c, r.b_c), Setpoint(r.f_c_d), ControllerSpec(k_p=r.k_p, k_d=r.k_d, k_f=r.k_f))
+        cfg = Config(
+            Environment(r.k_c, r.b_c),
+            Setpoint(r.f_c_d),
+            ControllerSpec(k_p=r.k_p, k_d=r.k_d, k_f=r.k_f),
+        )
         d = design(cfg)
-        out[f"k_c = {r.k_c:g} N/mm"] = (simulate(d.loop_params(), x0, 0, contact=opts.contact, t_max=opts.t_max), d)
+        out[f"k_c = {r.k_c:g} N/mm"] = (
+            simulate(d.loop_params(), x0, 0, contact=opts.contact, t_max=opts.t_max),
+            d,
+        )
     return out

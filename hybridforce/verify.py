@@ -132,7 +132,9 @@ def _blocked(d: Design) -> str | None:
     if not (math.isfinite(d.r_max) and d.r_max > 0):
         return f"not computed: r_max = {_g(d.r_max)} is not a positive level"
     if not (math.isfinite(d.x2_star) and d.x2_star > 0):
-        return f"not computed: x2* = {_g(d.x2_star)} mm/s is not a positive impact velocity (c/b <= 0)"
+        return (
+            f"not computed: x2* = {_g(d.x2_star)} mm/s is not a positive impact velocity (c/b <= 0)"
+        )
     return None
 
 
@@ -178,8 +180,14 @@ class _Tally:
         return f"{self.symbol} = {_g(x)} {self.unit}"
 
     def switch_detail(self, tried: str) -> str:
-        bad = (f"{len(self.no_switch)} never switch to q = 1 (first at {self._at(self.no_switch[0])}); " if self.no_switch else "") + (
-            f"{len(self.outside)} switch outside L_VF(r_max) (first at {self._at(self.outside[0])}); " if self.outside else ""
+        bad = (
+            f"{len(self.no_switch)} never switch to q = 1 (first at {self._at(self.no_switch[0])}); "
+            if self.no_switch
+            else ""
+        ) + (
+            f"{len(self.outside)} switch outside L_VF(r_max) (first at {self._at(self.outside[0])}); "
+            if self.outside
+            else ""
         )
         sep = ": " if bad else "; "
         return f"{tried}{sep}{bad}worst V_F/r_max at the switch {_g(self.worst_ratio)} at {self._at(self.worst_ratio_at)}"
@@ -189,8 +197,14 @@ class _Tally:
         fails = sorted(set(self.bounced) | set(self.unsettled))
         err = f"worst |f_c - f_c_d|/f_c_d at t = {_g(t_max)} s is {_g(self.worst_err)} at {self._at(self.worst_err_at)}"
         if fails:
-            bad = (f"{len(self.bounced)} bounce (first at {self._at(self.bounced[0])}); " if self.bounced else "") + (
-                f"{len(self.unsettled)} miss f_c_d at t = {_g(t_max)} s (first at {self._at(self.unsettled[0])}); " if self.unsettled else ""
+            bad = (
+                f"{len(self.bounced)} bounce (first at {self._at(self.bounced[0])}); "
+                if self.bounced
+                else ""
+            ) + (
+                f"{len(self.unsettled)} miss f_c_d at t = {_g(t_max)} s (first at {self._at(self.unsettled[0])}); "
+                if self.unsettled
+                else ""
             )
             detail = f"{tried}: {bad}{err}"
         else:
@@ -217,9 +231,17 @@ def _impact_checks(d: Design, n: int, t_max: float, tol: float) -> tuple[list[Ch
         tally.add(float(v), simulate(p, (0.0, float(v)), 0, law="hybrid", t_max=t_max, dense=False))
     tried = f"{n} impact velocities v in [0, {_g(d.x2_star)}] mm/s from (0, v), q0 = 0"
     ratio = tally.worst_ratio if math.isfinite(tally.worst_ratio) else None
-    c1 = Check(CHECK_SWITCH, not tally.no_switch and not tally.outside, ratio, "V_F/r_max <= 1 + 1e-9 at the switch", tally.switch_detail(tried))
+    c1 = Check(
+        CHECK_SWITCH,
+        not tally.no_switch and not tally.outside,
+        ratio,
+        "V_F/r_max <= 1 + 1e-9 at the switch",
+        tally.switch_detail(tried),
+    )
     c2 = tally.landing_check(CHECK_IMPACT, n, t_max, tried)
-    return [c1, c2], {"impacts": {"n": n, "v": [0.0, d.x2_star], "t_max": t_max, "tol": tol, **tally.evidence()}}
+    return [c1, c2], {
+        "impacts": {"n": n, "v": [0.0, d.x2_star], "t_max": t_max, "tol": tol, **tally.evidence()}
+    }
 
 
 def _k0_check(d: Design, n: int, t_max: float, tol: float) -> tuple[Check, dict]:
@@ -228,17 +250,23 @@ def _k0_check(d: Design, n: int, t_max: float, tol: float) -> tuple[Check, dict]
     try:
         dc = certified_distance(p, d.x2_star)
     except (ValueError, ArithmeticError) as e:
-        return Check(CHECK_K0, False, None, "d_cert > 0", f"not computed: no certified distance ({e})"), {}
+        return Check(
+            CHECK_K0, False, None, "d_cert > 0", f"not computed: no certified distance ({e})"
+        ), {}
     tally = _Tally(d, tol, "d", "mm")
     for dist in dc * np.arange(1, n + 1) / n:
-        tally.add(float(dist), simulate(p, (-float(dist), 0.0), 0, law="hybrid", t_max=t_max, dense=False))
+        tally.add(
+            float(dist), simulate(p, (-float(dist), 0.0), 0, law="hybrid", t_max=t_max, dense=False)
+        )
     tried = f"{n} starts (-d, 0), q0 = 0, d in (0, {_g(dc)}] mm (impact velocity up to {_g(tally.max_impact)} mm/s, x2* = {_g(d.x2_star)})"
     extra = f"; worst V_F/r_max at the switch {_g(tally.worst_ratio)} at d = {_g(tally.worst_ratio_at)} mm"
     check = tally.landing_check(CHECK_K0, n, t_max, tried, extra)
     return check, {"k0": {"n": n, "d_cert": dc, "t_max": t_max, "tol": tol, **tally.evidence()}}
 
 
-def verify(cfg: Config, *, impacts: int = 201, starts: int = 101, t_max: float = 20.0, tol: float = 1e-3) -> VerifyReport:
+def verify(
+    cfg: Config, *, impacts: int = 201, starts: int = 101, t_max: float = 20.0, tol: float = 1e-3
+) -> VerifyReport:
     """Check a design, given or synthesised, and add simulation evidence for Remark 5.2.
 
     Parameters
@@ -263,7 +291,10 @@ def verify(cfg: Config, *, impacts: int = 201, starts: int = 101, t_max: float =
     evidence: dict = {}
     why = _blocked(d)
     if why is not None:
-        checks += [Check(name, False, None, "simulation", why) for name in (CHECK_SWITCH, CHECK_IMPACT, CHECK_K0)]
+        checks += [
+            Check(name, False, None, "simulation", why)
+            for name in (CHECK_SWITCH, CHECK_IMPACT, CHECK_K0)
+        ]
         evidence["not_computed"] = why
     else:
         try:
@@ -271,11 +302,22 @@ def verify(cfg: Config, *, impacts: int = 201, starts: int = 101, t_max: float =
             checks += cs
             evidence.update(ev)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
-            checks += [Check(name, False, None, "simulation", f"not computed: the simulation failed ({e})") for name in (CHECK_SWITCH, CHECK_IMPACT)]
+            checks += [
+                Check(name, False, None, "simulation", f"not computed: the simulation failed ({e})")
+                for name in (CHECK_SWITCH, CHECK_IMPACT)
+            ]
         try:
             c, ev = _k0_check(d, starts, t_max, tol)
             checks.append(c)
             evidence.update(ev)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
-            checks.append(Check(CHECK_K0, False, None, "simulation", f"not computed: the simulation failed ({e})"))
+            checks.append(
+                Check(
+                    CHECK_K0,
+                    False,
+                    None,
+                    "simulation",
+                    f"not computed: the simulation failed ({e})",
+                )
+            )
     return VerifyReport(d, tuple(checks), evidence)

@@ -130,7 +130,9 @@ def test_frontier_first_scan_point_bounces():
 
 @functools.cache
 def row_design(k_c: float, k_f: float):
-    d = design(Config(Environment(k_c, 0.3), Setpoint(5.0), ControllerSpec(k_p=2.0, k_d=0.5, k_f=k_f)))
+    d = design(
+        Config(Environment(k_c, 0.3), Setpoint(5.0), ControllerSpec(k_p=2.0, k_d=0.5, k_f=k_f))
+    )
     assert d.ok, [c.name for c in d.checks if not c.passed]
     return d
 
@@ -162,7 +164,9 @@ def test_row_frontier_by_simulation(k_c, k_f, law):
     inside = [fr.clean * (1 - 1e-3)] + list(np.geomspace(1e-3 * fr.clean, 0.9 * fr.clean, 6))
     for dist in inside:
         r = simulate(p, (-dist, 0.0), 0, law=law, t_max=10.0)
-        assert not r.metrics.bounced, f"start -{dist} mm bounced, inside the frontier -{fr.clean} mm"
+        assert not r.metrics.bounced, (
+            f"start -{dist} mm bounced, inside the frontier -{fr.clean} mm"
+        )
     r = simulate(p, (-fr.first_bounce, 0.0), 0, law=law, t_max=10.0)
     assert r.metrics.bounced
 

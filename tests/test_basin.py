@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from hybridforce.analysis import certified_distance, stop_for
 from hybridforce.basin import Grid, basin, default_grid, in_K0, parse_range
 from hybridforce.cli import app
 from hybridforce.config import load_config
 from hybridforce.design import design
 from hybridforce.simulate import simulate
-from hybridforce.analysis import certified_distance, stop_for
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
@@ -37,7 +37,9 @@ def test_small_grid_fractions_and_no_certified_bounce(d, law, q0):
     if law == "hybrid" or q0 == 1:
         assert r.certified.any()
     else:
-        assert not r.certified.any() and r.reference_mask.any()  # disc, q0 = 0: K0 for comparison only
+        assert (
+            not r.certified.any() and r.reference_mask.any()
+        )  # disc, q0 = 0: K0 for comparison only
 
 
 def test_verdicts_match_simulate(d):
@@ -76,7 +78,13 @@ def test_cli_json_jobs_identical_and_csv(tmp_path):
         docs.append(r.stdout)
     assert docs[0] == docs[1]
     doc = json.loads(docs[0])
-    assert {"controller", "grid", "no_bounce_fraction", "certified_fraction", "certified_bounced"} <= set(doc)
+    assert {
+        "controller",
+        "grid",
+        "no_bounce_fraction",
+        "certified_fraction",
+        "certified_bounced",
+    } <= set(doc)
     assert set(doc["controller"]) == {"k_p", "k_d", "k_f", "x1_d", "gamma1", "gamma2"}
     assert doc["grid"]["n"] == 12 and len(doc["grid"]["x1"]) == 2
     assert doc["certified_bounced"] == 0
@@ -88,7 +96,25 @@ def test_cli_json_jobs_identical_and_csv(tmp_path):
 
 def test_cli_both_laws_and_plot(tmp_path):
     png = tmp_path / "b.png"
-    r = runner.invoke(app, ["basin", "--grid", "8", "--law", "both", "--q0", "1", "--x1", "-1..1", "--x2", "-9..9", "--json", "--plot", str(png)])
+    r = runner.invoke(
+        app,
+        [
+            "basin",
+            "--grid",
+            "8",
+            "--law",
+            "both",
+            "--q0",
+            "1",
+            "--x1",
+            "-1..1",
+            "--x2",
+            "-9..9",
+            "--json",
+            "--plot",
+            str(png),
+        ],
+    )
     assert r.exit_code == 0, r.output
     doc = json.loads(r.stdout)
     assert set(doc["by_law"]) == {"hybrid", "disc"}

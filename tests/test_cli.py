@@ -59,7 +59,11 @@ def write(tmp_path: Path, text: str, name: str = "input.yaml") -> Path:
 
 def expected_messages(path: Path) -> list[str]:
     """The ``# expect:`` lines at the top of a bad file (``str(Problem)`` without ``<file>:``)."""
-    return [line.removeprefix("# expect: ") for line in path.read_text(encoding="utf-8").splitlines() if line.startswith("# expect: ")]
+    return [
+        line.removeprefix("# expect: ")
+        for line in path.read_text(encoding="utf-8").splitlines()
+        if line.startswith("# expect: ")
+    ]
 
 
 def assert_usage_error(result, *fragments: str) -> list[str]:
@@ -97,7 +101,13 @@ def test_no_command_shows_help_and_is_a_usage_error() -> None:
 
 def test_python_dash_m_hybridforce_help() -> None:
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    proc = subprocess.run([sys.executable, "-m", "hybridforce", "--help"], capture_output=True, text=True, env=env, timeout=60)
+    proc = subprocess.run(
+        [sys.executable, "-m", "hybridforce", "--help"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=60,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "Example" in proc.stdout
     for name in COMMANDS:
@@ -128,7 +138,19 @@ def test_design_json_is_one_document_with_the_documented_keys() -> None:
     assert set(doc["setpoint"]) >= {"f_c_d", "f_c_max"}
     assert set(doc["controller"]) >= set(CONTROLLER_KEYS)
     assert set(doc["lyapunov"]) >= {"P_f", "Q_f", "rho", "rho_interval", "beta"}
-    bounds = {"x1_F", "x2_star", "x2_star_sup", "r_max", "gamma1_min", "gamma1_max", "x1_d_min", "gamma2_min", "gamma2_max", "k_f_interval", "k_f_eq12"}
+    bounds = {
+        "x1_F",
+        "x2_star",
+        "x2_star_sup",
+        "r_max",
+        "gamma1_min",
+        "gamma1_max",
+        "x1_d_min",
+        "gamma2_min",
+        "gamma2_max",
+        "k_f_interval",
+        "k_f_eq12",
+    }
     assert set(doc["bounds"]) >= bounds
     assert isinstance(doc["checks"], list) and doc["checks"]
     for c in doc["checks"]:
@@ -220,7 +242,9 @@ def test_bad_file_is_exit_2_with_one_line_per_problem(path: Path, command: str) 
 def test_missing_file_is_exit_2(tmp_path: Path, command: str) -> None:
     missing = tmp_path / "missing.yaml"
     lines = assert_usage_error(run(command, missing), str(missing), "no such file")
-    assert lines == [f"hforce: error: {missing}: expected an existing YAML file, found no such file"]
+    assert lines == [
+        f"hforce: error: {missing}: expected an existing YAML file, found no such file"
+    ]
 
 
 # --------------------------------------------------------------------------

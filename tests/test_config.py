@@ -75,23 +75,108 @@ def test_bad_file_reports_exactly_its_expected_messages(path: Path) -> None:
 
 # (file, index of the problem, key, line, expected, found, hint)
 CASES = [
-    ("bad_unknown_key", 0, "controller.kf", 9, "a key of controller", "'kf'", "did you mean 'k_f'?"),
-    ("bad_unknown_section", 0, "enviroment", 3, "a section name", "'enviroment'", "did you mean 'environment'?"),
-    ("bad_unknown_section", 1, "environment", None, "a mapping with k_c and b_c", "nothing",
-     "the section is required; is 'enviroment' a misspelling?"),
-    ("bad_syntax", 0, "", 5, "valid YAML", "could not find expected ':'", "while scanning a simple key on line 4"),
-    ("bad_tab", 0, "", 3, "valid YAML", "character '\\t' that cannot start any token",
-     "YAML indents with spaces, never tabs"),
+    (
+        "bad_unknown_key",
+        0,
+        "controller.kf",
+        9,
+        "a key of controller",
+        "'kf'",
+        "did you mean 'k_f'?",
+    ),
+    (
+        "bad_unknown_section",
+        0,
+        "enviroment",
+        3,
+        "a section name",
+        "'enviroment'",
+        "did you mean 'environment'?",
+    ),
+    (
+        "bad_unknown_section",
+        1,
+        "environment",
+        None,
+        "a mapping with k_c and b_c",
+        "nothing",
+        "the section is required; is 'enviroment' a misspelling?",
+    ),
+    (
+        "bad_syntax",
+        0,
+        "",
+        5,
+        "valid YAML",
+        "could not find expected ':'",
+        "while scanning a simple key on line 4",
+    ),
+    (
+        "bad_tab",
+        0,
+        "",
+        3,
+        "valid YAML",
+        "character '\\t' that cannot start any token",
+        "YAML indents with spaces, never tabs",
+    ),
     ("bad_empty", 0, "", None, "a mapping with 'environment' and 'setpoint'", "an empty file", ""),
-    ("bad_not_mapping", 0, "", 2, "a mapping with 'environment' and 'setpoint'", "a list of 2 items", ""),
-    ("bad_scalar", 0, "", 2, "a mapping with 'environment' and 'setpoint'", "'just some text' (a string)", ""),
-    ("bad_missing_key", 0, "environment.b_c", 3, "a positive number", "nothing", "the key is required"),
-    ("bad_missing_key", 1, "setpoint.f_c_d", 5, "a positive number", "nothing", "the key is required"),
-    ("bad_missing_section", 0, "setpoint", None, "a mapping with f_c_d", "nothing", "the section is required"),
+    (
+        "bad_not_mapping",
+        0,
+        "",
+        2,
+        "a mapping with 'environment' and 'setpoint'",
+        "a list of 2 items",
+        "",
+    ),
+    (
+        "bad_scalar",
+        0,
+        "",
+        2,
+        "a mapping with 'environment' and 'setpoint'",
+        "'just some text' (a string)",
+        "",
+    ),
+    (
+        "bad_missing_key",
+        0,
+        "environment.b_c",
+        3,
+        "a positive number",
+        "nothing",
+        "the key is required",
+    ),
+    (
+        "bad_missing_key",
+        1,
+        "setpoint.f_c_d",
+        5,
+        "a positive number",
+        "nothing",
+        "the key is required",
+    ),
+    (
+        "bad_missing_section",
+        0,
+        "setpoint",
+        None,
+        "a mapping with f_c_d",
+        "nothing",
+        "the section is required",
+    ),
     ("bad_section_not_mapping", 0, "environment", 2, "a mapping with k_c and b_c", "5", ""),
     ("bad_string", 0, "environment.k_c", 3, "a positive number", "'abc' (a string)", ""),
-    ("bad_exponent", 0, "environment.k_c", 3, "a positive number", "'1e3' (a string)",
-     "YAML reads this as text; write 1000.0 for a number"),
+    (
+        "bad_exponent",
+        0,
+        "environment.k_c",
+        3,
+        "a positive number",
+        "'1e3' (a string)",
+        "YAML reads this as text; write 1000.0 for a number",
+    ),
     ("bad_list", 0, "environment.k_c", 3, "a positive number", "a list of 2 items", ""),
     ("bad_bool", 0, "environment.k_c", 3, "a positive number", "true (a boolean)", ""),
     ("bad_null", 0, "environment.k_c", 3, "a positive number", "null", ""),
@@ -102,19 +187,60 @@ CASES = [
     ("bad_negative", 0, "controller.k_d", 8, "a positive number", "-2", ""),
     ("bad_range", 0, "controller.rho", 9, "a number in (0, 1)", "1", ""),
     ("bad_range", 1, "controller.gamma1_position", 10, "a number in [0, 1]", "1.5", ""),
-    ("bad_fd_ge_fmax", 0, "setpoint.f_c_max", 7, "a number greater than setpoint.f_c_d = 5", "5", ""),
-    ("bad_conflict", 0, "controller.force_bandwidth", 10,
-     "only one of controller.k_f, controller.force_bandwidth",
-     "controller.k_f (line 9) and controller.force_bandwidth (line 10)", "both set the force gain k_f"),
-    ("bad_conflict", 1, "controller.margin", 13,
-     "only one of controller.rho, controller.margin, controller.P_f",
-     "controller.rho (line 11), controller.P_f (line 12) and controller.margin (line 13)",
-     "each one chooses P_f"),
-    ("bad_pf_shape", 0, "controller.P_f", 8, "a symmetric 2x2 matrix [[a, c], [c, b]]",
-     "a row of 3 entries (row 0)", ""),
-    ("bad_pf_asym", 0, "controller.P_f", 8, "a symmetric matrix", "P_f[0][1] = 0.06 but P_f[1][0] = 0.07", ""),
-    ("bad_duplicate_key", 0, "environment.k_c", 5, "each key at most once", "'k_c' again",
-     "first given on line 3; the last one would win"),
+    (
+        "bad_fd_ge_fmax",
+        0,
+        "setpoint.f_c_max",
+        7,
+        "a number greater than setpoint.f_c_d = 5",
+        "5",
+        "",
+    ),
+    (
+        "bad_conflict",
+        0,
+        "controller.force_bandwidth",
+        10,
+        "only one of controller.k_f, controller.force_bandwidth",
+        "controller.k_f (line 9) and controller.force_bandwidth (line 10)",
+        "both set the force gain k_f",
+    ),
+    (
+        "bad_conflict",
+        1,
+        "controller.margin",
+        13,
+        "only one of controller.rho, controller.margin, controller.P_f",
+        "controller.rho (line 11), controller.P_f (line 12) and controller.margin (line 13)",
+        "each one chooses P_f",
+    ),
+    (
+        "bad_pf_shape",
+        0,
+        "controller.P_f",
+        8,
+        "a symmetric 2x2 matrix [[a, c], [c, b]]",
+        "a row of 3 entries (row 0)",
+        "",
+    ),
+    (
+        "bad_pf_asym",
+        0,
+        "controller.P_f",
+        8,
+        "a symmetric matrix",
+        "P_f[0][1] = 0.06 but P_f[1][0] = 0.07",
+        "",
+    ),
+    (
+        "bad_duplicate_key",
+        0,
+        "environment.k_c",
+        5,
+        "each key at most once",
+        "'k_c' again",
+        "first given on line 3; the last one would win",
+    ),
 ]
 
 
@@ -201,7 +327,9 @@ def test_utf8_byte_order_mark_is_accepted(tmp_path: Path) -> None:
 
 
 def test_two_documents_are_a_syntax_error(tmp_path: Path) -> None:
-    [problem] = problems_of(write(tmp_path, yaml.safe_dump(MINIMAL) + "---\n" + yaml.safe_dump(MINIMAL)))
+    [problem] = problems_of(
+        write(tmp_path, yaml.safe_dump(MINIMAL) + "---\n" + yaml.safe_dump(MINIMAL))
+    )
     assert (problem.expected, problem.line) == ("valid YAML", 6)
     assert problem.found == "another document"
     assert problem.hint == "expected a single document in the stream on line 1"
@@ -237,16 +365,28 @@ def test_ints_become_floats() -> None:
     cfg = config_from_mapping(
         {**MINIMAL, "controller": {"k_p": 3, "P_f": [[2, 0], [0, 1]], "gamma1_position": 1}}
     )
-    numbers = [cfg.environment.k_c, cfg.setpoint.f_c_d, cfg.controller.k_p, cfg.controller.gamma1_position]
+    numbers = [
+        cfg.environment.k_c,
+        cfg.setpoint.f_c_d,
+        cfg.controller.k_p,
+        cfg.controller.gamma1_position,
+    ]
     numbers += [x for row in cfg.controller.P_f for x in row]
     assert all(type(x) is float for x in numbers)
     assert cfg.controller.P_f == ((2.0, 0.0), (0.0, 1.0))
 
 
 def test_given_lists_exactly_the_keys_set() -> None:
-    cfg = config_from_mapping({**MINIMAL, "setpoint": {"f_c_d": 5, "f_c_max": 8}, "controller": {"k_f": 40}})
-    assert cfg.given == {"environment.k_c", "environment.b_c", "setpoint.f_c_d", "setpoint.f_c_max",
-                         "controller.k_f"}
+    cfg = config_from_mapping(
+        {**MINIMAL, "setpoint": {"f_c_d": 5, "f_c_max": 8}, "controller": {"k_f": 40}}
+    )
+    assert cfg.given == {
+        "environment.k_c",
+        "environment.b_c",
+        "setpoint.f_c_d",
+        "setpoint.f_c_max",
+        "controller.k_f",
+    }
     assert cfg.source == "<mapping>"
 
 
@@ -263,7 +403,9 @@ def test_empty_controller_section_means_all_defaults() -> None:
 
 
 def test_boundaries_of_the_open_and_closed_intervals() -> None:
-    ok = config_from_mapping({**MINIMAL, "controller": {"margin": 0, "gamma1_position": 0, "gamma2_position": 1}})
+    ok = config_from_mapping(
+        {**MINIMAL, "controller": {"margin": 0, "gamma1_position": 0, "gamma2_position": 1}}
+    )
     assert (ok.controller.margin, ok.controller.gamma2_position) == (0.0, 1.0)
     for key, value in [("rho", 0), ("margin", 1), ("gamma1_position", -0.1)]:
         with pytest.raises(ConfigError) as info:
@@ -272,14 +414,18 @@ def test_boundaries_of_the_open_and_closed_intervals() -> None:
 
 
 def test_nearly_symmetric_p_f_is_symmetrised() -> None:
-    cfg = config_from_mapping({**MINIMAL, "controller": {"P_f": [[2.0, 0.06], [0.06 + 1e-14, 0.01]]}})
+    cfg = config_from_mapping(
+        {**MINIMAL, "controller": {"P_f": [[2.0, 0.06], [0.06 + 1e-14, 0.01]]}}
+    )
     (a, c_upper), (c_lower, b) = cfg.controller.P_f
     assert c_upper == c_lower
     assert c_upper == pytest.approx(0.06, rel=1e-12)
 
 
 def test_p_f_may_be_a_numpy_array() -> None:
-    cfg = config_from_mapping({**MINIMAL, "controller": {"P_f": np.array([[2.0, 0.06], [0.06, 0.01]])}})
+    cfg = config_from_mapping(
+        {**MINIMAL, "controller": {"P_f": np.array([[2.0, 0.06], [0.06, 0.01]])}}
+    )
     assert cfg.controller.P_f == ((2.0, 0.06), (0.06, 0.01))
 
 
@@ -287,7 +433,11 @@ def test_p_f_with_a_nan_entry() -> None:
     with pytest.raises(ConfigError) as info:
         config_from_mapping({**MINIMAL, "controller": {"P_f": [[2.0, float("nan")], [0.06, 0.01]]}})
     [problem] = info.value.problems
-    assert (problem.key, problem.expected, problem.found) == ("controller.P_f[0][1]", "a finite number", ".nan")
+    assert (problem.key, problem.expected, problem.found) == (
+        "controller.P_f[0][1]",
+        "a finite number",
+        ".nan",
+    )
 
 
 def test_mapping_that_is_not_a_mapping() -> None:
@@ -386,7 +536,9 @@ _EDGE = {"environment": {"k_c": 1.0, "b_c": 1.0}, "setpoint": {"f_c_d": 1.0}}
 @settings(max_examples=200, deadline=None)
 @given(valid_mappings())
 # found by hypothesis: averaging the off-diagonal overflowed near the float limit, or underflowed a denormal
-@example({**_EDGE, "controller": {"P_f": [[0.0, 8.98846567431158e307], [8.98846567431158e307, 0.0]]}})
+@example(
+    {**_EDGE, "controller": {"P_f": [[0.0, 8.98846567431158e307], [8.98846567431158e307, 0.0]]}}
+)
 @example({**_EDGE, "controller": {"P_f": [[0.0, 5e-324], [5e-324, 0.0]]}})
 def test_mapping_round_trip(mapping: dict) -> None:
     cfg = config_from_mapping(mapping)
@@ -419,15 +571,30 @@ def test_config_to_mapping_of_the_defaults() -> None:
 
 
 def test_config_to_mapping_drops_overridden_defaults() -> None:
-    cfg = config_from_mapping({**MINIMAL, "controller": {"k_f": 40, "x1_d": 1.58, "gamma1": 0.61,
-                                                         "gamma2": 1.98, "P_f": [[2, 0.06], [0.06, 0.01]]}})
+    cfg = config_from_mapping(
+        {
+            **MINIMAL,
+            "controller": {
+                "k_f": 40,
+                "x1_d": 1.58,
+                "gamma1": 0.61,
+                "gamma2": 1.98,
+                "P_f": [[2, 0.06], [0.06, 0.01]],
+            },
+        }
+    )
     controller = config_to_mapping(cfg)["controller"]
-    assert not {"force_bandwidth", "x1_d_factor", "gamma1_position", "gamma2_position"} & set(controller)
+    assert not {"force_bandwidth", "x1_d_factor", "gamma1_position", "gamma2_position"} & set(
+        controller
+    )
     assert controller["P_f"] == [[2.0, 0.06], [0.06, 0.01]]
 
 
 def test_dump_accepts_numpy_values_and_tuples() -> None:
-    mapping = {**MINIMAL, "controller": {"k_f": np.float64(40.0), "P_f": ((2.0, 0.06), (0.06, 0.01))}}
+    mapping = {
+        **MINIMAL,
+        "controller": {"k_f": np.float64(40.0), "P_f": ((2.0, 0.06), (0.06, 0.01))},
+    }
     mapping["environment"] = {"k_c": np.int64(10), "b_c": np.float32(0.5)}
     text = dump_config_yaml(mapping, header=("a design", "second line"))
     assert text.startswith("# a design\n# second line\n")

@@ -114,7 +114,9 @@ def assert_level_set_bounds(d: Design) -> None:
     assert d.gamma1_max == pytest.approx(by_slsqp, rel=1e-6, abs=1e-6 * d.f_c_d)
 
 
-def numerical_gamma1_max(P: np.ndarray, x1_F: float, k_c: float, b_c: float, r: float) -> tuple[float, float]:
+def numerical_gamma1_max(
+    P: np.ndarray, x1_F: float, k_c: float, b_c: float, r: float
+) -> tuple[float, float]:
     """min f_c = k_c x1 + b_c x2 over {V_F <= r}, two ways: by the ellipse's angle, and by SLSQP.
 
     Both work in P_f's eigenbasis scaled to the unit circle, x = (x1_F, 0) + U diag(sqrt(r/lam)) y,
@@ -132,7 +134,9 @@ def numerical_gamma1_max(P: np.ndarray, x1_F: float, k_c: float, b_c: float, r: 
     ts = np.linspace(0.0, 2.0 * math.pi, 3601)
     i = int(np.argmin([f_c(angle(t)) for t in ts]))
     lo, hi = ts[max(i - 1, 0)], ts[min(i + 1, len(ts) - 1)]
-    by_angle = minimize_scalar(lambda t: f_c(angle(t)), bounds=(lo, hi), method="bounded", options={"xatol": 1e-13})
+    by_angle = minimize_scalar(
+        lambda t: f_c(angle(t)), bounds=(lo, hi), method="bounded", options={"xatol": 1e-13}
+    )
 
     # SLSQP on the scaled variable, with V_F(x) = r written as |y|^2 = 1, and the
     # objective shifted and scaled so that its minimum is about -1
@@ -177,7 +181,9 @@ def _with_corners(test):
 def test_default_design_passes_every_check(k_c: float, b_c: float, f_c_d: float) -> None:
     d = make(k_c, b_c, f_c_d)
     assert d.ok, f"k_c={k_c!r}, b_c={b_c!r}, f_c_d={f_c_d!r}: failed {failed(d)}"
-    assert d.k_f == pytest.approx(400.0 / k_c, rel=1e-12)  # k_f = omega^2 / k_c, omega = 20 rad/s (note §4)
+    assert d.k_f == pytest.approx(
+        400.0 / k_c, rel=1e-12
+    )  # k_f = omega^2 / k_c, omega = 20 rad/s (note §4)
     assert is_pd(d.P_f)
     assert is_pd(d.Q_f)
     # and by the independent construction of Q_f from the design's P_f
@@ -190,7 +196,9 @@ def test_default_design_passes_every_check(k_c: float, b_c: float, f_c_d: float)
 @settings(max_examples=30, deadline=None)
 @_with_corners
 @given(k_c=in_range(0.5, 1000.0), b_c=in_range(0.01, 5.0), f_c_d=in_range(0.1, 50.0))
-def test_level_set_bounds_agree_with_numerical_minimisation(k_c: float, b_c: float, f_c_d: float) -> None:
+def test_level_set_bounds_agree_with_numerical_minimisation(
+    k_c: float, b_c: float, f_c_d: float
+) -> None:
     assert_level_set_bounds(make(k_c, b_c, f_c_d))
 
 
@@ -213,7 +221,12 @@ def test_margin_zero_is_infeasible_everywhere(k_c: float, b_c: float, f_c_d: flo
 
 NUMERIC_CASES = [
     pytest.param(dict(WORKED), id="worked-example"),
-    *[pytest.param({"k_c": r.k_c, "b_c": 0.3, "f_c_d": 5.0, "k_f": r.k_f}, id=f"table-I-kc{r.k_c:g}") for r in paper.TABLE_I],
+    *[
+        pytest.param(
+            {"k_c": r.k_c, "b_c": 0.3, "f_c_d": 5.0, "k_f": r.k_f}, id=f"table-I-kc{r.k_c:g}"
+        )
+        for r in paper.TABLE_I
+    ],
     pytest.param({"k_c": 0.5, "b_c": 5.0, "f_c_d": 0.1}, id="soft-damped"),
     pytest.param({"k_c": 1000.0, "b_c": 0.01, "f_c_d": 50.0}, id="stiff-light"),
 ]
@@ -279,7 +292,9 @@ def test_table_I_x1_d_and_x2_star_columns(row: paper.TableRow) -> None:
     assert d.ok, failed(d)
     for name, computed, printed in (("x1_d", d.x1_d, row.x1_d), ("x2*", d.x2_star, row.x2_star)):
         tol = max(0.005 * abs(printed), 0.5e-4)
-        assert abs(computed - printed) <= tol, f"Table I k_c={row.k_c:g} {name}: {computed} vs printed {printed}"
+        assert abs(computed - printed) <= tol, (
+            f"Table I k_c={row.k_c:g} {name}: {computed} vs printed {printed}"
+        )
 
 
 @pytest.mark.parametrize(
@@ -346,7 +361,9 @@ def test_infeasible_margin_fails_a_Q_f_or_rho_check(margin: float) -> None:
     # and margin >= 0.085 have no admissible P_f: "infeasible, exit 1".
     d = make(**WORKED, margin=margin)
     assert max_feasible_margin(d) == pytest.approx(0.0846, abs=1e-4)
-    assert d.x2_star == pytest.approx((1.0 - margin) * d.x2_star_sup, rel=1e-9)  # placed, not clamped
+    assert d.x2_star == pytest.approx(
+        (1.0 - margin) * d.x2_star_sup, rel=1e-9
+    )  # placed, not clamped
     assert not d.ok
     assert not check(d, "Q_f").passed or not check(d, "rho in admissible").passed
 

@@ -90,11 +90,19 @@ def test_constant_acceleration_piece():
     """q = 1 out of contact: x2' = k_f f_c_d, no stiffness, no damping."""
     f = Flow(0.0, 0.0, 200.0)
     for t in TIMES:
-        assert np.allclose(flow_state(f, *X0, t), (X0[0] + X0[1] * t + 100.0 * t * t, X0[1] + 200.0 * t), rtol=1e-15, atol=1e-15)
+        assert np.allclose(
+            flow_state(f, *X0, t),
+            (X0[0] + X0[1] * t + 100.0 * t * t, X0[1] + 200.0 * t),
+            rtol=1e-15,
+            atol=1e-15,
+        )
         assert np.allclose(flow_state(f, *X0, t), expm_state(f, X0, t), rtol=1e-13, atol=1e-13)
 
 
-@pytest.mark.parametrize("f", [*CASES.values(), near_critical(4.0, 1e-12), near_critical(4.0, -1e-12), Flow(0.0, 0.0, 2.0)])
+@pytest.mark.parametrize(
+    "f",
+    [*CASES.values(), near_critical(4.0, 1e-12), near_critical(4.0, -1e-12), Flow(0.0, 0.0, 2.0)],
+)
 def test_vectorised_flow_matches_scalar_without_overflow(f):
     t = np.array([0.0, 1e-6, 0.1, 1.0, 10.0, 100.0, 1e3])
     with warnings.catch_warnings():
@@ -125,7 +133,9 @@ def test_piece_flow_is_the_plant(params, name):
             f = piece_flow(ctrl, model, contact)
             for x1, x2 in rng.normal(size=(20, 2)):
                 fc = model.force(x1, x2, contact)
-                assert math.isclose(-f.k * x1 - f.d * x2 + f.u, ctrl(x1, x2, fc) - fc, rel_tol=1e-12, abs_tol=1e-12), (q, contact)
+                assert math.isclose(
+                    -f.k * x1 - f.d * x2 + f.u, ctrl(x1, x2, fc) - fc, rel_tol=1e-12, abs_tol=1e-12
+                ), (q, contact)
 
 
 def test_section_v_pieces(params):
@@ -136,7 +146,11 @@ def test_section_v_pieces(params):
     assert piece_flow(kP, model, False) == Flow(p.k_p, p.k_d, p.k_p * p.x1_d)
     assert piece_flow(kP, model, True) == Flow(p.k_p + p.k_c, p.k_d + p.b_c, p.k_p * p.x1_d)
     f = piece_flow(kF, model, True)
-    assert math.isclose(f.k, p.k_f * p.k_c) and math.isclose(f.d, p.k_f * p.b_c) and math.isclose(f.u, p.k_f * p.f_c_d)
+    assert (
+        math.isclose(f.k, p.k_f * p.k_c)
+        and math.isclose(f.d, p.k_f * p.b_c)
+        and math.isclose(f.u, p.k_f * p.f_c_d)
+    )
     assert math.isclose(f.x1_eq, p.x1_F)
     assert piece_flow(kF, model, False) == Flow(0.0, 0.0, p.k_f * p.f_c_d)
 
@@ -146,11 +160,17 @@ def test_contact_models(params):
     un = contact_model("unilateral", 10.0, 0.3)
     assert kv.measured_force(0.1, -10.0) == pytest.approx(-2.0)  # Kelvin-Voigt pulls
     assert un.measured_force(0.1, -10.0) == 0.0
-    assert kv.classify(0.0, 0.0, 1.0) == (True, True) and kv.classify(0.0, 0.0, -1.0) == (False, False)
+    assert kv.classify(0.0, 0.0, 1.0) == (True, True) and kv.classify(0.0, 0.0, -1.0) == (
+        False,
+        False,
+    )
     assert un.classify(0.1, -10.0, 0.0) == (True, False)
     for m in (kv, un):
         for side, contact in {m.classify(x1, x2, 0.0) for x1, x2 in [(-1, 0), (1, 0), (0.1, -10)]}:
-            assert all(isinstance(g, Guard) and g.kind in ("contact", "release", "side") for g in m.guards(side, contact))
+            assert all(
+                isinstance(g, Guard) and g.kind in ("contact", "release", "side")
+                for g in m.guards(side, contact)
+            )
     with pytest.raises(ValueError, match="unknown contact model"):
         contact_model("rigid", 1.0, 1.0)
 
@@ -158,10 +178,19 @@ def test_contact_models(params):
 def test_switching_laws(params):
     p = params
     hy, disc, thr = (switching_law(n, p) for n in ("hybrid", "disc", "threshold"))
-    assert hy.settle(0, 0, 0, p.gamma2, True) == 1 and hy.settle(0, 0, 0, 0.5 * (p.gamma1 + p.gamma2), True) == 0
-    assert hy.settle(1, 0, 0, p.gamma1, True) == 0 and hy.settle(1, 0, 0, 0.5 * (p.gamma1 + p.gamma2), True) == 1
+    assert (
+        hy.settle(0, 0, 0, p.gamma2, True) == 1
+        and hy.settle(0, 0, 0, 0.5 * (p.gamma1 + p.gamma2), True) == 0
+    )
+    assert (
+        hy.settle(1, 0, 0, p.gamma1, True) == 0
+        and hy.settle(1, 0, 0, 0.5 * (p.gamma1 + p.gamma2), True) == 1
+    )
     assert disc.settle(0, 0, 0, 0.0, True) == 1 and disc.settle(1, 0, 0, 9.0, False) == 0
-    assert thr.settle(1, 0, 0, p.gamma2, True) == 1 and thr.settle(1, 0, 0, p.gamma2 * (1 - 1e-12), True) == 0
+    assert (
+        thr.settle(1, 0, 0, p.gamma2, True) == 1
+        and thr.settle(1, 0, 0, p.gamma2 * (1 - 1e-12), True) == 0
+    )
     model = contact_model("kelvin-voigt", p.k_c, p.b_c)
     assert hy.guards(0, False, False, model) == []
     (g,) = hy.guards(0, True, True, model)

@@ -55,7 +55,10 @@ def test_study_cells_have_independent_seeds():
     """Two sigma cells of one study do not reuse the same noise (key = (law, sigma) index)."""
     p = worked().loop_params()
     res = noise_study(p, [1.0, 1.0], ["hybrid"], runs=20, t_max=2.0, seed=3)
-    assert res[0].switches_mean != res[1].switches_mean or res[0].force_error_sd != res[1].force_error_sd
+    assert (
+        res[0].switches_mean != res[1].switches_mean
+        or res[0].force_error_sd != res[1].force_error_sd
+    )
 
 
 # ---------------------------------------------------------------------------
@@ -152,7 +155,15 @@ def test_noise_jobs_do_not_change_the_result():
     assert a == b
     cells = [(r["law"], r["sigma"]) for r in a["results"]]
     assert cells == [(law, s) for law in ("hybrid", "threshold", "disc") for s in (0.0, 1.0)]
-    keys = {"law", "sigma", "runs", "bounce_rate", "switches_mean", "switches_max", "peak_force_max"}
+    keys = {
+        "law",
+        "sigma",
+        "runs",
+        "bounce_rate",
+        "switches_mean",
+        "switches_max",
+        "peak_force_max",
+    }
     assert all(keys <= set(r) for r in a["results"])
     hyb0 = a["results"][0]
     assert hyb0["switches_mean"] == 1.0 and hyb0["switches_max"] == 1
@@ -172,7 +183,9 @@ def test_noise_jobs_do_not_change_the_result():
     ],
 )
 def test_noise_bad_values_exit_2(args, option):
-    r = runner.invoke(app, ["noise", "--t-max", "0.1", "--runs", "2", *args], catch_exceptions=False)
+    r = runner.invoke(
+        app, ["noise", "--t-max", "0.1", "--runs", "2", *args], catch_exceptions=False
+    )
     assert r.exit_code == 2, r.stdout
     assert option in r.stderr
     assert r.stdout == ""

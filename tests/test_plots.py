@@ -89,7 +89,9 @@ def test_empty_dense_data_is_a_clear_error(worked):
 
 def _axes(fig, label: str):
     """The axes (or inset) of a figure with the given label: phase, zoom, legend, time:x1, ..."""
-    found = [a for a in fig.axes + [c for a in fig.axes for c in a.child_axes] if a.get_label() == label]
+    found = [
+        a for a in fig.axes + [c for a in fig.axes for c in a.child_axes] if a.get_label() == label
+    ]
     assert found, f"no axes labelled {label!r}"
     return found[0]
 
@@ -162,7 +164,9 @@ def test_phase_portraits(tmp_path):
     assert out.read_bytes().startswith(PNG_MAGIC)
     assert _leftovers(tmp_path) == []
     legend = _legend_texts(fig)
-    assert any(t.startswith("k_c = 5") for t in legend) and any(t.startswith("k_c = 25") for t in legend)
+    assert any(t.startswith("k_c = 5") for t in legend) and any(
+        t.startswith("k_c = 25") for t in legend
+    )
     plot_phase_portraits(res, None)
     with pytest.raises(ValueError, match="no results"):
         plot_phase_portraits({}, None)
@@ -175,7 +179,10 @@ def test_plot_sweep_takes_result_design_pairs(tmp_path):
         pairs[f"k_c = {kc:g} N/mm"] = (simulate(d.loop_params(), (-1.0, 0.0), 0), d)
     from hybridforce.sweep import SweepOptions, compute_row, row_specs
 
-    rows = [compute_row(s, SweepOptions(search_range=5.0)) for s in row_specs([1.0, 100.0], SweepOptions(search_range=5.0))]
+    rows = [
+        compute_row(s, SweepOptions(search_range=5.0))
+        for s in row_specs([1.0, 100.0], SweepOptions(search_range=5.0))
+    ]
     out = tmp_path / "sweep.png"
     fig = plot_sweep(rows, pairs, path=out)
     assert "2 stiffnesses" in _suptitle(fig)
@@ -201,7 +208,11 @@ class _Cell:
 def test_plot_noise(worked):
     d, clean = worked
     traces = [simulate(d.loop_params(), (x, 0.0), 0) for x in (-0.9, -1.1)]
-    cells = [_Cell(law, s, 10, b, m, int(3 * m)) for law, b in (("hybrid", 0.0), ("threshold", 0.3)) for s, m in ((0.0, 1.0), (0.5, 4.0), (2.0, 40.0))]
+    cells = [
+        _Cell(law, s, 10, b, m, int(3 * m))
+        for law, b in (("hybrid", 0.0), ("threshold", 0.3))
+        for s, m in ((0.0, 1.0), (0.5, 4.0), (2.0, 40.0))
+    ]
     fig = plot_noise(cells, traces, clean, design=d, sigmas=[0.5, 2.0])
     assert any("0.5, 2 N" in t for t in _legend_texts(fig))
     plot_noise(cells, [], clean)  # no traces: just the noise-free run

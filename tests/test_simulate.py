@@ -24,14 +24,30 @@ from hybridforce.config import Config, ControllerSpec, Environment, Setpoint, de
 from hybridforce.design import design
 from hybridforce.model import Flow, Guard, KelvinVoigt, kappa_F, kappa_P, piece_flow
 from hybridforce.reference import MAX_STEP
-from hybridforce.simulate import StopInside, all_roots, enters_at_once, first_up_root, flow_state, simulate
+from hybridforce.simulate import (
+    StopInside,
+    all_roots,
+    enters_at_once,
+    first_up_root,
+    flow_state,
+    simulate,
+)
 
 # Table I's environments (b_c = 0.3, f_c_d = 5) with k_f = 430, 40, 4, 0.8
 # (k_c = 10: the text's 40, not the table's misprinted 16; note §4).
 ENVS = {1.0: 430.0, 10.0: 40.0, 100.0: 4.0, 500.0: 0.8}
 LAWS = ("hybrid", "disc")
 CONTACTS = ("kelvin-voigt", "unilateral")
-STARTS = ("free -1", "free -3", "free fast", "contact 0.2", "contact x1_F", "inside D", "q1 free", "q1 below gamma1")
+STARTS = (
+    "free -1",
+    "free -3",
+    "free fast",
+    "contact 0.2",
+    "contact x1_F",
+    "inside D",
+    "q1 free",
+    "q1 below gamma1",
+)
 T_MAX = 2.5
 
 
@@ -70,7 +86,9 @@ def runs(sc):
     k_c, law, c, s = sc
     p = designed(k_c).loop_params()
     x0, q0 = start(p, s)
-    return tuple(simulate(p, x0, q0, law=law, contact=c, t_max=T_MAX, method=m) for m in ("exact", "ivp"))
+    return tuple(
+        simulate(p, x0, q0, law=law, contact=c, t_max=T_MAX, method=m) for m in ("exact", "ivp")
+    )
 
 
 def close(a, b, tol: float) -> bool:
@@ -94,8 +112,20 @@ def test_exact_matches_ivp(sc):
     ma, mb = ex.metrics, iv.metrics
     for key in ("bounced", "bounces", "jumps", "termination", "final_q", "exceeds_f_c_max"):
         assert getattr(ma, key) == getattr(mb, key), key
-    for key in ("impact_velocity", "peak_penetration", "peak_force", "force_overshoot", "settling_time", "final_force", "min_contact_force"):
-        assert close(getattr(ma, key), getattr(mb, key), 1e-6), (key, getattr(ma, key), getattr(mb, key))
+    for key in (
+        "impact_velocity",
+        "peak_penetration",
+        "peak_force",
+        "force_overshoot",
+        "settling_time",
+        "final_force",
+        "min_contact_force",
+    ):
+        assert close(getattr(ma, key), getattr(mb, key), 1e-6), (
+            key,
+            getattr(ma, key),
+            getattr(mb, key),
+        )
     assert np.allclose(ma.final_state, mb.final_state, rtol=1e-6, atol=1e-6)
 
 
@@ -104,7 +134,9 @@ def test_scenarios_cover_the_interesting_cases():
     kinds = {e.kind for sc in SCENARIOS for e in runs(sc)[0].events}
     assert kinds == {"contact", "release", "jump"}
     assert any(runs(sc)[0].metrics.bounced for sc in SCENARIOS)
-    assert any(not runs(sc)[0].metrics.bounced and runs(sc)[0].metrics.impact_velocity for sc in SCENARIOS)
+    assert any(
+        not runs(sc)[0].metrics.bounced and runs(sc)[0].metrics.impact_velocity for sc in SCENARIOS
+    )
     assert {e.q for sc in SCENARIOS for e in runs(sc)[0].events if e.kind == "jump"} == {0, 1}
 
 
@@ -134,7 +166,9 @@ def _arrival(res, i: int) -> bool:
     if after:
         return (before[-1].side, before[-1].contact) != (after[0].side, after[0].contact)
     prev = res.events[i - 1] if i else None  # the run ended at the jump
-    return prev is not None and prev.kind in ("contact", "release") and prev.t == e.t and prev.x == e.x
+    return (
+        prev is not None and prev.kind in ("contact", "release") and prev.t == e.t and prev.x == e.x
+    )
 
 
 def _check_on_guards(res, state_at, tol_x: float, tol_f: float) -> None:
@@ -148,7 +182,9 @@ def _check_on_guards(res, state_at, tol_x: float, tol_f: float) -> None:
         x1, x2 = state_at(e, k, e.t - pc.t0)
         kv = p.k_c * x1 + p.b_c * x2
         if e.kind == "jump":
-            assert res.law == "hybrid", "disc law jumps are all arrivals: it has no threshold guards"
+            assert res.law == "hybrid", (
+                "disc law jumps are all arrivals: it has no threshold guards"
+            )
             gamma = p.gamma2 if e.q == 1 else p.gamma1
             assert abs(kv - gamma) <= tol_f * max(1.0, abs(gamma)), (e, kv, gamma)
         elif k + 1 < len(res.pieces) and res.pieces[k + 1].side == pc.side:
@@ -163,7 +199,9 @@ def _check_on_guards(res, state_at, tol_x: float, tol_f: float) -> None:
 def test_exact_events_lie_on_their_guards(sc):
     """Re-evaluated from each piece's start by the closed form, every event is on its guard."""
     ex = runs(sc)[0]
-    _check_on_guards(ex, lambda e, k, tau: flow_state(ex.pieces[k].flow, *ex.pieces[k].x0, tau), 1e-12, 1e-9)
+    _check_on_guards(
+        ex, lambda e, k, tau: flow_state(ex.pieces[k].flow, *ex.pieces[k].x0, tau), 1e-12, 1e-9
+    )
 
 
 def _expm_state(f: Flow, x0, tau: float) -> tuple[float, float]:
@@ -179,7 +217,9 @@ def _expm_state(f: Flow, x0, tau: float) -> tuple[float, float]:
 def test_exact_events_on_guards_by_expm(sc):
     """The same check with an independent integrator of each piece (scipy.linalg.expm)."""
     ex = runs(sc)[0]
-    _check_on_guards(ex, lambda e, k, tau: _expm_state(ex.pieces[k].flow, ex.pieces[k].x0, tau), 1e-10, 1e-9)
+    _check_on_guards(
+        ex, lambda e, k, tau: _expm_state(ex.pieces[k].flow, ex.pieces[k].x0, tau), 1e-10, 1e-9
+    )
 
 
 @pytest.mark.parametrize("sc", SCENARIOS, ids=_id)
@@ -187,7 +227,9 @@ def test_ivp_events_lie_on_their_guards(sc):
     """solve_ivp's located event states are on the guards; re-integrated exactly, to the solver tolerance."""
     iv = runs(sc)[1]
     _check_on_guards(iv, lambda e, k, tau: e.x, 1e-12, 1e-9)
-    _check_on_guards(iv, lambda e, k, tau: flow_state(iv.pieces[k].flow, *iv.pieces[k].x0, tau), 1e-7, 1e-7)
+    _check_on_guards(
+        iv, lambda e, k, tau: flow_state(iv.pieces[k].flow, *iv.pieces[k].x0, tau), 1e-7, 1e-7
+    )
 
 
 def test_threshold_jumps_are_checked():
@@ -226,7 +268,10 @@ GRAZES = [
 def graze_runs(k_c: float, k_f: float, law: str, x1_0: float):
     d = design(Config(Environment(k_c, 0.3), Setpoint(5.0), ControllerSpec(k_f=k_f)))
     assert d.ok
-    return tuple(simulate(d.loop_params(), (x1_0, 0.0), 0, law=law, t_max=10.0, method=m) for m in ("exact", "ivp"))
+    return tuple(
+        simulate(d.loop_params(), (x1_0, 0.0), 0, law=law, t_max=10.0, method=m)
+        for m in ("exact", "ivp")
+    )
 
 
 def _deciding(res) -> tuple[int, tuple[float, float, float]]:
@@ -234,7 +279,11 @@ def _deciding(res) -> tuple[int, tuple[float, float, float]]:
     p = res.params
     if res.law == "disc":
         return next(i for i, e in enumerate(res.events) if e.kind == "release"), (-1.0, 0.0, 0.0)
-    return next(i for i, e in enumerate(res.events) if e.kind == "jump" and e.q == 0), (-p.k_c, -p.b_c, p.gamma1)
+    return next(i for i, e in enumerate(res.events) if e.kind == "jump" and e.q == 0), (
+        -p.k_c,
+        -p.b_c,
+        p.gamma1,
+    )
 
 
 @pytest.mark.parametrize("case", GRAZES, ids=lambda c: f"kc{c[0]:g}-{c[2]}-{c[3]:.6g}")
@@ -244,7 +293,9 @@ def test_grazing_cases_graze(case):
     i, line = _deciding(ex)
     pc = ex.pieces[_piece_before(ex, i)]
     T, step = pc.t1 - pc.t0, MAX_STEP * pc.flow.time_scale
-    roots = [r for r in all_roots(pc.flow, *pc.x0, *line, T + step) if r > 0.5 * T]  # not the start on the line
+    roots = [
+        r for r in all_roots(pc.flow, *pc.x0, *line, T + step) if r > 0.5 * T
+    ]  # not the start on the line
     assert abs(roots[0] - T) <= 1e-9 * T
     assert len(roots) >= 2 and roots[1] - T < step, (roots, T, step)
 
@@ -358,7 +409,9 @@ def chattering_params():
 @pytest.mark.parametrize("contact", CONTACTS)
 def test_chattering_hits_j_max(method, contact):
     p = chattering_params()
-    r = simulate(p, (-1.0, 0.0), 0, law="threshold", contact=contact, t_max=5.0, j_max=50, method=method)
+    r = simulate(
+        p, (-1.0, 0.0), 0, law="threshold", contact=contact, t_max=5.0, j_max=50, method=method
+    )
     m = r.metrics
     assert r.termination == "j_max" and m.jumps == 50
     assert "Zeno" in r.message and "j_max = 50" in r.message
@@ -374,7 +427,10 @@ def test_chattering_hits_j_max(method, contact):
 
 def test_chattering_instant_agrees():
     p = chattering_params()
-    a, b = (simulate(p, (-1.0, 0.0), 0, law="threshold", t_max=5.0, j_max=20, method=m) for m in ("exact", "ivp"))
+    a, b = (
+        simulate(p, (-1.0, 0.0), 0, law="threshold", t_max=5.0, j_max=20, method=m)
+        for m in ("exact", "ivp")
+    )
     assert [e.kind for e in a.events] == [e.kind for e in b.events]
     assert abs(a.events[-1].t - b.events[-1].t) <= 1e-6
 
@@ -418,7 +474,10 @@ def test_unknown_method():
 @pytest.mark.parametrize("method", ["exact", "ivp"])
 def test_same_input_same_result(method):
     p = designed(100.0).loop_params()
-    a, b = (simulate(p, (0.2, 0.0), 0, contact="unilateral", t_max=T_MAX, method=method) for _ in range(2))
+    a, b = (
+        simulate(p, (0.2, 0.0), 0, contact="unilateral", t_max=T_MAX, method=method)
+        for _ in range(2)
+    )
     assert a.to_dict() == b.to_dict()
     for f in ("t", "j", "x", "q", "dense_t", "dense_x", "dense_f_c"):
         assert np.array_equal(getattr(a.arc, f), getattr(b.arc, f)), f
@@ -441,7 +500,13 @@ def certified_distance(p, x2_star: float) -> float:
     hi = 1.0
     while free_flight_impact(p, hi) < x2_star:
         hi *= 2.0
-    return brentq(lambda s: free_flight_impact(p, s) - x2_star, 0.0, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+    return brentq(
+        lambda s: free_flight_impact(p, s) - x2_star,
+        0.0,
+        hi,
+        xtol=1e-15,
+        rtol=4 * np.finfo(float).eps,
+    )
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])

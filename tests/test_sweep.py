@@ -143,7 +143,13 @@ def test_json_row_keys():
     assert rows[2.0]["paper"] is None
     assert set(rows[10.0]["paper"]) == PAPER_KEYS
     pr = paper.table_row(10.0)
-    assert rows[10.0]["paper"] == {"x1_d": pr.x1_d, "x2_star": pr.x2_star, "k_f": 16.0, "hcl": pr.hcl, "disc": pr.disc}
+    assert rows[10.0]["paper"] == {
+        "x1_d": pr.x1_d,
+        "x2_star": pr.x2_star,
+        "k_f": 16.0,
+        "hcl": pr.hcl,
+        "disc": pr.disc,
+    }
     r = rows[10.0]
     assert r["k_f"] == 40.0
     # frontier values are starts x1^0 < 0 (mm), ordered: certified inside simulated, simulated short of the first bounce

@@ -40,7 +40,9 @@ def test_synthesised_designs_pass(cfg):
 def test_every_design_check_is_included():
     cfg = load_config(None)
     rep = verify(cfg, impacts=11, starts=11)
-    assert [c.name for c in rep.checks[: len(design(cfg).checks)]] == [c.name for c in design(cfg).checks]
+    assert [c.name for c in rep.checks[: len(design(cfg).checks)]] == [
+        c.name for c in design(cfg).checks
+    ]
 
 
 def test_paper_printed_fails_naming_q_f():
