@@ -10,72 +10,40 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
-from .model import Guard, KelvinVoigt, LoopParams, kappa_P, piece_flow
-from .simulate import StopInside, first_up_root, simulate, verdict
+from .certify import certified_distance as _certified_distance
+from .certify import free_flight_impact, safe_level
+from .model import LoopParams
+from .simulate import StopInside, simulate, verdict
+
+__all__ = [
+    "BOUNCE_DEFINITIONS",
+    "Frontier",
+    "bounce_test",
+    "bounced",
+    "certified_distance",
+    "free_flight_impact",
+    "frontier",
+    "frontier_batch",
+    "safe_level",
+    "sampled_bounce_test",
+    "scan_points",
+    "stop_for",
+]
 
 BOUNCE_DEFINITIONS = ("x1", "force")
 
 
-def free_flight_impact(p: LoopParams, d: float) -> float | None:
-    """Impact velocity x2 (mm/s) at x1 = 0 of the kappa_P free flight from rest at (-d, 0).
-
-    Exact: the first root of x1(t) on the closed-form piece q = 0, x1 < 0.
-    """
-    f = piece_flow(kappa_P(p), KelvinVoigt(p.k_c, p.b_c), contact=False)
-    g = Guard(1.0, 0.0, 0.0, "contact")
-    T = 1e3 * max(1.0, 1.0 / math.sqrt(p.k_p))
-    t = first_up_root(f, -d, 0.0, g, T)
-    if t is None:
-        return None
-    from .simulate import flow_state
-
-    return flow_state(f, -d, 0.0, t)[1]
-
-
 def certified_distance(p: LoopParams, x2_star: float) -> float:
-    """Distance d (mm) with free-flight impact velocity from (-d, 0) equal to x2*.
+    """Distance d (mm) of K0 along the x1 axis; ``inf`` when every start from rest is certified.
 
-    The impact velocity grows with d (the PD free flight from rest is a
-    monotone approach), so d is the unique root; every start in [-d, 0) hits
-    the surface no faster than x2*.
+    See :func:`hybridforce.certify.certified_distance`, which also gives the reason.
     """
-
-    def f(d: float) -> float:
-        v = free_flight_impact(p, d)
-        return (v if v is not None else 0.0) - x2_star
-
-    hi = max(1e-9, p.x1_d)
-    while f(hi) < 0.0:
-        hi *= 2.0
-        if hi > 1e9:
-            raise ValueError("no start reaches the admissible impact velocity")
-    return float(brentq(f, 0.0, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=200))
-
-
-def safe_level(
-    P: np.ndarray, k_c: float, b_c: float, f_c_d: float, gamma1: float, r_max: float, law: str
-) -> float | None:
-    """A level r with {V_F <= r} inside x1 >= 0 and, for the hybrid law, f_c > gamma1 on it.
-
-    Under kappa_F, V_F decreases, so such a set is invariant: once a run is
-    inside it with q = 1 in contact, nothing can happen any more. The level is
-    shrunk by 1e-9 so that the conclusion does not hang on rounding.
-    """
-    if law not in ("hybrid", "disc") or not (r_max > 0):
-        return None
-    w = np.array([k_c, b_c])
-    wPw = float(w @ np.linalg.solve(P, w))
-    floor = gamma1 if law == "hybrid" else 0.0
-    r_f = (f_c_d - floor) ** 2 / wPw if f_c_d > floor else 0.0
-    r = min(r_max, r_f) * (1.0 - 1e-9)
-    return r if r > 0 else None
+    return _certified_distance(p, x2_star).distance
 
 
 def stop_for(design, law: str) -> StopInside | None:

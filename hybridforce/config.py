@@ -23,6 +23,7 @@ from hybridforce.errors import ConfigError, Problem
 from hybridforce.io import write_text_atomic
 
 __all__ = [
+    "SUPPORTED_RANGES",
     "Config",
     "ControllerSpec",
     "Environment",
@@ -133,6 +134,27 @@ _POSITIVE = _Range("a positive number", low=0.0)
 _OPEN_UNIT = _Range("a number in (0, 1)", low=0.0, high=1.0)
 _HALF_OPEN_UNIT = _Range("a number in [0, 1)", low=0.0, high=1.0, low_open=False)
 _CLOSED_UNIT = _Range("a number in [0, 1]", low=0.0, high=1.0, low_open=False, high_open=False)
+
+
+def _span(low: float, high: float) -> _Range:
+    """A supported closed interval [low, high] of a physical key (README, "supported range")."""
+    return _Range(f"a number in [{low:g}, {high:g}]", low, high, low_open=False, high_open=False)
+
+
+# Supported ranges. They keep every product the synthesis and the closed-form
+# flow form (k_f k_c, k_p x1_d, (k_d + b_c)^2, ...) far from overflow and
+# underflow, and wide enough for foam to steel in mm, s, N.
+_STIFFNESS = _span(1e-4, 1e7)  # N/mm: k_c
+_DAMPING = _span(1e-6, 1e4)  # N s/mm: b_c
+_FORCE = _span(1e-6, 1e6)  # N: f_c_d, f_c_max
+_GAIN_P = _span(1e-6, 1e8)  # N/mm: k_p
+_GAIN_D = _span(1e-6, 1e6)  # N s/mm: k_d
+_GAIN_F = _span(1e-9, 1e9)  # k_f
+_BANDWIDTH = _span(1e-3, 1e5)  # rad/s
+_POSITION = _span(1e-9, 1e4)  # mm: x1_d
+_FACTOR = _span(1e-3, 1e3)  # x1_d_factor
+_THRESHOLD = _span(-1e6, 1e6)  # N: gamma1, gamma2
+_MATRIX_ENTRY = _span(-1e12, 1e12)  # P_f entries
 _MATRIX_TEXT = "a symmetric 2x2 matrix [[a, c], [c, b]]"
 
 
@@ -167,37 +189,37 @@ _SECTIONS: tuple[_Section, ...] = (
     _Section(
         "environment",
         (
-            _Key("k_c", _POSITIVE, "N/mm, contact stiffness, eq. (5)", required=True),
-            _Key("b_c", _POSITIVE, "N s/mm, contact damping, eq. (5)", required=True),
+            _Key("k_c", _STIFFNESS, "N/mm, contact stiffness, eq. (5)", required=True),
+            _Key("b_c", _DAMPING, "N s/mm, contact damping, eq. (5)", required=True),
         ),
         required=True,
     ),
     _Section(
         "setpoint",
         (
-            _Key("f_c_d", _POSITIVE, "N, desired contact force", required=True),
-            _Key("f_c_max", _POSITIVE, "N, maximum contact force, > f_c_d"),
+            _Key("f_c_d", _FORCE, "N, desired contact force", required=True),
+            _Key("f_c_max", _FORCE, "N, maximum contact force, > f_c_d"),
         ),
         required=True,
     ),
     _Section(
         "controller",
         (
-            _Key("k_p", _POSITIVE, "N/mm, position-loop stiffness gain, eq. (6)"),
-            _Key("k_d", _POSITIVE, "N s/mm, position-loop damping gain, eq. (6)"),
-            _Key("k_f", _POSITIVE, "force-loop gain, eq. (7)"),
-            _Key("force_bandwidth", _POSITIVE, "rad/s, omega in k_f = omega^2 / k_c"),
+            _Key("k_p", _GAIN_P, "N/mm, position-loop stiffness gain, eq. (6)"),
+            _Key("k_d", _GAIN_D, "N s/mm, position-loop damping gain, eq. (6)"),
+            _Key("k_f", _GAIN_F, "force-loop gain, eq. (7)"),
+            _Key("force_bandwidth", _BANDWIDTH, "rad/s, omega in k_f = omega^2 / k_c"),
             _Key("rho", _OPEN_UNIT, "p2/p1 of P_f, Lemma 5.1"),
             _Key("margin", _HALF_OPEN_UNIT, "P_f such that x2* = (1 - margin) x2*_sup"),
-            _Key("x1_d", _POSITIVE, "mm, position set-point, item c)"),
-            _Key("x1_d_factor", _POSITIVE, "x1_d = x1_d_factor * x1_d_min, item c)"),
-            _Key("gamma1", _NUMBER, "N, force -> position threshold, items a)-b)"),
+            _Key("x1_d", _POSITION, "mm, position set-point, item c)"),
+            _Key("x1_d_factor", _FACTOR, "x1_d = x1_d_factor * x1_d_min, item c)"),
+            _Key("gamma1", _THRESHOLD, "N, force -> position threshold, items a)-b)"),
             _Key(
                 "gamma1_position",
                 _CLOSED_UNIT,
                 "gamma1 at this fraction of [gamma1_min, gamma1_max]",
             ),
-            _Key("gamma2", _NUMBER, "N, position -> force threshold, items d)-e)"),
+            _Key("gamma2", _THRESHOLD, "N, position -> force threshold, items d)-e)"),
             _Key(
                 "gamma2_position",
                 _CLOSED_UNIT,
@@ -208,6 +230,15 @@ _SECTIONS: tuple[_Section, ...] = (
         required=False,
     ),
 )
+
+#: Supported range of every numeric key of the input file, by dotted key (README, "supported").
+SUPPORTED_RANGES: dict[str, tuple[float, float]] = {
+    f"{section.name}.{key.name}": (key.kind.low, key.kind.high)
+    for section in _SECTIONS
+    for key in section.keys
+    if key.kind is not None
+}
+SUPPORTED_RANGES["controller.P_f[i][j]"] = (_MATRIX_ENTRY.low, _MATRIX_ENTRY.high)
 
 # (key given explicitly, the default-valued key it overrides, what both set)
 _OVERRIDES: tuple[tuple[str, str, str], ...] = (
@@ -644,7 +675,10 @@ def _check_matrix(
         report.add(path, _MATRIX_TEXT, shape)
         return None
     entries = [
-        [_check_number(item, _NUMBER, f"{path}[{i}][{j}]", report) for j, item in enumerate(row)]
+        [
+            _check_number(item, _MATRIX_ENTRY, f"{path}[{i}][{j}]", report)
+            for j, item in enumerate(row)
+        ]
         for i, row in enumerate(value)
     ]
     if any(x is None for row in entries for x in row):
@@ -756,13 +790,13 @@ def _plain(value: Any) -> Any:
 # --------------------------------------------------------------------------
 
 _SWEEP_NUMBERS: tuple[tuple[str, _Range, str], ...] = (
-    ("b_c", _POSITIVE, "N s/mm, contact damping of every row"),
-    ("f_c_d", _POSITIVE, "N, desired force of every row"),
-    ("k_p", _POSITIVE, "position gain of every row"),
-    ("k_d", _POSITIVE, "position damping gain of every row"),
-    ("force_bandwidth", _POSITIVE, "rad/s, k_f = omega^2/k_c for rows without a paper k_f"),
-    ("search_range", _POSITIVE, "mm, farthest start tried by the frontier search"),
-    ("t_max", _POSITIVE, "s, length of each frontier run"),
+    ("b_c", _DAMPING, "N s/mm, contact damping of every row"),
+    ("f_c_d", _FORCE, "N, desired force of every row"),
+    ("k_p", _GAIN_P, "position gain of every row"),
+    ("k_d", _GAIN_D, "position damping gain of every row"),
+    ("force_bandwidth", _BANDWIDTH, "rad/s, k_f = omega^2/k_c for rows without a paper k_f"),
+    ("search_range", _span(1e-6, 1e4), "mm, farthest start tried by the frontier search"),
+    ("t_max", _span(1e-6, 1e4), "s, length of each frontier run"),
 )
 _SWEEP_CHOICES = {"contact": ("kelvin-voigt", "unilateral"), "bounce": ("x1", "force")}
 
@@ -822,7 +856,7 @@ def load_sweep_config(path: str | os.PathLike[str]) -> dict[str, Any]:
         if isinstance(v, str) and ".." in v:
             out["k_c"] = v
         elif isinstance(v, list) and v:
-            ks = [_check_number(x, _POSITIVE, f"sweep.k_c[{i}]", report) for i, x in enumerate(v)]
+            ks = [_check_number(x, _STIFFNESS, f"sweep.k_c[{i}]", report) for i, x in enumerate(v)]
             if all(k is not None for k in ks):
                 out["k_c"] = ks
         else:

@@ -19,12 +19,21 @@ Strategy for Robust Contact Detection and Force Regulation", Section V.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
+from .certify import (
+    SWITCH_TOL,
+    CertifiedDistance,
+    ImpactScan,
+    _impact,
+    certified_distance,
+    impact_scan,
+)
 from .config import Config, ControllerSpec
+from .model import LoopParams
 
 # ---------------------------------------------------------------------------
 # Lemma 5.1
@@ -315,6 +324,9 @@ class Design:
     given: tuple[str, ...] = ()
     synthesised: tuple[str, ...] = ()
     extra: dict = field(default_factory=dict)
+    gamma2_max_switch: float = math.nan
+    impacts: ImpactScan | None = None
+    certified: CertifiedDistance | None = None
 
     @property
     def ok(self) -> bool:
@@ -378,6 +390,10 @@ class Design:
                 "gamma2_max": self.gamma2_max,
                 "k_f_interval": iv(self.k_f_interval),
                 "k_f_eq12": self.k_f_eq12,
+                "gamma2_max_switch": self.gamma2_max_switch,
+                "switch_ratio_worst": None if self.impacts is None else self.impacts.worst_ratio,
+                "peak_force_certified": None if self.impacts is None else self.impacts.peak_force,
+                "certified_start": None if self.certified is None else self.certified.to_dict(),
             },
             "given": list(self.given),
             "synthesised": list(self.synthesised),
@@ -484,26 +500,20 @@ def design(cfg: Config) -> Design:
     x1d_min = x2_star * b_c * (ctl.k_p + k_c) / (ctl.k_p * k_c)
     g2_min = b_c * x2_star
 
-    if ctl.x1_d is not None:
-        x1_d = ctl.x1_d
-        given.append("x1_d")
-    else:
-        x1_d = ctl.x1_d_factor * x1d_min
-        synth.append("x1_d")
-    g2_max = k_c * min(ctl.k_p * x1_d / (ctl.k_p + k_c), x1_F)
-
     if ctl.gamma1 is not None:
         gamma1 = ctl.gamma1
-        given.append("gamma1")
     else:
         gamma1 = g1_min + ctl.gamma1_position * (g1_max - g1_min)
-        synth.append("gamma1")
-    if ctl.gamma2 is not None:
-        gamma2 = ctl.gamma2
-        given.append("gamma2")
-    else:
-        gamma2 = g2_min + ctl.gamma2_position * (g2_max - g2_min)
-        synth.append("gamma2")
+    given += [k for k in ("x1_d", "gamma1", "gamma2") if getattr(ctl, k) is not None]
+    synth += [k for k in ("x1_d", "gamma1", "gamma2") if getattr(ctl, k) is None]
+    base = LoopParams(k_c, b_c, ctl.k_p, ctl.k_d, k_f, math.nan, f_c_d, gamma1, math.nan)
+    certifiable = P_pd and _positive_finite(r_max) and _positive_finite(x2_star)
+    x1_d, gamma2, g2_max, g2_switch, scan = _choose_x1d_gamma2(
+        ctl, base, P, r_max, x2_star, x1d_min, g2_min, certifiable
+    )
+    certified = None
+    if certifiable and _positive_finite(x1_d):
+        certified = certified_distance(replace(base, x1_d=x1_d, gamma2=gamma2), x2_star)
 
     checks = _checks(
         cfg,
@@ -524,6 +534,8 @@ def design(cfg: Config) -> Design:
         g2_min,
         g2_max,
     )
+    checks += _certificate_checks(sp.f_c_max, certifiable, scan, g2_switch, gamma2, x2_star)
+    checks.append(_finite_check(P, Q, x2_star, r_max, g1_max, x1_d, gamma2, scan))
     given = [k for k in ("k_p", "k_d") if f"controller.{k}" in cfg.given] + given
     synth = [k for k in ("k_p", "k_d") if f"controller.{k}" not in cfg.given] + synth
     return Design(
@@ -533,7 +545,99 @@ def design(cfg: Config) -> Design:
         x1_d_min=x1d_min, gamma2_min=g2_min, gamma2_max=g2_max, k_f_interval=k_f_interval(P, k_c, b_c),
         k_f_eq12=k_f_eq12(P, k_c, b_c), decay_rate=decay_rate(P, Q) if P_pd else math.nan,
         checks=tuple(checks), rho_rule=rule, source=cfg.source, given=tuple(given), synthesised=tuple(synth),
+        gamma2_max_switch=g2_switch, impacts=scan, certified=certified,
     )  # fmt: skip
+
+
+def _positive_finite(x: float) -> bool:
+    return math.isfinite(x) and x > 0
+
+
+#: Fallback x1_d factors tried, in order, when the requested one admits no gamma2 (x1_d synthesised).
+_X1D_FALLBACK = (0.75, 0.5, 0.25, 0.1)
+#: gamma2 values tried across [gamma2_min, gamma2_max] for the fastest impact.
+_GAMMA2_GRID = 17
+
+
+def _top_ratio(p: LoopParams, P: np.ndarray, r_max: float, x2_star: float) -> float:
+    """V_F/r_max at the switch of the fastest certified impact, (0, x2*)."""
+    return _impact(p, P, r_max, x2_star).ratio
+
+
+def _gamma2_switch_max(p, P, r_max, x2_star, g2_min, g2_max) -> float:
+    """The largest g with every gamma2 in [gamma2_min, g] switching the impact (0, x2*) inside.
+
+    Scans the fastest impact on a grid of gamma2, then bisects the first
+    failing cell. At gamma2_min the impact switches on the boundary of
+    L_VF(r_max) itself and, to first order, enters it, so the interval is
+    never empty; it can be narrow when kappa_P pushes hard.
+    """
+    if not g2_max > g2_min:
+        return g2_max
+    grid = np.linspace(g2_min, g2_max, _GAMMA2_GRID)
+    ok = [_top_ratio(replace(p, gamma2=float(g)), P, r_max, x2_star) <= 1.0 for g in grid[1:]]
+    if all(ok):
+        return g2_max
+    k = ok.index(False) + 1
+    lo, hi = float(grid[k - 1]), float(grid[k])
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):
+            break
+        if _top_ratio(replace(p, gamma2=mid), P, r_max, x2_star) <= 1.0:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def _choose_x1d_gamma2(ctl, base, P, r_max, x2_star, x1d_min, g2_min, certifiable):
+    """x1_d and gamma2 such that every impact 0 <= v <= x2* switches inside L_VF(r_max).
+
+    Items c)-e) bound gamma2 by [gamma2_min, gamma2_max]; Remark 5.2 asks in
+    addition that the switch on ell_gamma2 happen inside L_VF(r_max). A
+    synthesised gamma2 is placed at ``gamma2_position`` of
+    [gamma2_min, min(gamma2_max, gamma2_max_switch)], and checked on every
+    impact by :func:`~hybridforce.certify.impact_scan`. When that fails and
+    x1_d is synthesised, smaller x1_d (gentler kappa_P) are tried.
+
+    Returns (x1_d, gamma2, gamma2_max, gamma2_max_switch, scan or None).
+    """
+    factors = [ctl.x1_d_factor] if ctl.x1_d is None else [math.nan]
+    if ctl.x1_d is None and ctl.gamma2 is None:
+        factors += [
+            1.0 + (ctl.x1_d_factor - 1.0) * f for f in _X1D_FALLBACK if ctl.x1_d_factor > 1.0
+        ]
+    first = None
+    for factor in factors:
+        x1_d = ctl.x1_d if ctl.x1_d is not None else factor * x1d_min
+        g2_max = base.k_c * min(base.k_p * x1_d / (base.k_p + base.k_c), base.x1_F)
+        p = replace(base, x1_d=x1_d)
+        if ctl.gamma2 is not None:
+            gamma2, g2_switch = ctl.gamma2, math.nan
+        else:
+            gamma2 = g2_min + ctl.gamma2_position * (g2_max - g2_min)
+            g2_switch = math.nan
+        if not certifiable or not _positive_finite(x1_d):
+            return x1_d, gamma2, g2_max, g2_switch, None
+        if ctl.gamma2 is None:
+            g2_switch = _gamma2_switch_max(p, P, r_max, x2_star, g2_min, g2_max)
+            gamma2 = g2_min + ctl.gamma2_position * (g2_switch - g2_min)
+        scan = impact_scan(replace(p, gamma2=gamma2), P, r_max, x2_star)
+        for _ in range(
+            12
+        ):  # a slower impact can be worse than the fastest: shrink towards gamma2_min
+            if scan.switches_inside or ctl.gamma2 is not None:
+                break
+            g2_switch = gamma2
+            gamma2 = g2_min + ctl.gamma2_position * (g2_switch - g2_min)
+            scan = impact_scan(replace(p, gamma2=gamma2), P, r_max, x2_star)
+        wide = ctl.gamma2 is not None or g2_switch - g2_min > 1e-6 * max(g2_max - g2_min, 0.0)
+        choice = (x1_d, gamma2, g2_max, g2_switch, scan)
+        first = first or choice
+        if scan.switches_inside and wide:
+            return choice
+    return first
 
 
 def _checks(
@@ -674,3 +778,72 @@ def _checks(
         fm = cfg.setpoint.f_c_max
         out.append(Check("0 < f_c_d < f_c_max", bool(0 < f_c_d < fm), f_c_d, f"(0, {_fmt(fm)})"))
     return out
+
+
+CHECK_SWITCH = "Remark 5.2: impacts 0 <= v <= x2* switch inside L_VF(r_max)"
+CHECK_PEAK = "peak force over certified impacts <= f_c_max"
+CHECK_FINITE = "design numbers finite"
+
+
+def _certificate_checks(f_c_max, certifiable, scan, g2_switch, gamma2, x2_star) -> list[Check]:
+    """Remark 5.2 on every impact (0, v), 0 <= v <= x2*, and the peak force against f_c_max."""
+    out: list[Check] = []
+    if not certifiable or scan is None:
+        why = "not computed: needs P_f > 0 and positive, finite r_max, x2* and x1_d"
+        out.append(Check(CHECK_SWITCH, False, None, "V_F/r_max <= 1 at the switch", why))
+        if f_c_max is not None:
+            out.append(Check(CHECK_PEAK, False, None, f"<= {_fmt(f_c_max)}", why))
+        return out
+    where = f"checked on {scan.n} impact velocities in [0, {_fmt(x2_star)}] mm/s, worst refined"
+    if scan.no_switch:
+        detail = (
+            f"{where}: {len(scan.no_switch)} never reach ell_gamma2 under kappa_P "
+            f"(first at v = {_fmt(scan.no_switch[0])} mm/s)"
+        )
+        value = None
+    else:
+        detail = (
+            f"{where}: worst V_F/r_max = {scan.worst_ratio:.9g} at v = {_fmt(scan.worst_v)} mm/s"
+        )
+        value = scan.worst_ratio
+    if math.isfinite(g2_switch):
+        detail += f"; gamma2 = {_fmt(gamma2)} chosen in [gamma2_min, {_fmt(g2_switch)}]"
+    out.append(
+        Check(
+            CHECK_SWITCH,
+            scan.switches_inside,
+            value,
+            f"V_F/r_max <= 1 (+{SWITCH_TOL:g}) at the switch",
+            detail,
+        )
+    )
+    if f_c_max is not None:
+        ok = bool(math.isfinite(scan.peak_force) and scan.peak_force <= f_c_max)
+        detail = (
+            f"{where}: peak f_c {_fmt(scan.peak_force)} N at v = {_fmt(scan.peak_v)} mm/s "
+            "(starts outside K0 and noisy runs can push harder)"
+        )
+        out.append(Check(CHECK_PEAK, ok, scan.peak_force, f"<= {_fmt(f_c_max)}", detail))
+    return out
+
+
+def _finite_check(P, Q, x2_star, r_max, g1_max, x1_d, gamma2, scan) -> Check:
+    """Every number the design relies on is finite (no overflow or underflow to 0 in the synthesis)."""
+    named = {
+        "P_f": float(np.max(np.abs(P))),
+        "Q_f": float(np.max(np.abs(Q))),
+        "x2*": x2_star,
+        "r_max": r_max,
+        "gamma1_max": g1_max,
+        "x1_d": x1_d,
+        "gamma2": gamma2,
+    }
+    if scan is not None:
+        named["peak force"] = scan.peak_force
+    bad = [k for k, v in named.items() if not math.isfinite(v)]
+    if r_max == 0.0 or x2_star == 0.0:
+        bad.append("r_max or x2* underflows to 0")
+    detail = (
+        "non-finite: " + ", ".join(bad) if bad else "P_f, Q_f, x2*, r_max, gamma1_max, x1_d, gamma2"
+    )
+    return Check(CHECK_FINITE, not bad, float(len(bad)), "0 non-finite", detail)

@@ -193,12 +193,13 @@ def compute_row(spec: RowSpec, opts: SweepOptions) -> Row:
     )
     d = design(cfg)
     p = d.loop_params()
-    dc = certified_distance(p, d.x2_star)
+    dc = certified_distance(p, d.x2_star)  # inf when every start from rest is certified
+    scale = dc if math.isfinite(dc) else opts.search_range
     fr = {}
     for law in ("hybrid", "disc"):
         if opts.integrator == "exact":
             test = bounce_test(d, law, opts.contact, opts.t_max, opts.bounce)
-            fr[law] = frontier(test, dc, opts.search_range)
+            fr[law] = frontier(test, scale, opts.search_range)
         else:
             test = sampled_bounce_test(
                 d,
@@ -208,7 +209,7 @@ def compute_row(spec: RowSpec, opts: SweepOptions) -> Row:
                 opts.t_max,
                 opts.bounce,
             )
-            fr[law] = frontier_batch(test, dc, opts.search_range)
+            fr[law] = frontier_batch(test, scale, opts.search_range)
     neg = lambda v: None if v is None else -v  # noqa: E731
     pr = spec.paper
     pdict = None

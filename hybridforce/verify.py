@@ -3,18 +3,21 @@
 :func:`verify` takes any configuration: a design from ``hforce design -o``, a
 gain set from a colleague, the paper's printed example. Keys given are checked
 as given; absent keys are synthesised as :func:`~hybridforce.design.design`
-does. To the design's checks it adds three checks by exact simulation
-(kappa_P/kappa_F, Kelvin-Voigt contact, no early stop, to t_max):
+does. The design's own checks include Remark 5.2 on every impact (0, v),
+0 <= v <= x2* (:func:`~hybridforce.certify.impact_scan`, the one
+implementation that both commands call), so ``design`` and ``verify`` report
+the same verdict and the same numbers for it. To those checks it adds two by
+exact simulation (kappa_P/kappa_F, Kelvin-Voigt contact, no early stop, to
+t_max):
 
-* ``Remark 5.2: impacts v <= x2* switch inside L_VF(r_max)``: from (0, v),
-  q0 = 0, for v sampled in [0, x2*], the first jump to q = 1 (at ell_gamma2)
-  happens at a state with V_F(x) <= r_max (1 + 1e-9).
-* ``Remark 5.2: impacts v <= x2* do not bounce, f_c -> f_c_d``: the same runs
-  never leave the surface after contact and end, at t_max, in q = 1 with
-  |f_c - f_c_d| <= tol f_c_d.
+* ``Remark 5.2: impacts v <= x2* do not bounce, f_c -> f_c_d``: from (0, v),
+  q0 = 0, for v sampled in [0, x2*], the first jump to q = 1 happens inside
+  L_VF(r_max) (V_F <= r_max (1 + 1e-9)), the run never leaves the surface and
+  it ends, at t_max, in q = 1 with |f_c - f_c_d| <= tol f_c_d.
 * ``K0: certified starts (-d, 0), 0 < d <= d_cert, do not bounce, f_c -> f_c_d``:
   K0 along the x1 axis (d_cert from
-  :func:`~hybridforce.analysis.certified_distance`).
+  :func:`~hybridforce.certify.certified_distance`; when every start from rest
+  is certified, starts spread over (0, 1000] mm).
 
 A design too broken for the evidence to mean anything (P_f not positive
 definite, r_max or x2* not positive and finite) gets these checks failed with
@@ -34,12 +37,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .analysis import certified_distance, safe_level
+from .certify import SWITCH_TOL, free_flight, lyapunov_value, safe_level
 from .config import Config
-from .design import Check, Design, design
+from .design import CHECK_SWITCH, Check, Design, design
+
+__all__ = ["CHECK_IMPACT", "CHECK_K0", "CHECK_SWITCH", "VerifyReport", "verify"]
 from .simulate import simulate
 
-CHECK_SWITCH = "Remark 5.2: impacts v <= x2* switch inside L_VF(r_max)"
 CHECK_IMPACT = "Remark 5.2: impacts v <= x2* do not bounce, f_c -> f_c_d"
 CHECK_K0 = "K0: certified starts (-d, 0), 0 < d <= d_cert, do not bounce, f_c -> f_c_d"
 CONTROLLER_KEYS = ("k_p", "k_d", "k_f", "P_f", "x1_d", "gamma1", "gamma2")
@@ -90,9 +94,8 @@ def _g(x: float) -> str:
 
 
 def _V(d: Design, x1: float, x2: float) -> float:
-    """V_F(x) = (x - (x1_F, 0))^T P_f (x - (x1_F, 0))."""
-    z = np.array([x1 - d.x1_F, x2])
-    return float(z @ d.P_f @ z)
+    """V_F at x for the design's P_f and x1_F."""
+    return lyapunov_value(d.P_f, d.x1_F, x1, x2)
 
 
 def _first_switch(r) -> tuple[float, float] | None:
@@ -162,7 +165,7 @@ class _Tally:
             ratio = _V(d, *x) / d.r_max
             if ratio > self.worst_ratio:
                 self.worst_ratio, self.worst_ratio_at = ratio, at
-            if ratio > 1.0 + 1e-9:
+            if ratio > 1.0 + SWITCH_TOL:
                 self.outside.append(at)
         if m.bounced:
             self.bounced.append(at)
@@ -194,24 +197,34 @@ class _Tally:
 
     def landing_check(self, name: str, n: int, t_max: float, tried: str, extra: str = "") -> Check:
         """'No bounce and f_c -> f_c_d' over the family, with its worst case."""
-        fails = sorted(set(self.bounced) | set(self.unsettled))
+        fails = sorted(
+            set(self.bounced) | set(self.unsettled) | set(self.outside) | set(self.no_switch)
+        )
         err = f"worst |f_c - f_c_d|/f_c_d at t = {_g(t_max)} s is {_g(self.worst_err)} at {self._at(self.worst_err_at)}"
         if fails:
             bad = (
-                f"{len(self.bounced)} bounce (first at {self._at(self.bounced[0])}); "
-                if self.bounced
-                else ""
-            ) + (
-                f"{len(self.unsettled)} miss f_c_d at t = {_g(t_max)} s (first at {self._at(self.unsettled[0])}); "
-                if self.unsettled
-                else ""
+                (
+                    f"{len(self.bounced)} bounce (first at {self._at(self.bounced[0])}); "
+                    if self.bounced
+                    else ""
+                )
+                + (
+                    f"{len(self.unsettled)} miss f_c_d at t = {_g(t_max)} s (first at {self._at(self.unsettled[0])}); "
+                    if self.unsettled
+                    else ""
+                )
+                + (
+                    f"{len(self.outside) + len(self.no_switch)} do not switch inside L_VF(r_max); "
+                    if self.outside or self.no_switch
+                    else ""
+                )
             )
             detail = f"{tried}: {bad}{err}"
         else:
             detail = f"{tried}: none bounces; {err}{extra}"
         if self.slow:
             detail += f"; {self.slow} of {n} end outside the tolerance but inside the certified invariant set V_F <= {_g(self.r_safe)} (slow decay, convergence by Lemma 5.1)"
-        bound = f"0 of {n} bounce or miss f_c_d (|f_c - f_c_d| <= {self.tol:g} f_c_d at t_max, or inside the certified set)"
+        bound = f"0 of {n} bounce, switch outside L_VF(r_max) or miss f_c_d (|f_c - f_c_d| <= {self.tol:g} f_c_d at t_max, or inside the certified set)"
         return Check(name, not fails, float(len(fails)), bound, detail)
 
     def evidence(self) -> dict:
@@ -223,45 +236,61 @@ class _Tally:
         }  # fmt: skip
 
 
-def _impact_checks(d: Design, n: int, t_max: float, tol: float) -> tuple[list[Check], dict]:
-    """Remark 5.2: impacts (0, v), v in [0, x2*], switch inside L_VF(r_max), land and regulate."""
+def _impact_checks(d: Design, n: int, t_max: float, tol: float) -> tuple[Check, dict]:
+    """Remark 5.2 by simulation: impacts (0, v), v in [0, x2*], switch inside, land and regulate."""
     p = d.loop_params()
     tally = _Tally(d, tol, "v", "mm/s")
     for v in np.linspace(0.0, d.x2_star, n):
         tally.add(float(v), simulate(p, (0.0, float(v)), 0, law="hybrid", t_max=t_max, dense=False))
     tried = f"{n} impact velocities v in [0, {_g(d.x2_star)}] mm/s from (0, v), q0 = 0"
-    ratio = tally.worst_ratio if math.isfinite(tally.worst_ratio) else None
-    c1 = Check(
-        CHECK_SWITCH,
-        not tally.no_switch and not tally.outside,
-        ratio,
-        "V_F/r_max <= 1 + 1e-9 at the switch",
-        tally.switch_detail(tried),
-    )
-    c2 = tally.landing_check(CHECK_IMPACT, n, t_max, tried)
-    return [c1, c2], {
+    check = tally.landing_check(CHECK_IMPACT, n, t_max, tried, "; " + tally.switch_detail("switch"))
+    return check, {
         "impacts": {"n": n, "v": [0.0, d.x2_star], "t_max": t_max, "tol": tol, **tally.evidence()}
     }
 
 
+#: Farthest start (mm) sampled when every start from rest is certified.
+UNBOUNDED_REACH = 1000.0
+
+
 def _k0_check(d: Design, n: int, t_max: float, tol: float) -> tuple[Check, dict]:
-    """K0 along the x1 axis: starts (-d, 0), 0 < d <= d_cert, land without bouncing and regulate."""
+    """K0 along the x1 axis: starts (-d, 0), 0 < d <= d_cert, land without bouncing and regulate.
+
+    When every start from rest is certified (d_cert = inf), the starts are
+    spread geometrically over (0, UNBOUNDED_REACH] mm instead.
+    """
     p = d.loop_params()
-    try:
-        dc = certified_distance(p, d.x2_star)
-    except (ValueError, ArithmeticError) as e:
-        return Check(
-            CHECK_K0, False, None, "d_cert > 0", f"not computed: no certified distance ({e})"
-        ), {}
+    cert = d.certified
+    if cert is None:
+        return Check(CHECK_K0, False, None, "d_cert > 0", "not computed: no certified set"), {}
+    if cert.unbounded:
+        dists = np.geomspace(UNBOUNDED_REACH * 1e-6, UNBOUNDED_REACH, n)
+        span = f"d in [{_g(dists[0])}, {_g(UNBOUNDED_REACH)}] mm, geometric (d_cert unbounded: {cert.reason})"
+    else:
+        dists = cert.distance * np.arange(1, n + 1) / n
+        span = f"d in (0, {_g(cert.distance)}] mm"
     tally = _Tally(d, tol, "d", "mm")
-    for dist in dc * np.arange(1, n + 1) / n:
+    for dist in dists:
+        # t_max counts from the impact: a far start may take long to arrive
+        hit = free_flight(p, float(dist))
+        run_for = t_max + (hit[0] if hit is not None else 0.0)
         tally.add(
-            float(dist), simulate(p, (-float(dist), 0.0), 0, law="hybrid", t_max=t_max, dense=False)
+            float(dist),
+            simulate(p, (-float(dist), 0.0), 0, law="hybrid", t_max=run_for, dense=False),
         )
-    tried = f"{n} starts (-d, 0), q0 = 0, d in (0, {_g(dc)}] mm (impact velocity up to {_g(tally.max_impact)} mm/s, x2* = {_g(d.x2_star)})"
+    tried = f"{n} starts (-d, 0), q0 = 0, {span} (impact velocity up to {_g(tally.max_impact)} mm/s, x2* = {_g(d.x2_star)})"
     extra = f"; worst V_F/r_max at the switch {_g(tally.worst_ratio)} at d = {_g(tally.worst_ratio_at)} mm"
     check = tally.landing_check(CHECK_K0, n, t_max, tried, extra)
-    return check, {"k0": {"n": n, "d_cert": dc, "t_max": t_max, "tol": tol, **tally.evidence()}}
+    return check, {
+        "k0": {
+            "n": n,
+            **cert.to_dict(),
+            "d_cert": None if cert.unbounded else cert.distance,
+            "t_max": t_max,
+            "tol": tol,
+            **tally.evidence(),
+        }
+    }
 
 
 def verify(
@@ -291,21 +320,23 @@ def verify(
     evidence: dict = {}
     why = _blocked(d)
     if why is not None:
-        checks += [
-            Check(name, False, None, "simulation", why)
-            for name in (CHECK_SWITCH, CHECK_IMPACT, CHECK_K0)
-        ]
+        checks += [Check(name, False, None, "simulation", why) for name in (CHECK_IMPACT, CHECK_K0)]
         evidence["not_computed"] = why
     else:
         try:
-            cs, ev = _impact_checks(d, impacts, t_max, tol)
-            checks += cs
+            c, ev = _impact_checks(d, impacts, t_max, tol)
+            checks.append(c)
             evidence.update(ev)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
-            checks += [
-                Check(name, False, None, "simulation", f"not computed: the simulation failed ({e})")
-                for name in (CHECK_SWITCH, CHECK_IMPACT)
-            ]
+            checks.append(
+                Check(
+                    CHECK_IMPACT,
+                    False,
+                    None,
+                    "simulation",
+                    f"not computed: the simulation failed ({e})",
+                )
+            )
         try:
             c, ev = _k0_check(d, starts, t_max, tol)
             checks.append(c)

@@ -19,6 +19,7 @@ from hypothesis import strategies as st
 
 from hybridforce import config as config_module
 from hybridforce.config import (
+    SUPPORTED_RANGES,
     Config,
     ControllerSpec,
     config_from_mapping,
@@ -144,7 +145,7 @@ CASES = [
         0,
         "environment.b_c",
         3,
-        "a positive number",
+        "a number in [1e-06, 10000]",
         "nothing",
         "the key is required",
     ),
@@ -153,7 +154,7 @@ CASES = [
         1,
         "setpoint.f_c_d",
         5,
-        "a positive number",
+        "a number in [1e-06, 1e+06]",
         "nothing",
         "the key is required",
     ),
@@ -167,24 +168,24 @@ CASES = [
         "the section is required",
     ),
     ("bad_section_not_mapping", 0, "environment", 2, "a mapping with k_c and b_c", "5", ""),
-    ("bad_string", 0, "environment.k_c", 3, "a positive number", "'abc' (a string)", ""),
+    ("bad_string", 0, "environment.k_c", 3, "a number in [0.0001, 1e+07]", "'abc' (a string)", ""),
     (
         "bad_exponent",
         0,
         "environment.k_c",
         3,
-        "a positive number",
+        "a number in [0.0001, 1e+07]",
         "'1e3' (a string)",
         "YAML reads this as text; write 1000.0 for a number",
     ),
-    ("bad_list", 0, "environment.k_c", 3, "a positive number", "a list of 2 items", ""),
-    ("bad_bool", 0, "environment.k_c", 3, "a positive number", "true (a boolean)", ""),
-    ("bad_null", 0, "environment.k_c", 3, "a positive number", "null", ""),
+    ("bad_list", 0, "environment.k_c", 3, "a number in [0.0001, 1e+07]", "a list of 2 items", ""),
+    ("bad_bool", 0, "environment.k_c", 3, "a number in [0.0001, 1e+07]", "true (a boolean)", ""),
+    ("bad_null", 0, "environment.k_c", 3, "a number in [0.0001, 1e+07]", "null", ""),
     ("bad_nan", 0, "environment.k_c", 3, "a finite number", ".nan", ""),
     ("bad_inf", 0, "controller.gamma1", 9, "a finite number", "-.inf", ""),
     ("bad_inf", 1, "controller.k_p", 10, "a finite number", ".inf", ""),
-    ("bad_zero", 0, "environment.b_c", 4, "a positive number", "0", ""),
-    ("bad_negative", 0, "controller.k_d", 8, "a positive number", "-2", ""),
+    ("bad_zero", 0, "environment.b_c", 4, "a number in [1e-06, 10000]", "0", ""),
+    ("bad_negative", 0, "controller.k_d", 8, "a number in [1e-06, 1e+06]", "-2", ""),
     ("bad_range", 0, "controller.rho", 9, "a number in (0, 1)", "1", ""),
     ("bad_range", 1, "controller.gamma1_position", 10, "a number in [0, 1]", "1.5", ""),
     (
@@ -489,8 +490,14 @@ def test_schema_covers_every_dataclass_field() -> None:
 # config_to_mapping, dump_config_yaml: round trips
 # --------------------------------------------------------------------------
 
-positive = st.floats(min_value=1e-6, max_value=1e6, allow_nan=False, allow_infinity=False)
-finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+
+def supported(key: str) -> st.SearchStrategy[float]:
+    """Floats over the whole supported range of a key (config.SUPPORTED_RANGES)."""
+    lo, hi = SUPPORTED_RANGES[key]
+    return st.floats(min_value=lo, max_value=hi, allow_nan=False, allow_infinity=False)
+
+
+finite = supported("controller.P_f[i][j]")
 unit = st.floats(min_value=0.0, max_value=1.0)
 
 
@@ -502,16 +509,19 @@ def one_of_keys(**strategies: st.SearchStrategy) -> st.SearchStrategy[dict]:
 @st.composite
 def valid_mappings(draw: st.DrawFn) -> dict:
     """Mappings that config_from_mapping accepts, with random optional keys."""
-    f_c_d = draw(positive)
+    f_c_d = draw(supported("setpoint.f_c_d"))
     setpoint = {"f_c_d": f_c_d}
-    if draw(st.booleans()):
-        setpoint["f_c_max"] = f_c_d * draw(st.floats(min_value=1.01, max_value=100.0))
+    if draw(st.booleans()) and f_c_d * 1.01 <= SUPPORTED_RANGES["setpoint.f_c_max"][1]:
+        hi = SUPPORTED_RANGES["setpoint.f_c_max"][1] / f_c_d
+        setpoint["f_c_max"] = f_c_d * draw(st.floats(min_value=1.01, max_value=min(100.0, hi)))
     a, b, c = draw(finite), draw(finite), draw(finite)
-    controller = draw(st.fixed_dictionaries({}, optional={"k_p": positive, "k_d": positive}))
-    controller |= draw(one_of_keys(k_f=positive, force_bandwidth=positive))
-    controller |= draw(one_of_keys(x1_d=positive, x1_d_factor=positive))
-    controller |= draw(one_of_keys(gamma1=finite, gamma1_position=unit))
-    controller |= draw(one_of_keys(gamma2=finite, gamma2_position=unit))
+    ctl = {k: supported(k) for k in SUPPORTED_RANGES if k.startswith("controller.")}
+    ctl = {k.removeprefix("controller."): v for k, v in ctl.items()}
+    controller = draw(st.fixed_dictionaries({}, optional={"k_p": ctl["k_p"], "k_d": ctl["k_d"]}))
+    controller |= draw(one_of_keys(k_f=ctl["k_f"], force_bandwidth=ctl["force_bandwidth"]))
+    controller |= draw(one_of_keys(x1_d=ctl["x1_d"], x1_d_factor=ctl["x1_d_factor"]))
+    controller |= draw(one_of_keys(gamma1=ctl["gamma1"], gamma1_position=unit))
+    controller |= draw(one_of_keys(gamma2=ctl["gamma2"], gamma2_position=unit))
     controller |= draw(
         one_of_keys(
             rho=st.floats(min_value=0.0, max_value=1.0, exclude_min=True, exclude_max=True),
@@ -519,7 +529,8 @@ def valid_mappings(draw: st.DrawFn) -> dict:
             P_f=st.just([[a, c], [c, b]]),
         )
     )
-    mapping = {"environment": {"k_c": draw(positive), "b_c": draw(positive)}, "setpoint": setpoint}
+    env = {"k_c": draw(supported("environment.k_c")), "b_c": draw(supported("environment.b_c"))}
+    mapping = {"environment": env, "setpoint": setpoint}
     if controller or draw(st.booleans()):
         mapping["controller"] = controller
     return mapping
@@ -535,10 +546,9 @@ _EDGE = {"environment": {"k_c": 1.0, "b_c": 1.0}, "setpoint": {"f_c_d": 1.0}}
 
 @settings(max_examples=200, deadline=None)
 @given(valid_mappings())
-# found by hypothesis: averaging the off-diagonal overflowed near the float limit, or underflowed a denormal
-@example(
-    {**_EDGE, "controller": {"P_f": [[0.0, 8.98846567431158e307], [8.98846567431158e307, 0.0]]}}
-)
+# found by hypothesis: averaging the off-diagonal underflowed a denormal (and, before the
+# supported range, overflowed near the float limit: see test_matrix_entries_out_of_range)
+@example({**_EDGE, "controller": {"P_f": [[0.0, 1e12], [1e12, 0.0]]}})
 @example({**_EDGE, "controller": {"P_f": [[0.0, 5e-324], [5e-324, 0.0]]}})
 def test_mapping_round_trip(mapping: dict) -> None:
     cfg = config_from_mapping(mapping)
@@ -547,6 +557,15 @@ def test_mapping_round_trip(mapping: dict) -> None:
     only_given = config_to_mapping(cfg, only_given=True)
     assert only_given == {s: body for s, body in mapping.items() if body}
     assert config_from_mapping(only_given) == dataclasses.replace(cfg)
+
+
+def test_matrix_entries_out_of_range() -> None:
+    """P_f entries near the float limit are refused up front (they overflowed the average)."""
+    big = 8.98846567431158e307
+    with pytest.raises(ConfigError) as info:
+        config_from_mapping({**_EDGE, "controller": {"P_f": [[0.0, big], [big, 0.0]]}})
+    assert [p.key for p in info.value.problems] == ["controller.P_f[0][1]", "controller.P_f[1][0]"]
+    assert "[-1e+12, 1e+12]" in info.value.problems[0].expected
 
 
 @settings(max_examples=100, deadline=None)

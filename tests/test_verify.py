@@ -34,7 +34,7 @@ def test_synthesised_designs_pass(cfg):
     sw = next(c for c in rep.checks if c.name == CHECK_SWITCH)
     # the worst switch is inside L_VF(r_max), and the detail says what was tried
     assert 0.0 < sw.value <= 1.0 + 1e-9
-    assert "41 impact velocities" in sw.detail and "worst V_F/r_max" in sw.detail
+    assert "65 impact velocities" in sw.detail and "worst V_F/r_max" in sw.detail
 
 
 def test_every_design_check_is_included():

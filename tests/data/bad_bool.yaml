@@ -1,4 +1,4 @@
-# expect: 3: environment.k_c: expected a positive number, found true (a boolean)
+# expect: 3: environment.k_c: expected a number in [0.0001, 1e+07], found true (a boolean)
 environment:
   k_c: true
   b_c: 0.3

@@ -1,4 +1,4 @@
-# expect: 3: environment.k_c: expected a positive number, found a list of 2 items
+# expect: 3: environment.k_c: expected a number in [0.0001, 1e+07], found a list of 2 items
 environment:
   k_c: [10.0, 20.0]
   b_c: 0.3

@@ -1,4 +1,4 @@
-# expect: 8: controller.k_d: expected a positive number, found -2
+# expect: 8: controller.k_d: expected a number in [1e-06, 1e+06], found -2
 environment:
   k_c: 10.0
   b_c: 0.3

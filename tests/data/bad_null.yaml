@@ -1,4 +1,4 @@
-# expect: 3: environment.k_c: expected a positive number, found null
+# expect: 3: environment.k_c: expected a number in [0.0001, 1e+07], found null
 environment:
   k_c:
   b_c: 0.3

@@ -1,4 +1,4 @@
-# expect: 3: environment.k_c: expected a positive number, found 'abc' (a string)
+# expect: 3: environment.k_c: expected a number in [0.0001, 1e+07], found 'abc' (a string)
 environment:
   k_c: abc
   b_c: 0.3

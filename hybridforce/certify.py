@@ -1,0 +1,416 @@
+"""The certified sets of a design, one copy each: V_F, K0 and the Remark 5.2 impacts.
+
+* :func:`lyapunov_value`: V_F(x) = (x - (x1_F, 0))^T P_f (x - (x1_F, 0)) (Lemma 5.1).
+* :func:`impact_velocity_sup` and :func:`free_flight_impact`: the position-controlled
+  free flight from rest, (-d, 0) under kappa_P, and the velocity at which it
+  reaches the surface; :func:`certified_distance` turns x2* into K0 along the
+  x1 axis, and says when every start from rest is certified.
+* :func:`impact_scan`: Remark 5.2 made a computation. Every impact (0, v),
+  0 <= v <= x2*, flows under kappa_P in contact until f_c reaches gamma2, and
+  must switch there inside L_VF(r_max); the scan gives the worst V_F/r_max at
+  the switch and the peak contact force after it.
+
+The design (:mod:`hybridforce.design`) and the verification
+(:mod:`hybridforce.verify`) both call these functions, so the two can never
+disagree about a certified set.
+
+References
+----------
+R. Carloni, R. G. Sanfelice, A. R. Teel, C. Melchiorri, "A Hybrid Control
+Strategy for Robust Contact Detection and Force Regulation", Lemma 5.1,
+Remark 5.2, Theorem 6.3.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .model import Guard, KelvinVoigt, LoopParams, kappa_F, kappa_P, piece_flow
+from .simulate import extremes, first_up_root, flow_state
+
+__all__ = [
+    "CertifiedDistance",
+    "ImpactScan",
+    "certified_distance",
+    "free_flight",
+    "free_flight_impact",
+    "impact_scan",
+    "impact_velocity_sup",
+    "lyapunov_value",
+    "safe_level",
+]
+
+#: Relative slack on V_F/r_max <= 1 at the switch: rounding, not physics.
+SWITCH_TOL = 1e-9
+
+
+def lyapunov_value(P: np.ndarray, x1_F: float, x1, x2):
+    """V_F(x) = z^T P_f z with z = (x1 - x1_F, x2); numpy-broadcast over x1, x2.
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        P_f of Lemma 5.1, eq. (10).
+    x1_F : float
+        Force-loop equilibrium f_c^d / k_c (mm).
+    x1, x2 : float or ndarray
+        Position (mm) and velocity (mm/s).
+
+    Returns
+    -------
+    float or ndarray
+        V_F at the given states.
+    """
+    z1 = np.asarray(x1, dtype=float) - x1_F
+    z2 = np.asarray(x2, dtype=float)
+    out = P[0, 0] * z1 * z1 + 2.0 * P[0, 1] * z1 * z2 + P[1, 1] * z2 * z2
+    return float(out) if np.ndim(out) == 0 else out
+
+
+def safe_level(
+    P: np.ndarray,
+    k_c: float,
+    b_c: float,
+    f_c_d: float,
+    gamma1: float,
+    r_max: float,
+    law: str,
+) -> float | None:
+    """A level r with {V_F <= r} inside x1 >= 0 and, for the hybrid law, f_c > gamma1 on it.
+
+    Under kappa_F, V_F decreases, so such a set is invariant: once a run is
+    inside it with q = 1 in contact, nothing can happen any more. The level is
+    shrunk by 1e-9 so that the conclusion does not hang on rounding.
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        P_f.
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+    f_c_d, gamma1 : float
+        Force set-point and lower threshold (N).
+    r_max : float
+        The largest level inside x1 >= 0.
+    law : str
+        ``hybrid`` or ``disc``; other laws have no such set.
+
+    Returns
+    -------
+    float or None
+        The level, or None when there is none.
+    """
+    if law not in ("hybrid", "disc") or not (r_max > 0):
+        return None
+    w = np.array([k_c, b_c])
+    wPw = float(w @ np.linalg.solve(P, w))
+    floor = gamma1 if law == "hybrid" else 0.0
+    r_f = (f_c_d - floor) ** 2 / wPw if f_c_d > floor else 0.0
+    r = min(r_max, r_f) * (1.0 - 1e-9)
+    return r if r > 0 else None
+
+
+# ---------------------------------------------------------------------------
+# Free flight under kappa_P and K0 along the x1 axis
+
+
+def _horizon(p: LoopParams) -> float:
+    """A time (s) by which any free flight or in-contact approach is long decided."""
+    rates = [p.k_p, p.k_p + p.k_c, p.k_f * p.k_c]
+    slow = min(min(r, math.sqrt(r)) for r in rates if r > 0)
+    damp = min(p.k_d, p.k_d + p.b_c, p.k_f * p.b_c)
+    return 1e3 * max(1.0, 1.0 / slow, 1.0 / max(damp, 1e-300))
+
+
+def free_flight(p: LoopParams, d: float) -> tuple[float, float] | None:
+    """(time, velocity) at which the kappa_P free flight from rest at (-d, 0) reaches x1 = 0.
+
+    Exact: the first root of x1(t) on the closed-form piece q = 0, x1 < 0.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop (k_p, k_d, x1_d are used).
+    d : float
+        Distance from the surface (mm), > 0.
+
+    Returns
+    -------
+    (float, float) or None
+        Arrival time (s) and velocity (mm/s), or None when the flight never
+        reaches the surface.
+    """
+    f = piece_flow(kappa_P(p), KelvinVoigt(p.k_c, p.b_c), contact=False)
+    t = first_up_root(f, -d, 0.0, Guard(1.0, 0.0, 0.0, "contact"), _horizon(p))
+    return None if t is None else (t, flow_state(f, -d, 0.0, t)[1])
+
+
+def free_flight_impact(p: LoopParams, d: float) -> float | None:
+    """Impact velocity x2 (mm/s) at x1 = 0 of the kappa_P free flight from rest at (-d, 0).
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop.
+    d : float
+        Distance from the surface (mm), > 0.
+
+    Returns
+    -------
+    float or None
+        The velocity at the surface (:func:`free_flight`), or None.
+    """
+    hit = free_flight(p, d)
+    return None if hit is None else hit[1]
+
+
+def impact_velocity_sup(p: LoopParams) -> float:
+    """sup over d > 0 of the free-flight impact velocity from rest at (-d, 0) (mm/s).
+
+    The PD loop x1'' = -k_p (x1 - x1_d) - k_d x1' from rest at -d reaches 0
+    with velocity (d + x1_d) (-h'(t*)), where h is its normalised step
+    response and h(t*) = x1_d / (d + x1_d). Underdamped (k_d^2 < 4 k_p), h
+    crosses 0 with a non-zero slope, so the velocity grows without bound as
+    d grows. Over- or critically damped, h stays positive and -h'/h tends to
+    the slow rate lambda = k_d/2 - sqrt(k_d^2/4 - k_p), so the velocity
+    tends to lambda x1_d from below and never reaches it.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop (k_p, k_d, x1_d).
+
+    Returns
+    -------
+    float
+        lambda x1_d, or ``inf`` for an underdamped position loop.
+    """
+    s = 0.25 * p.k_d * p.k_d - p.k_p
+    if s < 0.0:
+        return math.inf
+    h = 0.5 * p.k_d
+    # lambda = h - sqrt(h^2 - k_p), written without cancellation
+    lam = p.k_p / (h + math.sqrt(s))
+    return lam * p.x1_d
+
+
+@dataclass(frozen=True)
+class CertifiedDistance:
+    """K0 along the x1 axis: starts (-d, 0) with 0 < d <= ``distance`` are certified.
+
+    ``distance`` is ``inf`` when every start from rest is certified, and
+    ``reason`` then says why; ``impact_sup`` is the supremum of the
+    free-flight impact velocity (mm/s).
+    """
+
+    distance: float
+    impact_sup: float
+    reason: str = ""
+
+    @property
+    def unbounded(self) -> bool:
+        """Whether every start from rest is certified."""
+        return math.isinf(self.distance)
+
+    def to_dict(self) -> dict:
+        """The JSON form: ``null`` distance when unbounded, with the reason."""
+        return {
+            "distance": None if self.unbounded else self.distance,
+            "unbounded": self.unbounded,
+            "impact_sup": None if math.isinf(self.impact_sup) else self.impact_sup,
+            "reason": self.reason,
+        }
+
+
+def certified_distance(p: LoopParams, x2_star: float) -> CertifiedDistance:
+    """Distance d (mm) whose free-flight impact velocity from (-d, 0) equals x2*.
+
+    The impact velocity grows with d (the PD free flight from rest is a
+    monotone approach), so d is the unique root, and every start in [-d, 0)
+    hits the surface no faster than x2*. When the velocity never reaches x2*
+    (:func:`impact_velocity_sup` <= x2*), every start from rest is certified
+    and the distance is ``inf``.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop.
+    x2_star : float
+        The admissible impact velocity (mm/s), > 0.
+
+    Returns
+    -------
+    CertifiedDistance
+
+    Raises
+    ------
+    ValueError
+        If x2* is not a positive finite number.
+    """
+    from scipy.optimize import brentq
+
+    if not (math.isfinite(x2_star) and x2_star > 0):
+        raise ValueError(f"x2* = {x2_star!r} is not a positive admissible impact velocity")
+    sup = impact_velocity_sup(p)
+    if sup <= x2_star:
+        reason = (
+            f"the position loop is overdamped (k_d^2 >= 4 k_p): free flight from rest reaches the "
+            f"surface below lambda x1_d = {sup:.6g} mm/s <= x2* = {x2_star:.6g} mm/s from any distance"
+        )
+        return CertifiedDistance(math.inf, sup, reason)
+
+    def f(d: float) -> float:
+        v = free_flight_impact(p, d)
+        return (v if v is not None else 0.0) - x2_star
+
+    hi = max(1e-9, p.x1_d)
+    while f(hi) < 0.0:
+        hi *= 2.0
+        if hi > 1e12:  # unreachable when sup > x2*; a guard against rounding
+            return CertifiedDistance(math.inf, sup, "no start from rest reaches x2*")
+    d = float(brentq(f, 0.0, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=200))
+    return CertifiedDistance(d, sup)
+
+
+# ---------------------------------------------------------------------------
+# Remark 5.2: impacts (0, v), 0 <= v <= x2*
+
+
+@dataclass(frozen=True)
+class Impact:
+    """One impact (0, v), q = 0: where it switches to kappa_F and how hard it then pushes.
+
+    ``switch`` is None when the impact never reaches ell_gamma2 (it leaves the
+    surface, or the position loop's contact force stays below gamma2).
+    """
+
+    v: float
+    switch: tuple[float, float] | None
+    ratio: float
+    peak_force: float
+
+
+def _impact(p: LoopParams, P: np.ndarray, r_max: float, v: float) -> Impact:
+    """Follow the impact (0, v) under kappa_P in contact to ell_gamma2, then kappa_F (closed form)."""
+    model = KelvinVoigt(p.k_c, p.b_c)
+    T = _horizon(p)
+    if p.b_c * v >= p.gamma2:  # arrives inside D_0: the jump happens at the impact
+        x = (0.0, v)
+    else:
+        fp = piece_flow(kappa_P(p), model, contact=True)
+        up = first_up_root(fp, 0.0, v, Guard(p.k_c, p.b_c, -p.gamma2, "jump"), T)
+        if up is None:
+            return Impact(v, None, math.inf, math.nan)
+        release = first_up_root(fp, 0.0, v, Guard(-1.0, 0.0, 0.0, "release"), up)
+        if release is not None and release < up:
+            return Impact(v, None, math.inf, math.nan)
+        x = flow_state(fp, 0.0, v, up)
+    ratio = lyapunov_value(P, p.x1_F, *x) / r_max
+    ff = piece_flow(kappa_F(p), model, contact=True)
+    peak = max(p.gamma2, extremes(ff, x[0], x[1], p.k_c, p.b_c, 0.0, T)[1])
+    return Impact(v, x, ratio, peak)
+
+
+@dataclass(frozen=True)
+class ImpactScan:
+    """Remark 5.2 over the impacts (0, v), v in [0, x2*].
+
+    Attributes
+    ----------
+    n : int
+        Impact velocities sampled (both ends included), before refinement.
+    worst_ratio : float
+        The largest V_F/r_max at the switch (``inf`` when some impact never switches).
+    worst_v : float
+        The impact velocity (mm/s) where it occurs.
+    peak_force : float
+        The largest contact force (N) over the impacts, up to the switch and after it.
+    peak_v : float
+        The impact velocity where it occurs.
+    no_switch : tuple of float
+        Sampled impact velocities that never switch to kappa_F.
+    """
+
+    n: int
+    worst_ratio: float
+    worst_v: float
+    peak_force: float
+    peak_v: float
+    no_switch: tuple[float, ...]
+
+    @property
+    def switches_inside(self) -> bool:
+        """Every impact switches to kappa_F inside L_VF(r_max)."""
+        return not self.no_switch and self.worst_ratio <= 1.0 + SWITCH_TOL
+
+
+def _refine_max(fun, grid: np.ndarray, values: np.ndarray) -> tuple[float, float]:
+    """Refine the largest sample of a smooth function of v by a bounded 1-D search."""
+    from scipy.optimize import minimize_scalar
+
+    i = int(np.argmax(values))
+    best_v, best = float(grid[i]), float(values[i])
+    lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, len(grid) - 1)])
+    if hi > lo and math.isfinite(best):
+        res = minimize_scalar(
+            lambda v: -fun(v), bounds=(lo, hi), method="bounded", options={"xatol": 1e-10 * hi}
+        )
+        if -res.fun > best:
+            best_v, best = float(res.x), float(-res.fun)
+    return best_v, best
+
+
+def impact_scan(
+    p: LoopParams, P: np.ndarray, r_max: float, x2_star: float, n: int = 65
+) -> ImpactScan:
+    """Remark 5.2 as a computation: every impact (0, v), 0 <= v <= x2*, and its switch.
+
+    Each impact flows under kappa_P in contact (closed form) to the first
+    upward crossing of ell_gamma2 (f_c = gamma2), where H_c jumps to q = 1;
+    an impact with b_c v >= gamma2 jumps at once. The state there must lie in
+    L_VF(r_max): then Lemma 5.1 keeps it in x1 >= 0 with f_c > gamma1 for
+    ever. The worst V_F/r_max and the peak force are taken over ``n`` evenly
+    spaced v, and each is then refined by a bounded search between the
+    neighbours of its worst sample.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop.
+    P : ndarray, shape (2, 2)
+        P_f.
+    r_max : float
+        The largest level of V_F inside x1 >= 0.
+    x2_star : float
+        The admissible impact velocity (mm/s).
+    n : int, optional
+        Impact velocities sampled, both ends included (>= 2).
+
+    Returns
+    -------
+    ImpactScan
+    """
+    grid = np.linspace(0.0, x2_star, max(int(n), 2))
+    impacts = [_impact(p, P, r_max, float(v)) for v in grid]
+    no_switch = tuple(im.v for im in impacts if im.switch is None)
+    ratios = np.array([im.ratio for im in impacts])
+    peaks = np.array([im.peak_force if im.switch is not None else -math.inf for im in impacts])
+    if no_switch:
+        i = int(np.argmax(ratios))
+        worst_v, worst = float(grid[i]), math.inf
+    else:
+        worst_v, worst = _refine_max(lambda v: _impact(p, P, r_max, v).ratio, grid, ratios)
+    if np.all(np.isneginf(peaks)):
+        peak_v, peak = math.nan, math.nan
+    else:
+        peak_v, peak = _refine_max(
+            lambda v: (lambda im: im.peak_force if im.switch is not None else -math.inf)(
+                _impact(p, P, r_max, v)
+            ),
+            grid,
+            peaks,
+        )
+    return ImpactScan(len(grid), worst, worst_v, peak, peak_v, no_switch)
