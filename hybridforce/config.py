@@ -24,6 +24,7 @@ from hybridforce.io import write_text_atomic
 
 __all__ = [
     "SUPPORTED_RANGES",
+    "SWEEP_RANGES",
     "Config",
     "ControllerSpec",
     "Environment",
@@ -418,22 +419,43 @@ def dump_config_yaml(cfg_mapping: Mapping[str, Any], header: tuple[str, ...] = _
 # --------------------------------------------------------------------------
 
 
+MAX_YAML_BYTES = 1 << 20
+"""Largest input file read (1 MiB); at most this many bytes plus one are ever read."""
+MAX_YAML_NODES = 10_000
+"""Most YAML nodes (scalars, lists, mappings) a file may hold, an alias counting at every use."""
+_NODES_TEXT = f"at most {MAX_YAML_NODES} YAML values (an alias counts at every use)"
+
+
 def _read_text(source: str) -> str:
-    """The file's text, or a ConfigError saying why it cannot be had."""
-    file = Path(source)
+    """The file's text, or a ConfigError saying why it cannot be had.
+
+    At most :data:`MAX_YAML_BYTES` + 1 bytes are read, so a device such as
+    ``/dev/zero`` is refused at once; a FIFO without a writer reads as empty.
+    """
+    if source == "":
+        raise ConfigError(Problem("''", "", "a YAML file name", "an empty string"))
     try:
-        raw = file.read_bytes()
+        raw = _read_capped(source, MAX_YAML_BYTES)
     except (FileNotFoundError, NotADirectoryError) as exc:
         raise ConfigError(Problem(source, "", "an existing YAML file", "no such file")) from exc
     except IsADirectoryError as exc:
         raise ConfigError(Problem(source, "", "a YAML file", "a directory")) from exc
     except OSError as exc:
-        if file.is_dir():  # Windows reports a directory as PermissionError
+        if Path(source).is_dir():  # Windows reports a directory as PermissionError
             raise ConfigError(Problem(source, "", "a YAML file", "a directory")) from exc
         reason = exc.strerror or type(exc).__name__
         raise ConfigError(
             Problem(source, "", "a readable YAML file", f"a file that cannot be read ({reason})")
         ) from exc
+    if len(raw) > MAX_YAML_BYTES:
+        raise ConfigError(
+            Problem(
+                source,
+                "",
+                f"a YAML file of at most {MAX_YAML_BYTES // (1 << 20)} MiB",
+                f"a larger file (more than {MAX_YAML_BYTES} bytes)",
+            )
+        )
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -442,12 +464,119 @@ def _read_text(source: str) -> str:
         raise ConfigError(Problem(source, "", "a UTF-8 text file", found, line=line)) from exc
 
 
-def _parse_yaml(text: str, source: str) -> tuple[yaml.Node | None, Any]:
-    """Compose the YAML node tree (for line numbers) and construct the data from it."""
-    loader = yaml.SafeLoader(text)
+def _read_capped(source: str, cap: int) -> bytes:
+    """At most ``cap + 1`` bytes of ``source``; a FIFO is opened without waiting for a writer."""
+    flags = os.O_RDONLY | getattr(os, "O_BINARY", 0) | getattr(os, "O_NONBLOCK", 0)
+    fd = os.open(source, flags)
     try:
+        if hasattr(os, "O_NONBLOCK"):
+            os.set_blocking(fd, True)
+        chunks: list[bytes] = []
+        size = 0
+        while size <= cap:
+            chunk = os.read(fd, min(cap + 1 - size, 1 << 16))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+        return b"".join(chunks)
+    finally:
+        os.close(fd)
+
+
+class _NodeLimit(Exception):
+    """The document holds more YAML nodes than :data:`MAX_YAML_NODES`, or an alias to itself."""
+
+    def __init__(self, expected: str, found: str, mark: yaml.Mark):
+        super().__init__(found)
+        self.expected = expected
+        self.found = found
+        self.mark = mark
+
+
+class _BoundedLoader(yaml.SafeLoader):
+    """A SafeLoader that stops composing past :data:`MAX_YAML_NODES` nodes.
+
+    A scalar that PyYAML recognises but cannot build (a timestamp 2001-13-01,
+    ``!!int abc``) becomes a ConstructorError with its line.
+    """
+
+    def __init__(self, stream: str):
+        super().__init__(stream)
+        self.composed = 0
+
+    def compose_node(self, parent, index):  # noqa: D102 (PyYAML's hook)
+        self.composed += 1
+        if self.composed > MAX_YAML_NODES:
+            raise _NodeLimit(
+                _NODES_TEXT, f"more than {MAX_YAML_NODES}", self.peek_event().start_mark
+            )
+        return super().compose_node(parent, index)
+
+    def construct_object(self, node, deep=False):  # noqa: D102 (PyYAML's hook)
+        try:
+            return super().construct_object(node, deep=deep)
+        except (ValueError, TypeError, OverflowError) as exc:
+            value = node.value if isinstance(node, yaml.ScalarNode) else node.tag
+            shown = value if len(value) <= 40 else value[:37] + "..."
+            raise yaml.constructor.ConstructorError(
+                None, None, f"{shown!r}, which cannot be read ({exc})", node.start_mark
+            ) from exc
+
+
+def _check_expansion(root: yaml.Node) -> None:
+    """Count the nodes of ``root`` with every alias expanded; refuse past the limit or a cycle.
+
+    The walk stops at :data:`MAX_YAML_NODES` visits, so an alias bomb (nine
+    levels of nine aliases) costs no more than a file of that many nodes, and
+    nothing is constructed before it passes.
+    """
+
+    def children(node: yaml.Node):
+        if isinstance(node, yaml.MappingNode):
+            for key, value in node.value:
+                yield key
+                yield value
+        elif isinstance(node, yaml.SequenceNode):
+            yield from node.value
+
+    count = 1
+    on_path = {id(root)}
+    stack = [(root, children(root))]
+    while stack:
+        node, todo = stack[-1]
+        child = next(todo, None)
+        if child is None:
+            stack.pop()
+            on_path.discard(id(node))
+            continue
+        if id(child) in on_path:
+            raise _NodeLimit(
+                "YAML without recursive aliases",
+                "an alias used inside the node it names",
+                node.start_mark,  # the alias's parent: an alias keeps no position of its own
+            )
+        count += 1
+        if count > MAX_YAML_NODES:
+            found = f"more than {MAX_YAML_NODES} once aliases are expanded"
+            raise _NodeLimit(_NODES_TEXT, found, child.start_mark)
+        if isinstance(child, (yaml.MappingNode, yaml.SequenceNode)):
+            on_path.add(id(child))
+            stack.append((child, children(child)))
+
+
+def _parse_yaml(text: str, source: str) -> tuple[yaml.Node | None, Any]:
+    """Compose the YAML node tree (for line numbers), bound it, and construct the data from it."""
+    loader = None
+    try:
+        loader = _BoundedLoader(text)  # the reader checks for unprintable characters here
         node = loader.get_single_node()
+        if node is not None:
+            _check_expansion(node)
         data = loader.construct_document(node) if node is not None else None
+    except _NodeLimit as exc:
+        line = exc.mark.line + 1
+        raise ConfigError(Problem(source, "", exc.expected, exc.found, line=line)) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark is not None else None
@@ -462,14 +591,20 @@ def _parse_yaml(text: str, source: str) -> tuple[yaml.Node | None, Any]:
         raise ConfigError(Problem(source, "", "valid YAML", found, hint, line)) from exc
     except yaml.reader.ReaderError as exc:
         line = text[: exc.position].count("\n") + 1
-        found = f"the unacceptable character #x{ord(exc.character):04x}"
+        column = exc.position - (text.rfind("\n", 0, exc.position) + 1) + 1
+        code = exc.character if isinstance(exc.character, int) else ord(exc.character)
+        found = f"the unprintable character #x{code:04x} at column {column}"
         raise ConfigError(Problem(source, "", "valid YAML", found, exc.reason, line)) from exc
     except yaml.YAMLError as exc:
         raise ConfigError(Problem(source, "", "valid YAML", str(exc).splitlines()[0])) from exc
     except RecursionError as exc:
         raise ConfigError(Problem(source, "", "valid YAML", "nesting too deep to read")) from exc
+    except (ValueError, TypeError, OverflowError) as exc:
+        found = f"a value that cannot be read ({exc})"
+        raise ConfigError(Problem(source, "", "valid YAML", found)) from exc
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
     return node, data
 
 
@@ -799,6 +934,10 @@ _SWEEP_NUMBERS: tuple[tuple[str, _Range, str], ...] = (
     ("t_max", _span(1e-6, 1e4), "s, length of each frontier run"),
 )
 _SWEEP_CHOICES = {"contact": ("kelvin-voigt", "unilateral"), "bounce": ("x1", "force")}
+#: Supported range of every number of a sweep file (and of the sweep options), by key.
+SWEEP_RANGES: dict[str, tuple[float, float]] = {
+    key: (kind.low, kind.high) for key, kind, _doc in _SWEEP_NUMBERS
+}
 
 
 def load_sweep_config(path: str | os.PathLike[str]) -> dict[str, Any]:

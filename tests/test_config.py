@@ -299,10 +299,10 @@ def test_directory(tmp_path: Path) -> None:
 def test_unreadable_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     path = write(tmp_path, "environment: {}\n")
 
-    def refuse(self: Path) -> bytes:
-        raise PermissionError(13, "Permission denied", str(self))
+    def refuse(source: str, cap: int) -> bytes:
+        raise PermissionError(13, "Permission denied", source)
 
-    monkeypatch.setattr(Path, "read_bytes", refuse)
+    monkeypatch.setattr(config_module, "_read_capped", refuse)
     [problem] = problems_of(path)
     assert problem.expected == "a readable YAML file"
     assert problem.found == "a file that cannot be read (Permission denied)"
