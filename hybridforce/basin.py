@@ -69,8 +69,12 @@ class Grid:
         return {"x1": list(self.x1), "x2": list(self.x2), "n": self.n}
 
 
-def parse_range(text: str, what: str) -> tuple[float, float]:
-    """'A..B' -> (A, B) with finite A < B; ValueError naming ``what`` otherwise."""
+RANGE_LIMIT = 1e6
+"""Largest |A|, |B| of a grid range (mm, mm/s): the supported range of a start."""
+
+
+def parse_range(text: str, what: str, limit: float = RANGE_LIMIT) -> tuple[float, float]:
+    """'A..B' -> (A, B) with finite A < B inside [-limit, limit]; ValueError naming ``what`` otherwise."""
     parts = text.split("..")
     try:
         if len(parts) != 2:
@@ -82,6 +86,9 @@ def parse_range(text: str, what: str) -> tuple[float, float]:
         raise ValueError(f"{what}: expected finite numbers, found {text!r}")
     if not a < b:
         raise ValueError(f"{what}: expected A < B, found {text!r}")
+    if not (abs(a) <= limit and abs(b) <= limit):
+        bound = f"{limit:g}".replace("e+0", "e").replace("e+", "e")
+        raise ValueError(f"{what}: expected a range inside [-{bound}, {bound}], found {text!r}")
     return a, b
 
 
@@ -386,11 +393,23 @@ def basins(design, grid: Grid, laws: Sequence[str], q0: int = 0, **kw) -> list[B
 def basin_doc(design, results: Sequence[BasinResult]) -> dict:
     """The JSON document of ``hforce basin``.
 
-    Top-level fractions are those of the first law (hybrid when both are
-    asked for); ``by_law`` has every law's.
+    The top level describes the whole run: with one law, that law's numbers;
+    with both (``law`` is then ``"both"``), fractions over every run of every
+    law, counts summed over the laws and ``certified_set`` naming each law's
+    set. ``by_law`` has each law's own numbers.
     """
     first = results[0]
-    s = first.summary()
+    summaries = [r.summary() for r in results]
+    runs = [r.bounced.size for r in results]
+
+    def share(key: str) -> float:
+        return sum(s[key] * n for s, n in zip(summaries, runs)) / sum(runs)
+
+    if len(results) == 1:
+        law, certified_set = first.law, summaries[0]["certified_set"]
+    else:
+        law = "both" if {r.law for r in results} == set(LAWS) else ",".join(r.law for r in results)
+        certified_set = "; ".join(f"{s['law']}: {s['certified_set']}" for s in summaries)
     return {
         "source": design.source,
         "controller": design.controller_dict(),
@@ -398,13 +417,13 @@ def basin_doc(design, results: Sequence[BasinResult]) -> dict:
         "q0": first.q0,
         "t_max": first.t_max,
         "converged_tol": first.tol,
-        "law": first.law,
-        "no_bounce_fraction": s["no_bounce_fraction"],
-        "success_fraction": s["success_fraction"],
-        "certified_fraction": s["certified_fraction"],
-        "certified_set": s["certified_set"],
-        "certified_bounced": s["certified_bounced"],
-        "certified_not_converged": s["certified_not_converged"],
+        "law": law,
+        "no_bounce_fraction": share("no_bounce_fraction"),
+        "success_fraction": share("success_fraction"),
+        "certified_fraction": share("certified_fraction"),
+        "certified_set": certified_set,
+        "certified_bounced": sum(s["certified_bounced"] for s in summaries),
+        "certified_not_converged": sum(s["certified_not_converged"] for s in summaries),
         "defect": any(r.defect for r in results),
-        "by_law": {r.law: r.summary() for r in results},
+        "by_law": {r.law: s for r, s in zip(results, summaries)},
     }

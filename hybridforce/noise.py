@@ -43,8 +43,14 @@ class SampledRuns:
     min_force : float array
         Smallest true f_c seen in contact (N; +inf if never in contact).
     final_x, final_q : arrays
+    diverged : bool array
+        The state became non-finite (NaN or inf): the loop diverged. The run's
+        numbers are then NaN from that sample on.
+    reached_j_max : bool array
+        The run stopped at ``j_max`` switches (Zeno/chattering), if a limit was set.
     trace_t, trace_x, trace_q, trace_f : arrays
-        Samples of the first ``trace`` runs, shape (trace, n) (or empty).
+        Samples of the first ``trace`` runs, shape (trace, n) (or empty); they
+        end early at the sample where every run diverged or reached ``j_max``.
     """
 
     bounces: np.ndarray
@@ -56,6 +62,8 @@ class SampledRuns:
     min_force: np.ndarray
     final_x: np.ndarray
     final_q: np.ndarray
+    diverged: np.ndarray
+    reached_j_max: np.ndarray
     trace_t: np.ndarray
     trace_x: np.ndarray
     trace_q: np.ndarray
@@ -87,6 +95,7 @@ def run_sampled(
     key: tuple[int, ...] = (),
     integrator: str = "exact",
     trace: int = 0,
+    j_max: int | None = None,
 ) -> SampledRuns:
     """Simulate ``runs`` sampled closed loops at once (Kelvin-Voigt contact, eq. (5)).
 
@@ -112,9 +121,28 @@ def run_sampled(
         Euler step per sample (the naive simulation, for comparison only).
     trace : int
         Number of runs whose samples are kept (for plots and single runs).
+    j_max : int, optional
+        Switch limit of a single run (``runs == 1``): the run stops at the
+        sample where its ``j_max``-th switch happens, as the exact simulator
+        stops at its ``j_max``-th jump. ``None``: no limit.
+
+    A run whose state becomes non-finite is marked ``diverged``; the loop
+    stops early once every run has diverged (or reached ``j_max``).
     """
     if law not in SAMPLED_LAWS:
         raise ValueError(f"unknown law {law!r}; expected one of {SAMPLED_LAWS}")
+    if j_max is not None and runs != 1:
+        raise ValueError("j_max applies to a single run (runs == 1)")
+    with np.errstate(all="ignore"):  # a diverging run is reported, not warned about
+        return _run_sampled(
+            p, x0, q0, law, runs, t_max, rate, sigma, sigma_x, seed, key, integrator, trace, j_max
+        )
+
+
+def _run_sampled(
+    p, x0, q0, law, runs, t_max, rate, sigma, sigma_x, seed, key, integrator, trace, j_max
+) -> SampledRuns:
+    """The loop of :func:`run_sampled`."""
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), *[int(k) for k in key]]))
     h = 1.0 / rate
     n = int(round(t_max * rate))
@@ -135,12 +163,15 @@ def run_sampled(
     ecount = 0
     euler = integrator == "euler"
     tr = min(trace, runs)
-    tt = np.arange(n + 1) * h
     tx = np.empty((tr, n + 1, 2))
     tq = np.empty((tr, n + 1), dtype=int)
     tf = np.empty((tr, n + 1))
+    diverged = np.zeros(runs, dtype=bool)
+    limited = np.zeros(runs, dtype=bool)
+    end = n
     for k in range(n + 1):
         f_true = np.where(side, kc * x1 + bc * x2, 0.0)
+        diverged |= ~(np.isfinite(x1) & np.isfinite(x2))
         if tr:
             tx[:, k, 0], tx[:, k, 1], tf[:, k] = x1[:tr], x2[:tr], f_true[:tr]
         if k >= last:
@@ -148,9 +179,10 @@ def run_sampled(
             esum += e
             esq += e * e
             ecount += 1
-        if k == n:
+        if k == n or diverged.all():
             if tr:
                 tq[:, k] = q[:tr]
+            end = k
             break
         f_m = f_true + sigma * rng.standard_normal(runs) if sigma > 0 else f_true
         x1_m = x1 + sigma_x * rng.standard_normal(runs) if sigma_x > 0 else x1
@@ -166,6 +198,10 @@ def run_sampled(
         q = qn
         if tr:
             tq[:, k] = q[:tr]
+        if j_max is not None and switches[0] >= j_max:
+            limited[:] = True
+            end = k
+            break
         u = np.where(q == 0, -p.k_p * (x1_m - p.x1_d) - p.k_d * x2, f_m + p.k_f * (fd - f_m))
         # flow for one period, splitting at surface crossings
         rem = np.full(runs, h)
@@ -217,18 +253,28 @@ def run_sampled(
             x1, x2 = _step(x1, x2, u, side, rem, kc, bc, euler)
         peak = np.maximum(peak, np.where(side, kc * x1 + bc * x2, 0.0))
         low = np.minimum(low, np.where(side, kc * x1 + bc * x2, np.inf))
-    mean = esum / max(ecount, 1)
-    sd = np.sqrt(np.maximum(esq / max(ecount, 1) - mean * mean, 0.0))
+    if ecount:
+        mean = esum / ecount
+        sd = np.sqrt(np.maximum(esq / ecount - mean * mean, 0.0))
+    else:  # stopped before the last second
+        mean = sd = np.full(runs, np.nan)
+    mean = np.where(diverged, np.nan, mean)
+    sd = np.where(diverged, np.nan, sd)
+    m = end + 1
     return SampledRuns(
         bounces=bounces, switches=switches, peak_force=peak, err_mean=mean, err_sd=sd, impact_velocity=impact,
-        min_force=low, final_x=np.column_stack([x1, x2]), final_q=q, trace_t=tt if tr else np.empty(0),
-        trace_x=tx, trace_q=tq, trace_f=tf,
+        min_force=low, final_x=np.column_stack([x1, x2]), final_q=q, diverged=diverged, reached_j_max=limited,
+        trace_t=np.arange(m) * h if tr else np.empty(0), trace_x=tx[:, :m], trace_q=tq[:, :m], trace_f=tf[:, :m],
     )  # fmt: skip
 
 
 @dataclass(frozen=True)
 class NoiseResult:
-    """One (law, sigma) cell of a Monte Carlo study (forces in N)."""
+    """One (law, sigma) cell of a Monte Carlo study (forces in N).
+
+    ``diverged_rate`` is the share of runs whose state became non-finite; their
+    force statistics are NaN (null in JSON).
+    """
 
     law: str
     sigma: float
@@ -241,6 +287,7 @@ class NoiseResult:
     force_error_sd: float
     peak_force_max: float
     exceed_rate: float | None
+    diverged_rate: float = 0.0
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -257,6 +304,7 @@ def summarise(
         force_error_mean=float(np.mean(r.err_mean)), force_error_sd=float(np.mean(r.err_sd)),
         peak_force_max=float(np.max(r.peak_force)),
         exceed_rate=None if f_c_max is None else float(np.mean(r.peak_force > f_c_max)),
+        diverged_rate=float(np.mean(r.diverged)),
     )  # fmt: skip
 
 
@@ -347,13 +395,16 @@ def sampled_result(
     sigma_x: float,
     seed: int,
     f_c_max=None,
+    j_max: int | None = None,
 ):
     """One noisy run as a :class:`~hybridforce.simulate.SimulationResult` (method ``sampled``).
 
     Events are read off the samples: a jump is a change of q between samples,
-    a contact/release a change of side. Times are sample times.
+    a contact/release a change of side. Times are sample times. The run ends
+    at t_max, at its ``j_max``-th switch (termination ``j_max``) or at the first
+    sample whose state is not finite (termination ``non_finite``).
     """
-    from .simulate import Event, HybridArc, Metrics, SimulationResult
+    from .simulate import Event, HybridArc, Metrics, SimulationResult, termination_message
 
     r = run_sampled(
         p,
@@ -367,33 +418,24 @@ def sampled_result(
         sigma_x=sigma_x,
         seed=seed,
         trace=1,
+        j_max=j_max,
     )
     t, X, Q, F = r.trace_t, r.trace_x[0], r.trace_q[0], r.trace_f[0]
-    events = []
-    j = 0
+    finite = np.isfinite(X).all(axis=1)
     side = X[:, 0] >= 0
-    qprev = int(q0)
-    for k in range(len(t)):
-        if k and side[k] != side[k - 1]:
-            events.append(
-                Event(
-                    float(t[k]),
-                    j,
-                    "contact" if side[k] else "release",
-                    (float(X[k, 0]), float(X[k, 1])),
-                    int(Q[k - 1]),
-                )
-            )
-        if Q[k] != qprev:
-            j += 1
-            events.append(
-                Event(float(t[k]), j, "jump", (float(X[k, 0]), float(X[k, 1])), int(Q[k]))
-            )
-            qprev = int(Q[k])
-    js = np.zeros(len(t), dtype=int)
-    for e in events:
-        if e.kind == "jump":
-            js[t >= e.t] = e.j
+    # a jump at sample k: q changed there (from q0 at k = 0); a contact/release: side changed
+    jumped = Q != np.concatenate(([int(q0)], Q[:-1]))
+    crossed = np.zeros(len(t), dtype=bool)
+    crossed[1:] = (side[1:] != side[:-1]) & finite[1:] & finite[:-1]
+    js = np.cumsum(jumped)
+    events = []
+    for k in np.nonzero(jumped | crossed)[0]:
+        x = (float(X[k, 0]), float(X[k, 1]))
+        if crossed[k]:
+            kind = "contact" if side[k] else "release"
+            events.append(Event(float(t[k]), int(js[k] - jumped[k]), kind, x, int(Q[k - 1])))
+        if jumped[k]:
+            events.append(Event(float(t[k]), int(js[k]), "jump", x, int(Q[k])))
     # the hybrid time domain: the start, both sides of every jump (same t), the end
     pts = [(float(t[0]), 0, X[0], int(q0))]
     for e in events:
@@ -405,25 +447,39 @@ def sampled_result(
         q=np.array([a[3] for a in pts]), dense_t=t, dense_j=js, dense_x=X, dense_q=Q, dense_f_c=F,
     )  # fmt: skip
     lo, hi = 0.98 * p.f_c_d, 1.02 * p.f_c_d
-    outside = np.nonzero((F < lo) | (F > hi))[0]
+    outside = np.nonzero(~((F >= lo) & (F <= hi)))[0]
     settle = (
         None
         if (outside.size and outside[-1] == len(F) - 1)
         else (float(t[outside[-1] + 1]) if outside.size else 0.0)
     )
     iv = float(r.impact_velocity[0])
-    contact_f = F[side]
+    contact_f = F[side & finite]
+    if r.diverged[0]:
+        termination = "non_finite"
+    elif r.reached_j_max[0]:
+        termination = "j_max"
+    else:
+        termination = "t_max"
+    peak_x1 = float(np.max(X[finite, 0])) if finite.any() else 0.0
     m = Metrics(
         bounced=bool(r.bounces[0] > 0), bounces=int(r.bounces[0]), jumps=int(r.switches[0]),
-        impact_velocity=None if math.isnan(iv) else iv, peak_penetration=float(max(0.0, X[:, 0].max())),
+        impact_velocity=None if math.isnan(iv) else iv, peak_penetration=max(0.0, peak_x1),
         peak_force=float(r.peak_force[0]), exceeds_f_c_max=None if f_c_max is None else bool(r.peak_force[0] > f_c_max),
         force_overshoot=max(0.0, float(r.peak_force[0]) - p.f_c_d) / p.f_c_d if side.any() else None,
         settling_time=settle, final_state=(float(X[-1, 0]), float(X[-1, 1])), final_q=int(Q[-1]),
-        final_force=float(F[-1]), termination="t_max",
+        final_force=float(F[-1]), termination=termination,
         min_contact_force=float(contact_f.min()) if contact_f.size else None,
     )  # fmt: skip
-    msg = f"sampled at {rate:g} Hz, sigma = {sigma:g} N, sigma_x = {sigma_x:g} mm, seed {seed}; reached t_max = {t_max:g} s after {m.jumps} switches"
+    how = (
+        f"reached t_max = {t_max:g} s after {m.jumps} switches"
+        if termination == "t_max"
+        else termination_message(termination, float(t[-1]), m.jumps)
+    )
+    msg = (
+        f"sampled at {rate:g} Hz, sigma = {sigma:g} N, sigma_x = {sigma_x:g} mm, seed {seed}; {how}"
+    )
     return SimulationResult(
         params=p, x0=tuple(map(float, x0)), q0=q0, law=law, contact="kelvin-voigt", method="sampled", t_max=t_max,
-        j_max=0, arc=arc, events=tuple(events), metrics=m, message=msg, f_c_max=f_c_max,
+        j_max=0 if j_max is None else int(j_max), arc=arc, events=tuple(events), metrics=m, message=msg, f_c_max=f_c_max,
     )  # fmt: skip
