@@ -8,19 +8,67 @@ usage. Data goes to stdout, progress and errors to stderr.
 from __future__ import annotations
 
 import contextlib
+import math
+import os
+import re
 import sys
 from enum import Enum
 from pathlib import Path
 from typing import Optional
 
 import typer
+import typer.core
 from rich.console import Console
 
 from . import report
-from .config import load_config
+from .config import SUPPORTED_RANGES, load_config
 from .errors import ConfigError, UsageError
 
+
+class _Commands(typer.core.TyperGroup):
+    """The command group, with a last-resort handler: no exception escapes as a traceback.
+
+    Every input is checked where it enters (options here, files in config.py);
+    this only catches what those checks missed, as exit code 2 and one line.
+    Set HFORCE_TRACEBACK=1 to see the traceback instead.
+    """
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except ConfigError as e:
+            _last_resort("\n".join(f"hforce: error: {p}" for p in e.problems))
+        except UsageError as e:
+            _last_resort(f"hforce: error: {e}")
+        except MemoryError:
+            _last_resort(
+                "hforce: error: out of memory: the request is too large for this machine; "
+                "ask for less (see --max-memory)"
+            )
+        except (ArithmeticError, ValueError, RecursionError) as e:
+            _last_resort(
+                f"hforce: error: numerically out of range ({type(e).__name__}: {e}); "
+                "keep the inputs inside their supported ranges (README)"
+            )
+        except _broken_pool() as e:
+            _last_resort(f"hforce: error: a worker process died ({e}); try fewer --jobs")
+
+
+def _broken_pool():
+    from concurrent.futures.process import BrokenProcessPool
+
+    return BrokenProcessPool
+
+
+def _last_resort(message: str) -> None:
+    if os.environ.get("HFORCE_TRACEBACK"):
+        raise
+    sys.stderr.write(message.rstrip("\n") + "\n")
+    raise typer.Exit(2) from None
+
+
 app = typer.Typer(
+    cls=_Commands,
     name="hforce",
     help=(
         "Design and verify hybrid position/force controllers with hysteresis "
@@ -111,21 +159,248 @@ def _write(path: Path, text: str, what: str) -> None:
 
 
 def _plot(path: Path, draw) -> None:
-    if path.suffix.lower() != ".png":
-        raise _fail(
-            f"hforce: error: --plot {path}: expected a file name ending in .png, found {path.suffix or 'no suffix'!r}"
-        )
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
-        raise _fail(
-            "hforce: error: --plot needs matplotlib: pip install 'hybridforce[plot]'"
-        ) from None
+    """Draw and write a figure; the path and matplotlib were checked by :func:`_outputs`."""
     try:
         draw(path)
     except OSError as e:
         raise _fail(f"hforce: error: {path}: cannot write the plot: {e.strerror or e}") from None
     _stderr().print(f"wrote plot to {path}")
+
+
+# ---------------------------------------------------------------------------
+# supported ranges of the options, and resource limits (README, "Reliability")
+
+X_LIMIT = 1e6  # mm and mm/s: |x1|, |x2| of a start or a basin range
+T_MAX_LIMIT = 1e4  # s: any --t-max
+T_MAX_IVP_LIMIT = 1e3  # s: --method ivp costs about 7 ms of solve_ivp per simulated second
+RATE_LIMIT = 1e6  # Hz: --rate
+SAMPLES_LIMIT = 10_000_000  # samples per sampled run, t_max * rate (about 10 min of one run)
+SWEEP_SAMPLES_LIMIT = 100_000  # samples per sampled frontier run (a Table I row: about a minute)
+J_MAX_LIMIT = 100_000  # --j-max; the exact simulator's work and memory grow with it
+JOBS_LIMIT = 256  # --jobs
+DEFAULT_MAX_MEMORY = "2GiB"
+
+# Memory estimates (bytes), measured with some margin on the 2-core project machine.
+_NOISE_PER_RUN = 400  # state arrays of one run of a cell, while the cell runs
+_NOISE_PER_CELL = 4096  # one (law, sigma) result
+_SAMPLED_PER_SAMPLE = 120  # one sample of a kept trace (simulate --sigma, noise --plot)
+_CSV_PER_SAMPLE = 240  # one CSV row, as text and while it is built
+_PLOT_PER_SAMPLE = 120  # one plotted sample
+_BASIN_PER_POINT = 120  # one grid point's outcome
+_VERIFY_PER_RUN = 256  # one sampled impact or start, worst case (every run listed as failing)
+_SWEEP_PER_ROW = 64 << 10  # one Table I row
+_SWEEP_PLOT_PER_ROW = 8 << 20  # one Fig. 8 trajectory with dense output, drawn
+_PER_WORKER = 64 << 20  # one worker process of --jobs
+
+
+def _g(x: float) -> str:
+    """A number for messages: 1e6, 0.001, 1e-9 (no '+' or leading zeros in the exponent)."""
+    text = f"{x:g}"
+    return re.sub(r"e([+-])0*(\d)", lambda m: "e" + ("-" if m[1] == "-" else "") + m[2], text)
+
+
+def _t_max(value: float) -> float:
+    if not (_finite(value) and 0 < value <= T_MAX_LIMIT):
+        raise typer.BadParameter(
+            f"expected a positive time of at most {_g(T_MAX_LIMIT)} s, found {_g(value)}"
+        )
+    return value
+
+
+def _rate(value: float) -> float:
+    if not (_finite(value) and 0 < value <= RATE_LIMIT):
+        raise typer.BadParameter(
+            f"expected a positive rate of at most {_g(RATE_LIMIT)} Hz, found {_g(value)}"
+        )
+    return value
+
+
+def _whole(low: int, high: int | None = None):
+    """A callback for an integer option in [low, high] (or >= low)."""
+
+    def check(value: int) -> int:
+        if value < low or (high is not None and value > high):
+            expected = f"in [{low}, {high}]" if high is not None else f">= {low}"
+            raise typer.BadParameter(f"expected a whole number {expected}, found {value}")
+        return value
+
+    return check
+
+
+def _non_negative(value: float) -> float:
+    if not (_finite(value) and value >= 0):
+        raise typer.BadParameter(f"expected a finite number >= 0, found {_g(value)}")
+    return value
+
+
+_SIZE_UNITS = {"": 1, "b": 1, "k": 1 << 10, "m": 1 << 20, "g": 1 << 30, "t": 1 << 40}
+
+
+def _memory(value: str | int) -> int:
+    """``--max-memory``: 2GiB, 512M, 4e9 (bytes); K, M, G, T are powers of 1024."""
+    if isinstance(value, int):
+        return value
+    m = re.fullmatch(r"\s*(\d+(?:\.\d*)?(?:[eE][+-]?\d+)?)\s*([kKmMgGtT]?)(?:i?[bB])?\s*", value)
+    size = float(m[1]) * _SIZE_UNITS[m[2].lower()] if m else math.nan
+    if not (_finite(size) and size >= 1 << 20):
+        raise typer.BadParameter(
+            f"expected a size of at least 1 MiB such as 2GiB, 512M or 4e9 (bytes), found {value!r}"
+        )
+    return int(size)
+
+
+def _bytes(n: float) -> str:
+    """1.5 GiB, 300 MiB, 7.3 TiB."""
+    for unit, size in (("TiB", 1 << 40), ("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n:.0f} B"
+
+
+MaxMemoryOpt = typer.Option(
+    DEFAULT_MAX_MEMORY,
+    "--max-memory",
+    help="Refuse up front a request whose estimated memory exceeds this (2GiB, 512M, 4e9 bytes).",
+    parser=_memory,
+    metavar="SIZE",
+)
+
+
+class _Budget:
+    """The memory a request needs, estimated up front from its sizes, against --max-memory."""
+
+    def __init__(self, limit: int):
+        self.limit = limit
+        self.items: list[tuple[float, str]] = []
+
+    def add(self, nbytes: float, what: str) -> None:
+        self.items.append((float(nbytes), what))
+
+    def check(self) -> None:
+        total = sum(n for n, _ in self.items)
+        if total > self.limit:
+            what = max(self.items)[1]
+            raise _fail(
+                f"hforce: error: {what} needs about {_bytes(total)}; the limit is "
+                f"{_bytes(self.limit)} (raise it with --max-memory, or ask for less)"
+            )
+
+
+def _workers(jobs: int, tasks: int) -> int:
+    """The worker processes actually started: never more than there are tasks."""
+    return max(1, min(jobs, tasks))
+
+
+def _samples(
+    t_max: float, rate: float, limit: int = SAMPLES_LIMIT, run: str = "run", t_flag: str = "--t-max"
+) -> int:
+    """Samples of one sampled run, refused past ``limit`` (a bound on its time)."""
+    steps = round(t_max * rate)
+    if steps > limit:
+        raise _fail(
+            f"hforce: error: {t_flag} {_g(t_max)} at --rate {_g(rate)}: expected at most "
+            f"{limit} samples per {run}, found {steps} (lower --t-max or --rate)"
+        )
+    return steps + 1
+
+
+def _in_range(value: float, bounds: tuple[float, float], flag: str, unit: str = "") -> float:
+    """``value`` if it lies in the closed interval ``bounds``; else exit 2 naming ``flag``."""
+    low, high = bounds
+    if not (_finite(value) and low <= value <= high):
+        raise _fail(
+            f"hforce: error: {flag}: expected a number in [{_g(low)}, {_g(high)}]{unit}, "
+            f"found {_g(value)}"
+        )
+    return value
+
+
+def _sweep_range(key: str) -> tuple[float, float]:
+    """The supported range of a sweep number (the same as in a sweep file)."""
+    from .config import SWEEP_RANGES
+
+    return SWEEP_RANGES[key]
+
+
+def _outputs(*outputs: tuple[str, Optional[Path]]) -> None:
+    """Check every output file of a command before any work starts.
+
+    Each (option, path): --plot must end in .png (and matplotlib be
+    installed), the path must not be a directory and its directory must exist
+    and be writable; no two options may name the same file, and none may be
+    stdout when stdout is a file or a pipe (the report goes there).
+    """
+    seen: dict[tuple, str] = {}
+    stdout = _stdout_key()
+    for option, path in outputs:
+        if path is None:
+            continue
+        where = f"hforce: error: {option} {path}"
+        if option == "--plot":
+            if path.suffix.lower() != ".png":
+                found = repr(path.suffix) if path.suffix else "no suffix"
+                raise _fail(f"{where}: expected a file name ending in .png, found {found}")
+            if not _have_matplotlib():
+                raise _fail(
+                    "hforce: error: --plot needs matplotlib: pip install 'hybridforce[plot]'"
+                )
+        problem = _output_problem(path)
+        if problem:
+            raise _fail(f"{where}: {problem}")
+        key = _file_key(path)
+        if key in seen:
+            raise _fail(f"{where}: expected a file no other option writes, found {seen[key]} too")
+        seen[key] = f"{option} {path}"
+        if stdout is not None and key == stdout:
+            raise _fail(
+                f"{where}: expected a file other than stdout, where the report goes, found stdout"
+            )
+
+
+def _output_problem(path: Path) -> str:
+    """Why ``path`` cannot be an output file, or ""."""
+    from .io import writes_in_place
+
+    if path.is_dir():
+        return "expected a file, found a directory"
+    if writes_in_place(path):  # a device, FIFO or /dev/stdout: written in place
+        if path.exists() and not os.access(path, os.W_OK):
+            return "expected a writable file, found one that cannot be written (permission denied)"
+        return ""
+    parent = Path(os.path.realpath(path)).parent
+    if not parent.is_dir():
+        return f"expected a file in an existing directory, found no directory {parent}"
+    if not os.access(parent, os.W_OK):
+        return f"expected a file in a writable directory, found {parent} not writable"
+    return ""
+
+
+def _file_key(path: Path) -> tuple:
+    """What identifies the file a path writes: its inode if it exists, else its real path."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return ("path", os.path.realpath(path))
+    return ("inode", st.st_dev, st.st_ino)
+
+
+def _stdout_key() -> tuple | None:
+    """stdout's file when it is a regular file or a pipe (not a terminal or /dev/null)."""
+    import stat
+
+    try:
+        st = os.fstat(1)
+    except OSError:
+        return None
+    if stat.S_ISCHR(st.st_mode):
+        return None
+    return ("inode", st.st_dev, st.st_ino)
+
+
+def _have_matplotlib() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("matplotlib") is not None
 
 
 def _x0(value: Optional[str]) -> Optional[tuple[float, float]]:
@@ -142,6 +417,10 @@ def _x0(value: Optional[str]) -> Optional[tuple[float, float]]:
         ) from None
     if not all(map(_finite, x)):
         raise typer.BadParameter(f"expected finite numbers, found {value!r}")
+    if not all(abs(v) <= X_LIMIT for v in x):
+        raise typer.BadParameter(
+            f"expected |X1| and |X2| of at most {_g(X_LIMIT)} (mm, mm/s), found {value!r}"
+        )
     return x
 
 
@@ -149,18 +428,25 @@ def _finite(v: float) -> bool:
     return v == v and abs(v) != float("inf")
 
 
-def _positive(value: float) -> float:
-    if not (_finite(value) and value > 0):
-        raise typer.BadParameter(f"expected a positive number, found {value}")
-    return value
+def _path(value: str) -> Path:
+    """A file name from the command line; an empty one is refused (Path('') would be '.')."""
+    if value == "":
+        raise typer.BadParameter("expected a file name, found an empty string")
+    return Path(value)
 
 
 ConfigArg = typer.Argument(
     None,
     help="YAML file (environment, or a design from 'hforce design -o'). Default: the paper's worked example.",
     show_default=False,
+    parser=_path,
+    metavar="CONFIG",
 )
 JsonOpt = typer.Option(False, "--json", help="Print one JSON document on stdout, and nothing else.")
+
+
+def _output_option(flag: str, help: str):
+    return typer.Option(None, flag, help=help, show_default=False, parser=_path, metavar="FILE")
 
 
 def _load_design(config: Optional[Path]):
@@ -187,6 +473,8 @@ def design_cmd(
         "--output",
         help="Write the complete design as YAML (every controller key explicit, P_f included).",
         show_default=False,
+        parser=_path,
+        metavar="FILE",
     ),
 ) -> None:
     """Synthesise the hybrid controller of Section V and check every condition it relies on.
@@ -201,6 +489,7 @@ def design_cmd(
       hforce design configs/stiff.yaml --json
       hforce design env.yaml -o design.yaml  # then: hforce simulate design.yaml
     """
+    _outputs(("-o", output))
     d = _load_design(config)
     if output is not None:
         from .config import dump_config_yaml
@@ -236,7 +525,10 @@ def simulate_cmd(
         show_default=False,
     ),
     q0: int = typer.Option(
-        0, "--q0", min=0, max=1, help="Initial logic state: 0 position control, 1 force control."
+        0,
+        "--q0",
+        callback=_whole(0, 1),
+        help="Initial logic state: 0 position control, 1 force control.",
     ),
     law: Law = typer.Option(
         Law.hybrid,
@@ -248,36 +540,46 @@ def simulate_cmd(
         "--contact",
         help="kelvin-voigt: eq. (5); unilateral: eq. (5) clamped at 0.",
     ),
-    t_max: float = typer.Option(10.0, "--t-max", help="Final time (s).", callback=_positive),
+    t_max: float = typer.Option(
+        10.0,
+        "--t-max",
+        help="Final time (s), at most 1e4 (1e3 with --method ivp).",
+        callback=_t_max,
+    ),
     j_max: int = typer.Option(
-        1000, "--j-max", min=1, help="Jump limit; reaching it is reported as Zeno/chattering."
+        1000,
+        "--j-max",
+        callback=_whole(1, J_MAX_LIMIT),
+        help="Jump limit (also the switch limit of --sigma); reaching it is reported as Zeno/chattering.",
     ),
     method: Method = typer.Option(
         Method.exact, "--method", help="exact: closed form; ivp: scipy solve_ivp (cross-check)."
     ),
     json_: bool = JsonOpt,
-    csv_file: Optional[Path] = typer.Option(
-        None, "--csv", help="Write dense samples t, j, x1, x2, q, f_c.", show_default=False
-    ),
-    plot_file: Optional[Path] = typer.Option(
-        None,
-        "--plot",
-        help="Draw the Fig. 7 picture (phase plane and time plots) as PNG.",
-        show_default=False,
+    csv_file: Optional[Path] = _output_option("--csv", "Write dense samples t, j, x1, x2, q, f_c."),
+    plot_file: Optional[Path] = _output_option(
+        "--plot", "Draw the Fig. 7 picture (phase plane and time plots) as PNG."
     ),
     sigma: Optional[float] = typer.Option(
         None,
         "--sigma",
         help="Force-measurement noise sd (N): run the sampled, noisy loop (Fig. 9).",
         show_default=False,
+        callback=lambda v: v if v is None else _non_negative(v),
     ),
     sigma_x: float = typer.Option(
         0.0, "--sigma-x", help="Position-measurement noise sd (mm), with --sigma."
     ),
-    seed: int = typer.Option(0, "--seed", help="Noise seed, with --sigma."),
-    rate: float = typer.Option(
-        1000.0, "--rate", help="Controller rate (Hz, zero-order hold), with --sigma."
+    seed: int = typer.Option(
+        0, "--seed", callback=_whole(0), help="Noise seed (>= 0), with --sigma."
     ),
+    rate: float = typer.Option(
+        1000.0,
+        "--rate",
+        help="Controller rate (Hz, zero-order hold, at most 1e6), with --sigma.",
+        callback=_rate,
+    ),
+    max_memory: int = MaxMemoryOpt,
 ) -> None:
     """Simulate the closed loop H_cl on hybrid time (t, j) and say what happened.
 
@@ -296,6 +598,24 @@ def simulate_cmd(
     from .simulate import simulate
 
     _noise_values([sigma] if sigma is not None else [], sigma_x, rate, 1)
+    if method is Method.ivp and t_max > T_MAX_IVP_LIMIT:
+        raise _fail(
+            f"hforce: error: --t-max {_g(t_max)}: expected at most {_g(T_MAX_IVP_LIMIT)} s with "
+            "--method ivp (solve_ivp takes about 7 ms per simulated second), "
+            f"found {_g(t_max)}"
+        )
+    if sigma is not None:
+        if contact.value != "kelvin-voigt":
+            raise _fail(
+                "hforce: error: --sigma: the sampled, noisy loop supports --contact kelvin-voigt only"
+            )
+        n = _samples(t_max, rate)
+        budget = _Budget(max_memory)
+        per = _SAMPLED_PER_SAMPLE + _CSV_PER_SAMPLE * (csv_file is not None)
+        per += _PLOT_PER_SAMPLE * (plot_file is not None)
+        budget.add(n * per, f"--t-max {_g(t_max)} at --rate {_g(rate)} ({n} samples)")
+        budget.check()
+    _outputs(("--csv", csv_file), ("--plot", plot_file))
     d = _load_design(config)
     if not d.ok:
         failed = ", ".join(c.name for c in d.checks if not c.passed)
@@ -317,13 +637,11 @@ def simulate_cmd(
     if sigma is not None:
         from .noise import sampled_result
 
-        if contact.value != "kelvin-voigt":
-            raise _fail(
-                "hforce: error: --sigma: the sampled, noisy loop supports --contact kelvin-voigt only"
-            )
         clean, r = (
             r,
-            sampled_result(p, start, q0, law.value, t_max, rate, sigma, sigma_x, seed, d.f_c_max),
+            sampled_result(
+                p, start, q0, law.value, t_max, rate, sigma, sigma_x, seed, d.f_c_max, j_max
+            ),
         )
     if csv_file is not None:
         _write(csv_file, report.simulation_csv(r), "samples")
@@ -387,6 +705,8 @@ def sweep_cmd(
         None,
         help="Sweep YAML (a 'sweep:' section, e.g. configs/table1.yaml). Options override it.",
         show_default=False,
+        parser=_path,
+        metavar="SWEEP",
     ),
     kc: Optional[str] = typer.Option(
         None,
@@ -441,28 +761,26 @@ def sweep_cmd(
         help="Frontier runs: exact (continuous controller, closed form); sampled (controller at --rate, ZOH, exact plant); euler (explicit Euler at 1/--rate). Variants for the reproduction report.",
     ),
     rate: float = typer.Option(
-        1000.0, "--rate", help="Controller rate (Hz) for --integrator sampled|euler."
+        1000.0,
+        "--rate",
+        help="Controller rate (Hz, at most 1e6) for --integrator sampled|euler.",
+        callback=_rate,
     ),
     jobs: int = typer.Option(
         1,
         "--jobs",
         "-j",
-        min=1,
+        callback=_whole(1, JOBS_LIMIT),
         help="Worker processes (rows in parallel); the result does not depend on it.",
     ),
     json_: bool = JsonOpt,
-    csv_file: Optional[Path] = typer.Option(
-        None, "--csv", help="Write the table as CSV.", show_default=False
-    ),
-    md_file: Optional[Path] = typer.Option(
-        None, "--markdown", help="Write the table as Markdown.", show_default=False
-    ),
-    plot_file: Optional[Path] = typer.Option(
-        None,
+    csv_file: Optional[Path] = _output_option("--csv", "Write the table as CSV."),
+    md_file: Optional[Path] = _output_option("--markdown", "Write the table as Markdown."),
+    plot_file: Optional[Path] = _output_option(
         "--plot",
-        help="Draw Fig. 8 (trajectories for several k_c) and the frontiers against k_c, as PNG.",
-        show_default=False,
+        "Draw Fig. 8 (trajectories for several k_c) and the frontiers against k_c, as PNG.",
     ),
+    max_memory: int = MaxMemoryOpt,
 ) -> None:
     """Regenerate the paper's Table I, H_cl against the disc. law, beside the printed numbers.
 
@@ -483,6 +801,7 @@ def sweep_cmd(
     from . import sweep as sw
     from .config import load_sweep_config
 
+    _outputs(("--csv", csv_file), ("--markdown", md_file), ("--plot", plot_file))
     with _input_errors():
         base = load_sweep_config(config) if config is not None else {}
     given = {
@@ -491,11 +810,11 @@ def sweep_cmd(
         "force_bandwidth": force_bandwidth,
         "search_range": search_range,
     }
+    flags = {"b_c": "--bc", "f_c_d": "--fd", "force_bandwidth": "--force-bandwidth"}
+    flags["search_range"] = "--search-range"
     for key, v in given.items():
-        if v is not None and not (_finite(v) and v > 0):
-            raise _fail(
-                f"hforce: error: --{key.replace('_', '-')}: expected a positive number, found {v}"
-            )
+        if v is not None:
+            _in_range(v, _sweep_range(key), flags[key])
     opts_kw = {
         k: base[k]
         for k in (
@@ -517,16 +836,21 @@ def sweep_cmd(
     if bounce is not None:
         opts_kw["bounce"] = bounce.value
     if integrator is not Integrator.exact:
-        if not (_finite(rate) and rate > 0):
-            raise _fail(f"hforce: error: --rate: expected a positive rate in Hz, found {rate}")
         if opts_kw.get("contact", "kelvin-voigt") != "kelvin-voigt":
             raise _fail(
                 "hforce: error: --integrator sampled|euler supports --contact kelvin-voigt only"
             )
+        t_run = opts_kw.get("t_max", sw.SweepOptions.t_max)
+        _samples(t_run, rate, SWEEP_SAMPLES_LIMIT, "frontier run", "t_max")
         opts_kw.update(integrator=integrator.value, rate=rate)
     opts = sw.SweepOptions(printed_k_f=printed_kf, **opts_kw)
     spec = kc if kc is not None else base.get("k_c")
     npts = points if points is not None else base.get("points")
+    per_row = _SWEEP_PER_ROW + _SWEEP_PLOT_PER_ROW * (plot_file is not None)
+    if npts is not None:
+        budget = _Budget(max_memory)
+        budget.add(npts * per_row, f"--points {npts}")
+        budget.check()
     try:
         if spec is None:
             if npts is not None:
@@ -538,6 +862,18 @@ def sweep_cmd(
             k_cs = sw.parse_kc(spec, npts)
     except ValueError as e:
         raise _fail(f"hforce: error: --kc: {e}") from None
+    low, high = SUPPORTED_RANGES["environment.k_c"]
+    outside = [k for k in k_cs if not low <= k <= high]
+    if outside:
+        raise _fail(
+            f"hforce: error: --kc {spec if isinstance(spec, str) else _g(outside[0])}: expected "
+            f"stiffnesses in [{_g(low)}, {_g(high)}] N/mm, found {_g(outside[0])}"
+        )
+    jobs = _workers(jobs, len(k_cs))
+    budget = _Budget(max_memory)
+    budget.add(len(k_cs) * per_row, f"--kc ({len(k_cs)} rows)")
+    budget.add(_PER_WORKER * jobs * (jobs > 1), f"--jobs {jobs}")
+    budget.check()
     advance, close = _progress("sweep", len(k_cs))
     try:
         rows = sw.sweep(k_cs, opts, jobs=jobs, progress=advance)
@@ -611,12 +947,20 @@ def noise_cmd(
     ),
     sigma_x: float = typer.Option(0.0, "--sigma-x", help="Position-noise sd (mm)."),
     seed: int = typer.Option(
-        0, "--seed", help="Noise seed: same seed, same result, on any machine and any --jobs."
+        0,
+        "--seed",
+        callback=_whole(0),
+        help="Noise seed (>= 0): same seed, same result, on any machine and any --jobs.",
     ),
     t_max: float = typer.Option(
-        10.0, "--t-max", help="Length of each run (s).", callback=_positive
+        10.0, "--t-max", help="Length of each run (s), at most 1e4.", callback=_t_max
     ),
-    rate: float = typer.Option(1000.0, "--rate", help="Controller rate (Hz), zero-order hold."),
+    rate: float = typer.Option(
+        1000.0,
+        "--rate",
+        help="Controller rate (Hz, at most 1e6), zero-order hold.",
+        callback=_rate,
+    ),
     x0: Optional[str] = typer.Option(
         None,
         "--x0",
@@ -624,20 +968,20 @@ def noise_cmd(
         callback=_x0,
         show_default=False,
     ),
-    q0: int = typer.Option(0, "--q0", min=0, max=1, help="Initial logic state."),
+    q0: int = typer.Option(0, "--q0", callback=_whole(0, 1), help="Initial logic state."),
     jobs: int = typer.Option(
-        1, "--jobs", "-j", min=1, help="Worker processes; the result does not depend on it."
+        1,
+        "--jobs",
+        "-j",
+        callback=_whole(1, JOBS_LIMIT),
+        help="Worker processes; the result does not depend on it.",
     ),
     json_: bool = JsonOpt,
-    csv_file: Optional[Path] = typer.Option(
-        None, "--csv", help="Write the results as CSV.", show_default=False
+    csv_file: Optional[Path] = _output_option("--csv", "Write the results as CSV."),
+    plot_file: Optional[Path] = _output_option(
+        "--plot", "Bounce rate and switches against sigma, and a Fig. 9 phase portrait, as PNG."
     ),
-    plot_file: Optional[Path] = typer.Option(
-        None,
-        "--plot",
-        help="Bounce rate and switches against sigma, and a Fig. 9 phase portrait, as PNG.",
-        show_default=False,
-    ),
+    max_memory: int = MaxMemoryOpt,
 ) -> None:
     """Monte Carlo study of measurement noise (Theorem 6.4, Fig. 9): what hysteresis buys.
 
@@ -662,6 +1006,21 @@ def noise_cmd(
     if not sigmas or not laws:
         raise _fail("hforce: error: --sigma and --law need at least one value each")
     _noise_values(sigmas, sigma_x, rate, runs)
+    n = _samples(t_max, rate)
+    cells = len(laws) * len(sigmas)
+    jobs = _workers(jobs, cells)
+    budget = _Budget(max_memory)
+    budget.add(
+        runs * _NOISE_PER_RUN * jobs, f"--runs {runs}" + (f" in {jobs} workers" if jobs > 1 else "")
+    )
+    budget.add(cells * _NOISE_PER_CELL, f"{len(laws)} laws x {len(sigmas)} sigmas")
+    budget.add(_PER_WORKER * jobs * (jobs > 1), f"--jobs {jobs}")
+    if plot_file is not None:
+        traces = sum(1 for s in sigmas if s > 0) + 1
+        per = _SAMPLED_PER_SAMPLE + _PLOT_PER_SAMPLE
+        budget.add(traces * n * per, f"--plot ({traces} traces of {n} samples)")
+    budget.check()
+    _outputs(("--csv", csv_file), ("--plot", plot_file))
     d = _load_design(config)
     p = d.loop_params()
     start = x0 if x0 is not None else (-1.0, 0.0)
@@ -743,6 +1102,9 @@ def noise_cmd(
             "peak f_c max (N)",
             "share > f_c_max",
         ]
+        if any(r.diverged_rate > 0 for r in res):  # the loop blew up: say how often
+            cols.append("diverged")
+            rows = [(*row, r.diverged_rate) for row, r in zip(rows, res)]
         out.print(
             report.table(
                 f"hforce noise: {rate:g} Hz, sigma_x {sigma_x:g} mm, seed {seed}",
@@ -751,7 +1113,7 @@ def noise_cmd(
                 plain=not out.is_terminal,
             )
         )
-    bad = any(r.law == "hybrid" and r.bounce_rate > 0 for r in res)
+    bad = any(r.law == "hybrid" and (r.bounce_rate > 0 or r.diverged_rate > 0) for r in res)
     raise typer.Exit(1 if bad else 0)
 
 
@@ -777,9 +1139,10 @@ def verify_cmd(
         101, "--starts", help="Starts (-d, 0) sampled in K0 along the x1 axis."
     ),
     t_max: float = typer.Option(
-        20.0, "--t-max", help="Length of each simulation (s).", callback=_positive
+        20.0, "--t-max", help="Length of each simulation (s), at most 1e4.", callback=_t_max
     ),
     json_: bool = JsonOpt,
+    max_memory: int = MaxMemoryOpt,
 ) -> None:
     """Verify any design: every check of 'hforce design', plus simulation evidence for Remark 5.2.
 
@@ -800,6 +1163,9 @@ def verify_cmd(
 
     _count(impacts, "--impacts")
     _count(starts, "--starts")
+    budget = _Budget(max_memory)
+    budget.add((impacts + starts) * _VERIFY_PER_RUN, f"--impacts {impacts} and --starts {starts}")
+    budget.check()
     with _input_errors():
         cfg = load_config(config)
     rep = verify(cfg, impacts=impacts, starts=starts, t_max=t_max)
@@ -859,33 +1225,30 @@ def basin_cmd(
     law: BasinLaw = typer.Option(
         BasinLaw.hybrid, "--law", help="hybrid: H_c; disc: Section III's law; both: side by side."
     ),
-    q0: int = typer.Option(0, "--q0", min=0, max=1, help="Initial logic state of every run."),
+    q0: int = typer.Option(
+        0, "--q0", callback=_whole(0, 1), help="Initial logic state of every run."
+    ),
     t_max: float = typer.Option(
         20.0,
         "--t-max",
-        help="Length of each run (s); runs stop early inside a certified invariant set.",
-        callback=_positive,
+        help="Length of each run (s, at most 1e4); runs stop early inside a certified invariant set.",
+        callback=_t_max,
     ),
     jobs: int = typer.Option(
         1,
         "--jobs",
         "-j",
-        min=1,
+        callback=_whole(1, JOBS_LIMIT),
         help="Worker processes (grid rows in parallel); the result does not depend on it.",
     ),
     json_: bool = JsonOpt,
-    csv_file: Optional[Path] = typer.Option(
-        None,
-        "--csv",
-        help="Write one row per grid point: x1, x2, bounced, jumps, converged, certified, law.",
-        show_default=False,
+    csv_file: Optional[Path] = _output_option(
+        "--csv", "Write one row per grid point: x1, x2, bounced, jumps, converged, certified, law."
     ),
-    plot_file: Optional[Path] = typer.Option(
-        None,
-        "--plot",
-        help="Draw the grid coloured by outcome, with the certified sets, as PNG.",
-        show_default=False,
+    plot_file: Optional[Path] = _output_option(
+        "--plot", "Draw the grid coloured by outcome, with the certified sets, as PNG."
     ),
+    max_memory: int = MaxMemoryOpt,
 ) -> None:
     """Which initial states reach the force set-point without bouncing, against the certified sets.
 
@@ -911,17 +1274,21 @@ def basin_cmd(
         r2 = bs.parse_range(x2, "--x2") if x2 is not None else None
     except ValueError as e:
         raise _fail(f"hforce: error: {e}") from None
-    if plot_file is not None and plot_file.suffix.lower() != ".png":
-        raise _fail(
-            f"hforce: error: --plot {plot_file}: expected a file name ending in .png, found {plot_file.suffix or 'no suffix'!r}"
-        )
+    laws = ["hybrid", "disc"] if law.value == "both" else [law.value]
+    jobs = _workers(jobs, grid)
+    per = _BASIN_PER_POINT + _CSV_PER_SAMPLE * (csv_file is not None)
+    per += _PLOT_PER_SAMPLE * (plot_file is not None)
+    budget = _Budget(max_memory)
+    budget.add(grid * grid * len(laws) * per, f"--grid {grid} ({grid * grid * len(laws)} runs)")
+    budget.add(_PER_WORKER * jobs * (jobs > 1), f"--jobs {jobs}")
+    budget.check()
+    _outputs(("--csv", csv_file), ("--plot", plot_file))
     d = _load_design(config)
     dg = bs.default_grid(d, q0, grid)
     try:
         g = bs.Grid(r1 if r1 is not None else dg.x1, r2 if r2 is not None else dg.x2, grid)
     except ValueError as e:
         raise _fail(f"hforce: error: {e}") from None
-    laws = ["hybrid", "disc"] if law.value == "both" else [law.value]
     if not bs.certificate_valid(d):
         failed = ", ".join(c.name for c in d.checks if not c.passed)
         sys.stderr.write(
