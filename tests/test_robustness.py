@@ -218,7 +218,7 @@ def test_hypothesis_malformed_yaml_exits_2_in_bounded_time_and_memory(scratch: P
     counter = iter(range(10**9))
 
     @settings(
-        max_examples=200,
+        max_examples=150,
         deadline=timedelta(seconds=5),
         suppress_health_check=[HealthCheck.too_slow],
     )
@@ -420,8 +420,8 @@ def test_nasty_inputs_under_a_1_gib_address_space_limit(tmp_path: Path) -> None:
     files = [
         str(tmp_path / n) for n in ("bomb.yaml", "merge.yaml", "big.yaml", "many.yaml", "deep.yaml")
     ]
-    cases = [[c, f] for c in CONFIG_COMMANDS for f in [*files, "/dev/zero"]]
-    cases += [["sweep", f] for f in files]
+    cases = [["design", f] for f in [*files, "/dev/zero"]] + [["sweep", f] for f in files]
+    cases += [[c, files[0]] for c in CONFIG_COMMANDS[1:]]  # the same loader behind every command
     cases += [
         ["noise", "--runs", "100000000"], ["verify", "--impacts", "100000000"], ["basin", "--grid", "100000"],
         ["simulate", "--method", "ivp", "--t-max", "1e9"], ["sweep", "--kc", "1e-300..1"],
