@@ -37,6 +37,7 @@ __all__ = [
     "certified_distance",
     "free_flight",
     "free_flight_impact",
+    "impact",
     "impact_scan",
     "impact_velocity_sup",
     "lyapunov_value",
@@ -117,12 +118,22 @@ def safe_level(
 # Free flight under kappa_P and K0 along the x1 axis
 
 
+def slowest_rate(k: float, d: float) -> float:
+    """The slowest decay rate (1/s) of x'' + d x' + k x = 0: d/2, or k/(d/2 + sqrt(d^2/4 - k))."""
+    h = 0.5 * d
+    s = h * h - k
+    return h if s <= 0.0 else k / (h + math.sqrt(s))
+
+
 def _horizon(p: LoopParams) -> float:
-    """A time (s) by which any free flight or in-contact approach is long decided."""
-    rates = [p.k_p, p.k_p + p.k_c, p.k_f * p.k_c]
-    slow = min(min(r, math.sqrt(r)) for r in rates if r > 0)
-    damp = min(p.k_d, p.k_d + p.b_c, p.k_f * p.b_c)
-    return 1e3 * max(1.0, 1.0 / slow, 1.0 / max(damp, 1e-300))
+    """A time (s) by which any free flight or in-contact approach is long decided.
+
+    1000 time constants of the slowest of the three loops (free flight, kappa_P in
+    contact, kappa_F in contact): a start 10^12 times farther than x1_d arrives
+    within 28 of them.
+    """
+    pieces = [(p.k_p, p.k_d), (p.k_p + p.k_c, p.k_d + p.b_c), (p.k_f * p.k_c, p.k_f * p.b_c)]
+    return 1e3 / min(slowest_rate(k, d) for k, d in pieces)
 
 
 def free_flight(p: LoopParams, d: float) -> tuple[float, float] | None:
@@ -284,21 +295,40 @@ class Impact:
     """One impact (0, v), q = 0: where it switches to kappa_F and how hard it then pushes.
 
     ``switch`` is None when the impact never reaches ell_gamma2 (it leaves the
-    surface, or the position loop's contact force stays below gamma2).
+    surface, or the position loop's contact force stays below gamma2);
+    ``t_switch`` is the time (s) from the impact to the switch.
     """
 
     v: float
     switch: tuple[float, float] | None
     ratio: float
     peak_force: float
+    t_switch: float = math.nan
 
 
-def _impact(p: LoopParams, P: np.ndarray, r_max: float, v: float) -> Impact:
-    """Follow the impact (0, v) under kappa_P in contact to ell_gamma2, then kappa_F (closed form)."""
+def impact(p: LoopParams, P: np.ndarray, r_max: float, v: float) -> Impact:
+    """Follow the impact (0, v) under kappa_P in contact to ell_gamma2, then kappa_F (closed form).
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop.
+    P : ndarray, shape (2, 2)
+        P_f.
+    r_max : float
+        The largest level of V_F inside x1 >= 0.
+    v : float
+        Impact velocity (mm/s), >= 0.
+
+    Returns
+    -------
+    Impact
+        Where it switches, V_F/r_max there, the peak force after it, and when.
+    """
     model = KelvinVoigt(p.k_c, p.b_c)
     T = _horizon(p)
     if p.b_c * v >= p.gamma2:  # arrives inside D_0: the jump happens at the impact
-        x = (0.0, v)
+        x, up = (0.0, v), 0.0
     else:
         fp = piece_flow(kappa_P(p), model, contact=True)
         up = first_up_root(fp, 0.0, v, Guard(p.k_c, p.b_c, -p.gamma2, "jump"), T)
@@ -311,7 +341,7 @@ def _impact(p: LoopParams, P: np.ndarray, r_max: float, v: float) -> Impact:
     ratio = lyapunov_value(P, p.x1_F, *x) / r_max
     ff = piece_flow(kappa_F(p), model, contact=True)
     peak = max(p.gamma2, extremes(ff, x[0], x[1], p.k_c, p.b_c, 0.0, T)[1])
-    return Impact(v, x, ratio, peak)
+    return Impact(v, x, ratio, peak, up)
 
 
 @dataclass(frozen=True)
@@ -394,7 +424,7 @@ def impact_scan(
     ImpactScan
     """
     grid = np.linspace(0.0, x2_star, max(int(n), 2))
-    impacts = [_impact(p, P, r_max, float(v)) for v in grid]
+    impacts = [impact(p, P, r_max, float(v)) for v in grid]
     no_switch = tuple(im.v for im in impacts if im.switch is None)
     ratios = np.array([im.ratio for im in impacts])
     peaks = np.array([im.peak_force if im.switch is not None else -math.inf for im in impacts])
@@ -402,13 +432,13 @@ def impact_scan(
         i = int(np.argmax(ratios))
         worst_v, worst = float(grid[i]), math.inf
     else:
-        worst_v, worst = _refine_max(lambda v: _impact(p, P, r_max, v).ratio, grid, ratios)
+        worst_v, worst = _refine_max(lambda v: impact(p, P, r_max, v).ratio, grid, ratios)
     if np.all(np.isneginf(peaks)):
         peak_v, peak = math.nan, math.nan
     else:
         peak_v, peak = _refine_max(
             lambda v: (lambda im: im.peak_force if im.switch is not None else -math.inf)(
-                _impact(p, P, r_max, v)
+                impact(p, P, r_max, v)
             ),
             grid,
             peaks,

@@ -28,8 +28,8 @@ from .certify import (
     SWITCH_TOL,
     CertifiedDistance,
     ImpactScan,
-    _impact,
     certified_distance,
+    impact,
     impact_scan,
 )
 from .config import Config, ControllerSpec
@@ -561,7 +561,7 @@ _GAMMA2_GRID = 17
 
 def _top_ratio(p: LoopParams, P: np.ndarray, r_max: float, x2_star: float) -> float:
     """V_F/r_max at the switch of the fastest certified impact, (0, x2*)."""
-    return _impact(p, P, r_max, x2_star).ratio
+    return impact(p, P, r_max, x2_star).ratio
 
 
 def _gamma2_switch_max(p, P, r_max, x2_star, g2_min, g2_max) -> float:

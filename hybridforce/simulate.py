@@ -246,6 +246,12 @@ def first_up_root(f: Flow, x1: float, x2: float, guard: Guard, T: float) -> floa
 
     A piece that starts on (or past) the guard, moving away, does not fire
     at t = 0: the event that put it there was already applied.
+
+    On an underdamped piece the local maxima of g lie on g_inf + Y e^{-d t/2}
+    at equally spaced times, so they decrease, and the minima increase: once
+    a maximum is below 0, none after it can reach 0, and once a minimum is
+    above 0, g never goes below 0 again to cross upward. The search ends there. The cost is a few
+    evaluations whatever the number of oscillations in (0, T].
     """
     g = _Scalar(f, x1, x2, guard.n1, guard.n2, guard.o)
     ta, ga = 0.0, g(0.0)
@@ -254,6 +260,8 @@ def first_up_root(f: Flow, x1: float, x2: float, guard: Guard, T: float) -> floa
         gb = g(tb)
         if ga < 0.0 <= gb:
             return _brent(g, ta, tb) if gb != 0.0 else tb
+        if g.amp is not None and tb < T and (ga < gb < 0.0 or ga > gb > 0.0):
+            return None  # a maximum below 0 (or a minimum above it): every later one is too
         if not first and g.decayed_below(tb) and gb < 0.0:
             return None
         first = False
@@ -301,17 +309,54 @@ def all_roots(
 def extremes(
     f: Flow, x1: float, x2: float, n1: float, n2: float, o: float, T: float
 ) -> tuple[float, float]:
-    """(min, max) of n . x(t) + o over [0, T], exactly (endpoints and critical points)."""
+    """(min, max) of n . x(t) + o over [0, T], exactly (endpoints and critical points).
+
+    On an underdamped piece the first interior maximum and minimum bound every
+    later one (the oscillation decays), so at most two critical points are
+    evaluated besides the ends.
+    """
     g = _Scalar(f, x1, x2, n1, n2, o)
     lo = hi = g(0.0)
+    interior = 0
     for tb in g.breakpoints(T):
         v = g(tb)
         lo, hi = min(lo, v), max(hi, v)
-        if g.amp is not None:
-            a = g.amp * math.exp(-0.5 * f.d * tb)
-            if g.g_inf - a >= lo and g.g_inf + a <= hi:
+        if g.amp is not None and tb < T:
+            interior += 1
+            if interior == 2:
                 break
     return lo, hi
+
+
+def last_root(
+    f: Flow, x1: float, x2: float, n1: float, n2: float, o: float, T: float
+) -> float | None:
+    """The last root of n . x(t) + o in (0, T], either direction, or None.
+
+    On an underdamped piece the oscillation about g_inf has amplitude
+    Y e^{-d t/2} at its critical points, so it can cross 0 only while
+    Y e^{-d t/2} > |g_inf|: the search starts two periods before that time
+    (or before T) instead of at 0.
+    """
+    g = _Scalar(f, x1, x2, n1, n2, o)
+    start = 0.0
+    if g.amp is not None and g.w > 0.0:
+        crit = next(iter(g.breakpoints(T)))
+        if crit < T:
+            h = 0.5 * f.d
+            y = abs(g(crit) - g.g_inf) * math.exp(h * crit) if h > 0.0 else abs(g(crit) - g.g_inf)
+            t_end = T
+            if h > 0.0 and g.g_inf != 0.0 and y > 0.0:
+                t_end = min(T, max(0.0, math.log(y / abs(g.g_inf)) / h))
+            start = max(0.0, t_end - 4.0 * math.pi / g.w)
+    roots = (
+        all_roots(f, *flow_state(f, x1, x2, start), n1, n2, o, T - start)
+        if start > 0.0
+        else all_roots(f, x1, x2, n1, n2, o, T)
+    )
+    if start > 0.0 and g(start) == 0.0:
+        roots.append(0.0)
+    return start + max(roots) if roots else None
 
 
 # ---------------------------------------------------------------------------
@@ -820,9 +865,8 @@ def settling_time(
         mn, mx = extremes(pc.flow, *pc.x0, k_c, b_c, 0.0, T)
         if lo <= mn and mx <= hi:
             continue
-        roots = all_roots(pc.flow, *pc.x0, k_c, b_c, -hi, T) + all_roots(
-            pc.flow, *pc.x0, k_c, b_c, -lo, T
-        )
+        roots = [last_root(pc.flow, *pc.x0, k_c, b_c, -edge, T) for edge in (hi, lo)]
+        roots = [r for r in roots if r is not None]
         return pc.t0 + max(roots) if roots else pc.t1
     return pieces[0].t0
 

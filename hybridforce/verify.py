@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .certify import SWITCH_TOL, free_flight, lyapunov_value, safe_level
+from .certify import SWITCH_TOL, free_flight, impact, lyapunov_value, safe_level
 from .config import Config
 from .design import CHECK_SWITCH, Check, Design, design
 
@@ -241,12 +241,21 @@ def _impact_checks(d: Design, n: int, t_max: float, tol: float) -> tuple[Check, 
     p = d.loop_params()
     tally = _Tally(d, tol, "v", "mm/s")
     for v in np.linspace(0.0, d.x2_star, n):
-        tally.add(float(v), simulate(p, (0.0, float(v)), 0, law="hybrid", t_max=t_max, dense=False))
+        run_for = t_max + _switch_time(d, float(v))
+        tally.add(
+            float(v), simulate(p, (0.0, float(v)), 0, law="hybrid", t_max=run_for, dense=False)
+        )
     tried = f"{n} impact velocities v in [0, {_g(d.x2_star)}] mm/s from (0, v), q0 = 0"
     check = tally.landing_check(CHECK_IMPACT, n, t_max, tried, "; " + tally.switch_detail("switch"))
     return check, {
         "impacts": {"n": n, "v": [0.0, d.x2_star], "t_max": t_max, "tol": tol, **tally.evidence()}
     }
+
+
+def _switch_time(d: Design, v: float) -> float:
+    """Time (s) from the impact (0, v) to the switch to kappa_F (0 when it never switches)."""
+    t = impact(d.loop_params(), d.P_f, d.r_max, v).t_switch
+    return t if math.isfinite(t) else 0.0
 
 
 #: Farthest start (mm) sampled when every start from rest is certified.
@@ -271,9 +280,10 @@ def _k0_check(d: Design, n: int, t_max: float, tol: float) -> tuple[Check, dict]
         span = f"d in (0, {_g(cert.distance)}] mm"
     tally = _Tally(d, tol, "d", "mm")
     for dist in dists:
-        # t_max counts from the impact: a far start may take long to arrive
+        # t_max counts from the switch: a far start may take long to arrive, and a slow
+        # position loop long to build up gamma2
         hit = free_flight(p, float(dist))
-        run_for = t_max + (hit[0] if hit is not None else 0.0)
+        run_for = t_max + (0.0 if hit is None else hit[0] + _switch_time(d, hit[1]))
         tally.add(
             float(dist),
             simulate(p, (-float(dist), 0.0), 0, law="hybrid", t_max=run_for, dense=False),

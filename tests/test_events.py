@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import example, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from hybridforce.model import Flow, Guard
@@ -68,3 +68,63 @@ def test_first_up_root_is_never_missed_and_lies_on_the_guard(f, x1, x2, n1, n2, 
         # nothing crossed up earlier, beyond rounding
         before = grid < t - h
         assert not np.any(vals[before] > 1e-7 * scale) or g.value(x1, x2) >= 0
+
+
+# ---------------------------------------------------------------------------
+# Lightly damped pieces: the searches end after the first maximum or minimum that
+# decides them, so they cost a few evaluations whatever the number of oscillations.
+
+
+@st.composite
+def light_pieces(draw):
+    k = draw(st.floats(1.0, 1e6, **finite))
+    zeta = draw(st.floats(1e-5, 0.05, **finite))
+    return Flow(k, 2.0 * zeta * math.sqrt(k), draw(st.floats(-5, 5, **finite)) * k)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    f=light_pieces(),
+    x1=st.floats(-10, 10, **finite),
+    x2=st.floats(-10, 10, **finite),
+    o=st.floats(-10, 10, **finite),
+)
+def test_lightly_damped_searches_agree_with_a_dense_scan(f, x1, x2, o):
+    from hybridforce.simulate import extremes, last_root
+
+    w = math.sqrt(f.k)
+    T = 40 * 2 * math.pi / w  # forty periods: a dense scan can afford that
+    tt = np.linspace(0.0, T, 40 * 400 + 1)
+    g = flow_states(f, x1, x2, tt)[:, 0] + o
+    assume(
+        abs(g[0]) > 1e-9 * (1 + abs(o) + abs(f.x1_eq))
+    )  # a start on the guard is rounding's call
+    lo, hi = extremes(f, x1, x2, 1.0, 0.0, o, T)
+    assert lo <= g.min() + 1e-9 * (1 + abs(g.min())) and hi >= g.max() - 1e-9 * (1 + abs(g.max()))
+    up = np.nonzero((g[:-1] < 0) & (g[1:] >= 0))[0]
+    t = first_up_root(f, x1, x2, Guard(1.0, 0.0, o, "jump"), T)
+    if t is None:
+        assert len(up) == 0 or abs(g[up[0] + 1]) < 1e-6 * (1 + abs(o))  # only a grazing touch
+    else:
+        assert abs(flow_state(f, x1, x2, t)[0] + o) <= 1e-7 * (1 + abs(x1) + abs(o) + abs(f.x1_eq))
+    sign = np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)[0]
+    r = last_root(f, x1, x2, 1.0, 0.0, o, T)
+    if len(sign):
+        assert r is not None and r >= tt[sign[-1]] - 1e-9 * T
+
+
+def test_many_oscillations_cost_no_more_than_a_few():
+    """k_p 2e5, k_d 0.026 (Q ~ 3e4): the free flight from x1 = 0 used to scan 1e7 half periods."""
+    import importlib
+    from unittest import mock
+
+    sim = importlib.import_module(
+        "hybridforce.simulate"
+    )  # the package exports a function of that name
+
+    f = Flow(199640.0, 0.026449, 199640.0 * 1.0)
+    with mock.patch.object(sim, "cs", wraps=sim.cs) as calls:
+        assert first_up_root(f, 0.0, 0.0, Guard(1.0, 0.0, 0.0, "contact"), 7.5e4) is None
+        assert first_up_root(f, -1.0, 0.0, Guard(-1.0, 0.0, -5.0, "release"), 7.5e4) is None
+        sim.extremes(f, -1.0, 0.0, 1.0, 0.0, 0.0, 7.5e4)
+    assert calls.call_count < 20  # evaluations, not seconds: 7.5e4 s holds 1e7 half periods
