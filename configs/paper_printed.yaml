@@ -5,7 +5,7 @@
 # Every controller number below is printed in Section VII. This design does
 # NOT verify: the printed a = 2, b = 0.01, c = 0.06 do not satisfy eq. (9),
 # and with them Q_f = -(A_F^T P_f + P_f A_F) is indefinite for k_f = 40, so
-# V_F is no Lyapunov function of the force loop (shared/notes/section-v.md).
+# V_F is no Lyapunov function of the force loop (docs/method.md, section 9).
 #   hforce verify configs/paper_printed.yaml   # exit 1, the Q_f check fails
 # For a design that passes: hforce design configs/paper_example.yaml -o d.yaml
 

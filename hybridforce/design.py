@@ -1,7 +1,8 @@
 """Section V synthesis, made exact: Lemma 5.1, items a)-e), and the checks.
 
 The paper's printed formulas are garbled in places; this module implements
-the corrected statement in ``shared/notes/section-v.md`` (§2, §3, §4):
+the corrected statement derived in ``docs/method.md`` (§2-§5, and §9 for the
+differences from the printed text):
 
 * P_f = R(beta) diag(p1, p2) R(beta)^T with beta = arctan(-k_c/b_c), p1 = 1,
   p2 = rho (eq. (10)); Q_f = -(A_F^T P_f + P_f A_F) (eq. (11)).
@@ -40,7 +41,18 @@ from .model import LoopParams
 
 
 def beta_angle(k_c: float, b_c: float) -> float:
-    """beta = arctan(-k_c / b_c) (rad), the angle of eq. (10)."""
+    """beta = arctan(-k_c / b_c) (rad), the angle of eq. (10).
+
+    Parameters
+    ----------
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm), > 0.
+
+    Returns
+    -------
+    float
+        beta in (-pi/2, 0).
+    """
     return math.atan(-k_c / b_c)
 
 
@@ -49,6 +61,18 @@ def lyapunov_matrix(rho: float, k_c: float, b_c: float) -> np.ndarray:
 
     Its eigenvector for p2 = rho is (1/k_c, -1/b_c) up to scale: the
     direction of the switching lines, eq. (9).
+
+    Parameters
+    ----------
+    rho : float
+        p2/p1, with p1 = 1.
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+
+    Returns
+    -------
+    ndarray, shape (2, 2)
+        P_f = [[a, c], [c, b]].
     """
     b = beta_angle(k_c, b_c)
     s, c = math.sin(b), math.cos(b)
@@ -57,12 +81,40 @@ def lyapunov_matrix(rho: float, k_c: float, b_c: float) -> np.ndarray:
 
 
 def force_loop_matrix(k_c: float, b_c: float, k_f: float) -> np.ndarray:
-    """A_F of the force-controlled loop in contact, z' = A_F z (note §2)."""
+    """A_F of the force-controlled loop in contact, z' = A_F z (docs/method.md §2).
+
+    Parameters
+    ----------
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+    k_f : float
+        Force gain, eq. (7).
+
+    Returns
+    -------
+    ndarray, shape (2, 2)
+        [[0, 1], [-k_f k_c, -k_f b_c]].
+    """
     return np.array([[0.0, 1.0], [-k_f * k_c, -k_f * b_c]])
 
 
 def q_matrix(P: np.ndarray, k_c: float, b_c: float, k_f: float) -> np.ndarray:
-    """Q_f = -(A_F^T P_f + P_f A_F), which is eq. (11) written out."""
+    """Q_f = -(A_F^T P_f + P_f A_F), which is eq. (11) written out.
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        P_f.
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+    k_f : float
+        Force gain.
+
+    Returns
+    -------
+    ndarray, shape (2, 2)
+        Q_f, symmetrised.
+    """
     A = force_loop_matrix(k_c, b_c, k_f)
     Q = -(A.T @ P + P @ A)
     return 0.5 * (Q + Q.T)
@@ -118,7 +170,21 @@ def rho_interval(k_c: float, b_c: float, k_f: float) -> tuple[float, float] | No
 
     Q_f(rho) is affine in rho, so Q_f > 0 (Q11 > 0, Q22 > 0, det > 0) is one
     quadratic and two linear conditions: their roots bound the interval
-    exactly. Returns the widest admissible interval, or None if there is none.
+    exactly. det Q_f is concave in rho, so the admissible set is one interval
+    (docs/method.md §2).
+
+    Parameters
+    ----------
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+    k_f : float
+        Force gain.
+
+    Returns
+    -------
+    (float, float) or None
+        The widest admissible open interval (rho_lo, rho_hi), or None if there
+        is none.
     """
     Q0 = q_matrix(lyapunov_matrix(0.0, k_c, b_c), k_c, b_c, k_f)
     D = q_matrix(lyapunov_matrix(1.0, k_c, b_c), k_c, b_c, k_f) - Q0
@@ -146,11 +212,23 @@ def rho_interval(k_c: float, b_c: float, k_f: float) -> tuple[float, float] | No
 
 
 def k_f_interval(P: np.ndarray, k_c: float, b_c: float) -> tuple[float, float] | None:
-    """The exact k_f interval with Q_f > 0 for a given P_f (note §2).
+    """The exact k_f interval with Q_f > 0 for a given P_f (docs/method.md §2).
 
     Q_f > 0 exactly when c k_f > 0, k_f > c/(b b_c) and
     -(b k_c - c b_c)^2 k_f^2 + 2 [a (b k_c + c b_c) - 2 c^2 k_c] k_f - a^2 > 0.
-    Returns None when no k_f > 0 works.
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        P_f = [[a, c], [c, b]].
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+
+    Returns
+    -------
+    (float, float) or None
+        The widest open interval of k_f > 0 with Q_f > 0, or None when no
+        k_f > 0 works.
     """
     a, b, c = float(P[0, 0]), float(P[1, 1]), float(P[0, 1])
     a2 = -((b * k_c - c * b_c) ** 2)
@@ -171,36 +249,123 @@ def k_f_interval(P: np.ndarray, k_c: float, b_c: float) -> tuple[float, float] |
 
 
 def k_f_eq12(P: np.ndarray, k_c: float, b_c: float) -> float:
-    """The upper bound printed as eq. (12) (the vertex of the det parabola, note §2)."""
+    """The upper bound printed as eq. (12): the vertex of the det Q_f parabola, not a root.
+
+    Reported beside :func:`k_f_interval` for comparison only (docs/method.md §2, §9).
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        P_f = [[a, c], [c, b]].
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+
+    Returns
+    -------
+    float
+        (-2 c^2 k_c + a b k_c + a c b_c) / (b k_c - c b_c)^2, or ``inf`` when
+        the denominator vanishes.
+    """
     a, b, c = float(P[0, 0]), float(P[1, 1]), float(P[0, 1])
     den = (b * k_c - c * b_c) ** 2
     return (-2.0 * c * c * k_c + a * b * k_c + a * c * b_c) / den if den > 0 else math.inf
 
 
 def decay_rate(P: np.ndarray, Q: np.ndarray) -> float:
-    """Guaranteed decay rate lambda_min(Q_f) / lambda_max(P_f) of V_F (1/s)."""
+    """Guaranteed decay rate lambda_min(Q_f) / lambda_max(P_f) of V_F (1/s).
+
+    Parameters
+    ----------
+    P, Q : ndarray, shape (2, 2)
+        P_f and Q_f.
+
+    Returns
+    -------
+    float
+        The rate (1/s); negative when Q_f is not positive definite.
+    """
     return float(np.linalg.eigvalsh(Q)[0] / np.linalg.eigvalsh(P)[-1])
 
 
 def impact_velocity_bound(P: np.ndarray, x1_F: float) -> float:
-    """x2* = (c/b) x1_F (mm/s): where L_VF(r_max) touches x1 = 0 (note §3, item d)."""
+    """x2* = (c/b) x1_F (mm/s): where L_VF(r_max) touches x1 = 0 (docs/method.md §3).
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        P_f.
+    x1_F : float
+        Force-loop equilibrium f_c_d / k_c (mm).
+
+    Returns
+    -------
+    float
+        The maximum admissible impact velocity x2* (mm/s).
+    """
     return float(P[0, 1] / P[1, 1] * x1_F)
 
 
 def r_max_of(P: np.ndarray, x1_F: float) -> float:
-    """r_max = x1_F^2 (a - c^2/b): the largest level of V_F inside x1 >= 0 (note §3)."""
+    """r_max = x1_F^2 (a - c^2/b): the largest level of V_F inside x1 >= 0 (docs/method.md §3).
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        P_f, with b = P[1, 1] != 0.
+    x1_F : float
+        Force-loop equilibrium f_c_d / k_c (mm).
+
+    Returns
+    -------
+    float
+        r_max.
+    """
     a, b, c = float(P[0, 0]), float(P[1, 1]), float(P[0, 1])
     return x1_F * x1_F * (a - c * c / b)
 
 
 def gamma1_max_of(P: np.ndarray, k_c: float, b_c: float, f_c_d: float, r_max: float) -> float:
-    """gamma1_max = f_c_d - sqrt(r_max w^T P_f^{-1} w), w = (k_c, b_c): item b)."""
+    """gamma1_max = f_c_d - sqrt(r_max w^T P_f^{-1} w), w = (k_c, b_c): item b).
+
+    The minimum of f_c over L_VF(r_max) (docs/method.md §3).
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        P_f, positive definite.
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+    f_c_d : float
+        Desired contact force (N).
+    r_max : float
+        The largest level of V_F inside x1 >= 0 (negative values count as 0).
+
+    Returns
+    -------
+    float
+        gamma1_max (N).
+    """
     w = np.array([k_c, b_c])
     return float(f_c_d - math.sqrt(max(r_max, 0.0) * float(w @ np.linalg.solve(P, w))))
 
 
 def best_rho(k_c: float, b_c: float, k_f: float, span: tuple[float, float]) -> float:
-    """The rho in ``span`` that maximises lambda_min(Q_f)/lambda_max(P_f) (note §4)."""
+    """The rho in ``span`` that maximises lambda_min(Q_f)/lambda_max(P_f) (docs/method.md §4).
+
+    Parameters
+    ----------
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+    k_f : float
+        Force gain.
+    span : (float, float)
+        The interval searched, normally :func:`rho_interval`.
+
+    Returns
+    -------
+    float
+        The maximising rho (bounded 1-D search).
+    """
     lo, hi = span
 
     def neg(r: float) -> float:
@@ -214,7 +379,22 @@ def best_rho(k_c: float, b_c: float, k_f: float, span: tuple[float, float]) -> f
 
 
 def rho_for_x2_star(k_c: float, b_c: float, x1_F: float, target: float) -> float | None:
-    """The rho in (0, 1) with x2*(rho) = target, or None (x2* falls as rho grows)."""
+    """The rho in (0, 1) with x2*(rho) = target, or None (x2* falls as rho grows).
+
+    Parameters
+    ----------
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+    x1_F : float
+        Force-loop equilibrium f_c_d / k_c (mm).
+    target : float
+        The x2* wanted (mm/s).
+
+    Returns
+    -------
+    float or None
+        The rho, or None when ``target`` is outside the range of x2* on (0, 1).
+    """
 
     def f(r: float) -> float:
         return impact_velocity_bound(lyapunov_matrix(r, k_c, b_c), x1_F) - target
@@ -242,6 +422,20 @@ def min_over_level_set(P: np.ndarray, r: float, w: np.ndarray) -> float:
 
     Used to check L_VF(r_max) and ell_gamma1 numerically, independently of the
     closed forms of item b) and r_max.
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        A positive definite matrix (P_f).
+    r : float
+        The level (negative values count as 0).
+    w : ndarray, shape (2,)
+        The linear function's coefficients, e.g. (1, 0) for x1, (k_c, b_c) for f_c.
+
+    Returns
+    -------
+    float
+        The minimum of w . z, z relative to the ellipse's centre.
     """
     L = np.linalg.cholesky(P)
     sr = math.sqrt(max(r, 0.0))
@@ -273,6 +467,7 @@ class Check:
     detail: str = ""
 
     def to_dict(self) -> dict:
+        """The JSON form: ``{name, passed, value, bound, detail}``."""
         return {
             "name": self.name,
             "passed": self.passed,
@@ -330,10 +525,12 @@ class Design:
 
     @property
     def ok(self) -> bool:
+        """Whether every check passes."""
         return all(c.passed for c in self.checks)
 
     @property
     def x1_P(self) -> float:
+        """x1_P = k_p x1_d / (k_p + k_c) (mm): the position loop's equilibrium in contact."""
         return self.k_p * self.x1_d / (self.k_p + self.k_c)
 
     def loop_params(self):
@@ -353,6 +550,7 @@ class Design:
         )
 
     def controller_dict(self) -> dict:
+        """The six controller numbers k_p, k_d, k_f, x1_d, gamma1, gamma2."""
         return {
             "k_p": self.k_p,
             "k_d": self.k_d,
@@ -363,6 +561,7 @@ class Design:
         }
 
     def to_dict(self) -> dict:
+        """The JSON form printed by ``hforce design --json`` (README, JSON output reference)."""
         iv = lambda s: None if s is None else [s[0], s[1]]  # noqa: E731
         return {
             "source": self.source,
@@ -423,8 +622,8 @@ def design(cfg: Config) -> Design:
     """Synthesise (or complete) a hybrid controller from a configuration.
 
     Keys given in ``cfg.controller`` are used as given and checked; absent
-    ones are synthesised by Section V (note §3, §4). An infeasible request is
-    not an error: it comes back as a design whose checks fail.
+    ones are synthesised by Section V (docs/method.md §3-§5). An infeasible
+    request is not an error: it comes back as a design whose checks fail.
 
     Parameters
     ----------
@@ -434,6 +633,7 @@ def design(cfg: Config) -> Design:
     Returns
     -------
     Design
+        The controller, its bounds and every check.
     """
     env, sp, ctl = cfg.environment, cfg.setpoint, cfg.controller
     k_c, b_c, f_c_d = env.k_c, env.b_c, sp.f_c_d
@@ -598,8 +798,9 @@ def _choose_x1d_gamma2(ctl, base, P, r_max, x2_star, x1d_min, g2_min, certifiabl
     addition that the switch on ell_gamma2 happen inside L_VF(r_max). A
     synthesised gamma2 is placed at ``gamma2_position`` of
     [gamma2_min, min(gamma2_max, gamma2_max_switch)], and checked on every
-    impact by :func:`~hybridforce.certify.impact_scan`. When that fails and
-    x1_d is synthesised, smaller x1_d (gentler kappa_P) are tried.
+    impact by :func:`~hybridforce.certify.impact_scan`. When that fails (or the
+    usable gamma2 range collapses) and both x1_d and gamma2 are synthesised,
+    smaller x1_d (gentler kappa_P) are tried (docs/method.md §5).
 
     Returns (x1_d, gamma2, gamma2_max, gamma2_max_switch, scan or None).
     """

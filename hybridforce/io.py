@@ -62,7 +62,21 @@ def write_text_atomic(path: str | os.PathLike[str], text: str, *, encoding: str 
 
 
 def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically; see :func:`write_text_atomic`."""
+    """Write ``data`` to ``path`` atomically; see :func:`write_text_atomic`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        File to create or replace (or a device, FIFO or descriptor path, written
+        in place).
+    data : bytes
+        The whole new content.
+
+    Raises
+    ------
+    OSError
+        As for :func:`write_text_atomic`.
+    """
     given = os.fspath(path)
     if writes_in_place(given):
         _write_in_place(given, data)
@@ -95,6 +109,17 @@ def writes_in_place(path: str | os.PathLike[str]) -> bool:
     naming an open descriptor of this process (``/dev/stdout``, ``/dev/stderr``,
     ``/dev/fd/N``, ``/proc/self/fd/N``), whatever it points at. A symbolic link
     is followed; a missing path, a regular file and a directory are not.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The output path.
+
+    Returns
+    -------
+    bool
+        True for a path that is written in place, False for one that is
+        replaced by a rename.
     """
     given = os.fspath(path)
     if _descriptor(given) is not None:

@@ -39,7 +39,7 @@ class TableRow:
     """One printed row of Table I (b_c = 0.3 N s/mm, f_c_d = 5 N, k_p = 2, k_d = 0.5).
 
     ``k_f_printed`` is the column as printed; ``k_f`` is the value to use
-    (40 for k_c = 10: the printed 16 is a misprint, note §4).
+    (40 for k_c = 10: the printed 16 is a misprint, docs/method.md §9).
     """
 
     k_c: float
@@ -69,7 +69,18 @@ TABLE_I_CONSTANTS = {"b_c": 0.3, "f_c_d": 5.0, "k_p": 2.0, "k_d": 0.5}
 
 
 def table_row(k_c: float) -> TableRow | None:
-    """The printed Table I row for this stiffness, or None."""
+    """The printed Table I row for this stiffness, or None.
+
+    Parameters
+    ----------
+    k_c : float
+        Contact stiffness (N/mm), compared exactly with the printed column.
+
+    Returns
+    -------
+    TableRow or None
+        The row, or None when Table I has no row for ``k_c``.
+    """
     for row in TABLE_I:
         if row.k_c == k_c:
             return row
@@ -79,7 +90,22 @@ def table_row(k_c: float) -> TableRow | None:
 def is_worked_example(
     k_c: float, b_c: float, f_c_d: float, k_f: float, k_p: float, k_d: float
 ) -> bool:
-    """True when these are the numbers of Section VII's worked example."""
+    """True when these are the numbers of Section VII's worked example.
+
+    Parameters
+    ----------
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+    f_c_d : float
+        Desired contact force (N).
+    k_f, k_p, k_d : float
+        Force gain, position gain (N/mm) and position damping (N s/mm).
+
+    Returns
+    -------
+    bool
+        True when all six equal the printed worked example exactly.
+    """
     w = WORKED_EXAMPLE
     return (k_c, b_c, f_c_d, k_f, k_p, k_d) == (
         w["k_c"],
