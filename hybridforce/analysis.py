@@ -17,6 +17,7 @@ import numpy as np
 
 from .certify import certified_distance as _certified_distance
 from .certify import free_flight_impact, safe_level
+from .laws import switching_law
 from .model import LoopParams
 from .simulate import StopInside, simulate, verdict
 
@@ -48,9 +49,8 @@ def certified_distance(p: LoopParams, x2_star: float) -> float:
 
 def stop_for(design, law: str) -> StopInside | None:
     """The early stop of :func:`safe_level` for a design, or None."""
-    r = safe_level(
-        design.P_f, design.k_c, design.b_c, design.f_c_d, design.gamma1, design.r_max, law
-    )
+    floor = switching_law(law, design.loop_params()).force_floor()
+    r = safe_level(design.P_f, design.k_c, design.b_c, design.f_c_d, floor, design.r_max)
     return None if r is None else StopInside(design.P_f, design.x1_F, r)
 
 

@@ -38,9 +38,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .analysis import certified_distance, stop_for
-from .model import Guard, KelvinVoigt, kappa_P, piece_flow
+from .contact import KelvinVoigt
+from .laws import switching_law
+from .model import Guard, kappa_P, piece_flow
 from .simulate import first_up_root, flow_state, verdict
 
+#: The pair that ``--law both`` compares (Section III against H_c); any registered law runs.
 LAWS = ("hybrid", "disc")
 
 
@@ -332,13 +335,14 @@ def basin(
     -------
     BasinResult
     """
-    if law not in LAWS:
-        raise ValueError(f"unknown law {law!r}; expected one of {LAWS}")
+    sw = switching_law(law, design.loop_params())  # any registered law; ValueError names the rest
     if q0 not in (0, 1):
         raise ValueError(f"q0: expected 0 or 1, found {q0}")
     valid = certificate_valid(design)
     if q0 == 1:
-        certify, ref = ("L_VF", "") if valid else ("", "")
+        # L_VF(r_max) is certified only for a law that stays in force control inside it
+        ok = valid and sw.force_floor() is not None
+        certify, ref = ("L_VF", "") if ok else ("", "L_VF" if valid else "")
     elif law == "hybrid":
         certify, ref = ("K0", "") if valid else ("", "")
     else:
@@ -354,9 +358,17 @@ def basin(
         certificate = "K0: free flight (kappa_P) reaches x1 = 0 at impact velocity in [0, x2*]"
     elif certify == "L_VF":
         certificate = "L_VF(r_max): V_F(x) <= r_max"
+    elif q0 == 1:
+        certificate = (
+            f"none: {sw.noun} can leave force control inside L_VF(r_max) (shown for comparison)"
+        )
     else:
-        certificate = "none: Section III's disc. law has no certified set for q0 = 0 (K0 of H_c shown for comparison)"
-    reference = "K0 of H_c (comparison only)" if ref else ""
+        certificate = (
+            f"none: {sw.noun} has no certified set for q0 = 0 (K0 of H_c shown for comparison)"
+        )
+    reference = {"K0": "K0 of H_c (comparison only)", "L_VF": "L_VF(r_max) (comparison only)"}.get(
+        ref, ""
+    )
     stop = stop_for(design, law) if valid else None
     xs, ys = grid.axes()
     p = design.loop_params()

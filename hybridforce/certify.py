@@ -28,7 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import Guard, KelvinVoigt, LoopParams, kappa_F, kappa_P, piece_flow
+from .contact import KelvinVoigt
+from .model import Guard, LoopParams, kappa_F, kappa_P, piece_flow
 from .simulate import extremes, first_up_root, flow_state
 
 __all__ = [
@@ -76,11 +77,10 @@ def safe_level(
     k_c: float,
     b_c: float,
     f_c_d: float,
-    gamma1: float,
+    floor: float | None,
     r_max: float,
-    law: str,
 ) -> float | None:
-    """A level r with {V_F <= r} inside x1 >= 0 and, for the hybrid law, f_c > gamma1 on it.
+    """A level r with {V_F <= r} inside x1 >= 0 and f_c > ``floor`` on it.
 
     Under kappa_F, V_F decreases, so such a set is invariant: once a run is
     inside it with q = 1 in contact, nothing can happen any more. The level is
@@ -92,23 +92,24 @@ def safe_level(
         P_f.
     k_c, b_c : float
         Contact stiffness (N/mm) and damping (N s/mm).
-    f_c_d, gamma1 : float
-        Force set-point and lower threshold (N).
+    f_c_d : float
+        Force set-point (N).
+    floor : float or None
+        The force below which the law leaves force control inside x1 >= 0
+        (:meth:`~hybridforce.laws.SwitchingLaw.force_floor`: gamma1 for H_c, 0
+        for the disc. law); None when it has no such set.
     r_max : float
         The largest level inside x1 >= 0.
-    law : str
-        ``hybrid`` or ``disc``; other laws have no such set.
 
     Returns
     -------
     float or None
         The level, or None when there is none.
     """
-    if law not in ("hybrid", "disc") or not (r_max > 0):
+    if floor is None or not (r_max > 0):
         return None
     w = np.array([k_c, b_c])
     wPw = float(w @ np.linalg.solve(P, w))
-    floor = gamma1 if law == "hybrid" else 0.0
     r_f = (f_c_d - floor) ** 2 / wPw if f_c_d > floor else 0.0
     r = min(r_max, r_f) * (1.0 - 1e-9)
     return r if r > 0 else None

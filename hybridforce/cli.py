@@ -22,7 +22,9 @@ from rich.console import Console
 
 from . import report
 from .config import SUPPORTED_RANGES, load_config
+from .contact import CONTACT_MODELS
 from .errors import ConfigError, UsageError
+from .laws import LAWS
 
 
 class _Commands(typer.core.TyperGroup):
@@ -101,15 +103,12 @@ def _main(
     """Design and verify hybrid position/force controllers with hysteresis."""
 
 
-class Law(str, Enum):
-    hybrid = "hybrid"
-    disc = "disc"
-    threshold = "threshold"
-
-
-class Contact(str, Enum):
-    kelvin_voigt = "kelvin-voigt"
-    unilateral = "unilateral"
+# Choices come from the registries: a law or a contact model added there appears here.
+Law = Enum("Law", {name: name for name in LAWS}, type=str)
+Contact = Enum("Contact", {name: name for name in CONTACT_MODELS}, type=str)
+BasinLaw = Enum("BasinLaw", {**{name: name for name in LAWS}, "both": "both"}, type=str)
+LAW_HELP = "; ".join(f"{name}: {cls.summary}" for name, cls in LAWS.items())
+CONTACT_HELP = "; ".join(f"{name}: {cls.summary}" for name, cls in CONTACT_MODELS.items())
 
 
 class Method(str, Enum):
@@ -531,14 +530,14 @@ def simulate_cmd(
         help="Initial logic state: 0 position control, 1 force control.",
     ),
     law: Law = typer.Option(
-        Law.hybrid,
+        Law("hybrid"),
         "--law",
-        help="hybrid: H_c with hysteresis; disc: Section III's position-switched law; threshold: force switch without hysteresis.",
+        help=LAW_HELP + ".",
     ),
     contact: Contact = typer.Option(
-        Contact.kelvin_voigt,
+        Contact("kelvin-voigt"),
         "--contact",
-        help="kelvin-voigt: eq. (5); unilateral: eq. (5) clamped at 0.",
+        help=CONTACT_HELP + ".",
     ),
     t_max: float = typer.Option(
         10.0,
@@ -904,12 +903,6 @@ def sweep_cmd(
 # noise
 
 
-class SampledLaw(str, Enum):
-    hybrid = "hybrid"
-    threshold = "threshold"
-    disc = "disc"
-
-
 def _noise_values(sigmas, sigma_x, rate, runs) -> None:
     for s in sigmas:
         if not (_finite(s) and s >= 0):
@@ -1002,7 +995,7 @@ def noise_cmd(
     laws = [v.strip() for v in law.split(",") if v.strip()]
     for v in laws:
         if v not in nz.SAMPLED_LAWS:
-            raise _fail(f"hforce: error: --law: expected hybrid, threshold or disc, found {v!r}")
+            raise _fail(f"hforce: error: --law: expected one of {', '.join(LAWS)}, found {v!r}")
     if not sigmas or not laws:
         raise _fail("hforce: error: --sigma and --law need at least one value each")
     _noise_values(sigmas, sigma_x, rate, runs)
@@ -1203,12 +1196,6 @@ def verify_cmd(
 # basin
 
 
-class BasinLaw(str, Enum):
-    hybrid = "hybrid"
-    disc = "disc"
-    both = "both"
-
-
 @app.command("basin", short_help="Grid of initial states: which reach f_c^d without bouncing.")
 def basin_cmd(
     config: Optional[Path] = ConfigArg,
@@ -1223,7 +1210,7 @@ def basin_cmd(
     ),
     grid: int = typer.Option(50, "--grid", help="Points per axis (N x N grid), >= 2."),
     law: BasinLaw = typer.Option(
-        BasinLaw.hybrid, "--law", help="hybrid: H_c; disc: Section III's law; both: side by side."
+        BasinLaw("hybrid"), "--law", help=LAW_HELP + "; both: hybrid and disc side by side."
     ),
     q0: int = typer.Option(
         0, "--q0", callback=_whole(0, 1), help="Initial logic state of every run."

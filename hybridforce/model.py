@@ -1,4 +1,4 @@
-"""Plant, contact models, controllers and switching laws of H_cl.
+"""The plant and its controllers: loop parameters, the closed-form flow, kappa_P and kappa_F.
 
 Everything here is affine, and that is the point: the plant (4) is a unit
 mass, the contact force (5) is linear in the state on each side of the
@@ -11,9 +11,10 @@ which :class:`Flow` integrates in closed form. The boundaries between pieces
 (the surface x1 = 0, the lines f_c = gamma) are lines ``n . x + o = 0``, and
 crossing one is an *event* (:class:`Guard`).
 
-A switching law decides which controller is on (the logic variable ``q``);
-a contact model decides which states are in contact. Each is a small class
-with a registry entry, so a new law or contact model is a small addition here.
+A switching law (:mod:`hybridforce.laws`) decides which controller is on (the
+logic variable ``q``); a contact model (:mod:`hybridforce.contact`) decides
+which states are in contact. Each is one class in its module with a registry
+entry.
 
 Units are the paper's: mm, s, N, unit mass.
 """
@@ -22,7 +23,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # annotations only: contact.py imports this module
+    from .contact import ContactModel
 
 # ---------------------------------------------------------------------------
 # Parameters of the closed loop
@@ -46,6 +50,8 @@ class LoopParams:
         Force set-point f_c^d (N).
     gamma1, gamma2 : float
         Hysteresis thresholds (N), gamma1 < gamma2.
+    extra : tuple of (str, float)
+        Parameters of other switching laws (:mod:`hybridforce.laws`), by name.
     """
 
     k_c: float
@@ -57,6 +63,11 @@ class LoopParams:
     f_c_d: float
     gamma1: float
     gamma2: float
+    extra: tuple[tuple[str, float], ...] = ()
+
+    def param(self, name: str, default: float) -> float:
+        """A switching law's own parameter from ``extra`` (e.g. ``phi1``), or ``default``."""
+        return dict(self.extra).get(name, default)
 
     @property
     def x1_F(self) -> float:
@@ -148,19 +159,37 @@ class AffineControl:
         return -self.a1 * x1 - self.a2 * x2 + self.af * f_c + self.u0
 
 
+@dataclass(frozen=True)
+class PositionControl(AffineControl):
+    """kappa_P, eq. (6), evaluated as printed: -k_p (x1 - x1_d) - k_d x2 (numpy-broadcast)."""
+
+    k_p: float = 0.0
+    k_d: float = 0.0
+    x1_d: float = 0.0
+
+    def __call__(self, x1, x2, f_c):
+        return -self.k_p * (x1 - self.x1_d) - self.k_d * x2
+
+
+@dataclass(frozen=True)
+class ForceControl(AffineControl):
+    """kappa_F, eq. (7), evaluated as printed: f_c + k_f (f_c_d - f_c) (numpy-broadcast)."""
+
+    k_f: float = 0.0
+    f_c_d: float = 0.0
+
+    def __call__(self, x1, x2, f_c):
+        return f_c + self.k_f * (self.f_c_d - f_c)
+
+
 def kappa_P(p: LoopParams) -> AffineControl:
     """Position controller, eq. (6): -k_p (x1 - x1_d) - k_d x2."""
-    return AffineControl(p.k_p, p.k_d, 0.0, p.k_p * p.x1_d)
+    return PositionControl(p.k_p, p.k_d, 0.0, p.k_p * p.x1_d, p.k_p, p.k_d, p.x1_d)
 
 
 def kappa_F(p: LoopParams) -> AffineControl:
     """Force controller, eq. (7): f_c + k_f (f_c_d - f_c)."""
-    return AffineControl(0.0, 0.0, 1.0 - p.k_f, p.k_f * p.f_c_d)
-
-
-def controllers(p: LoopParams) -> tuple[AffineControl, AffineControl]:
-    """(kappa_P, kappa_F): the controller selected by q = 0 and q = 1."""
-    return kappa_P(p), kappa_F(p)
+    return ForceControl(0.0, 0.0, 1.0 - p.k_f, p.k_f * p.f_c_d, p.k_f, p.f_c_d)
 
 
 # ---------------------------------------------------------------------------
@@ -186,223 +215,6 @@ class Guard:
 
     def value(self, x1: float, x2: float) -> float:
         return self.n1 * x1 + self.n2 * x2 + self.o
-
-
-# ---------------------------------------------------------------------------
-# Contact models
-
-
-class ContactModel:
-    """Interface of a contact model: the force, and the region guards.
-
-    The simulator tracks two flags: ``side`` (x1 >= 0) and ``contact`` (the
-    contact force law is active). Both change only at located events.
-    """
-
-    name: ClassVar[str]
-
-    def __init__(self, k_c: float, b_c: float):
-        self.k_c = k_c
-        self.b_c = b_c
-
-    def kv(self, x1: float, x2: float) -> float:
-        """Kelvin-Voigt force k_c x1 + b_c x2 (N), eq. (5), without the region test."""
-        return self.k_c * x1 + self.b_c * x2
-
-    def force(self, x1: float, x2: float, contact: bool) -> float:
-        """Contact force f_c (N) in the given region."""
-        return self.kv(x1, x2) if contact else 0.0
-
-    def measured_force(self, x1: float, x2: float) -> float:
-        """f_c by the model's own definition at a point (no region flags)."""
-        raise NotImplementedError
-
-    def classify(self, x1: float, x2: float, accel_in_contact: float) -> tuple[bool, bool]:
-        """(side, contact) of an initial state; ties on x1 = 0 go the way the flow goes."""
-        raise NotImplementedError
-
-    def guards(self, side: bool, contact: bool) -> list[Guard]:
-        """Region events to watch from the region (side, contact)."""
-        raise NotImplementedError
-
-
-def _side_of(x1: float, x2: float, accel: float) -> bool:
-    if x1 != 0.0:
-        return x1 > 0.0
-    if x2 != 0.0:
-        return x2 > 0.0
-    return accel >= 0.0
-
-
-class KelvinVoigt(ContactModel):
-    """The paper's law, eq. (5): f_c = k_c x1 + b_c x2 whenever x1 >= 0 (it can pull)."""
-
-    name = "kelvin-voigt"
-
-    def measured_force(self, x1: float, x2: float) -> float:
-        return self.kv(x1, x2) if x1 >= 0.0 else 0.0
-
-    def classify(self, x1, x2, accel_in_contact):
-        side = _side_of(x1, x2, accel_in_contact)
-        return side, side
-
-    def guards(self, side, contact):
-        if side:
-            return [Guard(-1.0, 0.0, 0.0, "release", contact=False, side=False)]
-        return [Guard(1.0, 0.0, 0.0, "contact", contact=True, side=True)]
-
-
-class Unilateral(ContactModel):
-    """Eq. (5) clamped at zero: a surface can push but not pull.
-
-    In contact while x1 >= 0 and k_c x1 + b_c x2 >= 0. Losing contact with
-    x1 >= 0 (the arm retreats faster than the surface recovers) is a
-    ``release`` event; touching the still-compressed surface again is a
-    ``contact`` event.
-    """
-
-    name = "unilateral"
-
-    def measured_force(self, x1: float, x2: float) -> float:
-        return max(0.0, self.kv(x1, x2)) if x1 >= 0.0 else 0.0
-
-    def classify(self, x1, x2, accel_in_contact):
-        side = _side_of(x1, x2, accel_in_contact)
-        if not side:
-            return False, False
-        f = self.kv(x1, x2)
-        if f != 0.0:
-            return True, f > 0.0
-        # on f = 0: contact if the force grows, i.e. k_c x2 + b_c x2' >= 0
-        return True, self.k_c * x2 + self.b_c * accel_in_contact >= 0.0
-
-    def guards(self, side, contact):
-        kc, bc = self.k_c, self.b_c
-        if not side:
-            return [Guard(1.0, 0.0, 0.0, "contact", contact=True, side=True)]
-        if contact:
-            return [
-                Guard(-1.0, 0.0, 0.0, "release", contact=False, side=False),
-                Guard(-kc, -bc, 0.0, "release", contact=False, side=True),
-            ]
-        return [
-            Guard(kc, bc, 0.0, "contact", contact=True, side=True),
-            Guard(-1.0, 0.0, 0.0, "side", contact=False, side=False),
-        ]
-
-
-CONTACT_MODELS: dict[str, type[ContactModel]] = {
-    KelvinVoigt.name: KelvinVoigt,
-    Unilateral.name: Unilateral,
-}
-
-
-def contact_model(name: str, k_c: float, b_c: float) -> ContactModel:
-    """Build a contact model by name (``kelvin-voigt`` or ``unilateral``)."""
-    try:
-        return CONTACT_MODELS[name](k_c, b_c)
-    except KeyError:
-        raise ValueError(
-            f"unknown contact model {name!r}; expected one of {sorted(CONTACT_MODELS)}"
-        ) from None
-
-
-# ---------------------------------------------------------------------------
-# Switching laws
-
-
-class SwitchingLaw:
-    """Interface of a switching law: which controller (q) is on.
-
-    ``settle`` is the jump map applied when a state *arrives* somewhere
-    (at the start, or after a contact event): it returns the new q, so an
-    arrival inside the jump set D jumps at once. ``guards`` are the law's own
-    events, located on the flow; their effect is applied as located, never
-    re-tested a hair short of the guard.
-    """
-
-    name: ClassVar[str]
-
-    def __init__(self, p: LoopParams):
-        self.p = p
-
-    def initial_q(self, q0: int, x1: float, x2: float, f_c: float, side: bool) -> int:
-        return self.settle(q0, x1, x2, f_c, side)
-
-    def settle(self, q: int, x1: float, x2: float, f_c: float, side: bool) -> int:
-        raise NotImplementedError
-
-    def guards(self, q: int, side: bool, contact: bool, model: ContactModel) -> list[Guard]:
-        raise NotImplementedError
-
-
-class Hybrid(SwitchingLaw):
-    """H_c of Section IV-C: q 0 -> 1 when f_c >= gamma2, q 1 -> 0 when f_c <= gamma1."""
-
-    name = "hybrid"
-
-    def settle(self, q, x1, x2, f_c, side):
-        if q == 0 and f_c >= self.p.gamma2:
-            return 1
-        if q == 1 and f_c <= self.p.gamma1:
-            return 0
-        return q
-
-    def guards(self, q, side, contact, model):
-        if not contact:
-            return []
-        kc, bc = model.k_c, model.b_c
-        if q == 0:
-            return [Guard(kc, bc, -self.p.gamma2, "jump", q=1)]
-        return [Guard(-kc, -bc, self.p.gamma1, "jump", q=0)]
-
-
-class Disc(SwitchingLaw):
-    """Section III's discontinuous law: kappa_P while x1 < 0, kappa_F while x1 >= 0."""
-
-    name = "disc"
-
-    def initial_q(self, q0, x1, x2, f_c, side):
-        return 1 if side else 0
-
-    def settle(self, q, x1, x2, f_c, side):
-        return 1 if side else 0
-
-    def guards(self, q, side, contact, model):
-        return []
-
-
-class Threshold(SwitchingLaw):
-    """A force threshold without hysteresis: kappa_F while f_c >= gamma2, else kappa_P."""
-
-    name = "threshold"
-
-    def initial_q(self, q0, x1, x2, f_c, side):
-        return 1 if f_c >= self.p.gamma2 else 0
-
-    def settle(self, q, x1, x2, f_c, side):
-        return 1 if f_c >= self.p.gamma2 else 0
-
-    def guards(self, q, side, contact, model):
-        if not contact:
-            return []
-        kc, bc = model.k_c, model.b_c
-        if q == 0:
-            return [Guard(kc, bc, -self.p.gamma2, "jump", q=1)]
-        return [Guard(-kc, -bc, self.p.gamma2, "jump", q=0)]
-
-
-LAWS: dict[str, type[SwitchingLaw]] = {cls.name: cls for cls in (Hybrid, Disc, Threshold)}
-
-
-def switching_law(name: str, p: LoopParams) -> SwitchingLaw:
-    """Build a switching law by name (``hybrid``, ``disc`` or ``threshold``)."""
-    try:
-        return LAWS[name](p)
-    except KeyError:
-        raise ValueError(
-            f"unknown switching law {name!r}; expected one of {sorted(LAWS)}"
-        ) from None
 
 
 def piece_flow(control: AffineControl, model: ContactModel, contact: bool) -> Flow:

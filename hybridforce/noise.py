@@ -20,10 +20,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .laws import LAWS, switching_law
 from .model import LoopParams
 from .simulate import affine_states
 
-SAMPLED_LAWS = ("hybrid", "disc", "threshold")
+#: Every registered law runs in the sampled loop (through its vectorised ``decide``).
+SAMPLED_LAWS = tuple(LAWS)
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,10 +108,9 @@ def run_sampled(
         Initial states (mm, mm/s); one per run, or one for all.
     q0 : int
         Initial logic state.
-    law : {"hybrid", "disc", "threshold"}
-        hybrid: q 0 -> 1 at measured f_c >= gamma2, 1 -> 0 at <= gamma1;
-        disc: kappa_F while measured x1 >= 0; threshold: kappa_F while
-        measured f_c >= gamma2 (no hysteresis).
+    law : str
+        A law of :data:`hybridforce.laws.LAWS`; it decides on the measured
+        values (:meth:`~hybridforce.laws.SwitchingLaw.decide`).
     rate : float
         Controller rate (Hz), zero-order hold.
     sigma, sigma_x : float
@@ -129,21 +130,21 @@ def run_sampled(
     A run whose state becomes non-finite is marked ``diverged``; the loop
     stops early once every run has diverged (or reached ``j_max``).
     """
-    if law not in SAMPLED_LAWS:
-        raise ValueError(f"unknown law {law!r}; expected one of {SAMPLED_LAWS}")
+    sw = switching_law(law, p)
     if j_max is not None and runs != 1:
         raise ValueError("j_max applies to a single run (runs == 1)")
     with np.errstate(all="ignore"):  # a diverging run is reported, not warned about
         return _run_sampled(
-            p, x0, q0, law, runs, t_max, rate, sigma, sigma_x, seed, key, integrator, trace, j_max
+            p, x0, q0, sw, runs, t_max, rate, sigma, sigma_x, seed, key, integrator, trace, j_max
         )
 
 
 def _run_sampled(
-    p, x0, q0, law, runs, t_max, rate, sigma, sigma_x, seed, key, integrator, trace, j_max
+    p, x0, q0, sw, runs, t_max, rate, sigma, sigma_x, seed, key, integrator, trace, j_max
 ) -> SampledRuns:
     """The loop of :func:`run_sampled`."""
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), *[int(k) for k in key]]))
+    ctrl = sw.controllers()
     h = 1.0 / rate
     n = int(round(t_max * rate))
     X = np.broadcast_to(np.asarray(x0, dtype=float), (runs, 2))
@@ -186,14 +187,7 @@ def _run_sampled(
             break
         f_m = f_true + sigma * rng.standard_normal(runs) if sigma > 0 else f_true
         x1_m = x1 + sigma_x * rng.standard_normal(runs) if sigma_x > 0 else x1
-        if law == "hybrid":
-            qn = np.where(
-                (q == 0) & (f_m >= p.gamma2), 1, np.where((q == 1) & (f_m <= p.gamma1), 0, q)
-            )
-        elif law == "disc":
-            qn = (x1_m >= 0.0).astype(int)
-        else:
-            qn = (f_m >= p.gamma2).astype(int)
+        qn = sw.decide(q, x1_m, x2, f_m)
         switches += qn != q
         q = qn
         if tr:
@@ -202,7 +196,9 @@ def _run_sampled(
             limited[:] = True
             end = k
             break
-        u = np.where(q == 0, -p.k_p * (x1_m - p.x1_d) - p.k_d * x2, f_m + p.k_f * (fd - f_m))
+        u = np.zeros(runs)
+        for mode, c in ctrl.items():  # each mode's controller, on the measured values
+            u = np.where(q == mode, c(x1_m, x2, f_m), u)
         # flow for one period, splitting at surface crossings
         rem = np.full(runs, h)
         for _ in range(4):

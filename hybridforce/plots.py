@@ -31,6 +31,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
+from .laws import LAWS
+
 __all__ = [
     "plot_simulation",
     "plot_phase_portraits",
@@ -50,11 +52,7 @@ _GAMMA_STYLE = {
 _ELLIPSE_COLOUR = "#e08a00"
 _ENV_COLOUR = "#f1ead9"
 _X2STAR_COLOUR = "#0b8a8a"
-_LAW_NAMES = {
-    "hybrid": r"hybrid law $\mathcal{H}_c$",
-    "disc": "discontinuous law (Sec. III)",
-    "threshold": "force threshold without hysteresis",
-}
+_LAW_NAMES = {name: cls.label for name, cls in LAWS.items()}
 _CONTACT_NAMES = {
     "kelvin-voigt": "Kelvin-Voigt contact, eq. (5)",
     "unilateral": "unilateral contact",
@@ -492,7 +490,7 @@ def _gamma_line(p, gamma: float, x_hi: float) -> tuple[np.ndarray, np.ndarray]:
 
 def _unused_gammas(law: str) -> set[int]:
     """Which thresholds a law ignores: the disc. law switches on x1 = 0, the threshold law on gamma2 only."""
-    return {"disc": {1, 2}, "threshold": {1}}.get(law, set())
+    return {1, 2} - set(LAWS[law].thresholds) if law in LAWS else set()
 
 
 def _draw_gammas(
@@ -1364,7 +1362,7 @@ def plot_noise(
     results = list(results)
     sigmas = sorted({float(r.sigma) for r in results})
     xpos = {s: i for i, s in enumerate(sigmas)}
-    law_colours = {"hybrid": Q_COLOURS[1], "threshold": "#6a6a6a", "disc": "#e08a00"}
+    law_colours = {name: cls.colour for name, cls in LAWS.items()}
     for law in dict.fromkeys(r.law for r in results):
         cells = sorted((r for r in results if r.law == law), key=lambda r: r.sigma)
         xs = [xpos[float(r.sigma)] for r in cells]

@@ -46,7 +46,9 @@ import numpy as np
 from scipy.integrate import DOP853, OdeSolution
 from scipy.optimize import brentq, minimize_scalar
 
-from .model import Flow, Guard, LoopParams, contact_model, controllers, switching_law
+from .contact import contact_model
+from .laws import switching_law
+from .model import Flow, Guard, LoopParams
 from .simulate import SimulationResult, StopInside, _dense, _Run
 
 METHOD = "DOP853"  # the solver class below; solve_ivp's name for it
@@ -114,7 +116,7 @@ def simulate_ivp(
         params,
         model,
         sw,
-        controllers(params),
+        sw.controllers(),
         float(x0[0]),
         float(x0[1]),
         int(q0),

@@ -23,18 +23,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
-from .model import (
-    ContactModel,
-    Flow,
-    Guard,
-    LoopParams,
-    SwitchingLaw,
-    contact_model,
-    controllers,
-    cs,
-    piece_flow,
-    switching_law,
-)
+from .contact import ContactModel, contact_model
+from .laws import SwitchingLaw, switching_law
+from .model import Flow, Guard, LoopParams, cs, piece_flow
 
 _EPS4 = 4.0 * np.finfo(float).eps
 TERMINATIONS = ("t_max", "j_max", "non_finite", "settled", "event_limit")
@@ -614,7 +605,7 @@ def simulate(
         raise ValueError(f"unknown method {method!r}; expected 'exact' or 'ivp'")
     model = contact_model(contact, params.k_c, params.b_c)
     sw = switching_law(law, params)
-    ctrl = controllers(params)
+    ctrl = sw.controllers()
     run = _Run(
         params, model, sw, ctrl, float(x0[0]), float(x0[1]), int(q0), float(t_max), int(j_max), stop
     )
@@ -651,11 +642,12 @@ def verdict(
     as the run itself), for analyses that simulate thousands of starts.
     """
     model = contact_model(contact, params.k_c, params.b_c)
+    sw = switching_law(law, params)
     run = _Run(
         params,
         model,
-        switching_law(law, params),
-        controllers(params),
+        sw,
+        sw.controllers(),
         float(x0[0]),
         float(x0[1]),
         int(q0),

@@ -124,7 +124,7 @@ def _safe_level(d: Design) -> float | None:
     """
     if not np.linalg.eigvalsh(d.Q_f)[0] > 0:
         return None
-    return safe_level(d.P_f, d.k_c, d.b_c, d.f_c_d, d.gamma1, d.r_max, "hybrid")
+    return safe_level(d.P_f, d.k_c, d.b_c, d.f_c_d, d.gamma1, d.r_max)  # H_c: the floor is gamma1
 
 
 def _blocked(d: Design) -> str | None:

@@ -132,7 +132,7 @@ def test_cli_both_laws_and_plot(tmp_path):
         ["--x1", "nan..1"],
         ["--grid", "1"],
         ["--grid", "x"],
-        ["--law", "threshold"],
+        ["--law", "bang-bang"],
         ["--q0", "2"],
         ["--plot", "b.pdf"],
     ],

@@ -10,9 +10,16 @@ import pytest
 from scipy.linalg import expm
 
 from hybridforce.config import default_config
+from hybridforce.contact import contact_model
 from hybridforce.design import design
-from hybridforce.model import Flow, Guard, contact_model, controllers, cs, piece_flow, switching_law
+from hybridforce.laws import switching_law
+from hybridforce.model import Flow, Guard, cs, kappa_F, kappa_P, piece_flow
 from hybridforce.simulate import flow_state, flow_states
+
+
+def controllers(p):
+    return kappa_P(p), kappa_F(p)
+
 
 X0 = (0.7, -1.3)
 TIMES = (0.0, 1e-9, 0.01, 0.3, 1.0, 2.5, 7.0)

@@ -338,7 +338,7 @@ def bad_arguments(root: Path) -> dict[str, list[tuple[str, ...]]]:
     ]  # fmt: skip
     basin = [
         *opts("--x1", BAD_RANGE), *opts("--x2", BAD_RANGE), *opts("--grid", ["1", "0", "x", "100000"]),
-        *opts("--law", ["threshold", "x"]), *opts("--q0", ["2", "x"]), *opts("--t-max", BAD_TIME),
+        *opts("--law", ["bang-bang", "x"]), *opts("--q0", ["2", "x"]), *opts("--t-max", BAD_TIME),
         *opts("--jobs", BAD_JOBS), *opts("--max-memory", BAD_MEMORY),
         *_bad_outputs(root, ["--csv", "--plot"]),
     ]  # fmt: skip

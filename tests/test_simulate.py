@@ -21,8 +21,9 @@ from scipy.linalg import expm
 from scipy.optimize import brentq
 
 from hybridforce.config import Config, ControllerSpec, Environment, Setpoint, default_config
+from hybridforce.contact import KelvinVoigt
 from hybridforce.design import design
-from hybridforce.model import Flow, Guard, KelvinVoigt, kappa_F, kappa_P, piece_flow
+from hybridforce.model import Flow, Guard, kappa_F, kappa_P, piece_flow
 from hybridforce.reference import MAX_STEP
 from hybridforce.simulate import (
     StopInside,
