@@ -1134,6 +1134,9 @@ def verify_cmd(
     t_max: float = typer.Option(
         20.0, "--t-max", help="Length of each simulation (s), at most 1e4.", callback=_t_max
     ),
+    law: Law = typer.Option(
+        Law("hybrid"), "--law", help="The law simulated for the evidence. " + LAW_HELP + "."
+    ),
     json_: bool = JsonOpt,
     max_memory: int = MaxMemoryOpt,
 ) -> None:
@@ -1161,7 +1164,7 @@ def verify_cmd(
     budget.check()
     with _input_errors():
         cfg = load_config(config)
-    rep = verify(cfg, impacts=impacts, starts=starts, t_max=t_max)
+    rep = verify(cfg, impacts=impacts, starts=starts, t_max=t_max, law=law.value)
     if json_:
         sys.stdout.write(report.to_json(rep.to_dict()) + "\n")
     else:

@@ -21,6 +21,7 @@ import yaml
 
 from hybridforce.errors import ConfigError, Problem
 from hybridforce.io import write_text_atomic
+from hybridforce.laws import LAWS
 
 __all__ = [
     "SUPPORTED_RANGES",
@@ -86,6 +87,7 @@ class ControllerSpec:
     gamma2: float | None = None
     gamma2_position: float = 0.5
     P_f: tuple[tuple[float, float], tuple[float, float]] | None = None
+    law_params: tuple[tuple[str, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -227,10 +229,18 @@ _SECTIONS: tuple[_Section, ...] = (
                 "gamma2 at this fraction of [gamma2_min, gamma2_max]",
             ),
             _Key("P_f", None, "Lyapunov matrix [[a, c], [c, b]] of Lemma 5.1"),
+            # the switching laws' own keys (hybridforce.laws), from the registry
+            *(
+                _Key(p.name, _span(p.low, p.high), f"{p.unit}, {p.doc} ({law.name} law)")
+                for law in LAWS.values()
+                for p in law.params
+            ),
         ),
         required=False,
     ),
 )
+#: Controller keys that belong to a switching law; they go to ControllerSpec.law_params.
+_LAW_KEYS = frozenset(p.name for law in LAWS.values() for p in law.params)
 
 #: Supported range of every numeric key of the input file, by dotted key (README, "supported").
 SUPPORTED_RANGES: dict[str, tuple[float, float]] = {
@@ -369,7 +379,11 @@ def config_to_mapping(cfg: Config, *, only_given: bool = False) -> dict[str, dic
         values = getattr(cfg, section.name)
         body: dict[str, Any] = {}
         for spec in section.keys:
-            value = getattr(values, spec.name)
+            value = (
+                dict(cfg.controller.law_params).get(spec.name)
+                if section.name == "controller" and spec.name in _LAW_KEYS
+                else getattr(values, spec.name)
+            )
             path = f"{section.name}.{spec.name}"
             if value is None or (section.name == "controller" and spec.name in overridden):
                 continue
@@ -724,7 +738,12 @@ def _check(data: Any, source: str, lines: Mapping[str, int], problems: list[Prob
     return Config(
         environment=Environment(**values["environment"]),
         setpoint=Setpoint(**values["setpoint"]),
-        controller=ControllerSpec(**values["controller"]),
+        controller=ControllerSpec(
+            **{k: v for k, v in values["controller"].items() if k not in _LAW_KEYS},
+            law_params=tuple(
+                sorted((k, v) for k, v in values["controller"].items() if k in _LAW_KEYS)
+            ),
+        ),
         source=source,
         given=frozenset(given),
     )

@@ -34,6 +34,7 @@ from .certify import (
     impact_scan,
 )
 from .config import Config, ControllerSpec
+from .laws import LAWS
 from .model import LoopParams
 
 # ---------------------------------------------------------------------------
@@ -519,6 +520,7 @@ class Design:
     given: tuple[str, ...] = ()
     synthesised: tuple[str, ...] = ()
     extra: dict = field(default_factory=dict)
+    law_params: tuple[tuple[str, float], ...] = ()
     gamma2_max_switch: float = math.nan
     impacts: ImpactScan | None = None
     certified: CertifiedDistance | None = None
@@ -534,9 +536,7 @@ class Design:
         return self.k_p * self.x1_d / (self.k_p + self.k_c)
 
     def loop_params(self):
-        """The :class:`~hybridforce.model.LoopParams` of this design."""
-        from .model import LoopParams
-
+        """The :class:`~hybridforce.model.LoopParams` of this design (law keys in ``extra``)."""
         return LoopParams(
             self.k_c,
             self.b_c,
@@ -547,6 +547,7 @@ class Design:
             self.f_c_d,
             self.gamma1,
             self.gamma2,
+            self.law_params,
         )
 
     def controller_dict(self) -> dict:
@@ -736,6 +737,7 @@ def design(cfg: Config) -> Design:
     )
     checks += _certificate_checks(sp.f_c_max, certifiable, scan, g2_switch, gamma2, x2_star)
     checks.append(_finite_check(P, Q, x2_star, r_max, g1_max, x1_d, gamma2, scan))
+    checks += _law_checks(ctl, replace(base, x1_d=x1_d, gamma2=gamma2, extra=ctl.law_params))
     given = [k for k in ("k_p", "k_d") if f"controller.{k}" in cfg.given] + given
     synth = [k for k in ("k_p", "k_d") if f"controller.{k}" not in cfg.given] + synth
     return Design(
@@ -745,7 +747,7 @@ def design(cfg: Config) -> Design:
         x1_d_min=x1d_min, gamma2_min=g2_min, gamma2_max=g2_max, k_f_interval=k_f_interval(P, k_c, b_c),
         k_f_eq12=k_f_eq12(P, k_c, b_c), decay_rate=decay_rate(P, Q) if P_pd else math.nan,
         checks=tuple(checks), rho_rule=rule, source=cfg.source, given=tuple(given), synthesised=tuple(synth),
-        gamma2_max_switch=g2_switch, impacts=scan, certified=certified,
+        gamma2_max_switch=g2_switch, impacts=scan, certified=certified, law_params=ctl.law_params,
     )  # fmt: skip
 
 
@@ -825,14 +827,16 @@ def _choose_x1d_gamma2(ctl, base, P, r_max, x2_star, x1d_min, g2_min, certifiabl
             g2_switch = _gamma2_switch_max(p, P, r_max, x2_star, g2_min, g2_max)
             gamma2 = g2_min + ctl.gamma2_position * (g2_switch - g2_min)
         scan = impact_scan(replace(p, gamma2=gamma2), P, r_max, x2_star)
-        for _ in range(
-            12
-        ):  # a slower impact can be worse than the fastest: shrink towards gamma2_min
+        # a slower impact can be worse than the fastest: shrink towards gamma2_min
+        shrunk = False
+        for _ in range(12):
             if scan.switches_inside or ctl.gamma2 is not None:
                 break
-            g2_switch = gamma2
-            gamma2 = g2_min + ctl.gamma2_position * (g2_switch - g2_min)
+            shrunk, hi = True, gamma2
+            gamma2 = g2_min + ctl.gamma2_position * (hi - g2_min)
             scan = impact_scan(replace(p, gamma2=gamma2), P, r_max, x2_star)
+        if shrunk and scan.switches_inside:
+            g2_switch = gamma2  # the largest gamma2 found for which every impact switches inside
         wide = ctl.gamma2 is not None or g2_switch - g2_min > 1e-6 * max(g2_max - g2_min, 0.0)
         choice = (x1_d, gamma2, g2_max, g2_switch, scan)
         first = first or choice
@@ -1048,3 +1052,13 @@ def _finite_check(P, Q, x2_star, r_max, g1_max, x1_d, gamma2, scan) -> Check:
         "non-finite: " + ", ".join(bad) if bad else "P_f, Q_f, x2*, r_max, gamma1_max, x1_d, gamma2"
     )
     return Check(CHECK_FINITE, not bad, float(len(bad)), "0 non-finite", detail)
+
+
+def _law_checks(ctl: ControllerSpec, p: LoopParams) -> list[Check]:
+    """The checks of every switching law whose own keys the file gives (e.g. phi2 > x1_F)."""
+    given = {name for name, _ in ctl.law_params}
+    out: list[Check] = []
+    for law in LAWS.values():
+        if given & {q.name for q in law.params}:
+            out += [Check(*c) for c in law(p).design_checks()]
+    return out

@@ -142,6 +142,28 @@ class SwitchingLaw:
         """The law's events to watch in mode q on the region (side, contact)."""
         raise NotImplementedError
 
+    def design_checks(self) -> list[tuple[str, bool, float | None, str, str]]:
+        """Conditions the law's own keys must meet, as (name, passed, value, bound, detail).
+
+        Returns
+        -------
+        list of tuple
+            Empty for a law without keys of its own.
+        """
+        return []
+
+    def limits(self) -> list[tuple[str, str, float]]:
+        """Bounds a run must respect for the law to work, as (name, metric, bound).
+
+        ``metric`` names a :class:`~hybridforce.simulate.Metrics` field whose
+        maximum over a study must stay below ``bound`` (``hforce verify``).
+
+        Returns
+        -------
+        list of tuple
+        """
+        return []
+
     def decide(self, q: np.ndarray, x1: np.ndarray, x2: np.ndarray, f_c: np.ndarray) -> np.ndarray:
         """The new modes from sampled measurements (arrays of one shape).
 

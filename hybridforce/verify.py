@@ -42,6 +42,7 @@ from .config import Config
 from .design import CHECK_SWITCH, Check, Design, design
 
 __all__ = ["CHECK_IMPACT", "CHECK_K0", "CHECK_SWITCH", "VerifyReport", "verify"]
+from .laws import switching_law
 from .simulate import simulate
 
 CHECK_IMPACT = "Remark 5.2: impacts v <= x2* do not bounce, f_c -> f_c_d"
@@ -60,6 +61,7 @@ class VerifyReport:
     design: Design
     checks: tuple[Check, ...]
     evidence: dict = field(default_factory=dict)
+    law: str = "hybrid"
 
     @property
     def ok(self) -> bool:
@@ -77,6 +79,7 @@ class VerifyReport:
         d = self.design
         return {
             "source": d.source,
+            "law": self.law,
             "environment": {"k_c": d.k_c, "b_c": d.b_c},
             "setpoint": {"f_c_d": d.f_c_d, "f_c_max": d.f_c_max},
             "controller": {**d.controller_dict(), "P_f": d.P_f.tolist()},
@@ -144,8 +147,15 @@ def _blocked(d: Design) -> str | None:
 class _Tally:
     """Outcomes of a family of runs indexed by one parameter (v or d): what failed, and the worst cases."""
 
-    def __init__(self, d: Design, tol: float, symbol: str, unit: str):
+    def __init__(
+        self, d: Design, tol: float, symbol: str, unit: str, law: str = "hybrid", limits=()
+    ):
         self.d, self.tol, self.symbol, self.unit = d, tol, symbol, unit
+        # only H_c promises a switch inside L_VF(r_max) (Remark 5.2); other laws switch elsewhere
+        self.switch_inside = law == "hybrid"
+        self.limits = list(limits)
+        self.limit_max = {metric: -math.inf for _, metric, _ in self.limits}
+        self.limit_at = {metric: math.nan for _, metric, _ in self.limits}
         self.r_safe = _safe_level(d)
         self.bounced: list[float] = []
         self.unsettled: list[float] = []
@@ -158,8 +168,14 @@ class _Tally:
 
     def add(self, at: float, r) -> None:
         d, m = self.d, r.metrics
+        for _, metric, _ in self.limits:
+            value = getattr(m, metric)
+            if value > self.limit_max[metric]:
+                self.limit_max[metric], self.limit_at[metric] = value, at
         x = _first_switch(r)
-        if x is None:
+        if not self.switch_inside:
+            pass
+        elif x is None:
             self.no_switch.append(at)
         else:
             ratio = _V(d, *x) / d.r_max
@@ -227,6 +243,15 @@ class _Tally:
         bound = f"0 of {n} bounce, switch outside L_VF(r_max) or miss f_c_d (|f_c - f_c_d| <= {self.tol:g} f_c_d at t_max, or inside the certified set)"
         return Check(name, not fails, float(len(fails)), bound, detail)
 
+    def limit_checks(self, tried: str) -> list[Check]:
+        """One check per limit of the law (e.g. peak penetration below phi2), with its worst case."""
+        out = []
+        for name, metric, bound in self.limits:
+            worst = self.limit_max[metric]
+            detail = f"{tried}: largest {metric} {_g(worst)} at {self._at(self.limit_at[metric])}"
+            out.append(Check(name, bool(worst < bound), worst, f"< {_g(bound)}", detail))
+        return out
+
     def evidence(self) -> dict:
         return {
             "bounced": self.bounced, "missed_set_point": self.unsettled, "no_switch": self.no_switch,
@@ -236,18 +261,19 @@ class _Tally:
         }  # fmt: skip
 
 
-def _impact_checks(d: Design, n: int, t_max: float, tol: float) -> tuple[Check, dict]:
+def _impact_checks(
+    d: Design, n: int, t_max: float, tol: float, law: str = "hybrid"
+) -> tuple[list[Check], dict]:
     """Remark 5.2 by simulation: impacts (0, v), v in [0, x2*], switch inside, land and regulate."""
     p = d.loop_params()
-    tally = _Tally(d, tol, "v", "mm/s")
+    tally = _Tally(d, tol, "v", "mm/s", law, switching_law(law, p).limits())
     for v in np.linspace(0.0, d.x2_star, n):
         run_for = t_max + _switch_time(d, float(v))
-        tally.add(
-            float(v), simulate(p, (0.0, float(v)), 0, law="hybrid", t_max=run_for, dense=False)
-        )
+        tally.add(float(v), simulate(p, (0.0, float(v)), 0, law=law, t_max=run_for, dense=False))
     tried = f"{n} impact velocities v in [0, {_g(d.x2_star)}] mm/s from (0, v), q0 = 0"
-    check = tally.landing_check(CHECK_IMPACT, n, t_max, tried, "; " + tally.switch_detail("switch"))
-    return check, {
+    switch = "; " + tally.switch_detail("switch") if tally.switch_inside else ""
+    check = tally.landing_check(CHECK_IMPACT, n, t_max, tried, switch)
+    return [check, *tally.limit_checks(tried)], {
         "impacts": {"n": n, "v": [0.0, d.x2_star], "t_max": t_max, "tol": tol, **tally.evidence()}
     }
 
@@ -262,7 +288,9 @@ def _switch_time(d: Design, v: float) -> float:
 UNBOUNDED_REACH = 1000.0
 
 
-def _k0_check(d: Design, n: int, t_max: float, tol: float) -> tuple[Check, dict]:
+def _k0_check(
+    d: Design, n: int, t_max: float, tol: float, law: str = "hybrid"
+) -> tuple[list[Check], dict]:
     """K0 along the x1 axis: starts (-d, 0), 0 < d <= d_cert, land without bouncing and regulate.
 
     When every start from rest is certified (d_cert = inf), the starts are
@@ -271,14 +299,14 @@ def _k0_check(d: Design, n: int, t_max: float, tol: float) -> tuple[Check, dict]
     p = d.loop_params()
     cert = d.certified
     if cert is None:
-        return Check(CHECK_K0, False, None, "d_cert > 0", "not computed: no certified set"), {}
+        return [Check(CHECK_K0, False, None, "d_cert > 0", "not computed: no certified set")], {}
     if cert.unbounded:
         dists = np.geomspace(UNBOUNDED_REACH * 1e-6, UNBOUNDED_REACH, n)
         span = f"d in [{_g(dists[0])}, {_g(UNBOUNDED_REACH)}] mm, geometric (d_cert unbounded: {cert.reason})"
     else:
         dists = cert.distance * np.arange(1, n + 1) / n
         span = f"d in (0, {_g(cert.distance)}] mm"
-    tally = _Tally(d, tol, "d", "mm")
+    tally = _Tally(d, tol, "d", "mm", law, switching_law(law, p).limits())
     for dist in dists:
         # t_max counts from the switch: a far start may take long to arrive, and a slow
         # position loop long to build up gamma2
@@ -286,11 +314,11 @@ def _k0_check(d: Design, n: int, t_max: float, tol: float) -> tuple[Check, dict]
         run_for = t_max + (0.0 if hit is None else hit[0] + _switch_time(d, hit[1]))
         tally.add(
             float(dist),
-            simulate(p, (-float(dist), 0.0), 0, law="hybrid", t_max=run_for, dense=False),
+            simulate(p, (-float(dist), 0.0), 0, law=law, t_max=run_for, dense=False),
         )
     tried = f"{n} starts (-d, 0), q0 = 0, {span} (impact velocity up to {_g(tally.max_impact)} mm/s, x2* = {_g(d.x2_star)})"
     extra = f"; worst V_F/r_max at the switch {_g(tally.worst_ratio)} at d = {_g(tally.worst_ratio_at)} mm"
-    check = tally.landing_check(CHECK_K0, n, t_max, tried, extra)
+    check = [tally.landing_check(CHECK_K0, n, t_max, tried, extra), *tally.limit_checks(tried)]
     return check, {
         "k0": {
             "n": n,
@@ -304,7 +332,13 @@ def _k0_check(d: Design, n: int, t_max: float, tol: float) -> tuple[Check, dict]
 
 
 def verify(
-    cfg: Config, *, impacts: int = 201, starts: int = 101, t_max: float = 20.0, tol: float = 1e-3
+    cfg: Config,
+    *,
+    impacts: int = 201,
+    starts: int = 101,
+    t_max: float = 20.0,
+    tol: float = 1e-3,
+    law: str = "hybrid",
 ) -> VerifyReport:
     """Check a design, given or synthesised, and add simulation evidence for Remark 5.2.
 
@@ -320,12 +354,17 @@ def verify(
         Length of each run (s).
     tol : float
         Force-convergence tolerance, relative to f_c_d, at t_max.
+    law : str
+        The switching law simulated (:data:`hybridforce.laws.LAWS`). Only H_c
+        must switch inside L_VF(r_max); every law must land without bouncing,
+        regulate f_c and respect its own limits (e.g. peak penetration < phi2).
 
     Returns
     -------
     VerifyReport
     """
     d = design(cfg)
+    switching_law(law, d.loop_params())  # an unknown law is a ValueError before any work
     checks = list(d.checks)
     evidence: dict = {}
     why = _blocked(d)
@@ -334,8 +373,8 @@ def verify(
         evidence["not_computed"] = why
     else:
         try:
-            c, ev = _impact_checks(d, impacts, t_max, tol)
-            checks.append(c)
+            c, ev = _impact_checks(d, impacts, t_max, tol, law)
+            checks += c
             evidence.update(ev)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
             checks.append(
@@ -348,8 +387,8 @@ def verify(
                 )
             )
         try:
-            c, ev = _k0_check(d, starts, t_max, tol)
-            checks.append(c)
+            c, ev = _k0_check(d, starts, t_max, tol, law)
+            checks += c
             evidence.update(ev)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
             checks.append(
@@ -361,4 +400,4 @@ def verify(
                     f"not computed: the simulation failed ({e})",
                 )
             )
-    return VerifyReport(d, tuple(checks), evidence)
+    return VerifyReport(d, tuple(checks), evidence, law)

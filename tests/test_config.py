@@ -30,6 +30,7 @@ from hybridforce.config import (
     write_text_atomic,
 )
 from hybridforce.errors import ConfigError, Problem
+from hybridforce.laws import LAWS
 
 DATA = Path(__file__).parent / "data"
 CONFIGS = Path(__file__).parents[1] / "configs"
@@ -482,7 +483,9 @@ def test_schema_covers_every_dataclass_field() -> None:
     assert schema == {
         "environment": [f.name for f in dataclasses.fields(config_module.Environment)],
         "setpoint": [f.name for f in dataclasses.fields(config_module.Setpoint)],
-        "controller": [f.name for f in dataclasses.fields(ControllerSpec)],
+        # law_params holds the switching laws' own keys, which follow the dataclass fields
+        "controller": [f.name for f in dataclasses.fields(ControllerSpec) if f.name != "law_params"]
+        + [p.name for law in LAWS.values() for p in law.params],
     }
 
 
