@@ -317,7 +317,11 @@ def _k0_check(
             simulate(p, (-float(dist), 0.0), 0, law=law, t_max=run_for, dense=False),
         )
     tried = f"{n} starts (-d, 0), q0 = 0, {span} (impact velocity up to {_g(tally.max_impact)} mm/s, x2* = {_g(d.x2_star)})"
-    extra = f"; worst V_F/r_max at the switch {_g(tally.worst_ratio)} at d = {_g(tally.worst_ratio_at)} mm"
+    extra = (
+        f"; worst V_F/r_max at the switch {_g(tally.worst_ratio)} at d = {_g(tally.worst_ratio_at)} mm"
+        if tally.switch_inside
+        else ""
+    )
     check = [tally.landing_check(CHECK_K0, n, t_max, tried, extra), *tally.limit_checks(tried)]
     return check, {
         "k0": {
