@@ -40,6 +40,7 @@ __all__ = [
     "Disc",
     "Hybrid",
     "LawParam",
+    "PositionHysteresis",
     "SwitchingLaw",
     "Threshold",
     "law_names",
@@ -275,8 +276,83 @@ class Threshold(SwitchingLaw):
         return (f_c >= self.p.gamma2).astype(int)
 
 
+class PositionHysteresis(SwitchingLaw):
+    """Hysteresis on the measured position (the experimental follow-up's law).
+
+    From kappa_P it switches to kappa_F when |x1| <= phi1; from kappa_F it
+    returns to kappa_P when |x1| >= phi2, with 0 < phi1 < phi2 (Spott, De
+    Priester, Sanfelice, "An Experimentally Validated Hybrid Control Strategy
+    for Robust Contact Detection and Force Regulation"). The follow-up's
+    phi1 = 0.05 mm and phi2 = 0.2 mm were chosen for x1_F = 0.1 mm, so the
+    defaults scale with the design: phi1 = x1_F/2 and phi2 = 3 x1_F. It
+    switches in free air, before the surface, so it hits harder than disc.
+    """
+
+    name = "position-hysteresis"
+    summary = "hysteresis on the measured position: kappa_F once |x1| <= phi1, kappa_P again at |x1| >= phi2"
+    noun = "the position-hysteresis law"
+    label = r"position hysteresis ($\varphi_1$, $\varphi_2$)"
+    colour = "#2a9d4b"
+    params = (
+        LawParam("phi1", "mm", 1e-9, 1e4, "switch to kappa_F when |x1| <= phi1; default x1_F/2"),
+        LawParam("phi2", "mm", 1e-9, 1e4, "back to kappa_P when |x1| >= phi2; default 3 x1_F"),
+    )
+
+    @property
+    def phi1(self) -> float:
+        return self.p.param("phi1", 0.5 * self.p.x1_F)
+
+    @property
+    def phi2(self) -> float:
+        return self.p.param("phi2", 3.0 * self.p.x1_F)
+
+    def settle(self, q, x1, x2, f_c, side):
+        if q == 0 and abs(x1) <= self.phi1:
+            return 1
+        if q == 1 and abs(x1) >= self.phi2:
+            return 0
+        return q
+
+    def guards(self, q, side, contact, model):
+        if q == 0:  # entering [-phi1, phi1] from either side
+            return [
+                Guard(1.0, 0.0, self.phi1, "jump", q=1),
+                Guard(-1.0, 0.0, self.phi1, "jump", q=1),
+            ]
+        return [Guard(1.0, 0.0, -self.phi2, "jump", q=0), Guard(-1.0, 0.0, -self.phi2, "jump", q=0)]
+
+    def decide(self, q, x1, x2, f_c):
+        up = (q == 0) & (np.abs(x1) <= self.phi1)
+        down = (q == 1) & (np.abs(x1) >= self.phi2)
+        return np.where(up, 1, np.where(down, 0, q))
+
+    def design_checks(self):
+        phi1, phi2, x1_F = self.phi1, self.phi2, self.p.x1_F
+        return [
+            (
+                "position hysteresis: 0 < phi1 < phi2",
+                0.0 < phi1 < phi2,
+                phi1,
+                f"< phi2 = {phi2:.6g}",
+                "mm",
+            ),
+            (
+                "position hysteresis: x1_F < phi2",
+                x1_F < phi2,
+                x1_F,
+                f"< phi2 = {phi2:.6g}",
+                "the set-point must lie inside the band that keeps kappa_F on",
+            ),
+        ]
+
+    def limits(self):
+        return [("position hysteresis: peak penetration < phi2", "peak_penetration", self.phi2)]
+
+
 #: The switching laws, by name.
-LAWS: dict[str, type[SwitchingLaw]] = {cls.name: cls for cls in (Hybrid, Disc, Threshold)}
+LAWS: dict[str, type[SwitchingLaw]] = {
+    cls.name: cls for cls in (Hybrid, Disc, Threshold, PositionHysteresis)
+}
 
 
 def law_names() -> tuple[str, ...]:

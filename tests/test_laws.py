@@ -1,0 +1,120 @@
+"""Switching laws through the registry, and the fourth law, position hysteresis.
+
+Promises: every registered law runs in every study through the registry alone
+(exact and ivp simulation, the sampled loop, basin, verify, the CLI choices and
+plot styles); the position-hysteresis law switches on |x1| <= phi1 and back on
+|x1| >= phi2, its events lie on their guards, exact and ivp agree, and its
+sampled decisions match its continuous jump map.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from hybridforce.cli import app
+from hybridforce.config import config_from_mapping, default_config
+from hybridforce.design import design
+from hybridforce.laws import LAWS, PositionHysteresis, switching_law
+from hybridforce.noise import noise_study
+from hybridforce.simulate import simulate
+from hybridforce.verify import verify
+
+runner = CliRunner()
+PH = "position-hysteresis"
+
+
+@pytest.fixture(scope="module")
+def d():
+    return design(default_config())
+
+
+def test_every_law_is_a_choice_with_help_and_a_plot_style():
+    out = runner.invoke(app, ["simulate", "--help"]).output
+    for name, cls in LAWS.items():
+        assert name in out and cls.summary and cls.label and cls.colour and cls.noun
+
+
+@pytest.mark.parametrize("name", list(LAWS))
+def test_every_law_runs_exact_and_ivp_alike(d, name):
+    p = d.loop_params()
+    ex = simulate(p, (-1.0, 0.0), 0, law=name, t_max=5.0, dense=False)
+    iv = simulate(p, (-1.0, 0.0), 0, law=name, t_max=5.0, dense=False, method="ivp")
+    assert [(e.kind, e.q) for e in ex.events] == [(e.kind, e.q) for e in iv.events]
+    assert ex.metrics.bounced == iv.metrics.bounced
+    for a, b in zip(ex.events, iv.events):
+        assert abs(a.t - b.t) <= 1e-6
+
+
+def test_position_hysteresis_switches_in_free_air_and_hits_harder_than_disc(d):
+    """Worked example from (-1, 0): about 10.3 mm/s against 2.5 mm/s for the position switch."""
+    p = d.loop_params()
+    ph = simulate(p, (-1.0, 0.0), 0, law=PH, t_max=10.0, dense=False)
+    disc = simulate(p, (-1.0, 0.0), 0, law="disc", t_max=10.0, dense=False)
+    assert ph.metrics.impact_velocity == pytest.approx(10.27, abs=0.05)
+    assert disc.metrics.impact_velocity == pytest.approx(2.55, abs=0.05)
+    assert not ph.metrics.bounced and ph.metrics.final_q == 1
+    phi1 = PositionHysteresis(p).phi1
+    jump = next(e for e in ph.events if e.kind == "jump")
+    assert jump.x[0] == pytest.approx(
+        -phi1, rel=1e-12
+    )  # the event lies on its guard, before x1 = 0
+
+
+def test_follow_up_values_bounce_on_the_worked_example(d):
+    """phi1 = 0.05, phi2 = 0.2 mm were chosen for x1_F = 0.1 mm; here x1_F = 0.5 mm > phi2."""
+    cfg = config_from_mapping(
+        {
+            "environment": {"k_c": 10.0, "b_c": 0.3},
+            "setpoint": {"f_c_d": 5.0},
+            "controller": {"phi1": 0.05, "phi2": 0.2},
+        }
+    )
+    dd = design(cfg)
+    failed = [c.name for c in dd.checks if not c.passed]
+    assert failed == ["position hysteresis: x1_F < phi2"]
+    r = simulate(dd.loop_params(), (-1.0, 0.0), 0, law=PH, t_max=10.0, dense=False)
+    assert r.metrics.bounced and r.metrics.jumps > 10
+
+
+def test_law_keys_are_not_checked_unless_given(d):
+    assert not any(c.name.startswith("position hysteresis") for c in d.checks)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    q=st.integers(0, 1),
+    x1=st.floats(-3.0, 3.0, allow_nan=False),
+    phi1=st.floats(0.01, 1.0),
+    gap=st.floats(0.01, 2.0),
+)
+def test_sampled_decide_is_the_jump_map(q, x1, phi1, gap):
+    p = default_config()
+    base = design(p).loop_params()
+    from dataclasses import replace
+
+    law = switching_law(PH, replace(base, extra=(("phi1", phi1), ("phi2", phi1 + gap))))
+    got = int(law.decide(np.array([q]), np.array([x1]), np.zeros(1), np.zeros(1))[0])
+    assert got == law.settle(q, x1, 0.0, 0.0, x1 >= 0)
+
+
+def test_position_noise_hysteresis_beats_the_position_switch(d):
+    """With sigma_x = 0.01 mm the position switch chatters at the surface; hysteresis does not."""
+    res = noise_study(
+        d.loop_params(), [0.0], ["disc", PH], runs=20, sigma_x=0.01, t_max=3.0, seed=1
+    )
+    by = {r.law: r for r in res}
+    assert by[PH].switches_mean < by["disc"].switches_mean
+    assert by[PH].bounce_rate == 0.0
+
+
+def test_basin_and_verify_run_the_law_through_the_registry():
+    r = runner.invoke(app, ["basin", "--law", PH, "--grid", "6", "--json"])
+    assert r.exit_code == 0, r.output
+    rep = verify(default_config(), impacts=11, starts=11, law=PH)
+    names = [c.name for c in rep.checks]
+    assert "position hysteresis: peak penetration < phi2" in names
+    assert rep.ok, [c for c in rep.checks if not c.passed]
