@@ -39,9 +39,10 @@ import numpy as np
 
 from .analysis import certified_distance, stop_for
 from .contact import KelvinVoigt
+from .exact import first_up_root, flow_state
 from .laws import switching_law
 from .model import Guard, kappa_P, piece_flow
-from .simulate import first_up_root, flow_state, verdict
+from .simulate import verdict
 
 #: The pair that ``--law both`` compares (Section III against H_c); any registered law runs.
 LAWS = ("hybrid", "disc")

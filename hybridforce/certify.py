@@ -29,8 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .contact import KelvinVoigt
+from .exact import extremes, first_up_root, flow_state
 from .model import Guard, LoopParams, kappa_F, kappa_P, piece_flow
-from .simulate import extremes, first_up_root, flow_state
 
 __all__ = [
     "CertifiedDistance",

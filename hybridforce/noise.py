@@ -20,9 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .exact import affine_states
 from .laws import LAWS, switching_law
 from .model import LoopParams
-from .simulate import affine_states
 
 #: Every registered law runs in the sampled loop (through its vectorised ``decide``).
 SAMPLED_LAWS = tuple(LAWS)
@@ -380,6 +380,63 @@ def noise_study(
     return out
 
 
+def simulate_sampled(
+    params: LoopParams,
+    x0,
+    q0: int = 0,
+    *,
+    law: str = "hybrid",
+    contact: str = "kelvin-voigt",
+    t_max: float = 10.0,
+    j_max: int = 1000,
+    dense: bool = True,
+    f_c_max: float | None = None,
+    stop=None,
+    rate: float = 1000.0,
+    sigma: float = 0.0,
+    sigma_x: float = 0.0,
+    seed: int = 0,
+):
+    """The ``sampled`` method of :func:`hybridforce.simulate.simulate`: one run of the sampled loop.
+
+    Parameters
+    ----------
+    params : LoopParams
+        The loop.
+    x0 : (float, float)
+        Initial state (mm, mm/s).
+    q0 : int
+        Initial mode.
+    law : str
+        A registered law.
+    contact : str
+        Only ``kelvin-voigt``.
+    t_max : float
+        Final time (s).
+    j_max : int
+        Switch limit.
+    dense : bool
+        Ignored: the samples are the dense output.
+    f_c_max : float, optional
+        Maximum allowed force.
+    stop : None
+        Not supported (the sampled loop has no early stop).
+    rate : float
+        Controller rate (Hz), zero-order hold.
+    sigma, sigma_x : float
+        Force (N) and position (mm) noise.
+    seed : int
+        Noise seed.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    if contact != "kelvin-voigt":
+        raise ValueError(f"the sampled method supports kelvin-voigt contact only, not {contact!r}")
+    return sampled_result(params, x0, q0, law, t_max, rate, sigma, sigma_x, seed, f_c_max, j_max)
+
+
 def sampled_result(
     p: LoopParams,
     x0,
@@ -400,7 +457,7 @@ def sampled_result(
     at t_max, at its ``j_max``-th switch (termination ``j_max``) or at the first
     sample whose state is not finite (termination ``non_finite``).
     """
-    from .simulate import Event, HybridArc, Metrics, SimulationResult, termination_message
+    from .results import Event, HybridArc, Metrics, SimulationResult, termination_message
 
     r = run_sampled(
         p,

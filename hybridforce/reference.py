@@ -2,7 +2,7 @@
 
 The hybrid semantics are those of :mod:`hybridforce.simulate` by construction:
 the event loop (region changes, arrival in D, jumps, bounce counting) is
-:class:`~hybridforce.simulate._Run`'s, and only the numerics are replaced.
+:class:`~hybridforce.engine.EventLoop`'s, and only the numerics are replaced.
 
 * Each piece is integrated by DOP853 (rtol 1e-10, atol 1e-12) from the plant
   (4) under the controller of q, x2' = kappa(x, f_c, q) - f_c, with f_c from
@@ -27,7 +27,7 @@ the event loop (region changes, arrival in D, jumps, bounce counting) is
   short of the guard, and the test is strict (g < 0 before), so a restart on
   a guard does not fire it again. A restart on the *reverse* of that guard
   (the threshold law switching back) is decided by the flow's direction in
-  the shared loop (``_Run._at_once``), not by a sign test at t = 0.
+  the shared loop (``EventLoop._at_once``), not by a sign test at t = 0.
 * A solver failure (step status ``failed``) ends the run as ``non_finite``.
 * Metrics come from the solver's dense output: fine samples, with extremes
   and band crossings polished on the interpolant.
@@ -47,9 +47,11 @@ from scipy.integrate import DOP853, OdeSolution
 from scipy.optimize import brentq, minimize_scalar
 
 from .contact import contact_model
+from .engine import EventLoop, StopInside
+from .exact import dense_samples
 from .laws import switching_law
 from .model import Flow, Guard, LoopParams
-from .simulate import SimulationResult, StopInside, _dense, _Run
+from .results import SimulationResult
 
 METHOD = "DOP853"  # the solver class below; solve_ivp's name for it
 RTOL = 1e-10
@@ -112,7 +114,7 @@ def simulate_ivp(
     """
     model = contact_model(contact, params.k_c, params.b_c)
     sw = switching_law(law, params)
-    run = _IvpRun(
+    run = IvpLoop(
         params,
         model,
         sw,
@@ -179,8 +181,8 @@ def _n_samples(f: Flow, T: float) -> int:
     return int(min(MAX_SAMPLES, max(MIN_SAMPLES, math.ceil(SAMPLES_PER_PERIOD * T / scale) + 1)))
 
 
-class _IvpRun(_Run):
-    """The event loop of :class:`_Run` with DOP853 numerics, stepped by hand."""
+class IvpLoop(EventLoop):
+    """The event loop of :class:`~hybridforce.engine.EventLoop` with DOP853 numerics, stepped by hand."""
 
     method = "ivp"
 
@@ -188,7 +190,7 @@ class _IvpRun(_Run):
         super().__init__(*args)
         self.sols: dict[int, object] = {}  # piece index -> OdeSolution on local time [0, t1 - t0]
 
-    def _locate(self, f, guards, T):
+    def locate(self, f, guards, T):
         x1, x2 = self.x1, self.x2
         if T <= 0.0:
             return 0.0, None, x1, x2
@@ -278,7 +280,7 @@ class _IvpRun(_Run):
         )
         return float(sign * max(sign * best, -r.fun))
 
-    def _extent(self):
+    def extent(self):
         kc, bc = self.p.k_c, self.p.b_c
         pen, peak, low = 0.0, 0.0, math.inf
         for i, pc in enumerate(self.pieces):
@@ -293,7 +295,7 @@ class _IvpRun(_Run):
                 low = min(low, self._extreme(i, tt, f, (kc, bc), -1.0))
         return pen, peak, low
 
-    def _settling(self, final_force):
+    def settling(self, final_force):
         """As :func:`hybridforce.simulate.settling_time`, on samples, the last band crossing polished."""
         kc, bc, fd = self.p.k_c, self.p.b_c, self.p.f_c_d
         lo, hi = (1.0 - SETTLING_BAND) * fd, (1.0 + SETTLING_BAND) * fd
@@ -318,5 +320,5 @@ class _IvpRun(_Run):
             )
         return self.pieces[0].t0
 
-    def _dense_kw(self):
-        return _dense(self.pieces, self.model, states=self._states)
+    def dense_output(self):
+        return dense_samples(self.pieces, self.model, states=self._states)

@@ -118,9 +118,7 @@ def test_many_oscillations_cost_no_more_than_a_few():
     import importlib
     from unittest import mock
 
-    sim = importlib.import_module(
-        "hybridforce.simulate"
-    )  # the package exports a function of that name
+    sim = importlib.import_module("hybridforce.exact")  # the closed form lives there
 
     f = Flow(199640.0, 0.026449, 199640.0 * 1.0)
     with mock.patch.object(sim, "cs", wraps=sim.cs) as calls:

@@ -1,0 +1,282 @@
+"""The hybrid event loop of H_cl, and the protocol a simulation method implements.
+
+:class:`EventLoop` is the hybrid semantics of Section IV-D on hybrid time
+(t, j), independent of how a piece is integrated. A simulation method
+(:data:`hybridforce.simulate.METHODS`) subclasses it and supplies the
+numerics protocol documented there: ``exact`` (closed form,
+:mod:`hybridforce.exact`) and ``ivp`` (scipy's DOP853, :mod:`hybridforce.reference`).
+The sampled loop (:mod:`hybridforce.noise`) has a clock of its own and is
+registered beside them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .contact import ContactModel
+from .laws import SwitchingLaw
+from .model import Flow, Guard, piece_flow
+from .results import (
+    Event,
+    HybridArc,
+    Metrics,
+    Piece,
+    SimulationResult,
+    empty_dense,
+    termination_message,
+)
+
+__all__ = ["EventLoop", "StopInside", "enters_at_once"]
+
+
+@dataclass(frozen=True)
+class StopInside:
+    """Stop early once q = 1, in contact, inside {V_F <= r}: nothing can happen after.
+
+    Attributes
+    ----------
+    P : ndarray, shape (2, 2)
+        P_f.
+    x1_F : float
+        The force-loop equilibrium (mm).
+    r : float
+        The level.
+
+    Used by analyses that only need the verdict (bounce or not); ``r`` must be
+    a level whose sub-level set lies in x1 >= 0 and misses ell_gamma1.
+    """
+
+    P: np.ndarray
+    x1_F: float
+    r: float
+
+    def __call__(self, x1: float, x2: float, q: int, contact: bool) -> bool:
+        if q != 1 or not contact:
+            return False
+        z1 = x1 - self.x1_F
+        P = self.P
+        return P[0, 0] * z1 * z1 + 2.0 * P[0, 1] * z1 * x2 + P[1, 1] * x2 * x2 <= self.r
+
+
+def enters_at_once(f: Flow, x1: float, x2: float, guard: Guard) -> bool:
+    """True when the flow of ``f`` from a point *on* ``guard``'s line enters g >= 0 at once.
+
+    Decided by the direction of the flow (g' > 0, or g' = 0 < g''), not by the
+    sign of g at the point, which is rounding noise on the line.
+
+    Parameters
+    ----------
+    f : Flow
+        The affine piece.
+    x1, x2 : float
+        A state on the guard's line.
+    guard : Guard
+        The event.
+
+    Returns
+    -------
+    bool
+        Whether the flow enters g >= 0 at once.
+    """
+    a = -f.k * x1 - f.d * x2 + f.u
+    g1 = guard.n1 * x2 + guard.n2 * a
+    if g1 != 0.0:
+        return g1 > 0.0
+    return guard.n1 * a + guard.n2 * (-f.k * x2 - f.d * a) > 0.0
+
+
+def _reverse(g: Guard, h: Guard | None) -> bool:
+    """True when ``g`` watches the line of ``h`` from its other side."""
+    return h is not None and g.n1 == -h.n1 and g.n2 == -h.n2 and g.o == -h.o
+
+
+class EventLoop:
+    """The hybrid event loop of one run: the semantics of H_cl, without numerics.
+
+    :meth:`go` runs the loop and :meth:`result` freezes it into a
+    :class:`~hybridforce.results.SimulationResult`. A simulation method
+    subclasses it and implements the numerics protocol:
+
+    * :meth:`locate` (f, guards, T) -> (tau, guard or None, x1, x2): the first
+      guard to fire on the current piece within T, and the state there. It must
+      put the event *on* the guard: the loop applies the event as located and
+      never re-tests set membership a hair short of it.
+    * :meth:`extent` () -> (max x1 on the surface side, max f_c, min f_c in contact)
+      over :attr:`pieces`.
+    * :meth:`settling` (final_force) -> time after which f_c stays within 2 % of
+      f_c_d, or None.
+    * :meth:`dense_output` () -> the dense fields of
+      :class:`~hybridforce.results.HybridArc` (samples for plots).
+
+    The loop itself owns the hybrid semantics: jumps keep x and t and add one
+    to j; jumps have priority on C and D; a state that arrives in a jump set
+    jumps at that instant; a guard the state sits on fires at t = 0 only when
+    the flow enters it (:func:`enters_at_once`). It stops at t_max, at j_max
+    (Zeno or chattering), at a non-finite state, inside ``stop`` (a certified
+    invariant set), or after too many events without a jump.
+    """
+
+    method = ""
+
+    def __init__(
+        self, p, model: ContactModel, sw: SwitchingLaw, ctrl, x1, x2, q0, t_max, j_max, stop
+    ):
+        self.p, self.model, self.sw, self.ctrl = p, model, sw, ctrl
+        self.x0 = (x1, x2)
+        self.q0 = q0
+        self.t_max, self.j_max, self.stop = t_max, j_max, stop
+        self.t, self.j, self.x1, self.x2 = 0.0, 0, x1, x2
+        self.events: list[Event] = []
+        self.pieces: list[Piece] = []
+        self.points: list[tuple[float, int, float, float, int]] = []
+        self.bounces = 0
+        self.touched = False
+        self.impact: float | None = None
+        self.termination = "t_max"
+        self.on: Guard | None = None  # guard of the event just applied: x lies on its line
+
+    def _jump(self, q: int) -> None:
+        self.points.append((self.t, self.j, self.x1, self.x2, self.q))
+        self.j += 1
+        self.q = q
+        self.events.append(Event(self.t, self.j, "jump", (self.x1, self.x2), q))
+        self.points.append((self.t, self.j, self.x1, self.x2, self.q))
+
+    def go(self) -> None:
+        x1, x2, q = self.x1, self.x2, self.q0
+        c = self.ctrl[q]
+        acc = c(x1, x2, self.model.kv(x1, x2)) - self.model.kv(x1, x2)
+        self.side, self.contact = self.model.classify(x1, x2, acc)
+        self.touched = self.side and self.contact
+        self.q = q
+        self.points.append((0.0, 0, x1, x2, q))
+        fc = self.model.force(x1, x2, self.contact)
+        qn = self.sw.initial_q(q, x1, x2, fc, self.side)
+        if qn != q:
+            self._jump(qn)
+        limit = 20 * self.j_max + 10_000
+        for _ in range(limit):
+            if self.j >= self.j_max:
+                self.termination = "j_max"
+                return
+            if self.stop is not None and self.stop(self.x1, self.x2, self.q, self.contact):
+                self.termination = "settled"
+                return
+            f = piece_flow(self.ctrl[self.q], self.model, self.contact)
+            guards = self.model.guards(self.side, self.contact) + self.sw.guards(
+                self.q, self.side, self.contact, self.model
+            )
+            hit = self._at_once(f, guards)
+            if hit is not None:
+                tau, x1n, x2n = 0.0, self.x1, self.x2
+            else:
+                tau, hit, x1n, x2n = self.locate(f, guards, self.t_max - self.t)
+            self.on = hit
+            self.pieces.append(
+                Piece(
+                    self.t,
+                    self.t + tau,
+                    self.j,
+                    self.q,
+                    self.contact,
+                    self.side,
+                    f,
+                    (self.x1, self.x2),
+                )
+            )
+            self.t += tau
+            self.x1, self.x2 = x1n, x2n
+            if not (math.isfinite(x1n) and math.isfinite(x2n)):
+                self.termination = "non_finite"
+                self.points.append((self.t, self.j, x1n, x2n, self.q))
+                return
+            if hit is None:
+                self.termination = "t_max"
+                self.points.append((self.t, self.j, x1n, x2n, self.q))
+                return
+            if hit.kind == "jump":
+                self._jump(hit.q)
+                continue
+            was_side = self.side
+            self.side, self.contact = bool(hit.side), bool(hit.contact)
+            if was_side and not self.side and self.touched:
+                self.bounces += 1
+            if hit.kind in ("contact", "release"):
+                self.points.append((self.t, self.j, x1n, x2n, self.q))
+                self.events.append(Event(self.t, self.j, hit.kind, (x1n, x2n), self.q))
+                if hit.kind == "contact":
+                    if not was_side and self.impact is None:
+                        self.impact = x2n
+                    self.touched = True
+            fc = self.model.force(x1n, x2n, self.contact)
+            qn = self.sw.settle(self.q, x1n, x2n, fc, self.side)
+            if qn != self.q:
+                self._jump(qn)
+        self.termination = "event_limit"
+
+    def _at_once(self, f: Flow, guards: list[Guard]) -> Guard | None:
+        """A guard that fires at t = 0: x is on its line and the flow enters it."""
+        for gd in guards:
+            if (gd.value(self.x1, self.x2) == 0.0 or _reverse(gd, self.on)) and enters_at_once(
+                f, self.x1, self.x2, gd
+            ):
+                return gd
+        return None
+
+    def locate(
+        self, f: Flow, guards: list[Guard], T: float
+    ) -> tuple[float, Guard | None, float, float]:
+        """(tau, guard or None, x1, x2): the first guard to fire on the piece within T."""
+        raise NotImplementedError
+
+    def extent(self) -> tuple[float, float, float]:
+        """(max x1 on the surface side, max f_c, min f_c in contact) over the pieces."""
+        raise NotImplementedError
+
+    def settling(self, final_force: float) -> float | None:
+        """Time after which f_c stays within +-2 % of f_c_d to the end, or None."""
+        raise NotImplementedError
+
+    def dense_output(self) -> dict:
+        """The dense fields of the arc (samples for plots)."""
+        raise NotImplementedError
+
+    def result(
+        self, law: str, contact: str, dense: bool, f_c_max: float | None
+    ) -> SimulationResult:
+        if not self.points or self.points[-1][0] != self.t or self.points[-1][1] != self.j:
+            self.points.append((self.t, self.j, self.x1, self.x2, self.q))
+        pts = np.array([(t, j, a, b, q) for t, j, a, b, q in self.points], dtype=float)
+        arc_kw = dict(t=pts[:, 0], j=pts[:, 1].astype(int), x=pts[:, 2:4], q=pts[:, 4].astype(int))
+        arc = HybridArc(**arc_kw, **(self.dense_output() if dense else empty_dense()))
+        metrics = self._metrics(f_c_max)
+        return SimulationResult(
+            params=self.p, x0=self.x0, q0=self.q0, law=law, contact=contact, method=self.method, t_max=self.t_max,
+            j_max=self.j_max, arc=arc, events=tuple(self.events), metrics=metrics,
+            message=termination_message(metrics.termination, self.t, self.j), f_c_max=f_c_max, pieces=tuple(self.pieces),
+        )  # fmt: skip
+
+    def _metrics(self, f_c_max: float | None) -> Metrics:
+        fd = self.p.f_c_d
+        pen, peak, low = self.extent()
+        final_force = self.model.force(self.x1, self.x2, self.contact)
+        touched_any = any(pc.contact for pc in self.pieces) or self.contact
+        return Metrics(
+            bounced=self.bounces > 0,
+            bounces=self.bounces,
+            jumps=self.j,
+            impact_velocity=self.impact,
+            peak_penetration=pen,
+            peak_force=peak,
+            exceeds_f_c_max=None if f_c_max is None else bool(peak > f_c_max),
+            force_overshoot=max(0.0, peak - fd) / fd if touched_any else None,
+            settling_time=self.settling(final_force),
+            final_state=(self.x1, self.x2),
+            final_q=self.q,
+            final_force=final_force,
+            termination=self.termination,
+            min_contact_force=low if math.isfinite(low) else None,
+        )
