@@ -60,10 +60,10 @@ class Grid:
         for name, (a, b) in (("x1", self.x1), ("x2", self.x2)):
             if not (math.isfinite(a) and math.isfinite(b)) or not a < b:
                 raise ValueError(
-                    f"--{name}: expected a range A..B with finite A < B, found {a:g}..{b:g}"
+                    f"{name}: expected a range A..B with finite A < B, found {a:g}..{b:g}"
                 )
         if int(self.n) != self.n or self.n < 2:
-            raise ValueError(f"--grid: expected a whole number >= 2, found {self.n}")
+            raise ValueError(f"n: expected a whole number >= 2, found {self.n}")
 
     def axes(self) -> tuple[np.ndarray, np.ndarray]:
         """The grid values (x1 (n,), x2 (n,))."""

@@ -798,42 +798,28 @@ def sweep_cmd(
       hforce sweep configs/table1.yaml --markdown table1.md
     """
     from . import sweep as sw
-    from .config import load_sweep_config
+    from .config import SweepFile, load_sweep_config
 
     _outputs(("--csv", csv_file), ("--markdown", md_file), ("--plot", plot_file))
     with _input_errors():
-        base = load_sweep_config(config) if config is not None else {}
+        base = load_sweep_config(config) if config is not None else SweepFile()
+    flags = {"b_c": "--bc", "f_c_d": "--fd", "force_bandwidth": "--force-bandwidth"}
+    flags["search_range"] = "--search-range"
     given = {
         "b_c": bc,
         "f_c_d": fd,
         "force_bandwidth": force_bandwidth,
         "search_range": search_range,
     }
-    flags = {"b_c": "--bc", "f_c_d": "--fd", "force_bandwidth": "--force-bandwidth"}
-    flags["search_range"] = "--search-range"
     for key, v in given.items():
         if v is not None:
             _in_range(v, _sweep_range(key), flags[key])
-    opts_kw = {
-        k: base[k]
-        for k in (
-            "b_c",
-            "f_c_d",
-            "k_p",
-            "k_d",
-            "force_bandwidth",
-            "search_range",
-            "t_max",
-            "contact",
-            "bounce",
-        )
-        if k in base
-    }
-    opts_kw.update({k: v for k, v in given.items() if v is not None})
-    if contact is not None:
-        opts_kw["contact"] = contact.value
-    if bounce is not None:
-        opts_kw["bounce"] = bounce.value
+    spec_file = base.override(
+        **given,
+        contact=None if contact is None else contact.value,
+        bounce=None if bounce is None else bounce.value,
+    )
+    opts_kw = spec_file.options()
     if integrator is not Integrator.exact:
         if opts_kw.get("contact", "kelvin-voigt") != "kelvin-voigt":
             raise _fail(
@@ -843,8 +829,9 @@ def sweep_cmd(
         _samples(t_run, rate, SWEEP_SAMPLES_LIMIT, "frontier run", "t_max")
         opts_kw.update(integrator=integrator.value, rate=rate)
     opts = sw.SweepOptions(printed_k_f=printed_kf, **opts_kw)
-    spec = kc if kc is not None else base.get("k_c")
-    npts = points if points is not None else base.get("points")
+    spec = kc if kc is not None else base.k_c
+    spec = list(spec) if isinstance(spec, tuple) else spec
+    npts = points if points is not None else base.points
     per_row = _SWEEP_PER_ROW + _SWEEP_PLOT_PER_ROW * (plot_file is not None)
     if npts is not None:
         budget = _Budget(max_memory)
@@ -1044,18 +1031,8 @@ def noise_cmd(
     if plot_file is not None:
         from . import plots
 
-        def draw(path):
-            traces = [
-                nz.sampled_result(p, start, q0, "hybrid", t_max, rate, s, sigma_x, seed)
-                for s in sigmas
-                if s > 0
-            ]
-            from .simulate import simulate
-
-            clean = simulate(p, start, q0, t_max=t_max)
-            plots.plot_noise(res, traces, clean, design=d, path=path)
-
-        _plot(plot_file, draw)
+        traces, clean = nz.noise_traces(p, sigmas, start, q0, t_max, rate, sigma_x, seed)
+        _plot(plot_file, lambda path: plots.plot_noise(res, traces, clean, design=d, path=path))
     if json_:
         doc = {
             "controller": d.controller_dict(),
@@ -1068,44 +1045,8 @@ def noise_cmd(
         sys.stdout.write(report.to_json(doc) + "\n")
     else:
         out = _stdout()
-        rows = [
-            (
-                r.law,
-                r.sigma,
-                r.runs,
-                r.bounce_rate,
-                r.switches_mean,
-                r.switches_max,
-                r.force_error_mean,
-                r.force_error_sd,
-                r.peak_force_max,
-                r.exceed_rate,
-            )
-            for r in res
-        ]
-        cols = [
-            "law",
-            "sigma (N)",
-            "runs",
-            "bounce rate",
-            "switches mean",
-            "switches max",
-            "f_c error mean (N)",
-            "f_c error sd (N)",
-            "peak f_c max (N)",
-            "share > f_c_max",
-        ]
-        if any(r.diverged_rate > 0 for r in res):  # the loop blew up: say how often
-            cols.append("diverged")
-            rows = [(*row, r.diverged_rate) for row, r in zip(rows, res)]
-        out.print(
-            report.table(
-                f"hforce noise: {rate:g} Hz, sigma_x {sigma_x:g} mm, seed {seed}",
-                cols,
-                rows,
-                plain=not out.is_terminal,
-            )
-        )
+        title = f"hforce noise: {rate:g} Hz, sigma_x {sigma_x:g} mm, seed {seed}"
+        out.print(report.noise_table(res, title, plain=not out.is_terminal))
     bad = any(r.law == "hybrid" and (r.bounce_rate > 0 or r.diverged_rate > 0) for r in res)
     raise typer.Exit(1 if bad else 0)
 
@@ -1169,29 +1110,8 @@ def verify_cmd(
         sys.stdout.write(report.to_json(rep.to_dict()) + "\n")
     else:
         out = _stdout()
-        plain = not out.is_terminal
-        d = rep.design
-        values = {**d.controller_dict(), "P_f": d.P_f}
-
-        def source(k: str) -> str:
-            if k in d.given:
-                return "given"
-            return "default (Sec. VII)" if k in ("k_p", "k_d") else "synthesised (Sec. V)"
-
-        rows = [
-            (k, report.matrix_text(v) if k == "P_f" else report.fmt(v, 6), source(k))
-            for k, v in values.items()
-        ]
-        rows.append(("given", ", ".join(d.given) or "-", ""))
-        rows.append(("synthesised", ", ".join(d.synthesised) or "-", ""))
-        out.print(
-            report.table(f"hforce verify: {d.source}", ["key", "value", "source"], rows, plain)
-        )
-        out.print(
-            report.checks_table(
-                rep.checks, plain, title=f"checks: {'all pass' if rep.ok else 'FAILED'}"
-            )
-        )
+        for t in report.verify_tables(rep, plain=not out.is_terminal):
+            out.print(t)
     raise typer.Exit(0 if rep.ok else 1)
 
 
@@ -1277,8 +1197,10 @@ def basin_cmd(
     dg = bs.default_grid(d, q0, grid)
     try:
         g = bs.Grid(r1 if r1 is not None else dg.x1, r2 if r2 is not None else dg.x2, grid)
-    except ValueError as e:
-        raise _fail(f"hforce: error: {e}") from None
+    except ValueError as e:  # the library names its parameters; say which option set each
+        name, _, rest = str(e).partition(": ")
+        flag = {"x1": "--x1", "x2": "--x2", "n": "--grid"}.get(name, name)
+        raise _fail(f"hforce: error: {flag}: {rest}") from None
     if not bs.certificate_valid(d):
         failed = ", ".join(c.name for c in d.checks if not c.passed)
         sys.stderr.write(
@@ -1323,29 +1245,7 @@ def basin_cmd(
         sys.stdout.write(report.to_json(doc) + "\n")
     else:
         out = _stdout()
-        cols = [
-            "law",
-            "no bounce",
-            "no bounce & converged",
-            "certified",
-            "certified bounced",
-            "certified not converged",
-            "certified set",
-        ]
-        rows = [
-            (
-                r.law,
-                r.no_bounce_fraction,
-                r.success_fraction,
-                r.certified_fraction,
-                r.certified_bounced,
-                r.certified_not_converged,
-                r.certificate,
-            )
-            for r in results
-        ]
-        title = f"hforce basin: {d.source}, q0 = {q0}, {grid} x {grid} grid, x1 in [{g.x1[0]:.4g}, {g.x1[1]:.4g}] mm, x2 in [{g.x2[0]:.4g}, {g.x2[1]:.4g}] mm/s"
-        out.print(report.table(title, cols, rows, plain=not out.is_terminal))
+        out.print(report.basin_table(results, d, g, q0, plain=not out.is_terminal))
     raise typer.Exit(1 if doc["defect"] else 0)
 
 

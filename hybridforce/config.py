@@ -13,7 +13,7 @@ import math
 import numbers
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +36,7 @@ __all__ = [
     "dump_config_yaml",
     "load_config",
     "load_sweep_config",
+    "SweepFile",
     "write_text_atomic",
 ]
 
@@ -959,12 +960,94 @@ SWEEP_RANGES: dict[str, tuple[float, float]] = {
 }
 
 
-def load_sweep_config(path: str | os.PathLike[str]) -> dict[str, Any]:
+@dataclass(frozen=True)
+class SweepFile:
+    """A sweep file's ``sweep`` section (every key optional; None: not given).
+
+    Attributes
+    ----------
+    k_c : tuple of float, str or None
+        The stiffnesses (N/mm), or a range ``"A..B"``.
+    points : int or None
+        With a range, this many log-spaced values instead of the 1-2-5 series.
+    b_c, f_c_d, k_p, k_d, force_bandwidth, search_range, t_max : float or None
+        The row parameters and the frontier search (units as in README).
+    contact, bounce : str or None
+        Contact model and bounce definition of the frontier runs.
+    """
+
+    k_c: tuple[float, ...] | str | None = None
+    points: int | None = None
+    b_c: float | None = None
+    f_c_d: float | None = None
+    k_p: float | None = None
+    k_d: float | None = None
+    force_bandwidth: float | None = None
+    search_range: float | None = None
+    t_max: float | None = None
+    contact: str | None = None
+    bounce: str | None = None
+
+    def __getitem__(self, key: str):
+        """``spec["k_c"]``: a given key's value (KeyError when not given)."""
+        value = getattr(self, key)
+        if value is None:
+            raise KeyError(key)
+        return list(value) if isinstance(value, tuple) else value
+
+    def override(self, **given) -> SweepFile:
+        """The file with the given non-None values (command-line options) in place of its own.
+
+        Parameters
+        ----------
+        **given
+            Field values; None leaves the file's value.
+
+        Returns
+        -------
+        SweepFile
+        """
+        return replace(self, **{k: v for k, v in given.items() if v is not None})
+
+    def options(self) -> dict[str, Any]:
+        """The keys of ``hybridforce.sweep.SweepOptions`` that are set, as a dict.
+
+        Returns
+        -------
+        dict
+        """
+        keys = (
+            "b_c",
+            "f_c_d",
+            "k_p",
+            "k_d",
+            "force_bandwidth",
+            "search_range",
+            "t_max",
+            "contact",
+            "bounce",
+        )
+        return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
+
+
+def load_sweep_config(path: str | os.PathLike[str]) -> SweepFile:
     """Read a sweep file: ``sweep: {k_c: [..] or "A..B", points, b_c, f_c_d, ...}``.
 
-    Returns a dict of the keys given, numbers as floats, ``k_c`` as a list of
-    floats or a range string, and ``points`` as an int. Raises
-    :class:`ConfigError` with every problem found.
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The YAML file.
+
+    Returns
+    -------
+    SweepFile
+        The keys given, numbers as floats, ``k_c`` as a tuple of floats or a
+        range string, ``points`` as an int.
+
+    Raises
+    ------
+    ConfigError
+        With every problem found.
     """
     source = os.fsdecode(path)
     node, data = _parse_yaml(_read_text(source), source)
@@ -1021,4 +1104,6 @@ def load_sweep_config(path: str | os.PathLike[str]) -> dict[str, Any]:
             report.add("sweep.k_c", "a list of positive numbers or a range 'A..B'", _describe(v))
     if report.items:
         raise ConfigError(_in_file_order(report.items))
-    return out
+    if isinstance(out.get("k_c"), list):
+        out["k_c"] = tuple(out["k_c"])
+    return SweepFile(**out)

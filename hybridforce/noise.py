@@ -536,3 +536,36 @@ def sampled_result(
         params=p, x0=tuple(map(float, x0)), q0=q0, law=law, contact="kelvin-voigt", method="sampled", t_max=t_max,
         j_max=0 if j_max is None else int(j_max), arc=arc, events=tuple(events), metrics=m, message=msg, f_c_max=f_c_max,
     )  # fmt: skip
+
+
+def noise_traces(
+    p: LoopParams, sigmas, x0, q0: int, t_max: float, rate: float, sigma_x: float, seed: int
+):
+    """The runs a noise figure draws: one hybrid run per sigma > 0, and the noise-free exact run.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop.
+    sigmas : sequence of float
+        Force noise levels (N); zero is left out of the traces.
+    x0 : (float, float)
+        Initial state.
+    q0 : int
+        Initial mode.
+    t_max, rate, sigma_x : float
+        Run length (s), controller rate (Hz), position noise (mm).
+    seed : int
+        Noise seed.
+
+    Returns
+    -------
+    (list of SimulationResult, SimulationResult)
+        The noisy traces and the noise-free run.
+    """
+    from .exact import run_exact
+
+    traces = [
+        sampled_result(p, x0, q0, "hybrid", t_max, rate, s, sigma_x, seed) for s in sigmas if s > 0
+    ]
+    return traces, run_exact(p, x0, q0, t_max=t_max)

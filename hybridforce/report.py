@@ -377,3 +377,120 @@ def sweep_csv(rows) -> str:
             + [p.get(k) for k in ("x1_d", "x2_star", "k_f", "hcl", "disc")]
         )
     return csv_text(hdr, out)
+
+
+def noise_table(res, title: str, plain: bool = False) -> Table:
+    """The noise study as one table: a row per (law, sigma) cell.
+
+    Parameters
+    ----------
+    res : sequence of NoiseCell
+        The study's cells.
+    title : str
+        The table's title.
+    plain : bool
+        Plain ASCII (not a terminal).
+
+    Returns
+    -------
+    Table
+    """
+    cols = [
+        "law", "sigma (N)", "runs", "bounce rate", "switches mean", "switches max",
+        "f_c error mean (N)", "f_c error sd (N)", "peak f_c max (N)", "share > f_c_max",
+    ]  # fmt: skip
+    rows = [
+        (
+            r.law,
+            r.sigma,
+            r.runs,
+            r.bounce_rate,
+            r.switches_mean,
+            r.switches_max,
+            r.force_error_mean,
+            r.force_error_sd,
+            r.peak_force_max,
+            r.exceed_rate,
+        )  # fmt: skip
+        for r in res
+    ]
+    if any(r.diverged_rate > 0 for r in res):  # the loop blew up: say how often
+        cols.append("diverged")
+        rows = [(*row, r.diverged_rate) for row, r in zip(rows, res)]
+    return table(title, cols, rows, plain=plain)
+
+
+def verify_tables(rep, plain: bool = False) -> list[Table]:
+    """The verification as two tables: the controller with where each key came from, then the checks.
+
+    Parameters
+    ----------
+    rep : VerifyReport
+        The verification.
+    plain : bool
+        Plain ASCII (not a terminal).
+
+    Returns
+    -------
+    list of Table
+    """
+    d = rep.design
+    values = {**d.controller_dict(), "P_f": d.P_f}
+
+    def source(k: str) -> str:
+        if k in d.given:
+            return "given"
+        return "default (Sec. VII)" if k in ("k_p", "k_d") else "synthesised (Sec. V)"
+
+    rows = [(k, matrix_text(v) if k == "P_f" else fmt(v, 6), source(k)) for k, v in values.items()]
+    rows.append(("given", ", ".join(d.given) or "-", ""))
+    rows.append(("synthesised", ", ".join(d.synthesised) or "-", ""))
+    title = f"hforce verify: {d.source}" + ("" if rep.law == "hybrid" else f", law {rep.law}")
+    return [
+        table(title, ["key", "value", "source"], rows, plain),
+        checks_table(rep.checks, plain, title=f"checks: {'all pass' if rep.ok else 'FAILED'}"),
+    ]
+
+
+def basin_table(results, design, grid, q0: int, plain: bool = False) -> Table:
+    """The basin study as one table: a row per law.
+
+    Parameters
+    ----------
+    results : sequence of BasinResult
+        One per law.
+    design : Design
+        The design (for its source).
+    grid : Grid
+        The grid of initial states.
+    q0 : int
+        The initial mode of every run.
+    plain : bool
+        Plain ASCII (not a terminal).
+
+    Returns
+    -------
+    Table
+    """
+    cols = [
+        "law", "no bounce", "no bounce & converged", "certified", "certified bounced",
+        "certified not converged", "certified set",
+    ]  # fmt: skip
+    rows = [
+        (
+            r.law,
+            r.no_bounce_fraction,
+            r.success_fraction,
+            r.certified_fraction,
+            r.certified_bounced,
+            r.certified_not_converged,
+            r.certificate,
+        )  # fmt: skip
+        for r in results
+    ]
+    n = grid.n
+    title = (
+        f"hforce basin: {design.source}, q0 = {q0}, {n} x {n} grid, "
+        f"x1 in [{grid.x1[0]:.4g}, {grid.x1[1]:.4g}] mm, x2 in [{grid.x2[0]:.4g}, {grid.x2[1]:.4g}] mm/s"
+    )
+    return table(title, cols, rows, plain=plain)

@@ -55,8 +55,6 @@ KNOWN_GAPS: dict[str, set[str]] = {
     },
     "config": {
         "default_config: no Returns section",
-        "load_sweep_config: no Parameters section",
-        "load_sweep_config: no Returns section",
     },
     "plots": {
         "plot_sweep: no Returns section",
