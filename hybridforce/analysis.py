@@ -2,9 +2,9 @@
 
 * :func:`certified_distance` — Theorem 6.3's K0 along the x1 axis: the start
   (x1, 0) whose position-controlled free flight reaches the surface at exactly
-  the admissible impact velocity x2* (note §5, "certified").
+  the admissible impact velocity x2* (method.md §6, "certified").
 * :func:`frontier` — the far end of the largest no-bounce interval [-d, 0)
-  (note §5, "simulated"). The set of bouncing starts is not an interval, so
+  (method.md §6, "simulated"). The set of bouncing starts is not an interval, so
   the search scans outward first and refines only the first bracket it finds.
 """
 

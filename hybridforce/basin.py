@@ -9,7 +9,7 @@ outcome against the certified estimates of the design:
   velocity in [0, x2*], together with the surface points (0, x2), 0 <= x2 <= x2*
   (Remark 5.2, Theorem 6.3). Along the x1 axis this is [-d_cert, 0), with
   d_cert from :func:`~hybridforce.analysis.certified_distance`.
-* q0 = 1, either law: L_VF(r_max) = {x : V_F(x) <= r_max} (Lemma 5.1, note §3).
+* q0 = 1, either law: L_VF(r_max) = {x : V_F(x) <= r_max} (Lemma 5.1, method.md §3).
 * q0 = 0, disc. law: no certified set (Section III's law has none). K0 of
   H_c is still computed, for comparison only.
 

@@ -1,7 +1,7 @@
 """Table I: the design and the no-bounce frontiers, swept over the stiffness k_c.
 
 Each row is a design (Section V) for one k_c, and four frontier searches
-(note §5): the certified start (free flight reaching the surface at x2*),
+(method.md §6): the certified start (free flight reaching the surface at x2*),
 and the simulated no-bounce frontier for H_cl and for the discontinuous law.
 Rows are independent, so ``jobs > 1`` runs them in processes; a row's
 numbers never depend on where it ran.

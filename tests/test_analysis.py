@@ -1,6 +1,6 @@
 """Tests of hybridforce.analysis: the frontier search, the certified start, bounce verdicts.
 
-The frontier search (note §5, "simulated") is checked first on synthetic
+The frontier search (method.md §6, "simulated") is checked first on synthetic
 bounce sets whose answer is known by construction, including sets that are
 not intervals, where a plain bisection over the search range would be wrong.
 Then the frontier of real rows (Table I, k_c = 10 and 100) is checked by
@@ -137,7 +137,7 @@ def row_design(k_c: float, k_f: float):
     return d
 
 
-# k_f from Table I (k_c = 10: the text's 40, not the misprinted 16; note §4).
+# k_f from Table I (k_c = 10: the text's 40, not the misprinted 16; method.md §4).
 ROWS = [(10.0, 40.0), (100.0, 4.0)]
 
 
@@ -173,7 +173,7 @@ def test_row_frontier_by_simulation(k_c, k_f, law):
 
 @pytest.mark.parametrize("k_c,k_f", ROWS)
 def test_certified_start(k_c, k_f):
-    """The certified start (note §5) hits the surface at exactly x2*, and does not bounce."""
+    """The certified start (method.md §6) hits the surface at exactly x2*, and does not bounce."""
     d = row_design(k_c, k_f)
     p = d.loop_params()
     dc = certified_distance(p, d.x2_star)

@@ -1,7 +1,7 @@
 """Tests of hybridforce.design: the promises of Section V, not stored digits.
 
-The method is the corrected one of ``shared/notes/section-v.md`` (cited as
-"note §n"). Where a test compares with the paper, the golden number names its
+The method is the corrected one of ``docs/method.md`` (cited as
+"method.md §n"). Where a test compares with the paper, the golden number names its
 source (Section VII's worked example, or a row of Table I). Everything else is
 checked against independent computations written here: P_f and Q_f are built
 from their definitions, r_max and x2* come from a numerical minimisation of
@@ -61,7 +61,7 @@ def own_P(rho: float, k_c: float, b_c: float) -> np.ndarray:
 
 
 def own_Q(P: np.ndarray, k_c: float, b_c: float, k_f: float) -> np.ndarray:
-    """Q_f = -(A_F^T P_f + P_f A_F) for the force loop in contact (note §2)."""
+    """Q_f = -(A_F^T P_f + P_f A_F) for the force loop in contact (method.md §2)."""
     A = np.array([[0.0, 1.0], [-k_f * k_c, -k_f * b_c]])
     return -(A.T @ P + P @ A)
 
@@ -183,7 +183,7 @@ def test_default_design_passes_every_check(k_c: float, b_c: float, f_c_d: float)
     assert d.ok, f"k_c={k_c!r}, b_c={b_c!r}, f_c_d={f_c_d!r}: failed {failed(d)}"
     assert d.k_f == pytest.approx(
         400.0 / k_c, rel=1e-12
-    )  # k_f = omega^2 / k_c, omega = 20 rad/s (note §4)
+    )  # k_f = omega^2 / k_c, omega = 20 rad/s (method.md §4)
     assert is_pd(d.P_f)
     assert is_pd(d.Q_f)
     # and by the independent construction of Q_f from the design's P_f
@@ -247,7 +247,7 @@ def test_r_max_x2_star_gamma1_max_match_numerical_optimisation(case: dict) -> No
 
 
 def test_narrow_rho_interval_has_real_roots_as_ends_and_a_grid_misses_it() -> None:
-    # note §4: k_c = 500, k_f = 0.8 (Table I, last row), b_c = 0.3: rho in [0.002497, 0.002503]
+    # method.md §4: k_c = 500, k_f = 0.8 (Table I, last row), b_c = 0.3: rho in [0.002497, 0.002503]
     k_c, b_c, k_f = 500.0, 0.3, 0.8
     d = make(k_c=k_c, b_c=b_c, k_f=k_f)
     lo, hi = d.rho_interval
@@ -272,7 +272,7 @@ def test_exact_k_f_interval_for_the_chosen_P_f() -> None:
     assert is_pd(Q(lo + eps)) and is_pd(Q(hi - eps))
     assert not is_pd(Q(lo - eps)) and not is_pd(Q(hi + eps))
     assert lo < d.k_f < hi
-    # eq. (12) is reported, lies inside, and is the parabola's vertex: the midpoint of its roots (note §2)
+    # eq. (12) is reported, lies inside, and is the parabola's vertex: the midpoint of its roots (method.md §2)
     assert lo < d.k_f_eq12 < hi
     assert d.k_f_eq12 == pytest.approx(0.5 * (lo + hi), rel=1e-9)
     # ... so, read as an upper bound "k_f < eq. (12)", it is not sufficient
@@ -287,7 +287,7 @@ def test_exact_k_f_interval_for_the_chosen_P_f() -> None:
 @pytest.mark.parametrize("row", paper.TABLE_I, ids=lambda r: f"table-I-kc{r.k_c:g}")
 def test_table_I_x1_d_and_x2_star_columns(row: paper.TableRow) -> None:
     # Golden numbers: Table I, row k_c (b_c 0.3, f_c_d 5), every entry printed with 4 decimals;
-    # k_f from the row (40 for k_c = 10: the printed 16 is a misprint, note §4).
+    # k_f from the row (40 for k_c = 10: the printed 16 is a misprint, method.md §4).
     d = make(k_c=row.k_c, b_c=0.3, f_c_d=5.0, k_f=row.k_f)
     assert d.ok, failed(d)
     for name, computed, printed in (("x1_d", d.x1_d, row.x1_d), ("x2*", d.x2_star, row.x2_star)):
@@ -322,7 +322,7 @@ def test_worked_example_x2_star_rounds_to_printed() -> None:
 
 @pytest.mark.parametrize("k_f", [40.0, 16.0])
 def test_printed_P_f_fails_its_own_lyapunov_check(k_f: float) -> None:
-    # Section VII's a = 2, b = 0.01, c = 0.06: Q_f indefinite for k_f 40 and 16, and not eq. (9) (note §4)
+    # Section VII's a = 2, b = 0.01, c = 0.06: Q_f indefinite for k_f 40 and 16, and not eq. (9) (method.md §4)
     d = make(**WORKED, k_f=k_f, P_f=PRINTED_P_F)
     assert not d.ok
     assert not check(d, "Q_f").passed
@@ -331,7 +331,7 @@ def test_printed_P_f_fails_its_own_lyapunov_check(k_f: float) -> None:
 
 
 def test_table_I_misprint_k_f_16_cannot_give_printed_x2_star() -> None:
-    # note §4: with k_f = 16 for k_c = 10 the supremum of x2* is 2.2, below the printed 4.4007
+    # method.md §4: with k_f = 16 for k_c = 10 the supremum of x2* is 2.2, below the printed 4.4007
     d = make(**WORKED, k_f=16.0)
     assert d.x2_star_sup == pytest.approx(2.2, abs=0.01)
     assert d.x2_star < d.x2_star_sup < 4.40
@@ -386,7 +386,7 @@ def test_gamma1_above_its_bound_fails_and_is_not_clamped() -> None:
     ],
 )
 def test_default_rho_maximises_decay_rate(env: dict) -> None:
-    # note §4: rho is the admissible rho maximising lambda_min(Q_f)/lambda_max(P_f)
+    # method.md §4: rho is the admissible rho maximising lambda_min(Q_f)/lambda_max(P_f)
     env = dict(env)
     d = make(**env)
     lo, hi = d.rho_interval

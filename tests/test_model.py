@@ -146,7 +146,7 @@ def test_piece_flow_is_the_plant(params, name):
 
 
 def test_section_v_pieces(params):
-    """The four pieces of note §1."""
+    """The four pieces of method.md §1."""
     p = params
     model = contact_model("kelvin-voigt", p.k_c, p.b_c)
     kP, kF = controllers(p)

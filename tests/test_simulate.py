@@ -5,7 +5,7 @@ against the reference (:mod:`hybridforce.reference`, scipy ``solve_ivp`` with
 event functions) on the same hybrid semantics, and both against the
 semantics themselves: events lie on their guards, an arrival in the jump set
 D jumps at that instant, chattering ends the run as ``j_max``, and a start
-certified by the design (Section V, note §5) does not bounce.
+certified by the design (Section V, method.md §6) does not bounce.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from hybridforce.simulate import (
 )
 
 # Table I's environments (b_c = 0.3, f_c_d = 5) with k_f = 430, 40, 4, 0.8
-# (k_c = 10: the text's 40, not the table's misprinted 16; note §4).
+# (k_c = 10: the text's 40, not the table's misprinted 16; method.md §4).
 ENVS = {1.0: 430.0, 10.0: 40.0, 100.0: 4.0, 500.0: 0.8}
 LAWS = ("hybrid", "disc")
 CONTACTS = ("kelvin-voigt", "unilateral")
@@ -486,7 +486,7 @@ def test_same_input_same_result(method):
 
 
 # ---------------------------------------------------------------------------
-# the design's promise: a certified start does not bounce (note §5)
+# the design's promise: a certified start does not bounce (method.md §6)
 
 
 def free_flight_impact(p, dist: float) -> float:
