@@ -38,10 +38,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .analysis import certified_distance, stop_for
-from .contact import KelvinVoigt
-from .exact import first_up_root, flow_state
+from .certify import free_flight_from, lyapunov_value
 from .laws import switching_law
-from .model import Guard, kappa_P, piece_flow
 from .simulate import verdict
 
 #: The pair that ``--law both`` compares (Section III against H_c); any registered law runs.
@@ -127,10 +125,8 @@ def default_grid(design, q0: int = 0, n: int = 50) -> Grid:
 
 def impact_velocity(p, x1: float, x2: float) -> float | None:
     """Velocity (mm/s) at which the kappa_P free flight from (x1 < 0, x2) first reaches x1 = 0, or None."""
-    f = piece_flow(kappa_P(p), KelvinVoigt(p.k_c, p.b_c), contact=False)
-    T = 1e3 * max(1.0, 1.0 / math.sqrt(p.k_p))
-    t = first_up_root(f, x1, x2, Guard(1.0, 0.0, 0.0, "contact"), T)
-    return None if t is None else flow_state(f, x1, x2, t)[1]
+    hit = free_flight_from(p, x1, x2)
+    return None if hit is None else hit[1]
 
 
 def in_K0(p, x2_star: float, x1: float, x2: float) -> bool:
@@ -145,8 +141,7 @@ def in_K0(p, x2_star: float, x1: float, x2: float) -> bool:
 
 def in_level_set(P: np.ndarray, x1_F: float, r: float, x1: float, x2: float) -> bool:
     """V_F(x) = (x - (x1_F, 0))^T P_f (x - (x1_F, 0)) <= r."""
-    z = x1 - x1_F
-    return P[0, 0] * z * z + 2.0 * P[0, 1] * z * x2 + P[1, 1] * x2 * x2 <= r
+    return lyapunov_value(P, x1_F, x1, x2) <= r
 
 
 @dataclass(frozen=True)

@@ -37,6 +37,7 @@ __all__ = [
     "ImpactScan",
     "certified_distance",
     "free_flight",
+    "free_flight_from",
     "free_flight_impact",
     "impact",
     "impact_scan",
@@ -155,9 +156,27 @@ def free_flight(p: LoopParams, d: float) -> tuple[float, float] | None:
         Arrival time (s) and velocity (mm/s), or None when the flight never
         reaches the surface.
     """
+    return free_flight_from(p, -d, 0.0)
+
+
+def free_flight_from(p: LoopParams, x1: float, x2: float) -> tuple[float, float] | None:
+    """(time, velocity) at which the kappa_P free flight from (x1 < 0, x2) reaches x1 = 0.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop.
+    x1, x2 : float
+        The start (mm, mm/s), x1 < 0.
+
+    Returns
+    -------
+    (float, float) or None
+        Arrival time (s) and velocity (mm/s), or None when it never arrives.
+    """
     f = piece_flow(kappa_P(p), KelvinVoigt(p.k_c, p.b_c), contact=False)
-    t = first_up_root(f, -d, 0.0, Guard(1.0, 0.0, 0.0, "contact"), _horizon(p))
-    return None if t is None else (t, flow_state(f, -d, 0.0, t)[1])
+    t = first_up_root(f, x1, x2, Guard(1.0, 0.0, 0.0, "contact"), _horizon(p))
+    return None if t is None else (t, flow_state(f, x1, x2, t)[1])
 
 
 def free_flight_impact(p: LoopParams, d: float) -> float | None:

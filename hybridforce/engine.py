@@ -29,7 +29,7 @@ from .results import (
     termination_message,
 )
 
-__all__ = ["EventLoop", "StopInside", "enters_at_once"]
+__all__ = ["EventLoop", "StopInside", "build_metrics", "build_result", "enters_at_once"]
 
 
 @dataclass(frozen=True)
@@ -247,36 +247,74 @@ class EventLoop:
     def result(
         self, law: str, contact: str, dense: bool, f_c_max: float | None
     ) -> SimulationResult:
-        if not self.points or self.points[-1][0] != self.t or self.points[-1][1] != self.j:
-            self.points.append((self.t, self.j, self.x1, self.x2, self.q))
-        pts = np.array([(t, j, a, b, q) for t, j, a, b, q in self.points], dtype=float)
-        arc_kw = dict(t=pts[:, 0], j=pts[:, 1].astype(int), x=pts[:, 2:4], q=pts[:, 4].astype(int))
-        arc = HybridArc(**arc_kw, **(self.dense_output() if dense else empty_dense()))
-        metrics = self._metrics(f_c_max)
-        return SimulationResult(
-            params=self.p, x0=self.x0, q0=self.q0, law=law, contact=contact, method=self.method, t_max=self.t_max,
-            j_max=self.j_max, arc=arc, events=tuple(self.events), metrics=metrics,
-            message=termination_message(metrics.termination, self.t, self.j), f_c_max=f_c_max, pieces=tuple(self.pieces),
-        )  # fmt: skip
+        """Freeze the run: :func:`build_result` (metrics and arc are built outside the loop)."""
+        return build_result(self, law, contact, dense, f_c_max)
 
-    def _metrics(self, f_c_max: float | None) -> Metrics:
-        fd = self.p.f_c_d
-        pen, peak, low = self.extent()
-        final_force = self.model.force(self.x1, self.x2, self.contact)
-        touched_any = any(pc.contact for pc in self.pieces) or self.contact
-        return Metrics(
-            bounced=self.bounces > 0,
-            bounces=self.bounces,
-            jumps=self.j,
-            impact_velocity=self.impact,
-            peak_penetration=pen,
-            peak_force=peak,
-            exceeds_f_c_max=None if f_c_max is None else bool(peak > f_c_max),
-            force_overshoot=max(0.0, peak - fd) / fd if touched_any else None,
-            settling_time=self.settling(final_force),
-            final_state=(self.x1, self.x2),
-            final_q=self.q,
-            final_force=final_force,
-            termination=self.termination,
-            min_contact_force=low if math.isfinite(low) else None,
-        )
+
+def build_result(
+    loop: EventLoop, law: str, contact: str, dense: bool, f_c_max: float | None
+) -> SimulationResult:
+    """The SimulationResult of a finished run: arc, events, metrics (through the method's hooks).
+
+    Parameters
+    ----------
+    loop : EventLoop
+        A run after :meth:`EventLoop.go`.
+    law, contact : str
+        Names for the result.
+    dense : bool
+        Also sample the arc densely (the method's ``dense_output``).
+    f_c_max : float or None
+        Maximum allowed force, for ``exceeds_f_c_max``.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    if not loop.points or loop.points[-1][0] != loop.t or loop.points[-1][1] != loop.j:
+        loop.points.append((loop.t, loop.j, loop.x1, loop.x2, loop.q))
+    pts = np.array([(t, j, a, b, q) for t, j, a, b, q in loop.points], dtype=float)
+    arc_kw = dict(t=pts[:, 0], j=pts[:, 1].astype(int), x=pts[:, 2:4], q=pts[:, 4].astype(int))
+    arc = HybridArc(**arc_kw, **(loop.dense_output() if dense else empty_dense()))
+    metrics = build_metrics(loop, f_c_max)
+    return SimulationResult(
+        params=loop.p, x0=loop.x0, q0=loop.q0, law=law, contact=contact, method=loop.method, t_max=loop.t_max,
+        j_max=loop.j_max, arc=arc, events=tuple(loop.events), metrics=metrics,
+        message=termination_message(metrics.termination, loop.t, loop.j), f_c_max=f_c_max, pieces=tuple(loop.pieces),
+    )  # fmt: skip
+
+
+def build_metrics(loop: EventLoop, f_c_max: float | None) -> Metrics:
+    """The Metrics of a finished run, exact where the method's ``extent`` and ``settling`` are.
+
+    Parameters
+    ----------
+    loop : EventLoop
+        A run after :meth:`EventLoop.go`.
+    f_c_max : float or None
+        Maximum allowed force.
+
+    Returns
+    -------
+    Metrics
+    """
+    fd = loop.p.f_c_d
+    pen, peak, low = loop.extent()
+    final_force = loop.model.force(loop.x1, loop.x2, loop.contact)
+    touched_any = any(pc.contact for pc in loop.pieces) or loop.contact
+    return Metrics(
+        bounced=loop.bounces > 0,
+        bounces=loop.bounces,
+        jumps=loop.j,
+        impact_velocity=loop.impact,
+        peak_penetration=pen,
+        peak_force=peak,
+        exceeds_f_c_max=None if f_c_max is None else bool(peak > f_c_max),
+        force_overshoot=max(0.0, peak - fd) / fd if touched_any else None,
+        settling_time=loop.settling(final_force),
+        final_state=(loop.x1, loop.x2),
+        final_q=loop.q,
+        final_force=final_force,
+        termination=loop.termination,
+        min_contact_force=low if math.isfinite(low) else None,
+    )
