@@ -43,12 +43,37 @@ def certified_distance(p: LoopParams, x2_star: float) -> float:
     """Distance d (mm) of K0 along the x1 axis; ``inf`` when every start from rest is certified.
 
     See :func:`hybridforce.certify.certified_distance`, which also gives the reason.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop.
+    x2_star : float
+        The admissible impact velocity (mm/s).
+
+    Returns
+    -------
+    float
+        The distance (mm), ``inf`` when unbounded.
     """
     return _certified_distance(p, x2_star).distance
 
 
 def stop_for(design, law: str) -> StopInside | None:
-    """The early stop of :func:`safe_level` for a design, or None."""
+    """The early stop of :func:`safe_level` for a design, or None.
+
+    Parameters
+    ----------
+    design : Design
+        The design (P_f, r_max, gamma1).
+    law : str
+        A registered law; its force floor sets the level.
+
+    Returns
+    -------
+    StopInside or None
+        The stop, or None when the law has no certified invariant set.
+    """
     floor = switching_law(law, design.loop_params()).force_floor()
     r = safe_level(design.P_f, design.k_c, design.b_c, design.f_c_d, floor, design.r_max)
     return None if r is None else StopInside(design.P_f, design.x1_F, r)
@@ -56,7 +81,20 @@ def stop_for(design, law: str) -> StopInside | None:
 
 def bounced(result, definition: str = "x1") -> bool:
     """The bounce verdict: ``x1`` returns to x1 < 0 after first contact (the paper's),
-    ``force``: the contact force turns negative (the arm would pull the surface)."""
+    ``force``: the contact force turns negative (the arm would pull the surface).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run.
+    definition : {"x1", "force"}
+        The bounce definition.
+
+    Returns
+    -------
+    bool
+        Whether the run bounced.
+    """
     if definition == "x1":
         return result.metrics.bounced
     if definition == "force":
@@ -75,7 +113,24 @@ def bounce_test(
     t_max: float = 10.0,
     definition: str = "x1",
 ) -> Callable[[float], bool]:
-    """A function d -> does the start (-d, 0), q0 = 0 bounce? (exact simulation)."""
+    """A function d -> does the start (-d, 0), q0 = 0 bounce? (exact simulation).
+
+    Parameters
+    ----------
+    design : Design
+        The design simulated.
+    law, contact : str
+        Registered law and contact model.
+    t_max : float
+        Length of each run (s).
+    definition : {"x1", "force"}
+        The bounce definition.
+
+    Returns
+    -------
+    callable
+        d (mm) -> bool.
+    """
     p = design.loop_params()
     stop = stop_for(design, law) if definition == "x1" or contact == "unilateral" else None
 
@@ -128,6 +183,11 @@ def frontier(
         than this fraction of their distance can be stepped over.
     rtol : float
         Relative width of the final bracket [clean, first_bounce].
+
+    Returns
+    -------
+    Frontier
+        The clean distance, the first bounce and the runs used.
     """
     h0 = max(scale, 1e-12) / 20.0
     runs = 0
@@ -157,7 +217,22 @@ def frontier(
 
 
 def scan_points(scale: float, search_range: float, growth: float = 0.02) -> np.ndarray:
-    """The outward scan of :func:`frontier` as an array of distances (mm)."""
+    """The outward scan of :func:`frontier` as an array of distances (mm).
+
+    Parameters
+    ----------
+    scale : float
+        A distance scale (mm).
+    search_range : float
+        Largest distance (mm).
+    growth : float
+        Relative step far from the surface.
+
+    Returns
+    -------
+    ndarray
+        The scan distances (mm), increasing.
+    """
     h0 = max(scale, 1e-12) / 20.0
     pts = []
     d = min(h0, search_range)
@@ -181,6 +256,19 @@ def frontier_batch(
 
     The same outward scan, evaluated at once; the first bracket is then refined
     by ``rounds`` rounds of ``width`` evenly spaced starts.
+
+    Parameters
+    ----------
+    bounces : callable
+        d (array, mm) -> bool array.
+    scale, search_range, growth : float
+        As :func:`frontier`.
+    rounds, width : int
+        Refinement rounds, and starts per round.
+
+    Returns
+    -------
+    Frontier
     """
     pts = scan_points(scale, search_range, growth)
     b = np.asarray(bounces(pts), dtype=bool)
@@ -209,7 +297,28 @@ def sampled_bounce_test(
     t_max: float = 10.0,
     definition: str = "x1",
 ):
-    """A vectorised d -> bounced test on the sampled loop (ZOH at ``rate``, or explicit Euler)."""
+    """A vectorised d -> bounced test on the sampled loop (ZOH at ``rate``, or explicit Euler).
+
+    Parameters
+    ----------
+    design : Design
+        The design simulated.
+    law : str
+        A registered law.
+    rate : float
+        Controller rate (Hz).
+    integrator : {"exact", "euler"}
+        Flow between samples.
+    t_max : float
+        Length of each run (s).
+    definition : {"x1", "force"}
+        The bounce definition.
+
+    Returns
+    -------
+    callable
+        d (array, mm) -> bool array.
+    """
     from .noise import run_sampled
 
     p = design.loop_params()

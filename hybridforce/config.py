@@ -107,7 +107,13 @@ class Config:
 
 
 def default_config() -> Config:
-    """The paper's worked example (Section VII): k_c 10, b_c 0.3, f_c_d 5, k_f 40."""
+    """The paper's worked example (Section VII): k_c 10, b_c 0.3, f_c_d 5, k_f 40.
+
+    Returns
+    -------
+    Config
+        k_c 10 N/mm, b_c 0.3 N s/mm, f_c_d 5 N, every controller key synthesised.
+    """
     return Config(Environment(k_c=10.0, b_c=0.3), Setpoint(f_c_d=5.0))
 
 

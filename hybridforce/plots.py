@@ -78,6 +78,11 @@ def level_set_ellipse(
         Centre c, (x1_F, 0) for L_VF (mm, mm/s).
     r : float
         Level, r_max for the largest level set inside x1 >= 0.
+
+    Returns
+    -------
+    ndarray, shape (n, 2)
+        The points.
     """
     lam, V = np.linalg.eigh(np.asarray(P, dtype=float))
     if not (lam[0] > 0.0 and r > 0.0 and math.isfinite(r)):
@@ -852,6 +857,15 @@ def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 110) ->
     sees the old file or the new one, never half of one; on any failure the
     temporary file is removed and an existing ``path`` is left as it was. An
     existing file keeps its permission bits; a new one gets ``0o666 & ~umask``.
+
+    Parameters
+    ----------
+    fig : Figure
+        The figure.
+    path : str or os.PathLike
+        Target file.
+    dpi : int
+        Resolution.
     """
     import io
 
@@ -1194,6 +1208,10 @@ def plot_sweep(
         Where to write the figure, atomically.
     title : str, optional
         Figure title.
+
+    Returns
+    -------
+    Figure
     """
     rows = list(rows)
     results = {k: v[0] for k, v in trajectories.items()}
@@ -1329,6 +1347,10 @@ def plot_noise(
         Replaces the first title line.
     sigmas : sequence of float, optional
         The force-noise sd of each trace (N), for the legend.
+
+    Returns
+    -------
+    Figure
     """
     traces = list(traces)
     _check_dense(clean, "clean")

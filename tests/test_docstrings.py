@@ -34,35 +34,7 @@ NO_ALL_REQUIRED = {"cli"}
 # Known gaps (December 2026): names whose docstrings lack a section, left for
 # the modules' owners. A new gap fails the test; so does a gap that has been
 # closed, so that this list only shrinks (delete the line then).
-KNOWN_GAPS: dict[str, set[str]] = {
-    "__init__": {"default_config: no Returns section"},  # config.default_config, re-exported
-    "analysis": {
-        "bounce_test: no Parameters section",
-        "bounce_test: no Returns section",
-        "bounced: no Parameters section",
-        "bounced: no Returns section",
-        "certified_distance: no Parameters section",
-        "certified_distance: no Returns section",
-        "frontier: no Returns section",
-        "frontier_batch: no Parameters section",
-        "frontier_batch: no Returns section",
-        "sampled_bounce_test: no Parameters section",
-        "sampled_bounce_test: no Returns section",
-        "scan_points: no Parameters section",
-        "scan_points: no Returns section",
-        "stop_for: no Parameters section",
-        "stop_for: no Returns section",
-    },
-    "config": {
-        "default_config: no Returns section",
-    },
-    "plots": {
-        "plot_sweep: no Returns section",
-        "plot_noise: no Returns section",
-        "level_set_ellipse: no Returns section",
-        "save_figure: no Parameters section",
-    },
-}
+KNOWN_GAPS: dict[str, set[str]] = {}
 
 
 def _section(doc: str, *names: str) -> bool:
