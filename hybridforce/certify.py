@@ -30,7 +30,7 @@ import numpy as np
 
 from .contact import KelvinVoigt
 from .exact import extremes, first_up_root, flow_state
-from .model import Guard, LoopParams, kappa_F, kappa_P, piece_flow
+from .model import Guard, LoopParams, kappa_F, kappa_P, lyapunov_value, piece_flow
 
 __all__ = [
     "CertifiedDistance",
@@ -48,29 +48,6 @@ __all__ = [
 
 #: Relative slack on V_F/r_max <= 1 at the switch: rounding, not physics.
 SWITCH_TOL = 1e-9
-
-
-def lyapunov_value(P: np.ndarray, x1_F: float, x1, x2):
-    """V_F(x) = z^T P_f z with z = (x1 - x1_F, x2); numpy-broadcast over x1, x2.
-
-    Parameters
-    ----------
-    P : ndarray, shape (2, 2)
-        P_f of Lemma 5.1, eq. (10).
-    x1_F : float
-        Force-loop equilibrium f_c^d / k_c (mm).
-    x1, x2 : float or ndarray
-        Position (mm) and velocity (mm/s).
-
-    Returns
-    -------
-    float or ndarray
-        V_F at the given states.
-    """
-    z1 = np.asarray(x1, dtype=float) - x1_F
-    z2 = np.asarray(x2, dtype=float)
-    out = P[0, 0] * z1 * z1 + 2.0 * P[0, 1] * z1 * z2 + P[1, 1] * z2 * z2
-    return float(out) if np.ndim(out) == 0 else out
 
 
 def safe_level(

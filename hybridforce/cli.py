@@ -872,10 +872,8 @@ def sweep_cmd(
     if plot_file is not None:
         from . import plots
 
-        _plot(
-            plot_file,
-            lambda p: plots.plot_sweep(rows, sw.run_sweep_trajectories(rows, opts=opts), path=p),
-        )
+        trajectories = sw.run_sweep_trajectories(rows, opts=opts)  # simulate, then draw
+        _plot(plot_file, lambda p: plots.plot_sweep(rows, trajectories, path=p))
     if json_:
         doc = {"options": opts.__dict__, "rows": [r.to_dict() for r in rows]}
         sys.stdout.write(report.to_json(doc) + "\n")

@@ -18,7 +18,7 @@ import numpy as np
 
 from .contact import ContactModel
 from .laws import SwitchingLaw
-from .model import Flow, Guard, piece_flow
+from .model import Flow, Guard, lyapunov_value, piece_flow
 from .results import (
     Event,
     HybridArc,
@@ -56,9 +56,7 @@ class StopInside:
     def __call__(self, x1: float, x2: float, q: int, contact: bool) -> bool:
         if q != 1 or not contact:
             return False
-        z1 = x1 - self.x1_F
-        P = self.P
-        return P[0, 0] * z1 * z1 + 2.0 * P[0, 1] * z1 * x2 + P[1, 1] * x2 * x2 <= self.r
+        return lyapunov_value(self.P, self.x1_F, x1, x2) <= self.r
 
 
 def enters_at_once(f: Flow, x1: float, x2: float, guard: Guard) -> bool:

@@ -25,6 +25,8 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 if TYPE_CHECKING:  # annotations only: contact.py imports this module
     from .contact import ContactModel
 
@@ -227,3 +229,29 @@ def piece_flow(control: AffineControl, model: ContactModel, contact: bool) -> Fl
         g = 1.0 - control.af
         return Flow(control.a1 + g * model.k_c, control.a2 + g * model.b_c, control.u0)
     return Flow(control.a1, control.a2, control.u0)
+
+
+def lyapunov_value(P: np.ndarray, x1_F: float, x1, x2):
+    """V_F(x) = z^T P_f z with z = (x1 - x1_F, x2); numpy-broadcast over x1, x2.
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        P_f of Lemma 5.1, eq. (10).
+    x1_F : float
+        Force-loop equilibrium f_c^d / k_c (mm).
+    x1, x2 : float or ndarray
+        Position (mm) and velocity (mm/s).
+
+    Returns
+    -------
+    float or ndarray
+        V_F at the given states.
+    """
+    if isinstance(x1, float) and isinstance(x2, float):  # the event loop's scalar path
+        z1 = x1 - x1_F
+        return float(P[0, 0] * z1 * z1 + 2.0 * P[0, 1] * z1 * x2 + P[1, 1] * x2 * x2)
+    z1 = np.asarray(x1, dtype=float) - x1_F
+    z2 = np.asarray(x2, dtype=float)
+    out = P[0, 0] * z1 * z1 + 2.0 * P[0, 1] * z1 * z2 + P[1, 1] * z2 * z2
+    return float(out) if np.ndim(out) == 0 else out

@@ -269,7 +269,10 @@ class NoiseResult:
     """One (law, sigma) cell of a Monte Carlo study (forces in N).
 
     ``diverged_rate`` is the share of runs whose state became non-finite; their
-    force statistics are NaN (null in JSON).
+    force statistics are NaN (null in JSON). ``impact_velocity_mean`` and
+    ``impact_velocity_max`` are over the runs that reached the surface from
+    x1 < 0 (mm/s; null when none did): a law that switches in free air hits
+    harder.
     """
 
     law: str
@@ -284,6 +287,8 @@ class NoiseResult:
     peak_force_max: float
     exceed_rate: float | None
     diverged_rate: float = 0.0
+    impact_velocity_mean: float | None = None
+    impact_velocity_max: float | None = None
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -301,7 +306,15 @@ def summarise(
         peak_force_max=float(np.max(r.peak_force)),
         exceed_rate=None if f_c_max is None else float(np.mean(r.peak_force > f_c_max)),
         diverged_rate=float(np.mean(r.diverged)),
+        impact_velocity_mean=_finite_stat(np.mean, r.impact_velocity),
+        impact_velocity_max=_finite_stat(np.max, r.impact_velocity),
     )  # fmt: skip
+
+
+def _finite_stat(stat, values: np.ndarray) -> float | None:
+    """``stat`` over the finite entries, or None when there are none."""
+    v = values[np.isfinite(values)]
+    return float(stat(v)) if v.size else None
 
 
 def _cell(args):

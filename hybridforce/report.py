@@ -398,6 +398,7 @@ def noise_table(res, title: str, plain: bool = False) -> Table:
     cols = [
         "law", "sigma (N)", "runs", "bounce rate", "switches mean", "switches max",
         "f_c error mean (N)", "f_c error sd (N)", "peak f_c max (N)", "share > f_c_max",
+        "impact max (mm/s)",
     ]  # fmt: skip
     rows = [
         (
@@ -411,6 +412,7 @@ def noise_table(res, title: str, plain: bool = False) -> Table:
             r.force_error_sd,
             r.peak_force_max,
             r.exceed_rate,
+            r.impact_velocity_max,
         )  # fmt: skip
         for r in res
     ]

@@ -37,7 +37,7 @@ NAMES = sorted(RECORD.CASES)
 
 
 #: Keys added to the output after the goldens were recorded (new information, not a change).
-ADDED = {"$.law"}
+ADDED = {"$.law", "impact_velocity_mean", "impact_velocity_max"}
 
 
 def differences(expected, actual, path: str = "$") -> list[str]:
@@ -62,7 +62,11 @@ def differences(expected, actual, path: str = "$") -> list[str]:
         ]
     if isinstance(expected, dict):
         missing = [key for key in expected if key not in actual]
-        extra = [key for key in actual if key not in expected and f"{path}.{key}" not in ADDED]
+        extra = [
+            key
+            for key in actual
+            if key not in expected and f"{path}.{key}" not in ADDED and key not in ADDED
+        ]
         if missing or extra:
             return [f"{path}: keys missing {missing}, unexpected {extra}"]
         found: list[str] = []
