@@ -4,6 +4,7 @@ Run from the repository root::
 
     python benchmarks/run.py            # full, a few minutes
     python benchmarks/run.py --quick    # under a minute
+    python benchmarks/run.py --startup  # start-up only, about 15 s
     python benchmarks/run.py --json     # one JSON document on stdout
 
 Everything runs in one process, and the same process first times a fixed
@@ -13,7 +14,15 @@ that reference (``*_ref``, figure / reference seconds), so that numbers from
 different machines can be compared. Short items are timed best-of-k with
 ``time.perf_counter``. Progress goes to stderr, results to stdout.
 
-Keys of the JSON document: ``reference``, ``simulate.{exact_per_run_s,
+Start-up is the exception: it is the wall time of a fresh interpreter, so it
+is measured in subprocesses (median of 5 runs of each command, the commands
+taking turns after one untimed warm-up round) and given as a ratio to the
+start-up of ``python -c "import numpy, yaml, typer, rich"``, the libraries
+every command needs (goal: at most 1.5x). ``python benchmarks/run.py
+--startup`` runs only that part.
+
+Keys of the JSON document: ``reference``, ``startup.{baseline_s, version_s,
+design_s, version_ratio, design_ratio}``, ``simulate.{exact_per_run_s,
 ivp_per_run_s, speedup}``, ``sweep.{exact_s, ivp_s, speedup, ivp_subset}``,
 ``noise.{runs, per_study_s, per_run_ms}``, ``basin.{grid, seconds}``.
 """
@@ -26,7 +35,10 @@ import json
 import math
 import os
 import platform
+import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -42,6 +54,7 @@ from hybridforce.simulate import simulate  # noqa: E402
 from hybridforce.sweep import SweepOptions, row_specs, sweep  # noqa: E402
 
 T_MAX = 10.0
+REPO = Path(__file__).resolve().parents[1]
 
 
 def log(msg: str) -> None:
@@ -81,6 +94,95 @@ def make_design(k_c: float, k_f: float):
 
 def ref_units(seconds: float, ref: float) -> float:
     return seconds / ref
+
+
+# ---------------------------------------------------------------------------
+# (0) start-up: fresh interpreters, as ratios to importing the libraries alone
+
+STARTUP_GOAL = 1.5
+STARTUP_RUNS = 5
+STARTUP_COMMANDS = {
+    # name: (argv after the interpreter, what it is)
+    "baseline": (
+        ["-c", "import numpy, yaml, typer, rich"],
+        'python -c "import numpy, yaml, typer, rich"',
+    ),
+    "version": (["-m", "hybridforce", "--version"], "python -m hybridforce --version"),
+    "design": (["-m", "hybridforce", "design"], "python -m hybridforce design"),
+    # not a goal: the floor under design, which needs scipy.optimize for its synthesis
+    "baseline_scipy": (
+        ["-c", "import numpy, yaml, typer, rich, scipy.optimize"],
+        'python -c "import numpy, yaml, typer, rich, scipy.optimize"',
+    ),
+}
+
+
+def startup_times(commands: dict, runs: int) -> dict[str, tuple[list[float], int]]:
+    """Wall times (s) of ``runs`` fresh ``python <args>`` per command, and its last exit code.
+
+    The commands take turns (one run of each per round, after one untimed
+    warm-up round for bytecode and page caches), so that a change in the
+    machine's load during the measurement falls on all of them alike.
+    Bytecode is cached, as after an ordinary install, in a temporary
+    ``PYTHONPYCACHEPREFIX`` (the checkout is not written to): with
+    ``PYTHONDONTWRITEBYTECODE`` set, every run would compile this package
+    from source while the libraries of the baseline load compiled.
+    """
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    with tempfile.TemporaryDirectory(prefix="hforce-pycache-") as cache:
+        env["PYTHONPYCACHEPREFIX"] = cache
+        return _take_turns(commands, runs, env)
+
+
+def _take_turns(commands: dict, runs: int, env: dict) -> dict[str, tuple[list[float], int]]:
+    def run(args: list[str]) -> tuple[float, int]:
+        t0 = time.perf_counter()
+        proc = subprocess.run(
+            [sys.executable, *args],
+            cwd=REPO,
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            timeout=120,
+        )
+        return time.perf_counter() - t0, proc.returncode
+
+    out: dict[str, tuple[list[float], int]] = {}
+    for name, (args, _) in commands.items():
+        out[name] = ([], run(args)[1])
+    for _ in range(runs):
+        for name, (args, _) in commands.items():
+            t, rc = run(args)
+            out[name] = (out[name][0] + [t], rc)
+    return out
+
+
+def bench_startup(ref: float, quick: bool) -> dict:
+    out: dict = {
+        "runs": STARTUP_RUNS,
+        "statistic": "median",
+        "goal_ratio": STARTUP_GOAL,
+        "bytecode": "cached (a temporary PYTHONPYCACHEPREFIX, written by a warm-up round)",
+    }
+    commands = {}
+    for name, (times, rc) in startup_times(STARTUP_COMMANDS, STARTUP_RUNS).items():
+        what = STARTUP_COMMANDS[name][1]
+        med = statistics.median(times)
+        commands[name] = {
+            "command": what, "median_s": med, "min_s": min(times), "times_s": times, "exit_code": rc
+        }  # fmt: skip
+        out[f"{name}_s"] = med
+        log(f"  {what}: median of {STARTUP_RUNS}: {med:.3f} s, min {min(times):.3f} s (exit {rc})")
+    base, base_min = out["baseline_s"], commands["baseline"]["min_s"]
+    for name in ("version", "design", "baseline_scipy"):
+        out[f"{name}_ratio"] = out[f"{name}_s"] / base
+        # less sensitive to other load on the machine than the ratio of medians
+        commands[name]["ratio_of_min"] = commands[name]["min_s"] / base_min
+    out["meets_goal"] = {n: out[f"{n}_ratio"] <= STARTUP_GOAL for n in ("version", "design")}
+    out["commands"] = commands
+    out["in_reference_units"] = {n: ref_units(out[f"{n}_s"], ref) for n in STARTUP_COMMANDS}
+    return out
 
 
 # ---------------------------------------------------------------------------
@@ -333,14 +435,39 @@ def machine() -> dict:
     }
 
 
+def startup_report(u: dict) -> list[str]:
+    def row(name: str) -> str:
+        c = u["commands"][name]
+        ratio = "" if name == "baseline" else f"  {u[f'{name}_ratio']:.2f}x"
+        goal = ""
+        if name in u["meets_goal"]:
+            goal = "  meets the goal" if u["meets_goal"][name] else "  over the goal"
+        rc = "" if c["exit_code"] == 0 else f"  (exit {c['exit_code']})"
+        low = f"  (min {c['min_s']:.3f} s" + (
+            ")" if name == "baseline" else f", {c['ratio_of_min']:.2f}x)"
+        )
+        return f"   {c['command']:<62} {c['median_s']:.3f} s{ratio}{goal}{low}{rc}"
+
+    return [
+        f"start-up (median of {u['runs']} fresh interpreters; ratio to the first line, goal <= {u['goal_ratio']:g}x):",
+        *(row(name) for name in STARTUP_COMMANDS),
+    ]
+
+
 def text_report(doc: dict) -> str:
     r = doc["reference"]["seconds"]
-    s, w, n, b = doc["simulate"], doc["sweep"], doc["noise"], doc["basin"]
     lines = [
         f"hybridforce benchmarks ({doc['mode']}), python {doc['machine']['python']}, numpy {doc['machine']['numpy']}, "
         f"{doc['machine']['cpus']} cpus, load {doc['machine']['loadavg_1min_at_start']}",
         f"reference workload: {r:.4f} s  (figures in [] are in units of it)",
         "",
+        *startup_report(doc["startup"]),
+    ]
+    if "simulate" not in doc:  # --startup
+        lines.append(f"total wall time {doc['total_s']:.1f} s")
+        return "\n".join(lines)
+    s, w, n, b = doc["simulate"], doc["sweep"], doc["noise"], doc["basin"]
+    lines += [
         f"simulate ({s['runs']} runs of {s['t_max']:g} s): exact {1e3 * s['exact_per_run_s']:.3f} ms/run "
         f"[{s['in_reference_units']['exact_per_run']:.4f}], ivp {1e3 * s['ivp_per_run_s']:.1f} ms/run "
         f"[{s['in_reference_units']['ivp_per_run']:.3f}], speedup {s['speedup']:.0f}x, verdicts agree {s['verdicts_agree']}",
@@ -375,26 +502,33 @@ def main(argv=None) -> int:
         action="store_true",
         help="fewer repeats and a smaller ivp subset: under a minute",
     )
+    ap.add_argument(
+        "--startup", action="store_true", help="only the start-up measurement (about 15 s)"
+    )
     ap.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     args = ap.parse_args(argv)
     t_all = time.perf_counter()
     log("reference workload ...")
     reference_workload()
-    ref, _ = best_of(3 if args.quick else 5, reference_workload)
+    ref, _ = best_of(3 if args.quick or args.startup else 5, reference_workload)
     log(f"  reference: {ref:.4f} s")
-    doc = {"mode": "quick" if args.quick else "full", "machine": machine()}
+    mode = "startup" if args.startup else "quick" if args.quick else "full"
+    doc = {"mode": mode, "machine": machine()}
     doc["reference"] = {
         "seconds": ref,
         "workload": "16000 x np.where/exp/cos/sum on 500 floats, then 800000 scalar Python steps with math.sin; best of k",
     }
-    log("simulate ...")
-    doc["simulate"] = bench_simulate(ref, args.quick)
-    log("sweep ...")
-    doc["sweep"] = bench_sweep(ref, args.quick)
-    log("noise ...")
-    doc["noise"] = bench_noise(ref, args.quick)
-    log("basin ...")
-    doc["basin"] = bench_basin(ref, args.quick)
+    log("start-up ...")
+    doc["startup"] = bench_startup(ref, args.quick)
+    if not args.startup:
+        log("simulate ...")
+        doc["simulate"] = bench_simulate(ref, args.quick)
+        log("sweep ...")
+        doc["sweep"] = bench_sweep(ref, args.quick)
+        log("noise ...")
+        doc["noise"] = bench_noise(ref, args.quick)
+        log("basin ...")
+        doc["basin"] = bench_basin(ref, args.quick)
     doc["total_s"] = time.perf_counter() - t_all
     if args.json:
         sys.stdout.write(json.dumps(doc, indent=2) + "\n")

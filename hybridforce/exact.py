@@ -18,7 +18,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .contact import ContactModel, contact_model
 from .engine import EventLoop, StopInside
@@ -267,6 +266,8 @@ def _brent(g: _Scalar, a: float, b: float) -> float:
         x = xn
         f, df = g.with_slope(x)
         f, df = sign * f, sign * df
+    from scipy.optimize import brentq  # lazy (a fallback, rarely reached): scipy costs start-up
+
     return brentq(g, a, b, xtol=1e-300, rtol=_EPS4, maxiter=2000)
 
 

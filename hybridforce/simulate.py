@@ -36,7 +36,6 @@ from .exact import (
 from .laws import switching_law
 from .model import LoopParams
 from .noise import simulate_sampled
-from .reference import simulate_ivp
 from .results import (
     TERMINATIONS,
     Event,
@@ -74,10 +73,22 @@ __all__ = [
     "verdict",
 ]
 
+
+def _simulate_ivp(params: LoopParams, x0=(-1.0, 0.0), q0: int = 0, **kwargs) -> SimulationResult:
+    """:func:`hybridforce.reference.simulate_ivp`, imported on first use.
+
+    :mod:`hybridforce.reference` imports ``scipy.integrate`` (most of the
+    package's start-up time), which only this method needs.
+    """
+    from .reference import simulate_ivp
+
+    return simulate_ivp(params, x0, q0, **kwargs)
+
+
 #: Simulation methods by name: each returns a SimulationResult.
 METHODS: dict[str, Callable[..., SimulationResult]] = {
     "exact": run_exact,
-    "ivp": simulate_ivp,
+    "ivp": _simulate_ivp,
     "sampled": simulate_sampled,
 }
 

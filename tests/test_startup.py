@@ -1,0 +1,98 @@
+"""Start-up: importing the package and ``hforce --version`` load neither scipy nor matplotlib.
+
+scipy (``scipy.optimize``, ``scipy.integrate``) and matplotlib are most of
+the package's import time, and only some commands need them, so they are
+imported inside the functions that use them. Each check runs in a fresh
+interpreter (``sys.executable``), since this test process has long imported
+both. No timing is asserted here: ``benchmarks/run.py`` measures start-up.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hybridforce import __version__
+
+REPO = Path(__file__).resolve().parents[1]
+ENV = {**os.environ, "PYTHONPATH": str(REPO), "OPENBLAS_NUM_THREADS": "1"}
+HEAVY = ("scipy", "matplotlib")
+
+
+def _python(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, *args], capture_output=True, text=True, env=ENV, timeout=60, cwd=REPO
+    )
+
+
+def _imported(importtime_stderr: str) -> set[str]:
+    """Module names in ``python -X importtime`` output (``import time: self | cum | name``)."""
+    out = set()
+    for line in importtime_stderr.splitlines():
+        if line.startswith("import time:") and line.count("|") == 2:
+            out.add(line.rsplit("|", 1)[1].strip())
+    return out
+
+
+def _heavy(names: set[str]) -> list[str]:
+    return sorted(n for n in names if n.split(".", 1)[0] in HEAVY)
+
+
+@pytest.mark.parametrize("module", ["hybridforce", "hybridforce.cli"])
+def test_import_loads_no_scipy_or_matplotlib(module: str) -> None:
+    code = f"import sys, {module}; print(' '.join(sorted(sys.modules)))"
+    proc = _python("-c", code)
+    assert proc.returncode == 0, proc.stderr
+    loaded = set(proc.stdout.split())
+    assert module in loaded  # the check itself works
+    assert not _heavy(loaded), f"import {module} loaded {_heavy(loaded)[:10]}"
+
+
+def test_version_loads_no_scipy_or_matplotlib() -> None:
+    proc = _python("-X", "importtime", "-m", "hybridforce", "--version")
+    assert proc.returncode == 0, proc.stderr
+    assert __version__ in proc.stdout
+    imported = _imported(proc.stderr)
+    assert "hybridforce.cli" in imported  # importtime output was read
+    assert not _heavy(imported), f"hforce --version imported {_heavy(imported)[:10]}"
+    assert "scipy" not in proc.stderr and "matplotlib" not in proc.stderr
+
+
+@pytest.mark.parametrize("first", ["", "import hybridforce.verify", "import hybridforce.design"])
+def test_the_lazy_api_is_the_eager_one(first: str) -> None:
+    """``hybridforce.design`` and ``.simulate`` are the functions, whatever was imported first."""
+    code = (
+        f"{first}\n"
+        "import hybridforce, hybridforce.design as d, hybridforce.simulate as s\n"
+        "from hybridforce import *\n"
+        "m = __import__('sys').modules\n"
+        "assert hybridforce.design is d is design is m['hybridforce.design'].design, d\n"
+        "assert hybridforce.simulate is s is simulate is m['hybridforce.simulate'].simulate, s\n"
+        "assert set(hybridforce.__all__) <= set(dir(hybridforce))\n"
+        "assert all(getattr(hybridforce, n) is globals()[n] for n in hybridforce.__all__)\n"
+        "print('ok')\n"
+    )
+    proc = _python("-c", code)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["ok"]
+
+
+def test_ivp_method_still_dispatches_to_the_reference_module() -> None:
+    """The lazy ``ivp`` entry of METHODS imports :mod:`hybridforce.reference` on first use."""
+    code = (
+        "import sys\n"
+        "from hybridforce.simulate import METHODS, simulate\n"
+        "from hybridforce.design import design\n"
+        "from hybridforce.config import default_config\n"
+        "assert 'hybridforce.reference' not in sys.modules\n"
+        "p = design(default_config()).loop_params()\n"
+        "r = simulate(p, (-1.0, 0.0), t_max=2.0, method='ivp', dense=False)\n"
+        "print(r.method, 'hybridforce.reference' in sys.modules)\n"
+    )
+    proc = _python("-c", code)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["ivp", "True"]
