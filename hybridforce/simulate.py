@@ -144,6 +144,8 @@ def simulate(
     -------
     SimulationResult
     """
+    if method == "exact" and not contact_model(contact, params.k_c, params.b_c).is_affine:
+        method = "ivp"  # no closed form: the general method, cross-checked in the tests
     try:
         run = METHODS[method]
     except KeyError:

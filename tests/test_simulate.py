@@ -526,3 +526,19 @@ def test_certified_start_does_not_bounce(k_c, b_c, contact):
     assert m.impact_velocity is not None and m.impact_velocity <= d.x2_star * (1.0 + 1e-9)
     assert not m.bounced, (k_c, b_c, dist, r.events)
     assert m.final_q == 1 and m.jumps == 1
+
+
+def test_a_contact_model_without_closed_form_routes_to_ivp(monkeypatch):
+    """A non-affine contact model has no closed form: simulate() runs it on the ivp method."""
+    import hybridforce.contact as contact
+
+    class Curved(contact.KelvinVoigt):
+        name = "curved-test"
+        is_affine = False
+
+    monkeypatch.setitem(contact.CONTACT_MODELS, Curved.name, Curved)
+    p = design(default_config()).loop_params()
+    r = simulate(p, (-1.0, 0.0), 0, contact=Curved.name, t_max=2.0, dense=False)
+    assert r.method == "ivp" and r.contact == Curved.name
+    ref = simulate(p, (-1.0, 0.0), 0, t_max=2.0, dense=False)
+    assert [e.kind for e in r.events] == [e.kind for e in ref.events]
