@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .contact import ContactModel
-from .laws import SwitchingLaw
+from .contact import ContactModel, contact_model
+from .laws import SwitchingLaw, switching_law
 from .model import Flow, Guard, lyapunov_value, piece_flow
 from .results import (
     Event,
@@ -118,6 +118,8 @@ class EventLoop:
     """
 
     method = ""
+    #: The method needs an affine contact model (a closed form).
+    needs_affine = False
 
     def __init__(
         self, p, model: ContactModel, sw: SwitchingLaw, ctrl, x1, x2, q0, t_max, j_max, stop
@@ -135,6 +137,43 @@ class EventLoop:
         self.impact: float | None = None
         self.termination = "t_max"
         self.on: Guard | None = None  # guard of the event just applied: x lies on its line
+
+    @classmethod
+    def start(cls, params, x0, q0: int, law: str, contact: str, t_max: float, j_max: int, stop):
+        """Build the run from names (contact model, law) and run the loop to its end.
+
+        Parameters
+        ----------
+        params : LoopParams
+            The loop.
+        x0 : (float, float)
+            Initial state (mm, mm/s).
+        q0 : int
+            Initial mode.
+        law, contact : str
+            Registered law and contact model.
+        t_max : float
+            Final flow time (s).
+        j_max : int
+            Jump limit.
+        stop : StopInside or None
+            Early stop.
+
+        Returns
+        -------
+        EventLoop
+            The finished run (``result`` freezes it).
+        """
+        model = contact_model(contact, params.k_c, params.b_c)
+        if cls.needs_affine and not model.is_affine:
+            raise ValueError(f"contact model {contact!r} is not affine: use the ivp method")
+        sw = switching_law(law, params)
+        run = cls(
+            params, model, sw, sw.controllers(), float(x0[0]), float(x0[1]), int(q0),
+            float(t_max), int(j_max), stop,
+        )  # fmt: skip
+        run.go()
+        return run
 
     def _jump(self, q: int) -> None:
         self.points.append((self.t, self.j, self.x1, self.x2, self.q))

@@ -19,9 +19,8 @@ import math
 
 import numpy as np
 
-from .contact import ContactModel, contact_model
+from .contact import ContactModel
 from .engine import EventLoop, StopInside
-from .laws import switching_law
 from .model import Flow, Guard, LoopParams, cs
 from .results import SimulationResult, empty_dense
 
@@ -544,6 +543,7 @@ class ExactLoop(EventLoop):
     """The event loop with closed-form numerics (the ``exact`` method)."""
 
     method = "exact"
+    needs_affine = True
 
     def locate(
         self, f: Flow, guards: list[Guard], T: float
@@ -617,21 +617,5 @@ def run_exact(
     -------
     SimulationResult
     """
-    model = contact_model(contact, params.k_c, params.b_c)
-    if not model.is_affine:
-        raise ValueError(f"contact model {contact!r} is not affine: use the ivp method")
-    sw = switching_law(law, params)
-    run = ExactLoop(
-        params,
-        model,
-        sw,
-        sw.controllers(),
-        float(x0[0]),
-        float(x0[1]),
-        int(q0),
-        float(t_max),
-        int(j_max),
-        stop,
-    )
-    run.go()
+    run = ExactLoop.start(params, x0, q0, law, contact, t_max, j_max, stop)
     return run.result(law, contact, dense, f_c_max)

@@ -46,10 +46,8 @@ import numpy as np
 from scipy.integrate import DOP853, OdeSolution
 from scipy.optimize import brentq, minimize_scalar
 
-from .contact import contact_model
 from .engine import EventLoop, StopInside
 from .exact import dense_samples
-from .laws import switching_law
 from .model import Flow, Guard, LoopParams
 from .results import SimulationResult
 
@@ -112,21 +110,7 @@ def simulate_ivp(
     -------
     SimulationResult
     """
-    model = contact_model(contact, params.k_c, params.b_c)
-    sw = switching_law(law, params)
-    run = IvpLoop(
-        params,
-        model,
-        sw,
-        sw.controllers(),
-        float(x0[0]),
-        float(x0[1]),
-        int(q0),
-        float(t_max),
-        int(j_max),
-        stop,
-    )
-    run.go()
+    run = IvpLoop.start(params, x0, q0, law, contact, t_max, j_max, stop)
     return run.result(law, contact, dense, f_c_max)
 
 

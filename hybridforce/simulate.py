@@ -33,7 +33,6 @@ from .exact import (
     run_exact,
     settling_time,
 )
-from .laws import switching_law
 from .model import LoopParams
 from .noise import simulate_sampled
 from .results import (
@@ -193,19 +192,5 @@ def verdict(
     -------
     Verdict
     """
-    model = contact_model(contact, params.k_c, params.b_c)
-    sw = switching_law(law, params)
-    run = ExactLoop(
-        params,
-        model,
-        sw,
-        sw.controllers(),
-        float(x0[0]),
-        float(x0[1]),
-        int(q0),
-        float(t_max),
-        int(j_max),
-        stop,
-    )
-    run.go()
+    run = ExactLoop.start(params, x0, q0, law, contact, t_max, j_max, stop)
     return Verdict(run.bounces > 0, run.bounces, run.j, (run.x1, run.x2), run.q, run.termination)
