@@ -256,6 +256,18 @@ def _bytes(n: float) -> str:
     return f"{n:.0f} B"
 
 
+def _jobs_option(what: str = ""):
+    """The --jobs option, shared by every study (``what``: what runs in parallel)."""
+    detail = f" ({what})" if what else ""
+    return typer.Option(
+        1,
+        "--jobs",
+        "-j",
+        callback=_whole(1, JOBS_LIMIT),
+        help=f"Worker processes{detail}; the result does not depend on it.",
+    )
+
+
 MaxMemoryOpt = typer.Option(
     DEFAULT_MAX_MEMORY,
     "--max-memory",
@@ -765,13 +777,7 @@ def sweep_cmd(
         help="Controller rate (Hz, at most 1e6) for --integrator sampled|euler.",
         callback=_rate,
     ),
-    jobs: int = typer.Option(
-        1,
-        "--jobs",
-        "-j",
-        callback=_whole(1, JOBS_LIMIT),
-        help="Worker processes (rows in parallel); the result does not depend on it.",
-    ),
+    jobs: int = _jobs_option("rows in parallel"),
     json_: bool = JsonOpt,
     csv_file: Optional[Path] = _output_option("--csv", "Write the table as CSV."),
     md_file: Optional[Path] = _output_option("--markdown", "Write the table as Markdown."),
@@ -947,13 +953,7 @@ def noise_cmd(
         show_default=False,
     ),
     q0: int = typer.Option(0, "--q0", callback=_whole(0, 1), help="Initial logic state."),
-    jobs: int = typer.Option(
-        1,
-        "--jobs",
-        "-j",
-        callback=_whole(1, JOBS_LIMIT),
-        help="Worker processes; the result does not depend on it.",
-    ),
+    jobs: int = _jobs_option(""),
     json_: bool = JsonOpt,
     csv_file: Optional[Path] = _output_option("--csv", "Write the results as CSV."),
     plot_file: Optional[Path] = _output_option(
@@ -1142,13 +1142,7 @@ def basin_cmd(
         help="Length of each run (s, at most 1e4); runs stop early inside a certified invariant set.",
         callback=_t_max,
     ),
-    jobs: int = typer.Option(
-        1,
-        "--jobs",
-        "-j",
-        callback=_whole(1, JOBS_LIMIT),
-        help="Worker processes (grid rows in parallel); the result does not depend on it.",
-    ),
+    jobs: int = _jobs_option("grid rows in parallel"),
     json_: bool = JsonOpt,
     csv_file: Optional[Path] = _output_option(
         "--csv", "Write one row per grid point: x1, x2, bounced, jumps, converged, certified, law."
