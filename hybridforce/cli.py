@@ -662,7 +662,7 @@ def simulate_cmd(
         sys.stdout.write(report.to_json(r.to_dict()) + "\n")
     else:
         out = _stdout()
-        for t in report.simulation_tables(r, plain=not out.is_terminal):
+        for t in report.simulation_tables(r, plain=not out.is_terminal, x2_star=d.x2_star):
             out.print(t)
     m = r.metrics
     bad = (

@@ -11,7 +11,6 @@ from typing import Any
 
 import numpy as np
 from rich import box
-from rich.markup import escape
 from rich.table import Table
 from rich.text import Text
 
@@ -60,27 +59,132 @@ def _interval(lo, hi, digits=4) -> str:
     return f"[{fmt(lo, digits)}, {fmt(hi, digits)}]"
 
 
+def _cell(v: Any) -> Text:
+    if isinstance(v, Text):
+        return v
+    return Text(v if isinstance(v, str) else fmt(v))
+
+
+def _unbroken(t: Text) -> Text:
+    t = t.copy()
+    t.no_wrap = True
+    return t
+
+
+_WRAP_AT = 20  # a column with a cell longer than this wraps at spaces; the others never wrap
+
+
+class FitTable:
+    """A rich table that fits the console without breaking a number, verdict or word.
+
+    Columns whose cells are all short never wrap; longer (text) columns wrap only at
+    spaces. When the columns cannot all fit at those widths, the table is split into
+    several tables, each repeating the first column. ``notes`` are printed below the
+    table as a numbered list.
+    """
+
+    def __init__(self, title, columns, rows, plain=False, header=True, notes=(), nowrap=()):
+        self.title = title
+        self.nowrap = set(nowrap)
+        self.columns = list(columns)
+        self.rows = [[_cell(v) for v in r] for r in rows]
+        self.plain = plain
+        self.header = header
+        self.notes = [n for n in notes if n]
+
+    def _widths(self):
+        """(natural, minimum, wraps) per column, in characters."""
+        out = []
+        for i, c in enumerate(self.columns):
+            cells = [r[i].plain for r in self.rows]
+            heads = [c] if self.header else []
+            natural = max([len(x) for x in cells + heads] or [1])
+            wraps = i not in self.nowrap and any(len(x) > _WRAP_AT for x in cells)
+            words = [w for x in cells + heads for w in x.split()]
+            longest_word = max([len(w) for w in words] or [1])
+            if wraps:
+                minimum = longest_word
+            else:
+                minimum = max([len(x) for x in cells] + [longest_word] + [1])
+            out.append((natural, minimum, wraps))
+        return out
+
+    def _make(self, title, idx, widths):
+        t = Table(
+            title=title,
+            box=box.ASCII2 if self.plain else box.SIMPLE_HEAVY,
+            title_justify="left",
+            show_header=self.header,
+        )
+        for i in idx:
+            natural, minimum, wraps = widths[i][:3]
+            t.add_column(
+                Text(self.columns[i], no_wrap=False),  # a header wraps at its spaces
+                no_wrap=not wraps,
+                overflow="fold",
+                min_width=minimum,
+                width=widths[i][3] if len(widths[i]) > 3 else None,
+            )
+        for r in self.rows:
+            t.add_row(*[r[i] if widths[i][2] else _unbroken(r[i]) for i in idx])
+        return t
+
+    def __rich_console__(self, console, options):
+        max_width = options.max_width
+        w = self._widths()
+        cost = lambda i, key=1: w[i][key] + 3  # noqa: E731  (padding 2, separator 1)
+        n = len(self.columns)
+        groups: list[list[int]] = []
+        cur = [0]
+        used = 1 + cost(0)
+        for i in range(1, n):
+            if used + cost(i) > max_width and len(cur) > 1:
+                groups.append(cur)
+                cur = [0]
+                used = 1 + cost(0)
+            cur.append(i)
+            used += cost(i)
+        groups.append(cur)
+        for g, idx in enumerate(groups):
+            natural = 1 + sum(cost(i, 0) for i in idx)
+            widths = list(w)
+            if natural > max_width:  # text columns at their minimum, then widened in turn
+                fixed = {i: w[i][1] for i in idx}
+                spare = max_width - 1 - sum(fixed[i] + 3 for i in idx)
+                grow = [i for i in idx if w[i][2]]
+                while spare > 0 and grow:
+                    for i in list(grow):
+                        if spare <= 0:
+                            break
+                        if fixed[i] < w[i][0]:
+                            fixed[i] += 1
+                            spare -= 1
+                        else:
+                            grow.remove(i)
+                for i in idx:
+                    widths[i] = (*w[i][:3], fixed[i])
+            title = self.title if g == 0 else f"{self.title.split(':')[0]} (continued)"
+            yield self._make(title, idx, widths)
+        for k, note in enumerate(self.notes, 1):
+            yield Text(f"[{k}] {note}")
+        if self.notes:
+            yield Text("")
+
+
 def table(
     title: str,
     columns: Sequence[str],
     rows: Iterable[Sequence[Any]],
     plain: bool = False,
     header: bool = True,
-) -> Table:
-    """A rich table; ``plain`` for output that is not a terminal (ASCII, no colour)."""
-    t = Table(
-        title=title,
-        box=box.ASCII2 if plain else box.SIMPLE_HEAVY,
-        title_justify="left",
-        show_header=header,
-    )
-    for i, c in enumerate(columns):
-        t.add_column(c, overflow="fold", no_wrap=i == 0)
-    for r in rows:
-        t.add_row(
-            *[v if isinstance(v, Text) else escape(v if isinstance(v, str) else fmt(v)) for v in r]
-        )
-    return t
+    notes: Sequence[str] = (),
+    nowrap: Iterable[int] = (),
+) -> FitTable:
+    """A table that fits the console; ``plain`` for output that is not a terminal (ASCII).
+
+    Columns in ``nowrap`` (and any column of short cells) never wrap; ``notes`` go below.
+    """
+    return FitTable(title, columns, rows, plain, header, notes, nowrap)
 
 
 def verdict(ok: bool, plain: bool) -> Text:
@@ -91,7 +195,7 @@ def verdict(ok: bool, plain: bool) -> Text:
 # design
 
 
-def design_tables(d, plain: bool = False) -> list[Table]:
+def design_tables(d, plain: bool = False) -> list[FitTable]:
     """The design as two tables: values with their admissible ranges, then the checks."""
     worked = paper.is_worked_example(d.k_c, d.b_c, d.f_c_d, d.k_f, d.k_p, d.k_d)
     pp = paper.WORKED_EXAMPLE if worked else {}
@@ -184,14 +288,19 @@ def design_tables(d, plain: bool = False) -> list[Table]:
         cols.append("paper (Sec. VII)")
     else:
         rows = [r[:5] for r in rows]
-    t1 = table(f"hforce design: {d.source}", cols, rows, plain)
+    t1 = table(f"hforce design: {d.source}", cols, rows, plain, nowrap=(2,))
     t2 = checks_table(d.checks, plain, title=f"checks: {'all pass' if d.ok else 'FAILED'}")
     return [t1, t2]
 
 
-def checks_table(checks, plain: bool = False, title: str = "checks") -> Table:
-    rows = [(c.name, verdict(c.passed, plain), fmt(c.value, 6), c.bound, c.detail) for c in checks]
-    return table(title, ["check", "result", "value", "bound", "detail"], rows, plain)
+def checks_table(checks, plain: bool = False, title: str = "checks") -> FitTable:
+    notes = [c.detail for c in checks if c.detail]
+    rows, k = [], 0
+    for c in checks:
+        k += bool(c.detail)
+        ref = f"[{k}]" if c.detail else ""
+        rows.append((c.name, verdict(c.passed, plain), fmt(c.value, 6), c.bound, ref))
+    return table(title, ["check", "result", "value", "bound", "note"], rows, plain, notes=notes)
 
 
 def matrix_text(M) -> str:
@@ -203,21 +312,33 @@ def matrix_text(M) -> str:
 # simulate
 
 
-def simulation_tables(r, plain: bool = False) -> list[Table]:
-    """A run as a summary table and its event list."""
+def _clean(x: float, scale: float) -> float:
+    """Rounding noise (|x| < 1e-12 of the run's scale) as 0, for a table only."""
+    return 0.0 if abs(x) < 1e-12 * scale else x
+
+
+def simulation_tables(r, plain: bool = False, x2_star: float | None = None) -> list[FitTable]:
+    """A run as a summary table and its event list; ``x2_star`` (the design's) beside the impact."""
     m = r.metrics
     p = r.params
+    x1s = [abs(e.x[0]) for e in r.events] + [abs(r.x0[0]), abs(m.final_state[0])]
+    x2s = [abs(e.x[1]) for e in r.events] + [abs(r.x0[1]), abs(m.final_state[1])]
+    s1 = max([v for v in x1s if math.isfinite(v)] + [1.0])
+    s2 = max([v for v in x2s if math.isfinite(v)] + [1.0])
+    impact = "no impact from x1 < 0"
+    if m.impact_velocity is not None:
+        impact = f"{fmt(m.impact_velocity)} mm/s"
+        if x2_star is not None:
+            impact += f" (x2* = {fmt(x2_star)} mm/s)"
+    message = r.message  # the JSON keeps its wording; one jump is "1 jump" here
+    if message.endswith(" after 1 jumps"):
+        message = message[: -len("jumps")] + "jump"
     rows = [
         ("law / contact / method", f"{r.law} / {r.contact} / {r.method}"),
         ("start x0, q0", f"({fmt(r.x0[0])} mm, {fmt(r.x0[1])} mm/s), q0 = {r.q0}"),
         ("bounced", ("yes, " + str(m.bounces) + " times") if m.bounced else "no"),
         ("jumps", fmt(m.jumps)),
-        (
-            "impact velocity",
-            f"{fmt(m.impact_velocity)} mm/s"
-            if m.impact_velocity is not None
-            else "no impact from x1 < 0",
-        ),
+        ("impact velocity", impact),
         ("peak penetration", f"{fmt(m.peak_penetration)} mm"),
         (
             "peak force",
@@ -240,14 +361,22 @@ def simulation_tables(r, plain: bool = False) -> list[Table]:
         ),
         (
             "final state",
-            f"({fmt(m.final_state[0], 6)} mm, {fmt(m.final_state[1], 3)} mm/s), q = {m.final_q}",
+            f"({fmt(_clean(m.final_state[0], s1), 6)} mm, {fmt(_clean(m.final_state[1], s2), 3)}"
+            f" mm/s), q = {m.final_q}",
         ),
         ("final force", f"{fmt(m.final_force, 6)} N (set-point {fmt(p.f_c_d)} N)"),
-        ("termination", f"{m.termination}: {r.message}"),
+        ("termination", f"{m.termination}: {message}"),
     ]
     t1 = table("hforce simulate", ["", ""], rows, plain, header=False)
     ev = [
-        (fmt(e.t, 6), str(e.j), e.kind, fmt(e.x[0], 6), fmt(e.x[1], 6), str(e.q))
+        (
+            fmt(e.t, 6),
+            str(e.j),
+            e.kind,
+            fmt(_clean(e.x[0], s1), 6),
+            fmt(_clean(e.x[1], s2), 6),
+            str(e.q),
+        )
         for e in r.events[:50]
     ]
     title = "events" + (f" (first 50 of {len(r.events)})" if len(r.events) > 50 else "")
@@ -307,11 +436,31 @@ def _with_dev(value, dev, digits=4) -> str:
     return s
 
 
+def _ratio_to_printed(value, dev) -> str:
+    """A negative frontier against the printed one as a ratio of distances (signed % mislead).
+
+    With value and printed both < 0, ``dev = (value - printed)/|printed|`` gives
+    ``value/printed = 1 - dev``: above 1 the start is farther from the surface than printed.
+    """
+    if value is None:
+        return "none"
+    s = fmt(value)
+    if dev is None:
+        return s
+    r = 1 - dev
+    if not value < 0 or not r > 0:
+        return _with_dev(value, dev)
+    star = "*" if abs(dev) > 0.05 else ""
+    if r >= 1:
+        return f"{s} ({r:.3g}x farther){star}"
+    return f"{s} ({1 / r:.3g}x closer){star}"
+
+
 def _frontier_cell(value, first_bounce, dev) -> str:
     """A simulated frontier; with no bounce in the search range it is only a bound (no deviation)."""
     if first_bounce is None:
         return f"<= {fmt(value)} (no bounce in range)"
-    return _with_dev(value, dev)
+    return _ratio_to_printed(value, dev)
 
 
 def sweep_cells(r) -> list[str]:
@@ -323,19 +472,19 @@ def sweep_cells(r) -> list[str]:
         _with_dev(r.x1_d, dv.get("x1_d"), 5), fmt(p.get("x1_d"), 5) if p else "-",
         _with_dev(r.x2_star, dv.get("x2_star"), 5), fmt(p.get("x2_star"), 5) if p else "-",
         fmt(r.gamma1), fmt(r.gamma2),
-        _with_dev(r.hcl_certified, dv.get("hcl_certified")), _frontier_cell(r.hcl_simulated, r.hcl_first_bounce, dv.get("hcl_simulated")),
+        _ratio_to_printed(r.hcl_certified, dv.get("hcl_certified")), _frontier_cell(r.hcl_simulated, r.hcl_first_bounce, dv.get("hcl_simulated")),
         fmt(r.hcl_first_bounce) if r.hcl_first_bounce is not None else "none", fmt(p.get("hcl")) if p else "-",
         _frontier_cell(r.disc_simulated, r.disc_first_bounce, dv.get("disc_simulated")),
         fmt(r.disc_first_bounce) if r.disc_first_bounce is not None else "none", fmt(p.get("disc")) if p else "-",
     ]  # fmt: skip
 
 
-def sweep_table(rows, plain: bool = False, title: str = "Table I, regenerated") -> Table:
+def sweep_table(rows, plain: bool = False, title: str = "Table I, regenerated") -> FitTable:
     """The whole of Table I in one table (wide: for files and wide terminals)."""
     return table(title, SWEEP_COLUMNS, [sweep_cells(r) for r in rows], plain)
 
 
-def sweep_tables(rows, plain: bool = False) -> list[Table]:
+def sweep_tables(rows, plain: bool = False) -> list[FitTable]:
     """Table I as two narrower tables: the design columns, then the frontier columns (mm)."""
     cells = [sweep_cells(r) for r in rows]
     design_cols = [0, 1, 2, 3, 4, 5, 6, 7]
@@ -343,7 +492,9 @@ def sweep_tables(rows, plain: bool = False) -> list[Table]:
     pick = lambda idx: ([SWEEP_COLUMNS[i] for i in idx], [[c[i] for i in idx] for c in cells])  # noqa: E731
     h1, r1 = pick(design_cols)
     h2, r2 = pick(frontier_cols)
-    note = " (starts x1^0 < 0 in mm; deviation from the paper in parentheses, * over 5 %)"
+    note = (
+        " (starts x1^0 < 0 in mm; in parentheses the distance against the paper's, * over 5 % off)"
+    )
     return [
         table("Table I, regenerated: design", h1, r1, plain),
         table("Table I, regenerated: no-bounce frontiers" + note, h2, r2, plain),
@@ -379,7 +530,7 @@ def sweep_csv(rows) -> str:
     return csv_text(hdr, out)
 
 
-def noise_table(res, title: str, plain: bool = False) -> Table:
+def noise_table(res, title: str, plain: bool = False) -> FitTable:
     """The noise study as one table: a row per (law, sigma) cell.
 
     Parameters
@@ -422,7 +573,7 @@ def noise_table(res, title: str, plain: bool = False) -> Table:
     return table(title, cols, rows, plain=plain)
 
 
-def verify_tables(rep, plain: bool = False) -> list[Table]:
+def verify_tables(rep, plain: bool = False) -> list[FitTable]:
     """The verification as two tables: the controller with where each key came from, then the checks.
 
     Parameters
@@ -454,7 +605,7 @@ def verify_tables(rep, plain: bool = False) -> list[Table]:
     ]
 
 
-def basin_table(results, design, grid, q0: int, plain: bool = False) -> Table:
+def basin_table(results, design, grid, q0: int, plain: bool = False) -> FitTable:
     """The basin study as one table: a row per law.
 
     Parameters
