@@ -44,6 +44,7 @@ __all__ = [
     "impact_velocity_sup",
     "lyapunov_value",
     "safe_level",
+    "start_outside",
 ]
 
 #: Relative slack on V_F/r_max <= 1 at the switch: rounding, not physics.
@@ -441,3 +442,52 @@ def impact_scan(
             peaks,
         )
     return ImpactScan(len(grid), worst, worst_v, peak, peak_v, no_switch)
+
+
+def start_outside(design, x0: tuple[float, float], q0: int, law: str) -> str | None:
+    """Why a start is outside the design's certified sets, or None when it is inside.
+
+    For H_c: with q0 = 0, K0 (the free flight under kappa_P reaches the surface
+    at an impact velocity in [0, x2*]; on the x1 axis, d <= d_cert); with
+    q0 = 1, L_VF(r_max). Other laws have no certified set of their own.
+
+    Parameters
+    ----------
+    design : Design
+        The design (x2*, P_f, r_max, the certified distance).
+    x0 : (float, float)
+        The start (mm, mm/s).
+    q0 : int
+        The initial mode.
+    law : str
+        The switching law simulated.
+
+    Returns
+    -------
+    str or None
+        A sentence for the user, or None when the start is certified.
+    """
+    x1, x2 = float(x0[0]), float(x0[1])
+    if law != "hybrid":
+        return f"the {law} law has no certified set: only H_c's starts are certified"
+    if not design.ok or design.certified is None:
+        return "the design fails its checks, so nothing is certified"
+    if q0 == 1:
+        ratio = lyapunov_value(design.P_f, design.x1_F, x1, x2) / design.r_max
+        return None if ratio <= 1.0 else f"V_F/r_max = {ratio:.4g} > 1 (outside L_VF(r_max))"
+    if x1 > 0.0:
+        return "q0 = 0 inside the surface is not in K0 (K0 starts at x1 <= 0)"
+    cert = design.certified
+    if x2 == 0.0 and x1 < 0.0 and not cert.unbounded:
+        d = -x1
+        if d <= cert.distance:
+            return None
+        return (
+            f"x1 = {x1:.4g} mm is {d / cert.distance:.3g} times the certified distance "
+            f"d_cert = {cert.distance:.4g} mm (K0 along the x1 axis)"
+        )
+    hit = (0.0, x2) if x1 == 0.0 else free_flight_from(design.loop_params(), x1, x2)
+    if hit is not None and 0.0 <= hit[1] <= design.x2_star:
+        return None
+    v = "never reaches the surface" if hit is None else f"reaches the surface at {hit[1]:.4g} mm/s"
+    return f"the free flight {v}; K0 needs 0 <= v <= x2* = {design.x2_star:.4g} mm/s"

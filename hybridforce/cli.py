@@ -632,6 +632,14 @@ def simulate_cmd(
         failed = ", ".join(c.name for c in d.checks if not c.passed)
         sys.stderr.write(f"warning: the design fails its checks ({failed}); simulating it anyway\n")
     start = x0 if x0 is not None else (-1.0, 0.0)
+    from .certify import start_outside
+
+    outside = None if sigma is not None else start_outside(d, start, q0, law.value)
+    if outside is not None:
+        sys.stderr.write(
+            f"note: the start ({_g(start[0])}, {_g(start[1])}), q0 = {q0}, is outside the certified "
+            f"set: {outside}; the design promises nothing for it\n"
+        )
     p = d.loop_params()
     r = simulate(
         p,
@@ -670,6 +678,11 @@ def simulate_cmd(
         or m.termination in ("j_max", "non_finite", "event_limit")
         or bool(m.exceeds_f_c_max)
     )
+    if bad and outside is not None:
+        sys.stderr.write(
+            "note: exit 1 because the run failed (bounced, chattered, diverged or exceeded "
+            "f_c_max) from a start the design does not certify\n"
+        )
     raise typer.Exit(1 if bad else 0)
 
 

@@ -214,3 +214,32 @@ def test_design_pass_implies_verify_pass_property(seed: int):
     if design(cfg).ok:
         rep = verify(cfg, impacts=21, starts=21)
         assert rep.ok, [c for c in rep.checks if not c.passed]
+
+
+def test_start_outside_names_why_and_agrees_with_k0():
+    from hybridforce.certify import start_outside
+
+    d = design(_cfg())
+    dc = d.certified.distance
+    assert start_outside(d, (-0.5 * dc, 0.0), 0, "hybrid") is None
+    assert "times the certified distance" in start_outside(d, (-2.0 * dc, 0.0), 0, "hybrid")
+    assert start_outside(d, (0.0, 0.5 * d.x2_star), 0, "hybrid") is None
+    assert "x2*" in start_outside(d, (0.0, 2.0 * d.x2_star), 0, "hybrid")
+    assert start_outside(d, (d.x1_F, 0.0), 1, "hybrid") is None
+    assert "no certified set" in start_outside(d, (-0.5 * dc, 0.0), 0, "disc")
+
+
+def test_simulate_says_when_the_start_is_not_certified():
+    from typer.testing import CliRunner
+
+    from hybridforce.cli import app
+
+    runner = CliRunner()
+    from pathlib import Path
+
+    stiff = Path(__file__).resolve().parents[1] / "configs" / "very_stiff.yaml"
+    far = runner.invoke(app, ["simulate", str(stiff)])
+    assert far.exit_code == 1
+    assert "outside the certified set" in far.output and "exit 1 because" in far.output
+    near = runner.invoke(app, ["simulate"])
+    assert near.exit_code == 0 and "outside the certified set" not in near.output
