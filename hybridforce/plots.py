@@ -1484,6 +1484,8 @@ def plot_basin(results: Sequence, design=None, path=None, title: str | None = No
         if design is not None:
             xs = np.array([0.0, ext[1]])
             for i, gamma in ((1, design.gamma1), (2, design.gamma2)):
+                if i in _unused_gammas(r.law):  # a law that never switches on this line
+                    continue
                 st = dict(_GAMMA_STYLE[i])
                 ax.plot(xs, (gamma - design.k_c * xs) / design.b_c, zorder=3, **st)
                 handles.append(
