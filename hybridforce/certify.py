@@ -113,7 +113,7 @@ def _horizon(p: LoopParams) -> float:
     within 28 of them.
     """
     pieces = [(p.k_p, p.k_d), (p.k_p + p.k_c, p.k_d + p.b_c), (p.k_f * p.k_c, p.k_f * p.b_c)]
-    return 1e3 / min(slowest_rate(k, d) for k, d in pieces)
+    return 1e3 / min(slowest_rate(k / p.mass, d / p.mass) for k, d in pieces)
 
 
 def free_flight(p: LoopParams, d: float) -> tuple[float, float] | None:
@@ -152,7 +152,7 @@ def free_flight_from(p: LoopParams, x1: float, x2: float) -> tuple[float, float]
     (float, float) or None
         Arrival time (s) and velocity (mm/s), or None when it never arrives.
     """
-    f = piece_flow(kappa_P(p), KelvinVoigt(p.k_c, p.b_c), contact=False)
+    f = piece_flow(kappa_P(p), KelvinVoigt(p.k_c, p.b_c), False, p.mass)
     t = first_up_root(f, x1, x2, Guard(1.0, 0.0, 0.0, "contact"), _horizon(p))
     return None if t is None else (t, flow_state(f, x1, x2, t)[1])
 
@@ -179,12 +179,12 @@ def free_flight_impact(p: LoopParams, d: float) -> float | None:
 def impact_velocity_sup(p: LoopParams) -> float:
     """sup over d > 0 of the free-flight impact velocity from rest at (-d, 0) (mm/s).
 
-    The PD loop x1'' = -k_p (x1 - x1_d) - k_d x1' from rest at -d reaches 0
+    The PD loop m x1'' = -k_p (x1 - x1_d) - k_d x1' from rest at -d reaches 0
     with velocity (d + x1_d) (-h'(t*)), where h is its normalised step
     response and h(t*) = x1_d / (d + x1_d). Underdamped (k_d^2 < 4 k_p), h
     crosses 0 with a non-zero slope, so the velocity grows without bound as
     d grows. Over- or critically damped, h stays positive and -h'/h tends to
-    the slow rate lambda = k_d/2 - sqrt(k_d^2/4 - k_p), so the velocity
+    the slow rate lambda = k_d/2m - sqrt(k_d^2/4m^2 - k_p/m), so the velocity
     tends to lambda x1_d from below and never reaches it.
 
     Parameters
@@ -197,12 +197,13 @@ def impact_velocity_sup(p: LoopParams) -> float:
     float
         lambda x1_d, or ``inf`` for an underdamped position loop.
     """
-    s = 0.25 * p.k_d * p.k_d - p.k_p
+    k, d = p.k_p / p.mass, p.k_d / p.mass  # the unit-mass loop x1'' = -k (x1 - x1_d) - d x1'
+    s = 0.25 * d * d - k
     if s < 0.0:
         return math.inf
-    h = 0.5 * p.k_d
-    # lambda = h - sqrt(h^2 - k_p), written without cancellation
-    lam = p.k_p / (h + math.sqrt(s))
+    h = 0.5 * d
+    # lambda = h - sqrt(h^2 - k), written without cancellation
+    lam = k / (h + math.sqrt(s))
     return lam * p.x1_d
 
 
@@ -266,7 +267,7 @@ def certified_distance(p: LoopParams, x2_star: float) -> CertifiedDistance:
     sup = impact_velocity_sup(p)
     if sup <= x2_star:
         reason = (
-            f"the position loop is overdamped (k_d^2 >= 4 k_p): free flight from rest reaches the "
+            f"the position loop is overdamped (k_d^2 >= 4 {'m ' if p.mass != 1.0 else ''}k_p): free flight from rest reaches the "
             f"surface below lambda x1_d = {sup:.6g} mm/s <= x2* = {x2_star:.6g} mm/s from any distance"
         )
         return CertifiedDistance(math.inf, sup, reason)
@@ -328,7 +329,7 @@ def impact(p: LoopParams, P: np.ndarray, r_max: float, v: float) -> Impact:
     if p.b_c * v >= p.gamma2:  # arrives inside D_0: the jump happens at the impact
         x, up = (0.0, v), 0.0
     else:
-        fp = piece_flow(kappa_P(p), model, contact=True)
+        fp = piece_flow(kappa_P(p), model, True, p.mass)
         up = first_up_root(fp, 0.0, v, Guard(p.k_c, p.b_c, -p.gamma2, "jump"), T)
         if up is None:
             return Impact(v, None, math.inf, math.nan)
@@ -337,7 +338,7 @@ def impact(p: LoopParams, P: np.ndarray, r_max: float, v: float) -> Impact:
             return Impact(v, None, math.inf, math.nan)
         x = flow_state(fp, 0.0, v, up)
     ratio = lyapunov_value(P, p.x1_F, *x) / r_max
-    ff = piece_flow(kappa_F(p), model, contact=True)
+    ff = piece_flow(kappa_F(p), model, True, p.mass)
     peak = max(p.gamma2, extremes(ff, x[0], x[1], p.k_c, p.b_c, 0.0, T)[1])
     return Impact(v, x, ratio, peak, up)
 

@@ -202,7 +202,7 @@ class EventLoop:
             if self.stop is not None and self.stop(self.x1, self.x2, self.q, self.contact):
                 self.termination = "settled"
                 return
-            f = piece_flow(self.ctrl[self.q], self.model, self.contact)
+            f = piece_flow(self.ctrl[self.q], self.model, self.contact, self.p.mass)
             guards = self.model.guards(self.side, self.contact) + self.sw.guards(
                 self.q, self.side, self.contact, self.model
             )

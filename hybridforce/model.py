@@ -1,7 +1,7 @@
 """The plant and its controllers: loop parameters, the closed-form flow, kappa_P and kappa_F.
 
 Everything here is affine, and that is the point: the plant (4) is a unit
-mass, the contact force (5) is linear in the state on each side of the
+mass (or mass m: the flow divides by it), the contact force (5) is linear in the state on each side of the
 surface, and both controllers (6), (7) are affine in the state and in f_c.
 So on every *piece* (a controller, and a contact region) the closed loop is
 
@@ -16,7 +16,7 @@ logic variable ``q``); a contact model (:mod:`hybridforce.contact`) decides
 which states are in contact. Each is one class in its module with a registry
 entry.
 
-Units are the paper's: mm, s, N, unit mass.
+Units are the paper's: mm, s, N; mass in N s^2/mm (1 kg = 0.001), 1 by default.
 """
 
 from __future__ import annotations
@@ -54,6 +54,11 @@ class LoopParams:
         Hysteresis thresholds (N), gamma1 < gamma2.
     extra : tuple of (str, float)
         Parameters of other switching laws (:mod:`hybridforce.laws`), by name.
+    mass : float
+        Effective mass m of the plant m x1'' = u - f_c (N s^2/mm; 1 kg = 0.001).
+        The paper's plant (4) is m = 1.
+    u_max : float
+        Actuator limit (N): u is saturated to [-u_max, u_max]; ``inf`` for none.
     """
 
     k_c: float
@@ -66,6 +71,8 @@ class LoopParams:
     gamma1: float
     gamma2: float
     extra: tuple[tuple[str, float], ...] = ()
+    mass: float = 1.0
+    u_max: float = math.inf
 
     def param(self, name: str, default: float) -> float:
         """A switching law's own parameter from ``extra`` (e.g. ``phi1``), or ``default``."""
@@ -219,16 +226,24 @@ class Guard:
         return self.n1 * x1 + self.n2 * x2 + self.o
 
 
-def piece_flow(control: AffineControl, model: ContactModel, contact: bool) -> Flow:
-    """The affine flow of the plant (4) under ``control`` in a contact region.
+def piece_flow(
+    control: AffineControl, model: ContactModel, contact: bool, mass: float = 1.0
+) -> Flow:
+    """The affine flow of the plant m x2' = u - f_c under ``control`` in a contact region.
 
-    x2' = u - f_c with u = -a1 x1 - a2 x2 + af f_c + u0 and f_c = k_c x1 + b_c x2
-    in contact (0 out of it), so k = a1 + (1 - af) k_c, d = a2 + (1 - af) b_c.
+    With u = -a1 x1 - a2 x2 + af f_c + u0 and f_c = k_c x1 + b_c x2 in contact
+    (0 out of it), m x2' = -k' x1 - d' x2 + u0 with k' = a1 + (1 - af) k_c,
+    d' = a2 + (1 - af) b_c; the flow is the unit-mass one with k = k'/m,
+    d = d'/m, u = u0/m (m = 1 is the paper's plant (4), and dividing by 1 is exact).
     """
     if contact:
         g = 1.0 - control.af
-        return Flow(control.a1 + g * model.k_c, control.a2 + g * model.b_c, control.u0)
-    return Flow(control.a1, control.a2, control.u0)
+        k, d = control.a1 + g * model.k_c, control.a2 + g * model.b_c
+    else:
+        k, d = control.a1, control.a2
+    if mass == 1.0:
+        return Flow(k, d, control.u0)
+    return Flow(k / mass, d / mass, control.u0 / mass)
 
 
 def lyapunov_value(P: np.ndarray, x1_F: float, x1, x2):

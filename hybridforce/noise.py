@@ -73,7 +73,7 @@ class SampledRuns:
 
 
 def _step(x1, x2, u, side, t, k_c, b_c, euler):
-    """Advance by t (array) on the region given by ``side`` (bool array)."""
+    """Advance by t (array) on the region given by ``side`` (bool array), per unit mass."""
     if euler:
         f = np.where(side, k_c * x1 + b_c * x2, 0.0)
         return x1 + t * x2, x2 + t * (u - f)
@@ -149,7 +149,8 @@ def _run_sampled(
     n = int(round(t_max * rate))
     X = np.broadcast_to(np.asarray(x0, dtype=float), (runs, 2))
     x1, x2 = X[:, 0].copy(), X[:, 1].copy()
-    kc, bc, fd = p.k_c, p.b_c, p.f_c_d
+    kc, bc, fd, m = p.k_c, p.b_c, p.f_c_d, p.mass
+    ks, bs = kc / m, bc / m  # the flow of m x2' = u - f_c, per unit mass
     side = x1 >= 0.0
     q = np.full(runs, int(q0))
     touched = side.copy()
@@ -199,21 +200,22 @@ def _run_sampled(
         u = np.zeros(runs)
         for mode, c in ctrl.items():  # each mode's controller, on the measured values
             u = np.where(q == mode, c(x1_m, x2, f_m), u)
+        a = u / m if m != 1.0 else u  # the unit-mass input: m x2' = u - f_c
         # flow for one period, splitting at surface crossings
         rem = np.full(runs, h)
         for _ in range(4):
-            y1, y2 = _step(x1, x2, u, side, rem, kc, bc, euler)
+            y1, y2 = _step(x1, x2, a, side, rem, ks, bs, euler)
             cross = np.where(side, y1 < 0.0, y1 >= 0.0) & (rem > 0)
             if not euler:
                 # free flight can rise through the surface and fall back within the period
-                tv = np.where(u < 0, -x2 / np.where(u < 0, u, -1.0), -1.0)
+                tv = np.where(a < 0, -x2 / np.where(a < 0, a, -1.0), -1.0)
                 dip = (
                     (~side)
                     & (~cross)
                     & (rem > 0)
                     & (tv > 0)
                     & (tv < rem)
-                    & (x1 + x2 * tv + 0.5 * u * tv * tv >= 0.0)
+                    & (x1 + x2 * tv + 0.5 * a * tv * tv >= 0.0)
                 )
                 cross_end = np.where(dip, tv, rem)
                 cross = cross | dip
@@ -226,12 +228,12 @@ def _run_sampled(
             hi = cross_end.copy()
             for _b in range(60):
                 mid = 0.5 * (lo + hi)
-                m1, _ = _step(x1, x2, u, side, mid, kc, bc, euler)
+                m1, _ = _step(x1, x2, a, side, mid, ks, bs, euler)
                 past = np.where(side, m1 < 0.0, m1 >= 0.0)
                 hi = np.where(past, mid, hi)
                 lo = np.where(past, lo, mid)
             tau = np.where(cross, hi, rem)
-            z1, z2 = _step(x1, x2, u, side, tau, kc, bc, euler)
+            z1, z2 = _step(x1, x2, a, side, tau, ks, bs, euler)
             entering = cross & ~side
             leaving = cross & side
             impact = np.where(entering & np.isnan(impact) & (x1 < 0), z2, impact)
@@ -246,7 +248,7 @@ def _run_sampled(
             if not (rem > 0).any():
                 break
         else:
-            x1, x2 = _step(x1, x2, u, side, rem, kc, bc, euler)
+            x1, x2 = _step(x1, x2, a, side, rem, ks, bs, euler)
         peak = np.maximum(peak, np.where(side, kc * x1 + bc * x2, 0.0))
         low = np.minimum(low, np.where(side, kc * x1 + bc * x2, np.inf))
     if ecount:

@@ -180,9 +180,11 @@ class IvpLoop(EventLoop):
             return 0.0, None, x1, x2
         u, model, contact = self.ctrl[self.q], self.model, self.contact
 
+        m = self.p.mass
+
         def accel(y1, y2):
             fc = model.force(y1, y2, contact)
-            return u(y1, y2, fc) - fc
+            return (u(y1, y2, fc) - fc) / m
 
         def rhs(t, y):
             return [y[1], accel(y[0], y[1])]
