@@ -3,7 +3,7 @@
 A file becomes frozen dataclasses here, and every input check happens here,
 once, where the input enters. Numerics downstream trust these values.
 
-Units are the paper's: mm, s, N (unit mass).
+Units are the paper's: mm, s, N; mass in N s^2/mm (1 kg = 0.001).
 """
 
 from __future__ import annotations
@@ -22,13 +22,17 @@ import yaml
 from hybridforce.errors import ConfigError, Problem
 from hybridforce.io import write_text_atomic
 from hybridforce.laws import LAWS
+from hybridforce.robot import FILTERS, Robot, SensorFilter, contact_params
 
 __all__ = [
     "SUPPORTED_RANGES",
     "SWEEP_RANGES",
+    "Actuator",
     "Config",
     "ControllerSpec",
     "Environment",
+    "Plant",
+    "Sensor",
     "Setpoint",
     "config_from_mapping",
     "config_to_mapping",
@@ -41,20 +45,59 @@ __all__ = [
 ]
 
 
+#: Contact models a file may name (hybridforce.contact.CONTACT_MODELS; hunt-crossley is non-affine).
+CONTACT_NAMES = ("kelvin-voigt", "unilateral", "hunt-crossley")
+
+
 @dataclass(frozen=True)
 class Environment:
-    """Kelvin-Voigt contact, eq. (5): f_c = k_c x1 + b_c x2 for x1 >= 0.
+    """The surface: Kelvin-Voigt numbers for the design, and the model the arm meets.
 
     Attributes
     ----------
     k_c : float
-        Stiffness, N/mm, > 0.
+        Stiffness, N/mm, > 0, eq. (5). The design (Section V) is made for it.
     b_c : float
-        Damping, N s/mm, > 0.
+        Damping, N s/mm, > 0, eq. (5).
+    model : str
+        The contact model of the true surface (default ``kelvin-voigt``, eq. (5)).
+    k, n, alpha : float, optional
+        Hunt-Crossley f = k x1^n (1 + 1.5 alpha x2): k in N/mm^n (default:
+        matched to k_c, the same force at x1_F), n (default 3/2), alpha in
+        s/mm (default 2e-4).
     """
 
     k_c: float
     b_c: float
+    model: str | None = None
+    k: float | None = None
+    n: float | None = None
+    alpha: float | None = None
+
+
+@dataclass(frozen=True)
+class Plant:
+    """The arm: its effective mass (N s^2/mm; 1 kg = 0.001). ``None``: the paper's unit mass."""
+
+    mass: float | None = None
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """The force sensor: a filter (low-pass by cutoff or coefficient, or moving average) and a bias (N)."""
+
+    filter: str | None = None
+    cutoff: float | None = None
+    coefficient: float | None = None
+    samples: float | None = None
+    bias: float | None = None
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """The actuator limit u_max (N): u is saturated to [-u_max, u_max]. ``None``: no limit."""
+
+    u_max: float | None = None
 
 
 @dataclass(frozen=True)
@@ -89,6 +132,9 @@ class ControllerSpec:
     gamma2_position: float = 0.5
     P_f: tuple[tuple[float, float], tuple[float, float]] | None = None
     law_params: tuple[tuple[str, float], ...] = ()
+    rate: float | None = None
+    delay: float | None = None
+    delay_samples: float | None = None
 
 
 @dataclass(frozen=True)
@@ -104,6 +150,37 @@ class Config:
     controller: ControllerSpec = field(default_factory=ControllerSpec)
     source: str = "<defaults>"
     given: frozenset[str] = frozenset()
+    plant: Plant = field(default_factory=Plant)
+    sensor: Sensor = field(default_factory=Sensor)
+    actuator: Actuator = field(default_factory=Actuator)
+
+    @property
+    def robot(self) -> Robot:
+        """The robot model of the file (:class:`~hybridforce.robot.Robot`); the ideal when none is given."""
+        env, sen, ctl = self.environment, self.sensor, self.controller
+        kind = sen.filter or (
+            "lowpass"
+            if sen.cutoff is not None or sen.coefficient is not None
+            else "moving-average"
+            if sen.samples is not None
+            else "none"
+        )
+        filt = SensorFilter(
+            kind, sen.cutoff, sen.coefficient, int(sen.samples) if sen.samples is not None else 1
+        )
+        model = env.model or "kelvin-voigt"
+        params = contact_params(model, env.k_c, self.setpoint.f_c_d, env.k, env.n, env.alpha)
+        return Robot(
+            mass=1.0 if self.plant.mass is None else self.plant.mass,
+            rate=ctl.rate,
+            delay=0.0 if ctl.delay is None else ctl.delay,
+            delay_samples=ctl.delay_samples,
+            filter=filt,
+            bias=0.0 if sen.bias is None else sen.bias,
+            u_max=math.inf if self.actuator.u_max is None else self.actuator.u_max,
+            contact=model,
+            contact_params=params,
+        )
 
 
 def default_config() -> Config:
@@ -131,12 +208,24 @@ class _Range:
     high: float = math.inf
     low_open: bool = True
     high_open: bool = True
+    integer: bool = False
 
     def contains(self, x: float) -> bool:
         """Whether the finite number ``x`` lies in the interval."""
         above = x > self.low if self.low_open else x >= self.low
         below = x < self.high if self.high_open else x <= self.high
-        return above and below
+        return above and below and (not self.integer or x == int(x))
+
+
+@dataclass(frozen=True)
+class _Choice:
+    """One of a fixed set of names."""
+
+    options: tuple[str, ...]
+
+    @property
+    def text(self) -> str:
+        return "one of " + ", ".join(self.options)
 
 
 _NUMBER = _Range("a number")
@@ -166,6 +255,20 @@ _FACTOR = _span(1e-3, 1e3)  # x1_d_factor
 _THRESHOLD = _span(-1e6, 1e6)  # N: gamma1, gamma2
 _MATRIX_ENTRY = _span(-1e12, 1e12)  # P_f entries
 _MATRIX_TEXT = "a symmetric 2x2 matrix [[a, c], [c, b]]"
+_MASS = _span(1e-9, 1e6)  # N s^2/mm (1 kg = 0.001)
+_RATE = _span(1.0, 1e7)  # Hz
+_DELAY = _span(0.0, 10.0)  # s
+_DELAY_SAMPLES = _span(0.0, 1e4)
+_CUTOFF = _span(1e-3, 1e7)  # Hz
+_COEFFICIENT = _Range("a number in (0, 1]", low=0.0, high=1.0, high_open=False)
+_SAMPLES = _Range(
+    "an integer in [1, 100000]", 1.0, 1e5, low_open=False, high_open=False, integer=True
+)
+_BIAS = _span(-1e6, 1e6)  # N
+_U_MAX = _span(1e-6, 1e9)  # N
+_HC_K = _span(1e-6, 1e9)  # N/mm^n
+_HC_N = _span(1.0, 3.0)
+_HC_ALPHA = _span(0.0, 1.0)  # s/mm
 
 
 @dataclass(frozen=True)
@@ -201,6 +304,10 @@ _SECTIONS: tuple[_Section, ...] = (
         (
             _Key("k_c", _STIFFNESS, "N/mm, contact stiffness, eq. (5)", required=True),
             _Key("b_c", _DAMPING, "N s/mm, contact damping, eq. (5)", required=True),
+            _Key("model", _Choice(CONTACT_NAMES), "true surface's contact model (robot)"),
+            _Key("k", _HC_K, "N/mm^n, Hunt-Crossley stiffness (default: matched at x1_F)"),
+            _Key("n", _HC_N, "Hunt-Crossley exponent (default 1.5)"),
+            _Key("alpha", _HC_ALPHA, "s/mm, Hunt-Crossley restitution factor (default 2e-4)"),
         ),
         required=True,
     ),
@@ -242,10 +349,28 @@ _SECTIONS: tuple[_Section, ...] = (
                 for law in LAWS.values()
                 for p in law.params
             ),
+            _Key("rate", _RATE, "Hz, sampled controller rate (robot; none: continuous)"),
+            _Key("delay", _DELAY, "s, from a sample to applying its u (robot)"),
+            _Key("delay_samples", _DELAY_SAMPLES, "the delay in samples (robot)"),
         ),
         required=False,
     ),
+    _Section("plant", (_Key("mass", _MASS, "N s^2/mm, effective mass (1 kg = 0.001)"),), False),
+    _Section(
+        "sensor",
+        (
+            _Key("filter", _Choice(FILTERS), "force filter at the samples"),
+            _Key("cutoff", _CUTOFF, "Hz, low-pass cutoff"),
+            _Key("coefficient", _COEFFICIENT, "low-pass coefficient, as ROS 2 writes it"),
+            _Key("samples", _SAMPLES, "moving-average length"),
+            _Key("bias", _BIAS, "N, force-sensor bias"),
+        ),
+        False,
+    ),
+    _Section("actuator", (_Key("u_max", _U_MAX, "N, actuator limit |u| <= u_max"),), False),
 )
+#: Controller keys of the robot model; they go to Config.robot, not to the synthesis.
+_ROBOT_CONTROLLER_KEYS = ("rate", "delay", "delay_samples")
 #: Controller keys that belong to a switching law; they go to ControllerSpec.law_params.
 _LAW_KEYS = frozenset(p.name for law in LAWS.values() for p in law.params)
 
@@ -254,7 +379,7 @@ SUPPORTED_RANGES: dict[str, tuple[float, float]] = {
     f"{section.name}.{key.name}": (key.kind.low, key.kind.high)
     for section in _SECTIONS
     for key in section.keys
-    if key.kind is not None
+    if isinstance(key.kind, _Range)
 }
 SUPPORTED_RANGES["controller.P_f[i][j]"] = (_MATRIX_ENTRY.low, _MATRIX_ENTRY.high)
 
@@ -269,11 +394,12 @@ _OVERRIDES: tuple[tuple[str, str, str], ...] = (
 _EXCLUSIVE: tuple[tuple[tuple[str, ...], str], ...] = (
     *(((key, fallback), why) for key, fallback, why in _OVERRIDES),
     (("rho", "margin", "P_f"), "each one chooses P_f"),
+    (("delay", "delay_samples"), "both set the delay"),
 )
 _SYMMETRY_TOL = 1e-12
 _HEADER = (
     "hybridforce configuration (Carloni et al., hybrid position/force control).",
-    "Units: mm, s, N (unit mass). Controller keys left out are synthesised (Section V).",
+    "Units: mm, s, N; mass N s^2/mm. Controller keys left out are synthesised (Section V).",
 )
 
 
@@ -725,6 +851,8 @@ def _check(data: Any, source: str, lines: Mapping[str, int], problems: list[Prob
             raw[path] = body[spec.name]
             if spec.kind is None:
                 value = _check_matrix(raw[path], path, report)
+            elif isinstance(spec.kind, _Choice):
+                value = _check_choice(raw[path], spec.kind, path, report)
             else:
                 value = _check_number(raw[path], spec.kind, path, report)
             if value is not None:
@@ -740,11 +868,15 @@ def _check(data: Any, source: str, lines: Mapping[str, int], problems: list[Prob
             _describe(raw["setpoint.f_c_max"]),
         )
 
+    _check_robot(values, given, raw, report)
     if report.items:
         raise ConfigError(_in_file_order(report.items))
     return Config(
         environment=Environment(**values["environment"]),
         setpoint=Setpoint(**values["setpoint"]),
+        plant=Plant(**values["plant"]),
+        sensor=Sensor(**values["sensor"]),
+        actuator=Actuator(**values["actuator"]),
         controller=ControllerSpec(
             **{k: v for k, v in values["controller"].items() if k not in _LAW_KEYS},
             law_params=tuple(
@@ -801,6 +933,67 @@ def _check_exclusive(given: set[str], report: _Problems) -> None:
         found = [f"{p} (line {report.lines[p]})" if p in report.lines else p for p in paths]
         expected = "only one of " + ", ".join(f"controller.{k}" for k in group)
         report.add(paths[-1], expected, ", ".join(found[:-1]) + " and " + found[-1], why)
+
+
+def _check_robot(
+    values: dict[str, dict[str, Any]], given: set[str], raw: dict[str, Any], report: _Problems
+) -> None:
+    """The robot keys that only make sense together (a filter needs a rate, ...)."""
+    sensor = values["sensor"]
+    kinds = {
+        "lowpass": ("sensor.cutoff", "sensor.coefficient"),
+        "moving-average": ("sensor.samples",),
+    }
+    named = sensor.get("filter")
+    params = [p for ks in kinds.values() for p in ks if p in given]
+    if named is not None:
+        own = kinds.get(named, ())
+        for p in params:
+            if p not in own:
+                report.add(p, f"no {p} with sensor.filter: {named}", _describe(raw[p]))
+        if named != "none" and not any(p in given for p in own):
+            report.add(
+                "sensor.filter",
+                f"sensor.filter: {named} with " + " or ".join(own),
+                f"sensor.filter: {named} alone",
+            )
+    else:
+        used = [k for k, ks in kinds.items() if any(p in given for p in ks)]
+        if len(used) > 1:
+            report.add(params[-1], "the keys of one filter", ", ".join(params))
+    if "sensor.cutoff" in given and "sensor.coefficient" in given:
+        report.add("sensor.coefficient", "only one of sensor.cutoff, sensor.coefficient", "both")
+    if "controller.rate" not in given:
+        for p in ("controller.delay", "controller.delay_samples", "sensor.bias", *params):
+            if p in given:
+                report.add(
+                    p,
+                    "controller.rate as well (it models the sampled controller)",
+                    "no controller.rate",
+                    "set controller.rate in Hz",
+                )
+        if named not in (None, "none"):
+            report.add("sensor.filter", "controller.rate as well", "no controller.rate")
+    model = values["environment"].get("model")
+    if "environment.model" in given and model is None:
+        return  # a misspelt model is reported already
+    if model != "hunt-crossley":
+        for key in ("k", "n", "alpha"):
+            p = f"environment.{key}"
+            if p in given:
+                report.add(p, "environment.model: hunt-crossley with it", f"model {model or 'kelvin-voigt'}")
+
+
+def _check_choice(value: Any, kind: _Choice, path: str, report: _Problems) -> str | None:
+    """The value if it is one of ``kind.options``; else report it (with a did-you-mean)."""
+    if isinstance(value, str) and value in kind.options:
+        return value
+    hint = ""
+    if isinstance(value, str):
+        close = difflib.get_close_matches(value, kind.options, n=1)
+        hint = f"did you mean {close[0]!r}?" if close else ""
+    report.add(path, kind.text, _describe(value), hint)
+    return None
 
 
 def _check_number(value: Any, kind: _Range, path: str, report: _Problems) -> float | None:

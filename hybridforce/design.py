@@ -35,6 +35,7 @@ from .certify import (
 from .config import Config, ControllerSpec
 from .laws import LAWS
 from .model import LoopParams
+from .robot import Robot
 
 # ---------------------------------------------------------------------------
 # Lemma 5.1
@@ -531,6 +532,8 @@ class Design:
     gamma2_max_switch: float = math.nan
     impacts: ImpactScan | None = None
     certified: CertifiedDistance | None = None
+    mass: float = 1.0
+    robot: Robot = field(default_factory=Robot)
 
     @property
     def ok(self) -> bool:
@@ -555,6 +558,8 @@ class Design:
             self.gamma1,
             self.gamma2,
             self.law_params,
+            mass=self.mass,
+            u_max=self.robot.u_max,
         )
 
     def controller_dict(self) -> dict:
@@ -602,6 +607,7 @@ class Design:
                 "peak_force_certified": None if self.impacts is None else self.impacts.peak_force,
                 "certified_start": None if self.certified is None else self.certified.to_dict(),
             },
+            "robot": self.robot.to_dict(),
             "given": list(self.given),
             "synthesised": list(self.synthesised),
             "checks": [c.to_dict() for c in self.checks],
@@ -645,6 +651,7 @@ def design(cfg: Config) -> Design:
     """
     env, sp, ctl = cfg.environment, cfg.setpoint, cfg.controller
     k_c, b_c, f_c_d = env.k_c, env.b_c, sp.f_c_d
+    m = cfg.robot.mass  # the plant m x1'' = u - f_c; m = 1 is the paper's
     given: list[str] = []
     synth: list[str] = []
     x1_F = f_c_d / k_c
@@ -655,9 +662,11 @@ def design(cfg: Config) -> Design:
         k_f = ctl.k_f
         given.append("k_f")
     else:
-        k_f = ctl.force_bandwidth**2 / k_c
+        k_f = m * ctl.force_bandwidth**2 / k_c
         synth.append("k_f")
-    span = rho_interval(k_c, b_c, k_f)
+    # A_F, hence Q_f and Lemma 5.1, depend on k_f and m only through g = k_f / m
+    g = k_f / m if m != 1.0 else k_f
+    span = rho_interval(k_c, b_c, g)
     x2_sup = impact_velocity_bound(lyapunov_matrix(span[0], k_c, b_c), x1_F) if span else None
 
     # P_f -------------------------------------------------------------------
@@ -685,20 +694,20 @@ def design(cfg: Config) -> Design:
             given.append("margin")
         elif span is not None:
             rho, rule = (
-                best_rho(k_c, b_c, k_f, span),
+                best_rho(k_c, b_c, g, span),
                 "max decay rate lambda_min(Q_f)/lambda_max(P_f)",
             )
             synth.append("rho")
         else:
             # no admissible rho: report the best over (0, 1); the Q_f check fails
             rho, rule = (
-                best_rho(k_c, b_c, k_f, (1e-9, 1.0 - 1e-9)),
+                best_rho(k_c, b_c, g, (1e-9, 1.0 - 1e-9)),
                 "no admissible rho (best over (0, 1))",
             )
             synth.append("rho")
         P = lyapunov_matrix(rho, k_c, b_c)
 
-    Q = q_matrix(P, k_c, b_c, k_f)
+    Q = q_matrix(P, k_c, b_c, g)
     b = float(P[1, 1])
     P_pd = bool(np.all(np.linalg.eigvalsh(P) > 0.0))
     r_max = r_max_of(P, x1_F) if b > 0 else math.nan
@@ -714,7 +723,9 @@ def design(cfg: Config) -> Design:
         gamma1 = g1_min + ctl.gamma1_position * (g1_max - g1_min)
     given += [k for k in ("x1_d", "gamma1", "gamma2") if getattr(ctl, k) is not None]
     synth += [k for k in ("x1_d", "gamma1", "gamma2") if getattr(ctl, k) is None]
-    base = LoopParams(k_c, b_c, ctl.k_p, ctl.k_d, k_f, math.nan, f_c_d, gamma1, math.nan)
+    base = LoopParams(
+        k_c, b_c, ctl.k_p, ctl.k_d, k_f, math.nan, f_c_d, gamma1, math.nan, mass=m
+    )
     certifiable = P_pd and _positive_finite(r_max) and _positive_finite(x2_star)
     x1_d, gamma2, g2_max, g2_switch, scan = _choose_x1d_gamma2(
         ctl, base, P, r_max, x2_star, x1d_min, g2_min, certifiable
@@ -751,11 +762,18 @@ def design(cfg: Config) -> Design:
         k_c=k_c, b_c=b_c, f_c_d=f_c_d, f_c_max=sp.f_c_max, k_p=ctl.k_p, k_d=ctl.k_d, k_f=k_f,
         x1_d=x1_d, gamma1=gamma1, gamma2=gamma2, P_f=P, Q_f=Q, rho=rho, rho_interval=span, beta=beta,
         x1_F=x1_F, x2_star=x2_star, x2_star_sup=x2_sup, r_max=r_max, gamma1_min=g1_min, gamma1_max=g1_max,
-        x1_d_min=x1d_min, gamma2_min=g2_min, gamma2_max=g2_max, k_f_interval=k_f_interval(P, k_c, b_c),
-        k_f_eq12=k_f_eq12(P, k_c, b_c), decay_rate=decay_rate(P, Q) if P_pd else math.nan,
+        x1_d_min=x1d_min, gamma2_min=g2_min, gamma2_max=g2_max, k_f_interval=_scaled(k_f_interval(P, k_c, b_c), m),
+        k_f_eq12=m * k_f_eq12(P, k_c, b_c), mass=m, robot=cfg.robot, decay_rate=decay_rate(P, Q) if P_pd else math.nan,
         checks=tuple(checks), rho_rule=rule, source=cfg.source, given=tuple(given), synthesised=tuple(synth),
         gamma2_max_switch=g2_switch, impacts=scan, certified=certified, law_params=ctl.law_params,
     )  # fmt: skip
+
+
+def _scaled(span: tuple[float, float] | None, m: float) -> tuple[float, float] | None:
+    """An interval of g = k_f / m as an interval of k_f."""
+    if span is None or m == 1.0:
+        return span
+    return (m * span[0], m * span[1])
 
 
 def _positive_finite(x: float) -> bool:

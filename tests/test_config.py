@@ -484,8 +484,17 @@ def test_schema_covers_every_dataclass_field() -> None:
         "environment": [f.name for f in dataclasses.fields(config_module.Environment)],
         "setpoint": [f.name for f in dataclasses.fields(config_module.Setpoint)],
         # law_params holds the switching laws' own keys, which follow the dataclass fields
-        "controller": [f.name for f in dataclasses.fields(ControllerSpec) if f.name != "law_params"]
-        + [p.name for law in LAWS.values() for p in law.params],
+        # law_params holds the switching laws' own keys; the robot's controller keys come last
+        "controller": [
+            f.name
+            for f in dataclasses.fields(ControllerSpec)
+            if f.name not in ("law_params", "rate", "delay", "delay_samples")
+        ]
+        + [p.name for law in LAWS.values() for p in law.params]
+        + ["rate", "delay", "delay_samples"],
+        "plant": [f.name for f in dataclasses.fields(config_module.Plant)],
+        "sensor": [f.name for f in dataclasses.fields(config_module.Sensor)],
+        "actuator": [f.name for f in dataclasses.fields(config_module.Actuator)],
     }
 
 
