@@ -114,6 +114,7 @@ CONTACT_HELP = "; ".join(f"{name}: {cls.summary}" for name, cls in CONTACT_MODEL
 class Method(str, Enum):
     exact = "exact"
     ivp = "ivp"
+    sampled = "sampled"
 
 
 # ---------------------------------------------------------------------------
@@ -546,10 +547,11 @@ def simulate_cmd(
         "--law",
         help=LAW_HELP + ".",
     ),
-    contact: Contact = typer.Option(
-        Contact("kelvin-voigt"),
+    contact: Optional[Contact] = typer.Option(
+        None,
         "--contact",
-        help=CONTACT_HELP + ".",
+        help=CONTACT_HELP + ".  [default: the file's environment.model, else kelvin-voigt]",
+        show_default=False,
     ),
     t_max: float = typer.Option(
         10.0,
@@ -563,8 +565,13 @@ def simulate_cmd(
         callback=_whole(1, J_MAX_LIMIT),
         help="Jump limit (also the switch limit of --sigma); reaching it is reported as Zeno/chattering.",
     ),
-    method: Method = typer.Option(
-        Method.exact, "--method", help="exact: closed form; ivp: scipy solve_ivp (cross-check)."
+    method: Optional[Method] = typer.Option(
+        None,
+        "--method",
+        help="exact: closed form; ivp: scipy's DOP853 (cross-check, and non-affine contact); "
+        "sampled: the robot's sampled loop at --rate.  [default: sampled when the file sets "
+        "controller.rate or --sigma is given, else exact]",
+        show_default=False,
     ),
     json_: bool = JsonOpt,
     csv_file: Optional[Path] = _output_option("--csv", "Write dense samples t, j, x1, x2, q, f_c."),
@@ -584,11 +591,13 @@ def simulate_cmd(
     seed: int = typer.Option(
         0, "--seed", callback=_whole(0), help="Noise seed (>= 0), with --sigma."
     ),
-    rate: float = typer.Option(
-        1000.0,
+    rate: Optional[float] = typer.Option(
+        None,
         "--rate",
-        help="Controller rate (Hz, zero-order hold, at most 1e6), with --sigma.",
-        callback=_rate,
+        help="Controller rate (Hz, zero-order hold, at most 1e6) of the sampled loop.  "
+        "[default: the file's controller.rate, else 1000]",
+        callback=lambda v: v if v is None else _rate(v),
+        show_default=False,
     ),
     max_memory: int = MaxMemoryOpt,
 ) -> None:
@@ -605,63 +614,75 @@ def simulate_cmd(
       hforce simulate configs/stiff.yaml --x0 -0.5,0 --law disc --json
       hforce simulate design.yaml --csv run.csv
       hforce simulate --sigma 0.5 --seed 1 --plot fig9.png   # noisy, sampled at 1 kHz
+      hforce simulate robot.yaml --method sampled --rate 200   # the robot's loop at 200 Hz
     """
     from .simulate import simulate
 
-    _noise_values([sigma] if sigma is not None else [], sigma_x, rate, 1)
+    with _input_errors():
+        cfg = load_config(config)
+    robot = cfg.robot  # the file's robot decides the defaults below
+    sampled = method is Method.sampled or sigma is not None or (method is None and robot.sampled)
+    rate_used = rate if rate is not None else (robot.rate or 1000.0)
+    _noise_values([sigma] if sigma is not None else [], sigma_x, rate_used, 1)
     if method is Method.ivp and t_max > T_MAX_IVP_LIMIT:
         raise _fail(
             f"hforce: error: --t-max {_g(t_max)}: expected at most {_g(T_MAX_IVP_LIMIT)} s with "
             "--method ivp (solve_ivp takes about 7 ms per simulated second), "
             f"found {_g(t_max)}"
         )
-    if sigma is not None:
-        if contact.value != "kelvin-voigt":
-            raise _fail(
-                "hforce: error: --sigma: the sampled, noisy loop supports --contact kelvin-voigt only"
-            )
-        n = _samples(t_max, rate)
+    if sigma is not None and method is not None and method is not Method.sampled:
+        raise _fail(
+            f"hforce: error: --sigma: expected --method sampled (the noisy loop is sampled), "
+            f"found --method {method.value}"
+        )
+    if sampled:
+        n = _samples(t_max, rate_used)
         budget = _Budget(max_memory)
         per = _SAMPLED_PER_SAMPLE + _CSV_PER_SAMPLE * (csv_file is not None)
         per += _PLOT_PER_SAMPLE * (plot_file is not None)
-        budget.add(n * per, f"--t-max {_g(t_max)} at --rate {_g(rate)} ({n} samples)")
+        budget.add(n * per, f"--t-max {_g(t_max)} at --rate {_g(rate_used)} ({n} samples)")
         budget.check()
     _outputs(("--csv", csv_file), ("--plot", plot_file))
-    d = _load_design(config)
+    from .design import design
+
+    d = design(cfg)
     if not d.ok:
         failed = ", ".join(c.name for c in d.checks if not c.passed)
         sys.stderr.write(f"warning: the design fails its checks ({failed}); simulating it anyway\n")
+    if contact is not None and contact.value != robot.contact:
+        robot = robot.with_contact(contact.value, d.k_c, d.f_c_d)
     start = x0 if x0 is not None else (-1.0, 0.0)
     from .certify import start_outside
 
-    outside = None if sigma is not None else start_outside(d, start, q0, law.value)
+    outside = None if sampled else start_outside(d, start, q0, law.value)
     if outside is not None:
         sys.stderr.write(
             f"note: the start ({_g(start[0])}, {_g(start[1])}), q0 = {q0}, is outside the certified "
             f"set: {outside}; the design promises nothing for it\n"
         )
-    p = d.loop_params()
-    r = simulate(
-        p,
-        start,
-        q0,
-        law=law.value,
-        contact=contact.value,
-        t_max=t_max,
-        j_max=j_max,
-        method=method.value,
-        f_c_max=d.f_c_max,
-    )
-    clean = None
-    if sigma is not None:
-        from .noise import sampled_result
-
-        clean, r = (
-            r,
-            sampled_result(
-                p, start, q0, law.value, t_max, rate, sigma, sigma_x, seed, d.f_c_max, j_max
-            ),
+    if not sampled and robot.rate is not None:
+        sys.stderr.write(
+            "note: --method continuous: the controller's rate, delay and sensor are not modelled\n"
         )
+    p = d.loop_params()
+    model = robot.contact_model(d.k_c, d.b_c)
+    cont = Method.ivp.value if method is Method.ivp else Method.exact.value
+    clean = None
+    if not sampled or sigma is not None:
+        clean = simulate(
+            p, start, q0, law=law.value, contact=model, t_max=t_max, j_max=j_max, method=cont,
+            f_c_max=d.f_c_max,
+        )  # fmt: skip
+    r = clean
+    if sampled:
+        from .sampled import simulate_robot
+
+        r = simulate_robot(
+            p, robot.at_rate(rate_used), start, q0, law=law.value, t_max=t_max, j_max=j_max,
+            f_c_max=d.f_c_max, sigma=sigma or 0.0, sigma_x=sigma_x, seed=seed,
+        )  # fmt: skip
+        if sigma is None:
+            clean = None
     if csv_file is not None:
         _write(csv_file, report.simulation_csv(r), "samples")
     if plot_file is not None:

@@ -411,8 +411,12 @@ def simulate_sampled(
     sigma: float = 0.0,
     sigma_x: float = 0.0,
     seed: int = 0,
+    robot=None,
 ):
-    """The ``sampled`` method of :func:`hybridforce.simulate.simulate`: one run of the sampled loop.
+    """The ``sampled`` method of :func:`hybridforce.simulate.simulate`: one run of the robot's loop.
+
+    A thin adapter to :func:`hybridforce.sampled.simulate_robot`: without a
+    ``robot`` it is the paper's loop (its mass and u_max) sampled at ``rate``.
 
     Parameters
     ----------
@@ -425,7 +429,7 @@ def simulate_sampled(
     law : str
         A registered law.
     contact : str
-        Only ``kelvin-voigt``.
+        A contact model name (used when ``robot`` is not given).
     t_max : float
         Final time (s).
     j_max : int
@@ -442,14 +446,25 @@ def simulate_sampled(
         Force (N) and position (mm) noise.
     seed : int
         Noise seed.
+    robot : Robot, optional
+        The robot (mass, delay, filter, bias, u_max, contact); its rate wins over ``rate``.
 
     Returns
     -------
     SimulationResult
     """
-    if contact != "kelvin-voigt":
-        raise ValueError(f"the sampled method supports kelvin-voigt contact only, not {contact!r}")
-    return sampled_result(params, x0, q0, law, t_max, rate, sigma, sigma_x, seed, f_c_max, j_max)
+    from .robot import Robot
+    from .sampled import simulate_robot
+
+    if robot is None:
+        name = contact if isinstance(contact, str) else contact.name
+        robot = Robot(mass=params.mass, rate=float(rate), u_max=params.u_max, contact=name)
+    elif robot.rate is None:
+        robot = robot.at_rate(rate)
+    return simulate_robot(
+        params, robot, x0, q0, law=law, t_max=t_max, j_max=j_max, f_c_max=f_c_max,
+        sigma=sigma, sigma_x=sigma_x, seed=seed,
+    )  # fmt: skip
 
 
 def sampled_result(

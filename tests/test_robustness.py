@@ -312,7 +312,7 @@ def bad_arguments(root: Path) -> dict[str, list[tuple[str, ...]]]:
         *opts("--method", ["x"]), *opts("--sigma", BAD_NOISE), *opts("--sigma-x", BAD_NOISE),
         *opts("--seed", ["-1", "x", "1.5"]), *opts("--rate", BAD_RATE), *opts("--max-memory", BAD_MEMORY),
         ("--method", "ivp", "--t-max", "5000"), ("--sigma", "1", "--rate", "1e6", "--t-max", "100"),
-        ("--sigma", "1", "--contact", "unilateral"), ("--sigma", "1", "--t-max", "1e4", "--csv", str(root / "big.csv")),
+        ("--sigma", "1", "--method", "ivp"), ("--sigma", "1", "--t-max", "1e4", "--csv", str(root / "big.csv")),
         *_bad_outputs(root, ["--csv", "--plot"]),
     ]  # fmt: skip
     sweep = [

@@ -1,0 +1,611 @@
+"""The robot's loop: a sampled, delayed controller on a plant that flows exactly between samples.
+
+A real controller runs at ``rate`` Hz. At each sample t_k = k h (h = 1/rate)
+it reads the position and the force sensor, filters the force
+(:class:`~hybridforce.robot.SensorFilter`), lets the switching law decide on
+those measured values (:meth:`~hybridforce.laws.SwitchingLaw.settle`),
+computes u from the controller of the new mode, saturates it to
+[-u_max, u_max] and sends it. The actuator applies it ``delay`` after the
+sample and holds it (zero-order hold) until the next command arrives.
+
+Between samples the plant m x1'' = u - f_c flows under a constant u. On an
+affine contact model (Kelvin-Voigt, unilateral) every interval is a piece of
+closed form, and the surface crossings inside it are located exactly: in
+free flight x1 is a quadratic in t (its first root is taken in closed form),
+in contact the crossing is the first root of the closed form
+(:func:`~hybridforce.exact.first_up_root`), looked for only where one can lie
+(the guard is reached at the end, or has an interior maximum, or the piece
+oscillates more than half a period per interval). A non-affine model
+(Hunt-Crossley) is integrated by classical RK4 with enough sub-steps per
+interval to resolve its contact frequency, and crossings are located on the
+sub-steps by bisection; that is checked against scipy at tight tolerance in
+the tests.
+
+Measurement model, at each sample: f_meas = filter(f_c + bias + sigma n_k),
+x1_meas = x1 + sigma_x n'_k, x2 exact, with n_k, n'_k standard normal draws
+from ``numpy.random.default_rng(SeedSequence([seed]))`` (force first). The
+filter starts settled on the first measurement; before the first command
+arrives (a delay), the actuator holds the first command.
+
+Units are the paper's: mm, s, N; mass in N s^2/mm.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from .contact import ContactModel, contact_model
+from .exact import extremes, first_up_root, flow_state
+from .laws import switching_law
+from .model import Flow, LoopParams
+from .results import Event, HybridArc, Metrics, SimulationResult, termination_message
+from .robot import Robot
+
+__all__ = ["RobotRun", "run_robot", "simulate_robot"]
+
+_SETTLE_BAND = 0.02  # as the continuous methods' settling time
+_RK4_ANGLE = 0.05  # radians of the contact oscillation per RK4 sub-step
+_RK4_MAX = 4096  # sub-steps per interval, at most
+
+
+@dataclass(frozen=True, eq=False)
+class RobotRun:
+    """One run of the robot's loop (units: mm, mm/s, N, s).
+
+    Attributes
+    ----------
+    bounces, jumps : int
+        Returns to x1 < 0 after first contact; changes of q.
+    impact_velocity : float or None
+        x2 at the first crossing into x1 >= 0 from x1 < 0.
+    peak_force, peak_penetration : float
+        Largest true f_c and x1 (exact on affine contact: interior maxima of
+        each interval are found in closed form).
+    min_contact_force : float or None
+        Smallest true f_c at the samples in contact.
+    settling_time : float or None
+        Sample time after which the true f_c stays within 2 % of f_c_d, or None.
+    final_x : (float, float)
+    final_q : int
+    final_force : float
+    termination : str
+        ``t_max``, ``j_max`` or ``non_finite``.
+    t, x, q, f_true, f_meas, u : ndarray
+        The samples (empty unless recorded): time, state (n, 2), mode after
+        the decision, true and measured (filtered) force, command sent.
+    events : tuple of Event
+        Contacts and releases (at their exact times) and jumps (at samples).
+    """
+
+    bounces: int
+    jumps: int
+    impact_velocity: float | None
+    peak_force: float
+    peak_penetration: float
+    min_contact_force: float | None
+    settling_time: float | None
+    final_x: tuple[float, float]
+    final_q: int
+    final_force: float
+    termination: str
+    t: np.ndarray
+    x: np.ndarray
+    q: np.ndarray
+    f_true: np.ndarray
+    f_meas: np.ndarray
+    u: np.ndarray
+    events: tuple[Event, ...]
+
+    @property
+    def bounced(self) -> bool:
+        """Whether the arm left the surface after touching it."""
+        return self.bounces > 0
+
+
+class _Plant:
+    """Exact intervals of the plant m x1'' = u - f_c under a held u, with crossing location."""
+
+    def __init__(self, model: ContactModel, mass: float, f_scale: float):
+        self.model, self.m = model, mass
+        self.affine = model.is_affine
+        self._phi: dict = {}
+        self.kc, self.bc = model.k_c, model.b_c
+        if not self.affine:  # the stiffest contact the run meets: where the spring force is f_scale
+            self.k_rate = math.sqrt(max(self._stiffness(f_scale), 1e-300) / mass)
+
+    def _stiffness(self, f: float) -> float:
+        """d f / d x1 of the model at the penetration where its spring force is f (non-affine)."""
+        x = 1e-6
+        for _ in range(200):  # grow until the force exceeds f
+            if self.model.force(x, 0.0, True) >= f:
+                break
+            x *= 2.0
+        e = 1e-6 * x
+        return (self.model.force(x + e, 0.0, True) - self.model.force(x - e, 0.0, True)) / (2 * e)
+
+    def flow(self, contact: bool, u: float) -> Flow:
+        """The affine piece of the region under u (affine models)."""
+        m = self.m
+        if contact:
+            return Flow(self.kc / m, self.bc / m, u / m)
+        return Flow(0.0, 0.0, u / m)
+
+    def step(self, x1, x2, side, contact, u, dt):
+        """Flow for dt from (x1, x2) in the region (side, contact), splitting at crossings.
+
+        Returns (x1, x2, side, contact, crossings, peak, pen): crossings is a
+        list of (time into the interval, x1, x2, guard, side before); peak and
+        pen are the largest f_c in contact and x1 on the surface side over
+        the interval (-inf when the region was never visited).
+        """
+        crossings = []
+        left, t0 = dt, 0.0
+        peak = pen = -math.inf
+        for _ in range(8):
+            tau, guard, y1, y2 = self._locate(x1, x2, side, contact, u, left)
+            if contact:
+                peak = max(peak, self._piece_max(x1, x2, contact, u, tau, self.kc, self.bc, y1, y2))
+            if side:
+                pen = max(pen, self._piece_max(x1, x2, contact, u, tau, 1.0, 0.0, y1, y2))
+            if guard is None:
+                return y1, y2, side, contact, crossings, peak, pen
+            was = side
+            side, contact = bool(guard.side), bool(guard.contact)
+            if was != side:
+                y1 = 0.0  # on the surface, exactly
+            t0 += tau
+            crossings.append((t0, y1, y2, guard, was))
+            x1, x2 = y1, y2
+            left -= tau
+            if left <= 0.0:
+                break
+        return x1, x2, side, contact, crossings, peak, pen
+
+    def _piece_max(self, x1, x2, contact, u, tau, n1, n2, y1, y2):
+        """Max of n1 x1 + n2 x2 (f_c when n2 != 0) over [0, tau] of the current piece.
+
+        Affine contact: exact, the ends and, where the derivative changes sign
+        from + to - or the piece turns more than half a period, the interior
+        maximum in closed form. Otherwise (free side, non-affine): the ends.
+        """
+        if not self.affine:
+            if n2 == 0.0:
+                return max(x1, y1)
+            return max(self.model.force(x1, x2, True), self.model.force(y1, y2, True))
+        ends = max(n1 * x1 + n2 * x2, n1 * y1 + n2 * y2)
+        if tau <= 0.0:
+            return ends
+        f = self.flow(contact, u)
+        a0 = -f.k * x1 - f.d * x2 + f.u
+        a1 = -f.k * y1 - f.d * y2 + f.u
+        d0, d1 = n1 * x2 + n2 * a0, n1 * y2 + n2 * a1
+        fast = f.s < 0.0 and math.sqrt(-f.s) * tau > math.pi
+        if fast or (d0 > 0.0 and d1 < 0.0):
+            return max(ends, extremes(f, x1, x2, n1, n2, 0.0, tau)[1])
+        return ends
+
+    def _advance(self, x1, x2, contact, u, dt):
+        if self.affine or not contact:
+            return flow_state(self.flow(contact, u), x1, x2, dt)
+        return self._rk4(x1, x2, u, dt, self._substeps(dt))
+
+    def _locate(self, x1, x2, side, contact, u, dt):
+        """(tau, guard or None, x1, x2): the first region event within dt, and the state there."""
+        guards = self.model.guards(side, contact)
+        if not contact and not side:
+            return self._free(x1, x2, u, dt, guards)
+        if not self.affine and contact:
+            return self._rk4_locate(x1, x2, u, dt, guards)
+        f = self.flow(contact, u)
+        y1, y2 = flow_state(f, x1, x2, dt)
+        a0 = -f.k * x1 - f.d * x2 + f.u
+        a1 = -f.k * y1 - f.d * y2 + f.u
+        fast = f.s < 0.0 and math.sqrt(-f.s) * dt > math.pi
+        best, hit = dt, None
+        for g in guards:
+            ge = g.value(y1, y2)
+            d0 = g.n1 * x2 + g.n2 * a0
+            d1 = g.n1 * y2 + g.n2 * a1
+            if ge >= 0.0 or fast or (d0 > 0.0 and d1 < 0.0):
+                r = first_up_root(f, x1, x2, g, best)
+                if r is not None and (r < best or hit is None):
+                    best, hit = r, g
+        if hit is None:
+            return dt, None, y1, y2
+        z1, z2 = flow_state(f, x1, x2, best)
+        return best, hit, z1, z2
+
+    def _free(self, x1, x2, u, dt, guards):
+        """Free flight: x1 = x1_0 + x2 t + a t^2 / 2 reaches 0 at its first root in (0, dt]."""
+        a = u / self.m
+        # roots of (a/2) t^2 + x2 t + x1 = 0, the smallest positive one
+        t = _first_quadratic_root(0.5 * a, x2, x1, dt)
+        if t is None:
+            return dt, None, x1 + x2 * dt + 0.5 * a * dt * dt, x2 + a * dt
+        g = next(g for g in guards if g.kind == "contact")
+        return t, g, 0.0, x2 + a * t
+
+    # -- non-affine contact: RK4 -------------------------------------------
+
+    def _substeps(self, dt: float) -> int:
+        return int(min(_RK4_MAX, max(4, math.ceil(dt * self.k_rate / _RK4_ANGLE))))
+
+    def _accel(self, x1, x2, u):
+        return (u - self.model.force(x1, x2, True)) / self.m
+
+    def _rk4(self, x1, x2, u, dt, n):
+        h = dt / n
+        for _ in range(n):
+            x1, x2 = self._rk4_step(x1, x2, u, h)
+        return x1, x2
+
+    def _rk4_step(self, x1, x2, u, h):
+        acc = self._accel
+        k1v, k1a = x2, acc(x1, x2, u)
+        k2v, k2a = x2 + 0.5 * h * k1a, acc(x1 + 0.5 * h * k1v, x2 + 0.5 * h * k1a, u)
+        k3v, k3a = x2 + 0.5 * h * k2a, acc(x1 + 0.5 * h * k2v, x2 + 0.5 * h * k2a, u)
+        k4v, k4a = x2 + h * k3a, acc(x1 + h * k3v, x2 + h * k3a, u)
+        return (
+            x1 + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v),
+            x2 + h / 6.0 * (k1a + 2 * k2a + 2 * k3a + k4a),
+        )
+
+    def _rk4_locate(self, x1, x2, u, dt, guards):
+        n = self._substeps(dt)
+        h = dt / n
+        for i in range(n):
+            y1, y2 = self._rk4_step(x1, x2, u, h)
+            for g in guards:
+                if g.value(y1, y2) >= 0.0:
+                    lo, hi = 0.0, h
+                    for _ in range(60):  # bisection on the RK4 step length
+                        mid = 0.5 * (lo + hi)
+                        m1, m2 = self._rk4_step(x1, x2, u, mid)
+                        if g.value(m1, m2) >= 0.0:
+                            hi = mid
+                        else:
+                            lo = mid
+                    z1, z2 = self._rk4_step(x1, x2, u, hi)
+                    return i * h + hi, g, z1, z2
+            x1, x2 = y1, y2
+        return dt, None, x1, x2
+
+
+def _first_quadratic_root(a: float, b: float, c: float, T: float) -> float | None:
+    """Smallest t in (0, T] with a t^2 + b t + c >= 0 reached from c < 0 (free flight to x1 = 0)."""
+    if a == 0.0:
+        if b <= 0.0:
+            return None
+        t = -c / b
+        return t if 0.0 < t <= T else None
+    disc = b * b - 4.0 * a * c
+    if disc < 0.0:
+        return None
+    sq = math.sqrt(disc)
+    q = -0.5 * (b + math.copysign(sq, b))
+    roots = sorted(r for r in ((q / a) if a != 0 else math.inf, (c / q) if q != 0 else math.inf))
+    for r in roots:
+        if 0.0 < r <= T:
+            return r
+    return None
+
+
+class _Sensor:
+    """The force channel: bias, noise, and the filter state."""
+
+    def __init__(self, robot: Robot, rate: float):
+        f = robot.filter
+        self.kind = f.kind if not f.ideal else "none"
+        self.a = f.alpha(rate)
+        self.n = f.samples
+        self.y: float | None = None
+        self.buf: deque[float] = deque()
+        self.total = 0.0
+        self.count = 0
+
+    def read(self, x: float) -> float:
+        if self.kind == "none":
+            return x
+        if self.kind == "lowpass":
+            self.y = x if self.y is None else self.y + self.a * (x - self.y)
+            return self.y
+        # moving average of the last n readings, settled on the first
+        if not self.buf:
+            self.buf.extend([x] * self.n)
+            self.total = x * self.n
+            return x
+        old = self.buf.popleft()
+        self.buf.append(x)
+        self.count += 1
+        if self.count % 1024 == 0:  # re-sum now and then: no drift over long runs
+            self.total = math.fsum(self.buf)
+        else:
+            self.total += x - old
+        return self.total / self.n
+
+
+def _f_scale(p: LoopParams, f_c_max: float | None) -> float:
+    """The force scale the run's stiffness is resolved at (non-affine contact)."""
+    return max(3.0 * p.f_c_d, 3.0 * abs(p.gamma2), f_c_max or 0.0)
+
+
+def run_robot(
+    p: LoopParams,
+    robot: Robot,
+    x0: tuple[float, float],
+    q0: int = 0,
+    *,
+    law: str = "hybrid",
+    model: ContactModel | None = None,
+    t_max: float = 10.0,
+    j_max: int = 1000,
+    sigma: float = 0.0,
+    sigma_x: float = 0.0,
+    seed: int = 0,
+    record: bool = True,
+    f_c_max: float | None = None,
+) -> RobotRun:
+    """Run the robot's sampled loop from (x0, q0) for t_max seconds.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The controller and the nominal surface (its ``mass`` and ``u_max``
+        are taken from ``robot``).
+    robot : Robot
+        Mass, rate (required), delay, filter, bias, actuator limit.
+    x0 : (float, float)
+        Initial state (mm, mm/s).
+    q0 : int
+        Initial mode.
+    law : str
+        A registered switching law; it decides on the measured values.
+    model : ContactModel, optional
+        The true surface; default Kelvin-Voigt with p's k_c, b_c.
+    t_max : float
+        Run length (s).
+    j_max : int
+        Switch limit: the run stops at its ``j_max``-th switch.
+    sigma, sigma_x : float
+        Standard deviations of force (N) and position (mm) noise.
+    seed : int
+        Noise seed.
+    record : bool
+        Keep the samples (for plots and results).
+    f_c_max : float, optional
+        Maximum allowed force (sets the stiffness resolved on non-affine contact).
+
+    Returns
+    -------
+    RobotRun
+
+    Raises
+    ------
+    ValueError
+        Without a rate.
+    """
+    if robot.rate is None:
+        raise ValueError("the sampled loop needs robot.rate (Hz)")
+    rate = float(robot.rate)
+    h = 1.0 / rate
+    n = int(round(t_max * rate))
+    if model is None:
+        model = contact_model(robot.contact, p.k_c, p.b_c, **dict(robot.contact_params))
+    plant = _Plant(model, robot.mass, _f_scale(p, f_c_max))
+    sw = switching_law(law, p)
+    ctrl = sw.controllers()
+    sensor = _Sensor(robot, rate)
+    bias, u_max = robot.bias, robot.u_max
+    delay = robot.delay_at(rate)
+    d_whole = int(math.floor(delay * rate + 1e-9))
+    d_frac = delay - d_whole * h
+    if d_frac < 1e-9 * h:
+        d_frac = 0.0
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed)])) if (sigma or sigma_x) else None
+    fd = p.f_c_d
+    lo_band, hi_band = (1 - _SETTLE_BAND) * fd, (1 + _SETTLE_BAND) * fd
+
+    x1, x2 = float(x0[0]), float(x0[1])
+    q = int(q0)
+    acc = (ctrl[q](x1, x2, model.kv(x1, x2)) - model.kv(x1, x2)) / robot.mass
+    side, contact = model.classify(x1, x2, acc)
+    touched = side and contact
+    bounces = jumps = 0
+    impact = None
+    f0 = model.force(x1, x2, contact)
+    peak = f0 if contact else 0.0
+    pen = max(0.0, x1) if side else 0.0
+    low = f0 if contact else math.inf
+    last_out = 0.0  # time of the last sample outside the band
+    sent: list[float] = []
+    events: list[Event] = []
+    ts, xs, qs, fts, fms, us = [], [], [], [], [], []
+    termination = "t_max"
+    k = 0
+    for k in range(n + 1):
+        t = k * h
+        f_true = model.force(x1, x2, contact)
+        if not (math.isfinite(x1) and math.isfinite(x2)):
+            termination = "non_finite"
+            break
+        if not lo_band <= f_true <= hi_band:
+            last_out = t
+        if contact:
+            low = min(low, f_true)
+        if k == n:
+            if record:
+                ts.append(t), xs.append((x1, x2)), qs.append(q), fts.append(f_true)
+                fms.append(fms[-1] if fms else f_true), us.append(us[-1] if us else 0.0)
+            break
+        raw = f_true + bias
+        x1m = x1
+        if rng is not None:
+            if sigma:
+                raw += sigma * rng.standard_normal()
+            if sigma_x:
+                x1m = x1 + sigma_x * rng.standard_normal()
+        fm = sensor.read(raw)
+        qn = sw.settle(q, x1m, x2, fm, x1m >= 0.0)
+        if qn != q:
+            q = qn
+            jumps += 1
+            events.append(Event(t, jumps, "jump", (x1, x2), q))
+        u = float(ctrl[q](x1m, x2, fm))
+        if u > u_max:
+            u = u_max
+        elif u < -u_max:
+            u = -u_max
+        if record:
+            ts.append(t), xs.append((x1, x2)), qs.append(q), fts.append(f_true)
+            fms.append(fm), us.append(u)
+        if jumps >= j_max:
+            termination = "j_max"
+            break
+        # the command sent at sample i acts from t_i + delay: in [t_k, t_k + d_frac) the
+        # one of sample k - d_whole - 1, then that of k - d_whole (the first before any)
+        sent.append(u)
+        u_now = sent[max(0, k - d_whole)]
+        if d_frac > 0.0:
+            parts = ((d_frac, sent[max(0, k - d_whole - 1)]), (h - d_frac, u_now))
+        else:
+            parts = ((h, u_now),)
+        t_in = t
+        for dt, uc in parts:
+            y1, y2, nside, ncontact, crossings, pk, pp = plant.step(x1, x2, side, contact, uc, dt)
+            peak, pen = max(peak, pk), max(pen, pp)
+            for tc, c1, c2, g, was in crossings:
+                tt = t_in + tc
+                if g.kind in ("contact", "release"):
+                    events.append(Event(tt, jumps, g.kind, (c1, c2), q))
+                if g.kind == "contact":
+                    if not was and impact is None:
+                        impact = c2
+                    touched = True
+                if was and not g.side and touched:
+                    bounces += 1
+            x1, x2, side, contact = y1, y2, nside, ncontact
+            t_in += dt
+    final_force = model.force(x1, x2, contact)
+    settle = None
+    if termination == "t_max" and lo_band <= final_force <= hi_band:
+        settle = last_out + h if last_out > 0.0 or not lo_band <= f0 <= hi_band else 0.0
+        settle = min(settle, n * h)
+    arr = np.asarray
+    return RobotRun(
+        bounces=bounces, jumps=jumps, impact_velocity=impact, peak_force=peak, peak_penetration=pen,
+        min_contact_force=low if math.isfinite(low) else None, settling_time=settle,
+        final_x=(x1, x2), final_q=q, final_force=final_force, termination=termination,
+        t=arr(ts, dtype=float), x=arr(xs, dtype=float).reshape(-1, 2), q=arr(qs, dtype=int),
+        f_true=arr(fts, dtype=float), f_meas=arr(fms, dtype=float), u=arr(us, dtype=float),
+        events=tuple(events),
+    )  # fmt: skip
+
+
+
+def simulate_robot(
+    params: LoopParams,
+    robot: Robot,
+    x0: tuple[float, float],
+    q0: int = 0,
+    *,
+    law: str = "hybrid",
+    t_max: float = 10.0,
+    j_max: int = 1000,
+    f_c_max: float | None = None,
+    sigma: float = 0.0,
+    sigma_x: float = 0.0,
+    seed: int = 0,
+) -> SimulationResult:
+    """One run of the robot's loop as a :class:`~hybridforce.results.SimulationResult`.
+
+    The dense output is the samples, with the exact contact and release
+    points merged in; jumps happen at samples.
+
+    Parameters
+    ----------
+    params : LoopParams
+        The controller and nominal surface.
+    robot : Robot
+        The robot (its rate is required).
+    x0 : (float, float)
+        Initial state (mm, mm/s).
+    q0 : int
+        Initial mode.
+    law : str
+        A registered law.
+    t_max : float
+        Run length (s).
+    j_max : int
+        Switch limit.
+    f_c_max : float, optional
+        Maximum allowed force.
+    sigma, sigma_x : float
+        Force (N) and position (mm) noise.
+    seed : int
+        Noise seed.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    r = run_robot(
+        params, robot, x0, q0, law=law, t_max=t_max, j_max=j_max, sigma=sigma, sigma_x=sigma_x,
+        seed=seed, f_c_max=f_c_max,
+    )  # fmt: skip
+    # dense output: the samples, and the exact crossings between them
+    t, X, Q, F = r.t, r.x, r.q, r.f_true
+    cross = [e for e in r.events if e.kind != "jump"]
+    if cross:
+        ct = np.array([e.t for e in cross])
+        idx = np.searchsorted(t, ct, side="right")
+        t = np.insert(t, idx, ct)
+        X = np.insert(X, idx, np.array([e.x for e in cross]), axis=0)
+        Q = np.insert(Q, idx, np.array([e.q for e in cross]))
+        F = np.insert(F, idx, np.array([_force_after(e, params, robot) for e in cross]))
+    jumps = [e for e in r.events if e.kind == "jump"]
+    J = np.zeros(len(t), dtype=int)
+    for e in jumps:
+        J[t >= e.t] += 1
+    pts = [(0.0, 0, (float(x0[0]), float(x0[1])), int(q0))]
+    for e in jumps:
+        pts += [(e.t, e.j - 1, e.x, 1 - e.q), (e.t, e.j, e.x, e.q)]
+    end_t = float(r.t[-1]) if len(r.t) else 0.0
+    pts.append((end_t, r.jumps, r.final_x, r.final_q))
+    arc = HybridArc(
+        t=np.array([a[0] for a in pts]), j=np.array([a[1] for a in pts]),
+        x=np.array([a[2] for a in pts], dtype=float), q=np.array([a[3] for a in pts]),
+        dense_t=t, dense_j=J, dense_x=X, dense_q=Q, dense_f_c=F,
+    )  # fmt: skip
+    touched = any(e.kind == "contact" for e in r.events) or (len(F) and F[0] > 0)
+    m = Metrics(
+        bounced=r.bounced, bounces=r.bounces, jumps=r.jumps, impact_velocity=r.impact_velocity,
+        peak_penetration=r.peak_penetration, peak_force=r.peak_force,
+        exceeds_f_c_max=None if f_c_max is None else bool(r.peak_force > f_c_max),
+        force_overshoot=max(0.0, r.peak_force - params.f_c_d) / params.f_c_d if touched else None,
+        settling_time=r.settling_time, final_state=r.final_x, final_q=r.final_q,
+        final_force=r.final_force, termination=r.termination, min_contact_force=r.min_contact_force,
+    )  # fmt: skip
+    how = (
+        f"reached t_max = {t_max:g} s after {r.jumps} switches"
+        if r.termination == "t_max"
+        else termination_message(r.termination, end_t, r.jumps)
+    )
+    noise = f", sigma = {sigma:g} N, sigma_x = {sigma_x:g} mm, seed {seed}" if sigma or sigma_x else ""
+    msg = f"sampled at {robot.rate:g} Hz{noise}; {how}"
+    return SimulationResult(
+        params=params, x0=(float(x0[0]), float(x0[1])), q0=int(q0), law=law, contact=robot.contact,
+        method="sampled", t_max=t_max, j_max=int(j_max), arc=arc, events=r.events, metrics=m,
+        message=msg, f_c_max=f_c_max,
+    )  # fmt: skip
+
+
+def _force_after(e: Event, p: LoopParams, robot: Robot) -> float:
+    """f_c at a contact event (the surface's force there; 0 at a release)."""
+    if e.kind == "release":
+        return 0.0
+    model = contact_model(robot.contact, p.k_c, p.b_c, **dict(robot.contact_params))
+    return model.force(e.x[0], e.x[1], True)
