@@ -7,6 +7,26 @@ numerics protocol documented there: ``exact`` (closed form,
 :mod:`hybridforce.exact`) and ``ivp`` (scipy's DOP853, :mod:`hybridforce.reference`).
 The sampled loop (:mod:`hybridforce.noise`) has a clock of its own and is
 registered beside them.
+
+**Actuator saturation.** With a finite ``LoopParams.u_max`` the plant is
+driven by u = clip(kappa(x, f_c), -u_max, u_max). The loop carries a
+saturation state s in {-1, 0, +1} beside q and the contact flags. Inside a
+piece the controller is affine in x and f_c, so the limits kappa = +-u_max
+are the guards ``n . x + o + c f_c = 0`` of kind ``"saturation"``
+(:meth:`~hybridforce.contact.ContactModel.level_guard`: lines for an affine
+contact model), and the saturated piece, m x2' = +-u_max - f_c, is affine
+too (:func:`~hybridforce.model.saturated_flow`): the exact method stays
+closed form. s is set by these events and re-decided wherever a state
+arrives (the start, a contact event, a jump), ties on a limit going the way
+the flow goes. A change of s is recorded as an event of kind ``saturate``
+(s becomes +-1) or ``desaturate`` (s becomes 0); it neither changes contact
+nor jumps. With u_max = inf there is no saturation state, no guard and no
+event: the loop is the unsaturated one, bit for bit.
+
+**Contact models that are not affine** (Hunt-Crossley) have force
+thresholds that are curves (:class:`~hybridforce.contact.ForceGuard`); the
+loop decides a guard fired at t = 0 by the flow's direction on the model's
+own force, and only the ``ivp`` method runs them.
 """
 
 from __future__ import annotations
@@ -18,7 +38,7 @@ import numpy as np
 
 from .contact import ContactModel, contact_model
 from .laws import SwitchingLaw, switching_law
-from .model import Flow, Guard, lyapunov_value, piece_flow
+from .model import AffineControl, Flow, Guard, lyapunov_value, piece_flow, saturated_flow
 from .results import (
     Event,
     HybridArc,
@@ -29,7 +49,15 @@ from .results import (
     termination_message,
 )
 
-__all__ = ["EventLoop", "StopInside", "build_metrics", "build_result", "enters_at_once"]
+__all__ = [
+    "EventLoop",
+    "StopInside",
+    "as_contact_model",
+    "build_metrics",
+    "build_result",
+    "control_input",
+    "enters_at_once",
+]
 
 
 @dataclass(frozen=True)
@@ -87,8 +115,49 @@ def enters_at_once(f: Flow, x1: float, x2: float, guard: Guard) -> bool:
 
 
 def _reverse(g: Guard, h: Guard | None) -> bool:
-    """True when ``g`` watches the line of ``h`` from its other side."""
-    return h is not None and g.n1 == -h.n1 and g.n2 == -h.n2 and g.o == -h.o
+    """True when ``g`` watches the boundary of ``h`` from its other side."""
+    return g.reverse_of(h)
+
+
+def _enters_along(guard: Guard, x1: float, x2: float, accel) -> bool:
+    """As :func:`enters_at_once`, for any guard and any flow x1' = x2, x2' = accel(x1, x2).
+
+    g' = grad g . (x2, a); when it is 0 the sign of g'' is taken from g' a
+    short step along the flow (a tangency: rare, and decided either way on
+    rounding noise).
+    """
+    a = accel(x1, x2)
+    g1 = guard.rate(x1, x2, x2, a)
+    if g1 != 0.0:
+        return g1 > 0.0
+    h = 1e-9  # s
+    y1, y2 = x1 + h * x2, x2 + h * a
+    return guard.rate(y1, y2, y2, accel(y1, y2)) > 0.0
+
+
+def control_input(c: AffineControl, x1: float, x2: float, f_c: float, u_max: float) -> float:
+    """u = clip(kappa(x, f_c), -u_max, u_max): the controller through the actuator.
+
+    Parameters
+    ----------
+    c : AffineControl
+        The controller of the current mode.
+    x1, x2 : float
+        The state (mm, mm/s).
+    f_c : float
+        The contact force (N).
+    u_max : float
+        The actuator limit (N); ``inf``: u is kappa itself, untouched.
+
+    Returns
+    -------
+    float
+        The input u (N).
+    """
+    u = c(x1, x2, f_c)
+    if u_max == math.inf:
+        return u
+    return min(max(u, -u_max), u_max)
 
 
 class EventLoop:
@@ -137,9 +206,16 @@ class EventLoop:
         self.impact: float | None = None
         self.termination = "t_max"
         self.on: Guard | None = None  # guard of the event just applied: x lies on its line
+        self.u_max = float(p.u_max)
+        self.sat = 0  # actuator saturation: u = sat * u_max when +-1, kappa when 0
+        if stop is not None and not self._stop_certified(stop):
+            self.stop = None
 
     @classmethod
-    def start(cls, params, x0, q0: int, law: str, contact: str, t_max: float, j_max: int, stop):
+    def start(
+        cls, params, x0, q0: int, law: str, contact: str | ContactModel, t_max: float, j_max: int,
+        stop,
+    ):  # fmt: skip
         """Build the run from names (contact model, law) and run the loop to its end.
 
         Parameters
@@ -150,8 +226,12 @@ class EventLoop:
             Initial state (mm, mm/s).
         q0 : int
             Initial mode.
-        law, contact : str
-            Registered law and contact model.
+        law : str
+            Registered law.
+        contact : str or ContactModel
+            A registered contact model by name (built with params.k_c, params.b_c),
+            or a model instance (its own parameters, e.g. a
+            :class:`~hybridforce.contact.HuntCrossley`).
         t_max : float
             Final flow time (s).
         j_max : int
@@ -164,9 +244,9 @@ class EventLoop:
         EventLoop
             The finished run (``result`` freezes it).
         """
-        model = contact_model(contact, params.k_c, params.b_c)
+        model = as_contact_model(contact, params)
         if cls.needs_affine and not model.is_affine:
-            raise ValueError(f"contact model {contact!r} is not affine: use the ivp method")
+            raise ValueError(f"contact model {model.name!r} is not affine: use the ivp method")
         sw = switching_law(law, params)
         run = cls(
             params, model, sw, sw.controllers(), float(x0[0]), float(x0[1]), int(q0),
@@ -185,7 +265,8 @@ class EventLoop:
     def go(self) -> None:
         x1, x2, q = self.x1, self.x2, self.q0
         c = self.ctrl[q]
-        acc = c(x1, x2, self.model.kv(x1, x2)) - self.model.kv(x1, x2)
+        fa = self.model.force(x1, x2, True)
+        acc = control_input(c, x1, x2, fa, self.u_max) - fa
         self.side, self.contact = self.model.classify(x1, x2, acc)
         self.touched = self.side and self.contact
         self.q = q
@@ -194,6 +275,8 @@ class EventLoop:
         qn = self.sw.initial_q(q, x1, x2, fc, self.side)
         if qn != q:
             self._jump(qn)
+        saturable = self.u_max != math.inf
+        arrived = True  # the state has just arrived: the saturation state is re-decided
         limit = 20 * self.j_max + 10_000
         for _ in range(limit):
             if self.j >= self.j_max:
@@ -202,10 +285,15 @@ class EventLoop:
             if self.stop is not None and self.stop(self.x1, self.x2, self.q, self.contact):
                 self.termination = "settled"
                 return
-            f = piece_flow(self.ctrl[self.q], self.model, self.contact, self.p.mass)
+            if saturable and arrived:
+                self._set_sat(self._classify_sat())
+            arrived = True
+            f = self._flow()
             guards = self.model.guards(self.side, self.contact) + self.sw.guards(
                 self.q, self.side, self.contact, self.model
             )
+            if saturable:
+                guards += self._sat_guards()
             hit = self._at_once(f, guards)
             if hit is not None:
                 tau, x1n, x2n = 0.0, self.x1, self.x2
@@ -237,6 +325,11 @@ class EventLoop:
             if hit.kind == "jump":
                 self._jump(hit.q)
                 continue
+            if hit.kind == "saturation":
+                self.points.append((self.t, self.j, x1n, x2n, self.q))
+                self._set_sat(hit.sat)
+                arrived = False
+                continue
             was_side = self.side
             self.side, self.contact = bool(hit.side), bool(hit.contact)
             if was_side and not self.side and self.touched:
@@ -254,14 +347,110 @@ class EventLoop:
                 self._jump(qn)
         self.termination = "event_limit"
 
+    # -- actuator saturation ---------------------------------------------------
+
+    def _flow(self) -> Flow:
+        """The affine flow of the current piece (q, contact region, saturation state)."""
+        if self.sat:
+            return saturated_flow(self.sat * self.u_max, self.model, self.contact, self.p.mass)
+        return piece_flow(self.ctrl[self.q], self.model, self.contact, self.p.mass)
+
+    def accel_function(self):
+        """x2' = (u - f_c) / m on the current piece, u through the actuator limit: a function of (x1, x2).
+
+        Returns
+        -------
+        callable
+            accel(x1, x2) -> x2' (mm/s^2).
+        """
+        u, model, contact, m, um = (
+            self.ctrl[self.q],
+            self.model,
+            self.contact,
+            self.p.mass,
+            self.u_max,
+        )
+
+        if um == math.inf:
+
+            def accel(y1, y2):
+                fc = model.force(y1, y2, contact)
+                return (u(y1, y2, fc) - fc) / m
+
+        else:
+
+            def accel(y1, y2):
+                fc = model.force(y1, y2, contact)
+                return (min(max(u(y1, y2, fc), -um), um) - fc) / m
+
+        return accel
+
+    def _limit_guard(self, sign: float, leave: bool, sat: int) -> Guard:
+        """sign (kappa - sign u_max) >= 0 on the current piece (reversed when ``leave``)."""
+        c = self.ctrl[self.q]
+        w = -sign if leave else sign
+        af = c.af if self.contact else 0.0
+        return self.model.level_guard(
+            -w * c.a1, -w * c.a2, w * (c.u0 - sign * self.u_max), w * af, "saturation", sat=sat
+        )
+
+    def _sat_guards(self) -> list[Guard]:
+        """Saturation events from the current state s: reaching a limit, or leaving it."""
+        if self.sat == 0:
+            return [self._limit_guard(1.0, False, 1), self._limit_guard(-1.0, False, -1)]
+        return [self._limit_guard(float(self.sat), True, 0)]
+
+    def _classify_sat(self) -> int:
+        """The saturation state of a state that has just arrived; on a limit, the way the flow goes."""
+        f = piece_flow(self.ctrl[self.q], self.model, self.contact, self.p.mass)
+        for s in (1, -1):
+            gd = self._limit_guard(float(s), False, s)
+            g = gd.value(self.x1, self.x2)
+            if g > 0.0 or (g == 0.0 and self._enters(f, gd)):
+                return s
+        return 0
+
+    def _set_sat(self, s: int) -> None:
+        if s == self.sat:
+            return
+        self.sat = s
+        kind = "desaturate" if s == 0 else "saturate"
+        self.events.append(Event(self.t, self.j, kind, (self.x1, self.x2), self.q))
+
+    def _stop_certified(self, stop) -> bool:
+        """Whether ``stop``'s set is invariant here: an affine model, and u below u_max on it.
+
+        The certified sets (V_F <= r in force control) are those of eq. (5)
+        and an unsaturated kappa_F. With a finite u_max the stop is kept only
+        when |kappa_F| < u_max over the whole ellipse (its maximum there is
+        closed form), so the actuator cannot saturate after the stop.
+        """
+        if not self.model.is_affine:
+            return False
+        if self.u_max == math.inf:
+            return True
+        if not isinstance(stop, StopInside) or 1 not in self.ctrl:
+            return False
+        c = self.ctrl[1]
+        l1 = -c.a1 + c.af * self.model.k_c
+        l2 = -c.a2 + c.af * self.model.b_c
+        centre = l1 * stop.x1_F + c.u0
+        lv = np.array([l1, l2])
+        reach = math.sqrt(max(0.0, stop.r * float(lv @ np.linalg.solve(stop.P, lv))))
+        return abs(centre) + reach < self.u_max
+
     def _at_once(self, f: Flow, guards: list[Guard]) -> Guard | None:
         """A guard that fires at t = 0: x is on its line and the flow enters it."""
         for gd in guards:
-            if (gd.value(self.x1, self.x2) == 0.0 or _reverse(gd, self.on)) and enters_at_once(
-                f, self.x1, self.x2, gd
-            ):
+            if (gd.value(self.x1, self.x2) == 0.0 or _reverse(gd, self.on)) and self._enters(f, gd):
                 return gd
         return None
+
+    def _enters(self, f: Flow, gd: Guard) -> bool:
+        """Whether the current piece's flow enters ``gd`` at once from x (on its boundary)."""
+        if gd.linear and self.model.is_affine:
+            return enters_at_once(f, self.x1, self.x2, gd)
+        return _enters_along(gd, self.x1, self.x2, self.accel_function())
 
     def locate(
         self, f: Flow, guards: list[Guard], T: float
@@ -282,10 +471,31 @@ class EventLoop:
         raise NotImplementedError
 
     def result(
-        self, law: str, contact: str, dense: bool, f_c_max: float | None
+        self, law: str, contact: str | ContactModel | None, dense: bool, f_c_max: float | None
     ) -> SimulationResult:
         """Freeze the run: :func:`build_result` (metrics and arc are built outside the loop)."""
-        return build_result(self, law, contact, dense, f_c_max)
+        name = contact if isinstance(contact, str) else self.model.name
+        return build_result(self, law, name, dense, f_c_max)
+
+
+def as_contact_model(contact: str | ContactModel, params) -> ContactModel:
+    """The contact model of a run: ``contact`` itself, or the registered one of that name.
+
+    Parameters
+    ----------
+    contact : str or ContactModel
+        A name of :data:`~hybridforce.contact.CONTACT_MODELS` (built with
+        ``params.k_c``, ``params.b_c`` and no parameters of its own) or a model.
+    params : LoopParams
+        The loop.
+
+    Returns
+    -------
+    ContactModel
+    """
+    if isinstance(contact, ContactModel):
+        return contact
+    return contact_model(contact, params.k_c, params.b_c)
 
 
 def build_result(

@@ -11,6 +11,13 @@ safeguarded Newton iteration on the closed-form slope locates to machine
 precision. No event can be missed between samples, because there are no
 samples: no step size appears anywhere. :class:`ExactLoop` plugs these
 numerics into the event loop of :mod:`hybridforce.engine`.
+
+Actuator saturation (a finite ``LoopParams.u_max``) keeps all of this: the
+limits kappa = +-u_max are lines inside a piece and the saturated piece
+m x2' = +-u_max - f_c is affine (:mod:`hybridforce.engine`), so a saturated
+run is closed form too, its saturation events located like any other. A
+contact model that is not affine (``hunt-crossley``) has no closed form and
+is refused here with a message naming the ``ivp`` method.
 """
 
 from __future__ import annotations
@@ -530,7 +537,7 @@ def dense_samples(
         js.append(np.full(n, pc.j))
         qs.append(np.full(n, pc.q))
         xs.append(xx)
-        fs.append(model.kv(xx[:, 0], xx[:, 1]) if pc.contact else np.zeros(n))
+        fs.append(model.active_force(xx[:, 0], xx[:, 1]) if pc.contact else np.zeros(n))
     if not ts:
         return empty_dense()
     return dict(
@@ -559,7 +566,7 @@ class ExactLoop(EventLoop):
 
     def extent(self) -> tuple[float, float, float]:
         """(max x1 on the surface side, max f_c, min f_c in contact) over the pieces, exactly."""
-        kc, bc = self.p.k_c, self.p.b_c
+        kc, bc = self.model.k_c, self.model.b_c
         pen, peak, low = 0.0, 0.0, math.inf
         for pc in self.pieces:
             T = pc.t1 - pc.t0
@@ -571,7 +578,8 @@ class ExactLoop(EventLoop):
         return pen, peak, low
 
     def settling(self, final_force: float) -> float | None:
-        return settling_time(self.pieces, self.p.k_c, self.p.b_c, self.p.f_c_d, final_force)
+        m = self.model
+        return settling_time(self.pieces, m.k_c, m.b_c, self.p.f_c_d, final_force)
 
     def dense_output(self) -> dict:
         return dense_samples(self.pieces, self.model)
@@ -583,7 +591,7 @@ def run_exact(
     q0: int = 0,
     *,
     law: str = "hybrid",
-    contact: str = "kelvin-voigt",
+    contact: str | ContactModel = "kelvin-voigt",
     t_max: float = 10.0,
     j_max: int = 1000,
     dense: bool = True,
@@ -600,8 +608,11 @@ def run_exact(
         Initial state (mm, mm/s).
     q0 : int
         Initial mode.
-    law, contact : str
-        Registered law and contact model; the contact model must be affine.
+    law : str
+        Registered law.
+    contact : str or ContactModel
+        Registered contact model, by name, or a model instance; it must be
+        affine. The result's ``contact`` is its name.
     t_max : float
         Final flow time (s).
     j_max : int

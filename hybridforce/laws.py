@@ -186,9 +186,14 @@ class SwitchingLaw:
 
 
 def _force_guard(model: ContactModel, level: float, upward: bool, q: int) -> Guard:
-    """The event f_c = level, reached from below (``upward``) or from above."""
+    """The event f_c = level, reached from below (``upward``) or from above.
+
+    The model builds it (:meth:`~hybridforce.contact.ContactModel.level_guard`):
+    the line s (k_c x1 + b_c x2 - level) for an affine model, a curve on the
+    model's own force otherwise.
+    """
     s = 1.0 if upward else -1.0
-    return Guard(s * model.k_c, s * model.b_c, -s * level, "jump", q=q)
+    return model.level_guard(0.0, 0.0, -s * level, s, "jump", q=q)
 
 
 class Hybrid(SwitchingLaw):

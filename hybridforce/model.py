@@ -16,6 +16,12 @@ logic variable ``q``); a contact model (:mod:`hybridforce.contact`) decides
 which states are in contact. Each is one class in its module with a registry
 entry.
 
+An actuator limit ``u_max`` (:class:`LoopParams`) keeps the loop piecewise
+affine: where u = clip(kappa, -u_max, u_max) is held at a limit the piece is
+m x2' = +-u_max - f_c (:func:`saturated_flow`), and the limits kappa = +-u_max
+are lines of the piece (guards of kind ``"saturation"``; the event loop,
+:mod:`hybridforce.engine`, carries the saturation state).
+
 Units are the paper's: mm, s, N; mass in N s^2/mm (1 kg = 0.001), 1 by default.
 """
 
@@ -23,7 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
@@ -210,8 +216,15 @@ class Guard:
     """An event: ``n1 x1 + n2 x2 + o`` reaches zero from below.
 
     ``kind`` is ``"contact"``, ``"release"``, ``"side"`` (a region boundary
-    that is not a change of contact), or ``"jump"``. ``contact``/``side``
-    give the region after a region event; ``q`` the mode after a jump.
+    that is not a change of contact), ``"jump"`` or ``"saturation"`` (the
+    actuator enters or leaves its limit: neither a contact change nor a jump).
+    ``contact``/``side`` give the region after a region event; ``q`` the mode
+    after a jump; ``sat`` the saturation state (-1, 0, +1) after a saturation
+    event.
+
+    A guard of a contact model whose force is not affine is not a line
+    (:class:`hybridforce.contact.ForceGuard`); it overrides :meth:`value`,
+    :meth:`gradient` and :meth:`reverse_of`, and has ``linear`` False.
     """
 
     n1: float
@@ -221,9 +234,33 @@ class Guard:
     contact: bool | None = None
     side: bool | None = None
     q: int | None = None
+    sat: int | None = None
+
+    #: The guard is the line n . x + o = 0 (the closed form can locate it).
+    linear: ClassVar[bool] = True
 
     def value(self, x1: float, x2: float) -> float:
+        """g(x) = n1 x1 + n2 x2 + o."""
         return self.n1 * x1 + self.n2 * x2 + self.o
+
+    def gradient(self, x1: float, x2: float) -> tuple[float, float]:
+        """(dg/dx1, dg/dx2) at x: the normal (n1, n2) of a line."""
+        return self.n1, self.n2
+
+    def rate(self, x1: float, x2: float, v: float, a: float) -> float:
+        """g' = grad g . (v, a) along a flow with x1' = v, x2' = a."""
+        g1, g2 = self.gradient(x1, x2)
+        return g1 * v + g2 * a
+
+    def reverse_of(self, other: Guard | None) -> bool:
+        """True when this guard watches the boundary of ``other`` from its other side."""
+        return (
+            other is not None
+            and other.linear
+            and self.n1 == -other.n1
+            and self.n2 == -other.n2
+            and self.o == -other.o
+        )
 
 
 def piece_flow(
@@ -244,6 +281,34 @@ def piece_flow(
     if mass == 1.0:
         return Flow(k, d, control.u0)
     return Flow(k / mass, d / mass, control.u0 / mass)
+
+
+def saturated_flow(u: float, model: ContactModel, contact: bool, mass: float = 1.0) -> Flow:
+    """The affine flow of m x2' = u - f_c with the actuator held at its limit u = +-u_max.
+
+    In contact m x2' = -k_c x1 - b_c x2 + u, out of it m x2' = u (constant
+    acceleration, k = d = 0): both closed form.
+
+    Parameters
+    ----------
+    u : float
+        The saturated input, +u_max or -u_max (N).
+    model : ContactModel
+        The contact model (its k_c, b_c; nominal for a model that is not affine).
+    contact : bool
+        The contact region.
+    mass : float
+        The plant's mass m (N s^2/mm).
+
+    Returns
+    -------
+    Flow
+        The piece's flow.
+    """
+    k, d = (model.k_c, model.b_c) if contact else (0.0, 0.0)
+    if mass == 1.0:
+        return Flow(k, d, u)
+    return Flow(k / mass, d / mass, u / mass)
 
 
 def lyapunov_value(P: np.ndarray, x1_F: float, x1, x2):

@@ -30,7 +30,17 @@ the event loop (region changes, arrival in D, jumps, bounce counting) is
   the shared loop (``EventLoop._at_once``), not by a sign test at t = 0.
 * A solver failure (step status ``failed``) ends the run as ``non_finite``.
 * Metrics come from the solver's dense output: fine samples, with extremes
-  and band crossings polished on the interpolant.
+  and band crossings polished on the interpolant, of the contact model's own
+  force (:meth:`~hybridforce.contact.ContactModel.active_force`).
+* Actuator saturation (a finite ``LoopParams.u_max``): the right-hand side
+  clips u = clip(kappa, -u_max, u_max) itself, and the loop's saturation
+  events (:mod:`hybridforce.engine`) split the pieces at the kinks, so no
+  step straddles one.
+* A contact model that is not affine (``hunt-crossley``) runs here: its
+  force enters the right-hand side, and its force thresholds (curves,
+  :class:`~hybridforce.contact.ForceGuard`) are located like lines, g and
+  g' = grad g . x' evaluated on the interpolant. The step is capped at a
+  fifth of the affine one, as the piece's time scale is then only nominal.
 
 References
 ----------
@@ -46,6 +56,7 @@ import numpy as np
 from scipy.integrate import DOP853, OdeSolution
 from scipy.optimize import brentq, minimize_scalar
 
+from .contact import ContactModel
 from .engine import EventLoop, StopInside
 from .exact import dense_samples
 from .model import Flow, Guard, LoopParams
@@ -59,6 +70,7 @@ MIN_SAMPLES = 64
 MAX_SAMPLES = 20_000
 SETTLING_BAND = 0.02  # as simulate.settling_time
 MAX_STEP = 0.25  # in units of the piece's time scale: < pi, so at most one critical point of a guard per step
+MAX_STEP_NONAFFINE = 0.05  # the same, for a contact model whose time scale is only nominal
 _XTOL = 4.0 * np.finfo(float).eps  # as solve_ivp locates events
 
 
@@ -68,7 +80,7 @@ def simulate_ivp(
     q0: int = 0,
     *,
     law: str = "hybrid",
-    contact: str = "kelvin-voigt",
+    contact: str | ContactModel = "kelvin-voigt",
     t_max: float = 10.0,
     j_max: int = 1000,
     dense: bool = True,
@@ -93,8 +105,11 @@ def simulate_ivp(
         Initial position (mm) and velocity (mm/s).
     q0 : {0, 1}
         Initial logic state.
-    law, contact : str
-        Switching law and contact model, by name (:mod:`hybridforce.model`).
+    law : str
+        Switching law, by name (:mod:`hybridforce.laws`).
+    contact : str or ContactModel
+        Contact model, by name or as an instance (:mod:`hybridforce.contact`;
+        any model, affine or not). The result's ``contact`` is its name.
     t_max : float
         Final flow time (s).
     j_max : int
@@ -138,15 +153,14 @@ def _first_up(
     ``ga, gb`` are g and ``da, db`` are g' = n . x' at the step ends. g has at
     most one critical point in the step (:data:`MAX_STEP`), where g' changes sign.
     """
-    n1, n2, o = gd.n1, gd.n2, gd.o
 
     def g(t):
         y = sol(t)
-        return n1 * float(y[0]) + n2 * float(y[1]) + o
+        return gd.value(float(y[0]), float(y[1]))
 
     def dg(t):
         y1, y2 = (float(v) for v in sol(t))
-        return n1 * y2 + n2 * accel(y1, y2)
+        return gd.rate(y1, y2, y2, accel(y1, y2))
 
     if da > 0.0 > db and ga < 0.0 and gb < 0.0:  # a maximum inside: a dip above the guard?
         tc = _root(lambda t: -dg(t), ta, tb)
@@ -178,24 +192,17 @@ class IvpLoop(EventLoop):
         x1, x2 = self.x1, self.x2
         if T <= 0.0:
             return 0.0, None, x1, x2
-        u, model, contact = self.ctrl[self.q], self.model, self.contact
-
-        m = self.p.mass
-
-        def accel(y1, y2):
-            fc = model.force(y1, y2, contact)
-            return (u(y1, y2, fc) - fc) / m
+        accel = self.accel_function()  # u through the actuator limit, f_c from the model
 
         def rhs(t, y):
             return [y[1], accel(y[0], y[1])]
 
-        solver = DOP853(
-            rhs, 0.0, [x1, x2], T, rtol=RTOL, atol=ATOL, max_step=MAX_STEP * f.time_scale
-        )
+        step = MAX_STEP if self.model.is_affine else MAX_STEP_NONAFFINE
+        solver = DOP853(rhs, 0.0, [x1, x2], T, rtol=RTOL, atol=ATOL, max_step=step * f.time_scale)
         ts, steps = [0.0], []
         # per guard: g and g' = n . x' at the current step start
         gs = [g.value(x1, x2) for g in guards]
-        ds = [g.n1 * x2 + g.n2 * accel(x1, x2) for g in guards]
+        ds = [g.rate(x1, x2, x2, accel(x1, x2)) for g in guards]
         while solver.status == "running":
             solver.step()
             if solver.status == "failed":  # reported as a non-finite state
@@ -208,7 +215,7 @@ class IvpLoop(EventLoop):
             hit, te = None, tb
             for i, gd in enumerate(guards):
                 gb = gd.value(y1, y2)
-                db = gd.n1 * y2 + gd.n2 * a
+                db = gd.rate(y1, y2, y2, a)
                 r = _first_up(sol, gd, accel, ta, tb, gs[i], gb, ds[i], db)
                 if r is not None and (r < te or hit is None):
                     hit, te = gd, r
@@ -245,13 +252,26 @@ class IvpLoop(EventLoop):
         tt = np.linspace(0.0, T, _n_samples(pc.flow, T))
         return tt, self._states(i, tt)
 
-    def _value(self, i: int, w: tuple[float, float]):
-        """t -> w . x(t) on piece i."""
+    def _value(self, i: int, w):
+        """t -> w . x(t) on piece i; ``w`` None: t -> f_c(x(t)) by the contact model's force."""
         sol = self.sols[i]
+        if w is None:
+            force = self.model.active_force
+            return lambda t: float(force(*(float(v) for v in sol(t))))
         return lambda t: float(np.dot(w, sol(t)))
 
+    def _force_weights(self):
+        """(k_c, b_c) when f_c is that line in contact, else None (use the model's force)."""
+        return (self.model.k_c, self.model.b_c) if self.model.is_affine else None
+
+    def _forces(self, xx: np.ndarray) -> np.ndarray:
+        """f_c at the contact states ``xx`` (n, 2)."""
+        if self.model.is_affine:
+            return self.model.k_c * xx[:, 0] + self.model.b_c * xx[:, 1]
+        return np.asarray(self.model.active_force(xx[:, 0], xx[:, 1]), dtype=float)
+
     def _extreme(self, i: int, tt, vals, w, sign: float) -> float:
-        """Max (sign = 1) or min (sign = -1) of w . x on piece i: best sample ``vals``, polished on the interpolant."""
+        """Max (sign = 1) or min (sign = -1) of w . x (or f_c, w None) on piece i: best sample, polished."""
         k = int(np.argmax(sign * vals))
         best = float(vals[k])
         if len(tt) < 3 or self.sols.get(i) is None:
@@ -267,7 +287,7 @@ class IvpLoop(EventLoop):
         return float(sign * max(sign * best, -r.fun))
 
     def extent(self):
-        kc, bc = self.p.k_c, self.p.b_c
+        w = self._force_weights()
         pen, peak, low = 0.0, 0.0, math.inf
         for i, pc in enumerate(self.pieces):
             if not (pc.side or pc.contact):
@@ -276,14 +296,14 @@ class IvpLoop(EventLoop):
             if pc.side:
                 pen = max(pen, self._extreme(i, tt, xx[:, 0], (1.0, 0.0), 1.0))
             if pc.contact:
-                f = kc * xx[:, 0] + bc * xx[:, 1]
-                peak = max(peak, self._extreme(i, tt, f, (kc, bc), 1.0))
-                low = min(low, self._extreme(i, tt, f, (kc, bc), -1.0))
+                f = self._forces(xx)
+                peak = max(peak, self._extreme(i, tt, f, w, 1.0))
+                low = min(low, self._extreme(i, tt, f, w, -1.0))
         return pen, peak, low
 
     def settling(self, final_force):
         """As :func:`hybridforce.simulate.settling_time`, on samples, the last band crossing polished."""
-        kc, bc, fd = self.p.k_c, self.p.b_c, self.p.f_c_d
+        fd, w = self.p.f_c_d, self._force_weights()
         lo, hi = (1.0 - SETTLING_BAND) * fd, (1.0 + SETTLING_BAND) * fd
         if not self.pieces or not (lo <= final_force <= hi):
             return None
@@ -292,7 +312,7 @@ class IvpLoop(EventLoop):
             if not pc.contact:
                 return pc.t1
             tt, xx = self._samples(i)
-            f = kc * xx[:, 0] + bc * xx[:, 1]
+            f = self._forces(xx)
             out = np.nonzero((f < lo) | (f > hi))[0]
             if out.size == 0:
                 continue
@@ -300,7 +320,7 @@ class IvpLoop(EventLoop):
             if k == len(tt) - 1:
                 return pc.t1
             edge = hi if f[k] > hi else lo
-            g = self._value(i, (kc, bc))
+            g = self._value(i, w)
             return pc.t0 + brentq(
                 lambda t, g=g, edge=edge: g(t) - edge, tt[k], tt[k + 1], xtol=1e-15
             )

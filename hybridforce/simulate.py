@@ -12,14 +12,21 @@ module and one entry here.
 Hybrid time: a jump keeps x and t, changes q and adds one to j. Jumps have
 priority on C ∩ D. A state that *arrives* in D (at the start, or at an
 impact with b_c x2 >= gamma2) jumps at that instant.
+
+The contact model is named (``kelvin-voigt``, ``unilateral``) or given as an
+instance (:class:`~hybridforce.contact.HuntCrossley` with its k, n, alpha);
+a model that is not affine has no closed form, so ``exact`` runs it on
+``ivp``, and :func:`verdict` does the same. A finite ``LoopParams.u_max``
+saturates the actuator, u = clip(kappa, -u_max, u_max), exactly on both
+continuous methods (:mod:`hybridforce.engine`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
-from .contact import contact_model
-from .engine import EventLoop, StopInside, enters_at_once
+from .contact import ContactModel
+from .engine import EventLoop, StopInside, as_contact_model, enters_at_once
 from .exact import (
     ExactLoop,
     affine_states,
@@ -98,7 +105,7 @@ def simulate(
     q0: int = 0,
     *,
     law: str = "hybrid",
-    contact: str = "kelvin-voigt",
+    contact: str | ContactModel = "kelvin-voigt",
     t_max: float = 10.0,
     j_max: int = 1000,
     method: str = "exact",
@@ -119,8 +126,10 @@ def simulate(
         Initial logic state (0: position control, 1: force control).
     law : str
         ``hybrid`` (H_c, Section IV), ``disc`` (Section III) or ``threshold``.
-    contact : str
-        ``kelvin-voigt`` (eq. (5)) or ``unilateral``.
+    contact : str or ContactModel
+        ``kelvin-voigt`` (eq. (5)) or ``unilateral`` by name, or a model
+        instance, e.g. :class:`~hybridforce.contact.HuntCrossley` (not affine:
+        ``exact`` runs it on ``ivp``). The result's ``contact`` is its name.
     t_max : float
         Final flow time (s).
     j_max : int
@@ -143,7 +152,7 @@ def simulate(
     -------
     SimulationResult
     """
-    if method == "exact" and not contact_model(contact, params.k_c, params.b_c).is_affine:
+    if method == "exact" and not as_contact_model(contact, params).is_affine:
         method = "ivp"  # no closed form: the general method, cross-checked in the tests
     try:
         run = METHODS[method]
@@ -161,7 +170,7 @@ def verdict(
     q0: int = 0,
     *,
     law: str = "hybrid",
-    contact: str = "kelvin-voigt",
+    contact: str | ContactModel = "kelvin-voigt",
     t_max: float = 10.0,
     j_max: int = 1000,
     stop: StopInside | None = None,
@@ -169,7 +178,8 @@ def verdict(
     """Run :func:`simulate` (exact) and keep only the verdict.
 
     The same event loop, without dense samples or metrics (which cost as much
-    as the run itself), for analyses that simulate thousands of starts.
+    as the run itself), for analyses that simulate thousands of starts. A
+    contact model that is not affine runs on the ``ivp`` method's loop.
 
     Parameters
     ----------
@@ -179,18 +189,27 @@ def verdict(
         Initial state (mm, mm/s).
     q0 : int
         Initial mode.
-    law, contact : str
-        Registered law and contact model.
+    law : str
+        Registered law.
+    contact : str or ContactModel
+        Registered contact model, by name, or a model instance.
     t_max : float
         Final flow time (s).
     j_max : int
         Jump limit.
     stop : StopInside, optional
-        Early stop inside a certified invariant set.
+        Early stop inside a certified invariant set (ignored for a model that
+        is not affine, and with a u_max the set does not keep below).
 
     Returns
     -------
     Verdict
     """
-    run = ExactLoop.start(params, x0, q0, law, contact, t_max, j_max, stop)
+    model = as_contact_model(contact, params)
+    loop: type[EventLoop] = ExactLoop
+    if not model.is_affine:
+        from .reference import IvpLoop  # lazy: scipy.integrate costs start-up
+
+        loop = IvpLoop
+    run = loop.start(params, x0, q0, law, model, t_max, j_max, stop)
     return Verdict(run.bounces > 0, run.bounces, run.j, (run.x1, run.x2), run.q, run.termination)
