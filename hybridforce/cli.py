@@ -488,6 +488,13 @@ def design_cmd(
         parser=_path,
         metavar="FILE",
     ),
+    rate_min: Optional[bool] = typer.Option(
+        None,
+        "--rate-min/--no-rate-min",
+        help="Find rate_min, the lowest controller rate at which no certified start bounces and "
+        "the force settles (bisection).  [default: when the file describes a robot]",
+        show_default=False,
+    ),
 ) -> None:
     """Synthesise the hybrid controller of Section V and check every condition it relies on.
 
@@ -511,12 +518,26 @@ def design_cmd(
             "Units: mm, s, N. Re-run: hforce design THIS_FILE",
         )
         _write(output, dump_config_yaml(d.to_config_mapping(), header=header), "design")
+    rmin = None
+    if (rate_min if rate_min is not None else not d.robot.ideal) and d.certified is not None:
+        from .robotcheck import rate_min as find_rate_min
+
+        stages = _StageProgress()
+        try:
+            rmin = find_rate_min(d, progress=lambda i, n: stages("rate_min", i, n))
+        finally:
+            stages.close()
     if json_:
-        sys.stdout.write(report.to_json(d.to_dict()) + "\n")
+        out_doc = d.to_dict()
+        if rmin is not None:
+            out_doc["rate_min"] = rmin.to_dict()
+        sys.stdout.write(report.to_json(out_doc) + "\n")
     else:
         out = _stdout()
         for t in report.design_tables(d, plain=not out.is_terminal):
             out.print(t)
+        if not d.robot.ideal or rmin is not None:
+            out.print(report.robot_table(d.robot, rmin, None, plain=not out.is_terminal))
     raise typer.Exit(0 if d.ok else 1)
 
 
@@ -740,6 +761,24 @@ def _progress(label: str, total: int):
     task = prog.add_task(label, total=total)
     prog.start()
     return (lambda done, tot: prog.update(task, completed=done)), prog.stop
+
+
+class _StageProgress:
+    """Progress bars for a command of several stages: ``(stage, done, total)``, one bar per stage."""
+
+    def __init__(self):
+        self.stage = None
+        self.advance, self.stop = (lambda done, tot: None), (lambda: None)
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        if stage != self.stage:
+            self.stop()
+            self.stage = stage
+            self.advance, self.stop = _progress(stage, total)
+        self.advance(done, total)
+
+    def close(self) -> None:
+        self.stop()
 
 
 @app.command(
@@ -1137,7 +1176,14 @@ def verify_cmd(
     budget.check()
     with _input_errors():
         cfg = load_config(config)
-    rep = verify(cfg, impacts=impacts, starts=starts, t_max=t_max, law=law.value)
+    stages = _StageProgress()
+    try:
+        rep = verify(
+            cfg, impacts=impacts, starts=starts, t_max=t_max, law=law.value,
+            with_rate_min=True, progress=stages,
+        )  # fmt: skip
+    finally:
+        stages.close()
     if json_:
         sys.stdout.write(report.to_json(rep.to_dict()) + "\n")
     else:

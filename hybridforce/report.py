@@ -599,10 +599,74 @@ def verify_tables(rep, plain: bool = False) -> list[FitTable]:
     rows.append(("given", ", ".join(d.given) or "-", ""))
     rows.append(("synthesised", ", ".join(d.synthesised) or "-", ""))
     title = f"hforce verify: {d.source}" + ("" if rep.law == "hybrid" else f", law {rep.law}")
-    return [
-        table(title, ["key", "value", "source"], rows, plain),
-        checks_table(rep.checks, plain, title=f"checks: {'all pass' if rep.ok else 'FAILED'}"),
-    ]
+    out = [table(title, ["key", "value", "source"], rows, plain)]
+    if not d.robot.ideal or rep.rate_min is not None:
+        out.append(robot_table(d.robot, rep.rate_min, rep.evidence.get("robot"), plain))
+    out.append(
+        checks_table(rep.checks, plain, title=f"checks: {'all pass' if rep.ok else 'FAILED'}")
+    )
+    return out
+
+
+def robot_table(robot, rate_min=None, evidence=None, plain: bool = False) -> FitTable:
+    """The robot model, rate_min and the worst robot run, as one key/value table.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot model.
+    rate_min : RateMin, optional
+        The lowest working rate.
+    evidence : dict, optional
+        ``robot_evidence``'s JSON evidence (for the worst case).
+    plain : bool
+        Plain ASCII (not a terminal).
+
+    Returns
+    -------
+    Table
+    """
+    r = robot.to_dict()
+    rows = [
+        ("mass", f"{fmt(robot.mass, 6)} N s^2/mm" + (" (the paper's unit mass)" if robot.mass == 1.0 else f" = {fmt(robot.mass * 1e3, 6)} kg")),
+        ("rate", "continuous" if robot.rate is None else f"{fmt(robot.rate, 6)} Hz"),
+        ("delay", f"{fmt(r['delay'], 6)} s" + ("" if r["delay_samples"] is None else f" ({fmt(r['delay_samples'], 6)} samples)")),
+        ("filter", robot.filter.describe(robot.rate)),
+        ("bias", f"{fmt(robot.bias, 6)} N"),
+        ("u_max", "none" if r["u_max"] is None else f"{fmt(robot.u_max, 6)} N"),
+        ("contact", robot.contact + "".join(f", {k} {fmt(v, 6)}" for k, v in robot.contact_params)),
+    ]  # fmt: skip
+    if rate_min is not None:
+        value = (
+            f"none up to {fmt(rate_min.high, 6)} Hz"
+            if rate_min.rate is None
+            else (
+                f"<= {fmt(rate_min.rate, 6)} Hz"
+                if rate_min.at_bottom
+                else f"{fmt(rate_min.rate, 6)} Hz"
+            )
+        )
+        rows.append(
+            (
+                "rate_min",
+                f"{value} (bisection, tol {rate_min.tol:g} relative; {rate_min.runs} certified starts per rate)",
+            )
+        )
+    worst = (evidence or {}).get("worst")
+    if worst:
+        what = (
+            f"{worst['bounces']} bounce(s)"
+            if worst["bounced"]
+            else ("unsettled" if not worst["settled"] else "no bounce")
+        )
+        start = f"({fmt(worst['x0'][0], 6)}, {fmt(worst['x0'][1], 6)})"
+        rows.append(
+            (
+                "worst run",
+                f"from {start}: {what}, peak {fmt(worst['peak_force'], 6)} N, final {fmt(worst['final_force'], 6)} N",
+            )
+        )
+    return table("robot", ["key", "value"], rows, plain)
 
 
 def basin_table(results, design, grid, q0: int, plain: bool = False) -> FitTable:

@@ -50,6 +50,7 @@ __all__ = ["RobotRun", "run_robot", "simulate_robot"]
 _SETTLE_BAND = 0.02  # as the continuous methods' settling time
 _RK4_ANGLE = 0.05  # radians of the contact oscillation per RK4 sub-step
 _RK4_MAX = 4096  # sub-steps per interval, at most
+_MAX_CROSSINGS = 100_000  # surface crossings in one interval before the run stops (event_limit)
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,7 +74,9 @@ class RobotRun:
     final_q : int
     final_force : float
     termination : str
-        ``t_max``, ``j_max`` or ``non_finite``.
+        ``t_max``, ``j_max``, ``non_finite``, ``event_limit`` (more than
+        100,000 surface crossings within one interval), or with the early
+        stops of :func:`run_robot`, ``settled`` or ``bounced``.
     t, x, q, f_true, f_meas, u : ndarray
         The samples (empty unless recorded): time, state (n, 2), mode after
         the decision, true and measured (filtered) force, command sent.
@@ -112,6 +115,7 @@ class _Plant:
     def __init__(self, model: ContactModel, mass: float, f_scale: float):
         self.model, self.m = model, mass
         self.affine = model.is_affine
+        self.exhausted = False
         self._phi: dict = {}
         self.kc, self.bc = model.k_c, model.b_c
         if not self.affine:  # the stiffest contact the run meets: where the spring force is f_scale
@@ -145,7 +149,7 @@ class _Plant:
         crossings = []
         left, t0 = dt, 0.0
         peak = pen = -math.inf
-        for _ in range(8):
+        for _ in range(_MAX_CROSSINGS):
             tau, guard, y1, y2 = self._locate(x1, x2, side, contact, u, left)
             if contact:
                 peak = max(peak, self._piece_max(x1, x2, contact, u, tau, self.kc, self.bc, y1, y2))
@@ -163,6 +167,8 @@ class _Plant:
             left -= tau
             if left <= 0.0:
                 break
+        else:
+            self.exhausted = True  # grazing: the run ends as event_limit
         return x1, x2, side, contact, crossings, peak, pen
 
     def _piece_max(self, x1, x2, contact, u, tau, n1, n2, y1, y2):
@@ -348,6 +354,9 @@ def run_robot(
     seed: int = 0,
     record: bool = True,
     f_c_max: float | None = None,
+    stop_settled: tuple[float, float, float] | None = None,
+    stop_on_bounce: bool = False,
+    record_from: float = 0.0,
 ) -> RobotRun:
     """Run the robot's sampled loop from (x0, q0) for t_max seconds.
 
@@ -378,6 +387,14 @@ def run_robot(
         Keep the samples (for plots and results).
     f_c_max : float, optional
         Maximum allowed force (sets the stiffness resolved on non-affine contact).
+    stop_settled : (float, float, float), optional
+        (f, band, window): stop (termination ``settled``) once the run has been
+        in force control, in contact, with |f_c - f| <= band at every sample
+        for ``window`` seconds (and at least 50 samples).
+    stop_on_bounce : bool
+        Stop (termination ``bounced``) at the first bounce.
+    record_from : float
+        With ``record``, keep only the samples from this time on (s).
 
     Returns
     -------
@@ -426,6 +443,10 @@ def run_robot(
     ts, xs, qs, fts, fms, us = [], [], [], [], [], []
     termination = "t_max"
     k = 0
+    if stop_settled is not None:
+        s_force, s_band, s_window = stop_settled
+        s_need = max(int(math.ceil(s_window * rate)), 50)
+    calm = 0  # samples in a row at the target force, in force control and in contact
     for k in range(n + 1):
         t = k * h
         f_true = model.force(x1, x2, contact)
@@ -436,6 +457,14 @@ def run_robot(
             last_out = t
         if contact:
             low = min(low, f_true)
+        if stop_settled is not None:
+            calm = calm + 1 if (q == 1 and contact and abs(f_true - s_force) <= s_band) else 0
+            if calm > s_need:
+                termination = "settled"
+                if record:
+                    ts.append(t), xs.append((x1, x2)), qs.append(q), fts.append(f_true)
+                    fms.append(fms[-1] if fms else f_true), us.append(us[-1] if us else 0.0)
+                break
         if k == n:
             if record:
                 ts.append(t), xs.append((x1, x2)), qs.append(q), fts.append(f_true)
@@ -459,7 +488,7 @@ def run_robot(
             u = u_max
         elif u < -u_max:
             u = -u_max
-        if record:
+        if record and t >= record_from:
             ts.append(t), xs.append((x1, x2)), qs.append(q), fts.append(f_true)
             fms.append(fm), us.append(u)
         if jumps >= j_max:
@@ -489,6 +518,12 @@ def run_robot(
                     bounces += 1
             x1, x2, side, contact = y1, y2, nside, ncontact
             t_in += dt
+        if plant.exhausted:
+            termination = "event_limit"
+            break
+        if stop_on_bounce and bounces:
+            termination = "bounced"
+            break
     final_force = model.force(x1, x2, contact)
     settle = None
     if termination == "t_max" and lo_band <= final_force <= hi_band:
@@ -503,7 +538,6 @@ def run_robot(
         f_true=arr(fts, dtype=float), f_meas=arr(fms, dtype=float), u=arr(us, dtype=float),
         events=tuple(events),
     )  # fmt: skip
-
 
 
 def simulate_robot(
@@ -594,7 +628,9 @@ def simulate_robot(
         if r.termination == "t_max"
         else termination_message(r.termination, end_t, r.jumps)
     )
-    noise = f", sigma = {sigma:g} N, sigma_x = {sigma_x:g} mm, seed {seed}" if sigma or sigma_x else ""
+    noise = (
+        f", sigma = {sigma:g} N, sigma_x = {sigma_x:g} mm, seed {seed}" if sigma or sigma_x else ""
+    )
     msg = f"sampled at {robot.rate:g} Hz{noise}; {how}"
     return SimulationResult(
         params=params, x0=(float(x0[0]), float(x0[1])), q0=int(q0), law=law, contact=robot.contact,

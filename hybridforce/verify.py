@@ -33,7 +33,7 @@ Strategy for Robust Contact Detection and Force Regulation", Section V
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -62,6 +62,7 @@ class VerifyReport:
     checks: tuple[Check, ...]
     evidence: dict = field(default_factory=dict)
     law: str = "hybrid"
+    rate_min: object = None  # hybridforce.robotcheck.RateMin, or None
 
     @property
     def ok(self) -> bool:
@@ -86,6 +87,8 @@ class VerifyReport:
             "given": list(d.given),
             "synthesised": list(d.synthesised),
             "bounds": {"x1_F": d.x1_F, "x2_star": d.x2_star, "r_max": d.r_max},
+            "robot": d.robot.to_dict(),
+            "rate_min": None if self.rate_min is None else self.rate_min.to_dict(),
             "checks": [c.to_dict() for c in self.checks],
             "ok": self.ok,
             "evidence": self.evidence,
@@ -265,7 +268,7 @@ def _impact_checks(
     d: Design, n: int, t_max: float, tol: float, law: str = "hybrid"
 ) -> tuple[list[Check], dict]:
     """Remark 5.2 by simulation: impacts (0, v), v in [0, x2*], switch inside, land and regulate."""
-    p = d.loop_params()
+    p = _certified_loop(d)
     tally = _Tally(d, tol, "v", "mm/s", law, switching_law(law, p).limits())
     for v in np.linspace(0.0, d.x2_star, n):
         run_for = t_max + _switch_time(d, float(v))
@@ -278,9 +281,14 @@ def _impact_checks(
     }
 
 
+def _certified_loop(d: Design):
+    """The loop the design certifies: its mass, Kelvin-Voigt contact, no actuator limit."""
+    return replace(d.loop_params(), u_max=math.inf)
+
+
 def _switch_time(d: Design, v: float) -> float:
     """Time (s) from the impact (0, v) to the switch to kappa_F (0 when it never switches)."""
-    t = impact(d.loop_params(), d.P_f, d.r_max, v).t_switch
+    t = impact(_certified_loop(d), d.P_f, d.r_max, v).t_switch
     return t if math.isfinite(t) else 0.0
 
 
@@ -296,7 +304,7 @@ def _k0_check(
     When every start from rest is certified (d_cert = inf), the starts are
     spread geometrically over (0, UNBOUNDED_REACH] mm instead.
     """
-    p = d.loop_params()
+    p = _certified_loop(d)
     cert = d.certified
     if cert is None:
         return [Check(CHECK_K0, False, None, "d_cert > 0", "not computed: no certified set")], {}
@@ -343,6 +351,9 @@ def verify(
     t_max: float = 20.0,
     tol: float = 1e-3,
     law: str = "hybrid",
+    robot_runs: int = 11,
+    with_rate_min: bool = False,
+    progress=None,
 ) -> VerifyReport:
     """Check a design, given or synthesised, and add simulation evidence for Remark 5.2.
 
@@ -362,6 +373,14 @@ def verify(
         The switching law simulated (:data:`hybridforce.laws.LAWS`). Only H_c
         must switch inside L_VF(r_max); every law must land without bouncing,
         regulate f_c and respect its own limits (e.g. peak penetration < phi2).
+    robot_runs : int
+        Starts and impacts (each) tried on the robot's loop, when the file
+        describes a robot (:func:`hybridforce.robotcheck.robot_evidence`).
+    with_rate_min : bool
+        Also find rate_min (:func:`hybridforce.robotcheck.rate_min`); ``hforce
+        verify`` always does.
+    progress : callable, optional
+        ``progress(stage, done, total)`` for the robot runs and rate_min.
 
     Returns
     -------
@@ -404,4 +423,17 @@ def verify(
                     f"not computed: the simulation failed ({e})",
                 )
             )
-    return VerifyReport(d, tuple(checks), evidence, law)
+    if why is None and not d.robot.ideal:
+        from .robotcheck import robot_evidence
+
+        tick = (lambda i, n: progress("robot", i, n)) if progress else None
+        c, ev = robot_evidence(d, law=law, n=robot_runs, progress=tick)
+        checks += c
+        evidence["robot"] = ev
+    rmin = None
+    if why is None and with_rate_min:
+        from .robotcheck import rate_min
+
+        tick = (lambda i, n: progress("rate_min", i, n)) if progress else None
+        rmin = rate_min(d, law=law, progress=tick)
+    return VerifyReport(d, tuple(checks), evidence, law, rmin)

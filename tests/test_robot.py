@@ -548,20 +548,9 @@ def test_many_crossings_per_sample_at_100_hz():
     _check_chatter(100.0)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "sampled._Plant.step handles at most 8 region events per controller interval "
-        "(`for _ in range(8)`) and then returns the state at the 8th crossing as the end of "
-        "the interval: the rest of the interval is never flown, silently. CHATTER from "
-        "(-0.2, 0) has 10 to 21 crossings per interval at 10 and 20 Hz; at 10 Hz run_robot "
-        "reports 20 bounces instead of 24 and ends at (0, -2.35) instead of resting at "
-        "x1 = 5e-4 mm; at 20 Hz its 25th to 49th crossings come 19 to 110 ms late (the "
-        "dropped remainders add up)"
-    ),
-)
 @pytest.mark.parametrize("rate", [10.0, 20.0])
 def test_many_crossings_per_sample_at_low_rates(rate):
+    """10 to 21 contacts and releases in one interval (a 2 kg arm on a stiff surface at 10-20 Hz): all located."""
     _check_chatter(rate)
 
 
