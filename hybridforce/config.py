@@ -965,7 +965,8 @@ def _check_robot(
         report.add("sensor.coefficient", "only one of sensor.cutoff, sensor.coefficient", "both")
     if "controller.rate" not in given:
         for p in ("controller.delay", "controller.delay_samples", "sensor.bias", *params):
-            if p in given:
+            section, key = p.split(".")
+            if p in given and key in values[section]:  # an invalid value is reported already
                 report.add(
                     p,
                     "controller.rate as well (it models the sampled controller)",
@@ -981,7 +982,11 @@ def _check_robot(
         for key in ("k", "n", "alpha"):
             p = f"environment.{key}"
             if p in given:
-                report.add(p, "environment.model: hunt-crossley with it", f"model {model or 'kelvin-voigt'}")
+                report.add(
+                    p,
+                    "environment.model: hunt-crossley with it",
+                    f"model {model or 'kelvin-voigt'}",
+                )
 
 
 def _check_choice(value: Any, kind: _Choice, path: str, report: _Problems) -> str | None:

@@ -534,6 +534,7 @@ class Design:
     certified: CertifiedDistance | None = None
     mass: float = 1.0
     robot: Robot = field(default_factory=Robot)
+    robot_keys: dict = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -621,7 +622,10 @@ class Design:
         if self.f_c_max is not None:
             sp["f_c_max"] = self.f_c_max
         ctl = {**self.controller_dict(), "P_f": self.P_f.tolist()}
-        return {"environment": env, "setpoint": sp, "controller": ctl}
+        out = {"environment": env, "setpoint": sp, "controller": ctl}
+        for section, keys in self.robot_keys.items():  # the robot, as the file gave it
+            out.setdefault(section, {}).update(keys)
+        return out
 
 
 def _fmt(x: float) -> str:
@@ -723,9 +727,7 @@ def design(cfg: Config) -> Design:
         gamma1 = g1_min + ctl.gamma1_position * (g1_max - g1_min)
     given += [k for k in ("x1_d", "gamma1", "gamma2") if getattr(ctl, k) is not None]
     synth += [k for k in ("x1_d", "gamma1", "gamma2") if getattr(ctl, k) is None]
-    base = LoopParams(
-        k_c, b_c, ctl.k_p, ctl.k_d, k_f, math.nan, f_c_d, gamma1, math.nan, mass=m
-    )
+    base = LoopParams(k_c, b_c, ctl.k_p, ctl.k_d, k_f, math.nan, f_c_d, gamma1, math.nan, mass=m)
     certifiable = P_pd and _positive_finite(r_max) and _positive_finite(x2_star)
     x1_d, gamma2, g2_max, g2_switch, scan = _choose_x1d_gamma2(
         ctl, base, P, r_max, x2_star, x1d_min, g2_min, certifiable
@@ -763,10 +765,31 @@ def design(cfg: Config) -> Design:
         x1_d=x1_d, gamma1=gamma1, gamma2=gamma2, P_f=P, Q_f=Q, rho=rho, rho_interval=span, beta=beta,
         x1_F=x1_F, x2_star=x2_star, x2_star_sup=x2_sup, r_max=r_max, gamma1_min=g1_min, gamma1_max=g1_max,
         x1_d_min=x1d_min, gamma2_min=g2_min, gamma2_max=g2_max, k_f_interval=_scaled(k_f_interval(P, k_c, b_c), m),
-        k_f_eq12=m * k_f_eq12(P, k_c, b_c), mass=m, robot=cfg.robot, decay_rate=decay_rate(P, Q) if P_pd else math.nan,
+        k_f_eq12=m * k_f_eq12(P, k_c, b_c), mass=m, robot=cfg.robot, robot_keys=_robot_keys(cfg), decay_rate=decay_rate(P, Q) if P_pd else math.nan,
         checks=tuple(checks), rho_rule=rule, source=cfg.source, given=tuple(given), synthesised=tuple(synth),
         gamma2_max_switch=g2_switch, impacts=scan, certified=certified, law_params=ctl.law_params,
     )  # fmt: skip
+
+
+#: The robot's keys of a file, by section (``design -o`` writes them back).
+_ROBOT_KEYS = {
+    "environment": ("model", "k", "n", "alpha"),
+    "controller": ("rate", "delay", "delay_samples"),
+    "plant": ("mass",),
+    "sensor": ("filter", "cutoff", "coefficient", "samples", "bias"),
+    "actuator": ("u_max",),
+}
+
+
+def _robot_keys(cfg: Config) -> dict:
+    """The robot keys the file gave, as {section: {key: value}}."""
+    out: dict = {}
+    for section, keys in _ROBOT_KEYS.items():
+        body = getattr(cfg, section)
+        got = {k: getattr(body, k) for k in keys if f"{section}.{k}" in cfg.given}
+        if got:
+            out[section] = got
+    return out
 
 
 def _scaled(span: tuple[float, float] | None, m: float) -> tuple[float, float] | None:

@@ -66,7 +66,12 @@ def contact_params(
     n = HC_N if n is None else n
     if k is None:
         k = k_c * (f_c_d / k_c) ** (1.0 - n)
-    return (("k", float(k)), ("n", float(n)), ("alpha", HC_ALPHA if alpha is None else float(alpha)))
+    return (
+        ("k", float(k)),
+        ("n", float(n)),
+        ("alpha", HC_ALPHA if alpha is None else float(alpha)),
+    )
+
 
 #: Sensor filter kinds: none, a first-order low-pass (cutoff or coefficient), a moving average.
 FILTERS = ("none", "lowpass", "moving-average")
