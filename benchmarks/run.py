@@ -233,6 +233,42 @@ def bench_simulate(ref: float, quick: bool) -> dict:
     }
 
 
+def bench_sampled(ref: float, quick: bool) -> dict:
+    """A 10 s run of the robot's sampled loop at 1 kHz against the exact continuous run.
+
+    The worked example from (-1, 0): the paper's loop sampled at 1 kHz (no
+    filter, no delay), and the same with a 30 Hz low-pass and one sample of
+    delay. Goal (issue 11): at most 5x the exact continuous run.
+    """
+    from hybridforce.robot import Robot, SensorFilter
+    from hybridforce.sampled import run_robot
+
+    p = make_design(10.0, 40.0).loop_params()
+    x0 = (-1.0, 0.0)
+    simulate(p, x0, t_max=10.0)  # warm-up
+    k = 5 if quick else 15
+    te, _ = best_of(k, lambda: simulate(p, x0, t_max=10.0, dense=False))
+    robots = {
+        "ideal": Robot(rate=1000.0),
+        "filter_delay": Robot(
+            rate=1000.0, filter=SensorFilter("lowpass", cutoff=30.0), delay_samples=1.0
+        ),
+    }
+    out = {"exact_s": te, "goal_ratio": 5.0, "set": "worked example from (-1, 0), 10 s, 1 kHz"}
+    for name, robot in robots.items():
+        run_robot(p, robot, x0, record=False)  # warm-up
+        ts, _ = best_of(max(2, k // 3), lambda robot=robot: run_robot(p, robot, x0, record=False))
+        log(f"  sampled {name}: {ts * 1e3:.2f} ms; exact {te * 1e3:.3f} ms; ratio {ts / te:.0f}")
+        out[f"{name}_s"] = ts
+        out[f"{name}_ratio"] = ts / te
+    out["meets_goal"] = all(out[f"{n}_ratio"] <= 5.0 for n in robots)
+    out["in_reference_units"] = {
+        "exact": ref_units(te, ref),
+        "ideal": ref_units(out["ideal_s"], ref),
+    }
+    return out
+
+
 # ---------------------------------------------------------------------------
 # (2) sweep: Table I with exact; its frontier runs replayed with ivp
 
@@ -480,6 +516,10 @@ def text_report(doc: dict) -> str:
             f"   disagreement: k_c {x['k_c']:g}, {x['law']}, start {x['start']:.6g} mm: exact bounced={x['exact_bounced']}, ivp bounced={x['ivp_bounced']}"
             for x in w["ivp_subset"]["disagreements"]
         ),
+        f"sampled ({doc['sampled']['set']}): ideal {1e3 * doc['sampled']['ideal_s']:.1f} ms, "
+        f"30 Hz filter + 1 sample delay {1e3 * doc['sampled']['filter_delay_s']:.1f} ms; exact continuous "
+        f"{1e3 * doc['sampled']['exact_s']:.3f} ms; ratios {doc['sampled']['ideal_ratio']:.0f}x and "
+        f"{doc['sampled']['filter_delay_ratio']:.0f}x (goal <= 5x: {'met' if doc['sampled']['meets_goal'] else 'NOT met'})",
         f"noise ({n['runs']} runs x {n['t_max']:g} s at {n['rate']:g} Hz, law {n['law']}, sigma {n['sigma']:g} N): "
         f"{n['per_study_s']:.3f} s [{n['in_reference_units']['per_study']:.2f}], {n['per_run_ms']:.2f} ms/run",
     ]
@@ -523,6 +563,8 @@ def main(argv=None) -> int:
     if not args.startup:
         log("simulate ...")
         doc["simulate"] = bench_simulate(ref, args.quick)
+        log("sampled ...")
+        doc["sampled"] = bench_sampled(ref, args.quick)
         log("sweep ...")
         doc["sweep"] = bench_sweep(ref, args.quick)
         log("noise ...")
