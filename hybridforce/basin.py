@@ -163,12 +163,16 @@ class _Job:
     r_max: float
     certify: str  # "K0", "L_VF", or ""
     reference: str  # the set computed for comparison only, or ""
+    robot: object = None  # a Robot with a rate: the row runs on the sampled loop, vectorised
+    x1_target: float = math.nan  # where a sampled run settles (the biased steady force / k_c)
 
 
 def _row(job: _Job) -> tuple[list[bool], list[int], list[bool], list[bool], list[bool]]:
     """Simulate one grid row: (bounced, jumps, converged, certified, reference set)."""
     b, j, c, cert, ref = [], [], [], [], []
     p = job.params
+    if job.robot is not None:
+        return _row_sampled(job)
     for x1 in job.x1:
         run = verdict(
             p,
@@ -198,6 +202,37 @@ def _row(job: _Job) -> tuple[list[bool], list[int], list[bool], list[bool], list
         cert.append(sets.get(job.certify, False))
         ref.append(sets.get(job.reference, False))
     return b, j, c, cert, ref
+
+
+def _row_sampled(job: _Job) -> tuple[list[bool], list[int], list[bool], list[bool], list[bool]]:
+    """One grid row on the robot's sampled loop, every start of the row advancing together."""
+    from .noise import run_sampled
+
+    p = job.params
+    x0 = np.column_stack([np.asarray(job.x1, dtype=float), np.full(len(job.x1), job.x2)])
+    r = run_sampled(
+        p, x0, job.q0, law=job.law, runs=len(job.x1), t_max=job.t_max, rate=job.robot.rate,
+        robot=job.robot,
+    )  # fmt: skip
+    fx1, fx2 = r.final_x[:, 0], r.final_x[:, 1]
+    tgt = job.x1_target
+    conv = (
+        (r.final_q == 1)
+        & (np.abs(fx1 - tgt) <= job.tol * job.x1_F)
+        & (np.abs(fx2) <= job.tol * job.x1_F)
+    )
+    cert, ref = [], []
+    for x1 in job.x1:
+        sets = {}
+        for name in {job.certify, job.reference} - {""}:
+            if name == "K0":
+                sets[name] = in_K0(p, job.x2_star, x1, job.x2)
+            else:
+                sets[name] = bool(in_level_set(job.P, job.x1_F, job.r_max, x1, job.x2))
+        cert.append(sets.get(job.certify, False))
+        ref.append(sets.get(job.reference, False))
+    bounced = (r.bounces > 0).tolist()
+    return bounced, r.switches.astype(int).tolist(), (conv & ~r.diverged).tolist(), cert, ref
 
 
 @dataclass(frozen=True, eq=False)
@@ -304,6 +339,7 @@ def basin(
     tol: float = 1e-3,
     jobs: int = 1,
     progress: Callable[[int, int], None] | None = None,
+    robot=None,
 ) -> BasinResult:
     """Simulate H_cl from every point of ``grid`` and classify the outcome.
 
@@ -326,6 +362,12 @@ def basin(
         Worker processes (grid rows in parallel); the result does not depend on it.
     progress : callable, optional
         progress(done_rows, total_rows).
+    robot : Robot, optional
+        With a rate: run every start on the robot's sampled loop (noise-free,
+        its filter, bias, delay, actuator limit and mass; Kelvin-Voigt
+        contact), a grid row at a time, vectorised. A run converges to the
+        steady force of the biased sensor. The certified sets stay those of
+        the design (the ideal loop).
 
     Returns
     -------
@@ -366,12 +408,23 @@ def basin(
         ref, ""
     )
     stop = stop_for(design, law) if valid else None
+    x1_target = design.x1_F
+    if robot is not None and robot.rate is not None:
+        if robot.contact != "kelvin-voigt":
+            raise ValueError(
+                f"the sampled basin supports kelvin-voigt contact only, not {robot.contact!r}"
+            )
+        from .robotcheck import steady_force
+
+        x1_target = steady_force(design, robot) / design.k_c
+    else:
+        robot = None
     xs, ys = grid.axes()
     p = design.loop_params()
     base = dict(
         params=p, law=law, q0=q0, x1=tuple(float(v) for v in xs), t_max=t_max, j_max=j_max, tol=tol, stop=stop,
         x1_F=design.x1_F, x2_star=design.x2_star, P=np.asarray(design.P_f, dtype=float), r_max=design.r_max,
-        certify=certify, reference=ref,
+        certify=certify, reference=ref, robot=robot, x1_target=x1_target,
     )  # fmt: skip
     work = [_Job(x2=float(y), **base) for y in ys]
     rows = []

@@ -117,6 +117,11 @@ class Method(str, Enum):
     sampled = "sampled"
 
 
+class BasinMethod(str, Enum):
+    exact = "exact"
+    sampled = "sampled"
+
+
 # ---------------------------------------------------------------------------
 # shared plumbing
 
@@ -1012,11 +1017,13 @@ def noise_cmd(
     t_max: float = typer.Option(
         10.0, "--t-max", help="Length of each run (s), at most 1e4.", callback=_t_max
     ),
-    rate: float = typer.Option(
-        1000.0,
+    rate: Optional[float] = typer.Option(
+        None,
         "--rate",
-        help="Controller rate (Hz, at most 1e6), zero-order hold.",
-        callback=_rate,
+        help="Controller rate (Hz, at most 1e6), zero-order hold.  "
+        "[default: the file's controller.rate, else 1000]",
+        callback=lambda v: v if v is None else _rate(v),
+        show_default=False,
     ),
     x0: Optional[str] = typer.Option(
         None,
@@ -1056,6 +1063,9 @@ def noise_cmd(
             raise _fail(f"hforce: error: --law: expected one of {', '.join(LAWS)}, found {v!r}")
     if not sigmas or not laws:
         raise _fail("hforce: error: --sigma and --law need at least one value each")
+    if rate is None:  # the file's controller rate, else 1 kHz
+        with _input_errors():
+            rate = load_config(config).robot.rate or 1000.0
     _noise_values(sigmas, sigma_x, rate, runs)
     n = _samples(t_max, rate)
     cells = len(laws) * len(sigmas)
@@ -1091,6 +1101,7 @@ def noise_cmd(
             f_c_max=d.f_c_max,
             jobs=jobs,
             progress=advance,
+            robot=None if d.robot.ideal else d.robot,
         )
     finally:
         close()
@@ -1222,6 +1233,21 @@ def basin_cmd(
         help="Length of each run (s, at most 1e4); runs stop early inside a certified invariant set.",
         callback=_t_max,
     ),
+    method: Optional[BasinMethod] = typer.Option(
+        None,
+        "--method",
+        help="exact: the continuous loop in closed form; sampled: the robot's sampled loop "
+        "(noise-free; the file's filter, bias, delay, u_max and mass), a grid row at a time.  "
+        "[default: sampled when the file sets controller.rate, else exact]",
+        show_default=False,
+    ),
+    rate: Optional[float] = typer.Option(
+        None,
+        "--rate",
+        help="Controller rate (Hz) of --method sampled.  [default: the file's controller.rate, else 1000]",
+        callback=lambda v: v if v is None else _rate(v),
+        show_default=False,
+    ),
     jobs: int = _jobs_option("grid rows in parallel"),
     json_: bool = JsonOpt,
     csv_file: Optional[Path] = _output_option(
@@ -1246,6 +1272,7 @@ def basin_cmd(
       hforce basin --grid 200 --jobs 2 --plot basin.png
       hforce basin configs/stiff.yaml --law both --json
       hforce basin --x1 -5..1 --x2 -10..10 --q0 1 --csv basin.csv
+      hforce basin robot.yaml --method sampled --rate 200 --plot basin200.png
     """
     from . import basin as bs
 
@@ -1266,6 +1293,14 @@ def basin_cmd(
     budget.check()
     _outputs(("--csv", csv_file), ("--plot", plot_file))
     d = _load_design(config)
+    robot = None
+    if method is BasinMethod.sampled or (method is None and d.robot.sampled):
+        robot = d.robot.at_rate(rate if rate is not None else (d.robot.rate or 1000.0))
+        if robot.contact != "kelvin-voigt":
+            raise _fail(
+                f"hforce: error: --method sampled: expected kelvin-voigt contact for the basin, "
+                f"found environment.model {robot.contact}"
+            )
     dg = bs.default_grid(d, q0, grid)
     try:
         g = bs.Grid(r1 if r1 is not None else dg.x1, r2 if r2 is not None else dg.x2, grid)
@@ -1291,6 +1326,7 @@ def basin_cmd(
                     t_max=t_max,
                     jobs=jobs,
                     progress=lambda k, n, i=i: advance(i * grid + k, grid * len(laws)),
+                    robot=robot,
                 )
             )
     finally:

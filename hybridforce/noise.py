@@ -98,6 +98,7 @@ def run_sampled(
     integrator: str = "exact",
     trace: int = 0,
     j_max: int | None = None,
+    robot=None,
 ) -> SampledRuns:
     """Simulate ``runs`` sampled closed loops at once (Kelvin-Voigt contact, eq. (5)).
 
@@ -126,6 +127,10 @@ def run_sampled(
         Switch limit of a single run (``runs == 1``): the run stops at the
         sample where its ``j_max``-th switch happens, as the exact simulator
         stops at its ``j_max``-th jump. ``None``: no limit.
+    robot : Robot, optional
+        The robot's sensor bias, filter, actuator limit and delay
+        (:mod:`hybridforce.robot`), with the semantics of
+        :mod:`hybridforce.sampled`; its rate is ``rate`` (Kelvin-Voigt contact).
 
     A run whose state becomes non-finite is marked ``diverged``; the loop
     stops early once every run has diverged (or reached ``j_max``).
@@ -135,13 +140,15 @@ def run_sampled(
         raise ValueError("j_max applies to a single run (runs == 1)")
     with np.errstate(all="ignore"):  # a diverging run is reported, not warned about
         return _run_sampled(
-            p, x0, q0, sw, runs, t_max, rate, sigma, sigma_x, seed, key, integrator, trace, j_max
-        )
+            p, x0, q0, sw, runs, t_max, rate, sigma, sigma_x, seed, key, integrator, trace, j_max,
+            robot,
+        )  # fmt: skip
 
 
 def _run_sampled(
-    p, x0, q0, sw, runs, t_max, rate, sigma, sigma_x, seed, key, integrator, trace, j_max
-) -> SampledRuns:
+    p, x0, q0, sw, runs, t_max, rate, sigma, sigma_x, seed, key, integrator, trace, j_max,
+    robot=None,
+) -> SampledRuns:  # fmt: skip
     """The loop of :func:`run_sampled`."""
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), *[int(k) for k in key]]))
     ctrl = sw.controllers()
@@ -151,7 +158,22 @@ def _run_sampled(
     x1, x2 = X[:, 0].copy(), X[:, 1].copy()
     kc, bc, fd, m = p.k_c, p.b_c, p.f_c_d, p.mass
     ks, bs = kc / m, bc / m  # the flow of m x2' = u - f_c, per unit mass
-    side = x1 >= 0.0
+    # the robot's sensor and actuator (robot.py): bias, filter, limit, delay
+    bias = 0.0 if robot is None else robot.bias
+    u_max = p.u_max if robot is None else robot.u_max
+    filt = None if robot is None or robot.filter.ideal else robot.filter
+    alpha = 1.0 if filt is None else filt.alpha(rate)
+    delay = 0.0 if robot is None else robot.delay_at(rate)
+    d_whole = int(math.floor(delay * rate + 1e-9))
+    d_frac = delay - d_whole * h
+    d_frac = 0.0 if d_frac < 1e-9 * h else d_frac
+    sent = np.zeros((d_whole + 2, runs))  # ring of the commands u_k, slot k % (d_whole + 2)
+    y = np.zeros(runs)
+    ring = None if filt is None or filt.kind != "moving-average" else np.zeros((filt.samples, runs))
+    total = np.zeros(runs)
+    # on the surface (x1 = 0) the side is the one the flow goes to, as the exact engine classifies
+    a0 = ctrl[int(q0)](x1, x2, np.where(x1 >= 0.0, kc * x1 + bc * x2, 0.0)) - kc * x1 - bc * x2
+    side = (x1 > 0.0) | ((x1 == 0.0) & ((x2 > 0.0) | ((x2 == 0.0) & (a0 >= 0.0))))
     q = np.full(runs, int(q0))
     touched = side.copy()
     bounces = np.zeros(runs, dtype=int)
@@ -171,38 +193,11 @@ def _run_sampled(
     diverged = np.zeros(runs, dtype=bool)
     limited = np.zeros(runs, dtype=bool)
     end = n
-    for k in range(n + 1):
-        f_true = np.where(side, kc * x1 + bc * x2, 0.0)
-        diverged |= ~(np.isfinite(x1) & np.isfinite(x2))
-        if tr:
-            tx[:, k, 0], tx[:, k, 1], tf[:, k] = x1[:tr], x2[:tr], f_true[:tr]
-        if k >= last:
-            e = f_true - fd
-            esum += e
-            esq += e * e
-            ecount += 1
-        if k == n or diverged.all():
-            if tr:
-                tq[:, k] = q[:tr]
-            end = k
-            break
-        f_m = f_true + sigma * rng.standard_normal(runs) if sigma > 0 else f_true
-        x1_m = x1 + sigma_x * rng.standard_normal(runs) if sigma_x > 0 else x1
-        qn = sw.decide(q, x1_m, x2, f_m)
-        switches += qn != q
-        q = qn
-        if tr:
-            tq[:, k] = q[:tr]
-        if j_max is not None and switches[0] >= j_max:
-            limited[:] = True
-            end = k
-            break
-        u = np.zeros(runs)
-        for mode, c in ctrl.items():  # each mode's controller, on the measured values
-            u = np.where(q == mode, c(x1_m, x2, f_m), u)
-        a = u / m if m != 1.0 else u  # the unit-mass input: m x2' = u - f_c
-        # flow for one period, splitting at surface crossings
-        rem = np.full(runs, h)
+
+    def flow(x1, x2, side, a, dur):
+        """Flow for dur (s) under the unit-mass input a, splitting at surface crossings."""
+        nonlocal impact, bounces, touched, peak, low
+        rem = np.full(runs, dur)
         for _ in range(4):
             y1, y2 = _step(x1, x2, a, side, rem, ks, bs, euler)
             cross = np.where(side, y1 < 0.0, y1 >= 0.0) & (rem > 0)
@@ -222,8 +217,7 @@ def _run_sampled(
             else:
                 cross_end = rem
             if not cross.any():
-                x1, x2 = y1, y2
-                break
+                return y1, y2, side
             lo = np.zeros(runs)
             hi = cross_end.copy()
             for _b in range(60):
@@ -246,9 +240,70 @@ def _run_sampled(
             x1, x2 = z1, z2
             rem = np.where(cross, rem - tau, 0.0)
             if not (rem > 0).any():
-                break
+                return x1, x2, side
+        x1, x2 = _step(x1, x2, a, side, rem, ks, bs, euler)
+        return x1, x2, side
+
+    for k in range(n + 1):
+        f_true = np.where(side, kc * x1 + bc * x2, 0.0)
+        diverged |= ~(np.isfinite(x1) & np.isfinite(x2))
+        if tr:
+            tx[:, k, 0], tx[:, k, 1], tf[:, k] = x1[:tr], x2[:tr], f_true[:tr]
+        if k >= last:
+            e = f_true - fd
+            esum += e
+            esq += e * e
+            ecount += 1
+        if k == n or diverged.all():
+            if tr:
+                tq[:, k] = q[:tr]
+            end = k
+            break
+        f_m = f_true + sigma * rng.standard_normal(runs) if sigma > 0 else f_true
+        x1_m = x1 + sigma_x * rng.standard_normal(runs) if sigma_x > 0 else x1
+        if bias:
+            f_m = f_m + bias
+        if filt is not None:  # settled on the first reading, as sampled.py's sensor
+            if ring is not None:
+                if k == 0:
+                    ring[:] = f_m
+                    total = f_m * filt.samples
+                else:
+                    slot = k % filt.samples
+                    total = total + f_m - ring[slot]
+                    ring[slot] = f_m
+                    if k % 1024 == 0:
+                        total = ring.sum(axis=0)
+                f_m = total / filt.samples
+            else:
+                y = f_m if k == 0 else y + alpha * (f_m - y)
+                f_m = y
+        qn = sw.decide(q, x1_m, x2, f_m)
+        switches += qn != q
+        q = qn
+        if tr:
+            tq[:, k] = q[:tr]
+        if j_max is not None and switches[0] >= j_max:
+            limited[:] = True
+            end = k
+            break
+        u = np.zeros(runs)
+        for mode, c in ctrl.items():  # each mode's controller, on the measured values
+            u = np.where(q == mode, c(x1_m, x2, f_m), u)
+        if math.isfinite(u_max):
+            u = np.clip(u, -u_max, u_max)
+        if robot is None or (d_whole == 0 and d_frac == 0.0):
+            x1, x2, side = flow(x1, x2, side, u / m if m != 1.0 else u, h)
         else:
-            x1, x2 = _step(x1, x2, a, side, rem, ks, bs, euler)
+            size = d_whole + 2
+            sent[k % size] = u
+            now = sent[max(0, k - d_whole) % size] if k >= d_whole else sent[0]
+            if d_frac > 0.0:
+                prev = sent[(k - d_whole - 1) % size] if k >= d_whole + 1 else sent[0]
+                x1, x2, side = flow(x1, x2, side, prev / m, d_frac)
+                x1, x2, side = flow(x1, x2, side, now / m, h - d_frac)
+            else:
+                x1, x2, side = flow(x1, x2, side, now / m, h)
         peak = np.maximum(peak, np.where(side, kc * x1 + bc * x2, 0.0))
         low = np.minimum(low, np.where(side, kc * x1 + bc * x2, np.inf))
     if ecount:
@@ -320,7 +375,7 @@ def _finite_stat(stat, values: np.ndarray) -> float | None:
 
 
 def _cell(args):
-    p, x0, q0, law, li, sigma, si, sigma_x, runs, t_max, rate, seed, f_c_max = args
+    p, x0, q0, law, li, sigma, si, sigma_x, runs, t_max, rate, seed, f_c_max, robot = args
     r = run_sampled(
         p,
         x0,
@@ -333,6 +388,7 @@ def _cell(args):
         sigma_x=sigma_x,
         seed=seed,
         key=(li, si),
+        robot=robot,
     )
     return summarise(law, sigma, sigma_x, r, f_c_max)
 
@@ -352,12 +408,14 @@ def noise_study(
     f_c_max: float | None = None,
     jobs: int = 1,
     progress=None,
+    robot=None,
 ) -> list[NoiseResult]:
     """Monte Carlo over (law, sigma): every cell's runs advance together.
 
     The noise of cell (law i, sigma j) is seeded by (seed, i, j), with i and j
     the indices in the *canonical* orders of ``SAMPLED_LAWS`` and ``sigmas``,
-    so results do not depend on ``jobs``.
+    so results do not depend on ``jobs``. ``robot`` adds the robot's sensor
+    bias and filter, actuator limit and delay (:func:`run_sampled`).
     """
     cells = [
         (
@@ -374,6 +432,7 @@ def noise_study(
             rate,
             seed,
             f_c_max,
+            robot,
         )
         for law in laws
         for j, s in enumerate(sigmas)

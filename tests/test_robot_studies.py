@@ -1,0 +1,53 @@
+"""The robot in the studies: the vectorised sampled loop (noise, sweep, basin) agrees with the single-run one."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hybridforce.basin import Grid, basin
+from hybridforce.config import config_from_mapping, default_config
+from hybridforce.design import design
+from hybridforce.noise import run_sampled
+from hybridforce.robot import Robot, SensorFilter
+from hybridforce.sampled import run_robot
+
+ROBOTS = [
+    Robot(rate=500.0),
+    Robot(
+        rate=500.0,
+        bias=0.3,
+        filter=SensorFilter("lowpass", cutoff=20.0),
+        u_max=8.0,
+        delay_samples=1.5,
+    ),
+    Robot(rate=200.0, filter=SensorFilter("moving-average", samples=5), delay_samples=2.0),
+    Robot(rate=300.0, filter=SensorFilter("lowpass", coefficient=0.3), delay=0.004, bias=-0.2),
+]
+
+
+@pytest.mark.parametrize(
+    "robot", ROBOTS, ids=["plain", "bias-filter-umax-delay", "average-delay", "coef-delay-s"]
+)
+def test_vectorised_loop_agrees_with_the_single_run_loop(robot):
+    p = design(default_config()).loop_params()
+    x0s = np.array([[-1.0, 0.0], [-2.0, 0.0], [0.0, 3.0], [-0.3, 4.0]])
+    many = run_sampled(p, x0s, runs=len(x0s), rate=robot.rate, robot=robot, t_max=4.0)
+    for i, x0 in enumerate(x0s):
+        one = run_robot(p, robot, tuple(x0), t_max=4.0, record=False)
+        assert many.bounces[i] == one.bounces and many.switches[i] == one.jumps
+        np.testing.assert_allclose(many.final_x[i], one.final_x, rtol=1e-9, atol=1e-9)
+
+
+def test_sampled_basin_runs_the_robot_and_reports_its_outcome():
+    d = design(
+        config_from_mapping({"environment": {"k_c": 10.0, "b_c": 0.3}, "setpoint": {"f_c_d": 5.0}})
+    )
+    g = Grid((-3.0, 0.5), (-5.0, 5.0), 8)
+    exact = basin(d, g, t_max=8.0)
+    fast = basin(d, g, t_max=8.0, robot=Robot(rate=2000.0))
+    # at 2 kHz the sampled loop is close to the continuous one: the same certified starts hold
+    assert fast.certified_bounced == 0 == exact.certified_bounced
+    assert abs(fast.no_bounce_fraction - exact.no_bounce_fraction) <= 2 / 64
+    slow = basin(d, g, t_max=8.0, robot=Robot(rate=10.0))  # below rate_min: nothing settles
+    assert slow.converged_fraction < fast.converged_fraction
