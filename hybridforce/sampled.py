@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .contact import ContactModel, contact_model
-from .exact import extremes, first_up_root, flow_state
+from .exact import affine_states, extremes, first_up_root, flow_state
 from .laws import switching_law
 from .model import Flow, LoopParams
 from .results import Event, HybridArc, Metrics, SimulationResult, termination_message
@@ -357,6 +357,7 @@ def run_robot(
     stop_settled: tuple[float, float, float] | None = None,
     stop_on_bounce: bool = False,
     record_from: float = 0.0,
+    fast: bool = True,
 ) -> RobotRun:
     """Run the robot's sampled loop from (x0, q0) for t_max seconds.
 
@@ -395,6 +396,9 @@ def run_robot(
         Stop (termination ``bounced``) at the first bounce.
     record_from : float
         With ``record``, keep only the samples from this time on (s).
+    fast : bool
+        Take many samples at once while nothing can change (noise-free,
+        affine contact; :class:`_Block`); the same run to rounding.
 
     Returns
     -------
@@ -447,7 +451,49 @@ def run_robot(
         s_force, s_band, s_window = stop_settled
         s_need = max(int(math.ceil(s_window * rate)), 50)
     calm = 0  # samples in a row at the target force, in force control and in contact
-    for k in range(n + 1):
+    blk = (
+        _Block(plant, sw, ctrl, robot, rate, d_whole, d_frac, sensor)
+        if fast and rng is None
+        else None
+    )
+    wait = 0  # samples on the scalar path before the next block is tried
+    settle_arg = None if stop_settled is None else (s_force, s_band)
+    k = -1
+    while k < n:
+        k += 1
+        if blk is not None and blk.usable and k >= d_whole + 2 and k < n and wait <= 0:
+            z = _state(x1, x2, sensor, sent, blk)
+            st = blk._measure(z[:, None], q, contact, 0)[3][0]
+            sat = 1 if st > u_max else -1 if st < -u_max else 0
+            got = blk.advance(
+                z, q, side, contact, sat, k, n - k, s_need if stop_settled else 0, calm, settle_arg
+            )
+            if got is None:
+                wait = 8
+            else:
+                J, Z, (fj, fmj, uj), (pk, pen_b), calm_b = got
+                tj = (k + np.arange(J)) * h
+                out = (fj < lo_band) | (fj > hi_band)
+                if out.any():
+                    last_out = float(tj[np.nonzero(out)[0][-1]])
+                if contact:
+                    low = min(low, float(fj.min()))
+                peak, pen = max(peak, pk), max(pen, pen_b)
+                if stop_settled is not None:
+                    calm = calm_b
+                if record:
+                    keep = tj >= record_from
+                    ts.extend(tj[keep].tolist())
+                    xs.extend(map(tuple, Z[:2, :J].T[keep].tolist()))
+                    qs.extend([q] * int(keep.sum()))
+                    fts.extend(fj[keep].tolist()), fms.extend(fmj[keep].tolist())
+                    us.extend(uj[keep].tolist())
+                sent.extend(uj.tolist())
+                _restore(Z[:, J], sensor, blk)
+                x1, x2 = float(Z[0, J]), float(Z[1, J])
+                k += J - 1
+                continue
+        wait -= 1
         t = k * h
         f_true = model.force(x1, x2, contact)
         if not (math.isfinite(x1) and math.isfinite(x2)):
@@ -645,3 +691,222 @@ def _force_after(e: Event, p: LoopParams, robot: Robot) -> float:
         return 0.0
     model = contact_model(robot.contact, p.k_c, p.b_c, **dict(robot.contact_params))
     return model.force(e.x[0], e.x[1], True)
+
+
+# ---------------------------------------------------------------------------
+# Fast path: many samples at once while nothing can change
+
+
+class _Block:
+    """Advance a noise-free run many samples at a time while its piece cannot change.
+
+    Between events (a switch of q, a change of saturation, a surface crossing)
+    the sampled loop on an affine surface is an affine map z -> A z + c of
+    the augmented state z = (x1, x2, filter state, the commands still in the
+    delay line). Its powers (cached per piece, by doubling) give the next K
+    samples in one matrix product. The block is kept up to the first sample
+    where anything could happen: the law would switch, the saturation would
+    change, a guard of the region could be reached inside an interval (its
+    derivative turns from + to - there, or the interval ends past it), the
+    state is not finite, or the early stop would fire. That sample, and the
+    next few, run on the scalar path, which handles events exactly. Interior
+    maxima of f_c and x1 inside accepted intervals are found in closed form,
+    as on the scalar path, so the metrics are the same to rounding. A piece whose
+    map grows (spectral radius above 1) is left to the scalar path: its powers
+    would amplify their own rounding.
+    """
+
+    K_MIN, K_MAX = 16, 2048
+
+    def __init__(self, plant, sw, ctrl, robot, rate, d_whole, d_frac, sensor):
+        self.plant, self.sw, self.ctrl = plant, sw, ctrl
+        self.m, self.h = robot.mass, 1.0 / rate
+        self.bias, self.u_max = robot.bias, robot.u_max
+        self.d_whole, self.d_frac = d_whole, d_frac
+        self.kind = sensor.kind
+        self.a = sensor.a
+        self.N = sensor.n
+        self.L = d_whole + (1 if d_frac > 0.0 else 0)  # past commands in the state
+        self.nf = {"none": 0, "lowpass": 1, "moving-average": self.N - 1}[self.kind]
+        self.n = 2 + self.nf + self.L
+        self.cache: dict = {}
+        # the longest block: K_MAX, or fewer powers of a large state (at most ~4 MB of them)
+        self.k_max = int(max(self.K_MIN, min(self.K_MAX, 5e5 / (self.n + 1) ** 2)))
+        self.K = 256
+        self.usable = plant.affine and self.nf <= 32
+
+    # -- the step of one piece, on columns of states ---------------------
+
+    def _parts(self):
+        if self.d_frac > 0.0:
+            return ((self.d_frac, self.d_whole), (self.h - self.d_frac, self.d_whole - 1))
+        return ((self.h, self.d_whole - 1),)
+
+    def _measure(self, Z, q, contact, sat):
+        """Measured force, u before saturation and the command sent, for states Z (n, m)."""
+        pl = self.plant
+        x1, x2 = Z[0], Z[1]
+        f = pl.kc * x1 + pl.bc * x2 if contact else np.zeros_like(x1)
+        raw = f + self.bias
+        if self.kind == "lowpass":
+            fm = Z[2] + self.a * (raw - Z[2])
+        elif self.kind == "moving-average":
+            fm = (raw + Z[2 : 2 + self.nf].sum(axis=0)) / self.N
+        else:
+            fm = raw
+        ulin = np.asarray(self.ctrl[q](x1, x2, fm), dtype=float) + 0.0 * x1
+        u = ulin if sat == 0 else np.full_like(ulin, sat * self.u_max)
+        return f, raw, fm, ulin, u
+
+    def _applied(self, Z, u, lag):
+        """The command acting in a part: u_(k - lag - 1) from the delay line (lag -1: u_k)."""
+        if lag < 0:
+            return u
+        return Z[2 + self.nf + lag]
+
+    def _step(self, Z, q, side, contact, sat):
+        """One sample of the piece for every column of Z (the affine map, evaluated)."""
+        f, raw, fm, ulin, u = self._measure(Z, q, contact, sat)
+        kk, dd = (self.plant.kc / self.m, self.plant.bc / self.m) if contact else (0.0, 0.0)
+        x1, x2 = Z[0], Z[1]
+        for dur, lag in self._parts():
+            x1, x2 = affine_states(kk, dd, self._applied(Z, u, lag) / self.m, x1, x2, dur)
+        out = np.empty_like(Z)
+        out[0], out[1] = x1, x2
+        if self.kind == "lowpass":
+            out[2] = fm
+        elif self.kind == "moving-average" and self.nf:
+            out[2] = raw
+            out[3 : 2 + self.nf] = Z[2 : 1 + self.nf]
+        if self.L:
+            base = 2 + self.nf
+            out[base] = u
+            out[base + 1 : base + self.L] = Z[base : base + self.L - 1]
+        return out
+
+    def _powers(self, key, K):
+        """Powers 1..K_MAX of the homogeneous map [[A, c], [0, 1]] of the piece ``key`` (cached)."""
+        if key in self.cache:
+            return self.cache[key]
+        K = self.k_max
+        n = self.n
+        E = np.vstack([np.zeros((1, n)), np.eye(n)]).T  # columns: 0, e_1, ..., e_n
+        S = self._step(E, *key)
+        c = S[:, 0]
+        A = S[:, 1:] - c[:, None]
+        if max(abs(np.linalg.eigvals(A))) > 1.0 + 1e-9:
+            # a growing piece amplifies the rounding of its powers: the scalar path takes it
+            self.cache[key] = None
+            return None
+        M = np.eye(n + 1)
+        M[:n, :n], M[:n, n] = A, c
+        P = M[None]
+        while len(P) < K:
+            P = np.concatenate([P, P @ P[-1]], axis=0)
+        self.cache[key] = P
+        return P
+
+    # -- one block ------------------------------------------------------
+
+    def advance(self, z, q, side, contact, sat, k, n_left, calm_need, calm, settle):
+        """Run up to K samples from z; return (J, Z, measured, metrics) or None."""
+        K = min(self.K, n_left, self.k_max)
+        if K < 4:
+            return None
+        key = (q, side, contact, sat)
+        P = self._powers(key, K)
+        if P is None:
+            return None
+        P = P[:K]
+        zz = np.append(z, 1.0)
+        Z = np.concatenate([z[:, None], (P @ zz)[:, :-1].T], axis=1)  # (n, K + 1): samples k..k+K
+        pre = Z[:, :K]
+        f, raw, fm, ulin, u = self._measure(pre, q, contact, sat)
+        bad = ~np.isfinite(Z[:, 1:]).all(axis=0)
+        qn = self.sw.decide(np.full(K, q), pre[0], pre[1], fm)
+        bad |= qn != q
+        st = np.where(ulin > self.u_max, 1, np.where(ulin < -self.u_max, -1, 0))
+        bad |= st != sat
+        # region guards inside every interval part
+        kk, dd = (self.plant.kc / self.m, self.plant.bc / self.m) if contact else (0.0, 0.0)
+        if kk > 0.0 and 0.25 * dd * dd < kk and math.sqrt(kk - 0.25 * dd * dd) * self.h > math.pi:
+            return None  # the piece turns more than half a period per sample: scalar path
+        guards = self.plant.model.guards(side, contact)
+        a1, a2 = pre[0], pre[1]
+        ends = []
+        for dur, lag in self._parts():
+            ua = self._applied(pre, u, lag) / self.m
+            b1, b2 = affine_states(kk, dd, ua, a1, a2, dur)
+            acc0 = -kk * a1 - dd * a2 + ua
+            acc1 = -kk * b1 - dd * b2 + ua
+            for g in guards:
+                g1 = g.n1 * b1 + g.n2 * b2 + g.o
+                d0 = g.n1 * a2 + g.n2 * acc0
+                d1 = g.n1 * b2 + g.n2 * acc1
+                bad |= g1 >= 0.0
+                # an interior maximum of g: does it reach the guard? (closed form, as the scalar path)
+                for i in np.nonzero((d0 > 0.0) & (d1 < 0.0) & ~bad)[0]:
+                    fl = Flow(kk, dd, float(ua[i]))
+                    top = extremes(fl, float(a1[i]), float(a2[i]), g.n1, g.n2, g.o, dur)[1]
+                    if top >= 0.0:
+                        bad[i] = True
+                        break
+            ends.append((a1, a2, b1, b2, ua, dur, acc0, acc1))
+            a1, a2 = b1, b2
+        if settle is not None:
+            s_force, s_band = settle
+            ok = (q == 1) & contact & (np.abs(f - s_force) <= s_band)
+            # run[j]: samples in a row with ok, ending at j (continuing the scalar path's count)
+            idx = np.arange(K)
+            last_bad = np.maximum.accumulate(np.where(ok, -1, idx))
+            run = np.where(last_bad < 0, calm + idx + 1, idx - last_bad)
+            bad |= run > calm_need
+        J = int(np.argmax(bad)) if bad.any() else K
+        calm_out = int(run[J - 1]) if settle is not None and J > 0 else 0
+        if J == 0:
+            self.K = self.K_MIN
+            return None
+        self.K = min(self.k_max, 2 * self.K) if J == K else max(self.K_MIN, J)
+        # metrics over the accepted samples and intervals
+        pk = pen = -math.inf
+        pl = self.plant
+        for a1, a2, b1, b2, ua, dur, acc0, acc1 in ends:
+            a1, a2, b1, b2 = a1[:J], a2[:J], b1[:J], b2[:J]
+            ua, acc0, acc1 = ua[:J], acc0[:J], acc1[:J]
+            for n1, n2, which in ((pl.kc, pl.bc, "f"), (1.0, 0.0, "x")):
+                if (which == "f" and not contact) or (which == "x" and not side):
+                    continue
+                v = np.maximum(n1 * a1 + n2 * a2, n1 * b1 + n2 * b2)
+                inner = np.nonzero((n1 * a2 + n2 * acc0 > 0.0) & (n1 * b2 + n2 * acc1 < 0.0))[0]
+                best = float(v.max())
+                for i in inner:
+                    fl = Flow(kk, dd, float(ua[i]))
+                    best = max(best, extremes(fl, float(a1[i]), float(a2[i]), n1, n2, 0.0, dur)[1])
+                if which == "f":
+                    pk = max(pk, best)
+                else:
+                    pen = max(pen, best)
+        return J, Z[:, : J + 1], (f[:J], fm[:J], u[:J]), (pk, pen), calm_out
+
+
+def _state(x1, x2, sensor, sent, blk: _Block) -> np.ndarray:
+    """The augmented state z of :class:`_Block` from the scalar path's state."""
+    z = [x1, x2]
+    if blk.kind == "lowpass":
+        z.append(sensor.y)
+    elif blk.kind == "moving-average":
+        buf = sensor.buf
+        z += [buf[-1 - i] for i in range(blk.nf)]
+    z += [sent[-1 - i] for i in range(blk.L)]
+    return np.array(z, dtype=float)
+
+
+def _restore(z: np.ndarray, sensor, blk: _Block) -> None:
+    """Put the filter state of z back into the scalar path's sensor."""
+    if blk.kind == "lowpass":
+        sensor.y = float(z[2])
+    elif blk.kind == "moving-average":
+        # oldest first; the oldest slot is dropped at the next reading, so any value does
+        vals = [0.0] + [float(z[2 + i]) for i in reversed(range(blk.nf))]
+        sensor.buf = deque(vals)
+        sensor.total = math.fsum(vals)

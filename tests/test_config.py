@@ -457,7 +457,13 @@ def test_load_config_none_is_the_worked_example() -> None:
     assert (cfg.source, cfg.given) == ("<defaults>", frozenset())
 
 
-ENV_CONFIGS = [p for p in sorted(CONFIGS.glob("*.yaml")) if p.stem != "table1"]
+# the paper's environments (the robot examples, docs/robot.md, have numbers of their own)
+ENV_CONFIGS = [
+    p
+    for p in sorted(CONFIGS.glob("*.yaml"))
+    if p.stem != "table1" and not p.stem.startswith("robot_")
+]
+ROBOT_CONFIGS = sorted(CONFIGS.glob("robot_*.yaml"))
 
 
 @pytest.mark.parametrize("path", ENV_CONFIGS, ids=lambda p: p.stem)
@@ -722,3 +728,9 @@ def test_sweep_file_problems_are_all_reported(tmp_path: Path) -> None:
     keys = [p.key for p in e.value.problems]
     assert keys == ["sweep.k_c[1]", "sweep.b_cc", "sweep.contact"]
     assert "did you mean 'b_c'?" in str(e.value)
+
+
+@pytest.mark.parametrize("path", ROBOT_CONFIGS, ids=lambda p: p.stem)
+def test_shipped_robot_configs_load_and_describe_a_robot(path: Path) -> None:
+    cfg = load_config(path)
+    assert not cfg.robot.ideal and cfg.robot.rate is not None

@@ -51,3 +51,23 @@ def test_sampled_basin_runs_the_robot_and_reports_its_outcome():
     assert abs(fast.no_bounce_fraction - exact.no_bounce_fraction) <= 2 / 64
     slow = basin(d, g, t_max=8.0, robot=Robot(rate=10.0))  # below rate_min: nothing settles
     assert slow.converged_fraction < fast.converged_fraction
+
+
+@pytest.mark.parametrize(
+    "robot",
+    [*ROBOTS, Robot(rate=30.0), Robot(rate=1000.0, u_max=6.0)],
+    ids=lambda r: f"{r.rate:g}Hz",
+)
+@pytest.mark.parametrize("x0", [(-1.0, 0.0), (-2.0, 0.0), (0.0, 3.0), (0.2, -1.0)])
+def test_fast_path_is_the_scalar_path_to_rounding(robot, x0):
+    """Many samples at once (the block map) against one at a time: the same run."""
+    p = design(default_config()).loop_params()
+    a = run_robot(p, robot, x0, t_max=6.0, fast=False)
+    b = run_robot(p, robot, x0, t_max=6.0, fast=True)
+    assert (a.bounces, a.jumps, a.termination) == (b.bounces, b.jumps, b.termination)
+    assert [e.kind for e in a.events] == [e.kind for e in b.events]
+    np.testing.assert_allclose([e.t for e in a.events], [e.t for e in b.events], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(a.x, b.x, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(a.u, b.u, rtol=1e-9, atol=1e-9)
+    assert abs(a.peak_force - b.peak_force) <= 1e-9 * max(1.0, a.peak_force)
+    assert a.settling_time == b.settling_time
