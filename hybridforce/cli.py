@@ -680,7 +680,7 @@ def simulate_cmd(
     start = x0 if x0 is not None else (-1.0, 0.0)
     from .certify import start_outside
 
-    outside = None if sampled else start_outside(d, start, q0, law.value)
+    outside = None if sigma is not None else start_outside(d, start, q0, law.value)
     if outside is not None:
         sys.stderr.write(
             f"note: the start ({_g(start[0])}, {_g(start[1])}), q0 = {q0}, is outside the certified "

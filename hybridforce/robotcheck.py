@@ -51,6 +51,8 @@ RATE_TOL = 0.02
 RATE_RANGE = (1.0, 1e5)
 #: rate_min looks upwards to this multiple of the robot's rate (or of 1 kHz) for a passing rate.
 UP_TO = 16.0
+#: A decaying force error counts as settling only once it is within this fraction of f_c_d.
+CLOSING_BAND = 0.1
 #: The force has settled when it stays within this fraction of f_c_d over the last second.
 SETTLE_BAND = 0.02
 
@@ -141,8 +143,9 @@ def _steady(d, robot, term, q, t, f, final, qs=None) -> bool:
 
     At t_max (a lightly damped force loop may not reach the band in the run)
     the run must have been in force control and in contact for its last 2 s,
-    with the largest |f_c - f_ss| of the last second within the band or below
-    0.95 of that of the second before: the error decays.
+    with the largest |f_c - f_ss| of the last second within the band, or
+    decaying (below 0.95 of that of the second before) and already within
+    10 % of f_c_d: a force still far off is not settling, however it trends.
     """
     if term == "settled":
         return True
@@ -155,7 +158,7 @@ def _steady(d, robot, term, q, t, f, final, qs=None) -> bool:
     band = SETTLE_BAND * d.f_c_d
     last = float(err[t >= t[-1] - 1.0].max())
     before = float(err[recent & (t < t[-1] - 1.0)].max())
-    return last <= band or last < 0.95 * before
+    return last <= band or (last < 0.95 * before and last <= CLOSING_BAND * d.f_c_d)
 
 
 def _run(d: Design, robot: Robot, law: str, case, quick: bool = False) -> RobotCase:
