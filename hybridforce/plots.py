@@ -56,6 +56,7 @@ _LAW_NAMES = {name: cls.label for name, cls in LAWS.items()}
 _CONTACT_NAMES = {
     "kelvin-voigt": "Kelvin-Voigt contact, eq. (5)",
     "unilateral": "unilateral contact",
+    "hunt-crossley": "Hunt-Crossley contact",
 }
 _MAX_JUMP_LINES = 40
 _MAX_JUMP_MARKERS = 25
@@ -803,6 +804,12 @@ def _header(r) -> str:
     p = r.params
     law = _LAW_NAMES.get(r.law, r.law)
     contact = _CONTACT_NAMES.get(r.contact, r.contact)
+    if r.method == "sampled":  # the robot's loop: its rate (and mass) belong in the title
+        contact += ", " + r.message.split(";")[0]
+        if p.mass != 1.0:
+            contact += f", m = {_g(p.mass * 1e3, 4)} kg"
+    elif p.mass != 1.0:
+        contact += f", m = {_g(p.mass * 1e3, 4)} kg"
     return (
         f"{law}, {contact}:  $k_c$ = {_g(p.k_c, 4)} N/mm, $b_c$ = {_g(p.b_c, 4)} N s/mm, $f_c^d$ = {_g(p.f_c_d, 4)} N,  "
         f"$k_f$ = {_g(p.k_f, 4)}, $\\gamma_1$ = {_g(p.gamma1)} N, $\\gamma_2$ = {_g(p.gamma2)} N, $x_1^d$ = {_g(p.x1_d)} mm"
