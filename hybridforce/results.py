@@ -33,8 +33,9 @@ class Event:
     """One event point of the hybrid arc.
 
     ``kind`` is ``contact`` (x1 reaches the surface, or the unilateral
-    surface is touched again), ``release`` (contact is lost) or ``jump``
-    (q changes). ``x`` is the state at the event, ``q`` the mode after it,
+    surface is touched again), ``release`` (contact is lost), ``jump``
+    (q changes), or, with an actuator limit, ``saturate``/``desaturate``
+    (u reaches or leaves +-u_max). ``x`` is the state at the event, ``q`` the mode after it,
     ``j`` the jump counter after it.
     """
 
