@@ -512,6 +512,7 @@ def design_cmd(
       hforce design                          # the paper's worked example
       hforce design configs/stiff.yaml --json
       hforce design env.yaml -o design.yaml  # then: hforce simulate design.yaml
+      hforce design configs/robot_foam.yaml  # a 2 kg arm at 500 Hz: robot table, rate_min
     """
     _outputs(("-o", output))
     d = _load_design(config)
@@ -1169,14 +1170,18 @@ def verify_cmd(
     'hforce design' does, and the output says which is which. Then, by exact
     simulation: impacts at every sampled v in [0, x2*] switch to force control
     inside L_VF(r_max), never bounce and regulate f_c to f_c^d; every sampled
-    start of K0 lands without bouncing. Exit code 0 when every check passes,
-    1 when one fails, 2 for bad input.
+    start of K0 lands without bouncing. With a robot in CONFIG (plant.mass,
+    controller.rate, sensor, actuator, environment.model), the certified
+    starts also run on the robot's loop; rate_min, the lowest controller rate
+    that works, is always reported. Exit code 0 when every check passes, 1
+    when one fails, 2 for bad input.
 
     \b
     Examples:
       hforce verify configs/paper_printed.yaml   # the printed P_f: fails Q_f
       hforce design -o d.yaml && hforce verify d.yaml
       hforce verify configs/stiff.yaml --json
+      hforce verify configs/robot_steel.yaml     # the certified starts on the robot's loop
     """
     from .verify import verify
 
