@@ -71,3 +71,56 @@ def test_fast_path_is_the_scalar_path_to_rounding(robot, x0):
     np.testing.assert_allclose(a.u, b.u, rtol=1e-9, atol=1e-9)
     assert abs(a.peak_force - b.peak_force) <= 1e-9 * max(1.0, a.peak_force)
     assert a.settling_time == b.settling_time
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    rate=st.floats(200.0, 3000.0),  # below ~100 Hz the k_c = 1 force loop (k_f 400) is unstable
+    kind=st.sampled_from(["none", "cutoff", "coefficient", "average"]),
+    delay=st.floats(0.0, 3.0),
+    bias=st.floats(-0.5, 0.5),
+    u_max=st.sampled_from([float("inf"), 6.0, 20.0]),
+    k_c=st.sampled_from([1.0, 10.0, 100.0]),
+    x1=st.floats(-3.0, 0.5),
+    x2=st.floats(-5.0, 8.0),
+)
+def test_fast_path_agrees_with_the_scalar_path_on_random_robots(
+    rate, kind, delay, bias, u_max, k_c, x1, x2
+):
+    """Over random robots, surfaces and starts: the block path changes nothing but the speed."""
+    d = _design_for(k_c)
+    filt = {
+        "none": SensorFilter(),
+        "cutoff": SensorFilter("lowpass", cutoff=0.05 * rate),
+        "coefficient": SensorFilter("lowpass", coefficient=0.3),
+        "average": SensorFilter("moving-average", samples=4),
+    }[kind]
+    robot = Robot(rate=rate, filter=filt, delay_samples=delay, bias=bias, u_max=u_max)
+    p = d.loop_params()
+    a = run_robot(p, robot, (x1, x2), t_max=3.0, fast=False, record=False)
+    b = run_robot(p, robot, (x1, x2), t_max=3.0, fast=True, record=False)
+    assert (a.bounces, a.jumps, a.termination) == (b.bounces, b.jumps, b.termination)
+    if a.settling_time is None:
+        # an unsettled run may pass through growing pieces (a sampled force loop past its
+        # stability limit), which amplify any rounding difference: only the verdicts compare
+        return
+    scale = 1.0 + max(abs(v) for v in a.final_x)
+    assert max(abs(u - v) for u, v in zip(a.final_x, b.final_x)) <= 1e-7 * scale
+    assert abs(a.peak_force - b.peak_force) <= 1e-7 * (1.0 + a.peak_force)
+
+
+_DESIGNS: dict = {}
+
+
+def _design_for(k_c: float):
+    if k_c not in _DESIGNS:
+        _DESIGNS[k_c] = design(
+            config_from_mapping(
+                {"environment": {"k_c": k_c, "b_c": 0.3}, "setpoint": {"f_c_d": 5.0}}
+            )
+        )
+    return _DESIGNS[k_c]
