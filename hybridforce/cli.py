@@ -471,6 +471,12 @@ def _load_design(config: Optional[Path]):
 
     with _input_errors():
         cfg = load_config(config)
+    if cfg.box is not None:
+        env = cfg.environment
+        sys.stderr.write(
+            f"note: the file gives a box of surfaces; this command uses its nominal surface "
+            f"k_c = {_g(env.k_c)} N/mm, b_c = {_g(env.b_c)} N s/mm ('hforce design' covers the box)\n"
+        )
     return design(cfg)
 
 
@@ -515,6 +521,10 @@ def design_cmd(
       hforce design configs/robot_foam.yaml  # a 2 kg arm at 500 Hz: robot table, rate_min
     """
     _outputs(("-o", output))
+    with _input_errors():
+        cfg = load_config(config)
+    if cfg.box is not None:
+        _robust_design(cfg, json_, output)
     d = _load_design(config)
     if output is not None:
         from .config import dump_config_yaml
@@ -545,6 +555,33 @@ def design_cmd(
         if not d.robot.ideal or rmin is not None:
             out.print(report.robot_table(d.robot, rmin, None, plain=not out.is_terminal))
     raise typer.Exit(0 if d.ok else 1)
+
+
+def _robust_design(cfg, json_: bool, output) -> None:
+    """``hforce design`` on a box of surfaces (environment.k_c or b_c a range)."""
+    from .robust import robust_design
+
+    if output is not None:
+        raise _fail(
+            "hforce: error: -o: expected one surface, found a box (write -o from a design of one surface)"
+        )
+    if cfg.controller.rho is not None or cfg.controller.P_f is not None:
+        raise _fail(
+            "hforce: error: controller.rho / controller.P_f: expected neither with a box "
+            "(each surface gets its own P_f), found one"
+        )
+    advance, close = _progress("robust design", 16)
+    try:
+        r = robust_design(cfg, progress=advance)
+    finally:
+        close()
+    if json_:
+        sys.stdout.write(report.to_json(r.to_dict()) + "\n")
+    else:
+        out = _stdout()
+        for t in report.robust_tables(r, plain=not out.is_terminal):
+            out.print(t)
+    raise typer.Exit(0 if r.ok else 1)
 
 
 # ---------------------------------------------------------------------------

@@ -57,14 +57,18 @@ class Environment:
     ----------
     k_c : float
         Stiffness, N/mm, > 0, eq. (5). The design (Section V) is made for it.
+        Given as a range [lo, hi], it is the range's geometric mean (the nominal
+        surface) and ``k_c_range`` holds the range.
     b_c : float
-        Damping, N s/mm, > 0, eq. (5).
+        Damping, N s/mm, > 0, eq. (5); a range as for k_c.
     model : str
         The contact model of the true surface (default ``kelvin-voigt``, eq. (5)).
     k, n, alpha : float, optional
         Hunt-Crossley f = k x1^n (1 + 1.5 alpha x2): k in N/mm^n (default:
         matched to k_c, the same force at x1_F), n (default 3/2), alpha in
         s/mm (default 2e-4).
+    k_c_range, b_c_range : (float, float), optional
+        The box of surfaces a robust design must cover (:mod:`hybridforce.robust`).
     """
 
     k_c: float
@@ -73,6 +77,8 @@ class Environment:
     k: float | None = None
     n: float | None = None
     alpha: float | None = None
+    k_c_range: tuple[float, float] | None = None
+    b_c_range: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -153,6 +159,14 @@ class Config:
     plant: Plant = field(default_factory=Plant)
     sensor: Sensor = field(default_factory=Sensor)
     actuator: Actuator = field(default_factory=Actuator)
+
+    @property
+    def box(self) -> tuple[tuple[float, float], tuple[float, float]] | None:
+        """((k_lo, k_hi), (b_lo, b_hi)) when k_c or b_c is a range, else None."""
+        env = self.environment
+        if env.k_c_range is None and env.b_c_range is None:
+            return None
+        return (env.k_c_range or (env.k_c, env.k_c), env.b_c_range or (env.b_c, env.b_c))
 
     @property
     def robot(self) -> Robot:
@@ -518,6 +532,10 @@ def config_to_mapping(cfg: Config, *, only_given: bool = False) -> dict[str, dic
                 else getattr(values, spec.name)
             )
             path = f"{section.name}.{spec.name}"
+            if path in _RANGE_KEYS and getattr(values, f"{spec.name}_range") is not None:
+                value = list(
+                    getattr(values, f"{spec.name}_range")
+                )  # a box: the range, not its mean
             if value is None or (section.name == "controller" and spec.name in overridden):
                 continue
             if only_given and not spec.required and path not in cfg.given:
@@ -853,6 +871,11 @@ def _check(data: Any, source: str, lines: Mapping[str, int], problems: list[Prob
                 value = _check_matrix(raw[path], path, report)
             elif isinstance(spec.kind, _Choice):
                 value = _check_choice(raw[path], spec.kind, path, report)
+            elif path in _RANGE_KEYS and isinstance(raw[path], (list, tuple)):
+                value = _check_range(raw[path], spec.kind, path, report)
+                if value is not None:
+                    values[section.name][f"{spec.name}_range"] = value
+                    value = math.sqrt(value[0] * value[1])  # the nominal surface
             else:
                 value = _check_number(raw[path], spec.kind, path, report)
             if value is not None:
@@ -987,6 +1010,31 @@ def _check_robot(
                     "environment.model: hunt-crossley with it",
                     f"model {model or 'kelvin-voigt'}",
                 )
+
+
+#: Keys that accept a range [lo, hi] as well as a number (a box of surfaces, robust design).
+_RANGE_KEYS = frozenset({"environment.k_c", "environment.b_c"})
+
+
+def _check_range(
+    value: Any, kind: _Range, path: str, report: _Problems
+) -> tuple[float, float] | None:
+    """A range [lo, hi] with lo <= hi, both in ``kind``; else report it and return None."""
+    if len(value) != 2:
+        report.add(
+            path, f"a number or a range [lo, hi] of two numbers ({kind.text})", _describe(value)
+        )
+        return None
+    inner = _Problems(report.source, report.lines, [])
+    lo = _check_number(value[0], kind, path, inner)
+    hi = _check_number(value[1], kind, path, inner)
+    if inner.items:
+        report.add(path, f"a range [lo, hi], each end {kind.text}", _yaml_flow(list(value)))
+        return None
+    if not lo <= hi:
+        report.add(path, "a range [lo, hi] with lo <= hi", _yaml_flow(list(value)))
+        return None
+    return (lo, hi)
 
 
 def _check_choice(value: Any, kind: _Choice, path: str, report: _Problems) -> str | None:

@@ -669,6 +669,56 @@ def robot_table(robot, rate_min=None, evidence=None, plain: bool = False) -> Fit
     return table("robot", ["key", "value"], rows, plain)
 
 
+def robust_tables(r, plain: bool = False) -> list[FitTable]:
+    """A robust design: the box and its shared controller, then every check with its coverage.
+
+    Parameters
+    ----------
+    r : RobustDesign
+        The design over the box.
+    plain : bool
+        Plain ASCII (not a terminal).
+
+    Returns
+    -------
+    list of Table
+    """
+    (k_lo, k_hi), (b_lo, b_hi) = r.box
+    rows = [
+        ("box", f"k_c in [{fmt(k_lo, 6)}, {fmt(k_hi, 6)}] N/mm, b_c in [{fmt(b_lo, 6)}, {fmt(b_hi, 6)}] N s/mm"),
+        ("checked on", f"{r.grid} x {r.grid} surfaces (geometric, corners included)" if r.grid > 1 else "one surface"),
+        ("objective", r.objective),
+    ]  # fmt: skip
+    if r.controller is not None:
+        rows += [(k, fmt(v, 6)) for k, v in r.controller.items()]
+        rows.append(("x2* worst", f"{fmt(r.x2_star_worst, 6)} mm/s (every surface certifies it)"))
+    if r.conflict:
+        rows.append(("conflict", r.conflict))
+    if r.subrange is not None:
+        (a, b), (c, e) = r.subrange
+        rows.append(
+            (
+                "sub-box that admits one",
+                f"k_c in [{fmt(a, 6)}, {fmt(b, 6)}], b_c in [{fmt(c, 6)}, {fmt(e, 6)}]",
+            )
+        )
+    out = [table(f"hforce design over a box: {r.source}", ["key", "value"], rows, plain)]
+    if r.checks:
+        crow = [
+            (c.name, verdict(c.passed, plain), c.coverage, f"k_c {fmt(c.worst['k_c'], 4)}, b_c {fmt(c.worst['b_c'], 4)}: {fmt(c.worst['value'], 4)}", c.detail)
+            for c in r.checks
+        ]  # fmt: skip
+        out.append(
+            table(
+                f"checks over the box: {'all pass' if r.ok else 'FAILED'}",
+                ["check", "result", "coverage", "worst surface", "detail"],
+                crow,
+                plain,
+            )
+        )
+    return out
+
+
 def basin_table(results, design, grid, q0: int, plain: bool = False) -> FitTable:
     """The basin study as one table: a row per law.
 

@@ -179,7 +179,15 @@ CASES = [
         "'1e3' (a string)",
         "YAML reads this as text; write 1000.0 for a number",
     ),
-    ("bad_list", 0, "environment.k_c", 3, "a number in [0.0001, 1e+07]", "a list of 2 items", ""),
+    (
+        "bad_list",
+        0,
+        "environment.k_c",
+        3,
+        "a number or a range [lo, hi] of two numbers (a number in [0.0001, 1e+07])",
+        "a list of 3 items",
+        "",
+    ),
     ("bad_bool", 0, "environment.k_c", 3, "a number in [0.0001, 1e+07]", "true (a boolean)", ""),
     ("bad_null", 0, "environment.k_c", 3, "a number in [0.0001, 1e+07]", "null", ""),
     ("bad_nan", 0, "environment.k_c", 3, "a finite number", ".nan", ""),
@@ -487,7 +495,12 @@ def test_paper_example_matches_the_defaults() -> None:
 def test_schema_covers_every_dataclass_field() -> None:
     schema = {s.name: [k.name for k in s.keys] for s in config_module._SECTIONS}
     assert schema == {
-        "environment": [f.name for f in dataclasses.fields(config_module.Environment)],
+        # k_c_range and b_c_range hold the ranges that k_c and b_c may be given as
+        "environment": [
+            f.name
+            for f in dataclasses.fields(config_module.Environment)
+            if not f.name.endswith("_range")
+        ],
         "setpoint": [f.name for f in dataclasses.fields(config_module.Setpoint)],
         # law_params holds the switching laws' own keys, which follow the dataclass fields
         # law_params holds the switching laws' own keys; the robot's controller keys come last

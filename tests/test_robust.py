@@ -1,0 +1,114 @@
+"""One controller for a box of surfaces: promises over the box, not digits."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from hybridforce.cli import app
+from hybridforce.config import config_from_mapping, default_config
+from hybridforce.design import design
+from hybridforce.errors import ConfigError
+from hybridforce.robust import design_at, grid_surfaces, robust_design
+from hybridforce.simulate import simulate
+
+
+def _cfg(k_c, b_c=0.3, **setpoint):
+    return config_from_mapping(
+        {"environment": {"k_c": k_c, "b_c": b_c}, "setpoint": {"f_c_d": 5.0, **setpoint}}
+    )
+
+
+@pytest.fixture(scope="module")
+def foam_to_stiff():
+    cfg = _cfg([5.0, 50.0])
+    return cfg, robust_design(cfg)
+
+
+def test_a_box_of_zero_width_is_the_nominal_design_exactly():
+    r = robust_design(_cfg([10.0, 10.0]))
+    d = design(default_config())
+    assert r.ok and r.controller == d.controller_dict() and r.x2_star_worst == d.x2_star
+    assert all(c.coverage == "grid:1" for c in r.checks)
+
+
+def test_the_grid_includes_the_corners():
+    pts = grid_surfaces(((5.0, 50.0), (0.1, 0.4)), 3)
+    assert {(5.0, 0.1), (5.0, 0.4), (50.0, 0.1), (50.0, 0.4)} <= set(pts) and len(pts) == 9
+
+
+def test_one_controller_for_a_decade_of_stiffness(foam_to_stiff):
+    cfg, r = foam_to_stiff
+    assert r.ok and r.x2_star_worst > 0
+    assert {c.coverage for c in r.checks} == {"grid:5"}
+    doc = json.loads(json.dumps(r.to_dict()))
+    assert set(doc["robust"]) >= {"box", "objective", "x2_star_worst", "checks", "subrange"}
+    assert all(set(c["worst"]) == {"k_c", "b_c", "value"} for c in doc["robust"]["checks"])
+
+
+@settings(max_examples=12, deadline=None)
+@given(k_c=st.floats(5.0, 50.0))
+def test_surfaces_between_the_grid_points_pass_and_do_not_bounce(foam_to_stiff, k_c):
+    """Checked independently: Section V with a P_f of its own, and certified starts simulated exactly."""
+    cfg, r = foam_to_stiff
+    d = design_at(cfg, r, k_c, 0.3)
+    assert d.ok, [c.name for c in d.checks if not c.passed]
+    assert d.x2_star >= r.x2_star_worst * (1 - 1e-6)
+    p = d.loop_params()
+    for x0 in [(0.0, d.x2_star), (0.0, 0.5 * d.x2_star), (-d.certified.distance, 0.0)]:
+        m = simulate(p, x0, t_max=20.0, dense=False).metrics
+        assert not m.bounced and m.final_q == 1
+        assert math.isclose(m.final_force, 5.0, rel_tol=1e-2)
+
+
+def test_an_infeasible_box_names_the_conflict_and_the_surfaces():
+    r = robust_design(_cfg([1.0, 500.0], [0.01, 3.0]))
+    assert not r.ok and r.controller is None
+    assert "gamma2" in r.conflict and "k_c =" in r.conflict and "b_c =" in r.conflict
+
+
+def test_an_impossible_force_limit_is_named():
+    r = robust_design(_cfg([5.0, 50.0], f_c_max=5.5))
+    assert not r.ok and "f_c_max" in r.conflict
+
+
+@pytest.mark.parametrize(
+    "value, found",
+    [
+        ([5.0], "a list of 1 item"),
+        ([50.0, 5.0], "[50.0, 5.0]"),
+        (["soft", 5.0], "[soft, 5.0]"),
+        ([0.0, 5.0], "[0.0, 5.0]"),
+    ],
+)
+def test_bad_ranges_are_bad_input(value, found):
+    with pytest.raises(ConfigError) as e:
+        _cfg(value)
+    (p,) = e.value.problems
+    assert p.key == "environment.k_c" and p.found == found
+
+
+def test_a_box_with_a_hand_made_p_f_is_exit_2(tmp_path):
+    f = tmp_path / "box.yaml"
+    f.write_text(
+        "environment: {k_c: [5.0, 50.0], b_c: 0.3}\nsetpoint: {f_c_d: 5.0}\ncontroller: {rho: 0.01}\n",
+        encoding="utf-8",
+    )
+    r = CliRunner().invoke(app, ["design", str(f)])
+    assert r.exit_code == 2 and "rho" in r.output
+
+
+def test_design_on_a_box_from_the_command_line(tmp_path):
+    f = tmp_path / "box.yaml"
+    f.write_text(
+        "environment: {k_c: [5.0, 50.0], b_c: 0.3}\nsetpoint: {f_c_d: 5.0}\n", encoding="utf-8"
+    )
+    r = CliRunner().invoke(app, ["design", str(f), "--json"])
+    assert r.exit_code == 0
+    doc = json.loads(r.output)
+    assert doc["ok"] and doc["robust"]["controller"]["k_f"] > 0
