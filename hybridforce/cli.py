@@ -1210,8 +1210,11 @@ def verify_cmd(
     start of K0 lands without bouncing. With a robot in CONFIG (plant.mass,
     controller.rate, sensor, actuator, environment.model), the certified
     starts also run on the robot's loop; rate_min, the lowest controller rate
-    that works, is always reported. Exit code 0 when every check passes, 1
-    when one fails, 2 for bad input.
+    that works, is always reported. With a box of surfaces (environment.k_c
+    or b_c a range), the controller is checked on a 5 x 5 grid of surfaces
+    and 10 random ones (seed 0), each with its own P_f, and each check
+    reports its coverage and worst surface. Exit code 0 when every check
+    passes, 1 when one fails, 2 for bad input.
 
     \b
     Examples:
@@ -1229,6 +1232,23 @@ def verify_cmd(
     budget.check()
     with _input_errors():
         cfg = load_config(config)
+    if cfg.box is not None:
+        from .robust import GRID, grid_surfaces, verify_box
+
+        advance, close = _progress("surfaces", len(grid_surfaces(cfg.box, GRID)) + 10)
+        try:
+            rb = verify_box(
+                cfg, impacts=impacts, starts=starts, t_max=t_max, law=law.value, progress=advance
+            )
+        finally:
+            close()
+        if json_:
+            sys.stdout.write(report.to_json(rb.to_dict()) + "\n")
+        else:
+            out = _stdout()
+            for t in report.robust_tables(rb, plain=not out.is_terminal, command="verify"):
+                out.print(t)
+        raise typer.Exit(0 if rb.ok else 1)
     stages = _StageProgress()
     try:
         rep = verify(

@@ -669,7 +669,7 @@ def robot_table(robot, rate_min=None, evidence=None, plain: bool = False) -> Fit
     return table("robot", ["key", "value"], rows, plain)
 
 
-def robust_tables(r, plain: bool = False) -> list[FitTable]:
+def robust_tables(r, plain: bool = False, command: str = "design") -> list[FitTable]:
     """A robust design: the box and its shared controller, then every check with its coverage.
 
     Parameters
@@ -678,6 +678,8 @@ def robust_tables(r, plain: bool = False) -> list[FitTable]:
         The design over the box.
     plain : bool
         Plain ASCII (not a terminal).
+    command : str
+        The command, for the title.
 
     Returns
     -------
@@ -702,7 +704,7 @@ def robust_tables(r, plain: bool = False) -> list[FitTable]:
                 f"k_c in [{fmt(a, 6)}, {fmt(b, 6)}], b_c in [{fmt(c, 6)}, {fmt(e, 6)}]",
             )
         )
-    out = [table(f"hforce design over a box: {r.source}", ["key", "value"], rows, plain)]
+    out = [table(f"hforce {command} over a box: {r.source}", ["key", "value"], rows, plain)]
     if r.checks:
         crow = [
             (c.name, verdict(c.passed, plain), c.coverage, f"k_c {fmt(c.worst['k_c'], 4)}, b_c {fmt(c.worst['b_c'], 4)}: {fmt(c.worst['value'], 4)}", c.detail)

@@ -39,7 +39,7 @@ from .design import (
     rho_interval,
 )
 
-__all__ = ["GRID", "RobustDesign", "design_at", "grid_surfaces", "robust_design"]
+__all__ = ["GRID", "RobustDesign", "design_at", "grid_surfaces", "robust_design", "verify_box"]
 
 #: Surfaces per axis of the box checked (N x N).
 GRID = 5
@@ -415,3 +415,124 @@ def _g(x: float) -> str:
 def _nominal_design(cfg: Config) -> Design:
     """The design at the nominal surface (for the commands that take one surface)."""
     return design(_at(cfg, cfg.environment.k_c, cfg.environment.b_c))
+
+
+def verify_box(
+    cfg: Config,
+    *,
+    n: int = GRID,
+    random: int = 10,
+    seed: int = 0,
+    impacts: int = 21,
+    starts: int = 21,
+    t_max: float = 20.0,
+    tol: float = 1e-3,
+    law: str = "hybrid",
+    progress=None,
+) -> RobustDesign:
+    """Check a controller against every surface of a box: design checks and simulation.
+
+    The controller is the file's: as given when it fixes k_f, x1_d, gamma1
+    and gamma2 (each surface then takes the default P_f rule), otherwise
+    completed by :func:`robust_design`. Every surface of the N x N grid and ``random``
+    surfaces drawn log-uniformly in the box (seeded) gets its own P_f
+    (:func:`design_at`), the checks of Section V, and the simulation checks
+    of :func:`hybridforce.verify.verify` (certified impacts and starts, exact),
+    plus the robot's when the file describes one. Each check reports its
+    coverage and its worst surface.
+
+    Parameters
+    ----------
+    cfg : Config
+        A configuration with a box.
+    n : int
+        Grid surfaces per axis.
+    random : int
+        Random surfaces inside the box.
+    seed : int
+        Seed of the random surfaces.
+    impacts, starts : int
+        Impact velocities and starts simulated per surface.
+    t_max : float
+        Length of each run (s).
+    tol : float
+        Force tolerance, relative to f_c_d.
+    law : str
+        The switching law simulated.
+    progress : callable, optional
+        ``progress(done, total)`` over the surfaces.
+
+    Returns
+    -------
+    RobustDesign
+        With the checks over every surface tried.
+    """
+    from .verify import _impact_checks, _k0_check
+
+    ctl = cfg.controller
+    fixed = all(getattr(ctl, k) is not None for k in ("k_f", "x1_d", "gamma1", "gamma2"))
+    if fixed:  # the file's controller, as given: each surface with the default P_f rule
+        keys = {k: getattr(ctl, k) for k in ("k_p", "k_d", "k_f", "x1_d", "gamma1", "gamma2")}
+        r = RobustDesign(
+            cfg.box, n, "the file's controller, checked on every surface (P_f by the default rule)",
+            keys, None, (), source=cfg.source,
+        )  # fmt: skip
+    else:
+        r = robust_design(cfg, n)
+        if r.controller is None:
+            return r
+    (k_lo, k_hi), (b_lo, b_hi) = r.box
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed)]))
+    extra = [
+        (float(np.exp(rng.uniform(math.log(k_lo), math.log(k_hi)))), float(np.exp(rng.uniform(math.log(b_lo), math.log(b_hi)))))
+        for _ in range(random)
+    ]  # fmt: skip
+    surfaces = grid_surfaces(r.box, n) + extra
+    rows: dict = {}
+    x2s = []
+    for i, (k, b) in enumerate(surfaces):
+        d = design(_at(cfg, k, b)) if fixed else design_at(cfg, r, k, b)
+        if math.isfinite(d.x2_star):
+            x2s.append(d.x2_star)
+        checks = list(d.checks)
+        if d.ok:
+            checks += _impact_checks(d, impacts, t_max, tol, law)[0]
+            checks += _k0_check(d, starts, t_max, tol, law)[0]
+            if not d.robot.ideal:
+                from .robotcheck import robot_evidence
+
+                checks += robot_evidence(d, law=law, n=5)[0]
+        rows[(k, b)] = checks
+        if progress:
+            progress(i + 1, len(surfaces))
+    names = list(dict.fromkeys(c.name for cs in rows.values() for c in cs))
+    cover = f"grid:{len(surfaces) - random}+random:{random}"
+    out = []
+    for name in names:
+        got = [((k, b), c) for (k, b), cs in rows.items() for c in cs if c.name == name]
+        failing = [(s, c) for s, c in got if not c.passed]
+        numeric = [(s, c) for s, c in got if isinstance(c.value, float) and math.isfinite(c.value)]
+        (k, b), c = (
+            failing[0]
+            if failing
+            else (min(numeric, key=lambda x: x[1].value) if numeric else got[0])
+        )
+        missing = len(surfaces) - len(got)
+        detail = (
+            f"{len(failing)} of {len(got)} surfaces fail"
+            if failing
+            else f"passes on all {len(got)}"
+        ) + (f" ({missing} not simulated: their design checks fail)" if missing else "")
+        out.append(
+            RobustCheck(
+                name,
+                not failing and not missing,
+                cover,
+                {"k_c": k, "b_c": b, "value": c.value},
+                detail,
+            )
+        )
+    return replace(
+        r, checks=tuple(out), objective=r.objective + f"; verified on {len(surfaces)} surfaces",
+        x2_star_worst=r.x2_star_worst if r.x2_star_worst is not None else min(x2s, default=None),
+    )  # fmt: skip

@@ -112,3 +112,34 @@ def test_design_on_a_box_from_the_command_line(tmp_path):
     assert r.exit_code == 0
     doc = json.loads(r.output)
     assert doc["ok"] and doc["robust"]["controller"]["k_f"] > 0
+
+
+def test_verify_on_a_box_covers_grid_and_random_surfaces():
+    from hybridforce.robust import verify_box
+
+    r = verify_box(_cfg([5.0, 50.0], [0.2, 0.4]), n=3, random=4, impacts=5, starts=5)
+    assert r.ok
+    names = [c.name for c in r.checks]
+    assert any(n.startswith("K0:") for n in names) and any("impacts v <= x2*" in n for n in names)
+    assert {c.coverage for c in r.checks} == {"grid:9+random:4"}
+
+
+def test_verify_on_a_box_finds_where_a_fixed_controller_stops_working():
+    """The worked example's controller, fixed, on a box reaching stiffer surfaces: the worst one fails."""
+    from hybridforce.robust import verify_box
+
+    d = design(default_config())
+    fixed = {k: v for k, v in d.controller_dict().items()}
+    cfg = config_from_mapping(
+        {
+            "environment": {"k_c": [10.0, 100.0], "b_c": 0.3},
+            "setpoint": {"f_c_d": 5.0},
+            "controller": fixed,
+        }
+    )
+    r = verify_box(cfg, n=3, random=2, impacts=5, starts=5)
+    assert not r.ok
+    failing = [c for c in r.checks if not c.passed and "surfaces fail" in c.detail]
+    assert failing and all(c.worst["k_c"] > 10.0 for c in failing)
+    # the surfaces whose design fails are not simulated, and the checks say so
+    assert any("not simulated" in c.detail for c in r.checks if not c.passed)
