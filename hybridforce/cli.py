@@ -901,6 +901,15 @@ def sweep_cmd(
         "--plot",
         "Draw Fig. 8 (trajectories for several k_c) and the frontiers against k_c, as PNG.",
     ),
+    design_file: Optional[Path] = typer.Option(
+        None,
+        "--design",
+        help="A design file (hforce design -o): run its one fixed controller on every row, beside "
+        "the per-row designs, to see where it stops working.",
+        show_default=False,
+        parser=_path,
+        metavar="FILE",
+    ),
     max_memory: int = MaxMemoryOpt,
 ) -> None:
     """Regenerate the paper's Table I, H_cl against the disc. law, beside the printed numbers.
@@ -918,6 +927,7 @@ def sweep_cmd(
       hforce sweep --kc 1..500 --jobs 2
       hforce sweep --kc 1..1000 --points 20 --plot frontiers.png
       hforce sweep configs/table1.yaml --markdown table1.md
+      hforce design -o d.yaml && hforce sweep --kc 1..500 --design d.yaml  # one controller
     """
     from . import sweep as sw
     from .config import SweepFile, load_sweep_config
@@ -950,6 +960,13 @@ def sweep_cmd(
         t_run = opts_kw.get("t_max", sw.SweepOptions.t_max)
         _samples(t_run, rate, SWEEP_SAMPLES_LIMIT, "frontier run", "t_max")
         opts_kw.update(integrator=integrator.value, rate=rate)
+    if design_file is not None:
+        from .design import design
+
+        with _input_errors():
+            dcfg = load_config(design_file)
+        fd = design(dcfg)
+        opts_kw["fixed"] = (fd.k_p, fd.k_d, fd.k_f, fd.x1_d, fd.gamma1, fd.gamma2)
     opts = sw.SweepOptions(printed_k_f=printed_kf, **opts_kw)
     spec = kc if kc is not None else base.k_c
     spec = list(spec) if isinstance(spec, tuple) else spec
@@ -1003,6 +1020,8 @@ def sweep_cmd(
         out = _stdout()
         for t in report.sweep_tables(rows, plain=not out.is_terminal):
             out.print(t)
+        if opts.fixed is not None:
+            out.print(report.sweep_fixed_table(rows, plain=not out.is_terminal))
     raise typer.Exit(0 if all(r.design_ok for r in rows) else 1)
 
 

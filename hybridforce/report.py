@@ -501,6 +501,45 @@ def sweep_tables(rows, plain: bool = False) -> list[FitTable]:
     ]
 
 
+def sweep_fixed_table(rows, plain: bool = False) -> FitTable:
+    """``sweep --design``: where the one fixed controller stops working, row by row (mm).
+
+    Parameters
+    ----------
+    rows : sequence of Row
+        Sweep rows with ``fixed``.
+    plain : bool
+        Plain ASCII (not a terminal).
+
+    Returns
+    -------
+    Table
+    """
+    out = []
+    for r in rows:
+        f = r.fixed
+        cert = "-" if f["hcl_certified"] is None else fmt(f["hcl_certified"])
+        out.append([
+            fmt(r.k_c), verdict(f["design_ok"], plain), fmt(f["x2_star"]) if f["x2_star"] is not None else "-",
+            cert, fmt(f["hcl_simulated"]), fmt(r.hcl_simulated), ", ".join(f["failed_checks"]) or "-",
+        ])  # fmt: skip
+    cols = [
+        "k_c",
+        "fixed: checks",
+        "fixed: x2*",
+        "fixed: certified",
+        "fixed: simulated",
+        "per-row: simulated",
+        "fixed: failing checks",
+    ]
+    return table(
+        "one fixed controller (--design) across the rows, beside the per-row designs",
+        cols,
+        out,
+        plain,
+    )
+
+
 def sweep_markdown(rows) -> str:
     return markdown_table(SWEEP_COLUMNS, [sweep_cells(r) for r in rows])
 

@@ -41,6 +41,8 @@ class SweepOptions:
     t_max: float = 10.0
     integrator: str = "exact"
     rate: float = 1000.0
+    #: A fixed controller (k_p, k_d, k_f, x1_d, gamma1, gamma2) run on every row (``--design``).
+    fixed: tuple[float, float, float, float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -75,6 +77,7 @@ class Row:
     runs: int
     paper: dict | None = None
     deviation: dict = field(default_factory=dict)
+    fixed: dict | None = None
 
     def to_dict(self) -> dict:
         return {
@@ -84,7 +87,7 @@ class Row:
             "hcl_certified": self.hcl_certified, "hcl_simulated": self.hcl_simulated,
             "hcl_first_bounce": self.hcl_first_bounce, "disc_simulated": self.disc_simulated,
             "disc_first_bounce": self.disc_first_bounce, "runs": self.runs,
-            "paper": self.paper, "deviation": self.deviation,
+            "paper": self.paper, "deviation": self.deviation, "fixed": self.fixed,
         }  # fmt: skip
 
 
@@ -229,13 +232,44 @@ def compute_row(spec: RowSpec, opts: SweepOptions) -> Row:
             "hcl_simulated": _dev(-fr["hybrid"].clean, pr.hcl),
             "disc_simulated": _dev(-fr["disc"].clean, pr.disc),
         }
+    fixed = None if opts.fixed is None else _fixed_row(spec.k_c, opts)
     return Row(
+        fixed=fixed,
         k_c=spec.k_c, b_c=opts.b_c, f_c_d=opts.f_c_d, k_f=spec.k_f, k_f_source=spec.k_f_source, k_p=opts.k_p, k_d=opts.k_d,
         x1_d=d.x1_d, x2_star=d.x2_star, gamma1=d.gamma1, gamma2=d.gamma2, design_ok=d.ok, hcl_certified=-dc,
         hcl_simulated=-fr["hybrid"].clean, hcl_first_bounce=neg(fr["hybrid"].first_bounce),
         disc_simulated=-fr["disc"].clean, disc_first_bounce=neg(fr["disc"].first_bounce),
         runs=fr["hybrid"].runs + fr["disc"].runs, paper=pdict, deviation=dev,
     )  # fmt: skip
+
+
+def _fixed_row(k_c: float, opts: SweepOptions) -> dict:
+    """One fixed controller on the surface k_c: its checks, certified and simulated frontiers (mm).
+
+    The controller is the ``--design`` file's; the surface keeps a P_f of
+    its own (the default rule of :func:`hybridforce.design.design`).
+    """
+    k_p, k_d, k_f, x1_d, g1, g2 = opts.fixed
+    cfg = Config(
+        Environment(k_c, opts.b_c),
+        Setpoint(opts.f_c_d),
+        ControllerSpec(k_p=k_p, k_d=k_d, k_f=k_f, x1_d=x1_d, gamma1=g1, gamma2=g2),
+        source=f"sweep --design, k_c={k_c:g}",
+    )
+    d = design(cfg)
+    failed = [c.name for c in d.checks if not c.passed]
+    cert = None
+    if d.ok:
+        dc = certified_distance(d.loop_params(), d.x2_star)
+        cert = -dc
+    test = bounce_test(d, "hybrid", opts.contact, opts.t_max, opts.bounce)
+    scale = -cert if cert is not None and math.isfinite(cert) else opts.search_range
+    fr = frontier(test, scale, opts.search_range)
+    return {
+        "design_ok": d.ok, "failed_checks": failed, "x2_star": d.x2_star if d.ok else None,
+        "hcl_certified": cert, "hcl_simulated": -fr.clean,
+        "hcl_first_bounce": None if fr.first_bounce is None else -fr.first_bounce,
+    }  # fmt: skip
 
 
 def _row_job(args):

@@ -143,3 +143,21 @@ def test_verify_on_a_box_finds_where_a_fixed_controller_stops_working():
     assert failing and all(c.worst["k_c"] > 10.0 for c in failing)
     # the surfaces whose design fails are not simulated, and the checks say so
     assert any("not simulated" in c.detail for c in r.checks if not c.passed)
+
+
+def test_sweep_with_one_fixed_controller_shows_where_it_stops_working(tmp_path):
+    d = tmp_path / "d.yaml"
+    assert CliRunner().invoke(app, ["design", "-o", str(d)]).exit_code == 0
+    r = CliRunner().invoke(app, ["sweep", "--kc", "5,10,50", "--design", str(d), "--json"])
+    rows = json.loads(r.output)["rows"]
+    by_k = {row["k_c"]: row["fixed"] for row in rows}
+    assert by_k[10.0]["design_ok"] and by_k[10.0]["hcl_certified"] == pytest.approx(
+        rows[1]["hcl_certified"]
+    )
+    assert not by_k[50.0]["design_ok"] and by_k[50.0]["failed_checks"]
+    assert all(row["fixed"]["hcl_simulated"] < 0 for row in rows)
+
+
+def test_sweep_with_a_missing_design_file_is_exit_2(tmp_path):
+    r = CliRunner().invoke(app, ["sweep", "--kc", "10", "--design", str(tmp_path / "none.yaml")])
+    assert r.exit_code == 2
