@@ -37,7 +37,15 @@ NAMES = sorted(RECORD.CASES)
 
 
 #: Keys added to the output after the goldens were recorded (new information, not a change).
-ADDED = {"$.law", "impact_velocity_mean", "impact_velocity_max", "$.robot", "$.rate_min", "robot", "fixed"}
+ADDED = {
+    "$.law",
+    "impact_velocity_mean",
+    "impact_velocity_max",
+    "$.robot",
+    "$.rate_min",
+    "robot",
+    "fixed",
+}
 
 
 def differences(expected, actual, path: str = "$") -> list[str]:
