@@ -161,3 +161,29 @@ def test_sweep_with_one_fixed_controller_shows_where_it_stops_working(tmp_path):
 def test_sweep_with_a_missing_design_file_is_exit_2(tmp_path):
     r = CliRunner().invoke(app, ["sweep", "--kc", "10", "--design", str(tmp_path / "none.yaml")])
     assert r.exit_code == 2
+
+
+@settings(max_examples=6, deadline=None)
+@given(
+    k_lo=st.floats(2.0, 30.0),
+    k_ratio=st.floats(1.0, 4.0),
+    b_lo=st.floats(0.1, 0.4),
+    b_ratio=st.floats(1.0, 2.0),
+    k=st.floats(0.0, 1.0),
+    b=st.floats(0.0, 1.0),
+)
+def test_random_boxes_hold_at_random_surfaces_inside(k_lo, k_ratio, b_lo, b_ratio, k, b):
+    """On a random box, a robust design either names its conflict or holds at a random inner surface."""
+    box_k, box_b = [k_lo, k_lo * k_ratio], [b_lo, b_lo * b_ratio]
+    cfg = _cfg(box_k, box_b)
+    r = robust_design(cfg, n=3)
+    if r.controller is None:
+        assert r.conflict
+        return
+    assert r.ok
+    k_c = box_k[0] * k_ratio**k
+    b_c = box_b[0] * b_ratio**b
+    d = design_at(cfg, r, k_c, b_c)
+    assert d.ok, [c.name for c in d.checks if not c.passed]
+    m = simulate(d.loop_params(), (0.0, d.x2_star), t_max=20.0, dense=False).metrics
+    assert not m.bounced and m.final_q == 1
