@@ -740,7 +740,8 @@ def robust_tables(r, plain: bool = False, command: str = "design") -> list[FitTa
         rows.append(
             (
                 "sub-box that admits one",
-                f"k_c in [{fmt(a, 6)}, {fmt(b, 6)}], b_c in [{fmt(c, 6)}, {fmt(e, 6)}]",
+                f"k_c in [{fmt(a, 6)}, {fmt(b, 6)}], b_c in [{fmt(c, 6)}, {fmt(e, 6)}] "
+                "(checked on a 3 x 3 grid)",
             )
         )
     out = [table(f"hforce {command} over a box: {r.source}", ["key", "value"], rows, plain)]

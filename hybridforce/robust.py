@@ -201,9 +201,10 @@ class _Attempt:
             top, top_s, top_name = (sw, sw_s, "gamma2_max_switch (Remark 5.2)")
         if not lo <= top and ctl.gamma2 is None:
             self.conflict = (
-                f"gamma2_min = b_c x2* = {_g(lo)} N at k_c = {_g(lo_s[0])}, b_c = {_g(lo_s[1])} lies above "
-                f"{top_name} = {_g(top)} N at k_c = {_g(top_s[0])}, b_c = {_g(top_s[1])} (x2* = {_g(v)} mm/s, "
-                f"x1_d = {_g(x1_d)} mm)"
+                f"gamma2_min = b_c x2* = {_g(lo)} N at k_c = {_g(lo_s[0])}, b_c = {_g(lo_s[1])} "
+                f"(x2* = {_g(second[lo_s].x2_star)} mm/s, the least its admissible P_f reach) lies above "
+                f"{top_name} = {_g(top)} N at k_c = {_g(top_s[0])}, b_c = {_g(top_s[1])} "
+                f"(x1_d = {_g(x1_d)} mm)"
             )
         gamma2 = ctl.gamma2 if ctl.gamma2 is not None else lo + ctl.gamma2_position * (top - lo)
         self.controller = {

@@ -66,10 +66,15 @@ def test_surfaces_between_the_grid_points_pass_and_do_not_bounce(foam_to_stiff, 
         assert math.isclose(m.final_force, 5.0, rel_tol=1e-2)
 
 
-def test_an_infeasible_box_names_the_conflict_and_the_surfaces():
+def test_an_infeasible_box_names_the_conflict_and_the_surfaces_and_a_sub_box_that_works():
     r = robust_design(_cfg([1.0, 500.0], [0.01, 3.0]))
     assert not r.ok and r.controller is None
     assert "gamma2" in r.conflict and "k_c =" in r.conflict and "b_c =" in r.conflict
+    (k_lo, k_hi), (b_lo, b_hi) = r.subrange
+    assert 1.0 <= k_lo < k_hi <= 500.0 and 0.01 <= b_lo < b_hi <= 3.0
+    # the sub-box holds the nominal surface and admits a controller
+    assert k_lo <= (1.0 * 500.0) ** 0.5 <= k_hi
+    assert robust_design(_cfg([k_lo, k_hi], [b_lo, b_hi]), n=3).ok
 
 
 def test_an_impossible_force_limit_is_named():
