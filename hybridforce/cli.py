@@ -535,12 +535,20 @@ def design_cmd(
         )
         _write(output, dump_config_yaml(d.to_config_mapping(), header=header), "design")
     rmin = None
+    robot_ev = None
     if (rate_min if rate_min is not None else not d.robot.ideal) and d.certified is not None:
+        from dataclasses import replace
+
         from .robotcheck import rate_min as find_rate_min
+        from .robotcheck import robot_evidence
 
         stages = _StageProgress()
         try:
             rmin = find_rate_min(d, progress=lambda i, n: stages("rate_min", i, n))
+            if not d.robot.ideal:
+                # a design that passes must work on the robot it names: the same checks as verify
+                extra, robot_ev = robot_evidence(d, progress=lambda i, n: stages("robot", i, n))
+                d = replace(d, checks=d.checks + tuple(extra))
         finally:
             stages.close()
     if json_:
@@ -553,7 +561,7 @@ def design_cmd(
         for t in report.design_tables(d, plain=not out.is_terminal):
             out.print(t)
         if not d.robot.ideal or rmin is not None:
-            out.print(report.robot_table(d.robot, rmin, None, plain=not out.is_terminal))
+            out.print(report.robot_table(d.robot, rmin, robot_ev, plain=not out.is_terminal))
     raise typer.Exit(0 if d.ok else 1)
 
 

@@ -215,3 +215,28 @@ def test_verify_reports_the_robot_and_json_keys(tmp_path):
     names = [c["name"] for c in doc["checks"]]
     assert any(n.startswith("robot:") for n in names)
     assert doc["evidence"]["robot"]["worst"]["x0"]
+
+
+def test_design_with_a_robot_runs_the_robot_checks_as_verify_does():
+    from typer.testing import CliRunner
+
+    from hybridforce.cli import app
+
+    r = CliRunner().invoke(app, ["design", "configs/robot_foam.yaml", "--json"])
+    doc = json.loads(r.output)
+    robot_checks = [c for c in doc["checks"] if c["name"].startswith("robot:")]
+    assert len(robot_checks) == 3 and doc["rate_min"]["rate"] is not None
+    assert r.exit_code == (0 if doc["ok"] else 1) and doc["ok"] == all(
+        c["passed"] for c in doc["checks"]
+    )
+    v = json.loads(
+        CliRunner()
+        .invoke(
+            app,
+            ["verify", "configs/robot_foam.yaml", "--json", "--impacts", "11", "--starts", "11"],
+        )
+        .output
+    )
+    assert {c["name"]: c["passed"] for c in robot_checks} == {
+        c["name"]: c["passed"] for c in v["checks"] if c["name"].startswith("robot:")
+    }
