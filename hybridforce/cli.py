@@ -1297,6 +1297,74 @@ def verify_cmd(
 # basin
 
 
+@app.command("report", short_help="One self-contained HTML design report for a reviewer.")
+def report_cmd(
+    config: Optional[Path] = ConfigArg,
+    output: Path = typer.Option(
+        ..., "-o", "--output", help="The HTML file to write.", parser=_path, metavar="FILE"
+    ),
+    sweep_file: Optional[Path] = typer.Option(
+        None,
+        "--sweep",
+        help="Add the Table I comparison for this sweep file.",
+        parser=_path,
+        metavar="SWEEP",
+        show_default=False,
+    ),
+    noise: bool = typer.Option(False, "--noise", help="Add a noise summary (100 runs per cell)."),
+    basin: bool = typer.Option(False, "--basin", help="Add the basin map (60 x 60, both laws)."),
+) -> None:
+    """Write one self-contained HTML report: design, checks, the Fig. 7 run, verification.
+
+    Inline CSS, figures embedded as PNG data, nothing fetched: readable offline
+    and printable. The header states the tool version, the input file's
+    SHA-256 and the exact command. Exit code 0 when the design and its
+    verification pass, 1 otherwise, 2 for bad input.
+
+    \b
+    Examples:
+      hforce report -o report.html
+      hforce report configs/robot_foam.yaml -o foam.html --basin --noise
+      hforce report -o table1.html --sweep configs/table1.yaml
+    """
+    from . import __version__, dossier
+
+    if not _have_matplotlib():
+        raise _fail(
+            "hforce: error: report needs matplotlib for its figures: pip install 'hybridforce[plot]'"
+        )
+    _outputs(("-o", output))
+    with _input_errors():
+        load_config(config)
+        if sweep_file is not None:
+            from .config import load_sweep_config
+
+            load_sweep_config(sweep_file)
+    stages = (
+        ["simulate", "verify"]
+        + ["basin"] * basin
+        + ["noise"] * noise
+        + ["sweep"] * (sweep_file is not None)
+    )
+    advance, close = _progress("report", len(stages))
+    done = []
+
+    def step(stage: str) -> None:
+        done.append(stage)
+        advance(len(done) - 1, len(stages))
+
+    try:
+        doc = dossier.build(
+            config, basin_grid=60 if basin else 0, noise_runs=100 if noise else 0,
+            sweep_file=sweep_file, progress=step,
+        )  # fmt: skip
+    finally:
+        close()
+    command = "hforce " + " ".join(sys.argv[1:]) if sys.argv[1:] else "hforce report"
+    _write(output, report.html_report(doc, command, __version__), "report")
+    raise typer.Exit(0 if doc.design.ok and doc.verify.ok else 1)
+
+
 @app.command("basin", short_help="Grid of initial states: which reach f_c^d without bouncing.")
 def basin_cmd(
     config: Optional[Path] = ConfigArg,
