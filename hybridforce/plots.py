@@ -1225,7 +1225,7 @@ def plot_sweep(
     designs = {k: v[1] for k, v in trajectories.items() if v[1] is not None}
     if title is None:
         n = len(results)
-        title = rf"Fig. 8: $\mathcal{{H}}_{{cl}}$ trajectories for {n} {'stiffness' if n == 1 else 'stiffnesses'} of the sweep ({_plural(len(rows), 'row')})"
+        title = rf"Fig. 8: $\mathcal{{H}}_{{cl}}$ for {n} {'stiffness' if n == 1 else 'stiffnesses'}, each from a start its design certifies"
     top = plot_phase_portraits(results, designs, title=title)
     bottom = plot_frontiers(rows)
     if path is not None:
@@ -1297,6 +1297,14 @@ def plot_frontiers(rows) -> Figure:
             mew=1.6,
             label="paper, (disc.) column",
         )
+    same = all(
+        math.isclose(r.hcl_simulated, r.disc_simulated, rel_tol=1e-3, abs_tol=1e-9) for r in rows
+    )
+    if same and rows:
+        ax.text(
+            0.99, 0.97, "H_cl and disc. simulated coincide on every row", transform=ax.transAxes,
+            ha="right", va="top", fontsize=9.5, bbox=dict(boxstyle="round", fc="white", ec="0.7"),
+        )  # fmt: skip
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel(r"contact stiffness $k_c$ (N/mm)")

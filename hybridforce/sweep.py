@@ -314,22 +314,53 @@ def sweep(
     return rows
 
 
+#: The stiffnesses of the paper's Fig. 8 (N/mm).
+FIG8_K_C = (5.0, 10.0, 25.0, 50.0)
+
+
 def run_sweep_trajectories(
-    rows: Sequence[Row], x0: tuple[float, float] = (-1.0, 0.0), opts: SweepOptions = SweepOptions()
-):
-    """Fig. 8: one H_cl trajectory per row from ``x0``; returns {label: (result, design)}."""
+    rows: Sequence[Row] = (), x0: tuple[float, float] | None = None, opts: SweepOptions = SweepOptions(),
+    k_cs: Sequence[float] = FIG8_K_C,
+):  # fmt: skip
+    """Fig. 8: one H_cl trajectory per stiffness, from a start its design certifies.
+
+    By default the paper's stiffnesses k_c = 5, 10, 25, 50 (the rows are not
+    needed: each gets its Section V design with k_f = omega^2 / k_c, as the
+    sweep's rows do). The start is (-0.9 d_cert, 0), inside K0, unless
+    ``x0`` is given. Returns {label: (result, design)}.
+
+    Parameters
+    ----------
+    rows : sequence of Row
+        Unused; kept for callers that pass the sweep's rows.
+    x0 : (float, float), optional
+        One start for every run instead of the certified ones.
+    opts : SweepOptions
+        b_c, f_c_d, gains, contact and run length.
+    k_cs : sequence of float
+        The stiffnesses drawn.
+
+    Returns
+    -------
+    dict
+        {label: (SimulationResult, Design)}.
+    """
     from .simulate import simulate
 
     out = {}
-    for r in rows:
+    for spec in row_specs(list(k_cs), opts):
         cfg = Config(
-            Environment(r.k_c, r.b_c),
-            Setpoint(r.f_c_d),
-            ControllerSpec(k_p=r.k_p, k_d=r.k_d, k_f=r.k_f),
+            Environment(spec.k_c, opts.b_c),
+            Setpoint(opts.f_c_d),
+            ControllerSpec(k_p=opts.k_p, k_d=opts.k_d, k_f=spec.k_f),
         )
         d = design(cfg)
-        out[f"k_c = {r.k_c:g} N/mm"] = (
-            simulate(d.loop_params(), x0, 0, contact=opts.contact, t_max=opts.t_max),
+        start = x0
+        if start is None:
+            dc = certified_distance(d.loop_params(), d.x2_star) if d.ok else 1.0
+            start = (-0.9 * (dc if math.isfinite(dc) else 1.0), 0.0)
+        out[f"k_c = {spec.k_c:g} N/mm, from x1 = {start[0]:.3g} mm"] = (
+            simulate(d.loop_params(), start, 0, contact=opts.contact, t_max=opts.t_max),
             d,
         )
     return out

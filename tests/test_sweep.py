@@ -182,3 +182,14 @@ def test_table1_yaml_runs():
     assert [row["k_c"] for row in doc["rows"]] == [row.k_c for row in paper.TABLE_I]
     assert all(row["paper"] is not None for row in doc["rows"])
     assert doc["options"]["search_range"] == 100.0
+
+
+def test_fig8_draws_the_papers_stiffnesses_from_certified_starts():
+    """Fig. 8's default: k_c = 5, 10, 25, 50, each from inside K0; none bounces, every impact within x2*."""
+    from hybridforce.sweep import FIG8_K_C, run_sweep_trajectories
+
+    runs = run_sweep_trajectories()
+    assert len(runs) == len(FIG8_K_C) == 4
+    for label, (r, d) in runs.items():
+        assert not r.metrics.bounced, label
+        assert r.metrics.impact_velocity <= d.x2_star * (1 + 1e-9), label
