@@ -1179,7 +1179,11 @@ def noise_cmd(
         from . import plots
 
         traces, clean = nz.noise_traces(p, sigmas, start, q0, t_max, rate, sigma_x, seed)
-        _plot(plot_file, lambda path: plots.plot_noise(res, traces, clean, design=d, path=path))
+        shown = [s for s in sigmas if s > 0]  # the traces drawn, one per sigma > 0
+        _plot(
+            plot_file,
+            lambda path: plots.plot_noise(res, traces, clean, design=d, path=path, sigmas=shown),
+        )
     if json_:
         doc = {
             "controller": d.controller_dict(),

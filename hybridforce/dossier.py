@@ -127,7 +127,9 @@ def build(
         noise_results = noise_study(p, sigmas, laws, runs=noise_runs, x0=x0, f_c_max=d.f_c_max)
         traces, clean = noise_traces(p, sigmas, x0, 0, 10.0, 1000.0, 0.0, 0)
         figures["noise"] = _png(
-            plots.plot_noise(noise_results, traces, clean, design=d, sigmas=sigmas)
+            plots.plot_noise(
+                noise_results, traces, clean, design=d, sigmas=[s for s in sigmas if s > 0]
+            )
         )
     sweep_rows: list = []
     if sweep_file is not None:
