@@ -162,6 +162,7 @@ def _steady(d, robot, term, q, t, f, final, qs=None) -> bool:
 
 
 def _run(d: Design, robot: Robot, law: str, case, quick: bool = False) -> RobotCase:
+    """One certified start on the robot's loop: sampled with a rate, continuous without."""
     kind, at, x0, t_max = case
     p = d.loop_params()
     if robot.rate is not None:
@@ -172,19 +173,22 @@ def _run(d: Design, robot: Robot, law: str, case, quick: bool = False) -> RobotC
             stop_settled=target, stop_on_bounce=quick, record_from=t_max - 2.5,
         )  # fmt: skip
         steady = _steady(d, robot, r.termination, r.final_q, r.t, r.f_true, r.final_force, r.q)
-        return RobotCase(kind, at, x0, t_max, r.bounced, r.bounces, r.jumps, steady, r.final_force,
-                         r.peak_force, r.impact_velocity)  # fmt: skip
-    from .simulate import simulate
+        bounced, bounces, jumps, final, peak, impact = (
+            r.bounced, r.bounces, r.jumps, r.final_force, r.peak_force, r.impact_velocity,
+        )  # fmt: skip
+    else:
+        from .simulate import simulate
 
-    model = robot.contact_model(d.k_c, d.b_c)
-    res = simulate(p, x0, 0, law=law, contact=model, t_max=t_max, f_c_max=d.f_c_max)
-    m = res.metrics
-    a = res.arc
-    steady = _steady(
-        d, robot, m.termination, m.final_q, a.dense_t, a.dense_f_c, m.final_force, a.dense_q
-    )
-    return RobotCase(kind, at, x0, t_max, m.bounced, m.bounces, m.jumps, steady, m.final_force,
-                     m.peak_force, m.impact_velocity)  # fmt: skip
+        res = simulate(p, x0, 0, law=law, contact=robot.contact_model(d.k_c, d.b_c), t_max=t_max,
+                       f_c_max=d.f_c_max)  # fmt: skip
+        m, a = res.metrics, res.arc
+        steady = _steady(
+            d, robot, m.termination, m.final_q, a.dense_t, a.dense_f_c, m.final_force, a.dense_q
+        )
+        bounced, bounces, jumps, final, peak, impact = (
+            m.bounced, m.bounces, m.jumps, m.final_force, m.peak_force, m.impact_velocity,
+        )  # fmt: skip
+    return RobotCase(kind, at, x0, t_max, bounced, bounces, jumps, steady, final, peak, impact)
 
 
 def _passes(d: Design, robot: Robot, law: str, cases) -> bool:

@@ -280,9 +280,14 @@ def _shrink(box, nominal, s: float):
     )
 
 
-def _coverage(name: str, designs: dict, n: int) -> RobustCheck:
-    """One check over the surfaces: all pass?, and the worst (a failing, or the smallest value)."""
-    rows = [(s, c) for s, d in designs.items() for c in d.checks if c.name == name]
+def _coverage(name: str, checks_by_surface: dict, cover: str | None = None) -> RobustCheck:
+    """One check over the surfaces: passed everywhere?, and the worst surface.
+
+    ``checks_by_surface`` maps (k_c, b_c) to that surface's checks; the worst
+    is a failing one, else the one with the smallest value. A surface that
+    lacks the check (its simulation was not run) counts against it.
+    """
+    rows = [(s, c) for s, cs in checks_by_surface.items() for c in cs if c.name == name]
     failing = [(s, c) for s, c in rows if not c.passed]
     numeric = [(s, c) for s, c in rows if isinstance(c.value, float) and math.isfinite(c.value)]
     if failing:
@@ -291,11 +296,14 @@ def _coverage(name: str, designs: dict, n: int) -> RobustCheck:
         (k, b), c = min(numeric, key=lambda r: r[1].value)
     else:
         (k, b), c = rows[0]
-    cov = f"grid:{len(rows)}"
+    missing = len(checks_by_surface) - len(rows)
     detail = (
         f"{len(failing)} of {len(rows)} surfaces fail" if failing else f"passes on all {len(rows)}"
-    )
-    return RobustCheck(name, not failing, cov, {"k_c": k, "b_c": b, "value": c.value}, detail)
+    ) + (f" ({missing} not simulated: their design checks fail)" if missing else "")
+    return RobustCheck(
+        name, not failing and not missing, cover or f"grid:{len(rows)}",
+        {"k_c": k, "b_c": b, "value": c.value}, detail,
+    )  # fmt: skip
 
 
 def robust_design(cfg: Config, n: int = GRID, progress=None) -> RobustDesign:
@@ -336,7 +344,9 @@ def robust_design(cfg: Config, n: int = GRID, progress=None) -> RobustDesign:
     if len(surfaces) == 1:  # a box of zero width: the nominal design, exactly
         d = design(_at(cfg, *surfaces[0]))
         designs = {surfaces[0]: d}
-        checks = tuple(_coverage(c.name, designs, 1) for c in d.checks)
+        checks = tuple(
+            _coverage(c.name, {s: d.checks for s, d in designs.items()}) for c in d.checks
+        )
         return RobustDesign(
             box, 1, "the nominal design (a box of zero width)", d.controller_dict(), d.x2_star, checks,
             None if d.ok else "the nominal design fails its checks", None, [(*surfaces[0], d)], cfg.source,
@@ -358,7 +368,8 @@ def robust_design(cfg: Config, n: int = GRID, progress=None) -> RobustDesign:
             )
         return RobustDesign(box, n, _OBJECTIVE, None, None, (), conflict, subrange, [], cfg.source)
     names = [c.name for c in next(iter(best.designs.values())).checks]
-    checks = tuple(_coverage(name, best.designs, n) for name in names)
+    by_surface = {s: d.checks for s, d in best.designs.items()}
+    checks = tuple(_coverage(name, by_surface) for name in names)
     designs = [(k, b, d) for (k, b), d in best.designs.items()]
     return RobustDesign(
         box, n, _OBJECTIVE, best.controller, best.v, checks, None, None, designs, cfg.source
@@ -508,31 +519,7 @@ def verify_box(
             progress(i + 1, len(surfaces))
     names = list(dict.fromkeys(c.name for cs in rows.values() for c in cs))
     cover = f"grid:{len(surfaces) - random}+random:{random}"
-    out = []
-    for name in names:
-        got = [((k, b), c) for (k, b), cs in rows.items() for c in cs if c.name == name]
-        failing = [(s, c) for s, c in got if not c.passed]
-        numeric = [(s, c) for s, c in got if isinstance(c.value, float) and math.isfinite(c.value)]
-        (k, b), c = (
-            failing[0]
-            if failing
-            else (min(numeric, key=lambda x: x[1].value) if numeric else got[0])
-        )
-        missing = len(surfaces) - len(got)
-        detail = (
-            f"{len(failing)} of {len(got)} surfaces fail"
-            if failing
-            else f"passes on all {len(got)}"
-        ) + (f" ({missing} not simulated: their design checks fail)" if missing else "")
-        out.append(
-            RobustCheck(
-                name,
-                not failing and not missing,
-                cover,
-                {"k_c": k, "b_c": b, "value": c.value},
-                detail,
-            )
-        )
+    out = [_coverage(name, rows, cover) for name in names]
     return replace(
         r, checks=tuple(out), objective=r.objective + f"; verified on {len(surfaces)} surfaces",
         x2_star_worst=r.x2_star_worst if r.x2_star_worst is not None else min(x2s, default=None),

@@ -190,5 +190,6 @@ def test_random_boxes_hold_at_random_surfaces_inside(k_lo, k_ratio, b_lo, b_rati
     b_c = box_b[0] * b_ratio**b
     d = design_at(cfg, r, k_c, b_c)
     assert d.ok, [c.name for c in d.checks if not c.passed]
-    m = simulate(d.loop_params(), (0.0, d.x2_star), t_max=20.0, dense=False).metrics
-    assert not m.bounced and m.final_q == 1
+    for x0 in [(0.0, d.x2_star), (-d.certified.distance, 0.0)]:  # an impact at x2*, a K0 start
+        m = simulate(d.loop_params(), x0, t_max=20.0, dense=False).metrics
+        assert not m.bounced and m.final_q == 1
