@@ -32,15 +32,22 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
 from .analysis import certified_distance, stop_for
 from .certify import free_flight_from, lyapunov_value
+from .executors import chunk_ranges, using
 from .laws import switching_law
 from .simulate import verdict
+
+#: Estimated costs (s), for chunk sizes only: one exact start; per sample of a sampled row,
+#: its fixed part and its part per start (measured on the 2-core project machine).
+_START_COST = 60e-6
+_SAMPLE_COST = 70e-6
+_SAMPLED_COST = 1e-6
+
 
 #: The pair that ``--law both`` compares (Section III against H_c); any registered law runs.
 LAWS = ("hybrid", "disc")
@@ -204,6 +211,11 @@ def _row(job: _Job) -> tuple[list[bool], list[int], list[bool], list[bool], list
     return b, j, c, cert, ref
 
 
+def _rows(jobs: list[_Job]) -> list:
+    """One chunk of grid rows (a task of the executor)."""
+    return [_row(j) for j in jobs]
+
+
 def _row_sampled(job: _Job) -> tuple[list[bool], list[int], list[bool], list[bool], list[bool]]:
     """One grid row on the robot's sampled loop, every start of the row advancing together."""
     from .noise import run_sampled
@@ -340,6 +352,7 @@ def basin(
     jobs: int = 1,
     progress: Callable[[int, int], None] | None = None,
     robot=None,
+    executor=None,
 ) -> BasinResult:
     """Simulate H_cl from every point of ``grid`` and classify the outcome.
 
@@ -359,15 +372,17 @@ def basin(
     tol : float
         Convergence tolerance, relative to x1_F.
     jobs : int
-        Worker processes (grid rows in parallel); the result does not depend on it.
+        Worker processes (chunks of grid rows in parallel); the result does not depend on it.
     progress : callable, optional
-        progress(done_rows, total_rows).
+        progress(done_rows, total_rows), as chunks of rows complete.
     robot : Robot, optional
         With a rate: run every start on the robot's sampled loop (noise-free,
         its filter, bias, delay, actuator limit and mass; Kelvin-Voigt
         contact), a grid row at a time, vectorised. A run converges to the
         steady force of the biased sensor. The certified sets stay those of
         the design (the ideal loop).
+    executor : Executor, optional
+        Where the chunks of rows run (:mod:`hybridforce.executors`); wins over ``jobs``.
 
     Returns
     -------
@@ -427,18 +442,13 @@ def basin(
         certify=certify, reference=ref, robot=robot, x1_target=x1_target,
     )  # fmt: skip
     work = [_Job(x2=float(y), **base) for y in ys]
-    rows = []
-    if jobs <= 1:
-        for k, w in enumerate(work):
-            rows.append(_row(w))
-            if progress:
-                progress(k + 1, len(work))
-    else:
-        with ProcessPoolExecutor(max_workers=jobs) as ex:
-            for k, r in enumerate(ex.map(_row, work, chunksize=max(1, len(work) // (8 * jobs)))):
-                rows.append(r)
-                if progress:
-                    progress(k + 1, len(work))
+    per_row = len(xs) * _START_COST
+    if robot is not None:  # a row advances together: a fixed cost per sample, and one per start
+        per_row = t_max * robot.rate * (_SAMPLE_COST + len(xs) * _SAMPLED_COST)
+    parts = chunk_ranges(len(work), per_row)
+    with using(executor, jobs) as ex:
+        chunks = ex.map(_rows, [work[a:b] for a, b in parts], progress, [b - a for a, b in parts])
+    rows = [r for chunk in chunks for r in chunk]
     arr = lambda i, dt: np.array([r[i] for r in rows], dtype=dt)  # noqa: E731
     return BasinResult(
         law=law, q0=q0, grid=grid, x1=xs, x2=ys, bounced=arr(0, bool), jumps=arr(1, int), converged=arr(2, bool),

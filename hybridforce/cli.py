@@ -23,7 +23,7 @@ from rich.console import Console
 from . import report
 from .config import SUPPORTED_RANGES, load_config
 from .contact import CONTACT_MODELS
-from .errors import ConfigError, UsageError
+from .errors import ClusterError, ConfigError, UsageError
 from .laws import LAWS
 
 
@@ -52,6 +52,8 @@ class _Commands(typer.core.TyperGroup):
                 f"hforce: error: numerically out of range ({type(e).__name__}: {e}); "
                 "keep the inputs inside their supported ranges (README)"
             )
+        except ClusterError as e:
+            _last_resort(f"hforce: error: --scheduler: {e}")
         except _broken_pool() as e:
             _last_resort(f"hforce: error: a worker process died ({e}); try fewer --jobs")
 
@@ -272,6 +274,33 @@ def _jobs_option(what: str = ""):
         callback=_whole(1, JOBS_LIMIT),
         help=f"Worker processes{detail}; the result does not depend on it.",
     )
+
+
+def _scheduler_option():
+    """The --scheduler option (or HFORCE_SCHEDULER), shared by every study."""
+    return typer.Option(
+        None,
+        "--scheduler",
+        envvar="HFORCE_SCHEDULER",
+        help="Run the chunks on Dask distributed: a scheduler ADDRESS (tcp://host:8786), or "
+        "'local' for a LocalCluster of --jobs workers (default: one per core); also "
+        "HFORCE_SCHEDULER. Needs pip install 'hybridforce[dask]'. The result does not depend on it.",
+        show_default=False,
+        metavar="ADDRESS",
+    )
+
+
+def _executor(jobs: int, scheduler: str | None):
+    """The executor of --jobs and --scheduler (a context manager); ClusterError when Dask fails."""
+    from .executors import make_executor
+
+    scheduler = (scheduler or "").strip() or None
+    if scheduler is not None and scheduler != "local" and jobs > 1:
+        raise _fail(
+            f"hforce: error: --jobs: expected 1 with --scheduler {scheduler} (the cluster's "
+            f"workers run the chunks), found {jobs}"
+        )
+    return make_executor(jobs, scheduler)
 
 
 MaxMemoryOpt = typer.Option(
@@ -814,6 +843,16 @@ def _progress(label: str, total: int):
     return (lambda done, tot: prog.update(task, completed=done)), prog.stop
 
 
+@contextlib.contextmanager
+def _closing(bar):
+    """``with _closing(_progress(...)) as advance``: the bar closes however the block ends."""
+    advance, close = bar
+    try:
+        yield advance
+    finally:
+        close()
+
+
 class _StageProgress:
     """Progress bars for a command of several stages: ``(stage, done, total)``, one bar per stage."""
 
@@ -901,7 +940,8 @@ def sweep_cmd(
         help="Controller rate (Hz, at most 1e6) for --integrator sampled|euler.",
         callback=_rate,
     ),
-    jobs: int = _jobs_option("rows in parallel"),
+    jobs: int = _jobs_option("chunks of rows in parallel"),
+    scheduler: Optional[str] = _scheduler_option(),
     json_: bool = JsonOpt,
     csv_file: Optional[Path] = _output_option("--csv", "Write the table as CSV."),
     md_file: Optional[Path] = _output_option("--markdown", "Write the table as Markdown."),
@@ -1007,11 +1047,12 @@ def sweep_cmd(
     budget.add(len(k_cs) * per_row, f"--kc ({len(k_cs)} rows)")
     budget.add(_PER_WORKER * jobs * (jobs > 1), f"--jobs {jobs}")
     budget.check()
-    advance, close = _progress("sweep", len(k_cs))
-    try:
-        rows = sw.sweep(k_cs, opts, jobs=jobs, progress=advance)
-    finally:
-        close()
+    with _executor(jobs, scheduler) as ex:
+        advance, close = _progress("sweep", len(k_cs))
+        try:
+            rows = sw.sweep(k_cs, opts, progress=advance, executor=ex)
+        finally:
+            close()
     if csv_file is not None:
         _write(csv_file, report.sweep_csv(rows), "table")
     if md_file is not None:
@@ -1098,7 +1139,8 @@ def noise_cmd(
         show_default=False,
     ),
     q0: int = typer.Option(0, "--q0", callback=_whole(0, 1), help="Initial logic state."),
-    jobs: int = _jobs_option(""),
+    jobs: int = _jobs_option("chunks of runs in parallel"),
+    scheduler: Optional[str] = _scheduler_option(),
     json_: bool = JsonOpt,
     csv_file: Optional[Path] = _output_option("--csv", "Write the results as CSV."),
     plot_file: Optional[Path] = _output_option(
@@ -1134,10 +1176,11 @@ def noise_cmd(
     _noise_values(sigmas, sigma_x, rate, runs)
     n = _samples(t_max, rate)
     cells = len(laws) * len(sigmas)
-    jobs = _workers(jobs, cells)
+    jobs = _workers(jobs, cells * len(nz.cell_chunks(runs)))
     budget = _Budget(max_memory)
     budget.add(
-        runs * _NOISE_PER_RUN * jobs, f"--runs {runs}" + (f" in {jobs} workers" if jobs > 1 else "")
+        min(runs, nz.CHUNK_RUNS) * _NOISE_PER_RUN * jobs,
+        f"--runs {runs}" + (f" in {jobs} workers" if jobs > 1 else ""),
     )
     budget.add(cells * _NOISE_PER_CELL, f"{len(laws)} laws x {len(sigmas)} sigmas")
     budget.add(_PER_WORKER * jobs * (jobs > 1), f"--jobs {jobs}")
@@ -1150,8 +1193,7 @@ def noise_cmd(
     d = _load_design(config)
     p = d.loop_params()
     start = x0 if x0 is not None else (-1.0, 0.0)
-    advance, close = _progress("noise", len(laws) * len(sigmas))
-    try:
+    with _executor(jobs, scheduler) as ex, _closing(_progress("noise", cells * runs)) as advance:
         res = nz.noise_study(
             p,
             sigmas,
@@ -1164,12 +1206,10 @@ def noise_cmd(
             t_max=t_max,
             rate=rate,
             f_c_max=d.f_c_max,
-            jobs=jobs,
             progress=advance,
             robot=None if d.robot.ideal else d.robot,
+            executor=ex,
         )
-    finally:
-        close()
     if csv_file is not None:
         keys = list(res[0].to_dict())
         _write(
@@ -1229,6 +1269,8 @@ def verify_cmd(
     law: Law = typer.Option(
         Law("hybrid"), "--law", help="The law simulated for the evidence. " + LAW_HELP + "."
     ),
+    jobs: int = _jobs_option("chunks of evidence runs, or of surfaces of a box, in parallel"),
+    scheduler: Optional[str] = _scheduler_option(),
     json_: bool = JsonOpt,
     max_memory: int = MaxMemoryOpt,
 ) -> None:
@@ -1266,13 +1308,12 @@ def verify_cmd(
     if cfg.box is not None:
         from .robust import GRID, grid_surfaces, verify_box
 
-        advance, close = _progress("surfaces", len(grid_surfaces(cfg.box, GRID)) + 10)
-        try:
+        total = len(grid_surfaces(cfg.box, GRID)) + 10
+        with _executor(jobs, scheduler) as ex, _closing(_progress("surfaces", total)) as advance:
             rb = verify_box(
-                cfg, impacts=impacts, starts=starts, t_max=t_max, law=law.value, progress=advance
-            )
-        finally:
-            close()
+                cfg, impacts=impacts, starts=starts, t_max=t_max, law=law.value, progress=advance,
+                executor=ex,
+            )  # fmt: skip
         if json_:
             sys.stdout.write(report.to_json(rb.to_dict()) + "\n")
         else:
@@ -1282,10 +1323,11 @@ def verify_cmd(
         raise typer.Exit(0 if rb.ok else 1)
     stages = _StageProgress()
     try:
-        rep = verify(
-            cfg, impacts=impacts, starts=starts, t_max=t_max, law=law.value,
-            with_rate_min=True, progress=stages,
-        )  # fmt: skip
+        with _executor(jobs, scheduler) as ex:
+            rep = verify(
+                cfg, impacts=impacts, starts=starts, t_max=t_max, law=law.value,
+                with_rate_min=True, progress=stages, executor=ex,
+            )  # fmt: skip
     finally:
         stages.close()
     if json_:
@@ -1409,7 +1451,8 @@ def basin_cmd(
         callback=lambda v: v if v is None else _rate(v),
         show_default=False,
     ),
-    jobs: int = _jobs_option("grid rows in parallel"),
+    jobs: int = _jobs_option("chunks of grid rows in parallel"),
+    scheduler: Optional[str] = _scheduler_option(),
     json_: bool = JsonOpt,
     csv_file: Optional[Path] = _output_option(
         "--csv", "Write one row per grid point: x1, x2, bounced, jumps, converged, certified, law."
@@ -1474,9 +1517,11 @@ def basin_cmd(
         sys.stderr.write(
             f"warning: the design fails its checks ({failed}): no certified set to compare with\n"
         )
-    advance, close = _progress("basin", grid * len(laws))
     results = []
-    try:
+    with (
+        _executor(jobs, scheduler) as ex,
+        _closing(_progress("basin", grid * len(laws))) as advance,
+    ):
         for i, lw in enumerate(laws):
             results.append(
                 bs.basin(
@@ -1485,13 +1530,11 @@ def basin_cmd(
                     lw,
                     q0,
                     t_max=t_max,
-                    jobs=jobs,
                     progress=lambda k, n, i=i: advance(i * grid + k, grid * len(laws)),
                     robot=robot,
+                    executor=ex,
                 )
             )
-    finally:
-        close()
     doc = bs.basin_doc(d, results)
     if csv_file is not None:
         _write(

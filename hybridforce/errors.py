@@ -63,3 +63,7 @@ class DesignError(RuntimeError):
 
 class SimulationError(RuntimeError):
     """A simulation could not be run."""
+
+
+class ClusterError(RuntimeError):
+    """The workers a study runs on cannot be used: Dask missing, its scheduler unreachable or gone (exit code 2)."""

@@ -16,11 +16,12 @@ only on the seed and the study's key, never on the machine or on ``jobs``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .exact import affine_states
+from .executors import chunk_ranges, using
 from .laws import LAWS, switching_law
 from .model import LoopParams
 
@@ -116,8 +117,9 @@ def run_sampled(
         Controller rate (Hz), zero-order hold.
     sigma, sigma_x : float
         Standard deviations of the force (N) and position (mm) noise.
-    seed : int
-        Seed; with ``key`` it fixes every noise sample.
+    seed : int or numpy.random.SeedSequence
+        Seed; with ``key`` it fixes every noise sample (a SeedSequence is
+        used as it is, and ``key`` is ignored).
     integrator : {"exact", "euler"}
         "exact": closed-form flow between samples; "euler": one explicit
         Euler step per sample (the naive simulation, for comparison only).
@@ -150,7 +152,10 @@ def _run_sampled(
     robot=None,
 ) -> SampledRuns:  # fmt: skip
     """The loop of :func:`run_sampled`."""
-    rng = np.random.default_rng(np.random.SeedSequence([int(seed), *[int(k) for k in key]]))
+    if isinstance(seed, np.random.SeedSequence):  # a chunk of a noise cell (noise_study)
+        rng = np.random.default_rng(seed)
+    else:
+        rng = np.random.default_rng(np.random.SeedSequence([int(seed), *[int(k) for k in key]]))
     ctrl = sw.controllers()
     h = 1.0 / rate
     n = int(round(t_max * rate))
@@ -374,23 +379,38 @@ def _finite_stat(stat, values: np.ndarray) -> float | None:
     return float(stat(v)) if v.size else None
 
 
-def _cell(args):
-    p, x0, q0, law, li, sigma, si, sigma_x, runs, t_max, rate, seed, f_c_max, robot = args
-    r = run_sampled(
-        p,
-        x0,
-        q0,
-        law=law,
-        runs=runs,
-        t_max=t_max,
-        rate=rate,
-        sigma=sigma,
-        sigma_x=sigma_x,
-        seed=seed,
-        key=(li, si),
-        robot=robot,
-    )
-    return summarise(law, sigma, sigma_x, r, f_c_max)
+#: Most runs in one chunk of a noise cell. The vectorised loop pays a fixed cost per sample
+#: (about 70 us) besides about 0.7 us per run and sample, so a chunk of this many runs
+#: spends under 10 % on it, and lasts 0.1 s or more from 150 samples on. A cell of at
+#: most this many runs is one chunk, seeded by SeedSequence([seed, law, sigma]); a larger
+#: cell is cut into nearly equal chunks, chunk c seeded by that sequence's spawn(count)[c].
+#: The chunks depend only on --runs: the result is the same on any executor.
+CHUNK_RUNS = 1000
+
+
+def cell_chunks(runs: int) -> list[tuple[int, int]]:
+    """The (start, stop) runs of each chunk of one cell of ``runs`` runs (see :data:`CHUNK_RUNS`)."""
+    return chunk_ranges(runs, 1.0, target=float(CHUNK_RUNS))
+
+
+def _cell(args) -> SampledRuns:
+    """One chunk of one (law, sigma) cell: its runs, without traces (a task of the executor)."""
+    p, x0, q0, law, sigma, sigma_x, runs, t_max, rate, seed, robot = args
+    return run_sampled(
+        p, x0, q0, law=law, runs=runs, t_max=t_max, rate=rate, sigma=sigma, sigma_x=sigma_x,
+        seed=seed, robot=robot,
+    )  # fmt: skip
+
+
+def _join(parts: list[SampledRuns]) -> SampledRuns:
+    """The runs of a cell's chunks, in chunk order, as one SampledRuns (traces of the first)."""
+    if len(parts) == 1:
+        return parts[0]
+    per_run = (
+        "bounces", "switches", "peak_force", "err_mean", "err_sd", "impact_velocity", "min_force",
+        "final_x", "final_q", "diverged", "reached_j_max",
+    )  # fmt: skip
+    return replace(parts[0], **{k: np.concatenate([getattr(r, k) for r in parts]) for k in per_run})
 
 
 def noise_study(
@@ -409,48 +429,35 @@ def noise_study(
     jobs: int = 1,
     progress=None,
     robot=None,
+    executor=None,
 ) -> list[NoiseResult]:
-    """Monte Carlo over (law, sigma): every cell's runs advance together.
+    """Monte Carlo over (law, sigma): every cell's runs advance together, in chunks.
 
     The noise of cell (law i, sigma j) is seeded by (seed, i, j), with i and j
-    the indices in the *canonical* orders of ``SAMPLED_LAWS`` and ``sigmas``,
-    so results do not depend on ``jobs``. ``robot`` adds the robot's sensor
-    bias and filter, actuator limit and delay (:func:`run_sampled`).
+    the indices in the *canonical* orders of ``SAMPLED_LAWS`` and ``sigmas``;
+    a cell of more than :data:`CHUNK_RUNS` runs is cut into chunks, each
+    seeded by a child of that sequence (``SeedSequence.spawn``), which run
+    apart (across workers too). So results do not depend on ``jobs`` or the
+    executor. ``robot`` adds the robot's sensor bias and filter, actuator
+    limit and delay (:func:`run_sampled`). ``progress(done, total)`` counts
+    runs; ``executor`` (:mod:`hybridforce.executors`) wins over ``jobs``.
     """
-    cells = [
-        (
-            p,
-            tuple(x0),
-            q0,
-            law,
-            SAMPLED_LAWS.index(law),
-            float(s),
-            j,
-            sigma_x,
-            runs,
-            t_max,
-            rate,
-            seed,
-            f_c_max,
-            robot,
-        )
-        for law in laws
-        for j, s in enumerate(sigmas)
-    ]
+    chunks, owner, sizes = [], [], []
+    parts = cell_chunks(runs)
+    cells = [(law, j, float(s)) for law in laws for j, s in enumerate(sigmas)]
+    for c, (law, j, s) in enumerate(cells):
+        seq = np.random.SeedSequence([int(seed), SAMPLED_LAWS.index(law), j])
+        seqs = [seq] if len(parts) == 1 else seq.spawn(len(parts))
+        for (a, b), sq in zip(parts, seqs):
+            chunks.append((p, tuple(x0), q0, law, s, sigma_x, b - a, t_max, rate, sq, robot))
+            owner.append(c)
+            sizes.append(b - a)
+    with using(executor, jobs) as ex:
+        done = ex.map(_cell, chunks, progress, sizes)
     out: list[NoiseResult] = []
-    if jobs <= 1 or len(cells) <= 1:
-        for i, c in enumerate(cells):
-            out.append(_cell(c))
-            if progress:
-                progress(i + 1, len(cells))
-        return out
-    from concurrent.futures import ProcessPoolExecutor
-
-    with ProcessPoolExecutor(max_workers=jobs) as ex:
-        for i, r in enumerate(ex.map(_cell, cells)):
-            out.append(r)
-            if progress:
-                progress(i + 1, len(cells))
+    for c, (law, _j, s) in enumerate(cells):
+        r = _join([d for d, o in zip(done, owner) if o == c])
+        out.append(summarise(law, s, sigma_x, r, f_c_max))
     return out
 
 

@@ -26,6 +26,7 @@ import numpy as np
 
 from .certify import free_flight, impact, slowest_rate
 from .design import Check, Design
+from .executors import chunk_ranges, using
 from .robot import Robot
 from .sampled import run_robot
 
@@ -200,8 +201,25 @@ def _passes(d: Design, robot: Robot, law: str, cases) -> bool:
     return True
 
 
+#: Estimated cost (s) of one robot run, for chunk sizes only: per sample, or one continuous run.
+_SAMPLE_COST = 4e-6
+_CONTINUOUS_COST = 2e-3
+
+
+def _runs(args) -> list[RobotCase]:
+    """One chunk of robot runs (a task of the executor)."""
+    d, robot, law, cases = args
+    return [_run(d, robot, law, case) for case in cases]
+
+
 def robot_evidence(
-    d: Design, robot: Robot | None = None, *, law: str = "hybrid", n: int = 11, progress=None
+    d: Design,
+    robot: Robot | None = None,
+    *,
+    law: str = "hybrid",
+    n: int = 11,
+    progress=None,
+    executor=None,
 ) -> tuple[list[Check], dict]:
     """The robot checks: certified starts and impacts on the robot's loop.
 
@@ -216,7 +234,9 @@ def robot_evidence(
     n : int
         Starts and impacts tried, each.
     progress : callable, optional
-        ``progress(done, total)``.
+        ``progress(done, total)``, as chunks of runs complete.
+    executor : Executor, optional
+        Where the chunks of runs go (:mod:`hybridforce.executors`; default: this process).
 
     Returns
     -------
@@ -225,11 +245,17 @@ def robot_evidence(
     """
     robot = d.robot if robot is None else robot
     cases = robot_cases(d, n, n)
-    runs = []
-    for i, case in enumerate(cases):
-        runs.append(_run(d, robot, law, case))
-        if progress:
-            progress(i + 1, len(cases))
+    longest = max((case[3] for case in cases), default=0.0)
+    cost = _CONTINUOUS_COST if robot.rate is None else _SAMPLE_COST * longest * robot.rate
+    parts = chunk_ranges(len(cases), cost)
+    with using(executor) as ex:
+        done = ex.map(
+            _runs,
+            [(d, robot, law, cases[a:b]) for a, b in parts],
+            progress,
+            [b - a for a, b in parts],
+        )
+    runs = [r for chunk in done for r in chunk]
     where = (
         "sampled at " + f"{robot.rate:g} Hz" if robot.rate is not None else "continuous controller"
     )

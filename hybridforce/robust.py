@@ -31,6 +31,7 @@ import numpy as np
 
 from .config import Config
 from .design import (
+    Check,
     Design,
     design,
     impact_velocity_bound,
@@ -38,6 +39,7 @@ from .design import (
     rho_for_x2_star,
     rho_interval,
 )
+from .executors import chunk_ranges, using
 
 __all__ = ["GRID", "RobustDesign", "design_at", "grid_surfaces", "robust_design", "verify_box"]
 
@@ -429,6 +431,30 @@ def _nominal_design(cfg: Config) -> Design:
     return design(_at(cfg, cfg.environment.k_c, cfg.environment.b_c))
 
 
+#: Estimated cost (s) of one surface of verify_box per evidence run, for chunk sizes only.
+_SURFACE_COST = 0.5e-3
+
+
+def _surfaces(args) -> list[tuple[float, list[Check]]]:
+    """One chunk of surfaces of :func:`verify_box`: (x2*, checks) of each (a task of the executor)."""
+    from .verify import _impact_checks, _k0_check
+
+    cfg, r, fixed, surfaces, impacts, starts, t_max, tol, law = args
+    out = []
+    for k, b in surfaces:
+        d = design(_at(cfg, k, b)) if fixed else design_at(cfg, r, k, b)
+        checks = list(d.checks)
+        if d.ok:
+            checks += _impact_checks(d, impacts, t_max, tol, law)[0]
+            checks += _k0_check(d, starts, t_max, tol, law)[0]
+            if not d.robot.ideal:
+                from .robotcheck import robot_evidence
+
+                checks += robot_evidence(d, law=law, n=5)[0]
+        out.append((d.x2_star, checks))
+    return out
+
+
 def verify_box(
     cfg: Config,
     *,
@@ -441,6 +467,7 @@ def verify_box(
     tol: float = 1e-3,
     law: str = "hybrid",
     progress=None,
+    executor=None,
 ) -> RobustDesign:
     """Check a controller against every surface of a box: design checks and simulation.
 
@@ -472,15 +499,16 @@ def verify_box(
     law : str
         The switching law simulated.
     progress : callable, optional
-        ``progress(done, total)`` over the surfaces.
+        ``progress(done, total)`` over the surfaces, as chunks of them complete.
+    executor : Executor, optional
+        Where the chunks of surfaces go (:mod:`hybridforce.executors`;
+        default: this process); the robust design itself runs here.
 
     Returns
     -------
     RobustDesign
         With the checks over every surface tried.
     """
-    from .verify import _impact_checks, _k0_check
-
     ctl = cfg.controller
     fixed = all(getattr(ctl, k) is not None for k in ("k_f", "x1_d", "gamma1", "gamma2"))
     if fixed:  # the file's controller, as given: each surface with the default P_f rule
@@ -500,23 +528,16 @@ def verify_box(
         for _ in range(random)
     ]  # fmt: skip
     surfaces = grid_surfaces(r.box, n) + extra
+    parts = chunk_ranges(len(surfaces), _SURFACE_COST * (impacts + starts))
+    work = [(cfg, r, fixed, surfaces[a:b], impacts, starts, t_max, tol, law) for a, b in parts]
+    with using(executor) as ex:
+        done = ex.map(_surfaces, work, progress, [b - a for a, b in parts])
     rows: dict = {}
     x2s = []
-    for i, (k, b) in enumerate(surfaces):
-        d = design(_at(cfg, k, b)) if fixed else design_at(cfg, r, k, b)
-        if math.isfinite(d.x2_star):
-            x2s.append(d.x2_star)
-        checks = list(d.checks)
-        if d.ok:
-            checks += _impact_checks(d, impacts, t_max, tol, law)[0]
-            checks += _k0_check(d, starts, t_max, tol, law)[0]
-            if not d.robot.ideal:
-                from .robotcheck import robot_evidence
-
-                checks += robot_evidence(d, law=law, n=5)[0]
+    for (k, b), (x2_star, checks) in zip(surfaces, (s for chunk in done for s in chunk)):
+        if math.isfinite(x2_star):
+            x2s.append(x2_star)
         rows[(k, b)] = checks
-        if progress:
-            progress(i + 1, len(surfaces))
     names = list(dict.fromkeys(c.name for cs in rows.values() for c in cs))
     cover = f"grid:{len(surfaces) - random}+random:{random}"
     out = [_coverage(name, rows, cover) for name in names]

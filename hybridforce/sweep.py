@@ -3,7 +3,8 @@
 Each row is a design (Section V) for one k_c, and four frontier searches
 (method.md §6): the certified start (free flight reaching the surface at x2*),
 and the simulated no-bounce frontier for H_cl and for the discontinuous law.
-Rows are independent, so ``jobs > 1`` runs them in processes; a row's
+Rows are independent, so chunks of rows run on any executor
+(:mod:`hybridforce.executors`: ``jobs > 1`` processes, or Dask); a row's
 numbers never depend on where it ran.
 """
 
@@ -11,7 +12,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,6 +20,7 @@ from . import paper
 from .analysis import bounce_test, certified_distance, frontier, frontier_batch, sampled_bounce_test
 from .config import Config, ControllerSpec, Environment, Setpoint
 from .design import design
+from .executors import chunk_ranges, using
 
 DEVIATION_MARK = 0.05
 
@@ -272,8 +273,15 @@ def _fixed_row(k_c: float, opts: SweepOptions) -> dict:
     }  # fmt: skip
 
 
-def _row_job(args):
-    return compute_row(*args)
+#: Estimated cost (s) of one row, for chunk sizes only: exact frontiers, and sampled ones per sample.
+_ROW_COST = 0.03
+_ROW_SAMPLE_COST = 0.6e-3
+
+
+def _rows_job(args) -> list[Row]:
+    """One chunk of rows (a task of the executor)."""
+    specs, opts = args
+    return [compute_row(s, opts) for s in specs]
 
 
 def sweep(
@@ -281,6 +289,7 @@ def sweep(
     opts: SweepOptions = SweepOptions(),
     jobs: int = 1,
     progress: Callable[[int, int], None] | None = None,
+    executor=None,
 ) -> list[Row]:
     """Regenerate Table I for the stiffnesses ``k_cs``.
 
@@ -292,26 +301,24 @@ def sweep(
     jobs : int
         Worker processes; the rows are identical for every value.
     progress : callable, optional
-        Called as progress(done, total) after each row.
+        Called as progress(done, total) (in rows) as chunks of rows complete.
+    executor : Executor, optional
+        Where the chunks of rows run (:mod:`hybridforce.executors`); wins over ``jobs``.
 
     Returns
     -------
     list of Row, in the order of ``k_cs``.
     """
     specs = row_specs(k_cs, opts)
-    rows: list[Row] = []
-    if jobs <= 1 or len(specs) <= 1:
-        for i, s in enumerate(specs):
-            rows.append(compute_row(s, opts))
-            if progress:
-                progress(i + 1, len(specs))
-        return rows
-    with ProcessPoolExecutor(max_workers=jobs) as ex:
-        for i, r in enumerate(ex.map(_row_job, [(s, opts) for s in specs])):
-            rows.append(r)
-            if progress:
-                progress(i + 1, len(specs))
-    return rows
+    cost = _ROW_COST
+    if opts.integrator != "exact":
+        cost = _ROW_SAMPLE_COST * opts.t_max * opts.rate
+    parts = chunk_ranges(len(specs), cost)
+    with using(executor, jobs) as ex:
+        done = ex.map(
+            _rows_job, [(specs[a:b], opts) for a, b in parts], progress, [b - a for a, b in parts]
+        )
+    return [r for chunk in done for r in chunk]
 
 
 #: The stiffnesses of the paper's Fig. 8 (N/mm).

@@ -40,6 +40,7 @@ import numpy as np
 from .certify import SWITCH_TOL, free_flight, impact, lyapunov_value, safe_level
 from .config import Config
 from .design import CHECK_SWITCH, Check, Design, design
+from .executors import chunk_ranges, using
 
 __all__ = ["CHECK_IMPACT", "CHECK_K0", "CHECK_SWITCH", "VerifyReport", "verify"]
 from .laws import switching_law
@@ -264,15 +265,36 @@ class _Tally:
         }  # fmt: skip
 
 
+#: Estimated cost (s) of one evidence run, for chunk sizes only.
+_RUN_COST = 0.3e-3
+
+
+def _runs(args) -> list:
+    """One chunk of evidence runs, exact, without dense output (a task of the executor)."""
+    p, law, runs = args
+    return [simulate(p, x0, 0, law=law, t_max=t, dense=False) for x0, t in runs]
+
+
+def _simulated(p, law: str, runs: list, executor=None, progress=None) -> list:
+    """``simulate`` from each (x0, t_max) of ``runs``, in chunks on ``executor``, in order."""
+    parts = chunk_ranges(len(runs), _RUN_COST)
+    with using(executor) as ex:
+        done = ex.map(
+            _runs, [(p, law, runs[a:b]) for a, b in parts], progress, [b - a for a, b in parts]
+        )
+    return [r for chunk in done for r in chunk]
+
+
 def _impact_checks(
-    d: Design, n: int, t_max: float, tol: float, law: str = "hybrid"
+    d: Design, n: int, t_max: float, tol: float, law: str = "hybrid", executor=None, progress=None
 ) -> tuple[list[Check], dict]:
     """Remark 5.2 by simulation: impacts (0, v), v in [0, x2*], switch inside, land and regulate."""
     p = _certified_loop(d)
     tally = _Tally(d, tol, "v", "mm/s", law, switching_law(law, p).limits())
-    for v in np.linspace(0.0, d.x2_star, n):
-        run_for = t_max + _switch_time(d, float(v))
-        tally.add(float(v), simulate(p, (0.0, float(v)), 0, law=law, t_max=run_for, dense=False))
+    vs = [float(v) for v in np.linspace(0.0, d.x2_star, n)]
+    runs = [((0.0, v), t_max + _switch_time(d, v)) for v in vs]
+    for v, r in zip(vs, _simulated(p, law, runs, executor, progress)):
+        tally.add(v, r)
     tried = f"{n} impact velocities v in [0, {_g(d.x2_star)}] mm/s from (0, v), q0 = 0"
     switch = "; " + tally.switch_detail("switch") if tally.switch_inside else ""
     check = tally.landing_check(CHECK_IMPACT, n, t_max, tried, switch)
@@ -297,7 +319,7 @@ UNBOUNDED_REACH = 1000.0
 
 
 def _k0_check(
-    d: Design, n: int, t_max: float, tol: float, law: str = "hybrid"
+    d: Design, n: int, t_max: float, tol: float, law: str = "hybrid", executor=None, progress=None
 ) -> tuple[list[Check], dict]:
     """K0 along the x1 axis: starts (-d, 0), 0 < d <= d_cert, land without bouncing and regulate.
 
@@ -315,15 +337,15 @@ def _k0_check(
         dists = cert.distance * np.arange(1, n + 1) / n
         span = f"d in (0, {_g(cert.distance)}] mm"
     tally = _Tally(d, tol, "d", "mm", law, switching_law(law, p).limits())
+    runs = []
     for dist in dists:
         # t_max counts from the switch: a far start may take long to arrive, and a slow
         # position loop long to build up gamma2
         hit = free_flight(p, float(dist))
         run_for = t_max + (0.0 if hit is None else hit[0] + _switch_time(d, hit[1]))
-        tally.add(
-            float(dist),
-            simulate(p, (-float(dist), 0.0), 0, law=law, t_max=run_for, dense=False),
-        )
+        runs.append(((-float(dist), 0.0), run_for))
+    for dist, r in zip(dists, _simulated(p, law, runs, executor, progress)):
+        tally.add(float(dist), r)
     tried = f"{n} starts (-d, 0), q0 = 0, {span} (impact velocity up to {_g(tally.max_impact)} mm/s, x2* = {_g(d.x2_star)})"
     extra = (
         f"; worst V_F/r_max at the switch {_g(tally.worst_ratio)} at d = {_g(tally.worst_ratio_at)} mm"
@@ -354,6 +376,7 @@ def verify(
     robot_runs: int = 11,
     with_rate_min: bool = False,
     progress=None,
+    executor=None,
 ) -> VerifyReport:
     """Check a design, given or synthesised, and add simulation evidence for Remark 5.2.
 
@@ -380,7 +403,11 @@ def verify(
         Also find rate_min (:func:`hybridforce.robotcheck.rate_min`); ``hforce
         verify`` always does.
     progress : callable, optional
-        ``progress(stage, done, total)`` for the robot runs and rate_min.
+        ``progress(stage, done, total)`` for the impacts, the starts, the
+        robot runs and rate_min.
+    executor : Executor, optional
+        Where the chunks of evidence runs go (:mod:`hybridforce.executors`;
+        default: this process). rate_min, a bisection, runs here.
 
     Returns
     -------
@@ -396,7 +423,8 @@ def verify(
         evidence["not_computed"] = why
     else:
         try:
-            c, ev = _impact_checks(d, impacts, t_max, tol, law)
+            tick = (lambda i, n: progress("impacts", i, n)) if progress else None
+            c, ev = _impact_checks(d, impacts, t_max, tol, law, executor, tick)
             checks += c
             evidence.update(ev)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
@@ -410,7 +438,8 @@ def verify(
                 )
             )
         try:
-            c, ev = _k0_check(d, starts, t_max, tol, law)
+            tick = (lambda i, n: progress("starts", i, n)) if progress else None
+            c, ev = _k0_check(d, starts, t_max, tol, law, executor, tick)
             checks += c
             evidence.update(ev)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
@@ -427,7 +456,7 @@ def verify(
         from .robotcheck import robot_evidence
 
         tick = (lambda i, n: progress("robot", i, n)) if progress else None
-        c, ev = robot_evidence(d, law=law, n=robot_runs, progress=tick)
+        c, ev = robot_evidence(d, law=law, n=robot_runs, progress=tick, executor=executor)
         checks += c
         evidence["robot"] = ev
     rmin = None
