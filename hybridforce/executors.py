@@ -242,6 +242,10 @@ class Dask(Executor):
         distributed = _import_distributed()
         import logging
 
+        # the client logs a lost scheduler as tracebacks; a ClusterError says it in one line
+        for name in ["distributed", *logging.root.manager.loggerDict]:
+            if name.split(".")[0] == "distributed":
+                logging.getLogger(name).setLevel(logging.CRITICAL)
         self.address = address
         self._cluster = None
         kw = {} if timeout is None else {"timeout": timeout}
@@ -250,7 +254,7 @@ class Dask(Executor):
                 n = int(workers or os.cpu_count() or 1)
                 self._cluster = distributed.LocalCluster(
                     n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                    silence_logs=logging.ERROR,
+                    silence_logs=logging.CRITICAL,
                 )  # fmt: skip
                 self.client = distributed.Client(self._cluster, set_as_default=False, **kw)
                 self.where = f"a local Dask cluster of {n} workers"
@@ -276,16 +280,15 @@ class Dask(Executor):
         index = {f.key: i for i, f in enumerate(futures)}
         out: list = [None] * len(chunks)
         try:
-            for f, result in distributed.as_completed(
-                futures, with_results=True, loop=self.client.loop
-            ):
+            for f in distributed.as_completed(futures, loop=self.client.loop):
+                # a cancelled future is the lost scheduler: never a result (nor a partial one)
+                if f.cancelled():
+                    raise CancelledError(f"task {f.key} was cancelled")
                 i = index[f.key]
-                out[i] = result
+                out[i] = f.result()
                 f.release()
                 tally(i)
         except (CancelledError, OSError, TimeoutError) as e:
-            raise self._lost(e) from None
-        except distributed.client.FutureCancelledError as e:  # pragma: no cover - older Dask
             raise self._lost(e) from None
         finally:
             for f in futures:
