@@ -188,7 +188,8 @@ JOBS_LIMIT = 256  # --jobs
 DEFAULT_MAX_MEMORY = "2GiB"
 
 # Memory estimates (bytes), measured with some margin on the 2-core project machine.
-_NOISE_PER_RUN = 400  # state arrays of one run of a cell, while the cell runs
+_NOISE_PER_RUN = 400  # state arrays of one run of a chunk of a cell, while the chunk runs
+_NOISE_PER_KEPT_RUN = 128  # one run's outcome, kept until its cell is summarised
 _NOISE_PER_CELL = 4096  # one (law, sigma) result
 _SAMPLED_PER_SAMPLE = 120  # one sample of a kept trace (simulate --sigma, noise --plot)
 _CSV_PER_SAMPLE = 240  # one CSV row, as text and while it is built
@@ -1182,6 +1183,7 @@ def noise_cmd(
         min(runs, nz.CHUNK_RUNS) * _NOISE_PER_RUN * jobs,
         f"--runs {runs}" + (f" in {jobs} workers" if jobs > 1 else ""),
     )
+    budget.add(cells * runs * _NOISE_PER_KEPT_RUN, f"--runs {runs}")
     budget.add(cells * _NOISE_PER_CELL, f"{len(laws)} laws x {len(sigmas)} sigmas")
     budget.add(_PER_WORKER * jobs * (jobs > 1), f"--jobs {jobs}")
     if plot_file is not None:

@@ -37,6 +37,7 @@ __all__ = [
     "Pool",
     "Serial",
     "chunk_ranges",
+    "code_identity",
     "make_executor",
     "using",
 ]
@@ -210,6 +211,27 @@ class Pool(Executor):
             self._pool = None
 
 
+def code_identity() -> str:
+    """A fingerprint of this hybridforce: SHA-256 over its module names and source bytes.
+
+    A Dask scheduler or worker that runs other code than the command (another
+    version, a stale checkout) would unpickle other functions, or none; the
+    :class:`Dask` executor compares this fingerprint with theirs at the start.
+
+    Returns
+    -------
+    str
+        16 hex digits.
+    """
+    import hashlib
+    from pathlib import Path
+
+    h = hashlib.sha256()
+    for f in sorted(Path(__file__).resolve().parent.glob("*.py")):
+        h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
 def _import_distributed():
     """``distributed``, or a ClusterError saying how to install it."""
     try:
@@ -236,6 +258,11 @@ class Dask(Executor):
     ------
     ClusterError
         Dask is not installed, or the scheduler cannot be reached.
+
+    Notes
+    -----
+    Dask's own log messages are silenced in this process: a lost scheduler
+    is a ClusterError of one line, not the client's tracebacks.
     """
 
     def __init__(self, address: str, workers: int | None = None, timeout: float | None = None):
@@ -263,8 +290,33 @@ class Dask(Executor):
                 self.where = f"the Dask scheduler at {address}"
         except (OSError, TimeoutError, RuntimeError) as e:
             self.close()
+            if address == "local":
+                raise ClusterError(f"cannot start a local Dask cluster ({e})") from None
             raise ClusterError(f"cannot reach the Dask scheduler at {address} ({e})") from None
+        if address != "local":
+            self._check_code()
         self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
+
+    def _check_code(self) -> None:
+        """The scheduler and every worker run this very hybridforce, or a ClusterError."""
+        mine = code_identity()
+        hint = "install this hybridforce, at the same version, on the scheduler and every worker"
+        try:
+            theirs = {"the scheduler": self.client.run_on_scheduler(code_identity)}
+            theirs.update(self.client.run(code_identity))
+        except Exception as e:  # noqa: BLE001 - whatever the remote side raised
+            self.close()
+            raise ClusterError(
+                f"the Dask cluster at {self.address} cannot run this hybridforce "
+                f"({type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}); {hint}"
+            ) from None
+        other = [name for name, code in theirs.items() if code != mine]
+        if other:
+            self.close()
+            raise ClusterError(
+                f"{other[0]} of the Dask cluster at {self.address} runs other hybridforce code "
+                f"than this command ({len(other)} of {len(theirs)} differ); {hint}"
+            )
 
     def map(self, fn, chunks, progress=None, sizes=None) -> list:
         from concurrent.futures import CancelledError
@@ -290,6 +342,15 @@ class Dask(Executor):
                 tally(i)
         except (CancelledError, OSError, TimeoutError) as e:
             raise self._lost(e) from None
+        except distributed.KilledWorker as e:
+            raise ClusterError(
+                f"a task of the study killed every worker it ran on ({e}); no result was printed"
+            ) from None
+        except ImportError as e:
+            raise ClusterError(
+                f"a Dask worker cannot import what the study needs ({e}); install this "
+                f"hybridforce, at the same version, on every worker ({INSTALL_HINT})"
+            ) from None
         finally:
             for f in futures:
                 f.release()

@@ -70,10 +70,10 @@ def _hforce(*args: str, env=None, timeout: float = 180.0) -> subprocess.Complete
     )  # fmt: skip
 
 
-def _start(*args: str) -> subprocess.Popen:
+def _start(*args: str, env=None) -> subprocess.Popen:
     return subprocess.Popen(
         list(args),
-        env=ENV, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        env=env or ENV, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         start_new_session=True,
     )  # fmt: skip
 
@@ -92,28 +92,16 @@ def _dask() -> str:
 class Cluster:
     """``dask scheduler`` and ``workers`` ``dask worker`` processes on 127.0.0.1."""
 
-    def __init__(self, workers: int = 2):
+    def __init__(self, workers: int = 2, worker_path: Path = REPO):
         self.address = f"tcp://127.0.0.1:{_free_port()}"
         port = self.address.rsplit(":", 1)[1]
         self.scheduler = _start(
             _dask(), "scheduler", "--host", "127.0.0.1", "--port", port, "--no-dashboard"
         )
-        self.workers = [
-            _start(
-                _dask(),
-                "worker",
-                self.address,
-                "--host",
-                "127.0.0.1",
-                "--nthreads",
-                "1",
-                "--no-dashboard",
-                "--no-nanny",
-                "--name",
-                f"w{i}",
-            )  # fmt: skip
-            for i in range(workers)
-        ]
+        worker = [_dask(), "worker", self.address, "--host", "127.0.0.1", "--nthreads", "1"]
+        worker += ["--no-dashboard", "--no-nanny"]
+        env = {**ENV, "PYTHONPATH": str(worker_path)}
+        self.workers = [_start(*worker, "--name", f"w{i}", env=env) for i in range(workers)]
         self.client = None
         try:
             self.client = distributed.Client(self.address, timeout=STARTUP, set_as_default=False)
@@ -268,6 +256,29 @@ def test_the_scheduler_gone_mid_study_is_exit_2_and_no_result():
     assert len(lines) == 1, err
     assert lines[-1].startswith("hforce: error: --scheduler: lost the Dask scheduler at "), err
     assert c.address in lines[-1]
+
+
+@needs_dask
+def test_a_worker_with_other_code_is_exit_2_before_any_work(tmp_path):
+    """A worker importing a copy of hybridforce with one changed line: refused at the start."""
+    shutil.copytree(REPO / "hybridforce", tmp_path / "hybridforce")
+    with open(tmp_path / "hybridforce" / "basin.py", "a", encoding="utf-8") as f:
+        f.write("\n# another version\n")
+    c = Cluster(workers=1, worker_path=tmp_path)
+    try:
+        (worker,) = c.client.scheduler_info()["workers"]
+        r = _hforce(*STUDIES["basin"], "--scheduler", c.address)
+        ran = c.transitions()
+    finally:
+        c.close()
+    assert r.returncode == 2
+    assert r.stdout == ""
+    assert r.stderr == (
+        f"hforce: error: --scheduler: {worker} of the Dask cluster at {c.address} runs other "
+        "hybridforce code than this command (1 of 2 differ); install this hybridforce, at the "
+        "same version, on the scheduler and every worker\n"
+    )
+    assert ran == 0  # no task was sent
 
 
 @needs_dask
