@@ -24,7 +24,13 @@ every command needs (goal: at most 1.5x). ``python benchmarks/run.py
 Keys of the JSON document: ``reference``, ``startup.{baseline_s, version_s,
 design_s, version_ratio, design_ratio}``, ``simulate.{exact_per_run_s,
 ivp_per_run_s, speedup}``, ``sweep.{exact_s, ivp_s, speedup, ivp_subset}``,
-``noise.{runs, per_study_s, per_run_ms}``, ``basin.{grid, seconds}``.
+``noise.{runs, per_study_s, per_run_ms}``, ``basin.{grid, seconds}``,
+``dask.{trajectories, one_process_s, local_cluster_s, speedup, pool_speedup,
+small_overhead_ratio, cli_overhead_ratio}`` (with ``--dask``, the default
+when Dask is installed: basin on a 400 x 400 grid, 1.6e5 starts, 200 x 200
+with ``--quick``, on a 2-worker LocalCluster against this process and
+``--jobs 2``; a 50 x 50
+basin on the running cluster and through the CLI against ``--jobs 1``).
 """
 
 from __future__ import annotations
@@ -455,6 +461,89 @@ def bench_basin(ref: float, quick: bool) -> dict:
 
 
 # ---------------------------------------------------------------------------
+# (5) dask: a 2-worker LocalCluster against one process (#14 part 2)
+
+
+def bench_dask(ref: float, quick: bool) -> dict:
+    """basin on a 400 x 400 grid (1.6e5 starts; quick: 200 x 200) on a 2-worker LocalCluster,
+    against this process and against a 2-process pool (--jobs 2), taking turns (best of 2;
+    quick: 1); a small study (50 x 50) on the running cluster and through the CLI against
+    --jobs 1. (1e6 starts would take minutes per run on the 2-core machine.) On a shared
+    machine the pool's figure says what two processes could get at the time."""
+    if importlib.util.find_spec("distributed") is None:
+        return {"skipped": "Dask is not installed (pip install 'hybridforce[dask]')"}
+    from hybridforce import basin as B
+    from hybridforce.executors import Dask, Pool, Serial
+
+    d = make_design(10.0, 40.0)
+    n_big, n_small = (200, 50) if quick else (400, 50)
+    big, small = B.default_grid(d, 0, n=n_big), B.default_grid(d, 0, n=n_small)
+    t0 = time.perf_counter()
+    cluster = Dask("local", workers=2)
+    start_s = time.perf_counter() - t0
+    pool = Pool(2)
+    best = {"one": math.inf, "dask": math.inf, "pool": math.inf}
+    results = {}
+    try:
+        cluster.map(abs, [1, 2])  # warm: the workers import hybridforce on their first task
+        pool.map(abs, [1, 2])
+        t_small_dask, a = best_of(3, lambda: B.basin(d, small, executor=cluster))
+        t_small_one, b = best_of(3, lambda: B.basin(d, small, executor=Serial()))
+        assert np.array_equal(a.bounced, b.bounced) and np.array_equal(a.jumps, b.jumps)
+        executors = {"one": Serial(), "dask": cluster, "pool": pool}
+        order = ["one", "dask", "pool"] if quick else ["one", "dask", "pool", "pool", "dask", "one"]
+        for name in order:
+            t, results[name] = best_of(1, lambda ex=executors[name]: B.basin(d, big, executor=ex))
+            best[name] = min(best[name], t)
+    finally:
+        cluster.close()
+        pool.close()
+    for name in ("dask", "pool"):
+        assert np.array_equal(results[name].bounced, results["one"].bounced)
+        assert np.array_equal(results[name].converged, results["one"].converged)
+    t_big_one, t_big_dask, t_big_pool = best["one"], best["dask"], best["pool"]
+    cli = ["-m", "hybridforce", "basin", "--grid", str(n_small), "--json"]
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+
+    def wall(*extra: str) -> float:
+        t = time.perf_counter()
+        subprocess.run(
+            [sys.executable, *cli, *extra], env=env, cwd=REPO, capture_output=True, check=False
+        )
+        return time.perf_counter() - t
+
+    wall("--jobs", "1")  # warm the file cache
+    cli_one = statistics.median(wall("--jobs", "1") for _ in range(3))
+    cli_dask = statistics.median(wall("--scheduler", "local", "--jobs", "2") for _ in range(3))
+    starts = n_big * n_big
+    log(
+        f"  dask: basin {n_big}x{n_big}: 1 process {t_big_one:.2f} s, 2-worker LocalCluster "
+        f"{t_big_dask:.2f} s ({t_big_one / t_big_dask:.2f}x), --jobs 2 {t_big_pool:.2f} s; {n_small}x{n_small}: "
+        f"{t_small_dask / t_small_one:.2f}x of 1 process; CLI {cli_dask / cli_one:.2f}x"
+    )
+    return {
+        "study": f"basin {n_big}x{n_big} (worked example, hybrid, q0 0)",
+        "trajectories": starts,
+        "one_process_s": t_big_one,
+        "local_cluster_s": t_big_dask,
+        "speedup": t_big_one / t_big_dask,
+        "pool_2_s": t_big_pool,
+        "pool_speedup": t_big_one / t_big_pool,
+        "repeats": 1 if quick else 2,
+        "us_per_trajectory_one_process": 1e6 * t_big_one / starts,
+        "cluster_start_s": start_s,
+        "small_study": f"basin {n_small}x{n_small}",
+        "small_one_process_s": t_small_one,
+        "small_local_cluster_s": t_small_dask,
+        "small_overhead_ratio": t_small_dask / t_small_one,
+        "cli_jobs_1_s": cli_one,
+        "cli_scheduler_local_s": cli_dask,
+        "cli_overhead_ratio": cli_dask / cli_one,
+        "in_reference_units": {"one_process": ref_units(t_big_one, ref)},
+    }
+
+
+# ---------------------------------------------------------------------------
 
 
 def machine() -> dict:
@@ -529,6 +618,18 @@ def text_report(doc: dict) -> str:
         lines.append(
             f"basin ({b['grid']}): {b['seconds']:.3f} s [{b['in_reference_units']['seconds']:.2f}], {b['per_point_ms']:.3f} ms/point"
         )
+    k = doc.get("dask", {"skipped": "not asked for (--dask)"})
+    if "skipped" in k:
+        lines.append(f"dask: skipped ({k['skipped']})")
+    else:
+        lines += [
+            f"dask ({k['study']}, {k['trajectories']:.3g} trajectories): 1 process {k['one_process_s']:.2f} s "
+            f"({k['us_per_trajectory_one_process']:.1f} us/trajectory), 2-worker LocalCluster {k['local_cluster_s']:.2f} s: "
+            f"{k['speedup']:.2f}x (cluster start {k['cluster_start_s']:.1f} s, not counted); --jobs 2 {k['pool_2_s']:.2f} s: {k['pool_speedup']:.2f}x",
+            f"   small study ({k['small_study']}): on the running cluster {k['small_overhead_ratio']:.2f}x the time of 1 process; "
+            f"CLI wall time --scheduler local {k['cli_scheduler_local_s']:.2f} s against --jobs 1 {k['cli_jobs_1_s']:.2f} s: "
+            f"{k['cli_overhead_ratio']:.2f}x",
+        ]
     lines.append(f"total wall time {doc['total_s']:.1f} s")
     return "\n".join(lines)
 
@@ -546,6 +647,12 @@ def main(argv=None) -> int:
         "--startup", action="store_true", help="only the start-up measurement (about 15 s)"
     )
     ap.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+    ap.add_argument(
+        "--dask",
+        action=argparse.BooleanOptionalAction,
+        default=importlib.util.find_spec("distributed") is not None,
+        help="the Dask section: a 2-worker LocalCluster against 1 process (default: when Dask is installed)",
+    )
     args = ap.parse_args(argv)
     t_all = time.perf_counter()
     log("reference workload ...")
@@ -571,6 +678,9 @@ def main(argv=None) -> int:
         doc["noise"] = bench_noise(ref, args.quick)
         log("basin ...")
         doc["basin"] = bench_basin(ref, args.quick)
+        if args.dask:
+            log("dask ...")
+            doc["dask"] = bench_dask(ref, args.quick)
     doc["total_s"] = time.perf_counter() - t_all
     if args.json:
         sys.stdout.write(json.dumps(doc, indent=2) + "\n")
