@@ -276,6 +276,16 @@ class Dask(Executor):
         self.address = address
         self._cluster = None
         kw = {} if timeout is None else {"timeout": timeout}
+        if address != "local":
+            try:
+                _host, port = distributed.comm.get_address_host_port(address)
+                if not 0 < port < 65536:
+                    raise ValueError(f"port {port} is not in 1..65535")
+            except ValueError as e:
+                raise ClusterError(
+                    f"expected 'local' or a scheduler address such as tcp://host:8786, "
+                    f"found {address!r} ({e})"
+                ) from None
         try:
             if address == "local":
                 n = int(workers or os.cpu_count() or 1)
@@ -288,7 +298,7 @@ class Dask(Executor):
             else:
                 self.client = distributed.Client(address, set_as_default=False, **kw)
                 self.where = f"the Dask scheduler at {address}"
-        except (OSError, TimeoutError, RuntimeError) as e:
+        except (OSError, TimeoutError, RuntimeError, ValueError) as e:
             self.close()
             if address == "local":
                 raise ClusterError(f"cannot start a local Dask cluster ({e})") from None

@@ -282,6 +282,24 @@ def test_a_worker_with_other_code_is_exit_2_before_any_work(tmp_path):
 
 
 @needs_dask
+@pytest.mark.parametrize(
+    "address, why",
+    [("nonsense", "missing port number"), ("ftp://h:1", "unknown address scheme 'ftp'"),
+     ("tcp://127.0.0.1:99999", "port 99999 is not in 1..65535")],
+    ids=["no-port", "scheme", "port"],
+)  # fmt: skip
+def test_a_bad_scheduler_address_is_exit_2(address, why):
+    r = _runner().invoke(app, ["sweep", "--kc", "5", "--json", "--scheduler", address])
+    assert r.exit_code == 2
+    assert r.stdout == ""
+    assert r.stderr.startswith(
+        "hforce: error: --scheduler: expected 'local' or a scheduler address such as "
+        f"tcp://host:8786, found {address!r} ("
+    )
+    assert why in r.stderr and r.stderr.count("\n") == 1
+
+
+@needs_dask
 def test_an_unreachable_scheduler_is_exit_2():
     address = f"tcp://127.0.0.1:{_free_port()}"  # nothing listens there
     env = {**ENV, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "2s"}
