@@ -464,6 +464,14 @@ def bench_basin(ref: float, quick: bool) -> dict:
 # (5) dask: a 2-worker LocalCluster against one process (#14 part 2)
 
 
+def _busy(n: int) -> int:
+    """A pure-Python loop (picklable): the calibration of what two processes can get."""
+    s = 0
+    for i in range(n):
+        s += i
+    return s
+
+
 def bench_dask(ref: float, quick: bool) -> dict:
     """basin on a 400 x 400 grid (1.6e5 starts; quick: 200 x 200) on a 2-worker LocalCluster,
     against this process and against a 2-process pool (--jobs 2), taking turns (best of 2;
@@ -495,6 +503,9 @@ def bench_dask(ref: float, quick: bool) -> dict:
         for name in order:
             t, results[name] = best_of(1, lambda ex=executors[name]: B.basin(d, big, executor=ex))
             best[name] = min(best[name], t)
+        # what two processes could get at the time: 8 equal busy loops, 1 process against the pool
+        t_busy_one, _ = best_of(1, lambda: Serial().map(_busy, [2_000_000] * 8))
+        t_busy_pool, _ = best_of(1, lambda: pool.map(_busy, [2_000_000] * 8))
     finally:
         cluster.close()
         pool.close()
@@ -529,6 +540,7 @@ def bench_dask(ref: float, quick: bool) -> dict:
         "speedup": t_big_one / t_big_dask,
         "pool_2_s": t_big_pool,
         "pool_speedup": t_big_one / t_big_pool,
+        "two_process_capacity": t_busy_one / t_busy_pool,
         "repeats": 1 if quick else 2,
         "us_per_trajectory_one_process": 1e6 * t_big_one / starts,
         "cluster_start_s": start_s,
@@ -625,7 +637,8 @@ def text_report(doc: dict) -> str:
         lines += [
             f"dask ({k['study']}, {k['trajectories']:.3g} trajectories): 1 process {k['one_process_s']:.2f} s "
             f"({k['us_per_trajectory_one_process']:.1f} us/trajectory), 2-worker LocalCluster {k['local_cluster_s']:.2f} s: "
-            f"{k['speedup']:.2f}x (cluster start {k['cluster_start_s']:.1f} s, not counted); --jobs 2 {k['pool_2_s']:.2f} s: {k['pool_speedup']:.2f}x",
+            f"{k['speedup']:.2f}x (cluster start {k['cluster_start_s']:.1f} s, not counted); --jobs 2 {k['pool_2_s']:.2f} s: {k['pool_speedup']:.2f}x; "
+            f"a pure-Python loop got {k['two_process_capacity']:.2f}x from 2 processes at the time",
             f"   small study ({k['small_study']}): on the running cluster {k['small_overhead_ratio']:.2f}x the time of 1 process; "
             f"CLI wall time --scheduler local {k['cli_scheduler_local_s']:.2f} s against --jobs 1 {k['cli_jobs_1_s']:.2f} s: "
             f"{k['cli_overhead_ratio']:.2f}x",
