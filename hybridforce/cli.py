@@ -284,8 +284,8 @@ def _scheduler_option():
         "--scheduler",
         envvar="HFORCE_SCHEDULER",
         help="Run the chunks on Dask distributed: a scheduler ADDRESS (tcp://host:8786), or "
-        "'local' for a LocalCluster of --jobs workers (default: one per core); also "
-        "HFORCE_SCHEDULER. Needs pip install 'hybridforce[dask]'. The result does not depend on it.",
+        "'local' for a LocalCluster of --jobs workers (default: one per core). Needs "
+        "pip install 'hybridforce[dask]'. The result does not depend on it.",
         show_default=False,
         metavar="ADDRESS",
     )

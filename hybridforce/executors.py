@@ -44,7 +44,7 @@ __all__ = [
 
 #: The target cost of one chunk (s): Dask's overhead per task is 0.2-1 ms, so under 1 %.
 TASK_SECONDS = 0.2
-#: At most this many chunks per map (a 1e9-trajectory study still makes a graph Dask handles well).
+#: At most this many chunks per map; past that they grow, so a long study stays a graph Dask handles.
 MAX_TASKS = 20_000
 #: How to get the optional Dask extra.
 INSTALL_HINT = "pip install 'hybridforce[dask]'"
