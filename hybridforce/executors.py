@@ -356,6 +356,14 @@ class Dask(Executor):
             raise ClusterError(
                 f"a task of the study killed every worker it ran on ({e}); no result was printed"
             ) from None
+        except RuntimeError as e:
+            if "deserializ" not in str(e):
+                raise
+            raise ClusterError(
+                f"the Dask cluster at {self.address} cannot unpickle the study "
+                f"({str(e).splitlines()[0]}); install this hybridforce, at the same version, "
+                "on the scheduler and every worker"
+            ) from None
         except ImportError as e:
             raise ClusterError(
                 f"a Dask worker cannot import what the study needs ({e}); install this "

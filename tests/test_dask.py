@@ -203,6 +203,20 @@ def test_two_processes_give_the_same_bytes(name, serial):
 
 
 @needs_dask
+def test_the_executor_returns_chunk_order_and_feeds_progress_as_chunks_complete(cluster):
+    from hybridforce.executors import Dask
+
+    chunks = [list(range(i, i + 3)) for i in range(0, 30, 3)]
+    seen = []
+    with Dask(cluster.address) as ex:
+        assert ex.workers == 2
+        # a builtin: the scheduler unpickles the task graph, and cannot import this test module
+        out = ex.map(sum, chunks, lambda d, t: seen.append((d, t)), [3] * len(chunks))
+    assert out == [sum(c) for c in chunks]
+    assert seen == [(3 * (k + 1), 30) for k in range(len(chunks))]
+
+
+@needs_dask
 def test_hforce_scheduler_env_is_the_option(cluster, serial):
     r = _hforce(*STUDIES["sweep"], env={**ENV, "HFORCE_SCHEDULER": cluster.address})
     assert r.returncode == serial["sweep"].returncode, r.stderr
