@@ -291,17 +291,22 @@ def _scheduler_option():
     )
 
 
-def _executor(jobs: int, scheduler: str | None):
-    """The executor of --jobs and --scheduler (a context manager); ClusterError when Dask fails."""
-    from .executors import make_executor
-
-    scheduler = (scheduler or "").strip() or None
-    if scheduler is not None and scheduler != "local" and jobs > 1:
+def _check_jobs(jobs: int, scheduler: str | None) -> None:
+    """--jobs N > 1 goes with no scheduler or ``local``, never with an address."""
+    scheduler = (scheduler or "").strip()
+    if scheduler and scheduler != "local" and jobs > 1:
         raise _fail(
             f"hforce: error: --jobs: expected 1 with --scheduler {scheduler} (the cluster's "
             f"workers run the chunks), found {jobs}"
         )
-    return make_executor(jobs, scheduler)
+
+
+def _executor(jobs: int, scheduler: str | None):
+    """The executor of --jobs and --scheduler (a context manager); ClusterError when Dask fails."""
+    from .executors import make_executor
+
+    _check_jobs(jobs, scheduler)
+    return make_executor(jobs, (scheduler or "").strip() or None)
 
 
 MaxMemoryOpt = typer.Option(
@@ -333,8 +338,9 @@ class _Budget:
             )
 
 
-def _workers(jobs: int, tasks: int) -> int:
+def _workers(jobs: int, tasks: int, scheduler: str | None = None) -> int:
     """The worker processes actually started: never more than there are tasks."""
+    _check_jobs(jobs, scheduler)
     return max(1, min(jobs, tasks))
 
 
@@ -1043,7 +1049,7 @@ def sweep_cmd(
             f"hforce: error: --kc {spec if isinstance(spec, str) else _g(outside[0])}: expected "
             f"stiffnesses in [{_g(low)}, {_g(high)}] N/mm, found {_g(outside[0])}"
         )
-    jobs = _workers(jobs, len(k_cs))
+    jobs = _workers(jobs, len(k_cs), scheduler)
     budget = _Budget(max_memory)
     budget.add(len(k_cs) * per_row, f"--kc ({len(k_cs)} rows)")
     budget.add(_PER_WORKER * jobs * (jobs > 1), f"--jobs {jobs}")
@@ -1177,7 +1183,7 @@ def noise_cmd(
     _noise_values(sigmas, sigma_x, rate, runs)
     n = _samples(t_max, rate)
     cells = len(laws) * len(sigmas)
-    jobs = _workers(jobs, cells * len(nz.cell_chunks(runs)))
+    jobs = _workers(jobs, cells * len(nz.cell_chunks(runs)), scheduler)
     budget = _Budget(max_memory)
     budget.add(
         min(runs, nz.CHUNK_RUNS) * _NOISE_PER_RUN * jobs,
@@ -1490,7 +1496,7 @@ def basin_cmd(
     except ValueError as e:
         raise _fail(f"hforce: error: {e}") from None
     laws = ["hybrid", "disc"] if law.value == "both" else [law.value]
-    jobs = _workers(jobs, grid)
+    jobs = _workers(jobs, grid, scheduler)
     per = _BASIN_PER_POINT + _CSV_PER_SAMPLE * (csv_file is not None)
     per += _PLOT_PER_SAMPLE * (plot_file is not None)
     budget = _Budget(max_memory)

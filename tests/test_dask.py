@@ -329,7 +329,10 @@ def test_an_unreachable_scheduler_is_exit_2():
 
 @pytest.mark.parametrize("study", ["sweep", "noise", "basin", "verify"])
 def test_jobs_with_a_scheduler_address_is_exit_2(study):
-    r = _runner().invoke(app, [study, "--scheduler", "tcp://127.0.0.1:1", "--jobs", "2"])
+    small = {"sweep": ["--kc", "5"], "noise": ["--sigma", "1", "--law", "hybrid"],
+             "basin": ["--grid", "2"], "verify": []}[study]  # fmt: skip
+    args = [study, *small, "--scheduler", "tcp://127.0.0.1:1", "--jobs", "2"]
+    r = _runner().invoke(app, args)  # a study of one task too: the option pair is wrong
     assert r.exit_code == 2
     assert r.stdout == ""
     assert r.stderr == (
