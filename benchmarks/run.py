@@ -238,30 +238,55 @@ def bench_sampled(ref: float, quick: bool) -> dict:
 
     The worked example from (-1, 0): the paper's loop sampled at 1 kHz (no
     filter, no delay), and the same with a 30 Hz low-pass and one sample of
-    delay. Goal (issue 11): at most 5x the exact continuous run.
+    delay. Goal (issue 11): at most 5x the exact continuous run. Each is
+    timed two ways, best of k: ``warm``, the run as a study repeats it (the
+    per-piece maps of ``sampled._MEMO`` already built by an earlier run of
+    the same design), and ``cold``, the first run of a design (the memo
+    cleared before every call). The exact and sampled calls take turns.
     """
+    from hybridforce import sampled
     from hybridforce.robot import Robot, SensorFilter
     from hybridforce.sampled import run_robot
 
     p = make_design(10.0, 40.0).loop_params()
     x0 = (-1.0, 0.0)
     simulate(p, x0, t_max=10.0)  # warm-up
-    k = 5 if quick else 15
-    te, _ = best_of(k, lambda: simulate(p, x0, t_max=10.0, dense=False))
+    k = 10 if quick else 30
     robots = {
         "ideal": Robot(rate=1000.0),
         "filter_delay": Robot(
             rate=1000.0, filter=SensorFilter("lowpass", cutoff=30.0), delay_samples=1.0
         ),
     }
+    best = {"exact": math.inf}
+    for name in robots:
+        best[name] = best[name + "_cold"] = math.inf
+    for _ in range(k):
+        t0 = time.perf_counter()
+        simulate(p, x0, t_max=10.0, dense=False)
+        best["exact"] = min(best["exact"], time.perf_counter() - t0)
+        for name, robot in robots.items():
+            sampled._MEMO.clear()
+            t0 = time.perf_counter()
+            r = run_robot(p, robot, x0, record=False)
+            best[name + "_cold"] = min(best[name + "_cold"], time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            run_robot(p, robot, x0, record=False)
+            best[name] = min(best[name], time.perf_counter() - t0)
+            best[name + "_skipped"] = r.skipped
+    te = best["exact"]
     out = {"exact_s": te, "goal_ratio": 5.0, "set": "worked example from (-1, 0), 10 s, 1 kHz"}
-    for name, robot in robots.items():
-        run_robot(p, robot, x0, record=False)  # warm-up
-        ts, _ = best_of(max(2, k // 3), lambda robot=robot: run_robot(p, robot, x0, record=False))
-        log(f"  sampled {name}: {ts * 1e3:.2f} ms; exact {te * 1e3:.3f} ms; ratio {ts / te:.0f}")
-        out[f"{name}_s"] = ts
-        out[f"{name}_ratio"] = ts / te
+    for name in robots:
+        out[f"{name}_s"], out[f"{name}_cold_s"] = best[name], best[name + "_cold"]
+        out[f"{name}_ratio"] = best[name] / te
+        out[f"{name}_cold_ratio"] = best[name + "_cold"] / te
+        out[f"{name}_skipped_samples"] = best[name + "_skipped"]
+        log(
+            f"  sampled {name}: {best[name] * 1e3:.2f} ms warm, {best[name + '_cold'] * 1e3:.2f} ms cold; "
+            f"exact {te * 1e3:.3f} ms; ratios {out[f'{name}_ratio']:.1f} and {out[f'{name}_cold_ratio']:.1f}"
+        )
     out["meets_goal"] = all(out[f"{n}_ratio"] <= 5.0 for n in robots)
+    out["meets_goal_cold"] = all(out[f"{n}_cold_ratio"] <= 5.0 for n in robots)
     out["in_reference_units"] = {
         "exact": ref_units(te, ref),
         "ideal": ref_units(out["ideal_s"], ref),
@@ -516,10 +541,15 @@ def text_report(doc: dict) -> str:
             f"   disagreement: k_c {x['k_c']:g}, {x['law']}, start {x['start']:.6g} mm: exact bounced={x['exact_bounced']}, ivp bounced={x['ivp_bounced']}"
             for x in w["ivp_subset"]["disagreements"]
         ),
-        f"sampled ({doc['sampled']['set']}): ideal {1e3 * doc['sampled']['ideal_s']:.1f} ms, "
-        f"30 Hz filter + 1 sample delay {1e3 * doc['sampled']['filter_delay_s']:.1f} ms; exact continuous "
-        f"{1e3 * doc['sampled']['exact_s']:.3f} ms; ratios {doc['sampled']['ideal_ratio']:.0f}x and "
-        f"{doc['sampled']['filter_delay_ratio']:.0f}x (goal <= 5x: {'met' if doc['sampled']['meets_goal'] else 'NOT met'})",
+        f"sampled ({doc['sampled']['set']}): ideal {1e3 * doc['sampled']['ideal_s']:.2f} ms "
+        f"(cold {1e3 * doc['sampled']['ideal_cold_s']:.2f}), "
+        f"30 Hz filter + 1 sample delay {1e3 * doc['sampled']['filter_delay_s']:.2f} ms "
+        f"(cold {1e3 * doc['sampled']['filter_delay_cold_s']:.2f}); exact continuous "
+        f"{1e3 * doc['sampled']['exact_s']:.3f} ms; ratios {doc['sampled']['ideal_ratio']:.1f}x and "
+        f"{doc['sampled']['filter_delay_ratio']:.1f}x warm, {doc['sampled']['ideal_cold_ratio']:.1f}x and "
+        f"{doc['sampled']['filter_delay_cold_ratio']:.1f}x cold (goal <= 5x: "
+        f"{'met' if doc['sampled']['meets_goal'] else 'NOT met'} warm, "
+        f"{'met' if doc['sampled']['meets_goal_cold'] else 'NOT met'} cold)",
         f"noise ({n['runs']} runs x {n['t_max']:g} s at {n['rate']:g} Hz, law {n['law']}, sigma {n['sigma']:g} N): "
         f"{n['per_study_s']:.3f} s [{n['in_reference_units']['per_study']:.2f}], {n['per_run_ms']:.2f} ms/run",
     ]

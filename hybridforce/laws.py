@@ -165,6 +165,28 @@ class SwitchingLaw:
         """
         return []
 
+    def decision_levels(self, q: int) -> tuple[tuple[str, float], ...] | None:
+        """The comparisons :meth:`decide` makes in mode q, as (variable, level) pairs.
+
+        ``variable`` is ``"x1"``, ``"x2"`` or ``"f"`` (the measured values
+        :meth:`decide` is given). The contract: from mode q, two measurements
+        on the same side of every level (none of them exactly on one) give
+        the same new mode. The sampled loop uses it to prove that a
+        converging run can no longer switch (``tests/test_laws.py`` checks
+        the contract on random measurements). ``None``, the default, means
+        "not declared": nothing is skipped for such a law.
+
+        Parameters
+        ----------
+        q : int
+            The mode before the sample.
+
+        Returns
+        -------
+        tuple of (str, float), or None
+        """
+        return None
+
     def decide(self, q: np.ndarray, x1: np.ndarray, x2: np.ndarray, f_c: np.ndarray) -> np.ndarray:
         """The new modes from sampled measurements (arrays of one shape).
 
@@ -223,6 +245,9 @@ class Hybrid(SwitchingLaw):
             return [_force_guard(model, self.p.gamma2, True, 1)]
         return [_force_guard(model, self.p.gamma1, False, 0)]
 
+    def decision_levels(self, q):
+        return (("f", self.p.gamma2),) if q == 0 else (("f", self.p.gamma1),)
+
     def decide(self, q, x1, x2, f_c):
         up = (q == 0) & (f_c >= self.p.gamma2)
         down = (q == 1) & (f_c <= self.p.gamma1)
@@ -250,6 +275,9 @@ class Disc(SwitchingLaw):
     def guards(self, q, side, contact, model):
         return []
 
+    def decision_levels(self, q):
+        return (("x1", 0.0),)
+
     def decide(self, q, x1, x2, f_c):
         return (x1 >= 0.0).astype(int)
 
@@ -276,6 +304,9 @@ class Threshold(SwitchingLaw):
         if q == 0:
             return [_force_guard(model, self.p.gamma2, True, 1)]
         return [_force_guard(model, self.p.gamma2, False, 0)]
+
+    def decision_levels(self, q):
+        return (("f", self.p.gamma2),)
 
     def decide(self, q, x1, x2, f_c):
         return (f_c >= self.p.gamma2).astype(int)
@@ -325,6 +356,10 @@ class PositionHysteresis(SwitchingLaw):
                 Guard(-1.0, 0.0, self.phi1, "jump", q=1),
             ]
         return [Guard(1.0, 0.0, -self.phi2, "jump", q=0), Guard(-1.0, 0.0, -self.phi2, "jump", q=0)]
+
+    def decision_levels(self, q):
+        phi = self.phi1 if q == 0 else self.phi2
+        return (("x1", -phi), ("x1", phi))
 
     def decide(self, q, x1, x2, f_c):
         up = (q == 0) & (np.abs(x1) <= self.phi1)

@@ -82,6 +82,9 @@ class RobotRun:
         the decision, true and measured (filtered) force, command sent.
     events : tuple of Event
         Contacts and releases (at their exact times) and jumps (at samples).
+    skipped : int
+        Samples the run did not step through because :meth:`_Block.tail`
+        proved that nothing could happen in them (0 when samples are recorded).
     """
 
     bounces: int
@@ -102,11 +105,34 @@ class RobotRun:
     f_meas: np.ndarray
     u: np.ndarray
     events: tuple[Event, ...]
+    skipped: int = 0
 
     @property
     def bounced(self) -> bool:
         """Whether the arm left the surface after touching it."""
         return self.bounces > 0
+
+
+#: Per-piece data of :class:`_Block` (maps, powers, eigen-structure, tail functionals), shared
+#: by the runs of a study: a memo of pure functions of the block's fingerprint and the piece,
+#: dropped whole when it grows past _MEMO_MAX entries.
+_MEMO: dict = {}
+_MEMO_MAX = 512
+
+
+def _memo_put(key, value) -> None:
+    if key not in _MEMO and len(_MEMO) >= _MEMO_MAX:
+        _MEMO.clear()
+    _MEMO[key] = value
+
+
+def _memo(key, build):
+    got = _MEMO.get(key, _MEMO)
+    if got is _MEMO:
+        if len(_MEMO) >= _MEMO_MAX:
+            _MEMO.clear()
+        got = _MEMO[key] = build()
+    return got
 
 
 class _Plant:
@@ -457,6 +483,12 @@ def run_robot(
         else None
     )
     wait = 0  # samples on the scalar path before the next block is tried
+    # the tail (:meth:`_Block.tail`) ends a run early with its exact end state; it changes no
+    # metric, but it keeps no samples and does not count a settling window
+    tail_ok = not record and stop_settled is None
+    calm_block = False  # the last block ran uneventfully: worth trying the tail
+    tail_at = -1  # the sample where the tail's test is due to pass
+    skipped = 0
     settle_arg = None if stop_settled is None else (s_force, s_band)
     k = -1
     while k < n:
@@ -465,13 +497,33 @@ def run_robot(
             z = _state(x1, x2, sensor, sent, blk)
             st = blk._measure(z[:, None], q, contact, 0)[3][0]
             sat = 1 if st > u_max else -1 if st < -u_max else 0
+            key = (q, side, contact, sat)
+            if blk.key is not None and blk.key != key:  # a new piece after an event: it often
+                blk.K = 128  # ends soon (a switch after a contact)
+            if tail_ok and ((calm_block and blk.key == key) or k == tail_at):
+                zN, j = blk.tail(z, key, n - k, low, peak, pen, (lo_band, hi_band))
+                if zN is not None:  # nothing can happen until the end: jump there
+                    skipped = n - k
+                    _restore(zN, sensor, blk)
+                    x1, x2 = float(zN[0]), float(zN[1])
+                    k = n - 1
+                    continue
+                # the test will pass j samples on (if nothing happens first): stop the block there
+                tail_at = k + j if j is not None and j < n - k else -1
+                if tail_at > 0:
+                    blk.K = max(blk.K, j)
+            left = tail_at - k if tail_at > k else n - k
             got = blk.advance(
-                z, q, side, contact, sat, k, n - k, s_need if stop_settled else 0, calm, settle_arg
+                z, q, side, contact, sat, k, left, s_need if stop_settled else 0, calm, settle_arg
             )
+            calm_block = False
             if got is None:
-                wait = 8
+                wait = 2
             else:
                 J, Z, (fj, fmj, uj), (pk, pen_b), calm_b = got
+                calm_block = J >= 64
+                if blk.cut:
+                    wait = 1  # that sample is the scalar path's
                 tj = (k + np.arange(J)) * h
                 out = (fj < lo_band) | (fj > hi_band)
                 if out.any():
@@ -582,7 +634,7 @@ def run_robot(
         final_x=(x1, x2), final_q=q, final_force=final_force, termination=termination,
         t=arr(ts, dtype=float), x=arr(xs, dtype=float).reshape(-1, 2), q=arr(qs, dtype=int),
         f_true=arr(fts, dtype=float), f_meas=arr(fms, dtype=float), u=arr(us, dtype=float),
-        events=tuple(events),
+        events=tuple(events), skipped=skipped,
     )  # fmt: skip
 
 
@@ -729,10 +781,18 @@ class _Block:
         self.L = d_whole + (1 if d_frac > 0.0 else 0)  # past commands in the state
         self.nf = {"none": 0, "lowpass": 1, "moving-average": self.N - 1}[self.kind]
         self.n = 2 + self.nf + self.L
-        self.cache: dict = {}
+        self.law_levels = sw.decision_levels
+        # everything the piece maps depend on (the memo's key, with the piece)
+        self.fp = (
+            type(plant.model).__name__, plant.kc, plant.bc, self.m, self.h, self.bias, self.u_max,
+            d_whole, d_frac, self.kind, self.a, self.N, tuple(sorted(ctrl.items())),
+            tuple(sw.decision_levels(q) for q in sorted(ctrl)),
+        )  # fmt: skip
         # the longest block: K_MAX, or fewer powers of a large state (at most ~4 MB of them)
         self.k_max = int(max(self.K_MIN, min(self.K_MAX, 5e5 / (self.n + 1) ** 2)))
-        self.K = 256
+        self.K = 1024
+        self.cut = False  # the last block stopped short, at a sample where something happens
+        self.key = None  # the piece of the last block
         self.usable = plant.affine and self.nf <= 32
 
     # -- the step of one piece, on columns of states ---------------------
@@ -784,27 +844,199 @@ class _Block:
             out[base + 1 : base + self.L] = Z[base : base + self.L - 1]
         return out
 
-    def _powers(self, key, K):
-        """Powers 1..K_MAX of the homogeneous map [[A, c], [0, 1]] of the piece ``key`` (cached)."""
-        if key in self.cache:
-            return self.cache[key]
-        K = self.k_max
-        n = self.n
-        E = np.vstack([np.zeros((1, n)), np.eye(n)]).T  # columns: 0, e_1, ..., e_n
-        S = self._step(E, *key)
-        c = S[:, 0]
-        A = S[:, 1:] - c[:, None]
-        if max(abs(np.linalg.eigvals(A))) > 1.0 + 1e-9:
-            # a growing piece amplifies the rounding of its powers: the scalar path takes it
-            self.cache[key] = None
+    def _map(self, key):
+        """(A, c) of the piece ``key``: one sample is z -> A z + c (memoised)."""
+
+        def build():
+            n = self.n
+            E = np.vstack([np.zeros((1, n)), np.eye(n)]).T  # columns: 0, e_1, ..., e_n
+            S = self._step(E, *key)
+            c = S[:, 0]
+            return S[:, 1:] - c[:, None], c
+
+        return _memo((self.fp, key, "map"), build)
+
+    def _modal(self, key):
+        """Eigen-structure of a converging piece, or None (memoised).
+
+        A dict with lam, V (A = V diag(lam) V^-1), Vinv, rho = max |lam|, cond
+        (the condition number of V) and the fixed point z*; None when A has an
+        eigenvalue on or outside the unit circle, or V is singular.
+        """
+
+        def build():
+            A, c = self._map(key)
+            lam, V = np.linalg.eig(A)
+            rho = float(max(abs(lam)))
+            if not np.all(np.isfinite(lam)) or rho >= 1.0 - 1e-12:
+                return None
+            cond = float(np.linalg.cond(V))
+            if not cond < 1e12:
+                return None
+            zstar = np.linalg.solve(np.eye(self.n) - A, c)
+            return {
+                "lam": lam,
+                "V": V,
+                "Vinv": np.linalg.inv(V),
+                "rho": rho,
+                "cond": cond,
+                "zstar": zstar,
+            }
+
+        return _memo((self.fp, key, "modal"), build)
+
+    def _samples(self, z, key, K):
+        """Samples k .. k + K of the piece from z, as columns (n, K + 1), or None (it grows).
+
+        From memoised powers of the homogeneous map [[A, c], [0, 1]], grown by
+        doubling as longer blocks are asked for: as accurate as stepping the
+        map one sample at a time (the modal form z* + V diag(lam^j) w loses
+        cond(V) ulps, which a switching loop can amplify). A piece with an
+        eigenvalue outside the unit circle is left to the scalar path: its
+        powers would amplify their own rounding.
+        """
+        mkey = (self.fp, key, "powers")
+        P = _MEMO.get(mkey)
+        if P is None:
+            A, c = self._map(key)
+            if max(abs(np.linalg.eigvals(A))) > 1.0 + 1e-9:
+                _MEMO[mkey] = P = False
+            else:
+                n = self.n
+                M = np.eye(n + 1)
+                M[:n, :n], M[:n, n] = A, c
+                P = M[None]
+        if P is False:
             return None
-        M = np.eye(n + 1)
-        M[:n, :n], M[:n, n] = A, c
-        P = M[None]
-        while len(P) < K:
-            P = np.concatenate([P, P @ P[-1]], axis=0)
-        self.cache[key] = P
-        return P
+        if len(P) < K:
+            while len(P) < K:
+                P = np.concatenate([P, P @ P[-1]], axis=0)
+            P = P[: self.k_max]
+        _memo_put(mkey, P)
+        zz = np.append(z, 1.0)
+        return np.concatenate([z[:, None], (P[:K] @ zz)[:, :-1].T], axis=1)
+
+    # -- the tail: a converging piece that can no longer change ---------
+
+    _TAIL_GRID = 8  # points of each interval part where the intersample envelope is taken
+    _TAIL_ALLOW = 2.0  # allowance on the intersample envelope for the points between them
+
+    def _affine_rows(self, vals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(offset, row) of affine functionals given by their values on the columns 0, e_1..e_n."""
+        vals = np.atleast_2d(vals)
+        return vals[:, 0], vals[:, 1:] - vals[:, :1]
+
+    def _tail_data(self, key):
+        """The eigen-structure of the piece ``key`` and the functionals its tail must respect."""
+        return _memo((self.fp, key, "tail"), lambda: self._build_tail(key))
+
+    def _build_tail(self, key):
+        q, side, contact, sat = key
+        n, pl = self.n, self.plant
+        kk, dd = (pl.kc / self.m, pl.bc / self.m) if contact else (0.0, 0.0)
+        if sat != 0 or not contact or self.law_levels(q) is None:
+            return None
+        if (
+            kk > 0.0
+            and 0.25 * dd * dd < kk
+            and math.sqrt(kk - 0.25 * dd * dd) * self.h > 0.25 * math.pi
+        ):
+            return None  # the intersample grid would be too coarse
+        md = self._modal(key)
+        if md is None or md["cond"] > 1e8 or md["rho"] >= 1.0 - 1e-9:
+            return None  # growing, defective or nearly so: the modal bound would be loose
+        lam, V, Vinv, zstar = md["lam"], md["V"], md["Vinv"], md["zstar"]
+        E = np.vstack([np.zeros((1, n)), np.eye(n)]).T  # columns: 0, e_1, ..., e_n
+        f, raw, fm, ulin, u = self._measure(E, q, contact, sat)
+        var = {"x1": E[0], "x2": E[1], "f": fm}
+        # sample functionals: the true force (the settling band, the minimum), the law's
+        # variables (their levels), and the unsaturated command
+        levels = self.law_levels(q)
+        rows_s = [f, f] + [var[v] for v, _ in levels] + [ulin]
+        # intersample functionals: f_c and x1 along every part, and the region's guards
+        rows_i = []
+        a1, a2 = E[0], E[1]
+        guards = pl.model.guards(side, contact)
+        grid = np.arange(1, self._TAIL_GRID + 1)[:, None] / self._TAIL_GRID
+        for dur, lag in self._parts():
+            ua = self._applied(E, u, lag) / self.m
+            b1, b2 = affine_states(kk, dd, ua, a1, a2, dur * grid)  # (grid, n + 1)
+            rows_i.append(pl.kc * b1 + pl.bc * b2)
+            rows_i.append(b1)
+            rows_i += [g.n1 * b1 + g.n2 * b2 + g.o for g in guards]
+            a1, a2 = b1[-1], b2[-1]
+        os_, Ms = self._affine_rows(np.array(rows_s))
+        oi, Mi = self._affine_rows(np.concatenate(rows_i, axis=0))
+        data = {
+            "lam": lam, "rho": md["rho"], "V": V, "Vinv": Vinv, "zstar": zstar, "levels": levels, "n_g": len(guards),
+            "Ms": Ms, "cs": os_ + Ms @ zstar, "absMVs": np.abs(Ms @ V),
+            "Mi": Mi, "ci": oi + Mi @ zstar, "absMVi": np.abs(Mi @ V),
+        }  # fmt: skip
+        return data
+
+    def tail(self, z, key, n_left, low, peak, pen, band):
+        """The state n_left samples on, if nothing can happen until then.
+
+        A piece whose affine map z -> A z + c converges (spectral radius < 1)
+        and is diagonalisable, A = V diag(lambda) V^-1, has z_k - z* =
+        V diag(lambda^k) w with w = V^-1 (z_0 - z*), so an affine functional
+        l stays within b_j = sum_i |(l V)_i| |w_i| |lambda_i|^j of l(z*) at every
+        sample k >= j (the bound only shrinks). If, with b_0, that envelope
+        keeps the true force above the run's minimum and on one side of each edge of the settling band, every
+        variable of the law on its side of each of the law's
+        levels (:meth:`~hybridforce.laws.SwitchingLaw.decision_levels`), the
+        command inside the actuator limit, and, at the points of a grid of
+        every interval (with an allowance of 2x for the points between), f_c
+        and x1 below the run's peaks and every guard of the region below
+        zero, then no sample until the end can switch, saturate, cross the
+        surface or change a metric, and the end state is
+        z* + V diag(lambda^n) w.
+
+        Returns
+        -------
+        (ndarray or None, int or None)
+            The end state, or None and the number of samples after which the
+            same test will pass (from max |lambda|^j), or None when it never will.
+        """
+        data = self._tail_data(key)
+        if data is None:
+            return None, None
+        w = data["Vinv"] @ (z - data["zstar"])
+        aw = np.abs(w)
+        lo_band, hi_band = band
+        cs, ci = data["cs"], data["ci"]
+        # margins: how far each bound may reach (rows of the sample and intersample functionals)
+        # the settling band: the force stays inside it, or stays out of it on one side (then
+        # the last sample outside it is the final one, as stepping would find)
+        c = cs[0]
+        band_m = (
+            min(c - lo_band, hi_band - c)
+            if lo_band <= c <= hi_band
+            else max(lo_band - c, c - hi_band)
+        )
+        ms = [band_m, c - low]
+        for i, (_, level) in enumerate(data["levels"]):
+            ms.append(abs(cs[2 + i] - level))
+        ms.append(self.u_max - abs(cs[-1]))
+        ds = data["absMVs"] @ aw
+        g = self._TAIL_GRID
+        lim = np.empty((2 + data["n_g"], 1))
+        lim[0], lim[1], lim[2:] = peak, pen, 0.0
+        ci3 = ci.reshape(-1, 2 + data["n_g"], g)
+        mi = (lim[None] - ci3).ravel()
+        di = self._TAIL_ALLOW * (data["absMVi"] @ aw)
+        ms = np.array(ms)
+        if ms.min() <= 0.0 or mi.min() <= 0.0:
+            return None, None  # the fixed point itself is too close to a limit
+        if (ds < ms).all() and (di < mi).all():
+            zN = data["zstar"] + (data["V"] @ (data["lam"] ** n_left * w)).real
+            return (zN if np.all(np.isfinite(zN)) else None), None
+        # not yet: every bound shrinks at least as rho^j (rho = max |lambda|)
+        with np.errstate(divide="ignore"):
+            over = max(np.max(np.log(ds / ms)), np.max(np.log(di / mi)))
+        rho = data["rho"]
+        j = 1 if rho <= 0.0 else int(math.ceil(over / -math.log(rho))) + 1
+        return None, j
 
     # -- one block ------------------------------------------------------
 
@@ -813,13 +1045,11 @@ class _Block:
         K = min(self.K, n_left, self.k_max)
         if K < 4:
             return None
-        key = (q, side, contact, sat)
-        P = self._powers(key, K)
-        if P is None:
+        key = self.key = (q, side, contact, sat)
+        Z = self._samples(z, key, K)  # (n, K + 1): samples k..k+K
+        if Z is None:
             return None
-        P = P[:K]
-        zz = np.append(z, 1.0)
-        Z = np.concatenate([z[:, None], (P @ zz)[:, :-1].T], axis=1)  # (n, K + 1): samples k..k+K
+        K = Z.shape[1] - 1
         pre = Z[:, :K]
         f, raw, fm, ulin, u = self._measure(pre, q, contact, sat)
         bad = ~np.isfinite(Z[:, 1:]).all(axis=0)
@@ -863,10 +1093,13 @@ class _Block:
             bad |= run > calm_need
         J = int(np.argmax(bad)) if bad.any() else K
         calm_out = int(run[J - 1]) if settle is not None and J > 0 else 0
+        self.cut = J < K
         if J == 0:
-            self.K = self.K_MIN
+            self.K = 64
             return None
-        self.K = min(self.k_max, 2 * self.K) if J == K else max(self.K_MIN, J)
+        # a whole block: try four times as many; a cut one: twice what it got (the cut is
+        # exact whatever K was, and a short block costs about as much as a long one)
+        self.K = min(self.k_max, 4 * self.K) if J == K else max(64, 2 * J)
         # metrics over the accepted samples and intervals
         pk = pen = -math.inf
         pl = self.plant

@@ -118,3 +118,29 @@ def test_basin_and_verify_run_the_law_through_the_registry():
     names = [c.name for c in rep.checks]
     assert "position hysteresis: peak penetration < phi2" in names
     assert rep.ok, [c for c in rep.checks if not c.passed]
+
+
+def _side(v: float, level: float) -> int:
+    return (v > level) - (v < level)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    name=st.sampled_from(sorted(LAWS)),
+    q=st.integers(0, 1),
+    a=st.tuples(*[st.floats(-20.0, 20.0, allow_nan=False)] * 3),
+    b=st.tuples(*[st.floats(-20.0, 20.0, allow_nan=False)] * 3),
+)
+def test_decision_levels_are_the_only_comparisons_decide_makes(name, q, a, b):
+    """The contract the sampled loop's tail relies on: measurements on the same side of every
+    declared level give the same new mode."""
+    law = switching_law(name, design(default_config()).loop_params())
+    levels = law.decision_levels(q)
+    assert levels is not None, f"{name} declares no decision levels"
+    index = {"x1": 0, "x2": 1, "f": 2}
+    same = all(_side(a[index[v]], lv) == _side(b[index[v]], lv) != 0 for v, lv in levels)
+    if not same:
+        return
+    da = int(law.decide(np.array([q]), *(np.array([t]) for t in a))[0])
+    db = int(law.decide(np.array([q]), *(np.array([t]) for t in b))[0])
+    assert da == db

@@ -111,6 +111,49 @@ def test_fast_path_agrees_with_the_scalar_path_on_random_robots(
     scale = 1.0 + max(abs(v) for v in a.final_x)
     assert max(abs(u - v) for u, v in zip(a.final_x, b.final_x)) <= 1e-7 * scale
     assert abs(a.peak_force - b.peak_force) <= 1e-7 * (1.0 + a.peak_force)
+    assert abs(a.peak_penetration - b.peak_penetration) <= 1e-7 * (1.0 + a.peak_penetration)
+    assert a.settling_time == b.settling_time
+    assert (a.min_contact_force is None) == (b.min_contact_force is None)
+    if a.min_contact_force is not None:
+        assert abs(a.min_contact_force - b.min_contact_force) <= 1e-7 * (1.0 + a.peak_force)
+
+
+@pytest.mark.parametrize("robot", [Robot(rate=1000.0), *ROBOTS], ids=lambda r: f"{r.rate:g}Hz")
+@pytest.mark.parametrize("law", ["hybrid", "threshold", "disc", "position-hysteresis"])
+def test_the_tail_skips_the_settled_run_and_changes_no_result(robot, law):
+    """Once a converging piece provably cannot switch, saturate, leave the surface or move a
+    metric, the run jumps to its exact end state: every result is the sample-by-sample one."""
+    p = design(default_config()).loop_params()
+    a = run_robot(p, robot, (-1.0, 0.0), law=law, t_max=10.0, fast=False, record=False)
+    b = run_robot(p, robot, (-1.0, 0.0), law=law, t_max=10.0, fast=True, record=False)
+    assert a.skipped == 0
+    assert b.skipped > 0, "the settled run should end by the tail"
+    assert (a.bounces, a.jumps, a.termination, a.final_q) == (
+        b.bounces,
+        b.jumps,
+        b.termination,
+        b.final_q,
+    )
+    assert [e.kind for e in a.events] == [e.kind for e in b.events]
+    assert a.settling_time == b.settling_time
+    for name in (
+        "peak_force",
+        "peak_penetration",
+        "min_contact_force",
+        "final_force",
+        "impact_velocity",
+    ):
+        assert getattr(a, name) == pytest.approx(getattr(b, name), rel=1e-9, abs=1e-9), name
+    np.testing.assert_allclose(a.final_x, b.final_x, rtol=1e-9, atol=1e-9)
+
+
+def test_the_tail_keeps_out_of_recorded_runs_and_settling_windows():
+    """Recorded samples and the early stop on a settling window need every sample: no tail."""
+    p = design(default_config()).loop_params()
+    robot = Robot(rate=1000.0)
+    assert run_robot(p, robot, (-1.0, 0.0), record=True).skipped == 0
+    r = run_robot(p, robot, (-1.0, 0.0), record=False, stop_settled=(5.0, 0.05, 1.0))
+    assert r.skipped == 0 and r.termination == "settled"
 
 
 _DESIGNS: dict = {}
