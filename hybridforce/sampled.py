@@ -856,6 +856,10 @@ class _Block:
 
         return _memo((self.fp, key, "map"), build)
 
+    def _eig(self, key):
+        """Eigenvalues and eigenvectors of the piece's A (memoised)."""
+        return _memo((self.fp, key, "eig"), lambda: np.linalg.eig(self._map(key)[0]))
+
     def _modal(self, key):
         """Eigen-structure of a converging piece, or None (memoised).
 
@@ -866,22 +870,20 @@ class _Block:
 
         def build():
             A, c = self._map(key)
-            lam, V = np.linalg.eig(A)
+            lam, V = self._eig(key)
             rho = float(max(abs(lam)))
             if not np.all(np.isfinite(lam)) or rho >= 1.0 - 1e-12:
                 return None
-            cond = float(np.linalg.cond(V))
+            try:
+                Vinv = np.linalg.inv(V)
+            except np.linalg.LinAlgError:
+                return None
+            # Frobenius norms: an upper bound of the 2-norm condition number, without an SVD
+            cond = float(np.linalg.norm(V) * np.linalg.norm(Vinv))
             if not cond < 1e12:
                 return None
             zstar = np.linalg.solve(np.eye(self.n) - A, c)
-            return {
-                "lam": lam,
-                "V": V,
-                "Vinv": np.linalg.inv(V),
-                "rho": rho,
-                "cond": cond,
-                "zstar": zstar,
-            }
+            return {"lam": lam, "V": V, "Vinv": Vinv, "rho": rho, "cond": cond, "zstar": zstar}
 
         return _memo((self.fp, key, "modal"), build)
 
@@ -899,7 +901,7 @@ class _Block:
         P = _MEMO.get(mkey)
         if P is None:
             A, c = self._map(key)
-            if max(abs(np.linalg.eigvals(A))) > 1.0 + 1e-9:
+            if max(abs(self._eig(key)[0])) > 1.0 + 1e-9:
                 _MEMO[mkey] = P = False
             else:
                 n = self.n
