@@ -879,7 +879,8 @@ class _Block:
             except np.linalg.LinAlgError:
                 return None
             # Frobenius norms: an upper bound of the 2-norm condition number, without an SVD
-            cond = float(np.linalg.norm(V) * np.linalg.norm(Vinv))
+            with np.errstate(over="ignore", invalid="ignore"):
+                cond = float(np.linalg.norm(V) * np.linalg.norm(Vinv))
             if not cond < 1e12:
                 return None
             zstar = np.linalg.solve(np.eye(self.n) - A, c)

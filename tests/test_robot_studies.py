@@ -167,3 +167,49 @@ def _design_for(k_c: float):
             )
         )
     return _DESIGNS[k_c]
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    rate=st.floats(300.0, 3000.0),
+    law=st.sampled_from(["hybrid", "threshold", "disc", "position-hysteresis"]),
+    contact=st.sampled_from(["kelvin-voigt", "unilateral"]),
+    kind=st.sampled_from(["none", "cutoff", "average"]),
+    delay=st.floats(0.0, 2.0),
+    bias=st.floats(-0.3, 0.3),
+    u_max=st.sampled_from([float("inf"), 8.0]),
+    k_c=st.sampled_from([1.0, 10.0, 100.0]),
+    x1=st.floats(-2.0, 0.3),
+    x2=st.floats(-2.0, 5.0),
+)
+def test_the_tail_changes_nothing_on_random_robots_laws_and_surfaces(
+    rate, law, contact, kind, delay, bias, u_max, k_c, x1, x2
+):
+    """Wherever the tail fires, the run's verdicts and metrics are those of stepping every sample."""
+    d = _design_for(k_c)
+    filt = {
+        "none": SensorFilter(),
+        "cutoff": SensorFilter("lowpass", cutoff=0.05 * rate),
+        "average": SensorFilter("moving-average", samples=3),
+    }[kind]
+    robot = Robot(
+        rate=rate, filter=filt, delay_samples=delay, bias=bias, u_max=u_max, contact=contact
+    )
+    p = d.loop_params()
+    a = run_robot(p, robot, (x1, x2), law=law, t_max=6.0, fast=False, record=False)
+    b = run_robot(p, robot, (x1, x2), law=law, t_max=6.0, fast=True, record=False)
+    assert (a.bounces, a.jumps, a.termination, a.final_q) == (
+        b.bounces,
+        b.jumps,
+        b.termination,
+        b.final_q,
+    )
+    if not b.skipped:
+        return
+    assert a.settling_time == b.settling_time
+    for name in ("peak_force", "peak_penetration", "min_contact_force", "final_force"):
+        va, vb = getattr(a, name), getattr(b, name)
+        assert (va is None) == (vb is None)
+        if va is not None:
+            assert abs(va - vb) <= 1e-7 * (1.0 + abs(a.peak_force)), name
+    np.testing.assert_allclose(a.final_x, b.final_x, rtol=1e-7, atol=1e-7)
