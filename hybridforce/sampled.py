@@ -135,6 +135,56 @@ def _memo(key, build):
     return got
 
 
+class _Tape:
+    """The recorded samples: the scalar path's in lists, the blocks' kept as arrays.
+
+    Columns: t, x1, x2, q, true force, measured force, command.
+    """
+
+    def __init__(self):
+        self.parts: list[tuple] = []
+        self.cur: tuple[list, ...] = tuple([] for _ in range(7))
+        self.n = 0
+        self.last_fm = self.last_u = 0.0
+
+    def add(self, t, x1, x2, q, f_true, f_meas, u) -> None:
+        for col, v in zip(self.cur, (t, x1, x2, q, f_true, f_meas, u)):
+            col.append(v)
+        self.n += 1
+        self.last_fm, self.last_u = f_meas, u
+
+    def add_block(self, t, x1, x2, q, f_true, f_meas, u) -> None:
+        if not len(t):
+            return
+        self._flush()
+        self.parts.append((t, x1, x2, np.full(len(t), q), f_true, f_meas, u))
+        self.n += len(t)
+        self.last_fm, self.last_u = float(f_meas[-1]), float(u[-1])
+
+    def _flush(self) -> None:
+        if self.cur[0]:
+            self.parts.append(tuple(np.asarray(c) for c in self.cur))
+            self.cur = tuple([] for _ in range(7))
+
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """(t, x (n, 2), q, f_true, f_meas, u)."""
+        self._flush()
+        if not self.parts:
+            cols = [np.empty(0) for _ in range(7)]
+        else:
+            cols = [np.concatenate([p[i] for p in self.parts]) for i in range(7)]
+        t, x1, x2, q, ft, fm, u = cols
+        x = np.column_stack([x1, x2]).astype(float) if len(t) else np.empty((0, 2))
+        return (
+            t.astype(float),
+            x,
+            q.astype(int),
+            ft.astype(float),
+            fm.astype(float),
+            u.astype(float),
+        )
+
+
 class _Plant:
     """Exact intervals of the plant m x1'' = u - f_c under a held u, with crossing location."""
 
@@ -470,7 +520,7 @@ def run_robot(
     last_out = 0.0  # time of the last sample outside the band
     sent: list[float] = []
     events: list[Event] = []
-    ts, xs, qs, fts, fms, us = [], [], [], [], [], []
+    tape = _Tape()
     termination = "t_max"
     k = 0
     if stop_settled is not None:
@@ -535,11 +585,9 @@ def run_robot(
                     calm = calm_b
                 if record:
                     keep = tj >= record_from
-                    ts.extend(tj[keep].tolist())
-                    xs.extend(map(tuple, Z[:2, :J].T[keep].tolist()))
-                    qs.extend([q] * int(keep.sum()))
-                    fts.extend(fj[keep].tolist()), fms.extend(fmj[keep].tolist())
-                    us.extend(uj[keep].tolist())
+                    tape.add_block(
+                        tj[keep], Z[0, :J][keep], Z[1, :J][keep], q, fj[keep], fmj[keep], uj[keep]
+                    )
                 sent.extend(uj.tolist())
                 _restore(Z[:, J], sensor, blk)
                 x1, x2 = float(Z[0, J]), float(Z[1, J])
@@ -560,13 +608,11 @@ def run_robot(
             if calm > s_need:
                 termination = "settled"
                 if record:
-                    ts.append(t), xs.append((x1, x2)), qs.append(q), fts.append(f_true)
-                    fms.append(fms[-1] if fms else f_true), us.append(us[-1] if us else 0.0)
+                    tape.add(t, x1, x2, q, f_true, tape.last_fm if tape.n else f_true, tape.last_u)
                 break
         if k == n:
             if record:
-                ts.append(t), xs.append((x1, x2)), qs.append(q), fts.append(f_true)
-                fms.append(fms[-1] if fms else f_true), us.append(us[-1] if us else 0.0)
+                tape.add(t, x1, x2, q, f_true, tape.last_fm if tape.n else f_true, tape.last_u)
             break
         raw = f_true + bias
         x1m = x1
@@ -587,8 +633,7 @@ def run_robot(
         elif u < -u_max:
             u = -u_max
         if record and t >= record_from:
-            ts.append(t), xs.append((x1, x2)), qs.append(q), fts.append(f_true)
-            fms.append(fm), us.append(u)
+            tape.add(t, x1, x2, q, f_true, fm, u)
         if jumps >= j_max:
             termination = "j_max"
             break
@@ -627,13 +672,12 @@ def run_robot(
     if termination == "t_max" and lo_band <= final_force <= hi_band:
         settle = last_out + h if last_out > 0.0 or not lo_band <= f0 <= hi_band else 0.0
         settle = min(settle, n * h)
-    arr = np.asarray
+    rt, rx, rq, rft, rfm, ru = tape.arrays()
     return RobotRun(
         bounces=bounces, jumps=jumps, impact_velocity=impact, peak_force=peak, peak_penetration=pen,
         min_contact_force=low if math.isfinite(low) else None, settling_time=settle,
         final_x=(x1, x2), final_q=q, final_force=final_force, termination=termination,
-        t=arr(ts, dtype=float), x=arr(xs, dtype=float).reshape(-1, 2), q=arr(qs, dtype=int),
-        f_true=arr(fts, dtype=float), f_meas=arr(fms, dtype=float), u=arr(us, dtype=float),
+        t=rt, x=rx, q=rq, f_true=rft, f_meas=rfm, u=ru,
         events=tuple(events), skipped=skipped,
     )  # fmt: skip
 
