@@ -5,6 +5,9 @@
   free flight from rest, (-d, 0) under kappa_P, and the velocity at which it
   reaches the surface; :func:`certified_distance` turns x2* into K0 along the
   x1 axis, and says when every start from rest is certified.
+* :func:`position_lyapunov_value` and :func:`position_level`: V_P, the energy of
+  the position-controlled free flight, and the largest level c_P of it whose
+  part in x1 < 0 the design certifies (it lies in K0; docs/method.md, section 6).
 * :func:`impact_scan`: Remark 5.2 made a computation. Every impact (0, v),
   0 <= v <= x2*, flows under kappa_P in contact until f_c reaches gamma2, and
   must switch there inside L_VF(r_max); the scan gives the worst V_F/r_max at
@@ -43,6 +46,8 @@ __all__ = [
     "impact_scan",
     "impact_velocity_sup",
     "lyapunov_value",
+    "position_level",
+    "position_lyapunov_value",
     "safe_level",
     "start_outside",
 ]
@@ -174,6 +179,58 @@ def free_flight_impact(p: LoopParams, d: float) -> float | None:
     """
     hit = free_flight(p, d)
     return None if hit is None else hit[1]
+
+
+def position_lyapunov_value(p: LoopParams, x1, x2):
+    """V_P(x) = m x2^2 / 2 + k_p (x1 - x1_d)^2 / 2: the energy of the free flight under kappa_P.
+
+    Along the free flight (q = 0, x1 < 0: m x2' = -k_p (x1 - x1_d) - k_d x2)
+    V_P' = -k_d x2^2 <= 0, whatever the contact model (there is no contact).
+    Numpy-broadcast over x1, x2.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop (k_p, x1_d and the mass are used).
+    x1, x2 : float or ndarray
+        Position (mm) and velocity (mm/s).
+
+    Returns
+    -------
+    float or ndarray
+        V_P (N mm).
+    """
+    return 0.5 * p.mass * np.square(x2) + 0.5 * p.k_p * np.square(np.subtract(x1, p.x1_d))
+
+
+def position_level(p: LoopParams, x2_star: float) -> float | None:
+    """c_P = V_P(0, x2*): the largest level of V_P whose part in x1 < 0 lies in K0.
+
+    A free flight that starts in {V_P <= c_P, x1 < 0} stays in that set (V_P
+    does not grow) and reaches the surface (x1_d > 0 lies outside the piece),
+    where V_P(0, v) = m v^2 / 2 + k_p x1_d^2 / 2 <= c_P gives 0 <= v <= x2*:
+    the start is in K0. Any larger level holds starts just left of (0, v) with
+    v > x2*. None when the argument does not apply: k_p <= 0, k_d < 0,
+    x1_d <= 0, an actuator limit (u is clipped, and V_P may grow), or x2* not
+    a positive number.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop.
+    x2_star : float
+        The largest certified impact velocity (mm/s).
+
+    Returns
+    -------
+    float or None
+        c_P (N mm), or None.
+    """
+    if not (p.k_p > 0.0 and p.k_d >= 0.0 and p.x1_d > 0.0 and p.u_max == math.inf):
+        return None
+    if x2_star is None or not (math.isfinite(x2_star) and x2_star > 0.0):
+        return None
+    return float(position_lyapunov_value(p, 0.0, x2_star))
 
 
 def impact_velocity_sup(p: LoopParams) -> float:

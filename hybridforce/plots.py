@@ -35,10 +35,12 @@ from .laws import LAWS
 
 __all__ = [
     "plot_simulation",
+    "position_level_arc",
     "plot_phase_portraits",
     "plot_sweep",
     "plot_noise",
     "level_set_ellipse",
+    "lyapunov_ratio",
     "save_figure",
 ]
 
@@ -52,6 +54,8 @@ _GAMMA_STYLE = {
 _ELLIPSE_COLOUR = "#e08a00"
 _ENV_COLOUR = "#f1ead9"
 _X2STAR_COLOUR = "#0b8a8a"
+_VP_COLOUR = "#3f6fb5"
+_MEAS_COLOUR = "0.55"
 _LAW_NAMES = {name: cls.label for name, cls in LAWS.items()}
 _CONTACT_NAMES = {
     "kelvin-voigt": "Kelvin-Voigt contact, eq. (5)",
@@ -193,7 +197,9 @@ def _g(x: float, digits: int = 3) -> str:
 
 
 def _plural(n: int, word: str) -> str:
-    return f"{n} {word}{'' if n == 1 else 's'}"
+    if n == 1:
+        return f"{n} {word}"
+    return f"{n} {word}{'es' if word.endswith(('ch', 'sh', 's', 'x')) else 's'}"
 
 
 def _x1_P(p) -> float:
@@ -205,8 +211,12 @@ def _events(r, kind: str) -> np.ndarray:
     return np.array(pts, dtype=float).reshape(-1, 2)
 
 
-def _design_geometry(d, p) -> dict:
-    """Ellipse points and the marks a design adds, or {} when there is none or it is degenerate."""
+def _design_geometry(d, p, *, position_level: bool = False) -> dict:
+    """Ellipse points and the marks a design adds, or {} when there is none or it is degenerate.
+
+    With ``position_level`` also the certified level set of V_P (key ``vp``:
+    c_P and its arc in x1 <= 0), drawn by the Fig. 7 phase plane.
+    """
     if d is None:
         return {}
     out: dict = {}
@@ -216,7 +226,50 @@ def _design_geometry(d, p) -> dict:
         pass
     if d.x2_star is not None and math.isfinite(d.x2_star):
         out["x2_star"] = float(d.x2_star)
+        arc = position_level_arc(p, float(d.x2_star)) if position_level else None
+        if arc is not None:
+            out["vp"] = arc
+        elif position_level and not math.isfinite(p.u_max):
+            pass
+        elif position_level:  # the legend says why the position loop's level set is missing
+            out["vp_note"] = (
+                r"no level set of $V_P$ drawn: $\kappa_P$ clipped at $u_{\max}$ may raise $V_P$"
+            )
     return out
+
+
+def position_level_arc(p, x2_star: float, n: int = 241) -> tuple[float, np.ndarray] | None:
+    """The level c_P of V_P the design certifies and its arc in x1 <= 0, shape (n, 2).
+
+    V_P(x) = m x2^2 / 2 + k_p (x1 - x1_d)^2 / 2 (the free-flight energy of the
+    position loop, :func:`hybridforce.certify.position_lyapunov_value`) and
+    c_P = V_P(0, x2*) (:func:`hybridforce.certify.position_level`): the arc of
+    the ellipse {V_P = c_P} centred at (x1_d, 0) from (0, -x2*) round to
+    (0, x2*). Every start inside it, with x1 < 0, is in K0.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop (k_p, k_d, x1_d, mass, u_max).
+    x2_star : float
+        The largest certified impact velocity (mm/s).
+
+    Returns
+    -------
+    (float, ndarray) or None
+        c_P (N mm) and the arc's points (mm, mm/s); None when no level is certified.
+    """
+    from .certify import position_level
+
+    c = position_level(p, x2_star)
+    if c is None:
+        return None
+    a1, a2 = math.sqrt(2.0 * c / p.k_p), math.sqrt(2.0 * c / p.mass)
+    th0 = math.acos(min(1.0, max(-1.0, -p.x1_d / a1)))
+    th = np.linspace(th0, 2.0 * math.pi - th0, n)
+    pts = np.column_stack([p.x1_d + a1 * np.cos(th), a2 * np.sin(th)])
+    pts[[0, -1], 0] = 0.0  # on the surface, not a rounding error beside it
+    return c, pts
 
 
 # ---------------------------------------------------------------------------
@@ -241,12 +294,13 @@ def _view_boxes(runs, params_list, geoms) -> tuple[_Box, _Box | None]:
     marks = _Box.of(np.array(pts, dtype=float))
     ell = _union(_Box.of(g["ellipse"]) for g in geoms if "ellipse" in g)
     geom = _union([marks, ell])
+    vp = _union(_Box.of(g["vp"][1]) for g in geoms if "vp" in g)  # in the main view, not the zoom
     contact_parts = []
     for r in runs:
         x = r.arc.dense_x
         contact_parts.append(_Box.of(x[x[:, 0] >= 0.0]))
     contact = _union(contact_parts)
-    main = _union([traj, starts, geom, _Box(0.0, 0.0, 0.0, 0.0)])
+    main = _union([traj, starts, geom, vp, _Box(0.0, 0.0, 0.0, 0.0)])
     main = main.padded(
         0.05,
         0.07,
@@ -511,8 +565,14 @@ def _draw_gammas(
     lw=None,
     zorder=2,
     law: str = "hybrid",
+    avoid=None,
+    taken=None,
 ):
-    """The switching lines ell_gamma1 and ell_gamma2, drawn for x1 >= 0 only."""
+    """The switching lines ell_gamma1 and ell_gamma2, drawn for x1 >= 0 only.
+
+    With ``label_lines`` each line gets its name beside it, placed away from
+    the points ``avoid`` and the label boxes ``taken`` (:func:`_label_line`).
+    """
     unused = _unused_gammas(law)
     for i in which:
         gamma = p.gamma1 if i == 1 else p.gamma2
@@ -533,27 +593,81 @@ def _draw_gammas(
                 rank=20 + i,
             )
         if label_lines:
-            _label_line(ax, p, gamma, view, rf"$\ell_{{\gamma_{i}}}$", st["color"])
+            _label_line(
+                ax, p, gamma, view, rf"$\ell_{{\gamma_{i}}}$", st["color"], avoid=avoid, taken=taken
+            )
 
 
-def _label_line(ax, p, gamma, view: _Box, text: str, colour):
-    """Write ``text`` beside ell_gamma near the top of the view, if it is visible there."""
-    for frac in (0.93, 0.8, 0.6, 0.4, 0.2, 0.07):
+def _axes_size_pt(ax) -> tuple[float, float]:
+    """Width and height of ``ax`` in points, before drawing (an inset's from its locator)."""
+    fig = ax.get_figure()
+    loc = ax.get_axes_locator()
+    bb = loc(ax, None) if loc is not None else ax.get_position()
+    return (
+        max(bb.width * fig.get_figwidth() * 72.0, 1.0),
+        max(bb.height * fig.get_figheight() * 72.0, 1.0),
+    )
+
+
+def _label_line(
+    ax, p, gamma, view: _Box, text: str, colour, *, avoid=None, taken=None, fontsize=11
+):
+    """Write ``text`` beside ell_gamma where its box covers the fewest drawn points.
+
+    Candidates lie along the visible part of the line, on either side of it;
+    a candidate is scored by the points of ``avoid`` (trajectories, curves and
+    markers in axes fraction of ``view``, :func:`_path_points`) under its box
+    and by its overlap with the boxes in ``taken`` (labels already placed,
+    appended to). Ties go to the highest place. Nothing is written when the
+    line is not in the view.
+    """
+    W, H = _axes_size_pt(ax)
+    w, h, off = 2.1 * fontsize / W, 1.5 * fontsize / H, 5.0 / W
+    pts = np.empty((0, 2)) if avoid is None else np.asarray(avoid, dtype=float).reshape(-1, 2)
+    taken = [] if taken is None else taken
+    best = None
+    for order, frac in enumerate(np.linspace(0.94, 0.06, 23)):
         y = view.y0 + frac * view.h
         x = (gamma - p.b_c * y) / p.k_c
-        if 0.0 <= x <= view.x1 and x >= view.x0:
-            ax.annotate(
-                text,
-                (x, y),
-                xytext=(5, 0),
-                textcoords="offset points",
-                color=colour,
-                fontsize=11,
-                va="center",
-                ha="left",
-                zorder=9,
+        if not (0.0 <= x <= view.x1 and x >= view.x0):
+            continue
+        fx = (x - view.x0) / view.w
+        for side in (1, -1):
+            x0 = fx + off if side > 0 else fx - off - w
+            box = (x0, x0 + w, frac - 0.5 * h, frac + 0.5 * h)
+            if box[0] < 0.0 or box[1] > 1.0:
+                continue
+            mx, my = 0.25 * w, 0.25 * h
+            inside = (
+                (pts[:, 0] > box[0] - mx)
+                & (pts[:, 0] < box[1] + mx)
+                & (pts[:, 1] > box[2] - my)
+                & (pts[:, 1] < box[3] + my)
             )
-            return
+            clash = sum(
+                max(0.0, min(box[1], b[1]) - max(box[0], b[0]))
+                * max(0.0, min(box[3], b[3]) - max(box[2], b[2]))
+                > 0.0
+                for b in taken
+            )
+            key = (1000 * clash + int(inside.sum()), order, side < 0)
+            if best is None or key < best[0]:
+                best = (key, x, y, side, box)
+    if best is None:
+        return
+    _, x, y, side, box = best
+    taken.append(box)
+    ax.annotate(
+        text,
+        (x, y),
+        xytext=(5 * side, 0),
+        textcoords="offset points",
+        color=colour,
+        fontsize=fontsize,
+        va="center",
+        ha="left" if side > 0 else "right",
+        zorder=9,
+    )
 
 
 def _draw_design(
@@ -572,6 +686,21 @@ def _draw_design(
                 Patch(facecolor=(*_rgb(c), 0.13), edgecolor=c, lw=1.8),
                 rank=23,
             )
+    if "vp" in geom and colour is None:
+        c_P, arc = geom["vp"]
+        ax.fill(arc[:, 0], arc[:, 1], color=_VP_COLOUR, alpha=0.09, zorder=1, lw=0)
+        ax.plot(arc[:, 0], arc[:, 1], color=_VP_COLOUR, lw=1.4, ls=(0, (4, 1.5)), zorder=2)
+        if leg is not None:
+            m = "" if d is None or d.mass == 1.0 else "m "
+            leg.add(
+                rf"level set $V_P \leq c_P$ = {_g(c_P)} in $x_1 < 0$: inside $K_0$, impact $\leq x_2^*$"
+                "\n"
+                rf"($V_P = {m}x_2^2/2 + k_p (x_1 - x_1^d)^2/2$, the free flight's energy)",
+                Patch(facecolor=(*_rgb(_VP_COLOUR), 0.09), edgecolor=_VP_COLOUR, lw=1.4, ls="--"),
+                rank=25,
+            )
+    if "vp_note" in geom and colour is None and leg is not None:
+        leg.add(geom["vp_note"], Line2D([], [], ls=""), rank=25)
     if "x2_star" in geom and colour is None:
         xs = geom["x2_star"]
         ax.plot(
@@ -650,13 +779,33 @@ def _phase_layers(
     same = len({(tuple(r.x0), r.q0) for r in every}) == 1
     start = None if same else r"start $x^0$ of each run"
     _draw_environment(ax, view, leg)
-    _draw_gammas(ax, p, view, leg, label_lines=detail, law=(noise_free or runs[0]).law)
+    avoid = taken = None
+    if detail:  # the lines get their names here: away from every drawn path and mark
+        curves = [g for k in ("ellipse",) if k in geom for g in [geom[k]]]
+        if "vp" in geom:
+            curves.append(geom["vp"][1])
+        for gamma in (p.gamma1, p.gamma2):
+            curves.append(np.column_stack(_gamma_line(p, gamma, view.x1 + abs(view.w))))
+        curves.append(np.array([[0.0, view.y0], [0.0, view.y1]]))  # the surface
+        marks = np.array([(p.x1_F, 0.0), (_x1_P(p), 0.0)], dtype=float)
+        fm = np.column_stack([(marks[:, 0] - view.x0) / view.w, (marks[:, 1] - view.y0) / view.h])
+        avoid = np.vstack([_path_points(every, view, curves=curves), np.repeat(fm, 20, axis=0)])
+        taken = []
+        if "x2_star" in geom:  # the x2* label, left of (0, x2*)
+            W, H = _axes_size_pt(ax)
+            fx = (0.0 - view.x0) / view.w
+            fy = (geom["x2_star"] - view.y0) / view.h
+            taken.append((fx - (6 + 24) / W, fx - 6 / W, fy - 9 / H, fy + 9 / H))
+    _draw_gammas(
+        ax, p, view, leg, label_lines=detail, law=(noise_free or runs[0]).law, avoid=avoid,
+        taken=taken,
+    )  # fmt: skip
     _draw_design(ax, geom, d, leg, label_x2=detail)
     for r in runs:
-        _draw_trajectory(ax, r, lw=1.3 if many else 1.9, alpha=0.55 if many else 1.0, leg=leg)
+        _draw_trajectory(ax, r, lw=1.3 if many else 1.9, alpha=0.6 if many else 1.0, leg=leg)
         _draw_events(ax, r, leg, small=many, alpha=0.8 if many else 1.0, start_label=start)
-    if noise_free is not None:
-        _draw_trajectory(ax, noise_free, ls=(0, (5, 2.5)), lw=2.0, alpha=1.0, leg=leg, zorder=4)
+    if noise_free is not None:  # behind the noisy runs, thinner: their switches stay visible
+        _draw_trajectory(ax, noise_free, ls=(0, (5, 2.5)), lw=1.5, alpha=0.9, leg=leg, zorder=2.5)
         _draw_events(ax, noise_free, leg, start_label=start)
     _draw_equilibria(ax, p, leg)
     ax.set_xlim(view.x0, view.x1)
@@ -667,88 +816,205 @@ def _phase_layers(
 # Time plots
 
 
-def _time_trace(ax, t, y, q, *, ls="-", lw=1.5, alpha=1.0, colour=None):
+def _time_trace(ax, t, y, q, *, ls="-", lw=1.5, alpha=1.0, colour=None, zorder=2.0):
     if colour is not None:
-        ax.plot(t, y, color=colour, ls=ls, lw=lw, alpha=alpha)
+        ax.plot(t, y, color=colour, ls=ls, lw=lw, alpha=alpha, zorder=zorder)
         return
     for qq in (0, 1):
         m = _q_mask(q, qq)
         if m.any():
-            ax.plot(t, np.where(m, y, np.nan), color=Q_COLOURS[qq], ls=ls, lw=lw, alpha=alpha)
+            ax.plot(
+                t,
+                np.where(m, y, np.nan),
+                color=Q_COLOURS[qq],
+                ls=ls,
+                lw=lw,
+                alpha=alpha,
+                zorder=zorder,
+            )
 
 
-def _right_labels(ax, items: list[tuple[float, str, str]], gap: float = 0.13):
-    """Labels for horizontal reference lines, in the right margin, pushed apart so they never collide."""
+def _input_trace(r) -> np.ndarray:
+    """The input u (N) at the dense samples of a run.
+
+    What the sampled loop applied (``arc.dense_u``) when the run recorded it;
+    else u = clip(kappa_q(x, f_c), -u_max, u_max) of the run's own law, as
+    :func:`hybridforce.engine.control_input` computes it on the continuous loop.
+    """
+    a = r.arc
+    if a.dense_u is not None and len(a.dense_u) == len(a.dense_t):
+        return np.asarray(a.dense_u, dtype=float)
+    from .engine import control_input
+    from .laws import switching_law
+
+    p = r.params
+    try:
+        ctrl = switching_law(r.law, p).controllers()
+    except (KeyError, ValueError):
+        from .model import kappa_F, kappa_P
+
+        ctrl = {0: kappa_P(p), 1: kappa_F(p)}
+    x, q, f = a.dense_x, a.dense_q, a.dense_f_c
+    return np.array(
+        [control_input(ctrl[int(qq)], x1, x2, fc, p.u_max) for (x1, x2), qq, fc in zip(x, q, f)],
+        dtype=float,
+    )
+
+
+def _measured_force(r) -> np.ndarray | None:
+    """The measured force of a sampled run where it differs from the true one, else None."""
+    fm = r.arc.dense_f_meas
+    if fm is None or len(fm) != len(r.arc.dense_t) or len(fm) == 0:
+        return None
+    fm = np.asarray(fm, dtype=float)
+    scale = max(float(np.nanmax(np.abs(r.arc.dense_f_c))), r.params.f_c_d, 1e-12)
+    if not np.nanmax(np.abs(fm - r.arc.dense_f_c)) > 1e-9 * scale:
+        return None
+    return fm
+
+
+def _right_labels(ax, items: list[tuple[float, str, str]], fontsize: float = 9.5):
+    """Labels of horizontal reference lines in the right margin, each beside its line.
+
+    Lines closer than a label's height share one label (their names joined,
+    top first), so no label is pushed away from its line; labels stay within
+    the axes' height. Call after the limits are final.
+    """
     if not items:
         return
     lo, hi = ax.get_ylim()
-    span = hi - lo if hi > lo else 1.0
-    pos = sorted(((y - lo) / span, text, c) for y, text, c in items)
-    fr = [min(max(f, 0.0), 1.0) for f, _, _ in pos]
-    for i in range(1, len(fr)):
-        fr[i] = max(fr[i], fr[i - 1] + gap)
-    if fr[-1] > 1.0:
-        fr[-1] = 1.0
-        for i in range(len(fr) - 2, -1, -1):
-            fr[i] = min(fr[i], fr[i + 1] - gap)
-    for f, (_, text, c) in zip(fr, pos):
+    log = ax.get_yscale() == "log"
+
+    def frac(y: float) -> float:
+        if log:
+            a, b, v = math.log10(lo), math.log10(hi), math.log10(max(y, 1e-300))
+        else:
+            a, b, v = lo, hi, y
+        return (v - a) / (b - a) if b > a else 0.5
+
+    h = 1.15 * fontsize / _axes_size_pt(ax)[1]  # a label's height, in axes fraction
+    groups: list[list[tuple[float, str, str]]] = []
+    for f, text, c in sorted((frac(y), text, c) for y, text, c in items):
+        if groups and f - groups[-1][-1][0] < h:
+            groups[-1].append((f, text, c))
+        else:
+            groups.append([(f, text, c)])
+    placed: list[float] = []
+    for g in groups:
+        f = float(np.mean([m[0] for m in g]))
+        f = min(max(f, 0.5 * h), 1.0 - 0.5 * h)
+        if placed:
+            f = max(f, placed[-1] + h)
+        placed.append(f)
+    for f, g in zip(placed, groups):
+        colours = {c for _, _, c in g}
         ax.annotate(
-            text,
+            ", ".join(text for _, text, _ in reversed(g)),
             (1.0, f),
             xycoords="axes fraction",
             xytext=(5, 0),
             textcoords="offset points",
             ha="left",
             va="center",
-            fontsize=9.5,
-            color=c,
+            fontsize=fontsize,
+            color=g[0][2] if len(colours) == 1 else "0.2",
             annotation_clip=False,
         )
 
 
-def _time_window(runs) -> tuple[float, float, str]:
-    """The t range to show: the whole run, or up to the end of the transient when every run settled early."""
-    t0 = min(float(r.arc.dense_t[0]) for r in runs)
-    t_end = max(float(r.arc.dense_t[-1]) for r in runs)
+def _time_window(runs, noise_free=None) -> tuple[float, float, str]:
+    """The t range to show: the whole run, or every event and the settling when they come early.
+
+    The window holds every jump, contact and release of every run and the
+    time after which f_c stays within 2 % of f_c^d (of the noise-free run when
+    there is one: a noisy force leaves the band again and again); it is the
+    whole run when that force never settles.
+    """
+    every = runs + ([noise_free] if noise_free is not None else [])
+    t0 = min(float(r.arc.dense_t[0]) for r in every)
+    t_end = max(float(r.arc.dense_t[-1]) for r in every)
+    ref = [noise_free] if noise_free is not None else runs
     acts = []
-    for r in runs:
+    for r in ref:
         m = r.metrics
         if m.settling_time is None or m.termination not in ("t_max", "settled"):
             return t0, t_end, ""
-        acts.append(max([m.settling_time, *[e.t for e in r.events]]))
+        acts.append(m.settling_time)
+    settled = max(acts)
+    acts += [e.t for r in every for e in r.events]
     act = max(acts)
     if not act > t0:
         return t0, t_end, ""
     show = max(1.6 * act, act + 0.3 * (act - t0), t0 + 0.15 * (t_end - t0))
     if show >= 0.7 * t_end:
         return t0, t_end, ""
-    settled = max(r.metrics.settling_time for r in runs)
+    whose = "noise-free force" if noise_free is not None else "force"
     return (
         t0,
         show,
-        f"; shown to {_g(show)} s of {_g(t_end)} s (the force stays within 2 % of $f_c^d$ after {_g(settled)} s)",
+        f"; shown to {_g(show)} s of {_g(t_end)} s: every switch, and the {whose} within 2 % of $f_c^d$ after {_g(settled)} s",
     )
 
 
-def _draw_time(axes, runs, noise_free, p, d, f_c_max):
-    """x1, x2, f_c and q against t (s), sharing the t axis."""
-    ax1, ax2, axf, axq = axes
+def _switch_burst(every, t_lo: float, t_hi: float) -> tuple[float, float] | None:
+    """A short interval holding every switch shown, when they are too close to read in the window.
+
+    Three or more switches (all runs together) within 8 % of the window get a
+    zoom of their own; None otherwise.
+    """
+    ts = sorted(e.t for r in every for e in r.events if e.kind == "jump" and t_lo <= e.t <= t_hi)
+    if len(ts) < 3:
+        return None
+    span, width = ts[-1] - ts[0], t_hi - t_lo
+    if not (0.0 < span < 0.08 * width):
+        return None
+    pad = max(0.3 * span, 0.002 * width)
+    return ts[0] - pad, ts[-1] + pad
+
+
+def _time_panels(design, geom) -> list[str]:
+    """The time plots of Fig. 7, top to bottom (V_F / r_max only with a design's level set)."""
+    vf = design is not None and "ellipse" in geom
+    return ["x1", "x2", "f_c", "u"] + (["V_F"] if vf else []) + ["q"]
+
+
+def _draw_time(axes: dict, runs, noise_free, p, d, f_c_max, zoom_ax=None, burst=None):
+    """x1, x2, f_c, u, V_F / r_max and q against t (s), sharing the t axis, and the switch zoom."""
+    ax1, ax2, axf, axu, axq = (axes[k] for k in ("x1", "x2", "f_c", "u", "q"))
+    axv = axes.get("V_F")
     many = len(runs) > 1 or noise_free is not None
-    styles = [(r, "-", 1.1 if many else 1.6, 0.55 if many else 1.0) for r in runs]
+    # (run, ls, lw, alpha, zorder, q colour): the noise-free run behind and lighter,
+    # so the noisy runs (and their switches) stay visible on top of it
+    styles = [(r, "-", 1.1 if many else 1.6, 0.7 if many else 1.0, 3.0, "0.1") for r in runs]
     if noise_free is not None:
-        styles.append((noise_free, (0, (5, 2.5)), 1.8, 1.0))
-    for r, ls, lw, alpha in styles:
+        styles.insert(0, (noise_free, (0, (5, 2.5)), 1.3, 0.9, 2.0, "0.62"))
+    t_start, t_show, note = _time_window(runs, noise_free)
+    t_show = t_show if t_show > t_start else t_start + 1.0
+    measured = False
+    vf_shown = []
+    for r, ls, lw, alpha, z, qc in styles:
         a = r.arc
         t, q = a.dense_t, a.dense_q
-        _time_trace(ax1, t, a.dense_x[:, 0], q, ls=ls, lw=lw, alpha=alpha)
-        _time_trace(ax2, t, a.dense_x[:, 1], q, ls=ls, lw=lw, alpha=alpha)
-        _time_trace(axf, t, a.dense_f_c, q, ls=ls, lw=lw, alpha=alpha)
-        axq.plot(a.t, a.q, drawstyle="steps-post", color="0.15", ls=ls, lw=lw, alpha=alpha)
+        kw = dict(ls=ls, lw=lw, alpha=alpha, zorder=z)
+        _time_trace(ax1, t, a.dense_x[:, 0], q, **kw)
+        _time_trace(ax2, t, a.dense_x[:, 1], q, **kw)
+        _time_trace(axf, t, a.dense_f_c, q, **kw)
+        fm = _measured_force(r)
+        if fm is not None:  # thin, behind the true force
+            axf.plot(t, fm, color=_MEAS_COLOUR, lw=0.6, alpha=0.9, zorder=1.5)
+            measured = True
+        _time_trace(axu, t, _input_trace(r), q, **kw)
+        if axv is not None:
+            v = np.maximum(lyapunov_ratio(d, a.dense_x), 1e-300)
+            _time_trace(axv, t, v, q, **kw)
+            vf_shown.append(v[(t >= t_start) & (t <= t_show)])
+        for ax in [axq] + ([zoom_ax] if zoom_ax is not None else []):
+            ax.plot(a.t, a.q, drawstyle="steps-post", color=qc, ls=ls, lw=lw + 0.1, zorder=z)
     # jump instants of a single run, as faint vertical lines across the plots
     if not many:
         jt = [e.t for e in runs[0].events if e.kind == "jump"]
         if len(jt) <= _MAX_JUMP_LINES:
-            for ax in axes:
+            for ax in list(axes.values()) + ([zoom_ax] if zoom_ax is not None else []):
                 for tj in jt:
                     ax.axvline(tj, color="0.55", lw=0.7, ls=":", zorder=0)
     ref = dict(lw=1.0, zorder=1)
@@ -756,32 +1022,80 @@ def _draw_time(axes, runs, noise_free, p, d, f_c_max):
     ax1.axhline(p.x1_F, color="0.35", ls="--", **ref)
     ax2.axhline(0.0, color="0.6", lw=0.6)
     axf.axhline(p.f_c_d, color="0.2", ls="--", **ref)
+    axu.axhline(0.0, color="0.6", lw=0.6)
     unused = _unused_gammas((noise_free or runs[0]).law)
-    axf.axhline(
-        p.gamma1, color=_GAMMA_STYLE[1]["color"], ls=":", lw=1.4, alpha=0.45 if 1 in unused else 1.0
-    )
-    axf.axhline(
-        p.gamma2, color=_GAMMA_STYLE[2]["color"], ls=":", lw=1.4, alpha=0.45 if 2 in unused else 1.0
-    )
+    for i, gamma in ((1, p.gamma1), (2, p.gamma2)):
+        axf.axhline(
+            gamma,
+            color=_GAMMA_STYLE[i]["color"],
+            ls=":",
+            lw=1.4,
+            alpha=0.45 if i in unused else 1.0,
+        )
     if f_c_max is not None:
         axf.axhline(f_c_max, color="#b00000", ls="-.", lw=1.2)
     x2s = None if d is None else d.x2_star
     if x2s is not None and math.isfinite(x2s):
         ax2.axhline(x2s, color=_X2STAR_COLOUR, ls=":", lw=1.2)
+    u_lines = []
+    if math.isfinite(p.u_max):
+        for sgn in (1.0, -1.0):
+            axu.axhline(sgn * p.u_max, color="#b00000", ls="-.", lw=1.1)
+        u_lines = [(p.u_max, r"$u_{\max}$", "#b00000"), (-p.u_max, r"$-u_{\max}$", "#b00000")]
     ax1.set_ylabel(r"$x_1$ (mm)")
     ax2.set_ylabel(r"$x_2$ (mm/s)")
     axf.set_ylabel(r"$f_c$ (N)")
+    axu.set_ylabel(r"$u$ (N)")
     axq.set_ylabel(r"$q$")
-    axq.set_yticks([0, 1], [r"0: $\kappa_P$", r"1: $\kappa_F$"])
-    axq.set_ylim(-0.25, 1.25)
-    t_start, t_show, note = _time_window(runs + ([noise_free] if noise_free is not None else []))
+    for ax in [axq] + ([zoom_ax] if zoom_ax is not None else []):
+        ax.set_yticks([0, 1], [r"0: $\kappa_P$", r"1: $\kappa_F$"])
+        ax.set_ylim(-0.25, 1.25)
     axq.set_xlabel(r"$t$ (s)" + note)
-    axq.set_xlim(t_start, t_show if t_show > t_start else t_start + 1.0)
-    for ax in axes:
+    axq.set_xlim(t_start, t_show)
+    for ax in axes.values():
         ax.grid(True, color="0.9", lw=0.6)
         ax.margins(y=0.08)
-    for ax in axes[:-1]:
+    if axv is not None:
+        axv.set_yscale("log")
+        axv.axhline(1.0, color=_ELLIPSE_COLOUR, ls="--", lw=1.2, zorder=1)
+        axv.set_ylabel(r"$V_F / r_{\max}$")
+        vals = np.concatenate(vf_shown) if vf_shown else np.array([1.0])
+        vals = vals[np.isfinite(vals) & (vals > 0)]
+        top = max(float(vals.max()) if len(vals) else 1.0, 1.0)
+        bottom = max(float(vals.min()) if len(vals) else 1.0, 1e-8)  # dimensionless: a fixed floor
+        axv.set_ylim(min(bottom, 1.0) / 3.0, top * 3.0)
+    if zoom_ax is not None and burst is not None:
+        axq.axvspan(*burst, color="#ffd21f", alpha=0.35, zorder=0, lw=0)
+        zoom_ax.set_xlim(*burst)
+        zoom_ax.axvspan(*burst, color="#ffd21f", alpha=0.12, zorder=0, lw=0)
+        zoom_ax.grid(True, color="0.9", lw=0.6)
+        zoom_ax.set_ylabel(r"$q$")
+        n = sum(
+            1 for r in runs for e in r.events if e.kind == "jump" and burst[0] <= e.t <= burst[1]
+        )
+        whose = (
+            ""
+            if noise_free is None
+            else (" of the noisy run" if len(runs) == 1 else " of the noisy runs")
+        )
+        zoom_ax.set_xlabel(
+            r"$t$ (s): zoom on the shaded interval of the $q$ plot above"
+            + f"\n{_plural(n, 'switch')}{whose}"
+            + ("; the noise-free run light, dashed" if noise_free is not None else "")
+        )
+    for ax in list(axes.values())[:-1]:
         ax.tick_params(labelbottom=False)
+    if measured:
+        axf.legend(
+            [
+                Line2D([], [], color=Q_COLOURS[1], lw=1.4),
+                Line2D([], [], color=_MEAS_COLOUR, lw=0.8),
+            ],
+            [r"true $f_c$ (colour: $q$)", r"measured $f_c$ (what the law sees)"],
+            loc="lower right",
+            fontsize=8,
+            framealpha=0.9,
+        )
     # labels of the reference lines, outside the data, after the limits are final
     _right_labels(ax1, [(0.0, "surface", "black"), (p.x1_F, r"$x_1^F$", "0.35")])
     items = [
@@ -794,6 +1108,30 @@ def _draw_time(axes, runs, noise_free, p, d, f_c_max):
     _right_labels(axf, items)
     if x2s is not None and math.isfinite(x2s):
         _right_labels(ax2, [(x2s, r"$x_2^*$", _X2STAR_COLOUR)])
+    if u_lines:
+        _right_labels(axu, u_lines)
+    if axv is not None:
+        _right_labels(axv, [(1.0, r"$V_F = r_{\max}$", _ELLIPSE_COLOUR)])
+
+
+def lyapunov_ratio(d, x: np.ndarray) -> np.ndarray:
+    """V_F(x) / r_max at states ``x`` (n, 2): below 1 inside the certified level set L_VF(r_max).
+
+    Parameters
+    ----------
+    d : Design
+        Its P_f, x1_F and r_max.
+    x : ndarray, shape (n, 2)
+        States (mm, mm/s).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+    """
+    from .certify import lyapunov_value
+
+    x = np.asarray(x, dtype=float).reshape(-1, 2)
+    return np.asarray(lyapunov_value(d.P_f, d.x1_F, x[:, 0], x[:, 1]), dtype=float) / d.r_max
 
 
 # ---------------------------------------------------------------------------
@@ -850,6 +1188,8 @@ def _many_verdict(runs) -> str:
     nb = sum(1 for r in runs if r.metrics.bounced)
     js = [r.metrics.jumps for r in runs]
     jr = f"{min(js)}" if min(js) == max(js) else f"{min(js)}-{max(js)}"
+    if n == 1:
+        return f"1 run: {_verdict(runs[0], short=True)}"
     return f"{n} runs: {nb} bounced, jumps {jr}"
 
 
@@ -1054,34 +1394,47 @@ def plot_simulation(
         If a result has no dense samples (simulate with ``dense=True``).
     """
     runs = _as_runs(result)
+    if noise_free is not None and any(noise_free is r for r in runs):
+        noise_free = None  # the run itself: there is no noisy run to compare it with
     _check_runs(runs, noise_free)
     r0 = noise_free if noise_free is not None else runs[0]
     p = r0.params
-    geom = _design_geometry(design, p)
+    geom = _design_geometry(design, p, position_level=True)
     every = runs + ([noise_free] if noise_free is not None else [])
     plan = _plan(every, [p], [geom])
+    names = _time_panels(design, geom)
+    t_start, t_show, _ = _time_window(runs, noise_free)
+    burst = _switch_burst(every, t_start, t_show if t_show > t_start else t_start + 1.0)
 
-    fig = Figure(figsize=(20.5 if plan.panel else 15.5, 8.8))
+    height = 11.6 + (1.25 if burst else 0.0)
+    width = 20.5 if plan.panel else 15.5
+    fig = Figure(figsize=(width, height))
+    top, bottom = 1.0 - 0.95 / height, (0.8 if burst else 0.62) / height
     outer = fig.add_gridspec(
         1,
         2,
         width_ratios=[2.05 if plan.panel else 1.2, 1.0],
         left=0.05 if plan.panel else 0.055,
-        right=0.96,
-        top=0.885,
-        bottom=0.065,
+        right=1.0 - 1.1 / width,  # room for the labels of the reference lines
+        top=top,
+        bottom=bottom,
         wspace=0.12 if plan.panel else 0.15,
     )
-    left = outer[0].subgridspec(2, 1, height_ratios=[4.6, 1.0], hspace=0.16)
-    right = outer[1].subgridspec(4, 1, height_ratios=[1, 1, 1, 0.62], hspace=0.1)
+    left = outer[0].subgridspec(2, 1, height_ratios=[4.4, 1.25], hspace=0.13)
+    right_spec = outer[1]
+    zoom_ax = None
+    if burst:
+        split = right_spec.subgridspec(2, 1, height_ratios=[len(names) - 0.4, 0.8], hspace=0.085)
+        right_spec = split[0]
+        zoom_ax = fig.add_subplot(split[1], label="time:q zoom")
+    ratios = [1.0] * (len(names) - 1) + [0.6]
+    right = right_spec.subgridspec(len(names), 1, height_ratios=ratios, hspace=0.1)
     _fig7_phase(fig, left[0], left[1], plan, runs, noise_free, p, design, geom)
-    taxes = [fig.add_subplot(right[0], label="time:x1")]
-    taxes += [
-        fig.add_subplot(right[i], sharex=taxes[0], label=f"time:{n}")
-        for i, n in ((1, "x2"), (2, "f_c"), (3, "q"))
-    ]
-    _draw_time(taxes, runs, noise_free, p, design, r0.f_c_max)
-    taxes[0].set_title(r"time plots (colour: $q$)", fontsize=11)
+    taxes = {names[0]: fig.add_subplot(right[0], label=f"time:{names[0]}")}
+    for i, n in enumerate(names[1:], start=1):
+        taxes[n] = fig.add_subplot(right[i], sharex=taxes[names[0]], label=f"time:{n}")
+    _draw_time(taxes, runs, noise_free, p, design, r0.f_c_max, zoom_ax=zoom_ax, burst=burst)
+    taxes[names[0]].set_title(r"time plots (colour: $q$)", fontsize=11)
 
     head = title if title is not None else _header(r0)
     if noise_free is not None:
@@ -1090,7 +1443,7 @@ def plot_simulation(
         verdict = _many_verdict(runs)
     else:
         verdict = _verdict(runs[0], design)
-    fig.suptitle(f"{head}\n{verdict}", fontsize=11.5, y=0.985)
+    fig.suptitle(f"{head}\n{verdict}", fontsize=11.5, y=1.0 - 0.12 / height)
     if path is not None:
         save_figure(fig, path)
     return fig

@@ -71,6 +71,11 @@ class HybridArc:
     after each jump, so a jump appears as two points with the same t).
     ``dense_*`` hold samples for plotting, with ``dense_f_c`` the contact
     force; an empty array when dense output was not asked for.
+    ``dense_u`` and ``dense_f_meas``, when a method records them (the sampled
+    loop), hold the input u the actuator applied and the measured (filtered,
+    noisy) force at the same samples; None when the method does not record
+    them (the continuous methods: there u = kappa_q(x, f_c) and the measured
+    force is the true one).
     """
 
     t: np.ndarray
@@ -82,6 +87,8 @@ class HybridArc:
     dense_x: np.ndarray
     dense_q: np.ndarray
     dense_f_c: np.ndarray
+    dense_u: np.ndarray | None = None
+    dense_f_meas: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -646,6 +646,15 @@ def simulate_robot(
         X = np.insert(X, idx, np.array([e.x for e in cross]), axis=0)
         Q = np.insert(Q, idx, np.array([e.q for e in cross]))
         F = np.insert(F, idx, np.array([_force_after(e, params, robot) for e in cross]))
+    # what the loop applied and measured, at the same instants: u is the command of the
+    # last sample whose delay has passed (the first command before any arrived), the
+    # measured force that of the last sample (held between samples)
+    delay = robot.delay_at(float(robot.rate)) if robot.rate else 0.0
+    U = Fm = None
+    if len(r.t):
+        iu = np.clip(np.searchsorted(r.t + delay, t, side="right") - 1, 0, len(r.t) - 1)
+        im = np.clip(np.searchsorted(r.t, t, side="right") - 1, 0, len(r.t) - 1)
+        U, Fm = r.u[iu], r.f_meas[im]
     jumps = [e for e in r.events if e.kind == "jump"]
     J = np.zeros(len(t), dtype=int)
     for e in jumps:
@@ -658,7 +667,7 @@ def simulate_robot(
     arc = HybridArc(
         t=np.array([a[0] for a in pts]), j=np.array([a[1] for a in pts]),
         x=np.array([a[2] for a in pts], dtype=float), q=np.array([a[3] for a in pts]),
-        dense_t=t, dense_j=J, dense_x=X, dense_q=Q, dense_f_c=F,
+        dense_t=t, dense_j=J, dense_x=X, dense_q=Q, dense_f_c=F, dense_u=U, dense_f_meas=Fm,
     )  # fmt: skip
     touched = any(e.kind == "contact" for e in r.events) or (len(F) and F[0] > 0)
     m = Metrics(

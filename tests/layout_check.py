@@ -25,7 +25,7 @@ def _drawn_tick_labels(fig: Figure) -> list[Text]:
     """Tick labels that are drawn: ticks inside the view, labels switched on."""
     out = []
     for ax in fig.axes:
-        if not ax.get_visible():
+        if not ax.get_visible() or not ax.axison:  # ax.axis("off") draws no ticks
             continue
         for axis in (ax.xaxis, ax.yaxis):
             if not axis.get_visible():
@@ -112,11 +112,17 @@ def layout_problems(fig: Figure, tol: float = 1.0, ignore: tuple[str, ...] = ())
 
 
 def _related(a, b) -> bool:
-    """A legend box against its own texts, or texts of different legends, are not compared."""
-    if len(a) == 4 and b[2] is a[3] or len(b) == 4 and a[2] is b[3]:
-        return True
-    if len(a) == 4 and len(b) == 4:
+    """Pairs that are not compared: a legend box and any legend's text, texts of different legends.
+
+    A legend box is compared with free texts and with other legend boxes (the
+    texts of a legend are inside its box, so the boxes stand for them).
+    """
+    box_a, box_b = len(a) == 4, len(b) == 4
+    if box_a and box_b:
         return False
+    if box_a or box_b:
+        text = b if box_a else a
+        return text[2] is not None  # a legend's text: its own box, or compared box to box
     oa, ob = a[2], b[2]
     if oa is not None and ob is not None and oa is not ob:
         return True  # texts of two legends: the legend boxes are compared instead
