@@ -985,9 +985,9 @@ def _draw_time(axes: dict, runs, noise_free, p, d, f_c_max, zoom_ax=None, burst=
     many = len(runs) > 1 or noise_free is not None
     # (run, ls, lw, alpha, zorder, q colour): the noise-free run behind and lighter,
     # so the noisy runs (and their switches) stay visible on top of it
-    styles = [(r, "-", 1.1 if many else 1.6, 0.7 if many else 1.0, 3.0, "0.1") for r in runs]
+    styles = [(r, "-", 1.2 if many else 1.6, 0.7 if many else 1.0, 3.0, "0.1") for r in runs]
     if noise_free is not None:
-        styles.insert(0, (noise_free, (0, (5, 2.5)), 1.3, 0.9, 2.0, "0.62"))
+        styles.insert(0, (noise_free, (0, (5, 2.5)), 1.0, 0.9, 2.0, "0.62"))
     t_start, t_show, note = _time_window(runs, noise_free)
     t_show = t_show if t_show > t_start else t_start + 1.0
     measured = False
@@ -1660,6 +1660,11 @@ def plot_frontiers(rows) -> Figure:
         )  # fmt: skip
     ax.set_xscale("log")
     ax.set_yscale("log")
+    if 0 < len(kc) <= 12:  # the rows' own stiffnesses, in plain numbers, instead of 2 x 10^1
+        from matplotlib.ticker import NullFormatter
+
+        ax.set_xticks(kc, [_g(float(k)) for k in kc])
+        ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel(r"contact stiffness $k_c$ (N/mm)")
     ax.set_ylabel(r"farthest no-bounce start $|x_1^0|$ (mm)")
     ax.set_title(

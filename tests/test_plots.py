@@ -216,3 +216,190 @@ def test_plot_noise(worked):
     fig = plot_noise(cells, traces, clean, design=d, sigmas=[0.5, 2.0])
     assert any("0.5, 2 N" in t for t in _legend_texts(fig))
     plot_noise(cells, [], clean)  # no traces: just the noise-free run
+
+
+# ---------------------------------------------------------------------------
+# Fig. 7: what a control engineer looks for (#13 part 3)
+
+
+def _lines_data(ax):
+    return [ln for ln in ax.get_lines() if len(np.asarray(ln.get_xdata())) > 2]
+
+
+def _time_labels(fig) -> list[str]:
+    return [a.get_label() for a in fig.axes if a.get_label().startswith("time:")]
+
+
+def test_fig7_has_u_and_lyapunov_panels(worked):
+    d, r = worked
+    fig = plot_simulation(r, design=d)
+    assert _time_labels(fig) == [
+        "time:x1", "time:x2", "time:f_c", "time:u", "time:V_F", "time:q",
+    ]  # fmt: skip
+    # u(t) is kappa_q(x, f_c): kappa_P before the jump, kappa_F after it
+    from hybridforce.model import kappa_F, kappa_P
+
+    axu = _axes(fig, "time:u")
+    x, q, f = r.arc.dense_x, r.arc.dense_q, r.arc.dense_f_c
+    want = np.where(
+        q == 0, kappa_P(r.params)(x[:, 0], x[:, 1], f), kappa_F(r.params)(x[:, 0], x[:, 1], f)
+    )
+    got = np.full(len(x), np.nan)
+    for ln in _lines_data(axu):
+        y = np.asarray(ln.get_ydata(), dtype=float)
+        got = np.where(np.isfinite(y), y, got)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+    # V_F / r_max on a log axis, with the line 1 (the edge of L_VF(r_max)) and its label
+    axv = _axes(fig, "time:V_F")
+    assert axv.get_yscale() == "log"
+    assert any(np.allclose(ln.get_ydata(), 1.0) for ln in axv.get_lines())
+    assert any("r_{\\max}" in t.get_text() for t in axv.texts)
+    # without a design there is no certified level: no V_F panel
+    assert "time:V_F" not in _time_labels(plot_simulation(r))
+
+
+def test_fig7_draws_the_certified_level_set_of_V_P(worked):
+    d, r = worked
+    from hybridforce.certify import position_level
+
+    fig = plot_simulation(r, design=d)
+    c_P = position_level(d.loop_params(), d.x2_star)
+    assert any("V_P" in t and _g3(c_P) in t for t in _legend_texts(fig))
+    arcs = [
+        np.column_stack([ln.get_xdata(), ln.get_ydata()])
+        for ln in _axes(fig, "phase").get_lines()
+        if ln.get_color() == "#3f6fb5"
+    ]
+    assert len(arcs) == 1
+    arc = arcs[0]
+    assert arc[:, 0].max() <= 0.0  # x1 <= 0 only: the part the design certifies
+    np.testing.assert_allclose(arc[[0, -1], 1], [d.x2_star, -d.x2_star], rtol=1e-9)
+
+
+def _g3(x: float) -> str:
+    return f"{x:.3g}"
+
+
+def _noisy(d, law: str, sigma: float = 0.5):
+    from hybridforce.sampled import simulate_robot
+
+    p = d.loop_params()
+    clean = simulate(p, (-1.0, 0.0), 0, law=law, t_max=10.0)
+    noisy = simulate_robot(
+        p, d.robot.at_rate(1000.0), (-1.0, 0.0), 0, law=law, t_max=10.0, sigma=sigma
+    )
+    return noisy, clean
+
+
+def test_noisy_run_draws_measured_force_behind_the_true_one(worked):
+    d, _ = worked
+    noisy, clean = _noisy(d, "hybrid")
+    assert noisy.arc.dense_f_meas is not None and noisy.arc.dense_u is not None
+    fig = plot_simulation(noisy, design=d, noise_free=clean)
+    axf = _axes(fig, "time:f_c")
+    meas = [
+        ln
+        for ln in axf.get_lines()
+        if np.array_equal(np.asarray(ln.get_ydata()), noisy.arc.dense_f_meas)
+    ]
+    assert len(meas) == 1
+    true_z = [ln.get_zorder() for ln in _lines_data(axf) if ln is not meas[0]]
+    assert meas[0].get_linewidth() < 1.0 and meas[0].get_zorder() < min(true_z)
+    assert any("measured" in t.get_text() for t in axf.get_legend().get_texts())
+    # u of a sampled run is what it applied, not kappa of the true force
+    axu = _axes(fig, "time:u")
+    u = noisy.arc.dense_u
+    got = np.full(len(u), np.nan)
+    for ln in _lines_data(axu):
+        y = np.asarray(ln.get_ydata(), dtype=float)
+        if len(y) == len(u):
+            got = np.where(np.isfinite(y), y, got)
+    np.testing.assert_array_equal(got, u)
+    # a noise-free run has no measured trace and no legend for it
+    assert _axes(plot_simulation(clean, design=d), "time:f_c").get_legend() is None
+
+
+def test_noisy_threshold_switches_are_shown(worked):
+    # `simulate --sigma 0.5 --law threshold`: 9 switches within 20 ms of a 10 s run
+    d, _ = worked
+    noisy, clean = _noisy(d, "threshold")
+    jumps = [e.t for e in noisy.events if e.kind == "jump"]
+    assert len(jumps) >= 3
+    fig = plot_simulation(noisy, design=d, noise_free=clean)
+    axq = _axes(fig, "time:q")
+    lo, hi = axq.get_xlim()
+    assert hi < 0.5 * noisy.t_max  # not the whole run
+    assert hi >= max(jumps) and hi >= clean.metrics.settling_time  # every switch and the settling
+    zoom = _axes(fig, "time:q zoom")
+    zlo, zhi = zoom.get_xlim()
+    assert zlo < min(jumps) and max(jumps) < zhi and zhi - zlo < 0.1 * (hi - lo)
+    assert f"{len(jumps)} switches of the noisy run" in zoom.get_xlabel()
+    # the noise-free q is behind the noisy one, thinner and lighter
+    from matplotlib.colors import to_rgb
+
+    noisy_q = [ln for ln in axq.get_lines() if np.array_equal(ln.get_xdata(), noisy.arc.t)]
+    clean_q = [ln for ln in axq.get_lines() if np.array_equal(ln.get_xdata(), clean.arc.t)]
+    assert len(noisy_q) == len(clean_q) == 1
+    n, c = noisy_q[0], clean_q[0]
+    assert c.get_zorder() < n.get_zorder() and c.get_linewidth() <= n.get_linewidth()
+    assert sum(to_rgb(c.get_color())) > sum(to_rgb(n.get_color()))  # lighter
+
+
+def test_a_run_passed_as_its_own_noise_free_run_is_one_run(worked):
+    # `hforce simulate` (no --sigma) passes the run as noise_free too: "1 runs" in the header
+    d, r = worked
+    head = _suptitle(plot_simulation(r, design=d, noise_free=r))
+    assert "1 runs" not in head and "noise-free" not in head
+    two = _suptitle(
+        plot_simulation([r], design=d, noise_free=simulate(d.loop_params(), (-1.2, 0.0), 0))
+    )
+    assert "1 run: " in two and "1 runs" not in two
+
+
+def _label_rows(ax) -> dict[str, float]:
+    """Right-margin labels of an axes: text -> y in axes fraction."""
+    return {t.get_text(): t.xy[1] for t in ax.texts}
+
+
+def test_reference_line_labels_sit_at_their_lines():
+    # configs/very_stiff.yaml: gamma1 = 0.0003 N and gamma2 = 0.001 N on a 0-30 N axis
+    from hybridforce.config import load_config
+
+    d = design(
+        load_config(os.path.join(os.path.dirname(__file__), "..", "configs", "very_stiff.yaml"))
+    )
+    r = simulate(d.loop_params(), (-1.0, 0.0), 0)
+    fig = plot_simulation(r, design=d)
+    axf = _axes(fig, "time:f_c")
+    lo, hi = axf.get_ylim()
+    rows = _label_rows(axf)
+    merged = [k for k in rows if r"\gamma_1" in k and r"\gamma_2" in k]
+    assert len(merged) == 1  # one label for two lines that coincide at this scale
+    assert (
+        abs(rows[merged[0]] - (d.gamma2 - lo) / (hi - lo)) < 0.05
+    )  # beside the lines, not at 2.5 N
+    # `--x0 -20,0 --law disc`: x1^F and the surface share a label inside the axes' height
+    d0 = design(default_config())
+    fig = plot_simulation(simulate(d0.loop_params(), (-20.0, 0.0), 0, law="disc"), design=d0)
+    rows = _label_rows(_axes(fig, "time:x1"))
+    assert list(rows) == ["$x_1^F$, surface"]
+    assert 0.0 < rows["$x_1^F$, surface"] < 1.0
+
+
+def test_gamma_labels_are_not_on_the_trajectory(worked):
+    d, r = worked
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = plot_simulation(r, design=d)
+    FigureCanvasAgg(fig).draw()
+    ax = _axes(fig, "phase")
+    rend = fig.canvas.get_renderer()
+    pts = ax.transData.transform(r.arc.dense_x)
+    labels = [t for t in ax.texts if r"\ell_{\gamma" in t.get_text()]
+    assert len(labels) == 2
+    for t in labels:
+        bb = t.get_window_extent(rend)
+        inside = (
+            (pts[:, 0] > bb.x0) & (pts[:, 0] < bb.x1) & (pts[:, 1] > bb.y0) & (pts[:, 1] < bb.y1)
+        )
+        assert not inside.any(), t.get_text()
