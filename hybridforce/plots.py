@@ -796,6 +796,7 @@ def _phase_layers(
             fx = (0.0 - view.x0) / view.w
             fy = (geom["x2_star"] - view.y0) / view.h
             taken.append((fx - (6 + 24) / W, fx - 6 / W, fy - 9 / H, fy + 9 / H))
+            taken.append((fx - 9 / W, fx + 9 / W, fy - 3 / H, fy + 3 / H))  # its marker
     _draw_gammas(
         ax, p, view, leg, label_lines=detail, law=(noise_free or runs[0]).law, avoid=avoid,
         taken=taken,
@@ -949,10 +950,13 @@ def _time_window(runs, noise_free=None) -> tuple[float, float, str]:
     if show >= 0.7 * t_end:
         return t0, t_end, ""
     whose = "noise-free force" if noise_free is not None else "force"
+    switches = (
+        "every switch, and " if any(e.kind == "jump" for r in every for e in r.events) else ""
+    )
     return (
         t0,
         show,
-        f"; shown to {_g(show)} s of {_g(t_end)} s: every switch, and the {whose} within 2 % of $f_c^d$ after {_g(settled)} s",
+        f"; shown to {_g(show)} s of {_g(t_end)} s: {switches}the {whose} within 2 % of $f_c^d$ after {_g(settled)} s",
     )
 
 
@@ -1671,8 +1675,9 @@ def plot_frontiers(rows) -> Figure:
         "Table I, last columns: no-bounce frontiers against stiffness (starts from rest, q0 = 0)"
     )
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="lower left", fontsize=9.5)
-    fig.subplots_adjust(left=0.07, right=0.98, top=0.9, bottom=0.13)
+    # beside the axes: inside, it would hide the markers of the paper's columns
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9.5, borderaxespad=0.0)
+    fig.subplots_adjust(left=0.07, right=0.75, top=0.9, bottom=0.13)
     return fig
 
 
