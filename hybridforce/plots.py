@@ -1188,13 +1188,15 @@ def _verdict(r, d=None, short: bool = False) -> str:
 
 
 def _many_verdict(runs) -> str:
+    """The outcome of several runs in a line."""
     n = len(runs)
     nb = sum(1 for r in runs if r.metrics.bounced)
     js = [r.metrics.jumps for r in runs]
     jr = f"{min(js)}" if min(js) == max(js) else f"{min(js)}-{max(js)}"
+    what = _plural(n, "run")
     if n == 1:
-        return f"1 run: {_verdict(runs[0], short=True)}"
-    return f"{n} runs: {nb} bounced, jumps {jr}"
+        return f"{what}: {_verdict(runs[0], short=True)}"
+    return f"{what}: {nb} bounced, jumps {jr}"
 
 
 # ---------------------------------------------------------------------------
@@ -1360,7 +1362,7 @@ def _check_runs(runs, noise_free) -> None:
 def plot_simulation(
     result, path=None, design=None, title: str | None = None, noise_free=None
 ) -> Figure:
-    """Draw one run as in Fig. 7: the phase plane and x1, x2, f_c, q against t.
+    """Draw one run as in Fig. 7: the phase plane and x1, x2, f_c, u, V_F / r_max, q against t.
 
     The phase plane (x1 in mm, x2 in mm/s) shows the trajectory coloured by q,
     the switching lines ell_gamma1 and ell_gamma2 (Section III, drawn for
@@ -1368,9 +1370,22 @@ def plot_simulation(
     environment shaded, the equilibria (x1_P, 0) and (x1_F, 0), the jump,
     contact and release points and the start x0. With a design it adds the
     level set L_VF(r_max) = {x : (x - (x1_F, 0))^T P_f (x - (x1_F, 0)) = r_max}
-    and the admissible impact velocities 0 <= x2 <= x2* on x1 = 0 (Fig. 6).
-    When the region near the surface would be too small to read, a zoom
-    shows it: an inset where it hides no data, else a panel beside.
+    and the admissible impact velocities 0 <= x2 <= x2* on x1 = 0 (Fig. 6),
+    and the position controller's certified level set {V_P <= c_P} in x1 < 0
+    (:func:`position_level_arc`; none with an actuator limit, and the legend
+    says so). When the region near the surface would be too small to read, a
+    zoom shows it: an inset where it hides no data, else a panel beside.
+
+    The time plots share one window: the whole run, or, when everything
+    happens early, a window holding every jump, contact and release of every
+    run and the settling of the force (of the noise-free run when given); the
+    x axis label says so. The input u is what a sampled run applied
+    (``arc.dense_u``), else kappa_q(x, f_c) through the actuator limit.
+    V_F / r_max (with a design) is on a log axis with the line 1, the edge of
+    L_VF(r_max). A run that records its measured force (the sampled loop)
+    gets it drawn thin and grey behind the true f_c. When three or more
+    switches fall within 8 % of the window, a panel below zooms on them.
+    A noise-free run is drawn behind the others, thinner and lighter.
 
     Parameters
     ----------
@@ -1386,7 +1401,8 @@ def plot_simulation(
         Replaces the first title line (law, contact model, parameters); the
         verdict line is always shown.
     noise_free : SimulationResult, optional
-        A noise-free run drawn dashed over the others (Fig. 9).
+        A noise-free run drawn dashed behind the others (Fig. 9); ignored when
+        it is one of ``result`` itself.
 
     Returns
     -------
@@ -1413,7 +1429,9 @@ def plot_simulation(
     height = 11.6 + (1.25 if burst else 0.0)
     width = 20.5 if plan.panel else 15.5
     fig = Figure(figsize=(width, height))
-    top, bottom = 1.0 - 0.95 / height, (0.8 if burst else 0.62) / height
+    sampled_noisy = noise_free is not None and any(r.method == "sampled" for r in runs)
+    top = 1.0 - (1.17 if sampled_noisy else 0.95) / height
+    bottom = (0.8 if burst else 0.62) / height
     outer = fig.add_gridspec(
         1,
         2,
@@ -1428,7 +1446,7 @@ def plot_simulation(
     right_spec = outer[1]
     zoom_ax = None
     if burst:
-        split = right_spec.subgridspec(2, 1, height_ratios=[len(names) - 0.4, 0.8], hspace=0.085)
+        split = right_spec.subgridspec(2, 1, height_ratios=[len(names) - 0.4, 0.8], hspace=0.11)
         right_spec = split[0]
         zoom_ax = fig.add_subplot(split[1], label="time:q zoom")
     ratios = [1.0] * (len(names) - 1) + [0.6]
@@ -1442,7 +1460,12 @@ def plot_simulation(
 
     head = title if title is not None else _header(r0)
     if noise_free is not None:
+        # a sampled run says how it was sampled and its noise (its message, before the "; ")
+        notes = {r.message.split(";")[0] for r in runs if r.method == "sampled"}
+        note = notes.pop() if len(notes) == 1 and all(r.method == "sampled" for r in runs) else None
         verdict = f"noise-free: {_verdict(noise_free, design)}  |  {_many_verdict(runs)}"
+        if note:
+            verdict += f"\n{'the noisy run' if len(runs) == 1 else 'the noisy runs'}: {note}"
     elif len(runs) > 1:
         verdict = _many_verdict(runs)
     else:
