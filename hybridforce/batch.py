@@ -1,0 +1,857 @@
+"""The exact event loop for a whole batch of starts at once, as numpy arrays.
+
+:func:`run_batch` advances the event loop of :mod:`hybridforce.engine` with
+the closed-form numerics of :mod:`hybridforce.exact` for N starts of one loop
+(one design, law and contact model) together: every lane is one trajectory,
+and each round of the loop flows every active lane over its current piece.
+The numerics are those of :func:`~hybridforce.exact.first_up_root`, written
+for arrays: on each piece ``g(t) = n . x(t) + o`` is a constant plus
+``e^{-dt/2} (P C(t) + Q S(t))`` (or a quadratic on the constant-acceleration
+piece), its critical points are closed form (a arctan, an artanh, or a
+ratio), the first bracket ``g < 0 <= g`` between them is found by the same
+walk as the scalar code, and the root is located by the same safeguarded
+Newton iteration (``rtsafe``), vectorised over the lanes, to a few ulps.
+
+**The scalar engine stays the reference.** numpy's exp, atan2 and artanh
+may differ from ``math``'s in the last bit, so a lane's numbers can differ
+from the scalar run's by rounding. A verdict can depend on rounding only
+where a decision is taken on a value that is zero to rounding: a grazing
+contact (a maximum of g at 0), a start or an arrival on a guard, a tangential
+flow, a force exactly at a threshold when the state arrives, a state on the
+boundary of the early-stop set, two events at one instant. Every such
+decision is measured against its own scale (``|g| <= 1e-9`` of the sum of the
+magnitudes of its terms), and a lane that meets one is not guessed: it is
+rerun, from its start, on the scalar engine (:class:`~hybridforce.exact.ExactLoop`),
+and so is a lane whose root search does not converge, or that is still
+running after :data:`MAX_ROUNDS` rounds (chattering towards ``j_max``). A
+whole batch runs on the scalar engine when the loop has an actuator limit
+(``u_max``: the saturation state machine is left to the reference), a law
+that is not in the registry's four, or a contact model that is not affine
+(Hunt-Crossley: the ``ivp`` loop, as :func:`~hybridforce.simulate.verdict`).
+
+What it returns is what the studies use (:class:`BatchResult`): the verdict
+of :class:`~hybridforce.results.Verdict` (bounces, jumps, final state, final
+q, termination), the counts of contact and release events, the impact
+velocity, and how many pieces each lane flowed. Metrics over the pieces
+(peak force, settling) and dense output stay with :func:`~hybridforce.simulate.simulate`.
+
+:func:`first_up_roots` (the vectorised first upward root on one piece),
+:func:`in_K0` and :func:`in_level_set` (the certified sets, for arrays of
+starts) are public too.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .contact import KelvinVoigt, Unilateral
+from .engine import StopInside, as_contact_model
+from .exact import ExactLoop
+from .laws import Disc, Hybrid, PositionHysteresis, Threshold, switching_law
+from .model import Flow, Guard, LoopParams, kappa_P, lyapunov_value, piece_flow
+
+__all__ = [
+    "MAX_ROUNDS",
+    "TERMINATIONS",
+    "BatchResult",
+    "first_up_roots",
+    "flow_states",
+    "in_K0",
+    "in_level_set",
+    "run_batch",
+]
+
+_EPS4 = 4.0 * np.finfo(float).eps
+#: A decision value within this fraction of its own scale is rounding noise: the lane goes scalar.
+_TINY = 1e-9
+#: Rounds of the batched loop before the lanes still running go to the scalar engine.
+MAX_ROUNDS = 400
+#: Critical points walked per root search before a lane goes scalar (the scalar walk needs at most 4).
+_WALK = 6
+#: Newton/bisection iterations per root before a lane goes scalar.
+_NEWTON = 200
+
+#: Termination codes of :attr:`BatchResult.termination`, by index.
+TERMINATIONS = ("t_max", "j_max", "non_finite", "event_limit", "settled")
+_T_MAX, _J_MAX, _NON_FINITE, _EVENT_LIMIT, _SETTLED = range(5)
+
+_LAWS = (Hybrid, Disc, Threshold, PositionHysteresis)
+_MODELS = (KelvinVoigt, Unilateral)
+
+
+# ---------------------------------------------------------------------------
+# Closed form for arrays
+
+
+def _cs(f: Flow, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(e^{-dt/2} C(t), e^{-dt/2} S(t)) of :func:`hybridforce.model.cs`, for an array of t."""
+    s = f.s
+    h = 0.5 * f.d
+    if s < 0.0:
+        w = math.sqrt(-s)
+        e = np.exp(-h * t)
+        return e * np.cos(w * t), e * np.sin(w * t) / w
+    if s > 0.0:
+        mu = math.sqrt(s)
+        z = mu * t
+        small = z < 1.0
+        e = np.exp(-h * t)
+        zs = np.where(small, z, 0.0)
+        sh = np.where(z == 0.0, t, np.sinh(zs) / mu)
+        e1 = np.exp((mu - h) * np.where(small, 0.0, t))
+        e2 = np.exp((-mu - h) * np.where(small, 0.0, t))
+        return (
+            np.where(small, e * np.cosh(zs), 0.5 * (e1 + e2)),
+            np.where(small, e * sh, 0.5 * (e1 - e2) / mu),
+        )
+    e = np.exp(-h * t)
+    return e, e * t
+
+
+def flow_states(f: Flow, x1, x2, t) -> tuple[np.ndarray, np.ndarray]:
+    """State after time t on the piece ``f`` from (x1, x2), elementwise over arrays.
+
+    The formula of :func:`hybridforce.exact.flow_state` (not of
+    ``exact.affine_states``), so a lane equals the scalar run to rounding.
+
+    Parameters
+    ----------
+    f : Flow
+        The affine piece (k = 0 only with d = 0, as in H_cl).
+    x1, x2, t : ndarray
+        Initial states (mm, mm/s) and times (s), one shape.
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        x1(t), x2(t).
+    """
+    x1, x2, t = (np.asarray(v, dtype=float) for v in (x1, x2, t))
+    if f.k > 0.0:
+        xe = f.u / f.k
+        y0 = x1 - xe
+        ec, es = _cs(f, t)
+        h = 0.5 * f.d
+        return xe + ec * y0 + es * (x2 + h * y0), ec * x2 - es * (h * x2 + f.k * y0)
+    if f.d != 0.0:
+        raise ValueError("a k = 0 piece with damping does not occur in H_cl")
+    return x1 + x2 * t + 0.5 * f.u * t * t, x2 + f.u * t
+
+
+class _G:
+    """g(t) = n . x(t) + o along one piece for an array of lanes (the scalar ``exact._Scalar``)."""
+
+    def __init__(self, f: Flow, x1, x2, n1, n2, o):
+        self.f = f
+        self.quad = f.k <= 0.0
+        if not self.quad:
+            k, d = f.k, f.d
+            h = 0.5 * d
+            xe = f.u / k
+            y0 = x1 - xe
+            self.g_inf = n1 * xe + o
+            P = n1 * y0 + n2 * x2
+            Q = n1 * (x2 + h * y0) + n2 * (-h * x2 - k * y0)
+            self.P, self.Q = P, Q
+            s = f.s
+            self.A1 = Q - h * P
+            self.B1 = s * P - h * Q
+            self.under = s < 0.0
+        else:
+            u = f.u
+            self.c0 = n1 * x1 + n2 * x2 + o
+            self.c1 = n1 * x2 + n2 * u
+            self.c2 = 0.5 * n1 * u
+            self.under = False
+
+    def take(self, m: np.ndarray) -> _G:
+        """The lanes ``m`` (an index or mask array) only."""
+        out = object.__new__(_G)
+        out.f, out.quad, out.under = self.f, self.quad, self.under
+        names = ("c0", "c1", "c2") if self.quad else ("g_inf", "P", "Q", "A1", "B1")
+        for name in names:
+            setattr(out, name, getattr(self, name)[m])
+        return out
+
+    def value(self, t) -> tuple[np.ndarray, np.ndarray]:
+        """(g(t), the magnitude of its terms) per lane."""
+        if self.quad:
+            a, b = self.c1 * t, self.c2 * t * t
+            return self.c0 + t * (self.c1 + t * self.c2), np.abs(self.c0) + np.abs(a) + np.abs(b)
+        ec, es = _cs(self.f, t)
+        a, b = ec * self.P, es * self.Q
+        return self.g_inf + a + b, np.abs(self.g_inf) + np.abs(a) + np.abs(b)
+
+    def with_slope(self, t) -> tuple[np.ndarray, np.ndarray]:
+        if self.quad:
+            return self.c0 + t * (self.c1 + t * self.c2), self.c1 + 2.0 * t * self.c2
+        ec, es = _cs(self.f, t)
+        return self.g_inf + ec * self.P + es * self.Q, ec * self.A1 + es * self.B1
+
+    def candidates(self, T: np.ndarray) -> np.ndarray:
+        """Critical points (shape (K, n)), in order; NaN or <= 0 entries are skipped, >= T ends."""
+        n = T.shape[0]
+        f = self.f
+        if self.quad:
+            c1, c2 = self.c1, self.c2
+            with np.errstate(divide="ignore", invalid="ignore"):
+                c = -c1 / (2.0 * c2)
+            c = np.where((c2 != 0.0) & (c > 0.0), c, np.nan)
+            return np.vstack([c, np.full(n, np.inf)])
+        a1, b1 = self.A1, self.B1
+        s = f.s
+        if s < 0.0:
+            w = math.sqrt(-s)
+            phi = np.arctan2(b1 / w, a1)
+            base = phi + 0.5 * math.pi
+            m = np.floor(-base / math.pi) + 1
+            self.amp = np.hypot(self.P, self.Q / w)
+            return np.vstack([(base + (m + i) * math.pi) / w for i in range(_WALK)])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if s > 0.0:
+                mu = math.sqrt(s)
+                r = np.where(b1 != 0.0, -a1 * mu / b1, np.inf)
+                ok = (0.0 < r) & (r < 1.0)
+                c = np.where(ok, np.arctanh(np.where(ok, r, 0.0)) / mu, np.nan)
+            else:
+                c = np.where(b1 != 0.0, -a1 / b1, np.nan)
+                c = np.where(c > 0.0, c, np.nan)
+        return np.vstack([c, np.full(n, np.inf)])
+
+
+def _quad_root(g: _G, a, b):
+    """The cancellation-free root of the quadratic in [a, b] (``exact._quadratic_root_in``), NaN if none."""
+    c0, c1, c2 = g.c0, g.c1, g.c2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        disc = c1 * c1 - 4.0 * c2 * c0
+        q = -0.5 * (c1 + np.copysign(np.sqrt(np.maximum(disc, 0.0)), c1))
+        r1 = np.where(c2 == 0.0, np.where(c1 != 0.0, -c0 / c1, np.nan), q / c2)
+        r2 = np.where((c2 != 0.0) & (q != 0.0), c0 / q, np.nan)
+    r1 = np.where((c2 != 0.0) & (disc < 0.0), np.nan, r1)
+    r2 = np.where((c2 != 0.0) & (disc < 0.0), np.nan, r2)
+    in1 = (a <= r1) & (r1 <= b)
+    in2 = (a <= r2) & (r2 <= b)
+    return np.where(in1 & in2, np.minimum(r1, r2), np.where(in1, r1, np.where(in2, r2, np.nan)))
+
+
+def _rtsafe(g: _G, a, b) -> tuple[np.ndarray, np.ndarray]:
+    """The root of g in [a, b] per lane (g monotone, changing sign): (root, unsure)."""
+    n = a.shape[0]
+    out = np.full(n, np.nan)
+    unsure = np.zeros(n, dtype=bool)
+    idx = np.arange(n)
+    if g.quad:
+        r = _quad_root(g, a, b)
+        got = ~np.isnan(r)
+        out[got] = r[got]
+        idx = idx[~got]
+        if idx.size == 0:
+            return out, unsure
+        g, a, b = g.take(idx), a[idx], b[idx]
+    ga, _ = g.value(a)
+    sign = np.where(ga < 0.0, 1.0, -1.0)
+    lo, hi = a.copy(), b.copy()
+    x = 0.5 * (lo + hi)
+    dx_old = dx = hi - lo
+    f, df = g.with_slope(x)
+    f, df = sign * f, sign * df
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for _ in range(_NEWTON):
+            zero = f == 0.0
+            out[idx[zero]] = x[zero]
+            lo = np.where(f < 0.0, x, lo)
+            hi = np.where(f < 0.0, hi, x)
+            bis = (((x - hi) * df - f) * ((x - lo) * df - f) > 0.0) | (
+                np.abs(2.0 * f) > np.abs(dx_old * df)
+            )
+            dx_old = dx
+            dx = np.where(bis, 0.5 * (hi - lo), f / df)
+            xn = np.where(bis, lo + dx, x - dx)
+            done = ~zero & ((xn == x) | (np.abs(dx) <= _EPS4 * np.abs(xn)))
+            out[idx[done]] = xn[done]
+            keep = ~(zero | done)
+            if not keep.any():
+                return out, unsure
+            if not keep.all():
+                g = g.take(keep)
+                idx, xn, lo, hi, dx, dx_old, sign = (
+                    v[keep] for v in (idx, xn, lo, hi, dx, dx_old, sign)
+                )
+            x = xn
+            f, df = g.with_slope(x)
+            f, df = sign * f, sign * df
+    unsure[idx] = True
+    return out, unsure
+
+
+def first_up_roots(
+    f: Flow, x1, x2, n1, n2, o, T, exact_start=None
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`hybridforce.exact.first_up_root` for arrays of lanes on one piece.
+
+    The first t in (0, T] where ``n . x(t) + o`` goes from < 0 to >= 0, by the
+    scalar code's walk over the critical points and its safeguarded Newton
+    iteration, elementwise.
+
+    Parameters
+    ----------
+    f : Flow
+        The affine piece (one for every lane).
+    x1, x2 : ndarray
+        Initial states (mm, mm/s).
+    n1, n2, o : float or ndarray
+        The guard n1 x1 + n2 x2 + o >= 0 (per lane, or one for all).
+    T : ndarray
+        Horizons (s).
+    exact_start : ndarray of bool, optional
+        Lanes whose state is exactly the scalar run's (an input, not the end
+        of a flowed piece): their g(0) needs no rounding check.
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        The event times (NaN: none within T) and ``unsure``, the lanes where a
+        decision was within rounding of zero or the search did not converge
+        (their result is not to be used: run them on the scalar engine).
+    """
+    x1, x2, T = (np.asarray(v, dtype=float) for v in (x1, x2, T))
+    n = x1.shape[0]
+    n1, n2, o = (np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in (n1, n2, o))
+    if exact_start is None:
+        exact_start = np.zeros(n, dtype=bool)
+    g = _G(f, x1, x2, n1, n2, o)
+    out = np.full(n, np.nan)
+    unsure = np.zeros(n, dtype=bool)
+    ta = np.zeros(n)
+    ga, mag = g.value(ta)
+    unsure |= ~exact_start & (ga != 0.0) & (np.abs(ga) <= _TINY * mag)
+    first = np.ones(n, dtype=bool)
+    live = np.ones(n, dtype=bool)
+    bra_a = np.zeros(n)
+    bra_b = np.zeros(n)
+    bracket = np.zeros(n, dtype=bool)
+    cands = g.candidates(T)
+    under = g.under
+    rows = list(cands)
+    with np.errstate(invalid="ignore", over="ignore"):
+        for c in rows:
+            if not live.any():
+                break
+            is_T = ~(c < T)  # inf and >= T end the walk; NaN: skip
+            is_T &= ~np.isnan(c)
+            step = live & (is_T | (c > 0.0))
+            if not step.any():
+                continue
+            tb = np.where(is_T, T, c)
+            gb, magb = g.value(np.where(step, tb, 0.0))
+            unsure |= step & (np.abs(gb) <= _TINY * magb)
+            up = step & (ga < 0.0) & (0.0 <= gb)
+            exact_hit = up & (gb == 0.0)
+            out[exact_hit] = tb[exact_hit]
+            br = up & ~exact_hit
+            bra_a[br], bra_b[br], bracket[br] = ta[br], tb[br], True
+            live &= ~up
+            step &= ~up
+            stop = step & is_T
+            if under:
+                amp = g.amp
+                stop |= step & ~is_T & (((ga < gb) & (gb < 0.0)) | ((ga > gb) & (gb > 0.0)))
+                decayed = (g.g_inf < 0.0) & (amp * np.exp(-0.5 * f.d * tb) < -g.g_inf)
+                stop |= step & ~first & decayed & (gb < 0.0)
+            live &= ~stop
+            step &= ~stop
+            first = np.where(step, False, first)
+            ta = np.where(step, tb, ta)
+            ga = np.where(step, gb, ga)
+    unsure |= live  # the walk did not end within _WALK critical points
+    if bracket.any():
+        ib = np.nonzero(bracket)[0]
+        r, bad = _rtsafe(g.take(ib), bra_a[ib], bra_b[ib])
+        out[ib] = r
+        unsure[ib] |= bad
+    return out, unsure
+
+
+# ---------------------------------------------------------------------------
+# The batched event loop
+
+
+@dataclass(frozen=True, eq=False)
+class BatchResult:
+    """The outcome of every lane of :func:`run_batch` (arrays of shape (N,)).
+
+    Attributes
+    ----------
+    bounced : ndarray of bool
+        A return to x1 < 0 after first contact (``Verdict.bounced``).
+    bounces, jumps, contacts, releases, pieces : ndarray of int
+        Returns to x1 < 0, jumps (the final j), contact and release events,
+        and flowed pieces (the last included).
+    final_x : ndarray, shape (N, 2)
+        The final state.
+    final_q : ndarray of int
+        The final mode.
+    termination : ndarray of int
+        Index into :data:`TERMINATIONS`.
+    impact : ndarray
+        x2 at the first contact from x1 < 0 (mm/s), NaN when none.
+    scalar : ndarray of bool
+        The lanes that ran on the scalar engine (a decision within rounding,
+        or a case the batch does not take).
+    """
+
+    bounced: np.ndarray
+    bounces: np.ndarray
+    jumps: np.ndarray
+    contacts: np.ndarray
+    releases: np.ndarray
+    pieces: np.ndarray
+    final_x: np.ndarray
+    final_q: np.ndarray
+    termination: np.ndarray
+    impact: np.ndarray
+    scalar: np.ndarray
+
+    def terminations(self) -> list[str]:
+        """The termination of every lane, by name.
+
+        Returns
+        -------
+        list of str
+        """
+        return [TERMINATIONS[int(i)] for i in self.termination]
+
+
+class _Table:
+    """The loop's pieces and guards for one (params, law, model), by small integer ids."""
+
+    def __init__(self, p: LoopParams, law: str, model):
+        sw = switching_law(law, p)
+        self.sw, self.model, self.ctrl = sw, model, sw.controllers()
+        self.flows = {}
+        for q in sw.modes:
+            for contact in (False, True):
+                self.flows[(q, contact)] = piece_flow(self.ctrl[q], model, contact, p.mass)
+        self.guards: list[Guard] = []
+        ids: dict[Guard, int] = {}
+        self.config: dict[tuple[int, bool, bool], tuple[int, ...]] = {}
+        for q in sw.modes:
+            for side in (False, True):
+                for contact in (False, True):
+                    if contact and not side:
+                        continue
+                    if isinstance(model, KelvinVoigt) and side != contact:
+                        continue
+                    gs = model.guards(side, contact) + sw.guards(q, side, contact, model)
+                    row = []
+                    for gd in gs:
+                        if gd not in ids:
+                            ids[gd] = len(self.guards)
+                            self.guards.append(gd)
+                        row.append(ids[gd])
+                    self.config[(q, side, contact)] = tuple(row)
+        ng = len(self.guards)
+        # rev[g, h + 1]: guard g watches guard h's line from the other side (h = -1: none)
+        self.rev = np.zeros((ng, ng + 1), dtype=bool)
+        for a, ga in enumerate(self.guards):
+            for b, gb in enumerate(self.guards):
+                self.rev[a, b + 1] = ga.reverse_of(gb)
+        self.g_n1 = np.array([gd.n1 for gd in self.guards])
+        self.g_n2 = np.array([gd.n2 for gd in self.guards])
+        self.g_o = np.array([gd.o for gd in self.guards])
+        self.g_jump = np.array([gd.kind == "jump" for gd in self.guards])
+        self.g_q = np.array([-1 if gd.q is None else gd.q for gd in self.guards])
+        self.g_side = np.array([bool(gd.side) for gd in self.guards])
+        self.g_contact = np.array([bool(gd.contact) for gd in self.guards])
+        self.g_kind_contact = np.array([gd.kind == "contact" for gd in self.guards])
+        self.g_kind_release = np.array([gd.kind == "release" for gd in self.guards])
+
+
+def _settle(sw, q, x1, x2, fc, side, initial: bool):
+    """The jump map (``settle``/``initial_q``) for arrays: (new q, margin, scale) of its decision."""
+    p = sw.p
+    zero = np.zeros_like(x1)
+    if isinstance(sw, Disc):
+        return side.astype(int), np.ones_like(x1), zero
+    if isinstance(sw, Threshold):
+        g2 = p.gamma2
+        return (fc >= g2).astype(int), fc - g2, np.abs(fc) + abs(g2)
+    if isinstance(sw, Hybrid):
+        g1, g2 = p.gamma1, p.gamma2
+        up = (q == 0) & (fc >= g2)
+        down = (q == 1) & (fc <= g1)
+        margin = np.where(q == 0, fc - g2, fc - g1)
+        scale = np.abs(fc) + np.where(q == 0, abs(g2), abs(g1))
+        return np.where(up, 1, np.where(down, 0, q)), margin, scale
+    phi1, phi2 = sw.phi1, sw.phi2  # PositionHysteresis
+    ax = np.abs(x1)
+    up = (q == 0) & (ax <= phi1)
+    down = (q == 1) & (ax >= phi2)
+    margin = np.where(q == 0, ax - phi1, ax - phi2)
+    scale = ax + np.where(q == 0, phi1, phi2)
+    return np.where(up, 1, np.where(down, 0, q)), margin, scale
+
+
+def _force(model, x1, x2, contact):
+    return np.where(contact, model.k_c * x1 + model.b_c * x2, 0.0)
+
+
+def _scalar_fill(res: dict, lanes, p, x0, q0, law, model, t_max, j_max, stop) -> None:
+    """Run ``lanes`` on the scalar engine (the reference) and write their outcome into ``res``."""
+    loop = ExactLoop
+    if not model.is_affine:
+        from .reference import IvpLoop  # lazy: scipy.integrate costs start-up
+
+        loop = IvpLoop
+    for i in lanes:
+        run = loop.start(p, (float(x0[i, 0]), float(x0[i, 1])), int(q0[i]), law, model, t_max, j_max, stop)  # fmt: skip
+        kinds = [e.kind for e in run.events]
+        res["bounces"][i] = run.bounces
+        res["jumps"][i] = run.j
+        res["contacts"][i] = kinds.count("contact")
+        res["releases"][i] = kinds.count("release")
+        res["pieces"][i] = len(run.pieces)
+        res["x1"][i], res["x2"][i] = run.x1, run.x2
+        res["q"][i] = run.q
+        res["term"][i] = TERMINATIONS.index(run.termination)
+        res["impact"][i] = math.nan if run.impact is None else run.impact
+        res["scalar"][i] = True
+
+
+def run_batch(
+    params: LoopParams,
+    x0,
+    q0=0,
+    *,
+    law: str = "hybrid",
+    contact="kelvin-voigt",
+    t_max: float = 10.0,
+    j_max: int = 1000,
+    stop: StopInside | None = None,
+) -> BatchResult:
+    """The exact event loop from every start of ``x0`` at once: :func:`~hybridforce.simulate.verdict` for a batch.
+
+    Parameters
+    ----------
+    params : LoopParams
+        The loop (one for the whole batch).
+    x0 : array_like, shape (N, 2)
+        Initial states (mm, mm/s).
+    q0 : int or array_like of int, shape (N,)
+        Initial modes.
+    law : str
+        Registered law.
+    contact : str or ContactModel
+        Registered contact model, by name, or a model instance.
+    t_max : float
+        Final flow time (s).
+    j_max : int
+        Jump limit.
+    stop : StopInside, optional
+        Early stop inside a certified invariant set (as in ``verdict``).
+
+    Returns
+    -------
+    BatchResult
+        Lane i equals ``verdict(params, x0[i], q0[i], ...)`` on verdicts,
+        counts and mode, and its final state to rounding.
+    """
+    x0 = np.asarray(x0, dtype=float).reshape(-1, 2)
+    N = x0.shape[0]
+    q0 = np.broadcast_to(np.asarray(q0, dtype=int), (N,)).copy()
+    model = as_contact_model(contact, params)
+    sw = switching_law(law, params)  # ValueError names the registered laws
+    t_max, j_max = float(t_max), int(j_max)
+    res = dict(
+        bounces=np.zeros(N, dtype=int), jumps=np.zeros(N, dtype=int), contacts=np.zeros(N, dtype=int),
+        releases=np.zeros(N, dtype=int), pieces=np.zeros(N, dtype=int), x1=x0[:, 0].copy(), x2=x0[:, 1].copy(),
+        q=q0.copy(), term=np.zeros(N, dtype=int), impact=np.full(N, np.nan), scalar=np.zeros(N, dtype=bool),
+    )  # fmt: skip
+    batchable = (
+        type(sw) in _LAWS
+        and type(model) in _MODELS
+        and params.u_max == math.inf
+        and set(np.unique(q0)) <= set(sw.modes)
+    )
+    if not batchable or N == 0:
+        _scalar_fill(res, range(N), params, x0, q0, law, model, t_max, j_max, stop)
+        return _freeze(res)
+    _batch_loop(res, _Table(params, law, model), params, x0, q0, t_max, j_max, stop)
+    redo = np.nonzero(res["scalar"])[0]
+    _scalar_fill(res, redo, params, x0, q0, law, model, t_max, j_max, stop)
+    return _freeze(res)
+
+
+def _freeze(res: dict) -> BatchResult:
+    return BatchResult(
+        bounced=res["bounces"] > 0, bounces=res["bounces"], jumps=res["jumps"], contacts=res["contacts"],
+        releases=res["releases"], pieces=res["pieces"], final_x=np.column_stack([res["x1"], res["x2"]]),
+        final_q=res["q"], termination=res["term"], impact=res["impact"], scalar=res["scalar"],
+    )  # fmt: skip
+
+
+def _batch_loop(res, tab: _Table, p, x0, q0, t_max, j_max, stop) -> None:
+    """The rounds of the loop over all lanes; lanes it cannot decide are marked ``scalar``."""
+    model, sw = tab.model, tab.sw
+    N = x0.shape[0]
+    x1, x2 = x0[:, 0].copy(), x0[:, 1].copy()
+    q = q0.copy()
+    # the start: classify (side, contact) as ContactModel.classify, with accel = kappa - f_c (no mass)
+    fa = model.k_c * x1 + model.b_c * x2
+    acc = np.empty(N)
+    for qq in sw.modes:
+        m = q == qq
+        if m.any():
+            acc[m] = tab.ctrl[qq](x1[m], x2[m], fa[m]) - fa[m]
+    side = np.where(x1 != 0.0, x1 > 0.0, np.where(x2 != 0.0, x2 > 0.0, acc >= 0.0))
+    if isinstance(model, Unilateral):
+        contact = side & np.where(fa != 0.0, fa > 0.0, model.k_c * x2 + model.b_c * acc >= 0.0)
+    else:
+        contact = side.copy()
+    touched = side & contact
+    fc = _force(model, x1, x2, contact)
+    qn, _, _ = _settle(sw, q, x1, x2, fc, side, True)
+    j = (qn != q).astype(int)
+    q = qn
+    t = np.zeros(N)
+    on = np.full(N, -1)  # the guard of the event just applied (-1: none)
+    exact = np.ones(N, dtype=bool)  # the state is the input, bit for bit
+    bounces = np.zeros(N, dtype=int)
+    contacts = np.zeros(N, dtype=int)
+    releases = np.zeros(N, dtype=int)
+    pieces = np.zeros(N, dtype=int)
+    impact = np.full(N, np.nan)
+    term = np.full(N, _T_MAX)
+    scalar = np.zeros(N, dtype=bool)
+    active = np.ones(N, dtype=bool)
+    limit = 20 * j_max + 10_000
+    n1g, n2g, og = tab.g_n1, tab.g_n2, tab.g_o
+    for rnd in range(MAX_ROUNDS + 1):
+        act = np.nonzero(active)[0]
+        if act.size == 0:
+            break
+        if rnd == MAX_ROUNDS or rnd >= limit:
+            if rnd >= limit:
+                term[act] = _EVENT_LIMIT
+                active[act] = False
+                break
+            scalar[act] = True
+            active[act] = False
+            break
+        jm = j[act] >= j_max
+        if jm.any():
+            term[act[jm]] = _J_MAX
+            active[act[jm]] = False
+            act = act[~jm]
+        if stop is not None and act.size:
+            a1, a2 = x1[act], x2[act]
+            v = lyapunov_value(stop.P, stop.x1_F, a1, a2)
+            cand = (q[act] == 1) & contact[act]
+            near = cand & ~exact[act] & (np.abs(v - stop.r) <= _TINY * abs(stop.r))
+            scalar[act[near]] = True
+            st = cand & (v <= stop.r)
+            term[act[st]] = _SETTLED
+            active[act[st | near]] = False
+            act = act[~(st | near)]
+        if act.size == 0:
+            continue
+        tau = np.full(act.size, np.nan)
+        hit = np.full(act.size, -1)
+        unsure = np.zeros(act.size, dtype=bool)
+        xa1, xa2 = x1[act], x2[act]
+        qa, sa, ca, oa, ea = q[act], side[act], contact[act], on[act], exact[act]
+        T = t_max - t[act]
+        for key, gids in tab.config.items():
+            cq, cside, ccont = key
+            m = np.nonzero((qa == cq) & (sa == cside) & (ca == ccont))[0]
+            if m.size == 0:
+                continue
+            f = tab.flows[(cq, ccont)]
+            y1, y2, ee, om = xa1[m], xa2[m], ea[m], oa[m]
+            # _at_once: x on the guard's line (or on the reversed guard of the last event) and the flow enters
+            at = np.full(m.size, -1)
+            acc_f = -f.k * y1 - f.d * y2 + f.u
+            for gid in gids:
+                n1, n2, o = n1g[gid], n2g[gid], og[gid]
+                val = n1 * y1 + n2 * y2 + o
+                vmag = np.abs(n1 * y1) + np.abs(n2 * y2) + abs(o)
+                rev = tab.rev[gid, om + 1]
+                g1 = n1 * y2 + n2 * acc_f
+                g2 = n1 * acc_f + n2 * (-f.k * y2 - f.d * acc_f)
+                enters = np.where(g1 != 0.0, g1 > 0.0, g2 > 0.0)
+                cond = ((val == 0.0) | rev) & enters & (at < 0)
+                free = at < 0
+                # rounding: a value zero to rounding, or a tangential flow on the line
+                g1mag = np.abs(n1 * y2) + np.abs(n2) * (
+                    np.abs(f.k * y1) + np.abs(f.d * y2) + abs(f.u)
+                )
+                shaky = (
+                    ~ee
+                    & free
+                    & (
+                        ((val != 0.0) & ~rev & (np.abs(val) <= _TINY * vmag))
+                        | (((val == 0.0) | rev) & (np.abs(g1) <= _TINY * g1mag))
+                    )
+                )
+                unsure[m[shaky]] = True
+                at = np.where(cond, gid, at)
+            got = at >= 0
+            tau[m[got]] = 0.0
+            hit[m[got]] = at[got]
+            rest = np.nonzero(~got)[0]
+            if rest.size == 0:
+                continue
+            mr = m[rest]
+            r1, r2, er, onr = y1[rest], y2[rest], ee[rest], om[rest]
+            tt = T[mr].copy()
+            hh = np.full(rest.size, -1)
+            for gid in gids:
+                # the scalar code skips the at-t=0 rounding check on the guard just fired
+                # and on its reverse: the event put the state on that line
+                ex = er | tab.rev[gid, onr + 1] | (onr == gid)
+                r, bad = first_up_roots(f, r1, r2, n1g[gid], n2g[gid], og[gid], tt, ex)
+                found = ~np.isnan(r)
+                take = found & ((r < tt) | (hh < 0))
+                tie = found & (hh >= 0) & (np.abs(r - tt) <= _TINY * np.abs(tt))
+                unsure[mr[bad | tie]] = True
+                tt = np.where(take, r, tt)
+                hh = np.where(take, gid, hh)
+            tau[mr] = tt
+            hit[mr] = hh
+        scalar[act[unsure]] = True
+        active[act[unsure]] = False
+        keep = ~unsure
+        act, tau, hit = act[keep], tau[keep], hit[keep]
+        if act.size == 0:
+            continue
+        # flow every lane over its piece
+        qa, ca = q[act], contact[act]
+        nx1, nx2 = x1[act].copy(), x2[act].copy()
+        for (cq, ccont), f in tab.flows.items():
+            m = np.nonzero((qa == cq) & (ca == ccont) & (tau > 0.0))[0]
+            if m.size:
+                nx1[m], nx2[m] = flow_states(f, x1[act[m]], x2[act[m]], tau[m])
+        moved = tau > 0.0
+        exact[act[moved]] = False
+        pieces[act] += 1
+        t[act] += tau
+        x1[act], x2[act] = nx1, nx2
+        on[act] = hit
+        bad = ~(np.isfinite(nx1) & np.isfinite(nx2))
+        term[act[bad]] = _NON_FINITE
+        none = ~bad & (hit < 0)
+        term[act[none]] = _T_MAX
+        active[act[bad | none]] = False
+        ev = ~bad & ~none
+        act, hit = act[ev], hit[ev]
+        if act.size == 0:
+            continue
+        jmp = tab.g_jump[hit]
+        ja, jq = act[jmp], tab.g_q[hit[jmp]]
+        j[ja] += 1
+        q[ja] = jq
+        reg = ~jmp
+        ra, rh = act[reg], hit[reg]
+        if ra.size == 0:
+            continue
+        was_side = side[ra].copy()
+        side[ra] = tab.g_side[rh]
+        contact[ra] = tab.g_contact[rh]
+        bnc = was_side & ~side[ra] & touched[ra]
+        bounces[ra[bnc]] += 1
+        kc = tab.g_kind_contact[rh]
+        contacts[ra[kc]] += 1
+        releases[ra[tab.g_kind_release[rh]]] += 1
+        first_impact = kc & ~was_side & np.isnan(impact[ra])
+        impact[ra[first_impact]] = x2[ra[first_impact]]
+        touched[ra[kc]] = True
+        fc = _force(model, x1[ra], x2[ra], contact[ra])
+        qn, margin, scale = _settle(sw, q[ra], x1[ra], x2[ra], fc, side[ra], False)
+        shaky = ~exact[ra] & (np.abs(margin) <= _TINY * scale)
+        scalar[ra[shaky]] = True
+        active[ra[shaky]] = False
+        jumped = qn != q[ra]
+        j[ra[jumped]] += 1
+        q[ra] = qn
+    res.update(
+        bounces=bounces, jumps=j, contacts=contacts, releases=releases, pieces=pieces, x1=x1, x2=x2, q=q,
+        term=term, impact=impact, scalar=scalar,
+    )  # fmt: skip
+
+
+# ---------------------------------------------------------------------------
+# Certified sets for arrays of starts
+
+
+def in_level_set(P: np.ndarray, x1_F: float, r: float, x1, x2) -> np.ndarray:
+    """V_F(x) <= r for arrays of states (:func:`hybridforce.basin.in_level_set`, the same arithmetic).
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        P_f.
+    x1_F : float
+        The force-loop equilibrium (mm).
+    r : float
+        The level.
+    x1, x2 : ndarray
+        States (mm, mm/s).
+
+    Returns
+    -------
+    ndarray of bool
+    """
+    x1 = np.asarray(x1, dtype=float)
+    x2 = np.broadcast_to(np.asarray(x2, dtype=float), x1.shape)
+    return np.asarray(lyapunov_value(P, x1_F, x1, x2) <= r)
+
+
+def in_K0(p: LoopParams, x2_star: float, x1, x2) -> np.ndarray:
+    """:func:`hybridforce.basin.in_K0` for arrays of starts (q0 = 0).
+
+    The kappa_P free flight from every x1 < 0 to the surface, its first root
+    by :func:`first_up_roots`; a start whose impact velocity lies within
+    rounding of 0 or x2*, or whose root search is unsure, is decided by the
+    scalar function.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop.
+    x2_star : float
+        The admissible impact velocity (mm/s).
+    x1, x2 : ndarray
+        Starts (mm, mm/s).
+
+    Returns
+    -------
+    ndarray of bool
+    """
+    from .basin import in_K0 as scalar_in_K0
+    from .certify import _horizon
+
+    x1 = np.asarray(x1, dtype=float)
+    x2 = np.broadcast_to(np.asarray(x2, dtype=float), x1.shape)
+    a1, a2 = x1.ravel(), x2.ravel()
+    out = np.zeros(a1.shape, dtype=bool)
+    on = a1 == 0.0
+    out[on] = (0.0 <= a2[on]) & (a2[on] <= x2_star)
+    neg = np.nonzero(a1 < 0.0)[0]
+    if neg.size:
+        f = piece_flow(kappa_P(p), KelvinVoigt(p.k_c, p.b_c), False, p.mass)
+        T = np.full(neg.size, _horizon(p))
+        r, unsure = first_up_roots(f, a1[neg], a2[neg], 1.0, 0.0, 0.0, T, np.ones(neg.size, bool))
+        got = ~np.isnan(r)
+        v = np.full(neg.size, np.nan)
+        if got.any():
+            v[got] = flow_states(f, a1[neg][got], a2[neg][got], r[got])[1]
+        inside = got & (0.0 <= v) & (v <= x2_star)
+        scale = abs(x2_star) + np.abs(v)
+        unsure |= got & ((np.abs(v) <= _TINY * scale) | (np.abs(v - x2_star) <= _TINY * scale))
+        out[neg] = inside
+        for i in neg[unsure]:
+            out[i] = scalar_in_K0(p, x2_star, float(a1[i]), float(a2[i]))
+    return out.reshape(x1.shape)
