@@ -2,7 +2,10 @@
 
 :func:`basin` simulates the closed loop (exact, closed form) from every point
 of an N x N grid of initial states (x1, x2) with a fixed q0, and sets the
-outcome against the certified estimates of the design:
+outcome against the certified estimates of the design. The exact runs go
+through the batched engine (:mod:`hybridforce.batch`), blocks of grid rows
+at once, verdict by verdict equal to the scalar engine (:func:`_row`, kept as
+the reference; the robot's sampled loop still runs a row at a time):
 
 * q0 = 0, hybrid law: K0, the starts x1 < 0 whose position-controlled free
   flight (kappa_P, no contact) reaches the surface x1 = 0 at an impact
@@ -38,6 +41,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .analysis import certified_distance, stop_for
+from .batch import TERMINATIONS, run_batch
+from .batch import in_K0 as in_K0_array
+from .batch import in_level_set as in_level_set_array
 from .certify import free_flight_from, lyapunov_value
 from .laws import switching_law
 from .simulate import verdict
@@ -152,7 +158,7 @@ class _Job:
     law: str
     q0: int
     x1: tuple[float, ...]
-    x2: float
+    x2: float  # the row's x2; a block (below) holds several rows
     t_max: float
     j_max: int
     tol: float
@@ -165,6 +171,58 @@ class _Job:
     reference: str  # the set computed for comparison only, or ""
     robot: object = None  # a Robot with a rate: the row runs on the sampled loop, vectorised
     x1_target: float = math.nan  # where a sampled run settles (the biased steady force / k_c)
+    rows: tuple[float, ...] = ()  # x2 of every row of a block: run together on the batched engine
+
+
+#: Starts per block of rows on the batched exact engine (numpy arrays of this size stay in cache).
+BLOCK = 16384
+
+
+def _block(job: _Job) -> list[tuple[list[bool], list[int], list[bool], list[bool], list[bool]]]:
+    """Simulate a block of grid rows at once on the batched exact engine (:mod:`hybridforce.batch`).
+
+    Every start of the block advances together; the outcome is, start by
+    start, that of :func:`_row` (the scalar engine), which it falls back on
+    for any start the batch cannot decide (``batch.run_batch``).
+    """
+    p = job.params
+    xs = np.asarray(job.x1, dtype=float)
+    ys = np.asarray(job.rows, dtype=float)
+    X1 = np.tile(xs, ys.size)
+    X2 = np.repeat(ys, xs.size)
+    r = run_batch(
+        p, np.column_stack([X1, X2]), job.q0, law=job.law, t_max=job.t_max, j_max=job.j_max,
+        stop=job.stop,
+    )  # fmt: skip
+    term = r.termination
+    fx1, fx2 = r.final_x[:, 0], r.final_x[:, 1]
+    settled = term == TERMINATIONS.index("settled")
+    at_end = term == TERMINATIONS.index("t_max")
+    conv = settled | (
+        at_end
+        & (r.final_q == 1)
+        & (np.abs(fx1 - job.x1_F) <= job.tol * job.x1_F)
+        & (np.abs(fx2) <= job.tol * job.x1_F)
+    )
+    sets = {}
+    for name in {job.certify, job.reference} - {""}:
+        if name == "K0":
+            sets[name] = in_K0_array(p, job.x2_star, X1, X2)
+        else:
+            sets[name] = in_level_set_array(job.P, job.x1_F, job.r_max, X1, X2)
+    none = np.zeros(X1.size, dtype=bool)
+    cert, ref = sets.get(job.certify, none), sets.get(job.reference, none)
+    n = xs.size
+    out = []
+    for k in range(ys.size):
+        sl = slice(k * n, (k + 1) * n)
+        out.append(
+            (
+                r.bounced[sl].tolist(), r.jumps[sl].tolist(), conv[sl].tolist(),
+                cert[sl].tolist(), ref[sl].tolist(),
+            )
+        )  # fmt: skip
+    return out
 
 
 def _row(job: _Job) -> tuple[list[bool], list[int], list[bool], list[bool], list[bool]]:
@@ -202,6 +260,11 @@ def _row(job: _Job) -> tuple[list[bool], list[int], list[bool], list[bool], list
         cert.append(sets.get(job.certify, False))
         ref.append(sets.get(job.reference, False))
     return b, j, c, cert, ref
+
+
+def _row_list(job: _Job) -> list:
+    """[_row(job)]: one row, as a block of one."""
+    return [_row(job)]
 
 
 def _row_sampled(job: _Job) -> tuple[list[bool], list[int], list[bool], list[bool], list[bool]]:
@@ -426,19 +489,32 @@ def basin(
         x1_F=design.x1_F, x2_star=design.x2_star, P=np.asarray(design.P_f, dtype=float), r_max=design.r_max,
         certify=certify, reference=ref, robot=robot, x1_target=x1_target,
     )  # fmt: skip
-    work = [_Job(x2=float(y), **base) for y in ys]
     rows = []
+    if robot is None:
+        # the batched exact engine, a block of rows at a time (a few blocks per worker)
+        per = max(1, BLOCK // len(xs))
+        if jobs > 1:
+            per = max(1, min(per, -(-len(ys) // (4 * jobs))))
+        blocks = [
+            _Job(x2=float(ys[i]), rows=tuple(float(y) for y in ys[i : i + per]), **base)
+            for i in range(0, len(ys), per)
+        ]
+        run = _block
+    else:
+        blocks = [_Job(x2=float(y), **base) for y in ys]
+        run = _row_list
     if jobs <= 1:
-        for k, w in enumerate(work):
-            rows.append(_row(w))
+        results = map(run, blocks)
+        for r in results:
+            rows.extend(r)
             if progress:
-                progress(k + 1, len(work))
+                progress(len(rows), len(ys))
     else:
         with ProcessPoolExecutor(max_workers=jobs) as ex:
-            for k, r in enumerate(ex.map(_row, work, chunksize=max(1, len(work) // (8 * jobs)))):
-                rows.append(r)
+            for r in ex.map(run, blocks, chunksize=max(1, len(blocks) // (8 * jobs))):
+                rows.extend(r)
                 if progress:
-                    progress(k + 1, len(work))
+                    progress(len(rows), len(ys))
     arr = lambda i, dt: np.array([r[i] for r in rows], dtype=dt)  # noqa: E731
     return BasinResult(
         law=law, q0=q0, grid=grid, x1=xs, x2=ys, bounced=arr(0, bool), jumps=arr(1, int), converged=arr(2, bool),

@@ -153,6 +153,7 @@ def test_certified_bounce_is_a_loud_defect(monkeypatch):
     import hybridforce.basin as bs
 
     monkeypatch.setattr(bs, "in_K0", lambda *a: True)
+    monkeypatch.setattr(bs, "in_K0_array", lambda p, x2s, x1, x2: np.ones(np.shape(x1), bool))
     r = runner.invoke(app, ["basin", "--grid", "10", "--json"])
     assert r.exit_code == 1
     assert "DEFECT" in r.stderr
