@@ -30,6 +30,8 @@ __all__ = [
     "free_flight_impact",
     "frontier",
     "frontier_batch",
+    "frontier_rounds",
+    "batch_bounce_test",
     "safe_level",
     "sampled_bounce_test",
     "scan_points",
@@ -214,6 +216,103 @@ def frontier(
         else:
             a = m
     return Frontier(a, b, runs, search_range)
+
+
+def batch_bounce_test(
+    design, law: str = "hybrid", contact: str = "kelvin-voigt", t_max: float = 10.0
+) -> Callable[[np.ndarray], np.ndarray]:
+    """:func:`bounce_test` (``x1`` definition) for arrays of distances, on the batched engine.
+
+    Parameters
+    ----------
+    design : Design
+        The design simulated.
+    law, contact : str
+        Registered law and contact model.
+    t_max : float
+        Length of each run (s).
+
+    Returns
+    -------
+    callable
+        d (array, mm) -> bool array, start by start equal to :func:`bounce_test`.
+    """
+    from .batch import run_batch
+
+    p = design.loop_params()
+    stop = stop_for(design, law)
+
+    def test(d: np.ndarray) -> np.ndarray:
+        d = np.asarray(d, dtype=float)
+        x0 = np.column_stack([-d, np.zeros(d.size)])
+        return run_batch(p, x0, 0, law=law, contact=contact, t_max=t_max, stop=stop).bounced
+
+    return test
+
+
+def frontier_rounds(
+    bounces: Callable[[np.ndarray], np.ndarray],
+    scale: float,
+    search_range: float = 100.0,
+    growth: float = 0.02,
+    rtol: float = 1e-7,
+    depth: int = 5,
+) -> Frontier:
+    """:func:`frontier`, the same result, for a vectorised test: the scan at once, bisection in rounds.
+
+    The outward scan is evaluated in one call; the bisection of the first
+    bracket is evaluated ``depth`` levels at a time (every midpoint the next
+    ``depth`` bisection steps could ask about, 2**depth - 1 starts per round)
+    and then walked as :func:`frontier` walks it. With a test that gives the
+    same verdicts, ``clean`` and ``first_bounce`` are those of
+    :func:`frontier` bit for bit, and ``runs`` counts the starts its sequential
+    search asks about (the scan up to the first bounce and the bisection
+    path), as :func:`frontier` reports it; the starts evaluated speculatively
+    besides are not counted.
+
+    Parameters
+    ----------
+    bounces : callable
+        d (array, mm) -> bool array.
+    scale, search_range, growth, rtol : float
+        As :func:`frontier`.
+    depth : int
+        Bisection levels per round.
+
+    Returns
+    -------
+    Frontier
+    """
+    pts = scan_points(scale, search_range, growth)
+    b = np.asarray(bounces(pts), dtype=bool)
+    if not b.any():
+        return Frontier(search_range, None, len(pts), search_range)
+    i = int(np.argmax(b))
+    runs = i + 1
+    a, hb = (float(pts[i - 1]) if i else 0.0), float(pts[i])
+    while hb - a > rtol * hb:
+        # every midpoint of the next ``depth`` levels, in the order frontier() computes them
+        mids: list[float] = []
+        level = [(a, hb)]
+        for _ in range(depth):
+            nxt = []
+            for lo, hi in level:
+                if hi - lo > rtol * hi:
+                    m = 0.5 * (lo + hi)
+                    mids.append(m)
+                    nxt += [(lo, m), (m, hi)]
+            level = nxt
+        verdicts = dict(zip(mids, np.asarray(bounces(np.array(mids)), dtype=bool).tolist()))
+        for _ in range(depth):
+            if not hb - a > rtol * hb:
+                break
+            m = 0.5 * (a + hb)
+            runs += 1
+            if verdicts[m]:
+                hb = m
+            else:
+                a = m
+    return Frontier(a, hb, runs, search_range)
 
 
 def scan_points(scale: float, search_range: float, growth: float = 0.02) -> np.ndarray:
