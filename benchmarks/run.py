@@ -24,7 +24,15 @@ every command needs (goal: at most 1.5x). ``python benchmarks/run.py
 Keys of the JSON document: ``reference``, ``startup.{baseline_s, version_s,
 design_s, version_ratio, design_ratio}``, ``simulate.{exact_per_run_s,
 ivp_per_run_s, speedup}``, ``sweep.{exact_s, ivp_s, speedup, ivp_subset}``,
-``noise.{runs, per_study_s, per_run_ms}``, ``basin.{grid, seconds}``.
+``noise.{runs, per_study_s, per_run_ms}``, ``basin.{grid, seconds}``,
+``batch.{basin, basin_800, sweep, per_piece}``: the batched exact engine
+(hybridforce/batch.py) against the scalar engine in the same run: basin per
+start (the same grid through ``basin._row``, the scalar reference, and
+through ``basin.basin``, batched), the 800 x 800 grid, the sweep per row
+(``analysis.frontier`` on the scalar test against ``analysis.frontier_rounds``
+on the batched test, identical frontiers), and the cost per piece per
+trajectory beside its physical limit (the closed-form evaluations per piece
+the engine performed, times the cost of one evaluation per array element).
 """
 
 from __future__ import annotations
@@ -455,6 +463,141 @@ def bench_basin(ref: float, quick: bool) -> dict:
 
 
 # ---------------------------------------------------------------------------
+# (5) batch: the batched exact engine against the scalar one, in the same run
+
+
+def _closed_form_ns() -> float:
+    """ns per array element of one closed-form evaluation (exp, cos, sin, g = g_inf + C P + S Q)."""
+    n = 1_000_000
+    rng = np.random.default_rng(0)
+    t, P, Q = rng.uniform(0, 2, n), rng.normal(size=n), rng.normal(size=n)
+
+    def once():
+        e = np.exp(-0.4 * t)
+        return 0.3 + e * np.cos(3.4 * t) * P + e * np.sin(3.4 * t) / 3.4 * Q
+
+    dt, _ = best_of(3, once)
+    return 1e9 * dt / n
+
+
+def bench_batch(ref: float, quick: bool) -> dict:
+    from hybridforce import basin as B
+    from hybridforce import batch as BT
+    from hybridforce.analysis import batch_bounce_test, bounce_test, frontier_rounds
+
+    d = make_design(10.0, 40.0)
+    n = 100 if quick else 200
+    grid = B.default_grid(d, 0, n=n)
+    xs, ys = grid.axes()
+    stop = stop_for(d, "hybrid")
+    job = dict(
+        params=d.loop_params(), law="hybrid", q0=0, x1=tuple(float(v) for v in xs), t_max=20.0,
+        j_max=1000, tol=1e-3, stop=stop, x1_F=d.x1_F, x2_star=d.x2_star,
+        P=np.asarray(d.P_f, dtype=float), r_max=d.r_max, certify="K0", reference="",
+    )  # fmt: skip
+    rows = ys[:: max(1, n // 40)]  # the scalar reference on a subset of rows (it is slow)
+    ts, scalar_rows = best_of(1, lambda: [B._row(B._Job(x2=float(y), **job)) for y in rows])
+    scalar_per_start = ts / (len(rows) * n)
+    k = 1 if quick else 3
+    tb, res = best_of(k, lambda: B.basin(d, grid, "hybrid", 0))
+    batch_per_start = tb / (n * n)
+    pick = [int(np.nonzero(ys == y)[0][0]) for y in rows]
+    agree = all(
+        res.bounced[i].tolist() == r[0] and res.jumps[i].tolist() == r[1] and res.converged[i].tolist() == r[2]
+        for i, r in zip(pick, scalar_rows)
+    )  # fmt: skip
+    log(
+        f"  batch basin {n}x{n}: {1e6 * batch_per_start:.2f} us/start; scalar {1e6 * scalar_per_start:.1f} us/start "
+        f"({len(rows)} rows): {scalar_per_start / batch_per_start:.1f}x"
+    )
+    out = {
+        "basin": {
+            "grid": f"{n}x{n}",
+            "scalar_rows": len(rows),
+            "scalar_per_start_us": 1e6 * scalar_per_start,
+            "batch_per_start_us": 1e6 * batch_per_start,
+            "speedup": scalar_per_start / batch_per_start,
+            "goal": ">= 10x",
+            "rows_agree": agree,
+        }
+    }
+    if not quick:
+        g8 = B.default_grid(d, 0, n=800)
+        t8, _ = best_of(1, lambda: B.basin(d, g8, "hybrid", 0))
+        log(f"  batch basin 800x800: {t8:.2f} s")
+        out["basin_800"] = {"seconds": t8, "per_start_us": 1e6 * t8 / 640_000}
+    # pieces and closed-form evaluations per piece (counted on one untimed run)
+    X = np.column_stack([np.tile(xs, n), np.repeat(ys, n)])
+    counted = {"elements": 0}
+    orig = BT._cs
+
+    def counting(f, t):
+        counted["elements"] += np.size(t)
+        return orig(f, t)
+
+    BT._cs = counting
+    try:
+        r = BT.run_batch(d.loop_params(), X, 0, law="hybrid", t_max=20.0, stop=stop)
+    finally:
+        BT._cs = orig
+    tr, _ = best_of(
+        k, lambda: BT.run_batch(d.loop_params(), X, 0, law="hybrid", t_max=20.0, stop=stop)
+    )
+    pieces = int(r.pieces.sum())
+    evals = counted["elements"] / pieces
+    ns = _closed_form_ns()
+    out["per_piece"] = {
+        "pieces": pieces,
+        "pieces_per_trajectory": pieces / len(X),
+        "achieved_us_per_piece": 1e6 * tr / pieces,
+        "closed_form_ns_per_element": ns,
+        "evaluations_per_piece": evals,
+        "limit_us_per_piece": evals * ns / 1e3,
+        "scalar_lanes": int(r.scalar.sum()),
+    }
+    log(
+        f"  batch per piece: {1e6 * tr / pieces:.2f} us achieved; limit {evals * ns / 1e3:.2f} us "
+        f"({evals:.1f} closed-form evaluations per piece x {ns:.0f} ns)"
+    )
+    # the sweep per row: analysis.frontier (scalar) against frontier_rounds (batched), both laws
+    opts = SweepOptions()
+    specs = row_specs([r.k_c for r in paper.TABLE_I], opts)
+    t_s = t_b = 0.0
+    same = True
+    for spec in specs:
+        dd = make_design(spec.k_c, spec.k_f)
+        dc = certified_distance(dd.loop_params(), dd.x2_star)
+        scale = dc if math.isfinite(dc) else opts.search_range
+        for law in ("hybrid", "disc"):
+            a0 = time.perf_counter()
+            f1 = frontier(
+                bounce_test(dd, law, opts.contact, opts.t_max, opts.bounce),
+                scale,
+                opts.search_range,
+            )
+            a1 = time.perf_counter()
+            f2 = frontier_rounds(
+                batch_bounce_test(dd, law, opts.contact, opts.t_max), scale, opts.search_range
+            )
+            a2 = time.perf_counter()
+            t_s, t_b, same = t_s + a1 - a0, t_b + a2 - a1, same and f1 == f2
+    log(
+        f"  batch sweep: {1e3 * t_s / len(specs):.1f} ms/row scalar, {1e3 * t_b / len(specs):.1f} ms/row batched "
+        f"({t_s / t_b:.2f}x), frontiers identical: {same}"
+    )
+    out["sweep"] = {
+        "rows": len(specs),
+        "scalar_per_row_ms": 1e3 * t_s / len(specs),
+        "batch_per_row_ms": 1e3 * t_b / len(specs),
+        "speedup": t_s / t_b,
+        "goal": ">= 10x",
+        "frontiers_identical": same,
+    }
+    out["in_reference_units"] = {"basin_batch_per_start": ref_units(batch_per_start, ref)}
+    return out
+
+
+# ---------------------------------------------------------------------------
 
 
 def machine() -> dict:
@@ -529,6 +672,19 @@ def text_report(doc: dict) -> str:
         lines.append(
             f"basin ({b['grid']}): {b['seconds']:.3f} s [{b['in_reference_units']['seconds']:.2f}], {b['per_point_ms']:.3f} ms/point"
         )
+    if "batch" in doc:
+        bb = doc["batch"]
+        b0, pp, sw = bb["basin"], bb["per_piece"], bb["sweep"]
+        lines += [
+            f"batch: basin {b0['grid']} {b0['batch_per_start_us']:.2f} us/start against scalar {b0['scalar_per_start_us']:.1f} "
+            f"({b0['speedup']:.1f}x, goal {b0['goal']}, rows agree {b0['rows_agree']})"
+            + (f"; 800x800 {bb['basin_800']['seconds']:.2f} s" if "basin_800" in bb else ""),
+            f"   per piece per trajectory: {pp['achieved_us_per_piece']:.2f} us achieved, physical limit "
+            f"{pp['limit_us_per_piece']:.2f} us ({pp['evaluations_per_piece']:.1f} closed-form evaluations per piece x "
+            f"{pp['closed_form_ns_per_element']:.0f} ns); {pp['pieces_per_trajectory']:.2f} pieces per trajectory",
+            f"   sweep per row: scalar {sw['scalar_per_row_ms']:.1f} ms, batched {sw['batch_per_row_ms']:.1f} ms "
+            f"({sw['speedup']:.2f}x, goal {sw['goal']}), frontiers identical {sw['frontiers_identical']}",
+        ]
     lines.append(f"total wall time {doc['total_s']:.1f} s")
     return "\n".join(lines)
 
@@ -571,6 +727,8 @@ def main(argv=None) -> int:
         doc["noise"] = bench_noise(ref, args.quick)
         log("basin ...")
         doc["basin"] = bench_basin(ref, args.quick)
+        log("batch ...")
+        doc["batch"] = bench_batch(ref, args.quick)
     doc["total_s"] = time.perf_counter() - t_all
     if args.json:
         sys.stdout.write(json.dumps(doc, indent=2) + "\n")
