@@ -6,7 +6,10 @@ sees the true contact force and position plus independent Gaussian noise
 use only these measured values. Between samples the plant flows exactly
 under the held input: x2' = u - f_c(x), which is affine on each side of the
 surface, so each interval is integrated in closed form and the surface
-crossing inside it is located by bisection on the closed form.
+crossing inside it is located by bisection on the closed form, on the runs
+that cross only. Every run flows for the same sample period, so the closed
+form's exponentials and cosines are computed once per sample (a 0-d time
+broadcast over the runs: the same numbers as elementwise).
 
 All runs of one study advance together as numpy arrays. Noise comes from
 ``numpy.random.default_rng(SeedSequence([seed, *key]))``, so a result depends
@@ -198,8 +201,10 @@ def _run_sampled(
         """Flow for dur (s) under the unit-mass input a, splitting at surface crossings."""
         nonlocal impact, bounces, touched, peak, low
         rem = np.full(runs, dur)
-        for _ in range(4):
-            y1, y2 = _step(x1, x2, a, side, rem, ks, bs, euler)
+        for it in range(4):
+            # the first pass flows every run for the same dur: its closed-form coefficients
+            # are computed once (a 0-d t, the same numbers as elementwise)
+            y1, y2 = _step(x1, x2, a, side, dur if it == 0 else rem, ks, bs, euler)
             cross = np.where(side, y1 < 0.0, y1 >= 0.0) & (rem > 0)
             if not euler:
                 # free flight can rise through the surface and fall back within the period
@@ -218,15 +223,19 @@ def _run_sampled(
                 cross_end = rem
             if not cross.any():
                 return y1, y2, side
-            lo = np.zeros(runs)
-            hi = cross_end.copy()
+            # bisection on the runs that cross only (elementwise: the same numbers as on all)
+            ic = np.nonzero(cross)[0]
+            cx1, cx2, ca, cs = x1[ic], x2[ic], np.broadcast_to(a, (runs,))[ic], side[ic]
+            lo = np.zeros(ic.size)
+            hi = cross_end[ic]
             for _b in range(60):
                 mid = 0.5 * (lo + hi)
-                m1, _ = _step(x1, x2, a, side, mid, ks, bs, euler)
-                past = np.where(side, m1 < 0.0, m1 >= 0.0)
+                m1, _ = _step(cx1, cx2, ca, cs, mid, ks, bs, euler)
+                past = np.where(cs, m1 < 0.0, m1 >= 0.0)
                 hi = np.where(past, mid, hi)
                 lo = np.where(past, lo, mid)
-            tau = np.where(cross, hi, rem)
+            tau = rem.copy()
+            tau[ic] = hi
             z1, z2 = _step(x1, x2, a, side, tau, ks, bs, euler)
             entering = cross & ~side
             leaving = cross & side
