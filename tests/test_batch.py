@@ -1,7 +1,7 @@
 """The batched exact engine (hybridforce/batch.py) against the scalar engine, start by start.
 
 How many starts are compared with the scalar engine: every one. The cases
-below run 101,000+ starts through :func:`~hybridforce.batch.run_batch` (six
+below run 102,624 starts through :func:`~hybridforce.batch.run_batch` (six
 designs: the paper's worked example, stiff k_c = 100, soft k_c = 1,
 an overdamped and a critically damped kappa_P, and a 2 kg arm; the four
 registered laws; Kelvin-Voigt and unilateral contact; early stop on and off;
