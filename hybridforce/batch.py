@@ -627,17 +627,12 @@ def _batch_loop(res, tab: _Table, p, x0, q0, t_max, j_max, stop) -> None:
     term = np.full(N, _T_MAX)
     scalar = np.zeros(N, dtype=bool)
     active = np.ones(N, dtype=bool)
-    limit = 20 * j_max + 10_000
     n1g, n2g, og = tab.g_n1, tab.g_n2, tab.g_o
     for rnd in range(MAX_ROUNDS + 1):
         act = np.nonzero(active)[0]
         if act.size == 0:
             break
-        if rnd == MAX_ROUNDS or rnd >= limit:
-            if rnd >= limit:
-                term[act] = _EVENT_LIMIT
-                active[act] = False
-                break
+        if rnd == MAX_ROUNDS:  # still running (chattering): the reference finishes them
             scalar[act] = True
             active[act] = False
             break
@@ -721,6 +716,7 @@ def _batch_loop(res, tab: _Table, p, x0, q0, t_max, j_max, stop) -> None:
                 hh = np.where(take, gid, hh)
             tau[mr] = tt
             hit[mr] = hh
+        unsure |= np.isnan(tau)  # a lane no piece of the table took: never guessed
         scalar[act[unsure]] = True
         active[act[unsure]] = False
         keep = ~unsure
