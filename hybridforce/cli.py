@@ -1167,6 +1167,7 @@ def noise_cmd(
             jobs=jobs,
             progress=advance,
             robot=None if d.robot.ideal else d.robot,
+            x2_star=d.x2_star,
         )
     finally:
         close()
@@ -1191,12 +1192,15 @@ def noise_cmd(
             "seed": seed,
             "x0": list(start),
             "t_max": t_max,
+            "x2_star": d.x2_star if math.isfinite(d.x2_star) else None,
             "results": [r.to_dict() for r in res],
         }
         sys.stdout.write(report.to_json(doc) + "\n")
     else:
         out = _stdout()
         title = f"hforce noise: {rate:g} Hz, sigma_x {sigma_x:g} mm, seed {seed}"
+        if math.isfinite(d.x2_star):
+            title += f", x2* = {report.fmt(d.x2_star)} mm/s"
         out.print(report.noise_table(res, title, plain=not out.is_terminal))
     bad = any(r.law == "hybrid" and (r.bounce_rate > 0 or r.diverged_rate > 0) for r in res)
     raise typer.Exit(1 if bad else 0)

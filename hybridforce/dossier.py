@@ -124,7 +124,9 @@ def build(
         sigmas = (0.0, 0.5, 1.0)
         laws = ("hybrid", "threshold", "position-hysteresis")
         p = d.loop_params()
-        noise_results = noise_study(p, sigmas, laws, runs=noise_runs, x0=x0, f_c_max=d.f_c_max)
+        noise_results = noise_study(
+            p, sigmas, laws, runs=noise_runs, x0=x0, f_c_max=d.f_c_max, x2_star=d.x2_star
+        )
         traces, clean = noise_traces(p, sigmas, x0, 0, 10.0, 1000.0, 0.0, 0)
         figures["noise"] = _png(
             plots.plot_noise(

@@ -36,6 +36,9 @@ class SampledRuns:
     ----------
     bounces, switches : int arrays
         Returns to x1 < 0 after first contact; changes of q.
+    free_air_switches : int array
+        Switches to force control (q = 1) at a sample where the true x1 < 0:
+        the law detected a contact that was not there (a false detection).
     peak_force : float array
         Largest true f_c seen (N), at samples and surface crossings.
     err_mean, err_sd : float arrays
@@ -57,6 +60,7 @@ class SampledRuns:
 
     bounces: np.ndarray
     switches: np.ndarray
+    free_air_switches: np.ndarray
     peak_force: np.ndarray
     err_mean: np.ndarray
     err_sd: np.ndarray
@@ -178,6 +182,7 @@ def _run_sampled(
     touched = side.copy()
     bounces = np.zeros(runs, dtype=int)
     switches = np.zeros(runs, dtype=int)
+    false_up = np.zeros(runs, dtype=int)  # switches to kappa_F while the true x1 < 0
     peak = np.where(side, kc * x1 + bc * x2, 0.0)
     low = np.where(side, kc * x1 + bc * x2, np.inf)
     impact = np.full(runs, np.nan)
@@ -280,6 +285,7 @@ def _run_sampled(
                 f_m = y
         qn = sw.decide(q, x1_m, x2, f_m)
         switches += qn != q
+        false_up += (qn == 1) & (q != 1) & ~side
         q = qn
         if tr:
             tq[:, k] = q[:tr]
@@ -315,7 +321,7 @@ def _run_sampled(
     sd = np.where(diverged, np.nan, sd)
     m = end + 1
     return SampledRuns(
-        bounces=bounces, switches=switches, peak_force=peak, err_mean=mean, err_sd=sd, impact_velocity=impact,
+        bounces=bounces, switches=switches, free_air_switches=false_up, peak_force=peak, err_mean=mean, err_sd=sd, impact_velocity=impact,
         min_force=low, final_x=np.column_stack([x1, x2]), final_q=q, diverged=diverged, reached_j_max=limited,
         trace_t=np.arange(m) * h if tr else np.empty(0), trace_x=tx[:, :m], trace_q=tq[:, :m], trace_f=tf[:, :m],
     )  # fmt: skip
@@ -330,6 +336,13 @@ class NoiseResult:
     ``impact_velocity_max`` are over the runs that reached the surface from
     x1 < 0 (mm/s; null when none did): a law that switches in free air hits
     harder.
+
+    ``false_detection_runs`` counts the runs that switched to force control
+    (q = 1) at least once while the true x1 < 0, before the surface or after
+    leaving it; ``false_detections_mean`` is the mean number of such switches
+    per run. ``impacts_above_x2_star`` counts the runs whose first impact
+    velocity exceeded the design's x2* (None when no x2* was given): their
+    landing is not certified.
     """
 
     law: str
@@ -346,16 +359,27 @@ class NoiseResult:
     diverged_rate: float = 0.0
     impact_velocity_mean: float | None = None
     impact_velocity_max: float | None = None
+    false_detection_runs: int = 0
+    false_detections_mean: float = 0.0
+    impacts_above_x2_star: int | None = None
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
 
 
 def summarise(
-    law: str, sigma: float, sigma_x: float, r: SampledRuns, f_c_max: float | None
+    law: str,
+    sigma: float,
+    sigma_x: float,
+    r: SampledRuns,
+    f_c_max: float | None,
+    x2_star: float | None = None,
 ) -> NoiseResult:
-    """Reduce the runs of one cell to its reported statistics."""
+    """Reduce the runs of one cell to its reported statistics (``x2_star``: the design's, mm/s)."""
     n = len(r.bounces)
+    fast = None
+    if x2_star is not None and math.isfinite(x2_star):
+        fast = int(np.sum(r.impact_velocity > x2_star))  # NaN (no impact) compares False
     return NoiseResult(
         law=law, sigma=sigma, sigma_x=sigma_x, runs=n, bounce_rate=float(np.mean(r.bounces > 0)),
         switches_mean=float(np.mean(r.switches)), switches_max=int(np.max(r.switches)),
@@ -365,6 +389,8 @@ def summarise(
         diverged_rate=float(np.mean(r.diverged)),
         impact_velocity_mean=_finite_stat(np.mean, r.impact_velocity),
         impact_velocity_max=_finite_stat(np.max, r.impact_velocity),
+        false_detection_runs=int(np.sum(r.free_air_switches > 0)),
+        false_detections_mean=float(np.mean(r.free_air_switches)), impacts_above_x2_star=fast,
     )  # fmt: skip
 
 
@@ -375,7 +401,7 @@ def _finite_stat(stat, values: np.ndarray) -> float | None:
 
 
 def _cell(args):
-    p, x0, q0, law, li, sigma, si, sigma_x, runs, t_max, rate, seed, f_c_max, robot = args
+    p, x0, q0, law, li, sigma, si, sigma_x, runs, t_max, rate, seed, f_c_max, robot, x2s = args
     r = run_sampled(
         p,
         x0,
@@ -390,7 +416,7 @@ def _cell(args):
         key=(li, si),
         robot=robot,
     )
-    return summarise(law, sigma, sigma_x, r, f_c_max)
+    return summarise(law, sigma, sigma_x, r, f_c_max, x2s)
 
 
 def noise_study(
@@ -409,6 +435,7 @@ def noise_study(
     jobs: int = 1,
     progress=None,
     robot=None,
+    x2_star: float | None = None,
 ) -> list[NoiseResult]:
     """Monte Carlo over (law, sigma): every cell's runs advance together.
 
@@ -416,6 +443,8 @@ def noise_study(
     the indices in the *canonical* orders of ``SAMPLED_LAWS`` and ``sigmas``,
     so results do not depend on ``jobs``. ``robot`` adds the robot's sensor
     bias and filter, actuator limit and delay (:func:`run_sampled`).
+    ``x2_star`` (the design's certified impact velocity, mm/s) makes each cell
+    count its impacts above it.
     """
     cells = [
         (
@@ -433,6 +462,7 @@ def noise_study(
             seed,
             f_c_max,
             robot,
+            x2_star,
         )
         for law in laws
         for j, s in enumerate(sigmas)

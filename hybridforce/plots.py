@@ -1336,15 +1336,50 @@ def _save_stacked(figs, path, dpi: int = 110) -> None:
     save_figure(out, path, dpi=dpi)
 
 
+def _free_air_switches(r) -> int:
+    """Switches of a run to force control (q = 1) at a state with x1 < 0: false detections."""
+    return sum(1 for e in r.events if e.kind == "jump" and e.q == 1 and e.x[0] < 0.0)
+
+
+def _noise_verdict(traces, sigmas, design) -> str:
+    """What the drawn noisy runs did, in words: bounces, switches, false detections, fast impacts."""
+    n = len(traces)
+    nb = sum(1 for r in traces if r.metrics.bounced)
+    js = [r.metrics.jumps for r in traces]
+    jr = f"{min(js)}" if min(js) == max(js) else f"{min(js)} to {max(js)}"
+    names = (
+        [f"{_g(float(s))} N" for s in sigmas] if sigmas is not None and len(sigmas) == n else None
+    )
+    head = f"{_plural(n, 'noisy run')}" + (rf" ($\sigma$ = {', '.join(names)})" if names else "")
+    parts = [f"{head}: {nb} bounced, {jr} switches of $q$ per run"]
+    if names:
+        false = [nm for nm, r in zip(names, traces) if _free_air_switches(r)]
+        if false:
+            parts.append(rf"force control in free air at $\sigma$ = {', '.join(false)}")
+        x2s = getattr(design, "x2_star", None)
+        if x2s is not None and math.isfinite(x2s):
+            fast = [
+                f"{nm} ({_g(r.metrics.impact_velocity, 2)} mm/s)"
+                for nm, r in zip(names, traces)
+                if r.metrics.impact_velocity is not None and r.metrics.impact_velocity > x2s
+            ]
+            if fast:
+                parts.append(rf"impact above $x_2^*$ at $\sigma$ = {', '.join(fast)}")
+    return "; ".join(parts)
+
+
 def plot_noise(
     results, traces, clean, design=None, path=None, title: str | None = None, sigmas=None
 ) -> Figure:
     """Fig. 9 and the Monte Carlo summary: noisy runs (solid) over the noise-free one (dashed).
 
     Left: the phase plane of :func:`plot_simulation` with the noisy ``traces``
-    drawn solid and transparent and ``clean`` dashed. Right: bounce rate and
-    switches (mean, and max as open markers) against the force-noise sd sigma,
-    one line per switching law, from the study ``results``.
+    drawn solid and transparent and ``clean`` dashed. Right, against the
+    force-noise sd sigma on a numeric axis, one colour per switching law, from
+    the study ``results``: the share of runs that bounced (a panel that says
+    so when none did); the share of runs with a false detection (a switch to
+    force control while x1 < 0) and with a first impact above x2*; and the
+    switches per run (mean, and max as open markers).
 
     Parameters
     ----------
@@ -1361,7 +1396,7 @@ def plot_noise(
     title : str, optional
         Replaces the first title line.
     sigmas : sequence of float, optional
-        The force-noise sd of each trace (N), for the legend.
+        The force-noise sd of each trace (N), for the legend and the header.
 
     Returns
     -------
@@ -1383,64 +1418,129 @@ def plot_noise(
         width_ratios=[2.05 if plan.panel else 1.2, 0.85],
         left=0.05,
         right=0.97,
-        top=0.885,
+        top=0.86 if traces else 0.885,
         bottom=0.065,
         wspace=0.16,
     )
     left = outer[0].subgridspec(2, 1, height_ratios=[4.6, 1.0], hspace=0.16)
-    right = outer[1].subgridspec(2, 1, hspace=0.12)
+    right = outer[1].subgridspec(3, 1, height_ratios=[0.62, 1.0, 1.15], hspace=0.12)
     label = None
     if sigmas is not None and traces:
         label = rf"noisy runs, $\sigma$ = {', '.join(_g(float(v)) for v in sigmas)} N (solid, transparent)"
     _fig7_phase(fig, left[0], left[1], plan, runs, noise_free, p, design, geom, runs_label=label)
 
-    axb = fig.add_subplot(right[0], label="bounce rate")
-    axs = fig.add_subplot(right[1], sharex=axb, label="switches")
     results = list(results)
-    sigmas = sorted({float(r.sigma) for r in results})
-    xpos = {s: i for i, s in enumerate(sigmas)}
+    axb = fig.add_subplot(right[0], label="bounce rate")
+    axf = fig.add_subplot(right[1], sharex=axb, label="false detections")
+    axs = fig.add_subplot(right[2], sharex=axb, label="switches")
+    x2s = getattr(design, "x2_star", None)
     law_colours = {name: cls.colour for name, cls in LAWS.items()}
+    law_handles = []
+    fast_drawn = False
     for law in dict.fromkeys(r.law for r in results):
         cells = sorted((r for r in results if r.law == law), key=lambda r: r.sigma)
-        xs = [xpos[float(r.sigma)] for r in cells]
+        xs = [float(r.sigma) for r in cells]  # sigma on a real axis, in N
         c = law_colours.get(law, None)
         name = _LAW_NAMES.get(law, law)
-        axb.plot(
-            xs, [100.0 * r.bounce_rate for r in cells], marker="o", color=c, lw=1.8, label=name
-        )
-        axs.plot(
+        axb.plot(xs, [100.0 * r.bounce_rate for r in cells], marker="o", color=c, lw=1.8)
+        law_handles.append(Line2D([], [], color=c, marker="o", lw=1.8, label=name))
+        axf.plot(
             xs,
-            [max(r.switches_mean, 1e-1) for r in cells],
+            [100.0 * r.false_detection_runs / r.runs for r in cells],
             marker="o",
             color=c,
             lw=1.8,
-            label=f"{name}: mean",
         )
+        fast = [r.impacts_above_x2_star for r in cells]
+        if all(v is not None for v in fast):
+            fast_drawn = True
+            axf.plot(
+                xs,
+                [100.0 * v / r.runs for v, r in zip(fast, cells)],
+                marker="s",
+                mfc="white",
+                color=c,
+                lw=1.4,
+                ls=(0, (4, 2)),
+            )
+        axs.plot(xs, [max(r.switches_mean, 1e-1) for r in cells], marker="o", color=c, lw=1.8)
         axs.plot(
-            xs,
-            [max(r.switches_max, 1e-1) for r in cells],
-            marker="o",
-            mfc="white",
-            ls="",
-            color=c,
-            label=f"{name}: max",
+            xs, [max(r.switches_max, 1e-1) for r in cells], marker="o", mfc="white", ls="", color=c
         )
-    axb.set_ylabel("runs that bounced (%)")
-    axb.set_ylim(-5, 105)
+    total = sum(r.runs for r in results)
+    bounced = sum(round(r.bounce_rate * r.runs) for r in results)
+    axb.set_ylabel("bounced (%)")
+    axb.set_ylim(-8, 108)
+    axb.set_yticks([0, 50, 100])
+    if results and bounced == 0:
+        axb.text(
+            0.97,
+            0.5,
+            f"no bounce in {total} runs\n({len(results)} cells of {results[0].runs})",
+            transform=axb.transAxes,
+            ha="right",
+            va="center",
+            fontsize=10,
+            bbox=dict(boxstyle="round,pad=0.3", fc="white", ec="0.75"),
+        )
     axb.set_title(
         f"Monte Carlo: {results[0].runs} runs per cell" if results else "Monte Carlo", fontsize=11
     )
+    axb.legend(
+        handles=law_handles,
+        fontsize=8.5,
+        loc="upper left" if bounced == 0 else "best",
+        framealpha=0.9,
+    )
+    axf.set_ylabel("runs (%)")
+    axf.set_ylim(-8, 108)
+    style = [
+        Line2D(
+            [],
+            [],
+            color="0.3",
+            marker="o",
+            lw=1.8,
+            label="with a false detection ($q \\to 1$ at $x_1 < 0$)",
+        )
+    ]
+    if fast_drawn:
+        style.append(
+            Line2D(
+                [],
+                [],
+                color="0.3",
+                marker="s",
+                mfc="white",
+                lw=1.4,
+                ls=(0, (4, 2)),
+                label=rf"first impact above $x_2^*$ = {_g(x2s, 2)} mm/s (not certified)",
+            )
+        )
+    axf.legend(handles=style, fontsize=8.5, loc="best", framealpha=0.9)
     axs.set_yscale("log")
     axs.set_ylabel("switches of $q$ per run")
     axs.set_xlabel(r"force-noise sd $\sigma$ (N)")
-    axs.set_xticks(range(len(sigmas)), [_g(s) for s in sigmas])
-    axb.tick_params(labelbottom=False)
-    for a in (axb, axs):
+    axs.legend(
+        handles=[
+            Line2D([], [], color="0.3", marker="o", lw=1.8, label="mean"),
+            Line2D([], [], color="0.3", marker="o", mfc="white", ls="", label="max"),
+        ],
+        fontsize=8.5,
+        loc="upper left",
+        framealpha=0.9,
+    )
+    if results:
+        lo, hi = min(r.sigma for r in results), max(r.sigma for r in results)
+        pad = 0.05 * (hi - lo) if hi > lo else 0.5
+        axb.set_xlim(lo - pad, hi + pad)
+    for a in (axb, axf):
+        a.tick_params(labelbottom=False)
+    for a in (axb, axf, axs):
         a.grid(True, color="0.9", lw=0.6)
-        a.legend(fontsize=8.5, loc="best", framealpha=0.9)
     head = title if title is not None else _header(clean) + " — measurement noise (Fig. 9)"
     verdict = f"noise-free: {_verdict(clean, design)}" + (
-        f"  |  {_many_verdict(traces)}" if traces else ""
+        f"\n{_noise_verdict(traces, sigmas, design)}" if traces else ""
     )
     fig.suptitle(f"{head}\n{verdict}", fontsize=11.5, y=0.985)
     if path is not None:

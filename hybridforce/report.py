@@ -572,6 +572,10 @@ def sweep_csv(rows) -> str:
 def noise_table(res, title: str, plain: bool = False) -> FitTable:
     """The noise study as one table: a row per (law, sigma) cell.
 
+    A false detection is a switch to force control while the true x1 < 0
+    (in free air); an impact > x2* is a first contact faster than the design
+    certifies (``-`` without x2*).
+
     Parameters
     ----------
     res : sequence of NoiseCell
@@ -588,7 +592,8 @@ def noise_table(res, title: str, plain: bool = False) -> FitTable:
     cols = [
         "law", "sigma (N)", "runs", "bounce rate", "switches mean", "switches max",
         "f_c error mean (N)", "f_c error sd (N)", "peak f_c max (N)", "share > f_c_max",
-        "impact max (mm/s)",
+        "impact max (mm/s)", "runs with a false detection", "false detections per run",
+        "runs with impact > x2*",
     ]  # fmt: skip
     rows = [
         (
@@ -603,6 +608,9 @@ def noise_table(res, title: str, plain: bool = False) -> FitTable:
             r.peak_force_max,
             r.exceed_rate,
             r.impact_velocity_max,
+            r.false_detection_runs,
+            r.false_detections_mean,
+            r.impacts_above_x2_star,
         )  # fmt: skip
         for r in res
     ]
@@ -913,9 +921,11 @@ def html_report(dossier, command: str, version: str) -> str:
     if dossier.noise:
         parts.append("<h2>Measurement noise (sampled at 1 kHz)</h2>")
         parts.append(_html_table(
-            ["law", "sigma (N)", "runs", "bounce rate", "switches (mean)", "force error sd (N)", "peak force (N)", "impact velocity max (mm/s)"],
+            ["law", "sigma (N)", "runs", "bounce rate", "switches (mean)", "force error sd (N)", "peak force (N)", "impact velocity max (mm/s)",
+             "runs with a false detection (q = 1 at x1 < 0)", "runs with impact > x2*"],
             [(r.law, r.sigma, r.runs, r.bounce_rate, r.switches_mean, r.force_error_sd, r.peak_force_max,
-              "-" if r.impact_velocity_max is None else r.impact_velocity_max) for r in dossier.noise],
+              "-" if r.impact_velocity_max is None else r.impact_velocity_max, r.false_detection_runs,
+              "-" if r.impacts_above_x2_star is None else r.impacts_above_x2_star) for r in dossier.noise],
         ))  # fmt: skip
         parts.append(_img(dossier.figures["noise"], "noise study"))
     parts.append("<h2>Verification</h2>")

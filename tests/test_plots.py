@@ -203,6 +203,8 @@ class _Cell:
     bounce_rate: float
     switches_mean: float
     switches_max: int
+    false_detection_runs: int = 0
+    impacts_above_x2_star: int | None = None
 
 
 def test_plot_noise(worked):

@@ -81,6 +81,7 @@ def _required(name: str, doc) -> list[str]:
     if name == "noise":
         keys = ("sigma", "runs", "bounce_rate", "switches_mean", "switches_max")
         keys += ("force_error_mean", "force_error_sd", "peak_force_max", "impact_velocity_max")
+        keys += ("false_detection_runs", "false_detections_mean", "impacts_above_x2_star")
         return [report.fmt(r[k]) for r in doc["results"] for k in keys]
     if name == "basin":
         keys = ("no_bounce_fraction", "success_fraction", "certified_fraction")
