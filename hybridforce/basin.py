@@ -1,7 +1,8 @@
 """Grids of initial states: where does H_cl reach the set-point without bouncing?
 
 :func:`basin` simulates the closed loop (exact, closed form) from every point
-of an N x N grid of initial states (x1, x2) with a fixed q0, and sets the
+of a grid of initial states (x1, x2) with a fixed q0 (:class:`Grid`: N x N,
+or with columns of its own on the contact side x1 >= 0), and sets the
 outcome against the certified estimates of the design:
 
 * q0 = 0, hybrid law: K0, the starts x1 < 0 whose position-controlled free
@@ -48,11 +49,19 @@ LAWS = ("hybrid", "disc")
 
 @dataclass(frozen=True)
 class Grid:
-    """An N x N grid: x1 in [x1[0], x1[1]] (mm), x2 in [x2[0], x2[1]] (mm/s), both ends included."""
+    """A grid of starts: x1 in [x1[0], x1[1]] (mm), x2 in [x2[0], x2[1]] (mm/s), both ends included.
+
+    With ``n_contact`` = 0 it is N x N, evenly spaced. With ``n_contact`` = M
+    >= 2 and a range A < 0 < B, the contact side gets a resolution of its own:
+    x1 has N evenly spaced columns on [A, 0) and M on [0, B] (the surface
+    x1 = 0 included), N + M in all; x2 keeps its N rows. ``n_contact`` has no
+    effect on a range that does not cross the surface.
+    """
 
     x1: tuple[float, float]
     x2: tuple[float, float]
     n: int
+    n_contact: int = 0
 
     def __post_init__(self):
         for name, (a, b) in (("x1", self.x1), ("x2", self.x2)):
@@ -62,13 +71,41 @@ class Grid:
                 )
         if int(self.n) != self.n or self.n < 2:
             raise ValueError(f"n: expected a whole number >= 2, found {self.n}")
+        m = self.n_contact
+        if int(m) != m or m < 0 or m == 1:
+            raise ValueError(f"n_contact: expected 0 or a whole number >= 2, found {m}")
+
+    @property
+    def split(self) -> bool:
+        """Whether the contact side x1 >= 0 has its own columns (``n_contact`` > 0 and A < 0 < B)."""
+        return self.n_contact > 0 and self.x1[0] < 0.0 < self.x1[1]
+
+    @property
+    def columns(self) -> int:
+        """Number of x1 values: N, or N + M when split."""
+        return self.n + self.n_contact if self.split else self.n
 
     def axes(self) -> tuple[np.ndarray, np.ndarray]:
-        """The grid values (x1 (n,), x2 (n,))."""
-        return np.linspace(*self.x1, self.n), np.linspace(*self.x2, self.n)
+        """The grid values (x1 (columns,), x2 (n,)); split, the free side then the contact side."""
+        x2 = np.linspace(*self.x2, self.n)
+        if not self.split:
+            return np.linspace(*self.x1, self.n), x2
+        free = np.linspace(self.x1[0], 0.0, self.n, endpoint=False)
+        return np.concatenate([free, np.linspace(0.0, self.x1[1], self.n_contact)]), x2
+
+    def describe(self) -> str:
+        """The grid's shape in words: ``50 x 50 grid``, or ``50 rows x (50 + 50) columns (x1 < 0 | x1 >= 0)``."""
+        if not self.split:
+            return f"{self.n} x {self.n} grid"
+        return f"{self.n} rows x ({self.n} + {self.n_contact}) columns (x1 < 0 | x1 >= 0)"
 
     def to_dict(self) -> dict:
-        return {"x1": list(self.x1), "x2": list(self.x2), "n": self.n}
+        return {
+            "x1": list(self.x1),
+            "x2": list(self.x2),
+            "n": self.n,
+            "n_contact": self.n_contact if self.split else 0,
+        }
 
 
 RANGE_LIMIT = 1e6
@@ -105,8 +142,12 @@ def certificate_valid(design) -> bool:
     )
 
 
-def default_grid(design, q0: int = 0, n: int = 50) -> Grid:
-    """x1 in [-2 d_cert, 2 x1_F], x2 in [-2 x2*, 2 x2*] (widened to hold L_VF(r_max) for q0 = 1)."""
+def default_grid(design, q0: int = 0, n: int = 50, n_contact: int = 0) -> Grid:
+    """x1 in [-2 d_cert, 2 x1_F], x2 in [-2 x2*, 2 x2*] (widened to hold L_VF(r_max) for q0 = 1).
+
+    ``n`` points per axis; ``n_contact`` > 0 gives the contact side x1 >= 0
+    columns of its own (:class:`Grid`).
+    """
     x2s = design.x2_star if math.isfinite(design.x2_star) and design.x2_star > 0 else 5.0
     try:
         dc = certified_distance(design.loop_params(), x2s)
@@ -120,7 +161,7 @@ def default_grid(design, q0: int = 0, n: int = 50) -> Grid:
         det = float(P[0, 0] * P[1, 1] - P[0, 1] ** 2)
         if det > 0:
             x2_hi = max(x2_hi, 1.2 * math.sqrt(design.r_max * P[0, 0] / det))
-    return Grid((-2.0 * dc, 2.0 * design.x1_F), (-x2_hi, x2_hi), n)
+    return Grid((-2.0 * dc, 2.0 * design.x1_F), (-x2_hi, x2_hi), n, n_contact)
 
 
 def impact_velocity(p, x1: float, x2: float) -> float | None:
@@ -237,7 +278,7 @@ def _row_sampled(job: _Job) -> tuple[list[bool], list[int], list[bool], list[boo
 
 @dataclass(frozen=True, eq=False)
 class BasinResult:
-    """Outcome of every grid point for one law; arrays have shape (n, n), rows x2, columns x1.
+    """Outcome of every grid point for one law; arrays have shape (n, columns), rows x2, columns x1.
 
     ``certificate`` names the certified set used (``K0``, ``L_VF(r_max)``) or
     says why there is none; ``reference`` is a set drawn for comparison only

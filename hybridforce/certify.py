@@ -5,6 +5,8 @@
   free flight from rest, (-d, 0) under kappa_P, and the velocity at which it
   reaches the surface; :func:`certified_distance` turns x2* into K0 along the
   x1 axis, and says when every start from rest is certified.
+* :func:`k0_boundary`: the boundary of K0 in the phase plane, exactly: the
+  free-flight orbit that reaches the surface at (0, x2*).
 * :func:`impact_scan`: Remark 5.2 made a computation. Every impact (0, v),
   0 <= v <= x2*, flows under kappa_P in contact until f_c reaches gamma2, and
   must switch there inside L_VF(r_max); the scan gives the worst V_F/r_max at
@@ -29,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .contact import KelvinVoigt
-from .exact import extremes, first_up_root, flow_state
+from .exact import affine_states, extremes, first_up_root, flow_state
 from .model import Guard, LoopParams, kappa_F, kappa_P, lyapunov_value, piece_flow
 
 __all__ = [
@@ -42,6 +44,7 @@ __all__ = [
     "impact",
     "impact_scan",
     "impact_velocity_sup",
+    "k0_boundary",
     "lyapunov_value",
     "safe_level",
     "start_outside",
@@ -205,6 +208,80 @@ def impact_velocity_sup(p: LoopParams) -> float:
     # lambda = h - sqrt(h^2 - k), written without cancellation
     lam = k / (h + math.sqrt(s))
     return lam * p.x1_d
+
+
+def k0_boundary(p: LoopParams, x2_star: float, x1_min: float = -math.inf) -> np.ndarray:
+    """The boundary of K0 in x1 < 0: the kappa_P free-flight orbit through (0, x2*), backwards.
+
+    A start (x1 < 0, x2) with q = 0 is in K0 when its free flight first reaches
+    x1 = 0 at a velocity in [0, x2*] (:func:`free_flight_from`). Orbits of the
+    free flight do not cross, and each point of x1 < 0 reaches the surface
+    faster the farther out its orbit lies, so K0 is the region enclosed by the
+    orbit that arrives at (0, x2*) and the surface x1 = 0: this function
+    follows that orbit backwards in time, in closed form, until it is back on
+    x1 = 0 (at (0, -w), located to rounding), or until x1 < ``x1_min`` (K0 is
+    then unbounded there, as for an overdamped kappa_P whose impacts stay
+    below x2*). Every point of it hits the surface at exactly x2*.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop (k_p, k_d, x1_d, mass).
+    x2_star : float
+        The admissible impact velocity (mm/s), > 0.
+    x1_min : float
+        Where to stop an orbit that does not come back (mm); it must be finite
+        when the orbit does not return within 1000 time constants.
+
+    Returns
+    -------
+    ndarray, shape (m, 2)
+        Points (x1, x2) from (0, x2*) backwards in time: the last one is on
+        x1 = 0 with x2 < 0, or the first one with x1 < ``x1_min``.
+
+    Raises
+    ------
+    ValueError
+        If x2* is not a positive finite number.
+    """
+    from scipy.optimize import brentq
+
+    if not (math.isfinite(x2_star) and x2_star > 0):
+        raise ValueError(f"x2* = {x2_star!r} is not a positive admissible impact velocity")
+    f = piece_flow(kappa_P(p), KelvinVoigt(p.k_c, p.b_c), False, p.mass)
+    step = 1.0 / max(math.sqrt(f.k), f.d, 1e-300)  # a characteristic time of the flight (s)
+
+    def at(tau):  # the state tau seconds before reaching (0, x2*)
+        return affine_states(f.k, f.d, f.u, 0.0, x2_star, -np.asarray(tau, dtype=float))
+
+    out = [np.array([[0.0, x2_star]])]
+    t0 = 0.0
+    with np.errstate(over="ignore", invalid="ignore"):
+        for _ in range(1000):
+            taus = t0 + step * np.arange(1, 129) / 128.0
+            x1, x2 = at(taus)
+            finite = np.isfinite(x1) & np.isfinite(x2)
+            back = np.nonzero(finite & (x1 >= 0.0))[0]
+            gone = np.nonzero(~finite | (x1 < x1_min))[0]
+            if back.size and (not gone.size or back[0] < gone[0]):
+                i = back[0]
+                lo = taus[i - 1] if i else t0
+                tr = brentq(lambda t: float(at(t)[0]), lo, taus[i], xtol=1e-15, rtol=1e-15)
+                end = np.column_stack(at(tr))
+                end[0, 0] = 0.0
+                out += [np.column_stack([x1[:i], x2[:i]]), end]
+                return np.vstack(out)
+            if gone.size:
+                i = gone[0] + int(finite[gone[0]])  # keep the first point past x1_min
+                out.append(np.column_stack([x1[:i], x2[:i]]))
+                if finite[gone[0]]:
+                    return np.vstack(out)
+                break
+            out.append(np.column_stack([x1, x2]))
+            t0 = taus[-1]
+    if not math.isfinite(x1_min):
+        raise ValueError("the free-flight orbit through (0, x2*) does not return: give x1_min")
+    return np.vstack(out)
 
 
 @dataclass(frozen=True)

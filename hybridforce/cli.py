@@ -1385,7 +1385,19 @@ def basin_cmd(
     x2: Optional[str] = typer.Option(
         None, "--x2", help="Range of x2 (mm/s), C..D.  [default: -2 x2*..2 x2*]", show_default=False
     ),
-    grid: int = typer.Option(50, "--grid", help="Points per axis (N x N grid), >= 2."),
+    grid: int = typer.Option(
+        50,
+        "--grid",
+        help="Points per axis (N x N grid), >= 2; when the x1 range crosses the surface, "
+        "N columns on x1 < 0 and --contact-grid more on x1 >= 0.",
+    ),
+    contact_grid: Optional[int] = typer.Option(
+        None,
+        "--contact-grid",
+        help="Columns of their own on the contact side 0 <= x1 <= B when A < 0 < B "
+        "(0: one evenly spaced N x N grid), 0 or >= 2.  [default: N]",
+        show_default=False,
+    ),
     law: BasinLaw = typer.Option(
         BasinLaw("hybrid"), "--law", help=LAW_HELP + "; both: hybrid and disc side by side."
     ),
@@ -1425,8 +1437,10 @@ def basin_cmd(
 ) -> None:
     """Which initial states reach the force set-point without bouncing, against the certified sets.
 
-    Simulates H_cl (exact) from every point of an N x N grid of initial states
-    with logic state q0 and sets the outcome against the design's certified
+    Simulates H_cl (exact) from every point of a grid of initial states with
+    logic state q0 (N x N; when the x1 range crosses the surface, N columns on
+    x1 < 0 and --contact-grid columns on x1 >= 0, so the contact side keeps its
+    resolution) and sets the outcome against the design's certified
     estimates: K0 (starts whose free flight reaches the surface at impact
     velocity <= x2*) for q0 = 0, L_VF(r_max) for q0 = 1. A certified start
     that bounces is a defect: reported on stderr, exit code 1. Bad ranges or
@@ -1443,6 +1457,11 @@ def basin_cmd(
 
     if grid < 2:
         raise _fail(f"hforce: error: --grid: expected a whole number >= 2, found {grid}")
+    n_contact = grid if contact_grid is None else contact_grid
+    if n_contact < 0 or n_contact == 1:
+        raise _fail(
+            f"hforce: error: --contact-grid: expected 0 or a whole number >= 2, found {n_contact}"
+        )
     try:
         r1 = bs.parse_range(x1, "--x1") if x1 is not None else None
         r2 = bs.parse_range(x2, "--x2") if x2 is not None else None
@@ -1453,7 +1472,9 @@ def basin_cmd(
     per = _BASIN_PER_POINT + _CSV_PER_SAMPLE * (csv_file is not None)
     per += _PLOT_PER_SAMPLE * (plot_file is not None)
     budget = _Budget(max_memory)
-    budget.add(grid * grid * len(laws) * per, f"--grid {grid} ({grid * grid * len(laws)} runs)")
+    cols = grid + n_contact  # at most: the contact columns exist when the x1 range crosses 0
+    flags = f"--grid {grid}" + (f" --contact-grid {n_contact}" if contact_grid is not None else "")
+    budget.add(grid * cols * len(laws) * per, f"{flags} ({grid * cols * len(laws)} runs)")
     budget.add(_PER_WORKER * jobs * (jobs > 1), f"--jobs {jobs}")
     budget.check()
     _outputs(("--csv", csv_file), ("--plot", plot_file))
@@ -1468,10 +1489,14 @@ def basin_cmd(
             )
     dg = bs.default_grid(d, q0, grid)
     try:
-        g = bs.Grid(r1 if r1 is not None else dg.x1, r2 if r2 is not None else dg.x2, grid)
+        g = bs.Grid(
+            r1 if r1 is not None else dg.x1, r2 if r2 is not None else dg.x2, grid, n_contact
+        )
     except ValueError as e:  # the library names its parameters; say which option set each
         name, _, rest = str(e).partition(": ")
-        flag = {"x1": "--x1", "x2": "--x2", "n": "--grid"}.get(name, name)
+        flag = {"x1": "--x1", "x2": "--x2", "n": "--grid", "n_contact": "--contact-grid"}.get(
+            name, name
+        )
         raise _fail(f"hforce: error: {flag}: {rest}") from None
     if not bs.certificate_valid(d):
         failed = ", ".join(c.name for c in d.checks if not c.passed)

@@ -1555,127 +1555,182 @@ _BASIN_COLOURS = ("#b9dfb0", "#e8887f", "#c9c9c9")  # no bounce & converged, bou
 _BASIN_LABELS = ("no bounce, reaches $f_c^d$", "bounced", "no bounce, not converged")
 
 
+def _edges(xs: np.ndarray, lo: float | None = None, hi: float | None = None) -> np.ndarray:
+    """Cell edges of evenly spaced values: midpoints, half a step beyond the ends (or ``lo``/``hi``)."""
+    xs = np.asarray(xs, dtype=float)
+    h = (xs[1] - xs[0]) if xs.size > 1 else 1.0
+    e = np.concatenate([[xs[0] - 0.5 * h], 0.5 * (xs[1:] + xs[:-1]), [xs[-1] + 0.5 * h]])
+    if lo is not None:
+        e[0] = lo
+    if hi is not None:
+        e[-1] = hi
+    return e
+
+
+def _k0_curve(design, x1_min: float) -> np.ndarray | None:
+    """The exact boundary of K0 (closed along the surface), or None when it cannot be drawn."""
+    from .certify import k0_boundary
+
+    x2s = getattr(design, "x2_star", math.nan)
+    if not (math.isfinite(x2s) and x2s > 0):
+        return None
+    b = k0_boundary(design.loop_params(), x2s, x1_min=x1_min)
+    if b[-1, 0] == 0.0:  # back on the surface: close the region along x1 = 0
+        b = np.vstack([b, b[:1]])
+    return b
+
+
+def _grid_words(g) -> str:
+    """The grid's shape for a title."""
+    if not g.split:
+        return f"{g.n} x {g.n} grid"
+    return rf"{g.n} rows of $x_2$; {g.n} columns on $x_1 < 0$, {g.n_contact} on $x_1 \geq 0$"
+
+
+def _basin_sets(ax, r, design, handles: dict, x1_min: float, side: str) -> None:
+    """The certified set (solid) and the comparison set (dashed) of one result, drawn exactly.
+
+    K0 is the free-flight orbit through (0, x2*) (:func:`~hybridforce.certify.k0_boundary`),
+    L_VF(r_max) its ellipse; without a design, the masks' contours stand in.
+    """
+    for which, mask, ls, lw in (
+        (r.certificate, r.certified, "-", 2.0),
+        (r.reference, r.reference_mask, "--", 1.6),
+    ):
+        if not mask.any():
+            continue
+        lvf = which.startswith("L_VF")
+        if (side == "free" and lvf) or (side == "contact" and not lvf):
+            pts = None  # K0 lies in x1 <= 0, L_VF(r_max) in x1 >= 0
+        elif design is None:
+            ax.contour(r.x1, r.x2, mask.astype(float), levels=[0.5], colors=[_ELLIPSE_COLOUR],
+                       linewidths=lw, linestyles=ls, zorder=4)  # fmt: skip
+            pts = np.empty((0, 2))
+        elif lvf:
+            pts = level_set_ellipse(design.P_f, (design.x1_F, 0.0), design.r_max)
+        else:
+            pts = _k0_curve(design, x1_min)
+        if pts is not None and len(pts):
+            ax.plot(pts[:, 0], pts[:, 1], color=_ELLIPSE_COLOUR, lw=lw, ls=ls, zorder=4,
+                    clip_on=not (side == "free" and not lvf))  # fmt: skip
+        name = r"$L_{V_F}(r_{max})$" if lvf else "$K_0$"
+        if ls == "-":
+            label = f"certified set {name}" + (" (exact)" if design is not None else "")
+        else:
+            label = rf"{name} of $\mathcal{{H}}_c$ (not a certificate here)"
+        handles.setdefault(label, Line2D([], [], color=_ELLIPSE_COLOUR, lw=lw, ls=ls))
+
+
+def _basin_panel(ax, r, cols, edges, design, handles: dict, side: str, x1_min: float) -> None:
+    """One panel of a basin map: the columns ``cols`` of ``r``, coloured by outcome, and the sets."""
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+
+    code = np.where(r.bounced, 1, np.where(r.converged, 0, 2))[:, cols]
+    ax.pcolormesh(
+        edges, _edges(r.x2), code, cmap=ListedColormap(_BASIN_COLOURS),
+        norm=BoundaryNorm([-0.5, 0.5, 1.5, 2.5], 3), shading="flat", zorder=0, rasterized=True,
+    )  # fmt: skip
+    for c, lab in zip(_BASIN_COLOURS, _BASIN_LABELS):
+        handles.setdefault(lab, Patch(facecolor=c, edgecolor="0.5"))
+    ax.axvline(0.0, color="black", lw=1.4, zorder=3)
+    handles.setdefault("surface $x_1 = 0$", Line2D([], [], color="black", lw=1.4))
+    if design is not None and side != "free" and edges[-1] > 0.0:
+        xs = np.array([0.0, edges[-1]])  # the lines f_c = gamma live in contact, x1 >= 0
+        for i, gamma in ((1, design.gamma1), (2, design.gamma2)):
+            if i in _unused_gammas(r.law):  # a law that never switches on this line
+                continue
+            st = dict(_GAMMA_STYLE[i])
+            ax.plot(xs, (gamma - design.k_c * xs) / design.b_c, zorder=3, **st)
+            handles.setdefault(
+                rf"$\ell_{{\gamma_{i}}}$: $f_c = \gamma_{i}$ = {_g(gamma)} N", Line2D([], [], **st)
+            )
+    _basin_sets(ax, r, design, handles, x1_min, side)
+    bad = (r.certified & (r.bounced | ~r.converged))[:, cols]
+    if bad.any():
+        iy, ix = np.nonzero(bad)
+        ax.plot(r.x1[cols][ix], r.x2[iy], "kx", ms=5, zorder=5)
+        handles.setdefault(
+            "DEFECT: certified start failed", Line2D([], [], color="black", marker="x", ls="")
+        )
+    ax.set_xlim(edges[0], edges[-1])
+    ax.set_ylim(_edges(r.x2)[0], _edges(r.x2)[-1])
+
+
 def plot_basin(results: Sequence, design=None, path=None, title: str | None = None) -> Figure:
     """The grid of initial states coloured by outcome, one panel per law, with the certified sets.
+
+    When the grid gives the contact side columns of its own (:class:`~hybridforce.basin.Grid`
+    with ``n_contact``), each law has two panels with their own x1 scales: the
+    free side x1 < 0 and the contact side x1 >= 0, joined at the surface. The
+    certified sets are drawn exactly, not as contours of the grid: K0 as the
+    kappa_P free-flight orbit through (0, x2*), closed along the surface, and
+    L_VF(r_max) as its ellipse.
 
     Parameters
     ----------
     results : sequence of :class:`~hybridforce.basin.BasinResult`
         One per law (hybrid and disc. side by side when both are given).
     design : Design, optional
-        For L_VF(r_max) (q0 = 1) and the lines ell_gamma1, ell_gamma2.
+        For the exact K0 and L_VF(r_max) and the lines ell_gamma1, ell_gamma2
+        (without it, the certified masks are outlined on the grid).
     path : path-like, optional
         Where to save the figure (PNG).
-    """
-    from matplotlib.colors import BoundaryNorm, ListedColormap
+    title : str, optional
+        Replaces the figure's title.
 
+    Returns
+    -------
+    Figure
+    """
     results = list(results)
-    n = len(results)
-    fig = Figure(figsize=(6.4 * n + 0.6, 5.6), layout="constrained")
-    axes = fig.subplots(1, n, squeeze=False)[0]
-    cmap = ListedColormap(_BASIN_COLOURS)
-    norm = BoundaryNorm([-0.5, 0.5, 1.5, 2.5], 3)
-    for ax, r in zip(axes, results):
-        code = np.where(r.bounced, 1, np.where(r.converged, 0, 2))
-        hx = 0.5 * (r.x1[1] - r.x1[0])
-        hy = 0.5 * (r.x2[1] - r.x2[0])
-        ext = (r.x1[0] - hx, r.x1[-1] + hx, r.x2[0] - hy, r.x2[-1] + hy)
-        ax.imshow(
-            code,
-            origin="lower",
-            extent=ext,
-            aspect="auto",
-            cmap=cmap,
-            norm=norm,
-            interpolation="nearest",
-            zorder=0,
-        )
-        handles = [
-            Patch(facecolor=c, edgecolor="0.5", label=lab)
-            for c, lab in zip(_BASIN_COLOURS, _BASIN_LABELS)
-        ]
-        ax.axvline(0.0, color="black", lw=1.2, zorder=3)
-        handles.append(Line2D([], [], color="black", lw=1.2, label="surface $x_1 = 0$"))
-        if design is not None:
-            xs = np.array([0.0, ext[1]])
-            for i, gamma in ((1, design.gamma1), (2, design.gamma2)):
-                if i in _unused_gammas(r.law):  # a law that never switches on this line
-                    continue
-                st = dict(_GAMMA_STYLE[i])
-                ax.plot(xs, (gamma - design.k_c * xs) / design.b_c, zorder=3, **st)
-                handles.append(
-                    Line2D(
-                        [],
-                        [],
-                        **st,
-                        label=rf"$\ell_{{\gamma_{i}}}$: $f_c = \gamma_{i}$ = {_g(gamma)} N",
-                    )
-                )
-        if r.certified.any():
-            if r.certificate.startswith("L_VF") and design is not None:
-                e = level_set_ellipse(design.P_f, (design.x1_F, 0.0), design.r_max)
-                ax.plot(e[:, 0], e[:, 1], color=_ELLIPSE_COLOUR, lw=2.0, zorder=4)
-            else:
-                ax.contour(
-                    r.x1,
-                    r.x2,
-                    r.certified.astype(float),
-                    levels=[0.5],
-                    colors=[_ELLIPSE_COLOUR],
-                    linewidths=2.0,
-                    zorder=4,
-                )
-            name = "$L_{V_F}(r_{max})$" if r.certificate.startswith("L_VF") else "$K_0$"
-            handles.append(
-                Line2D([], [], color=_ELLIPSE_COLOUR, lw=2.0, label=f"certified set {name}")
-            )
-        if r.reference_mask.any():
-            ax.contour(
-                r.x1,
-                r.x2,
-                r.reference_mask.astype(float),
-                levels=[0.5],
-                colors=[_ELLIPSE_COLOUR],
-                linewidths=1.5,
-                linestyles="dashed",
-                zorder=4,
-            )
-            handles.append(
-                Line2D(
-                    [],
-                    [],
-                    color=_ELLIPSE_COLOUR,
-                    lw=1.5,
-                    ls="--",
-                    label=r"$K_0$ of $\mathcal{H}_c$ (not a certificate here)",
-                )
-            )
-        bad = r.certified & (r.bounced | ~r.converged)
-        if bad.any():
-            iy, ix = np.nonzero(bad)
-            ax.plot(r.x1[ix], r.x2[iy], "kx", ms=5, zorder=5)
-            handles.append(
-                Line2D(
-                    [], [], color="black", marker="x", ls="", label="DEFECT: certified start failed"
-                )
-            )
-        ax.set_xlim(ext[0], ext[1])
-        ax.set_ylim(ext[2], ext[3])
-        ax.set_xlabel("$x_1^0$ (mm)")
+    n = max(1, len(results))
+    split = bool(results) and results[0].grid.split
+    fig = Figure(figsize=((8.6 if split else 6.4) * n + 0.4, 6.6), layout="constrained")
+    fig.get_layout_engine().set(wspace=0.0)  # the two panels of a law meet at the surface
+    subs = fig.subfigures(1, n, squeeze=False, wspace=0.06)[0] if n > 1 else [fig]
+    handles: dict = {}
+    for sub, r in zip(subs, results):
+        x1_min = float(r.x1[0]) - (float(r.x1[-1]) - float(r.x1[0]))
+        if split:
+            free, contact = np.nonzero(r.x1 < 0.0)[0], np.nonzero(r.x1 >= 0.0)[0]
+            ax, axc = sub.subplots(1, 2, sharey=True, width_ratios=[1.45, 1.0])
+            _basin_panel(ax, r, free, _edges(r.x1[free], hi=0.0), design, handles, "free", x1_min)
+            _basin_panel(axc, r, contact, _edges(r.x1[contact], lo=0.0), design, handles, "contact",
+                         x1_min)  # fmt: skip
+            ax.set_xlabel("$x_1^0$ (mm), free space")
+            axc.set_xlabel("$x_1^0$ (mm), in contact (own scale)")
+            axc.tick_params(labelleft=False)
+            for a, x in ((ax, 1.0), (axc, 0.0)):  # the x1 scale changes at the surface: say so
+                a.plot([x, x], [0.0, 1.0], transform=a.transAxes, ls="", marker=[(-1, -2), (1, 2)],
+                       ms=11, mew=1.2, color="black", clip_on=False, zorder=6)  # fmt: skip
+        else:
+            ax = sub.subplots(1, 1)
+            _basin_panel(ax, r, np.arange(r.x1.size), _edges(r.x1), design, handles, "both", x1_min)
+            ax.set_xlabel("$x_1^0$ (mm)")
         ax.set_ylabel("$x_2^0$ (mm/s)")
         law = _LAW_NAMES.get(r.law, r.law)
-        ax.set_title(
-            f"{law}, $q_0 = {r.q0}$\nno bounce {100 * r.no_bounce_fraction:.1f} %, certified {100 * r.certified_fraction:.1f} %"
-            + (f", {r.certified_bounced} certified bounced" if r.certified_bounced else ""),
-            fontsize=10.5,
+        head = (
+            f"{law}, $q_0 = {r.q0}$\nno bounce {100 * r.no_bounce_fraction:.1f} %, "
+            f"certified {100 * r.certified_fraction:.1f} %"
+            + (f", {r.certified_bounced} certified bounced" if r.certified_bounced else "")
         )
-        ax.legend(handles=handles, fontsize=8, loc="upper left", framealpha=0.9)
+        if n > 1:
+            sub.suptitle(head, fontsize=10.5)
+        else:
+            ax.set_title(head, fontsize=10.5, loc="left")
+    order = [*_BASIN_LABELS, "surface $x_1 = 0$"]
+    labels = order + [k for k in handles if k not in order]
+    labels = [k for k in labels if k in handles]
+    fig.legend(
+        [handles[k] for k in labels], labels, loc="outside lower center",
+        ncol=min(2 if n == 1 and not split else 4, len(labels)), fontsize=8.5, frameon=False,
+    )  # fmt: skip
     g = results[0].grid if results else None
     head = (
         title
         if title is not None
         else (
-            f"Initial states reaching $f_c^d$ without bouncing ({g.n} x {g.n} grid, $t_{{max}}$ = {_g(results[0].t_max)} s)"
+            f"Initial states reaching $f_c^d$ without bouncing ({_grid_words(g)}, $t_{{max}}$ = {_g(results[0].t_max)} s)"
             if g
             else "basin"
         )

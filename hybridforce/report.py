@@ -805,9 +805,8 @@ def basin_table(results, design, grid, q0: int, plain: bool = False) -> FitTable
         )  # fmt: skip
         for r in results
     ]
-    n = grid.n
     title = (
-        f"hforce basin: {design.source}, q0 = {q0}, {n} x {n} grid, "
+        f"hforce basin: {design.source}, q0 = {q0}, {grid.describe()}, "
         f"x1 in [{grid.x1[0]:.4g}, {grid.x1[1]:.4g}] mm, x2 in [{grid.x2[0]:.4g}, {grid.x2[1]:.4g}] mm/s"
     )
     return table(title, cols, rows, plain=plain)

@@ -87,9 +87,10 @@ def test_cli_json_jobs_identical_and_csv(tmp_path):
     } <= set(doc)
     assert set(doc["controller"]) == {"k_p", "k_d", "k_f", "x1_d", "gamma1", "gamma2"}
     assert doc["grid"]["n"] == 12 and len(doc["grid"]["x1"]) == 2
+    assert doc["grid"]["n_contact"] == 12  # the default range crosses the surface: 12 more columns
     assert doc["certified_bounced"] == 0
     rows = list(csv.DictReader(io.StringIO((tmp_path / "b1.csv").read_text())))
-    assert len(rows) == 144
+    assert len(rows) == 12 * (12 + 12)
     assert {"x1", "x2", "bounced", "jumps", "converged"} <= set(rows[0])
     assert (tmp_path / "b1.csv").read_text() == (tmp_path / "b2.csv").read_text()
 

@@ -1,9 +1,11 @@
-"""The study figures (issue 13, part 3): ``noise --plot`` and ``basin --plot``, and the counts they show.
+"""The study figures (issue 13, part 3): ``noise --plot`` and ``basin --plot``, and what they show.
 
 noise: sigma on a numeric axis; the bounce panel says when nothing bounced; false
 detections (a switch to force control while x1 < 0) and impacts above x2* are
-counted in the study, the JSON, the table and the figure. Every figure is
-rendered and its layout checked (tests/layout_check.py).
+counted in the study, the JSON, the table and the figure. basin: the contact side
+x1 >= 0 has columns (and a panel) of its own; K0 is drawn as the exact free-flight
+orbit through (0, x2*), L_VF(r_max) as its ellipse. Every figure is rendered and
+its layout checked (tests/layout_check.py).
 """
 
 from __future__ import annotations
@@ -23,8 +25,10 @@ pytest.importorskip("matplotlib")
 from layout_check import assert_clean_layout  # noqa: E402  (tests/ is on the path)
 from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 
+from hybridforce import basin as bs  # noqa: E402
 from hybridforce import design, load_config, plots  # noqa: E402
 from hybridforce import noise as nz  # noqa: E402
+from hybridforce.certify import certified_distance, k0_boundary, lyapunov_value  # noqa: E402
 from hybridforce.cli import app  # noqa: E402
 
 runner = CliRunner()
@@ -189,3 +193,171 @@ def test_noise_figure_layout_is_clean():
     assert_clean_layout(_noise_figure())
     res, _, clean = study()
     assert_clean_layout(plots.plot_noise(res, [], clean, design=worked()))
+
+
+# ---------------------------------------------------------------------------
+# basin: the contact side's own columns, K0 exactly
+
+
+def test_grid_gives_the_contact_side_its_own_columns():
+    g = bs.Grid((-4.0, 1.0), (-2.0, 2.0), 8, 5)
+    x1, x2 = g.axes()
+    assert g.split and g.columns == 13 and x1.size == 13 and x2.size == 8
+    free, contact = x1[x1 < 0.0], x1[x1 >= 0.0]
+    assert free.size == 8 and contact.size == 5
+    assert free[0] == -4.0 and contact[0] == 0.0 and contact[-1] == 1.0
+    assert np.allclose(np.diff(free), 0.5) and np.allclose(np.diff(contact), 0.25)
+    assert g.to_dict()["n_contact"] == 5
+
+
+def test_grid_without_contact_columns_or_not_crossing_the_surface_is_even():
+    for g in (bs.Grid((-4.0, 1.0), (-2.0, 2.0), 8), bs.Grid((-4.0, -1.0), (-2.0, 2.0), 8, 5)):
+        x1, _ = g.axes()
+        assert not g.split and x1.size == 8 and np.allclose(np.diff(x1), np.diff(x1)[0])
+        assert g.to_dict()["n_contact"] == 0
+
+
+@pytest.mark.parametrize("m", [1, -2, 2.5])
+def test_grid_refuses_a_bad_contact_column_count(m):
+    with pytest.raises(ValueError, match="n_contact"):
+        bs.Grid((-4.0, 1.0), (-2.0, 2.0), 8, m)
+
+
+@pytest.mark.parametrize("value", ["1", "-3"])
+def test_cli_contact_grid_bad_value_exits_2(value):
+    r = runner.invoke(app, ["basin", "--grid", "4", "--contact-grid", value])
+    assert r.exit_code == 2
+    assert "--contact-grid" in r.output and "Traceback" not in r.output
+
+
+def test_cli_contact_grid_zero_keeps_the_even_grid():
+    r = runner.invoke(
+        app, ["basin", "--grid", "5", "--contact-grid", "0", "--t-max", "2", "--json"]
+    )
+    assert json.loads(r.stdout)["grid"]["n_contact"] == 0
+
+
+def _on_boundary(p, x2s, pts):
+    """Every point strictly in x1 < 0 reaches the surface at exactly x2* (the K0 boundary equation)."""
+    inner = pts[pts[:, 0] < -1e-9 * max(1.0, abs(pts[:, 0]).max())]
+    assert len(inner) > 20
+    for x1, x2 in inner:
+        v = bs.impact_velocity(p, float(x1), float(x2))
+        assert v == pytest.approx(x2s, rel=1e-7, abs=1e-12), (x1, x2)
+
+
+def test_k0_boundary_points_satisfy_the_boundary_equation():
+    d = worked()
+    p = d.loop_params()
+    b = k0_boundary(p, d.x2_star)
+    _on_boundary(p, d.x2_star, b)
+    assert tuple(b[0]) == (0.0, d.x2_star)
+    assert b[-1, 0] == 0.0 and b[-1, 1] < 0.0  # back on the surface, moving away from it
+    # it crosses the x1 axis at -d_cert, where K0 along the axis ends
+    i = np.nonzero(np.diff(np.sign(b[:, 1])))[0][0]
+    x_cross = b[i, 0] - b[i, 1] * (b[i + 1, 0] - b[i, 0]) / (b[i + 1, 1] - b[i, 1])
+    assert x_cross == pytest.approx(-certified_distance(p, d.x2_star).distance, rel=1e-3)
+
+
+def test_k0_boundary_encloses_exactly_the_starts_in_K0():
+    """Random starts: in_K0 (the definition) agrees with inside the closed curve, off the curve."""
+    from matplotlib.path import Path as MPath
+
+    d = worked()
+    p = d.loop_params()
+    b = k0_boundary(p, d.x2_star)
+    poly = MPath(np.vstack([b, b[:1]]))
+    rng = np.random.default_rng(1)
+    pts = np.column_stack([rng.uniform(-3.5, -1e-3, 300), rng.uniform(-8.0, 6.0, 300)])
+    dist = np.min(np.hypot(*(pts[:, None, :] - b[None, :, :]).transpose(2, 0, 1)), axis=1)
+    checked = 0
+    for (x1, x2), dd in zip(pts, dist):
+        if dd < 0.05:  # too close to the polyline to tell by a point-in-polygon test
+            continue
+        checked += 1
+        assert poly.contains_point((x1, x2)) == bs.in_K0(p, d.x2_star, x1, x2), (x1, x2)
+    assert checked > 250
+
+
+@settings(max_examples=25)
+@given(
+    k_p=st.floats(0.5, 20.0),
+    k_d=st.floats(0.05, 3.0),
+    x1_d=st.floats(0.2, 5.0),
+    mass=st.sampled_from([1.0, 0.002]),
+    x2s=st.floats(0.1, 20.0),
+)
+def test_k0_boundary_equation_holds_for_any_position_loop(k_p, k_d, x1_d, mass, x2s):
+    p = dataclasses.replace(
+        worked().loop_params(), k_p=k_p * mass, k_d=k_d * mass, x1_d=x1_d, mass=mass
+    )
+    b = k0_boundary(p, x2s, x1_min=-200.0)
+    _on_boundary(p, x2s, b)
+    assert b[-1, 0] == 0.0 or b[-1, 0] < -200.0
+
+
+def test_k0_boundary_of_an_unbounded_K0_needs_a_stop():
+    """Overdamped kappa_P with x2* above lambda x1_d: the orbit never comes back."""
+    d = worked()
+    p = dataclasses.replace(d.loop_params(), k_d=5.0)
+    with pytest.raises(ValueError, match="x1_min"):
+        k0_boundary(p, d.x2_star)
+    b = k0_boundary(p, d.x2_star, x1_min=-20.0)
+    assert b[-1, 0] < -20.0 and (b[:-1, 0] >= -20.0).all()
+    _on_boundary(p, d.x2_star, b)
+
+
+@functools.cache
+def basin_runs(q0: int = 0, n_contact: int = 14):
+    d = worked()
+    return bs.basins(d, bs.default_grid(d, q0, 14, n_contact), ["hybrid", "disc"], q0, t_max=10.0)
+
+
+def _orange_lines(ax):
+    return [ln for ln in ax.get_lines() if ln.get_color() == plots._ELLIPSE_COLOUR]
+
+
+def test_basin_plot_split_panels_with_their_own_scales():
+    res = basin_runs()
+    fig = plots.plot_basin(res, design=worked())
+    axes = [a for a in fig.axes if a.get_xlabel()]
+    assert len(axes) == 4  # two laws, a free and a contact panel each
+    free = [a for a in axes if "free space" in a.get_xlabel()]
+    contact = [a for a in axes if "in contact" in a.get_xlabel()]
+    g = res[0].grid
+    for a in free:
+        assert a.get_xlim()[0] < g.x1[0] and a.get_xlim()[1] == 0.0
+    for a in contact:
+        assert a.get_xlim()[0] == 0.0 and a.get_xlim()[1] > g.x1[1]
+    # the contact side has as many columns as the free side, not a few squeezed ones
+    mesh = [c for c in contact[0].collections if hasattr(c, "get_array")][0]
+    assert mesh.get_array().shape[1] == g.n_contact
+
+
+def test_basin_plot_draws_K0_exactly_not_as_a_contour():
+    d = worked()
+    res = basin_runs()
+    fig = plots.plot_basin(res, design=d)
+    free = [a for a in fig.axes if "free space" in a.get_xlabel()]
+    assert not any(type(c).__name__ == "QuadContourSet" for a in fig.axes for c in a.collections)
+    for a in free:  # hybrid: certified, solid; disc.: K0 of H_c for comparison, dashed
+        (line,) = _orange_lines(a)
+        _on_boundary(d.loop_params(), d.x2_star, np.asarray(line.get_xydata()))
+
+
+def test_basin_plot_draws_L_VF_as_its_ellipse():
+    d = worked()
+    res = basin_runs(q0=1)
+    fig = plots.plot_basin(res, design=d)
+    contact = [a for a in fig.axes if "in contact" in a.get_xlabel()]
+    for a in contact:
+        (line,) = _orange_lines(a)
+        xy = np.asarray(line.get_xydata())
+        v = [lyapunov_value(d.P_f, d.x1_F, x1, x2) for x1, x2 in xy]
+        assert np.allclose(v, d.r_max, rtol=1e-9)
+
+
+@pytest.mark.parametrize("q0, n_contact, laws", [(0, 14, 2), (0, 14, 1), (1, 14, 2), (0, 0, 1)])
+def test_basin_figure_layout_is_clean(q0, n_contact, laws):
+    fig = plots.plot_basin(basin_runs(q0, n_contact)[:laws], design=worked())
+    assert_clean_layout(fig)
