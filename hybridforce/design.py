@@ -467,13 +467,19 @@ def min_over_level_set(P: np.ndarray, r: float, w: np.ndarray) -> float:
 
 @dataclass(frozen=True)
 class Check:
-    """One condition the design relies on: name, verdict, value and its bound."""
+    """One condition the design relies on: name, verdict, value and its bound.
+
+    ``scale`` (optional, not in the JSON) is the size the value is measured
+    against, in its unit: a value within 1e-12 of it is rounding noise, which
+    the tables show as 0 (the JSON keeps the raw value).
+    """
 
     name: str
     passed: bool
     value: float | None
     bound: str
     detail: str = ""
+    scale: float | None = None
 
     def to_dict(self) -> dict:
         """The JSON form: ``{name, passed, value, bound, detail}``."""
@@ -959,6 +965,7 @@ def _checks(
             resid <= 1e-9,
             resid,
             "<= 1e-9 (relative residual)",
+            scale=1.0,
         )
     )
     # eq. (13)
@@ -1011,6 +1018,7 @@ def _checks(
                 bool(x1_low >= -_rel_tol(x1_F)),
                 x1_low,
                 ">= 0 (min x1 over the level set, numerical)",
+                scale=x1_F,
             )
         )
         f_low = f_c_d + min_over_level_set(P, r_max, np.array([k_c, b_c]))

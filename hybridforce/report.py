@@ -293,13 +293,29 @@ def design_tables(d, plain: bool = False) -> list[FitTable]:
     return [t1, t2]
 
 
+def check_value(c) -> Any:
+    """A check's value as a table shows it: rounding noise (within 1e-12 of its ``scale``) as 0."""
+    scale = getattr(c, "scale", None)
+    if scale is None or c.value is None or not math.isfinite(c.value):
+        return c.value
+    return _clean(c.value, abs(scale))
+
+
+def _worst_value(c) -> Any:
+    """A robust check's worst value as a table shows it (rounding noise as 0)."""
+    v, scale = c.worst.get("value"), getattr(c, "scale", None)
+    if scale is None or not isinstance(v, float) or not math.isfinite(v):
+        return v
+    return _clean(v, abs(scale))
+
+
 def checks_table(checks, plain: bool = False, title: str = "checks") -> FitTable:
     notes = [c.detail for c in checks if c.detail]
     rows, k = [], 0
     for c in checks:
         k += bool(c.detail)
         ref = f"[{k}]" if c.detail else ""
-        rows.append((c.name, verdict(c.passed, plain), fmt(c.value, 6), c.bound, ref))
+        rows.append((c.name, verdict(c.passed, plain), fmt(check_value(c), 6), c.bound, ref))
     return table(title, ["check", "result", "value", "bound", "note"], rows, plain, notes=notes)
 
 
@@ -755,7 +771,7 @@ def robust_tables(r, plain: bool = False, command: str = "design") -> list[FitTa
     out = [table(f"hforce {command} over a box: {r.source}", ["key", "value"], rows, plain)]
     if r.checks:
         crow = [
-            (c.name, verdict(c.passed, plain), c.coverage, f"k_c {fmt(c.worst['k_c'], 4)}, b_c {fmt(c.worst['b_c'], 4)}: {fmt(c.worst['value'], 4)}", c.detail)
+            (c.name, verdict(c.passed, plain), c.coverage, f"k_c {fmt(c.worst['k_c'], 4)}, b_c {fmt(c.worst['b_c'], 4)}: {fmt(_worst_value(c), 4)}", c.detail)
             for c in r.checks
         ]  # fmt: skip
         out.append(
@@ -864,7 +880,7 @@ def _img(png: bytes, alt: str) -> str:
 def _checks_html(checks) -> str:
     return _html_table(
         ["check", "result", "value", "bound", "detail"],
-        [(c.name, "PASS" if c.passed else "FAIL", c.value if c.value is not None else "-", c.bound, c.detail) for c in checks],
+        [(c.name, "PASS" if c.passed else "FAIL", "-" if c.value is None else check_value(c), c.bound, c.detail) for c in checks],
     )  # fmt: skip
 
 

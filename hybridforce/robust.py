@@ -69,16 +69,21 @@ def grid_surfaces(box, n: int = GRID) -> list[tuple[float, float]]:
 
 @dataclass(frozen=True)
 class RobustCheck:
-    """One condition over the box: passed everywhere checked, how it was covered, the worst surface."""
+    """One condition over the box: passed everywhere checked, how it was covered, the worst surface.
+
+    ``scale`` is the worst surface's check's :attr:`~hybridforce.design.Check.scale`
+    (for the tables' rounding noise; not in the JSON).
+    """
 
     name: str
     passed: bool
     coverage: str
     worst: dict
     detail: str = ""
+    scale: float | None = None
 
     def to_dict(self) -> dict:
-        return dict(self.__dict__)
+        return {k: v for k, v in self.__dict__.items() if k != "scale"}
 
 
 @dataclass(frozen=True, eq=False)
@@ -302,7 +307,7 @@ def _coverage(name: str, checks_by_surface: dict, cover: str | None = None) -> R
     ) + (f" ({missing} not simulated: their design checks fail)" if missing else "")
     return RobustCheck(
         name, not failing and not missing, cover or f"grid:{len(rows)}",
-        {"k_c": k, "b_c": b, "value": c.value}, detail,
+        {"k_c": k, "b_c": b, "value": c.value}, detail, c.scale,
     )  # fmt: skip
 
 

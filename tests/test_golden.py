@@ -45,6 +45,10 @@ ADDED = {
     "$.rate_min",
     "robot",
     "fixed",
+    "$.x2_star",
+    "false_detection_runs",
+    "false_detections_mean",
+    "impacts_above_x2_star",
 }
 
 

@@ -74,10 +74,15 @@ def _tokens(doc) -> set[str]:
     return {report.fmt(x, d) for x in _numbers(doc) for d in (3, 4, 5, 6)}
 
 
+def _noise(v) -> bool:
+    """A check value that is zero to rounding (every check scale here is >= 1e-3)."""
+    return v is not None and abs(v) < 1e-15
+
+
 def _required(name: str, doc) -> list[str]:
     """The numbers each table exists to show, as it formats them."""
-    if name in ("design", "verify"):
-        return [report.fmt(c["value"], 6) for c in doc["checks"]]
+    if name in ("design", "verify"):  # rounding noise prints as 0 (test below), the rest intact
+        return [report.fmt(c["value"], 6) for c in doc["checks"] if not _noise(c["value"])]
     if name == "noise":
         keys = ("sigma", "runs", "bounce_rate", "switches_mean", "switches_max")
         keys += ("force_error_mean", "force_error_sd", "peak_force_max", "impact_velocity_max")
@@ -141,3 +146,31 @@ def test_simulate_wording_and_rounding_noise(outputs) -> None:
     assert "x2* = " in text
     assert "2.77556e-16" not in text
     assert doc["message"].endswith("after 1 jumps")  # the JSON keeps its wording
+
+
+@pytest.mark.parametrize(
+    "argv", [["design"], ["verify", "--impacts", "3", "--starts", "3"]], ids=["design", "verify"]
+)
+def test_check_tables_show_rounding_noise_as_zero(monkeypatch, argv) -> None:
+    doc = json.loads(_invoke(monkeypatch, argv))
+    noisy = [c for c in doc["checks"] if c["value"] and _noise(c["value"])]
+    assert noisy  # the JSON keeps the raw residuals (eq. (9), min x1 over L_VF(r_max))
+    for width in (80, 200):
+        text = _invoke(monkeypatch, argv, width)
+        for c in noisy:
+            assert report.fmt(c["value"], 6) not in text, (width, c["name"])
+    rows = [line for line in text.splitlines() if any(c["name"] in line for c in noisy)]
+    assert len(rows) == len(noisy) and all(re.search(r"\|\s*0\s*\|", r) for r in rows), rows
+
+
+def test_rounding_noise_rule_is_relative_to_the_check_scale() -> None:
+    from hybridforce.design import Check
+    from hybridforce.robust import RobustCheck
+
+    assert report.check_value(Check("c", True, -8.9e-16, "", scale=0.5)) == 0.0
+    assert report.check_value(Check("c", True, -8.9e-16, "", scale=1e-6)) == -8.9e-16
+    assert report.check_value(Check("c", True, 2e-17, "")) == 2e-17  # no scale: shown as is
+    assert report.check_value(Check("c", False, None, "")) is None
+    worst = {"k_c": 5.0, "b_c": 0.3, "value": 8.5e-18}
+    assert report._worst_value(RobustCheck("c", True, "grid:25", worst, scale=1.0)) == 0.0
+    assert "scale" not in RobustCheck("c", True, "grid:25", worst, scale=1.0).to_dict()
