@@ -1347,24 +1347,34 @@ def _noise_verdict(traces, sigmas, design) -> str:
     nb = sum(1 for r in traces if r.metrics.bounced)
     js = [r.metrics.jumps for r in traces]
     jr = f"{min(js)}" if min(js) == max(js) else f"{min(js)} to {max(js)}"
-    names = (
-        [f"{_g(float(s))} N" for s in sigmas] if sigmas is not None and len(sigmas) == n else None
-    )
-    head = f"{_plural(n, 'noisy run')}" + (rf" ($\sigma$ = {', '.join(names)})" if names else "")
-    parts = [f"{head}: {nb} bounced, {jr} switches of $q$ per run"]
-    if names:
-        false = [nm for nm, r in zip(names, traces) if _free_air_switches(r)]
-        if false:
-            parts.append(rf"force control in free air at $\sigma$ = {', '.join(false)}")
-        x2s = getattr(design, "x2_star", None)
-        if x2s is not None and math.isfinite(x2s):
-            fast = [
-                f"{nm} ({_g(r.metrics.impact_velocity, 2)} mm/s)"
-                for nm, r in zip(names, traces)
-                if r.metrics.impact_velocity is not None and r.metrics.impact_velocity > x2s
-            ]
-            if fast:
-                parts.append(rf"impact above $x_2^*$ at $\sigma$ = {', '.join(fast)}")
+    named = sigmas is not None and len(sigmas) == n
+
+    def at(rs) -> str:  # "sigma = 1, 2 N" for the runs rs
+        return rf"$\sigma$ = {', '.join(_g(float(s)) for s, r in zip(sigmas, traces) if r in rs)} N"
+
+    parts = [f"{_plural(n, 'noisy run')}" + (f" ({at(traces)})" if named else "")]
+    parts[0] += f": {nb} bounced, {jr} switches of $q$ per run"
+    false = [r for r in traces if _free_air_switches(r)]
+    if false:
+        parts.append(
+            "force control in free air "
+            + (f"at {at(false)}" if named else f"in {len(false)} of {n}")
+        )
+    x2s = getattr(design, "x2_star", None)
+    if x2s is not None and math.isfinite(x2s):
+        fast = [
+            r
+            for r in traces
+            if r.metrics.impact_velocity is not None and r.metrics.impact_velocity > x2s
+        ]
+        if fast:
+            top = max(r.metrics.impact_velocity for r in fast)
+            speed = f"{_g(top)} mm/s" if len(fast) == 1 else f"up to {_g(top)} mm/s"
+            parts.append(
+                r"impact above $x_2^*$ "
+                + (f"at {at(fast)}" if named else f"in {len(fast)} of {n}")
+                + f" ({speed})"
+            )
     return "; ".join(parts)
 
 
@@ -1501,7 +1511,7 @@ def plot_noise(
             color="0.3",
             marker="o",
             lw=1.8,
-            label="with a false detection ($q \\to 1$ at $x_1 < 0$)",
+            label="false detection: $q \\to 1$ at $x_1 < 0$",
         )
     ]
     if fast_drawn:
@@ -1514,7 +1524,7 @@ def plot_noise(
                 mfc="white",
                 lw=1.4,
                 ls=(0, (4, 2)),
-                label=rf"first impact above $x_2^*$ = {_g(x2s, 2)} mm/s (not certified)",
+                label=rf"first impact $> x_2^*$ = {_g(x2s)} mm/s",
             )
         )
     axf.legend(handles=style, fontsize=8.5, loc="best", framealpha=0.9)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -170,7 +171,9 @@ def test_bounce_panel_says_no_bounce_and_counts_are_drawn():
     assert set(shares) <= set(drawn)
     labels = [t.get_text() for t in axf.get_legend().get_texts()]
     assert any("false detection" in t for t in labels)
-    assert any("above $x_2^*$" in t for t in labels)
+    assert any("first impact $> x_2^*$" in t for t in labels)
+    fast = sorted({round(100.0 * r.impacts_above_x2_star / r.runs, 9) for r in res})
+    assert set(fast) <= set(drawn)
 
 
 def test_bounce_panel_without_the_note_when_something_bounced():
@@ -193,6 +196,20 @@ def test_noise_figure_layout_is_clean():
     assert_clean_layout(_noise_figure())
     res, _, clean = study()
     assert_clean_layout(plots.plot_noise(res, [], clean, design=worked()))
+
+
+def test_noise_figure_of_a_robot_whose_every_run_lands_too_fast_stays_inside():
+    """robot_foam from (-1, 0): every drawn run hits above x2*; the header still fits the figure."""
+    d = design(load_config(Path(__file__).parents[1] / "configs" / "robot_foam.yaml"))
+    p = d.loop_params()
+    laws = ("hybrid", "threshold", "disc", "position-hysteresis")
+    res = nz.noise_study(p, SIGMAS, laws, runs=3, t_max=1.0, rate=500.0, x2_star=d.x2_star)
+    traces, clean = nz.noise_traces(p, SIGMAS, (-1.0, 0.0), 0, 3.0, 500.0, 0.0, 0)
+    fig = plots.plot_noise(res, traces, clean, design=d, sigmas=[s for s in SIGMAS if s > 0])
+    assert (
+        "impact above $x_2^*$ at $\\sigma$ = 0.01, 0.5, 1, 2 N (up to" in fig._suptitle.get_text()
+    )
+    assert_clean_layout(fig)
 
 
 # ---------------------------------------------------------------------------
