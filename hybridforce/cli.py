@@ -1320,7 +1320,11 @@ def report_cmd(
         show_default=False,
     ),
     noise: bool = typer.Option(False, "--noise", help="Add a noise summary (100 runs per cell)."),
-    basin: bool = typer.Option(False, "--basin", help="Add the basin map (60 x 60, both laws)."),
+    basin: bool = typer.Option(
+        False,
+        "--basin",
+        help="Add the basin map (both laws; 60 rows, 60 columns on x1 < 0 and 60 on x1 >= 0).",
+    ),
 ) -> None:
     """Write one self-contained HTML report: design, checks, the Fig. 7 run, verification.
 

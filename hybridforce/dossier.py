@@ -83,7 +83,8 @@ def build(
     x0 : (float, float)
         Start of the Fig. 7 run (mm, mm/s).
     basin_grid : int
-        Points per axis of the basin map (0: no basin section).
+        Points per axis of the basin map, and as many columns again on the
+        contact side x1 >= 0 (0: no basin section).
     noise_runs : int
         Runs per cell of the noise summary (0: no noise section).
     sweep_file : Path, optional
@@ -113,7 +114,7 @@ def build(
     basin_results: list = []
     if basin_grid:
         step("basin")
-        grid = default_grid(d, 0, basin_grid)
+        grid = default_grid(d, 0, basin_grid, basin_grid)  # the contact side: columns of its own
         basin_results = basins(d, grid, ["hybrid", "disc"], 0, t_max=20.0)
         figures["basin"] = _png(plots.plot_basin(basin_results, design=d))
     noise_results: list = []
