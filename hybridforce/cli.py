@@ -1102,7 +1102,9 @@ def noise_cmd(
     json_: bool = JsonOpt,
     csv_file: Optional[Path] = _output_option("--csv", "Write the results as CSV."),
     plot_file: Optional[Path] = _output_option(
-        "--plot", "Bounce rate and switches against sigma, and a Fig. 9 phase portrait, as PNG."
+        "--plot",
+        "Bounces, false detections, impacts above x2* and switches against sigma, "
+        "and a Fig. 9 phase portrait, as PNG.",
     ),
     max_memory: int = MaxMemoryOpt,
 ) -> None:
@@ -1111,7 +1113,9 @@ def noise_cmd(
     The controller is sampled at --rate with a zero-order hold and sees the
     force (and position) plus Gaussian noise; the plant flows exactly between
     samples. For each law and sigma: bounce rate, switches, force error over
-    the last second, peak force. Exit code 1 when a hybrid run bounced.
+    the last second, peak force, the runs with a false detection (a switch to
+    force control while x1 < 0) and the runs whose impact exceeds x2*. Exit
+    code 1 when a hybrid run bounced.
 
     \b
     Examples:
