@@ -1,8 +1,12 @@
 """Grids of initial states: where does H_cl reach the set-point without bouncing?
 
 :func:`basin` simulates the closed loop (exact, closed form) from every point
-of an N x N grid of initial states (x1, x2) with a fixed q0, and sets the
-outcome against the certified estimates of the design:
+of a grid of initial states (x1, x2) with a fixed q0 (:class:`Grid`: N x N,
+or with columns of its own on the contact side x1 >= 0), and sets the
+outcome against the certified estimates of the design. The exact runs go
+through the batched engine (:mod:`hybridforce.batch`), blocks of grid rows
+at once, verdict by verdict equal to the scalar engine (:func:`_row`, kept as
+the reference; the robot's sampled loop still runs a row at a time):
 
 * q0 = 0, hybrid law: K0, the starts x1 < 0 whose position-controlled free
   flight (kappa_P, no contact) reaches the surface x1 = 0 at an impact
@@ -37,6 +41,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .analysis import certified_distance, stop_for
+from .batch import TERMINATIONS, run_batch
+from .batch import in_K0 as in_K0_array
+from .batch import in_level_set as in_level_set_array
 from .certify import free_flight_from, lyapunov_value
 from .executors import chunk_ranges, using
 from .laws import switching_law
@@ -44,7 +51,8 @@ from .simulate import verdict
 
 #: Estimated costs (s), for chunk sizes only: one exact start; per sample of a sampled row,
 #: its fixed part and its part per start (measured on the 2-core project machine).
-_START_COST = 60e-6
+_START_COST = 60e-6  # one start on the scalar engine (s)
+_BATCH_START_COST = 3e-6  # one start of a block on the batched engine
 _SAMPLE_COST = 70e-6
 _SAMPLED_COST = 1e-6
 
@@ -55,11 +63,19 @@ LAWS = ("hybrid", "disc")
 
 @dataclass(frozen=True)
 class Grid:
-    """An N x N grid: x1 in [x1[0], x1[1]] (mm), x2 in [x2[0], x2[1]] (mm/s), both ends included."""
+    """A grid of starts: x1 in [x1[0], x1[1]] (mm), x2 in [x2[0], x2[1]] (mm/s), both ends included.
+
+    With ``n_contact`` = 0 it is N x N, evenly spaced. With ``n_contact`` = M
+    >= 2 and a range A < 0 < B, the contact side gets a resolution of its own:
+    x1 has N evenly spaced columns on [A, 0) and M on [0, B] (the surface
+    x1 = 0 included), N + M in all; x2 keeps its N rows. ``n_contact`` has no
+    effect on a range that does not cross the surface.
+    """
 
     x1: tuple[float, float]
     x2: tuple[float, float]
     n: int
+    n_contact: int = 0
 
     def __post_init__(self):
         for name, (a, b) in (("x1", self.x1), ("x2", self.x2)):
@@ -69,13 +85,41 @@ class Grid:
                 )
         if int(self.n) != self.n or self.n < 2:
             raise ValueError(f"n: expected a whole number >= 2, found {self.n}")
+        m = self.n_contact
+        if int(m) != m or m < 0 or m == 1:
+            raise ValueError(f"n_contact: expected 0 or a whole number >= 2, found {m}")
+
+    @property
+    def split(self) -> bool:
+        """Whether the contact side x1 >= 0 has its own columns (``n_contact`` > 0 and A < 0 < B)."""
+        return self.n_contact > 0 and self.x1[0] < 0.0 < self.x1[1]
+
+    @property
+    def columns(self) -> int:
+        """Number of x1 values: N, or N + M when split."""
+        return self.n + self.n_contact if self.split else self.n
 
     def axes(self) -> tuple[np.ndarray, np.ndarray]:
-        """The grid values (x1 (n,), x2 (n,))."""
-        return np.linspace(*self.x1, self.n), np.linspace(*self.x2, self.n)
+        """The grid values (x1 (columns,), x2 (n,)); split, the free side then the contact side."""
+        x2 = np.linspace(*self.x2, self.n)
+        if not self.split:
+            return np.linspace(*self.x1, self.n), x2
+        free = np.linspace(self.x1[0], 0.0, self.n, endpoint=False)
+        return np.concatenate([free, np.linspace(0.0, self.x1[1], self.n_contact)]), x2
+
+    def describe(self) -> str:
+        """The grid's shape in words: ``50 x 50 grid``, or ``50 rows x (50 + 50) columns (x1 < 0 | x1 >= 0)``."""
+        if not self.split:
+            return f"{self.n} x {self.n} grid"
+        return f"{self.n} rows x ({self.n} + {self.n_contact}) columns (x1 < 0 | x1 >= 0)"
 
     def to_dict(self) -> dict:
-        return {"x1": list(self.x1), "x2": list(self.x2), "n": self.n}
+        return {
+            "x1": list(self.x1),
+            "x2": list(self.x2),
+            "n": self.n,
+            "n_contact": self.n_contact if self.split else 0,
+        }
 
 
 RANGE_LIMIT = 1e6
@@ -112,8 +156,12 @@ def certificate_valid(design) -> bool:
     )
 
 
-def default_grid(design, q0: int = 0, n: int = 50) -> Grid:
-    """x1 in [-2 d_cert, 2 x1_F], x2 in [-2 x2*, 2 x2*] (widened to hold L_VF(r_max) for q0 = 1)."""
+def default_grid(design, q0: int = 0, n: int = 50, n_contact: int = 0) -> Grid:
+    """x1 in [-2 d_cert, 2 x1_F], x2 in [-2 x2*, 2 x2*] (widened to hold L_VF(r_max) for q0 = 1).
+
+    ``n`` points per axis; ``n_contact`` > 0 gives the contact side x1 >= 0
+    columns of its own (:class:`Grid`).
+    """
     x2s = design.x2_star if math.isfinite(design.x2_star) and design.x2_star > 0 else 5.0
     try:
         dc = certified_distance(design.loop_params(), x2s)
@@ -127,7 +175,7 @@ def default_grid(design, q0: int = 0, n: int = 50) -> Grid:
         det = float(P[0, 0] * P[1, 1] - P[0, 1] ** 2)
         if det > 0:
             x2_hi = max(x2_hi, 1.2 * math.sqrt(design.r_max * P[0, 0] / det))
-    return Grid((-2.0 * dc, 2.0 * design.x1_F), (-x2_hi, x2_hi), n)
+    return Grid((-2.0 * dc, 2.0 * design.x1_F), (-x2_hi, x2_hi), n, n_contact)
 
 
 def impact_velocity(p, x1: float, x2: float) -> float | None:
@@ -159,7 +207,7 @@ class _Job:
     law: str
     q0: int
     x1: tuple[float, ...]
-    x2: float
+    x2: float  # the row's x2; a block (below) holds several rows
     t_max: float
     j_max: int
     tol: float
@@ -172,6 +220,58 @@ class _Job:
     reference: str  # the set computed for comparison only, or ""
     robot: object = None  # a Robot with a rate: the row runs on the sampled loop, vectorised
     x1_target: float = math.nan  # where a sampled run settles (the biased steady force / k_c)
+    rows: tuple[float, ...] = ()  # x2 of every row of a block: run together on the batched engine
+
+
+#: Starts per block of rows on the batched exact engine (numpy arrays of this size stay in cache).
+BLOCK = 16384
+
+
+def _block(job: _Job) -> list[tuple[list[bool], list[int], list[bool], list[bool], list[bool]]]:
+    """Simulate a block of grid rows at once on the batched exact engine (:mod:`hybridforce.batch`).
+
+    Every start of the block advances together; the outcome is, start by
+    start, that of :func:`_row` (the scalar engine), which it falls back on
+    for any start the batch cannot decide (``batch.run_batch``).
+    """
+    p = job.params
+    xs = np.asarray(job.x1, dtype=float)
+    ys = np.asarray(job.rows, dtype=float)
+    X1 = np.tile(xs, ys.size)
+    X2 = np.repeat(ys, xs.size)
+    r = run_batch(
+        p, np.column_stack([X1, X2]), job.q0, law=job.law, t_max=job.t_max, j_max=job.j_max,
+        stop=job.stop,
+    )  # fmt: skip
+    term = r.termination
+    fx1, fx2 = r.final_x[:, 0], r.final_x[:, 1]
+    settled = term == TERMINATIONS.index("settled")
+    at_end = term == TERMINATIONS.index("t_max")
+    conv = settled | (
+        at_end
+        & (r.final_q == 1)
+        & (np.abs(fx1 - job.x1_F) <= job.tol * job.x1_F)
+        & (np.abs(fx2) <= job.tol * job.x1_F)
+    )
+    sets = {}
+    for name in {job.certify, job.reference} - {""}:
+        if name == "K0":
+            sets[name] = in_K0_array(p, job.x2_star, X1, X2)
+        else:
+            sets[name] = in_level_set_array(job.P, job.x1_F, job.r_max, X1, X2)
+    none = np.zeros(X1.size, dtype=bool)
+    cert, ref = sets.get(job.certify, none), sets.get(job.reference, none)
+    n = xs.size
+    out = []
+    for k in range(ys.size):
+        sl = slice(k * n, (k + 1) * n)
+        out.append(
+            (
+                r.bounced[sl].tolist(), r.jumps[sl].tolist(), conv[sl].tolist(),
+                cert[sl].tolist(), ref[sl].tolist(),
+            )
+        )  # fmt: skip
+    return out
 
 
 def _row(job: _Job) -> tuple[list[bool], list[int], list[bool], list[bool], list[bool]]:
@@ -212,8 +312,12 @@ def _row(job: _Job) -> tuple[list[bool], list[int], list[bool], list[bool], list
 
 
 def _rows(jobs: list[_Job]) -> list:
-    """One chunk of grid rows (a task of the executor)."""
-    return [_row(j) for j in jobs]
+    """One chunk of grid rows (a task of the executor): blocks of rows on the batched exact
+    engine, or sampled rows one at a time."""
+    out = []
+    for j in jobs:
+        out.extend(_block(j) if j.rows else [_row(j)])
+    return out
 
 
 def _row_sampled(job: _Job) -> tuple[list[bool], list[int], list[bool], list[bool], list[bool]]:
@@ -249,7 +353,7 @@ def _row_sampled(job: _Job) -> tuple[list[bool], list[int], list[bool], list[boo
 
 @dataclass(frozen=True, eq=False)
 class BasinResult:
-    """Outcome of every grid point for one law; arrays have shape (n, n), rows x2, columns x1.
+    """Outcome of every grid point for one law; arrays have shape (n, columns), rows x2, columns x1.
 
     ``certificate`` names the certified set used (``K0``, ``L_VF(r_max)``) or
     says why there is none; ``reference`` is a set drawn for comparison only
@@ -441,13 +545,26 @@ def basin(
         x1_F=design.x1_F, x2_star=design.x2_star, P=np.asarray(design.P_f, dtype=float), r_max=design.r_max,
         certify=certify, reference=ref, robot=robot, x1_target=x1_target,
     )  # fmt: skip
-    work = [_Job(x2=float(y), **base) for y in ys]
-    per_row = len(xs) * _START_COST
-    if robot is not None:  # a row advances together: a fixed cost per sample, and one per start
+    if robot is None:
+        # the batched exact engine: blocks of rows (at most BLOCK starts) inside each chunk
+        per_row = len(xs) * _BATCH_START_COST
+        per = max(1, BLOCK // len(xs))
+        parts = chunk_ranges(len(ys), per_row)
+        work = [
+            [
+                _Job(
+                    x2=float(ys[i]), rows=tuple(float(y) for y in ys[i : min(i + per, hi)]), **base
+                )
+                for i in range(lo, hi, per)
+            ]
+            for lo, hi in parts
+        ]
+    else:  # a row advances together: a fixed cost per sample, and one per start
         per_row = t_max * robot.rate * (_SAMPLE_COST + len(xs) * _SAMPLED_COST)
-    parts = chunk_ranges(len(work), per_row)
+        parts = chunk_ranges(len(ys), per_row)
+        work = [[_Job(x2=float(ys[i]), **base) for i in range(lo, hi)] for lo, hi in parts]
     with using(executor, jobs) as ex:
-        chunks = ex.map(_rows, [work[a:b] for a, b in parts], progress, [b - a for a, b in parts])
+        chunks = ex.map(_rows, work, progress, [hi - lo for lo, hi in parts])
     rows = [r for chunk in chunks for r in chunk]
     arr = lambda i, dt: np.array([r[i] for r in rows], dtype=dt)  # noqa: E731
     return BasinResult(

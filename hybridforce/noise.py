@@ -6,7 +6,10 @@ sees the true contact force and position plus independent Gaussian noise
 use only these measured values. Between samples the plant flows exactly
 under the held input: x2' = u - f_c(x), which is affine on each side of the
 surface, so each interval is integrated in closed form and the surface
-crossing inside it is located by bisection on the closed form.
+crossing inside it is located by bisection on the closed form, on the runs
+that cross only. Every run flows for the same sample period, so the closed
+form's exponentials and cosines are computed once per sample (a 0-d time
+broadcast over the runs: the same numbers as elementwise).
 
 All runs of one study advance together as numpy arrays. Noise comes from
 ``numpy.random.default_rng(SeedSequence([seed, *key]))``, so a result depends
@@ -37,6 +40,9 @@ class SampledRuns:
     ----------
     bounces, switches : int arrays
         Returns to x1 < 0 after first contact; changes of q.
+    free_air_switches : int array
+        Switches to force control (q = 1) at a sample where the true x1 < 0:
+        the law detected a contact that was not there (a false detection).
     peak_force : float array
         Largest true f_c seen (N), at samples and surface crossings.
     err_mean, err_sd : float arrays
@@ -58,6 +64,7 @@ class SampledRuns:
 
     bounces: np.ndarray
     switches: np.ndarray
+    free_air_switches: np.ndarray
     peak_force: np.ndarray
     err_mean: np.ndarray
     err_sd: np.ndarray
@@ -183,6 +190,7 @@ def _run_sampled(
     touched = side.copy()
     bounces = np.zeros(runs, dtype=int)
     switches = np.zeros(runs, dtype=int)
+    false_up = np.zeros(runs, dtype=int)  # switches to kappa_F while the true x1 < 0
     peak = np.where(side, kc * x1 + bc * x2, 0.0)
     low = np.where(side, kc * x1 + bc * x2, np.inf)
     impact = np.full(runs, np.nan)
@@ -203,8 +211,10 @@ def _run_sampled(
         """Flow for dur (s) under the unit-mass input a, splitting at surface crossings."""
         nonlocal impact, bounces, touched, peak, low
         rem = np.full(runs, dur)
-        for _ in range(4):
-            y1, y2 = _step(x1, x2, a, side, rem, ks, bs, euler)
+        for it in range(4):
+            # the first pass flows every run for the same dur: its closed-form coefficients
+            # are computed once (a 0-d t, the same numbers as elementwise)
+            y1, y2 = _step(x1, x2, a, side, dur if it == 0 else rem, ks, bs, euler)
             cross = np.where(side, y1 < 0.0, y1 >= 0.0) & (rem > 0)
             if not euler:
                 # free flight can rise through the surface and fall back within the period
@@ -223,15 +233,19 @@ def _run_sampled(
                 cross_end = rem
             if not cross.any():
                 return y1, y2, side
-            lo = np.zeros(runs)
-            hi = cross_end.copy()
+            # bisection on the runs that cross only (elementwise: the same numbers as on all)
+            ic = np.nonzero(cross)[0]
+            cx1, cx2, ca, cs = x1[ic], x2[ic], np.broadcast_to(a, (runs,))[ic], side[ic]
+            lo = np.zeros(ic.size)
+            hi = cross_end[ic]
             for _b in range(60):
                 mid = 0.5 * (lo + hi)
-                m1, _ = _step(x1, x2, a, side, mid, ks, bs, euler)
-                past = np.where(side, m1 < 0.0, m1 >= 0.0)
+                m1, _ = _step(cx1, cx2, ca, cs, mid, ks, bs, euler)
+                past = np.where(cs, m1 < 0.0, m1 >= 0.0)
                 hi = np.where(past, mid, hi)
                 lo = np.where(past, lo, mid)
-            tau = np.where(cross, hi, rem)
+            tau = rem.copy()
+            tau[ic] = hi
             z1, z2 = _step(x1, x2, a, side, tau, ks, bs, euler)
             entering = cross & ~side
             leaving = cross & side
@@ -285,6 +299,7 @@ def _run_sampled(
                 f_m = y
         qn = sw.decide(q, x1_m, x2, f_m)
         switches += qn != q
+        false_up += (qn == 1) & (q != 1) & ~side
         q = qn
         if tr:
             tq[:, k] = q[:tr]
@@ -320,7 +335,7 @@ def _run_sampled(
     sd = np.where(diverged, np.nan, sd)
     m = end + 1
     return SampledRuns(
-        bounces=bounces, switches=switches, peak_force=peak, err_mean=mean, err_sd=sd, impact_velocity=impact,
+        bounces=bounces, switches=switches, free_air_switches=false_up, peak_force=peak, err_mean=mean, err_sd=sd, impact_velocity=impact,
         min_force=low, final_x=np.column_stack([x1, x2]), final_q=q, diverged=diverged, reached_j_max=limited,
         trace_t=np.arange(m) * h if tr else np.empty(0), trace_x=tx[:, :m], trace_q=tq[:, :m], trace_f=tf[:, :m],
     )  # fmt: skip
@@ -335,6 +350,13 @@ class NoiseResult:
     ``impact_velocity_max`` are over the runs that reached the surface from
     x1 < 0 (mm/s; null when none did): a law that switches in free air hits
     harder.
+
+    ``false_detection_runs`` counts the runs that switched to force control
+    (q = 1) at least once while the true x1 < 0, before the surface or after
+    leaving it; ``false_detections_mean`` is the mean number of such switches
+    per run. ``impacts_above_x2_star`` counts the runs whose first impact
+    velocity exceeded the design's x2* (None when no x2* was given): their
+    landing is not certified.
     """
 
     law: str
@@ -351,16 +373,27 @@ class NoiseResult:
     diverged_rate: float = 0.0
     impact_velocity_mean: float | None = None
     impact_velocity_max: float | None = None
+    false_detection_runs: int = 0
+    false_detections_mean: float = 0.0
+    impacts_above_x2_star: int | None = None
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
 
 
 def summarise(
-    law: str, sigma: float, sigma_x: float, r: SampledRuns, f_c_max: float | None
+    law: str,
+    sigma: float,
+    sigma_x: float,
+    r: SampledRuns,
+    f_c_max: float | None,
+    x2_star: float | None = None,
 ) -> NoiseResult:
-    """Reduce the runs of one cell to its reported statistics."""
+    """Reduce the runs of one cell to its reported statistics (``x2_star``: the design's, mm/s)."""
     n = len(r.bounces)
+    fast = None
+    if x2_star is not None and math.isfinite(x2_star):
+        fast = int(np.sum(r.impact_velocity > x2_star))  # NaN (no impact) compares False
     return NoiseResult(
         law=law, sigma=sigma, sigma_x=sigma_x, runs=n, bounce_rate=float(np.mean(r.bounces > 0)),
         switches_mean=float(np.mean(r.switches)), switches_max=int(np.max(r.switches)),
@@ -370,6 +403,8 @@ def summarise(
         diverged_rate=float(np.mean(r.diverged)),
         impact_velocity_mean=_finite_stat(np.mean, r.impact_velocity),
         impact_velocity_max=_finite_stat(np.max, r.impact_velocity),
+        false_detection_runs=int(np.sum(r.free_air_switches > 0)),
+        false_detections_mean=float(np.mean(r.free_air_switches)), impacts_above_x2_star=fast,
     )  # fmt: skip
 
 
@@ -407,7 +442,7 @@ def _join(parts: list[SampledRuns]) -> SampledRuns:
     if len(parts) == 1:
         return parts[0]
     per_run = (
-        "bounces", "switches", "peak_force", "err_mean", "err_sd", "impact_velocity", "min_force",
+        "bounces", "switches", "free_air_switches", "peak_force", "err_mean", "err_sd", "impact_velocity", "min_force",
         "final_x", "final_q", "diverged", "reached_j_max",
     )  # fmt: skip
     return replace(parts[0], **{k: np.concatenate([getattr(r, k) for r in parts]) for k in per_run})
@@ -430,6 +465,7 @@ def noise_study(
     progress=None,
     robot=None,
     executor=None,
+    x2_star: float | None = None,
 ) -> list[NoiseResult]:
     """Monte Carlo over (law, sigma): every cell's runs advance together, in chunks.
 
@@ -441,6 +477,8 @@ def noise_study(
     executor. ``robot`` adds the robot's sensor bias and filter, actuator
     limit and delay (:func:`run_sampled`). ``progress(done, total)`` counts
     runs; ``executor`` (:mod:`hybridforce.executors`) wins over ``jobs``.
+    ``x2_star`` (the design's certified impact velocity, mm/s) makes each cell
+    count its impacts above it.
     """
     chunks, owner, sizes = [], [], []
     parts = cell_chunks(runs)
@@ -457,7 +495,7 @@ def noise_study(
     out: list[NoiseResult] = []
     for c, (law, _j, s) in enumerate(cells):
         r = _join([d for d, o in zip(done, owner) if o == c])
-        out.append(summarise(law, s, sigma_x, r, f_c_max))
+        out.append(summarise(law, s, sigma_x, r, f_c_max, x2_star))
     return out
 
 

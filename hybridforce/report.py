@@ -293,13 +293,29 @@ def design_tables(d, plain: bool = False) -> list[FitTable]:
     return [t1, t2]
 
 
+def check_value(c) -> Any:
+    """A check's value as a table shows it: rounding noise (within 1e-12 of its ``scale``) as 0."""
+    scale = getattr(c, "scale", None)
+    if scale is None or c.value is None or not math.isfinite(c.value):
+        return c.value
+    return _clean(c.value, abs(scale))
+
+
+def _worst_value(c) -> Any:
+    """A robust check's worst value as a table shows it (rounding noise as 0)."""
+    v, scale = c.worst.get("value"), getattr(c, "scale", None)
+    if scale is None or not isinstance(v, float) or not math.isfinite(v):
+        return v
+    return _clean(v, abs(scale))
+
+
 def checks_table(checks, plain: bool = False, title: str = "checks") -> FitTable:
     notes = [c.detail for c in checks if c.detail]
     rows, k = [], 0
     for c in checks:
         k += bool(c.detail)
         ref = f"[{k}]" if c.detail else ""
-        rows.append((c.name, verdict(c.passed, plain), fmt(c.value, 6), c.bound, ref))
+        rows.append((c.name, verdict(c.passed, plain), fmt(check_value(c), 6), c.bound, ref))
     return table(title, ["check", "result", "value", "bound", "note"], rows, plain, notes=notes)
 
 
@@ -572,6 +588,10 @@ def sweep_csv(rows) -> str:
 def noise_table(res, title: str, plain: bool = False) -> FitTable:
     """The noise study as one table: a row per (law, sigma) cell.
 
+    A false detection is a switch to force control while the true x1 < 0
+    (in free air); an impact > x2* is a first contact faster than the design
+    certifies (``-`` without x2*).
+
     Parameters
     ----------
     res : sequence of NoiseCell
@@ -588,7 +608,8 @@ def noise_table(res, title: str, plain: bool = False) -> FitTable:
     cols = [
         "law", "sigma (N)", "runs", "bounce rate", "switches mean", "switches max",
         "f_c error mean (N)", "f_c error sd (N)", "peak f_c max (N)", "share > f_c_max",
-        "impact max (mm/s)",
+        "impact max (mm/s)", "runs with a false detection", "false detections per run",
+        "runs with impact > x2*",
     ]  # fmt: skip
     rows = [
         (
@@ -603,6 +624,9 @@ def noise_table(res, title: str, plain: bool = False) -> FitTable:
             r.peak_force_max,
             r.exceed_rate,
             r.impact_velocity_max,
+            r.false_detection_runs,
+            r.false_detections_mean,
+            r.impacts_above_x2_star,
         )  # fmt: skip
         for r in res
     ]
@@ -747,7 +771,7 @@ def robust_tables(r, plain: bool = False, command: str = "design") -> list[FitTa
     out = [table(f"hforce {command} over a box: {r.source}", ["key", "value"], rows, plain)]
     if r.checks:
         crow = [
-            (c.name, verdict(c.passed, plain), c.coverage, f"k_c {fmt(c.worst['k_c'], 4)}, b_c {fmt(c.worst['b_c'], 4)}: {fmt(c.worst['value'], 4)}", c.detail)
+            (c.name, verdict(c.passed, plain), c.coverage, f"k_c {fmt(c.worst['k_c'], 4)}, b_c {fmt(c.worst['b_c'], 4)}: {fmt(_worst_value(c), 4)}", c.detail)
             for c in r.checks
         ]  # fmt: skip
         out.append(
@@ -797,9 +821,8 @@ def basin_table(results, design, grid, q0: int, plain: bool = False) -> FitTable
         )  # fmt: skip
         for r in results
     ]
-    n = grid.n
     title = (
-        f"hforce basin: {design.source}, q0 = {q0}, {n} x {n} grid, "
+        f"hforce basin: {design.source}, q0 = {q0}, {grid.describe()}, "
         f"x1 in [{grid.x1[0]:.4g}, {grid.x1[1]:.4g}] mm, x2 in [{grid.x2[0]:.4g}, {grid.x2[1]:.4g}] mm/s"
     )
     return table(title, cols, rows, plain=plain)
@@ -857,7 +880,7 @@ def _img(png: bytes, alt: str) -> str:
 def _checks_html(checks) -> str:
     return _html_table(
         ["check", "result", "value", "bound", "detail"],
-        [(c.name, "PASS" if c.passed else "FAIL", c.value if c.value is not None else "-", c.bound, c.detail) for c in checks],
+        [(c.name, "PASS" if c.passed else "FAIL", "-" if c.value is None else check_value(c), c.bound, c.detail) for c in checks],
     )  # fmt: skip
 
 
@@ -913,9 +936,11 @@ def html_report(dossier, command: str, version: str) -> str:
     if dossier.noise:
         parts.append("<h2>Measurement noise (sampled at 1 kHz)</h2>")
         parts.append(_html_table(
-            ["law", "sigma (N)", "runs", "bounce rate", "switches (mean)", "force error sd (N)", "peak force (N)", "impact velocity max (mm/s)"],
+            ["law", "sigma (N)", "runs", "bounce rate", "switches (mean)", "force error sd (N)", "peak force (N)", "impact velocity max (mm/s)",
+             "runs with a false detection (q = 1 at x1 < 0)", "runs with impact > x2*"],
             [(r.law, r.sigma, r.runs, r.bounce_rate, r.switches_mean, r.force_error_sd, r.peak_force_max,
-              "-" if r.impact_velocity_max is None else r.impact_velocity_max) for r in dossier.noise],
+              "-" if r.impact_velocity_max is None else r.impact_velocity_max, r.false_detection_runs,
+              "-" if r.impacts_above_x2_star is None else r.impacts_above_x2_star) for r in dossier.noise],
         ))  # fmt: skip
         parts.append(_img(dossier.figures["noise"], "noise study"))
     parts.append("<h2>Verification</h2>")

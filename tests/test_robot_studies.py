@@ -111,6 +111,49 @@ def test_fast_path_agrees_with_the_scalar_path_on_random_robots(
     scale = 1.0 + max(abs(v) for v in a.final_x)
     assert max(abs(u - v) for u, v in zip(a.final_x, b.final_x)) <= 1e-7 * scale
     assert abs(a.peak_force - b.peak_force) <= 1e-7 * (1.0 + a.peak_force)
+    assert abs(a.peak_penetration - b.peak_penetration) <= 1e-7 * (1.0 + a.peak_penetration)
+    assert a.settling_time == b.settling_time
+    assert (a.min_contact_force is None) == (b.min_contact_force is None)
+    if a.min_contact_force is not None:
+        assert abs(a.min_contact_force - b.min_contact_force) <= 1e-7 * (1.0 + a.peak_force)
+
+
+@pytest.mark.parametrize("robot", [Robot(rate=1000.0), *ROBOTS], ids=lambda r: f"{r.rate:g}Hz")
+@pytest.mark.parametrize("law", ["hybrid", "threshold", "disc", "position-hysteresis"])
+def test_the_tail_skips_the_settled_run_and_changes_no_result(robot, law):
+    """Once a converging piece provably cannot switch, saturate, leave the surface or move a
+    metric, the run jumps to its exact end state: every result is the sample-by-sample one."""
+    p = design(default_config()).loop_params()
+    a = run_robot(p, robot, (-1.0, 0.0), law=law, t_max=10.0, fast=False, record=False)
+    b = run_robot(p, robot, (-1.0, 0.0), law=law, t_max=10.0, fast=True, record=False)
+    assert a.skipped == 0
+    assert b.skipped > 0, "the settled run should end by the tail"
+    assert (a.bounces, a.jumps, a.termination, a.final_q) == (
+        b.bounces,
+        b.jumps,
+        b.termination,
+        b.final_q,
+    )
+    assert [e.kind for e in a.events] == [e.kind for e in b.events]
+    assert a.settling_time == b.settling_time
+    for name in (
+        "peak_force",
+        "peak_penetration",
+        "min_contact_force",
+        "final_force",
+        "impact_velocity",
+    ):
+        assert getattr(a, name) == pytest.approx(getattr(b, name), rel=1e-9, abs=1e-9), name
+    np.testing.assert_allclose(a.final_x, b.final_x, rtol=1e-9, atol=1e-9)
+
+
+def test_the_tail_keeps_out_of_recorded_runs_and_settling_windows():
+    """Recorded samples and the early stop on a settling window need every sample: no tail."""
+    p = design(default_config()).loop_params()
+    robot = Robot(rate=1000.0)
+    assert run_robot(p, robot, (-1.0, 0.0), record=True).skipped == 0
+    r = run_robot(p, robot, (-1.0, 0.0), record=False, stop_settled=(5.0, 0.05, 1.0))
+    assert r.skipped == 0 and r.termination == "settled"
 
 
 _DESIGNS: dict = {}
@@ -124,3 +167,49 @@ def _design_for(k_c: float):
             )
         )
     return _DESIGNS[k_c]
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    rate=st.floats(300.0, 3000.0),
+    law=st.sampled_from(["hybrid", "threshold", "disc", "position-hysteresis"]),
+    contact=st.sampled_from(["kelvin-voigt", "unilateral"]),
+    kind=st.sampled_from(["none", "cutoff", "average"]),
+    delay=st.floats(0.0, 2.0),
+    bias=st.floats(-0.3, 0.3),
+    u_max=st.sampled_from([float("inf"), 8.0]),
+    k_c=st.sampled_from([1.0, 10.0, 100.0]),
+    x1=st.floats(-2.0, 0.3),
+    x2=st.floats(-2.0, 5.0),
+)
+def test_the_tail_changes_nothing_on_random_robots_laws_and_surfaces(
+    rate, law, contact, kind, delay, bias, u_max, k_c, x1, x2
+):
+    """Wherever the tail fires, the run's verdicts and metrics are those of stepping every sample."""
+    d = _design_for(k_c)
+    filt = {
+        "none": SensorFilter(),
+        "cutoff": SensorFilter("lowpass", cutoff=0.05 * rate),
+        "average": SensorFilter("moving-average", samples=3),
+    }[kind]
+    robot = Robot(
+        rate=rate, filter=filt, delay_samples=delay, bias=bias, u_max=u_max, contact=contact
+    )
+    p = d.loop_params()
+    a = run_robot(p, robot, (x1, x2), law=law, t_max=6.0, fast=False, record=False)
+    b = run_robot(p, robot, (x1, x2), law=law, t_max=6.0, fast=True, record=False)
+    assert (a.bounces, a.jumps, a.termination, a.final_q) == (
+        b.bounces,
+        b.jumps,
+        b.termination,
+        b.final_q,
+    )
+    if not b.skipped:
+        return
+    assert a.settling_time == b.settling_time
+    for name in ("peak_force", "peak_penetration", "min_contact_force", "final_force"):
+        va, vb = getattr(a, name), getattr(b, name)
+        assert (va is None) == (vb is None)
+        if va is not None:
+            assert abs(va - vb) <= 1e-7 * (1.0 + abs(a.peak_force)), name
+    np.testing.assert_allclose(a.final_x, b.final_x, rtol=1e-7, atol=1e-7)
