@@ -27,7 +27,7 @@ ivp_per_run_s, speedup}``, ``sweep.{exact_s, ivp_s, speedup, ivp_subset}``,
 ``noise.{runs, per_study_s, per_run_ms}``, ``basin.{grid, seconds}``,
 ``dask.{trajectories, one_process_s, local_cluster_s, speedup, pool_speedup,
 small_overhead_ratio, cli_overhead_ratio}`` (with ``--dask``, the default
-when Dask is installed: basin on a 400 x 400 grid, 1.6e5 starts, 200 x 200
+when Dask is installed: basin on a 1000 x 1000 grid, 1e6 starts, 400 x 400
 with ``--quick``, on a 2-worker LocalCluster against this process and
 ``--jobs 2``; a 50 x 50
 basin on the running cluster and through the CLI against ``--jobs 1``).
@@ -506,18 +506,18 @@ def _busy(n: int) -> int:
 
 
 def bench_dask(ref: float, quick: bool) -> dict:
-    """basin on a 400 x 400 grid (1.6e5 starts; quick: 200 x 200) on a 2-worker LocalCluster,
+    """basin on a 1000 x 1000 grid (1e6 starts; quick: 400 x 400) on a 2-worker LocalCluster,
     against this process and against a 2-process pool (--jobs 2), taking turns (best of 2;
     quick: 1); a small study (50 x 50) on the running cluster and through the CLI against
-    --jobs 1. (1e6 starts would take minutes per run on the 2-core machine.) On a shared
-    machine the pool's figure says what two processes could get at the time."""
+    --jobs 1. On a shared machine the pool's figure says what two processes could get at
+    the time."""
     if importlib.util.find_spec("distributed") is None:
         return {"skipped": "Dask is not installed (pip install 'hybridforce[dask]')"}
     from hybridforce import basin as B
     from hybridforce.executors import Dask, Pool, Serial
 
     d = make_design(10.0, 40.0)
-    n_big, n_small = (200, 50) if quick else (400, 50)
+    n_big, n_small = (400, 50) if quick else (1000, 50)  # 1.6e5 and 1e6 starts (batched engine)
     big, small = B.default_grid(d, 0, n=n_big), B.default_grid(d, 0, n=n_small)
     t0 = time.perf_counter()
     cluster = Dask("local", workers=2)

@@ -51,7 +51,6 @@ from .simulate import verdict
 
 #: Estimated costs (s), for chunk sizes only: one exact start; per sample of a sampled row,
 #: its fixed part and its part per start (measured on the 2-core project machine).
-_START_COST = 60e-6  # one start on the scalar engine (s)
 _BATCH_START_COST = 3e-6  # one start of a block on the batched engine
 _SAMPLE_COST = 70e-6
 _SAMPLED_COST = 1e-6
