@@ -80,11 +80,18 @@ class SampledRuns:
     trace_f: np.ndarray
 
 
-def _step(x1, x2, u, side, t, k_c, b_c, euler):
-    """Advance by t (array) on the region given by ``side`` (bool array), per unit mass."""
+def _step(x1, x2, u, side, t, k_c, b_c, euler, every=None):
+    """Advance by t (array) on the region given by ``side`` (bool array), per unit mass.
+
+    ``every``: ``side.all()``, when the caller knows it.
+    """
     if euler:
         f = np.where(side, k_c * x1 + b_c * x2, 0.0)
         return x1 + t * x2, x2 + t * (u - f)
+    if side.all() if every is None else every:  # every run in contact: the contact piece only
+        return affine_states(k_c, b_c, u, x1, x2, t)
+    if not side.any():
+        return affine_states(0.0, 0.0, u, x1, x2, t)
     a1, a2 = affine_states(k_c, b_c, u, x1, x2, t)
     f1, f2 = affine_states(0.0, 0.0, u, x1, x2, t)
     return np.where(side, a1, f1), np.where(side, a2, f2)
@@ -164,6 +171,7 @@ def _run_sampled(
     else:
         rng = np.random.default_rng(np.random.SeedSequence([int(seed), *[int(k) for k in key]]))
     ctrl = sw.controllers()
+    two_modes = sorted(ctrl) == [0, 1]
     h = 1.0 / rate
     n = int(round(t_max * rate))
     X = np.broadcast_to(np.asarray(x0, dtype=float), (runs, 2))
@@ -210,13 +218,18 @@ def _run_sampled(
     def flow(x1, x2, side, a, dur):
         """Flow for dur (s) under the unit-mass input a, splitting at surface crossings."""
         nonlocal impact, bounces, touched, peak, low
+        if not euler and dur > 0.0 and side.all():  # the common case: all in contact, none leaves
+            y1, y2 = affine_states(ks, bs, a, x1, x2, dur)
+            if not (y1 < 0.0).any():
+                return y1, y2, side
         rem = np.full(runs, dur)
         for it in range(4):
+            every = bool(side.all())
             # the first pass flows every run for the same dur: its closed-form coefficients
             # are computed once (a 0-d t, the same numbers as elementwise)
-            y1, y2 = _step(x1, x2, a, side, dur if it == 0 else rem, ks, bs, euler)
-            cross = np.where(side, y1 < 0.0, y1 >= 0.0) & (rem > 0)
-            if not euler:
+            y1, y2 = _step(x1, x2, a, side, dur if it == 0 else rem, ks, bs, euler, every)
+            cross = (y1 < 0.0 if every else np.where(side, y1 < 0.0, y1 >= 0.0)) & (rem > 0)
+            if not euler and not every:  # (a dip needs a run in free flight)
                 # free flight can rise through the surface and fall back within the period
                 tv = np.where(a < 0, -x2 / np.where(a < 0, a, -1.0), -1.0)
                 dip = (
@@ -263,8 +276,13 @@ def _run_sampled(
         x1, x2 = _step(x1, x2, a, side, rem, ks, bs, euler)
         return x1, x2, side
 
+    def force(x1, x2, side, every):
+        f = kc * x1 + bc * x2
+        return f if every else np.where(side, f, 0.0)
+
+    every = bool(side.all())
+    f_true = force(x1, x2, side, every)
     for k in range(n + 1):
-        f_true = np.where(side, kc * x1 + bc * x2, 0.0)
         diverged |= ~(np.isfinite(x1) & np.isfinite(x2))
         if tr:
             tx[:, k, 0], tx[:, k, 1], tf[:, k] = x1[:tr], x2[:tr], f_true[:tr]
@@ -298,8 +316,10 @@ def _run_sampled(
                 y = f_m if k == 0 else y + alpha * (f_m - y)
                 f_m = y
         qn = sw.decide(q, x1_m, x2, f_m)
-        switches += qn != q
-        false_up += (qn == 1) & (q != 1) & ~side
+        switched = qn != q
+        if switched.any():
+            switches += switched
+            false_up += switched & (qn == 1) & ~side
         q = qn
         if tr:
             tq[:, k] = q[:tr]
@@ -307,9 +327,12 @@ def _run_sampled(
             limited[:] = True
             end = k
             break
-        u = np.zeros(runs)
-        for mode, c in ctrl.items():  # each mode's controller, on the measured values
-            u = np.where(q == mode, c(x1_m, x2, f_m), u)
+        if two_modes:  # kappa_F where q = 1, kappa_P elsewhere, on the measured values
+            u = np.where(q == 1, ctrl[1](x1_m, x2, f_m), ctrl[0](x1_m, x2, f_m))
+        else:
+            u = np.zeros(runs)
+            for mode, c in ctrl.items():  # each mode's controller, on the measured values
+                u = np.where(q == mode, c(x1_m, x2, f_m), u)
         if math.isfinite(u_max):
             u = np.clip(u, -u_max, u_max)
         if robot is None or (d_whole == 0 and d_frac == 0.0):
@@ -324,8 +347,10 @@ def _run_sampled(
                 x1, x2, side = flow(x1, x2, side, now / m, h - d_frac)
             else:
                 x1, x2, side = flow(x1, x2, side, now / m, h)
-        peak = np.maximum(peak, np.where(side, kc * x1 + bc * x2, 0.0))
-        low = np.minimum(low, np.where(side, kc * x1 + bc * x2, np.inf))
+        every = bool(side.all())
+        f_true = force(x1, x2, side, every)  # the next sample's true force
+        peak = np.maximum(peak, f_true)
+        low = np.minimum(low, f_true if every else np.where(side, f_true, np.inf))
     if ecount:
         mean = esum / ecount
         sd = np.sqrt(np.maximum(esq / ecount - mean * mean, 0.0))
