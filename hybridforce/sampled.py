@@ -819,6 +819,12 @@ class _Block:
     as on the scalar path, so the metrics are the same to rounding. A piece whose
     map grows (spectral radius above 1) is left to the scalar path: its powers
     would amplify their own rounding.
+
+    :meth:`tail` ends a run whose converging piece provably cannot change
+    anything any more, in closed form (docs/method.md, section 12). The maps,
+    powers and tail data of a piece are memoised in ``_MEMO`` under the
+    block's fingerprint ``fp`` (everything they depend on), so the runs of a
+    study share them.
     """
 
     K_MIN, K_MAX = 16, 2048
