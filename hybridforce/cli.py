@@ -794,7 +794,9 @@ def simulate_cmd(
     if csv_file is not None:
         _write(csv_file, report.simulation_csv(r), "samples")
     if plot_file is not None:
-        _plot(plot_file, lambda path: r.plot(path, design=d, noise_free=clean))
+        # the noise-free run is drawn beside a noisy one only (without noise r is that run)
+        ref = clean if clean is not r else None
+        _plot(plot_file, lambda path: r.plot(path, design=d, noise_free=ref))
     if json_:
         sys.stdout.write(report.to_json(r.to_dict()) + "\n")
     else:
