@@ -299,15 +299,21 @@ def _row(job: _Job) -> tuple[list[bool], list[int], list[bool], list[bool], list
         b.append(run.bounced)
         j.append(int(run.jumps))
         c.append(bool(conv))
-        sets = {}
-        for name in {job.certify, job.reference} - {""}:
-            if name == "K0":
-                sets[name] = in_K0(p, job.x2_star, x1, job.x2)
-            else:
-                sets[name] = bool(in_level_set(job.P, job.x1_F, job.r_max, x1, job.x2))
-        cert.append(sets.get(job.certify, False))
-        ref.append(sets.get(job.reference, False))
+        inside = _inside(job, x1)
+        cert.append(inside[0])
+        ref.append(inside[1])
     return b, j, c, cert, ref
+
+
+def _inside(job: _Job, x1: float) -> tuple[bool, bool]:
+    """Whether the start (x1, job.x2) lies in the certified set and in the reference set."""
+    sets = {}
+    for name in {job.certify, job.reference} - {""}:
+        if name == "K0":
+            sets[name] = in_K0(job.params, job.x2_star, x1, job.x2)
+        else:
+            sets[name] = bool(in_level_set(job.P, job.x1_F, job.r_max, x1, job.x2))
+    return sets.get(job.certify, False), sets.get(job.reference, False)
 
 
 def _rows(jobs: list[_Job]) -> list:
@@ -336,16 +342,8 @@ def _row_sampled(job: _Job) -> tuple[list[bool], list[int], list[bool], list[boo
         & (np.abs(fx1 - tgt) <= job.tol * job.x1_F)
         & (np.abs(fx2) <= job.tol * job.x1_F)
     )
-    cert, ref = [], []
-    for x1 in job.x1:
-        sets = {}
-        for name in {job.certify, job.reference} - {""}:
-            if name == "K0":
-                sets[name] = in_K0(p, job.x2_star, x1, job.x2)
-            else:
-                sets[name] = bool(in_level_set(job.P, job.x1_F, job.r_max, x1, job.x2))
-        cert.append(sets.get(job.certify, False))
-        ref.append(sets.get(job.reference, False))
+    inside = [_inside(job, x1) for x1 in job.x1]
+    cert, ref = [a for a, _ in inside], [b for _, b in inside]
     bounced = (r.bounces > 0).tolist()
     return bounced, r.switches.astype(int).tolist(), (conv & ~r.diverged).tolist(), cert, ref
 
