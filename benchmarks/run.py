@@ -35,8 +35,9 @@ basin on the running cluster and through the CLI against ``--jobs 1``).
 (hybridforce/batch.py) against the scalar engine in the same run: basin per
 start (the same grid through ``basin._row``, the scalar reference, and
 through ``basin.basin``, batched), the 800 x 800 grid, the sweep per row
-(``analysis.frontier`` on the scalar test against ``analysis.frontier_rounds``
-on the batched test, identical frontiers), and the cost per piece per
+(``analysis.frontier`` on the scalar test, search by search, against
+``analysis.frontiers``, every search of the table at once on the batched
+engine; identical frontiers), and the cost per piece per
 trajectory beside its physical limit (the closed-form evaluations per piece
 the engine performed, times the cost of one evaluation per array element).
 """
@@ -609,7 +610,7 @@ def _closed_form_ns() -> float:
 def bench_batch(ref: float, quick: bool) -> dict:
     from hybridforce import basin as B
     from hybridforce import batch as BT
-    from hybridforce.analysis import batch_bounce_test, bounce_test, frontier_rounds
+    from hybridforce.analysis import bounce_test, frontiers
 
     d = make_design(10.0, 40.0)
     n = 100 if quick else 200
@@ -685,28 +686,33 @@ def bench_batch(ref: float, quick: bool) -> dict:
         f"  batch per piece: {1e6 * tr / pieces:.2f} us achieved; limit {evals * ns / 1e3:.2f} us "
         f"({evals:.1f} closed-form evaluations per piece x {ns:.0f} ns)"
     )
-    # the sweep per row: analysis.frontier (scalar) against frontier_rounds (batched), both laws
+    # the sweep per row: analysis.frontier (scalar, search by search) against frontiers (all at once)
     opts = SweepOptions()
     specs = row_specs([r.k_c for r in paper.TABLE_I], opts)
-    t_s = t_b = 0.0
-    same = True
+    searches = []
     for spec in specs:
         dd = make_design(spec.k_c, spec.k_f)
         dc = certified_distance(dd.loop_params(), dd.x2_star)
         scale = dc if math.isfinite(dc) else opts.search_range
-        for law in ("hybrid", "disc"):
-            a0 = time.perf_counter()
-            f1 = frontier(
-                bounce_test(dd, law, opts.contact, opts.t_max, opts.bounce),
-                scale,
-                opts.search_range,
+        searches += [(dd, law, scale) for law in ("hybrid", "disc")]
+
+    def scalar_frontiers():
+        return [
+            frontier(
+                bounce_test(dd, law, opts.contact, opts.t_max, opts.bounce), sc, opts.search_range
             )
-            a1 = time.perf_counter()
-            f2 = frontier_rounds(
-                batch_bounce_test(dd, law, opts.contact, opts.t_max), scale, opts.search_range
-            )
-            a2 = time.perf_counter()
-            t_s, t_b, same = t_s + a1 - a0, t_b + a2 - a1, same and f1 == f2
+            for dd, law, sc in searches
+        ]
+
+    def batched_frontiers():
+        return frontiers(searches, opts.contact, opts.t_max, opts.search_range)
+
+    same = scalar_frontiers() == batched_frontiers()
+    k = 3 if quick else 7
+    t_s = t_b = math.inf
+    for _ in range(k):  # in turns, so that a change of load falls on both
+        t_s = min(t_s, best_of(1, scalar_frontiers)[0])
+        t_b = min(t_b, best_of(1, batched_frontiers)[0])
     log(
         f"  batch sweep: {1e3 * t_s / len(specs):.1f} ms/row scalar, {1e3 * t_b / len(specs):.1f} ms/row batched "
         f"({t_s / t_b:.2f}x), frontiers identical: {same}"

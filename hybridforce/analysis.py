@@ -30,8 +30,7 @@ __all__ = [
     "free_flight_impact",
     "frontier",
     "frontier_batch",
-    "frontier_rounds",
-    "batch_bounce_test",
+    "frontiers",
     "safe_level",
     "sampled_bounce_test",
     "scan_points",
@@ -218,101 +217,118 @@ def frontier(
     return Frontier(a, b, runs, search_range)
 
 
-def batch_bounce_test(
-    design, law: str = "hybrid", contact: str = "kelvin-voigt", t_max: float = 10.0
-) -> Callable[[np.ndarray], np.ndarray]:
-    """:func:`bounce_test` (``x1`` definition) for arrays of distances, on the batched engine.
-
-    Parameters
-    ----------
-    design : Design
-        The design simulated.
-    law, contact : str
-        Registered law and contact model.
-    t_max : float
-        Length of each run (s).
-
-    Returns
-    -------
-    callable
-        d (array, mm) -> bool array, start by start equal to :func:`bounce_test`.
-    """
-    from .batch import run_batch
-
-    p = design.loop_params()
-    stop = stop_for(design, law)
-
-    def test(d: np.ndarray) -> np.ndarray:
-        d = np.asarray(d, dtype=float)
-        x0 = np.column_stack([-d, np.zeros(d.size)])
-        return run_batch(p, x0, 0, law=law, contact=contact, t_max=t_max, stop=stop).bounced
-
-    return test
+def _midpoints(a: float, b: float, rtol: float, depth: int) -> list[float]:
+    """Every midpoint the next ``depth`` steps of :func:`frontier`'s bisection of [a, b] could ask about."""
+    mids: list[float] = []
+    level = [(a, b)]
+    for _ in range(depth):
+        nxt = []
+        for lo, hi in level:
+            if hi - lo > rtol * hi:
+                m = 0.5 * (lo + hi)
+                mids.append(m)
+                nxt += [(lo, m), (m, hi)]
+        level = nxt
+    return mids
 
 
-def frontier_rounds(
-    bounces: Callable[[np.ndarray], np.ndarray],
-    scale: float,
+def frontiers(
+    searches,
+    contact: str = "kelvin-voigt",
+    t_max: float = 10.0,
     search_range: float = 100.0,
     growth: float = 0.02,
     rtol: float = 1e-7,
-    depth: int = 5,
-) -> Frontier:
-    """:func:`frontier`, the same result, for a vectorised test: the scan at once, bisection in rounds.
+    depth: int = 4,
+) -> list[Frontier]:
+    """:func:`frontier` of :func:`bounce_test` (``x1`` definition) for many searches at once, the same results.
 
-    The outward scan is evaluated in one call; the bisection of the first
-    bracket is evaluated ``depth`` levels at a time (every midpoint the next
-    ``depth`` bisection steps could ask about, 2**depth - 1 starts per round)
-    and then walked as :func:`frontier` walks it. With a test that gives the
-    same verdicts, ``clean`` and ``first_bounce`` are those of
-    :func:`frontier` bit for bit, and ``runs`` counts the starts its sequential
-    search asks about (the scan up to the first bounce and the bisection
-    path), as :func:`frontier` reports it; the starts evaluated speculatively
-    besides are not counted.
+    Every search's outward scan is known in advance, so the scans of all the
+    searches of one law run as one batch of the batched engine (one lane per
+    start, each with its own design; a lane ends at its first bounce), and
+    the bisections of all the brackets advance together, ``depth`` levels
+    per batch (every midpoint the next ``depth`` steps could ask about).
+    With the batched engine's verdicts equal to the scalar engine's (they
+    are: lanes whose decisions are within rounding of zero rerun on it),
+    each result is :func:`frontier`'s bit for bit, ``runs`` included.
 
     Parameters
     ----------
-    bounces : callable
-        d (array, mm) -> bool array.
-    scale, search_range, growth, rtol : float
+    searches : sequence of (Design, str, float)
+        (design, law, scale) of each search; ``scale`` as :func:`frontier`.
+    contact : str
+        Registered contact model.
+    t_max : float
+        Length of each run (s).
+    search_range, growth, rtol : float
         As :func:`frontier`.
     depth : int
-        Bisection levels per round.
+        Bisection levels per batch (>= 1).
 
     Returns
     -------
-    Frontier
+    list of Frontier, in the order of ``searches``.
     """
-    pts = scan_points(scale, search_range, growth)
-    b = np.asarray(bounces(pts), dtype=bool)
-    if not b.any():
-        return Frontier(search_range, None, len(pts), search_range)
-    i = int(np.argmax(b))
-    runs = i + 1
-    a, hb = (float(pts[i - 1]) if i else 0.0), float(pts[i])
-    while hb - a > rtol * hb:
-        # every midpoint of the next ``depth`` levels, in the order frontier() computes them
-        mids: list[float] = []
-        level = [(a, hb)]
-        for _ in range(depth):
-            nxt = []
-            for lo, hi in level:
-                if hi - lo > rtol * hi:
-                    m = 0.5 * (lo + hi)
-                    mids.append(m)
-                    nxt += [(lo, m), (m, hi)]
-            level = nxt
-        verdicts = dict(zip(mids, np.asarray(bounces(np.array(mids)), dtype=bool).tolist()))
-        for _ in range(depth):
-            if not hb - a > rtol * hb:
-                break
-            m = 0.5 * (a + hb)
-            runs += 1
-            if verdicts[m]:
-                hb = m
+    searches = list(searches)
+    out: list[Frontier] = [None] * len(searches)  # type: ignore[list-item]
+    for law in dict.fromkeys(s[1] for s in searches):
+        idx = [i for i, s in enumerate(searches) if s[1] == law]
+        done = _frontiers_of_law(
+            [searches[i] for i in idx], law, contact, t_max, search_range, growth, rtol, depth
+        )
+        for i, f in zip(idx, done):
+            out[i] = f
+    return out
+
+
+def _frontiers_of_law(searches, law, contact, t_max, search_range, growth, rtol, depth):
+    """:func:`frontiers` for searches of one law (one batch per step, across the searches)."""
+    from .batch import run_batch
+
+    loops = [s[0].loop_params() for s in searches]
+    stops = [stop_for(s[0], law) for s in searches]
+
+    def verdicts(ks: list[int], ds: list[np.ndarray]) -> list[np.ndarray]:
+        """Bounced or not, for the distances ``ds[n]`` of search ``ks[n]``: one batch."""
+        which = np.concatenate([np.full(d.size, k) for k, d in zip(ks, ds)])
+        d = np.concatenate(ds)
+        x0 = np.column_stack([-d, np.zeros(d.size)])
+        b = run_batch(
+            loops, x0, 0, law=law, contact=contact, t_max=t_max, stop=stops, which=which,
+            until_bounce=True,
+        ).bounced  # fmt: skip
+        return np.split(b, np.cumsum([x.size for x in ds])[:-1])
+
+    out: list[Frontier] = [None] * len(searches)  # type: ignore[list-item]
+    pts = [scan_points(s[2], search_range, growth) for s in searches]
+    brackets = {}
+    for k, (p, b) in enumerate(zip(pts, verdicts(list(range(len(pts))), pts))):
+        if not b.any():
+            out[k] = Frontier(search_range, None, len(p), search_range)
+            continue
+        j = int(np.argmax(b))
+        brackets[k] = (float(p[j - 1]) if j else 0.0, float(p[j]), j + 1)
+    while brackets:
+        ks = list(brackets)
+        mids = [_midpoints(*brackets[k][:2], rtol, depth) for k in ks]
+        for k, m, b in zip(ks, mids, verdicts(ks, [np.array(m) for m in mids])):
+            said = dict(zip(m, b.tolist()))
+            a, hb, runs = brackets[k]
+            for _ in range(depth):  # the steps frontier() takes, on the verdicts just found
+                if not hb - a > rtol * hb:
+                    break
+                mid = 0.5 * (a + hb)
+                runs += 1
+                if said[mid]:
+                    hb = mid
+                else:
+                    a = mid
+            if hb - a > rtol * hb:
+                brackets[k] = (a, hb, runs)
             else:
-                a = m
-    return Frontier(a, hb, runs, search_range)
+                del brackets[k]
+                out[k] = Frontier(a, hb, runs, search_range)
+    return out
 
 
 def scan_points(scale: float, search_range: float, growth: float = 0.02) -> np.ndarray:

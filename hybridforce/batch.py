@@ -75,8 +75,8 @@ _WALK = 6
 _NEWTON = 200
 
 #: Termination codes of :attr:`BatchResult.termination`, by index.
-TERMINATIONS = ("t_max", "j_max", "non_finite", "event_limit", "settled")
-_T_MAX, _J_MAX, _NON_FINITE, _EVENT_LIMIT, _SETTLED = range(5)
+TERMINATIONS = ("t_max", "j_max", "non_finite", "event_limit", "settled", "bounced")
+_T_MAX, _J_MAX, _NON_FINITE, _EVENT_LIMIT, _SETTLED, _BOUNCED = range(6)
 
 _LAWS = (Hybrid, Disc, Threshold, PositionHysteresis)
 _MODELS = (KelvinVoigt, Unilateral)
@@ -85,17 +85,50 @@ _MODELS = (KelvinVoigt, Unilateral)
 # ---------------------------------------------------------------------------
 # Closed form for arrays
 
+#: The closed form a piece takes: constant acceleration (k = 0), under-, over- or critically damped.
+_QUAD, _UNDER, _OVER, _CRIT = range(4)
 
-def _cs(f: Flow, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+
+class _LaneFlow:
+    """The flows of a set of lanes, one per lane, of one regime: a :class:`Flow` whose k, d, u are arrays.
+
+    A batch of several loops (``run_batch(..., which=...)``) gives each lane
+    its own coefficients; the closed forms below take either, elementwise,
+    with the same arithmetic.
+    """
+
+    __slots__ = ("k", "d", "u", "s", "regime")
+
+    def __init__(self, k: np.ndarray, d: np.ndarray, u: np.ndarray, regime: int):
+        self.k, self.d, self.u, self.regime = k, d, u, regime
+        self.s = 0.25 * d * d - k
+
+    def take(self, m: np.ndarray) -> _LaneFlow:
+        """The lanes ``m`` (an index or mask array) only."""
+        return _LaneFlow(self.k[m], self.d[m], self.u[m], self.regime)
+
+
+def _regime(f) -> int:
+    """The closed form of a piece (:data:`_QUAD` ... :data:`_CRIT`)."""
+    if isinstance(f, _LaneFlow):
+        return f.regime
+    if f.k <= 0.0:
+        return _QUAD
+    s = f.s
+    return _UNDER if s < 0.0 else _OVER if s > 0.0 else _CRIT
+
+
+def _cs(f: Flow | _LaneFlow, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(e^{-dt/2} C(t), e^{-dt/2} S(t)) of :func:`hybridforce.model.cs`, for an array of t."""
     s = f.s
     h = 0.5 * f.d
-    if s < 0.0:
-        w = math.sqrt(-s)
+    regime = _regime(f)
+    if regime == _UNDER:
+        w = np.sqrt(-s)
         e = np.exp(-h * t)
         return e * np.cos(w * t), e * np.sin(w * t) / w
-    if s > 0.0:
-        mu = math.sqrt(s)
+    if regime == _OVER:
+        mu = np.sqrt(s)
         z = mu * t
         small = z < 1.0
         e = np.exp(-h * t)
@@ -130,13 +163,13 @@ def flow_states(f: Flow, x1, x2, t) -> tuple[np.ndarray, np.ndarray]:
         x1(t), x2(t).
     """
     x1, x2, t = (np.asarray(v, dtype=float) for v in (x1, x2, t))
-    if f.k > 0.0:
+    if _regime(f) != _QUAD:
         xe = f.u / f.k
         y0 = x1 - xe
         ec, es = _cs(f, t)
         h = 0.5 * f.d
         return xe + ec * y0 + es * (x2 + h * y0), ec * x2 - es * (h * x2 + f.k * y0)
-    if f.d != 0.0:
+    if np.any(f.d != 0.0):
         raise ValueError("a k = 0 piece with damping does not occur in H_cl")
     return x1 + x2 * t + 0.5 * f.u * t * t, x2 + f.u * t
 
@@ -144,9 +177,10 @@ def flow_states(f: Flow, x1, x2, t) -> tuple[np.ndarray, np.ndarray]:
 class _G:
     """g(t) = n . x(t) + o along one piece for an array of lanes (the scalar ``exact._Scalar``)."""
 
-    def __init__(self, f: Flow, x1, x2, n1, n2, o):
+    def __init__(self, f: Flow | _LaneFlow, x1, x2, n1, n2, o):
         self.f = f
-        self.quad = f.k <= 0.0
+        regime = _regime(f)
+        self.quad = regime == _QUAD
         if not self.quad:
             k, d = f.k, f.d
             h = 0.5 * d
@@ -159,7 +193,7 @@ class _G:
             s = f.s
             self.A1 = Q - h * P
             self.B1 = s * P - h * Q
-            self.under = s < 0.0
+            self.under = regime == _UNDER
         else:
             u = f.u
             self.c0 = n1 * x1 + n2 * x2 + o
@@ -170,7 +204,8 @@ class _G:
     def take(self, m: np.ndarray) -> _G:
         """The lanes ``m`` (an index or mask array) only."""
         out = object.__new__(_G)
-        out.f, out.quad, out.under = self.f, self.quad, self.under
+        out.f = self.f.take(m) if isinstance(self.f, _LaneFlow) else self.f
+        out.quad, out.under = self.quad, self.under
         names = ("c0", "c1", "c2") if self.quad else ("g_inf", "P", "Q", "A1", "B1")
         for name in names:
             setattr(out, name, getattr(self, name)[m])
@@ -203,16 +238,17 @@ class _G:
             return np.vstack([c, np.full(n, np.inf)])
         a1, b1 = self.A1, self.B1
         s = f.s
-        if s < 0.0:
-            w = math.sqrt(-s)
+        regime = _regime(f)
+        if regime == _UNDER:
+            w = np.sqrt(-s)
             phi = np.arctan2(b1 / w, a1)
             base = phi + 0.5 * math.pi
             m = np.floor(-base / math.pi) + 1
             self.amp = np.hypot(self.P, self.Q / w)
             return np.vstack([(base + (m + i) * math.pi) / w for i in range(_WALK)])
         with np.errstate(divide="ignore", invalid="ignore"):
-            if s > 0.0:
-                mu = math.sqrt(s)
+            if regime == _OVER:
+                mu = np.sqrt(s)
                 r = np.where(b1 != 0.0, -a1 * mu / b1, np.inf)
                 ok = (0.0 < r) & (r < 1.0)
                 c = np.where(ok, np.arctanh(np.where(ok, r, 0.0)) / mu, np.nan)
@@ -468,25 +504,89 @@ class _Table:
         self.g_contact = np.array([bool(gd.contact) for gd in self.guards])
         self.g_kind_contact = np.array([gd.kind == "contact" for gd in self.guards])
         self.g_kind_release = np.array([gd.kind == "release" for gd in self.guards])
+        self.p = p
+        self.kc, self.bc = model.k_c, model.b_c
+        # the law's levels (_settle), and the flows' coefficients, as numbers or (stacked) per lane
+        self.levels = _law_levels(sw)
+        self.fk = {key: f.k for key, f in self.flows.items()}
+        self.fd = {key: f.d for key, f in self.flows.items()}
+        self.fu = {key: f.u for key, f in self.flows.items()}
+        self.regimes = {key: _regime(f) for key, f in self.flows.items()}
+        self.multi = False
+
+    def signature(self) -> tuple:
+        """What lanes of several loops must share to advance together: guards' structure, regimes, types."""
+        gs = tuple((g.kind, g.q, g.side, g.contact) for g in self.guards)
+        return (
+            type(self.sw), type(self.model), tuple(self.sw.modes), tuple(self.config.items()), gs,
+            self.rev.tobytes(), tuple(sorted(self.regimes.items())),
+        )  # fmt: skip
+
+    def flow(self, key, lanes) -> Flow | _LaneFlow:
+        """The flow of piece ``key`` for the lanes ``lanes`` (global indices)."""
+        if not self.multi:
+            return self.flows[key]
+        return _LaneFlow(
+            self.fk[key][lanes], self.fd[key][lanes], self.fu[key][lanes], self.regimes[key]
+        )
 
 
-def _settle(sw, q, x1, x2, fc, side, initial: bool):
+def _law_levels(sw) -> tuple[float, float]:
+    """The two levels of a law's jump map in :func:`_settle`: (gamma1, gamma2) or (phi1, phi2)."""
+    if isinstance(sw, PositionHysteresis):
+        return sw.phi1, sw.phi2
+    return sw.p.gamma1, sw.p.gamma2
+
+
+def _stacked(tabs: list[_Table], which: np.ndarray) -> _Table:
+    """One table for lanes of several loops of one signature: every number becomes an array over the lanes.
+
+    Lane i takes the numbers of ``tabs[which[i]]``; the structure (guards,
+    configurations, regimes) is the first table's, which all share.
+    """
+    t0 = tabs[0]
+    out = object.__new__(_Table)
+    out.__dict__.update(t0.__dict__)
+    out.multi = True
+
+    def lanes(values) -> np.ndarray:
+        return np.asarray(values, dtype=float)[which]
+
+    out.kc, out.bc = lanes([t.kc for t in tabs]), lanes([t.bc for t in tabs])
+    out.levels = tuple(lanes([t.levels[i] for t in tabs]) for i in range(2))
+    out.fk = {key: lanes([t.fk[key] for t in tabs]) for key in t0.flows}
+    out.fd = {key: lanes([t.fd[key] for t in tabs]) for key in t0.flows}
+    out.fu = {key: lanes([t.fu[key] for t in tabs]) for key in t0.flows}
+    out.g_n1 = np.array([lanes([t.g_n1[g] for t in tabs]) for g in range(len(t0.guards))])
+    out.g_n2 = np.array([lanes([t.g_n2[g] for t in tabs]) for g in range(len(t0.guards))])
+    out.g_o = np.array([lanes([t.g_o[g] for t in tabs]) for g in range(len(t0.guards))])
+    out.tabs, out.which = tabs, which
+    return out
+
+
+def _pick(v, lanes):
+    """A table's number for some lanes: itself (one loop), or the lanes' entries (several)."""
+    return v[lanes] if isinstance(v, np.ndarray) and v.ndim else v
+
+
+def _settle(tab: _Table, lanes, q, x1, x2, fc, side, initial: bool):
     """The jump map (``settle``/``initial_q``) for arrays: (new q, margin, scale) of its decision."""
-    p = sw.p
+    sw = tab.sw
     zero = np.zeros_like(x1)
     if isinstance(sw, Disc):
         return side.astype(int), np.ones_like(x1), zero
+    lo, hi = (_pick(v, lanes) for v in tab.levels)
     if isinstance(sw, Threshold):
-        g2 = p.gamma2
-        return (fc >= g2).astype(int), fc - g2, np.abs(fc) + abs(g2)
+        g2 = hi
+        return (fc >= g2).astype(int), fc - g2, np.abs(fc) + np.abs(g2)
     if isinstance(sw, Hybrid):
-        g1, g2 = p.gamma1, p.gamma2
+        g1, g2 = lo, hi
         up = (q == 0) & (fc >= g2)
         down = (q == 1) & (fc <= g1)
         margin = np.where(q == 0, fc - g2, fc - g1)
-        scale = np.abs(fc) + np.where(q == 0, abs(g2), abs(g1))
+        scale = np.abs(fc) + np.where(q == 0, np.abs(g2), np.abs(g1))
         return np.where(up, 1, np.where(down, 0, q)), margin, scale
-    phi1, phi2 = sw.phi1, sw.phi2  # PositionHysteresis
+    phi1, phi2 = lo, hi  # PositionHysteresis
     ax = np.abs(x1)
     up = (q == 0) & (ax <= phi1)
     down = (q == 1) & (ax >= phi2)
@@ -495,18 +595,23 @@ def _settle(sw, q, x1, x2, fc, side, initial: bool):
     return np.where(up, 1, np.where(down, 0, q)), margin, scale
 
 
-def _force(model, x1, x2, contact):
-    return np.where(contact, model.k_c * x1 + model.b_c * x2, 0.0)
+def _force(tab: _Table, lanes, x1, x2, contact):
+    return np.where(contact, _pick(tab.kc, lanes) * x1 + _pick(tab.bc, lanes) * x2, 0.0)
 
 
-def _scalar_fill(res: dict, lanes, p, x0, q0, law, model, t_max, j_max, stop) -> None:
-    """Run ``lanes`` on the scalar engine (the reference) and write their outcome into ``res``."""
-    loop = ExactLoop
-    if not model.is_affine:
-        from .reference import IvpLoop  # lazy: scipy.integrate costs start-up
+def _scalar_fill(res: dict, lanes, loops, which, x0, q0, law, models, t_max, j_max, stops) -> None:
+    """Run ``lanes`` on the scalar engine (the reference) and write their outcome into ``res``.
 
-        loop = IvpLoop
+    Lane i is a run of ``loops[which[i]]`` with ``models[which[i]]`` and ``stops[which[i]]``.
+    """
     for i in lanes:
+        k = int(which[i])
+        p, model, stop = loops[k], models[k], stops[k]
+        loop = ExactLoop
+        if not model.is_affine:
+            from .reference import IvpLoop  # lazy: scipy.integrate costs start-up
+
+            loop = IvpLoop
         run = loop.start(p, (float(x0[i, 0]), float(x0[i, 1])), int(q0[i]), law, model, t_max, j_max, stop)  # fmt: skip
         kinds = [e.kind for e in run.events]
         res["bounces"][i] = run.bounces
@@ -522,7 +627,7 @@ def _scalar_fill(res: dict, lanes, p, x0, q0, law, model, t_max, j_max, stop) ->
 
 
 def run_batch(
-    params: LoopParams,
+    params: LoopParams | list[LoopParams],
     x0,
     q0=0,
     *,
@@ -530,14 +635,16 @@ def run_batch(
     contact="kelvin-voigt",
     t_max: float = 10.0,
     j_max: int = 1000,
-    stop: StopInside | None = None,
+    stop: StopInside | None | list[StopInside | None] = None,
+    which=None,
+    until_bounce: bool = False,
 ) -> BatchResult:
     """The exact event loop from every start of ``x0`` at once: :func:`~hybridforce.simulate.verdict` for a batch.
 
     Parameters
     ----------
-    params : LoopParams
-        The loop (one for the whole batch).
+    params : LoopParams or list of LoopParams
+        The loop of the whole batch, or (with ``which``) the loops of its lanes.
     x0 : array_like, shape (N, 2)
         Initial states (mm, mm/s).
     q0 : int or array_like of int, shape (N,)
@@ -545,43 +652,97 @@ def run_batch(
     law : str
         Registered law.
     contact : str or ContactModel
-        Registered contact model, by name, or a model instance.
+        Registered contact model, by name, or a model instance (one loop only).
     t_max : float
         Final flow time (s).
     j_max : int
         Jump limit.
-    stop : StopInside, optional
-        Early stop inside a certified invariant set (as in ``verdict``).
+    stop : StopInside or list, optional
+        Early stop inside a certified invariant set (as in ``verdict``); with
+        ``which``, one per loop (None: that loop has none).
+    which : array_like of int, shape (N,), optional
+        Lane i runs ``params[which[i]]``: several designs in one batch. Lanes
+        of loops with the same structure (guards, damping regimes) advance
+        together, each with its own coefficients.
+    until_bounce : bool
+        End a lane at its first bounce (termination ``bounced``): for
+        verdicts only, since such a lane's counts and final state stop there.
 
     Returns
     -------
     BatchResult
         Lane i equals ``verdict(params, x0[i], q0[i], ...)`` on verdicts,
-        counts and mode, and its final state to rounding.
+        counts and mode, and its final state to rounding (with
+        ``until_bounce``, on the verdict).
     """
     x0 = np.asarray(x0, dtype=float).reshape(-1, 2)
     N = x0.shape[0]
     q0 = np.broadcast_to(np.asarray(q0, dtype=int), (N,)).copy()
-    model = as_contact_model(contact, params)
-    sw = switching_law(law, params)  # ValueError names the registered laws
+    if which is None:
+        loops, stops, which = [params], [stop], np.zeros(N, dtype=int)
+    else:
+        loops = list(params)
+        stops = list(stop) if isinstance(stop, (list, tuple)) else [stop] * len(loops)
+        which = np.broadcast_to(np.asarray(which, dtype=int), (N,)).copy()
+        if len(stops) != len(loops):
+            raise ValueError(f"{len(loops)} loops but {len(stops)} stops")
+        if N and (which.min() < 0 or which.max() >= len(loops)):
+            raise ValueError(f"which must index the {len(loops)} loops")
+        if len(loops) > 1 and not isinstance(contact, str):
+            raise ValueError("several loops take a contact model by name")
+    models = [as_contact_model(contact, p) for p in loops]
+    laws = [switching_law(law, p) for p in loops]  # ValueError names the registered laws
     t_max, j_max = float(t_max), int(j_max)
     res = dict(
         bounces=np.zeros(N, dtype=int), jumps=np.zeros(N, dtype=int), contacts=np.zeros(N, dtype=int),
         releases=np.zeros(N, dtype=int), pieces=np.zeros(N, dtype=int), x1=x0[:, 0].copy(), x2=x0[:, 1].copy(),
         q=q0.copy(), term=np.zeros(N, dtype=int), impact=np.full(N, np.nan), scalar=np.zeros(N, dtype=bool),
     )  # fmt: skip
-    batchable = (
-        type(sw) in _LAWS
-        and type(model) in _MODELS
-        and params.u_max == math.inf
-        and set(np.unique(q0)) <= set(sw.modes)
-    )
-    if not batchable or N == 0:
-        _scalar_fill(res, range(N), params, x0, q0, law, model, t_max, j_max, stop)
-        return _freeze(res)
-    _batch_loop(res, _Table(params, law, model), params, x0, q0, t_max, j_max, stop)
+    scalar_lanes: list[np.ndarray] = []
+    groups: dict = {}
+    for k, (p, sw, model) in enumerate(zip(loops, laws, models)):
+        mine = np.nonzero(which == k)[0]
+        if mine.size == 0:
+            continue
+        batchable = (
+            type(sw) in _LAWS
+            and type(model) in _MODELS
+            and p.u_max == math.inf
+            and set(np.unique(q0[mine])) <= set(sw.modes)
+        )
+        if not batchable:
+            scalar_lanes.append(mine)
+            continue
+        tab = _Table(p, law, model)
+        groups.setdefault(tab.signature(), []).append((k, tab, mine))
+    for members in groups.values():
+        lanes = np.concatenate([mine for _, _, mine in members])
+        if len(members) == 1:
+            k, tab, _ = members[0]
+            st = stops[k]
+            stop_data = None if st is None else (st.P[0, 0], st.P[0, 1], st.P[1, 1], st.x1_F, st.r)
+        else:
+            local = np.concatenate(
+                [np.full(mine.size, i) for i, (_, _, mine) in enumerate(members)]
+            )
+            tab = _stacked([t for _, t, _ in members], local)
+            sts = [stops[k] for k, _, _ in members]
+            stop_data = None
+            if any(st is not None for st in sts):
+                cols = [
+                    (st.P[0, 0], st.P[0, 1], st.P[1, 1], st.x1_F, st.r)
+                    if st is not None
+                    else (0.0, 0.0, 0.0, 0.0, math.nan)
+                    for st in sts
+                ]
+                stop_data = tuple(np.array([c[i] for c in cols])[local] for i in range(5))
+        out = _batch_loop(tab, x0[lanes], q0[lanes], t_max, j_max, stop_data, until_bounce)
+        for name, v in out.items():
+            res[name][lanes] = v
     redo = np.nonzero(res["scalar"])[0]
-    _scalar_fill(res, redo, params, x0, q0, law, model, t_max, j_max, stop)
+    scalar_lanes.append(redo)
+    for lanes in scalar_lanes:
+        _scalar_fill(res, lanes, loops, which, x0, q0, law, models, t_max, j_max, stops)
     return _freeze(res)
 
 
@@ -593,27 +754,46 @@ def _freeze(res: dict) -> BatchResult:
     )  # fmt: skip
 
 
-def _batch_loop(res, tab: _Table, p, x0, q0, t_max, j_max, stop) -> None:
-    """The rounds of the loop over all lanes; lanes it cannot decide are marked ``scalar``."""
+def _lyapunov(stop: tuple, lanes, x1, x2):
+    """V_F per lane, the arithmetic of :func:`~hybridforce.model.lyapunov_value`, with P_f and x1_F per lane."""
+    p00, p01, p11, x1_F, _ = (_pick(v, lanes) for v in stop)
+    z1 = x1 - x1_F
+    return p00 * z1 * z1 + 2.0 * p01 * z1 * x2 + p11 * x2 * x2
+
+
+def _batch_loop(tab: _Table, x0, q0, t_max, j_max, stop, until_bounce: bool) -> dict:
+    """The rounds of the loop over all lanes; lanes it cannot decide are marked ``scalar``.
+
+    ``stop`` is None or (P11, P12, P22, x1_F, r), numbers or arrays over
+    the lanes (r = NaN: no stop for that lane).
+    """
     model, sw = tab.model, tab.sw
     N = x0.shape[0]
+    every = np.arange(N)
     x1, x2 = x0[:, 0].copy(), x0[:, 1].copy()
     q = q0.copy()
     # the start: classify (side, contact) as ContactModel.classify, with accel = kappa - f_c (no mass)
-    fa = model.k_c * x1 + model.b_c * x2
+    kc, bc = _pick(tab.kc, every), _pick(tab.bc, every)
+    fa = kc * x1 + bc * x2
     acc = np.empty(N)
     for qq in sw.modes:
         m = q == qq
-        if m.any():
-            acc[m] = tab.ctrl[qq](x1[m], x2[m], fa[m]) - fa[m]
+        if not tab.multi:
+            if m.any():
+                acc[m] = tab.ctrl[qq](x1[m], x2[m], fa[m]) - fa[m]
+            continue
+        for i, t in enumerate(tab.tabs):
+            mi = m & (tab.which == i)
+            if mi.any():
+                acc[mi] = t.ctrl[qq](x1[mi], x2[mi], fa[mi]) - fa[mi]
     side = np.where(x1 != 0.0, x1 > 0.0, np.where(x2 != 0.0, x2 > 0.0, acc >= 0.0))
     if isinstance(model, Unilateral):
-        contact = side & np.where(fa != 0.0, fa > 0.0, model.k_c * x2 + model.b_c * acc >= 0.0)
+        contact = side & np.where(fa != 0.0, fa > 0.0, kc * x2 + bc * acc >= 0.0)
     else:
         contact = side.copy()
     touched = side & contact
-    fc = _force(model, x1, x2, contact)
-    qn, _, _ = _settle(sw, q, x1, x2, fc, side, True)
+    fc = _force(tab, every, x1, x2, contact)
+    qn, _, _ = _settle(tab, every, q, x1, x2, fc, side, True)
     j = (qn != q).astype(int)
     q = qn
     t = np.zeros(N)
@@ -643,11 +823,12 @@ def _batch_loop(res, tab: _Table, p, x0, q0, t_max, j_max, stop) -> None:
             act = act[~jm]
         if stop is not None and act.size:
             a1, a2 = x1[act], x2[act]
-            v = lyapunov_value(stop.P, stop.x1_F, a1, a2)
+            v = _lyapunov(stop, act, a1, a2)
+            r = _pick(stop[4], act)
             cand = (q[act] == 1) & contact[act]
-            near = cand & ~exact[act] & (np.abs(v - stop.r) <= _TINY * abs(stop.r))
+            near = cand & ~exact[act] & (np.abs(v - r) <= _TINY * np.abs(r))
             scalar[act[near]] = True
-            st = cand & (v <= stop.r)
+            st = cand & (v <= r)
             term[act[st]] = _SETTLED
             active[act[st | near]] = False
             act = act[~(st | near)]
@@ -664,15 +845,16 @@ def _batch_loop(res, tab: _Table, p, x0, q0, t_max, j_max, stop) -> None:
             m = np.nonzero((qa == cq) & (sa == cside) & (ca == ccont))[0]
             if m.size == 0:
                 continue
-            f = tab.flows[(cq, ccont)]
+            lanes = act[m]
+            f = tab.flow((cq, ccont), lanes)
             y1, y2, ee, om = xa1[m], xa2[m], ea[m], oa[m]
             # _at_once: x on the guard's line (or on the reversed guard of the last event) and the flow enters
             at = np.full(m.size, -1)
             acc_f = -f.k * y1 - f.d * y2 + f.u
             for gid in gids:
-                n1, n2, o = n1g[gid], n2g[gid], og[gid]
+                n1, n2, o = (_pick(v[gid], lanes) for v in (n1g, n2g, og))
                 val = n1 * y1 + n2 * y2 + o
-                vmag = np.abs(n1 * y1) + np.abs(n2 * y2) + abs(o)
+                vmag = np.abs(n1 * y1) + np.abs(n2 * y2) + np.abs(o)
                 rev = tab.rev[gid, om + 1]
                 g1 = n1 * y2 + n2 * acc_f
                 g2 = n1 * acc_f + n2 * (-f.k * y2 - f.d * acc_f)
@@ -681,7 +863,7 @@ def _batch_loop(res, tab: _Table, p, x0, q0, t_max, j_max, stop) -> None:
                 free = at < 0
                 # rounding: a value zero to rounding, or a tangential flow on the line
                 g1mag = np.abs(n1 * y2) + np.abs(n2) * (
-                    np.abs(f.k * y1) + np.abs(f.d * y2) + abs(f.u)
+                    np.abs(f.k * y1) + np.abs(f.d * y2) + np.abs(f.u)
                 )
                 shaky = (
                     ~ee
@@ -700,6 +882,8 @@ def _batch_loop(res, tab: _Table, p, x0, q0, t_max, j_max, stop) -> None:
             if rest.size == 0:
                 continue
             mr = m[rest]
+            lr = act[mr]
+            fr = f.take(rest) if tab.multi else f
             r1, r2, er, onr = y1[rest], y2[rest], ee[rest], om[rest]
             tt = T[mr].copy()
             hh = np.full(rest.size, -1)
@@ -707,7 +891,8 @@ def _batch_loop(res, tab: _Table, p, x0, q0, t_max, j_max, stop) -> None:
                 # the scalar code skips the at-t=0 rounding check on the guard just fired
                 # and on its reverse: the event put the state on that line
                 ex = er | tab.rev[gid, onr + 1] | (onr == gid)
-                r, bad = first_up_roots(f, r1, r2, n1g[gid], n2g[gid], og[gid], tt, ex)
+                n1, n2, o = (_pick(v[gid], lr) for v in (n1g, n2g, og))
+                r, bad = first_up_roots(fr, r1, r2, n1, n2, o, tt, ex)
                 found = ~np.isnan(r)
                 take = found & ((r < tt) | (hh < 0))
                 tie = found & (hh >= 0) & (np.abs(r - tt) <= _TINY * np.abs(tt))
@@ -726,9 +911,10 @@ def _batch_loop(res, tab: _Table, p, x0, q0, t_max, j_max, stop) -> None:
         # flow every lane over its piece
         qa, ca = q[act], contact[act]
         nx1, nx2 = x1[act].copy(), x2[act].copy()
-        for (cq, ccont), f in tab.flows.items():
+        for cq, ccont in tab.flows:
             m = np.nonzero((qa == cq) & (ca == ccont) & (tau > 0.0))[0]
             if m.size:
+                f = tab.flow((cq, ccont), act[m])
                 nx1[m], nx2[m] = flow_states(f, x1[act[m]], x2[act[m]], tau[m])
         moved = tau > 0.0
         exact[act[moved]] = False
@@ -758,21 +944,24 @@ def _batch_loop(res, tab: _Table, p, x0, q0, t_max, j_max, stop) -> None:
         contact[ra] = tab.g_contact[rh]
         bnc = was_side & ~side[ra] & touched[ra]
         bounces[ra[bnc]] += 1
+        if until_bounce and bnc.any():  # the verdict is known: the lane ends here
+            term[ra[bnc]] = _BOUNCED
+            active[ra[bnc]] = False
         kc = tab.g_kind_contact[rh]
         contacts[ra[kc]] += 1
         releases[ra[tab.g_kind_release[rh]]] += 1
         first_impact = kc & ~was_side & np.isnan(impact[ra])
         impact[ra[first_impact]] = x2[ra[first_impact]]
         touched[ra[kc]] = True
-        fc = _force(model, x1[ra], x2[ra], contact[ra])
-        qn, margin, scale = _settle(sw, q[ra], x1[ra], x2[ra], fc, side[ra], False)
+        fc = _force(tab, ra, x1[ra], x2[ra], contact[ra])
+        qn, margin, scale = _settle(tab, ra, q[ra], x1[ra], x2[ra], fc, side[ra], False)
         shaky = ~exact[ra] & (np.abs(margin) <= _TINY * scale)
         scalar[ra[shaky]] = True
         active[ra[shaky]] = False
         jumped = qn != q[ra]
         j[ra[jumped]] += 1
         q[ra] = qn
-    res.update(
+    return dict(
         bounces=bounces, jumps=j, contacts=contacts, releases=releases, pieces=pieces, x1=x1, x2=x2, q=q,
         term=term, impact=impact, scalar=scalar,
     )  # fmt: skip

@@ -17,7 +17,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import paper
-from .analysis import bounce_test, certified_distance, frontier, frontier_batch, sampled_bounce_test
+from .analysis import (
+    bounce_test,
+    certified_distance,
+    frontier,
+    frontier_batch,
+    frontiers,
+    sampled_bounce_test,
+)
 from .config import Config, ControllerSpec, Environment, Setpoint
 from .design import design
 from .executors import chunk_ranges, using
@@ -187,8 +194,37 @@ def _dev(value: float | None, printed: float | None) -> float | None:
     return (value - printed) / abs(printed)
 
 
+#: The laws of Table I's simulated columns: H_cl and the discontinuous law.
+LAWS = ("hybrid", "disc")
+
+
 def compute_row(spec: RowSpec, opts: SweepOptions) -> Row:
-    """Design one row and search its frontiers (exact simulation)."""
+    """Design one row and search its frontiers: :func:`compute_rows` of one row."""
+    return compute_rows([spec], opts)[0]
+
+
+def compute_rows(specs: Sequence[RowSpec], opts: SweepOptions) -> list[Row]:
+    """Design the rows and search their frontiers.
+
+    With the exact integrator and the paper's bounce definition, the
+    frontier searches of all the rows and both laws run together on the
+    batched engine (:func:`hybridforce.analysis.frontiers`, the results of
+    :func:`~hybridforce.analysis.frontier` bit for bit); otherwise row by row.
+    """
+    designed = [_designed(spec, opts) for spec in specs]
+    if opts.integrator == "exact" and opts.bounce == "x1":
+        found = frontiers(
+            [(d, law, scale) for d, _, scale in designed for law in LAWS],
+            opts.contact, opts.t_max, opts.search_range,
+        )  # fmt: skip
+        frs = [dict(zip(LAWS, found[2 * i : 2 * i + 2])) for i in range(len(specs))]
+    else:
+        frs = [_row_frontiers(d, scale, opts) for d, _, scale in designed]
+    return [_row(spec, opts, *dd, fr) for spec, dd, fr in zip(specs, designed, frs)]
+
+
+def _designed(spec: RowSpec, opts: SweepOptions):
+    """A row's design, its certified distance, and the scale of its frontier scans."""
     cfg = Config(
         Environment(spec.k_c, opts.b_c),
         Setpoint(opts.f_c_d),
@@ -196,11 +232,16 @@ def compute_row(spec: RowSpec, opts: SweepOptions) -> Row:
         source=f"sweep k_c={spec.k_c:g}",
     )
     d = design(cfg)
-    p = d.loop_params()
-    dc = certified_distance(p, d.x2_star)  # inf when every start from rest is certified
-    scale = dc if math.isfinite(dc) else opts.search_range
+    dc = certified_distance(
+        d.loop_params(), d.x2_star
+    )  # inf when every start from rest is certified
+    return d, dc, (dc if math.isfinite(dc) else opts.search_range)
+
+
+def _row_frontiers(d, scale: float, opts: SweepOptions) -> dict:
+    """One row's frontier searches, law by law (the ``force`` bounce, or a sampled integrator)."""
     fr = {}
-    for law in ("hybrid", "disc"):
+    for law in LAWS:
         if opts.integrator == "exact":
             test = bounce_test(d, law, opts.contact, opts.t_max, opts.bounce)
             fr[law] = frontier(test, scale, opts.search_range)
@@ -214,6 +255,11 @@ def compute_row(spec: RowSpec, opts: SweepOptions) -> Row:
                 opts.bounce,
             )
             fr[law] = frontier_batch(test, scale, opts.search_range)
+    return fr
+
+
+def _row(spec: RowSpec, opts: SweepOptions, d, dc: float, scale: float, fr: dict) -> Row:
+    """The row of Table I from its design and frontiers."""
     neg = lambda v: None if v is None else -v  # noqa: E731
     pr = spec.paper
     pdict = None
@@ -274,14 +320,14 @@ def _fixed_row(k_c: float, opts: SweepOptions) -> dict:
 
 
 #: Estimated cost (s) of one row, for chunk sizes only: exact frontiers, and sampled ones per sample.
-_ROW_COST = 0.03
+_ROW_COST = 0.015
 _ROW_SAMPLE_COST = 0.6e-3
 
 
 def _rows_job(args) -> list[Row]:
     """One chunk of rows (a task of the executor)."""
     specs, opts = args
-    return [compute_row(s, opts) for s in specs]
+    return compute_rows(specs, opts)
 
 
 def sweep(

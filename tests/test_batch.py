@@ -309,20 +309,3 @@ def test_certified_sets_on_the_K0_boundary():
     assert [bool(v) for v in k0] == [scalar_in_K0(p, d.x2_star, float(a), 0.0) for a in xs]
 
 
-@pytest.mark.parametrize(
-    "k_c,law", [(10.0, "hybrid"), (10.0, "disc"), (100.0, "hybrid"), (1.0, "disc")]
-)
-def test_frontier_rounds_is_frontier(k_c, law):
-    """The batched frontier (scan at once, bisection in rounds) equals analysis.frontier exactly."""
-    from hybridforce.analysis import batch_bounce_test, frontier_rounds
-
-    d = design(Config(Environment(k_c, 0.3), Setpoint(5.0), ControllerSpec()))
-    p = d.loop_params()
-    dc = certified_distance(p, d.x2_star)
-    scale = dc if math.isfinite(dc) else 100.0
-    want = frontier(bounce_test(d, law, "kelvin-voigt", 10.0, "x1"), scale, 100.0)
-    for depth in (1, 5):
-        got = frontier_rounds(
-            batch_bounce_test(d, law, "kelvin-voigt", 10.0), scale, 100.0, depth=depth
-        )
-        assert got == want
