@@ -307,5 +307,3 @@ def test_certified_sets_on_the_K0_boundary():
     )
     k0 = in_K0(p, d.x2_star, xs, np.zeros(4))
     assert [bool(v) for v in k0] == [scalar_in_K0(p, d.x2_star, float(a), 0.0) for a in xs]
-
-
