@@ -531,6 +531,23 @@ class _Table:
         )
 
 
+#: Tables of recent loops, by (params, law, contact name): a study's batches reuse them.
+_TABLES: dict = {}
+
+
+def _table(p: LoopParams, law: str, model, contact) -> _Table:
+    """:class:`_Table` of a loop, memoised when the contact model is given by name (tables are never changed)."""
+    if not isinstance(contact, str):
+        return _Table(p, law, model)
+    key = (p, law, contact)
+    tab = _TABLES.get(key)
+    if tab is None:
+        if len(_TABLES) >= 256:
+            _TABLES.clear()
+        tab = _TABLES[key] = _Table(p, law, model)
+    return tab
+
+
 def _law_levels(sw) -> tuple[float, float]:
     """The two levels of a law's jump map in :func:`_settle`: (gamma1, gamma2) or (phi1, phi2)."""
     if isinstance(sw, PositionHysteresis):
@@ -713,7 +730,7 @@ def run_batch(
         if not batchable:
             scalar_lanes.append(mine)
             continue
-        tab = _Table(p, law, model)
+        tab = _table(p, law, model, contact)
         groups.setdefault(tab.signature(), []).append((k, tab, mine))
     for members in groups.values():
         lanes = np.concatenate([mine for _, _, mine in members])
