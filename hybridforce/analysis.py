@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -232,6 +233,10 @@ def _midpoints(a: float, b: float, rtol: float, depth: int) -> list[float]:
     return mids
 
 
+#: Lanes a batch of :func:`frontiers`' bisection aims at: more levels per batch below it, fewer above.
+BISECTION_LANES = 2048
+
+
 def frontiers(
     searches,
     contact: str = "kelvin-voigt",
@@ -239,7 +244,7 @@ def frontiers(
     search_range: float = 100.0,
     growth: float = 0.02,
     rtol: float = 1e-7,
-    depth: int = 4,
+    depth: int | None = None,
 ) -> list[Frontier]:
     """:func:`frontier` of :func:`bounce_test` (``x1`` definition) for many searches at once, the same results.
 
@@ -262,8 +267,9 @@ def frontiers(
         Length of each run (s).
     search_range, growth, rtol : float
         As :func:`frontier`.
-    depth : int
-        Bisection levels per batch (>= 1).
+    depth : int, optional
+        Bisection levels per batch (>= 1); by default as many as keep a
+        batch near :data:`BISECTION_LANES` lanes, between 2 and 6.
 
     Returns
     -------
@@ -310,11 +316,12 @@ def _frontiers_of_law(searches, law, contact, t_max, search_range, growth, rtol,
         brackets[k] = (float(p[j - 1]) if j else 0.0, float(p[j]), j + 1)
     while brackets:
         ks = list(brackets)
-        mids = [_midpoints(*brackets[k][:2], rtol, depth) for k in ks]
+        levels = depth or min(6, max(2, int(math.log2(BISECTION_LANES / len(ks) + 1))))
+        mids = [_midpoints(*brackets[k][:2], rtol, levels) for k in ks]
         for k, m, b in zip(ks, mids, verdicts(ks, [np.array(m) for m in mids])):
             said = dict(zip(m, b.tolist()))
             a, hb, runs = brackets[k]
-            for _ in range(depth):  # the steps frontier() takes, on the verdicts just found
+            for _ in range(levels):  # the steps frontier() takes, on the verdicts just found
                 if not hb - a > rtol * hb:
                     break
                 mid = 0.5 * (a + hb)

@@ -515,20 +515,34 @@ class _Table:
         self.multi = False
 
     def signature(self) -> tuple:
-        """What lanes of several loops must share to advance together: guards' structure, regimes, types."""
+        """What lanes of several loops must share to advance together: guards' structure, the types."""
         gs = tuple((g.kind, g.q, g.side, g.contact) for g in self.guards)
         return (
             type(self.sw), type(self.model), tuple(self.sw.modes), tuple(self.config.items()), gs,
-            self.rev.tobytes(), tuple(sorted(self.regimes.items())),
+            self.rev.tobytes(),
         )  # fmt: skip
 
-    def flow(self, key, lanes) -> Flow | _LaneFlow:
-        """The flow of piece ``key`` for the lanes ``lanes`` (global indices)."""
+    def split(
+        self, key, act: np.ndarray, m: np.ndarray
+    ) -> list[tuple[np.ndarray, Flow | _LaneFlow]]:
+        """The lanes ``act[m]`` on piece ``key``, by damping regime: (their positions, as ``m``, and their flow).
+
+        One loop has one flow per piece; lanes of several loops get their own
+        coefficients, in one group per regime present among them.
+        """
+        if m.size == 0:
+            return []
         if not self.multi:
-            return self.flows[key]
-        return _LaneFlow(
-            self.fk[key][lanes], self.fd[key][lanes], self.fu[key][lanes], self.regimes[key]
-        )
+            return [(m, self.flows[key])]
+        reg = self.regimes[key][act[m]]
+        out = []
+        for r in np.unique(reg):
+            mm = m if r == reg[0] and np.all(reg == r) else m[reg == r]
+            ll = act[mm]
+            out.append(
+                (mm, _LaneFlow(self.fk[key][ll], self.fd[key][ll], self.fu[key][ll], int(r)))
+            )
+        return out
 
 
 #: Tables of recent loops, by (params, law, contact name): a study's batches reuse them.
@@ -574,6 +588,7 @@ def _stacked(tabs: list[_Table], which: np.ndarray) -> _Table:
     out.fk = {key: lanes([t.fk[key] for t in tabs]) for key in t0.flows}
     out.fd = {key: lanes([t.fd[key] for t in tabs]) for key in t0.flows}
     out.fu = {key: lanes([t.fu[key] for t in tabs]) for key in t0.flows}
+    out.regimes = {key: np.array([t.regimes[key] for t in tabs])[which] for key in t0.flows}
     out.g_n1 = np.array([lanes([t.g_n1[g] for t in tabs]) for g in range(len(t0.guards))])
     out.g_n2 = np.array([lanes([t.g_n2[g] for t in tabs]) for g in range(len(t0.guards))])
     out.g_o = np.array([lanes([t.g_o[g] for t in tabs]) for g in range(len(t0.guards))])
@@ -859,65 +874,63 @@ def _batch_loop(tab: _Table, x0, q0, t_max, j_max, stop, until_bounce: bool) -> 
         T = t_max - t[act]
         for key, gids in tab.config.items():
             cq, cside, ccont = key
-            m = np.nonzero((qa == cq) & (sa == cside) & (ca == ccont))[0]
-            if m.size == 0:
-                continue
-            lanes = act[m]
-            f = tab.flow((cq, ccont), lanes)
-            y1, y2, ee, om = xa1[m], xa2[m], ea[m], oa[m]
-            # _at_once: x on the guard's line (or on the reversed guard of the last event) and the flow enters
-            at = np.full(m.size, -1)
-            acc_f = -f.k * y1 - f.d * y2 + f.u
-            for gid in gids:
-                n1, n2, o = (_pick(v[gid], lanes) for v in (n1g, n2g, og))
-                val = n1 * y1 + n2 * y2 + o
-                vmag = np.abs(n1 * y1) + np.abs(n2 * y2) + np.abs(o)
-                rev = tab.rev[gid, om + 1]
-                g1 = n1 * y2 + n2 * acc_f
-                g2 = n1 * acc_f + n2 * (-f.k * y2 - f.d * acc_f)
-                enters = np.where(g1 != 0.0, g1 > 0.0, g2 > 0.0)
-                cond = ((val == 0.0) | rev) & enters & (at < 0)
-                free = at < 0
-                # rounding: a value zero to rounding, or a tangential flow on the line
-                g1mag = np.abs(n1 * y2) + np.abs(n2) * (
-                    np.abs(f.k * y1) + np.abs(f.d * y2) + np.abs(f.u)
-                )
-                shaky = (
-                    ~ee
-                    & free
-                    & (
-                        ((val != 0.0) & ~rev & (np.abs(val) <= _TINY * vmag))
-                        | (((val == 0.0) | rev) & (np.abs(g1) <= _TINY * g1mag))
+            here = np.nonzero((qa == cq) & (sa == cside) & (ca == ccont))[0]
+            for m, f in tab.split((cq, ccont), act, here):
+                lanes = act[m]
+                y1, y2, ee, om = xa1[m], xa2[m], ea[m], oa[m]
+                # _at_once: x on the guard's line (or on the reversed guard of the last event) and the flow enters
+                at = np.full(m.size, -1)
+                acc_f = -f.k * y1 - f.d * y2 + f.u
+                for gid in gids:
+                    n1, n2, o = (_pick(v[gid], lanes) for v in (n1g, n2g, og))
+                    val = n1 * y1 + n2 * y2 + o
+                    vmag = np.abs(n1 * y1) + np.abs(n2 * y2) + np.abs(o)
+                    rev = tab.rev[gid, om + 1]
+                    g1 = n1 * y2 + n2 * acc_f
+                    g2 = n1 * acc_f + n2 * (-f.k * y2 - f.d * acc_f)
+                    enters = np.where(g1 != 0.0, g1 > 0.0, g2 > 0.0)
+                    cond = ((val == 0.0) | rev) & enters & (at < 0)
+                    free = at < 0
+                    # rounding: a value zero to rounding, or a tangential flow on the line
+                    g1mag = np.abs(n1 * y2) + np.abs(n2) * (
+                        np.abs(f.k * y1) + np.abs(f.d * y2) + np.abs(f.u)
                     )
-                )
-                unsure[m[shaky]] = True
-                at = np.where(cond, gid, at)
-            got = at >= 0
-            tau[m[got]] = 0.0
-            hit[m[got]] = at[got]
-            rest = np.nonzero(~got)[0]
-            if rest.size == 0:
-                continue
-            mr = m[rest]
-            lr = act[mr]
-            fr = f.take(rest) if tab.multi else f
-            r1, r2, er, onr = y1[rest], y2[rest], ee[rest], om[rest]
-            tt = T[mr].copy()
-            hh = np.full(rest.size, -1)
-            for gid in gids:
-                # the scalar code skips the at-t=0 rounding check on the guard just fired
-                # and on its reverse: the event put the state on that line
-                ex = er | tab.rev[gid, onr + 1] | (onr == gid)
-                n1, n2, o = (_pick(v[gid], lr) for v in (n1g, n2g, og))
-                r, bad = first_up_roots(fr, r1, r2, n1, n2, o, tt, ex)
-                found = ~np.isnan(r)
-                take = found & ((r < tt) | (hh < 0))
-                tie = found & (hh >= 0) & (np.abs(r - tt) <= _TINY * np.abs(tt))
-                unsure[mr[bad | tie]] = True
-                tt = np.where(take, r, tt)
-                hh = np.where(take, gid, hh)
-            tau[mr] = tt
-            hit[mr] = hh
+                    shaky = (
+                        ~ee
+                        & free
+                        & (
+                            ((val != 0.0) & ~rev & (np.abs(val) <= _TINY * vmag))
+                            | (((val == 0.0) | rev) & (np.abs(g1) <= _TINY * g1mag))
+                        )
+                    )
+                    unsure[m[shaky]] = True
+                    at = np.where(cond, gid, at)
+                got = at >= 0
+                tau[m[got]] = 0.0
+                hit[m[got]] = at[got]
+                rest = np.nonzero(~got)[0]
+                if rest.size == 0:
+                    continue
+                mr = m[rest]
+                lr = act[mr]
+                fr = f.take(rest) if tab.multi else f
+                r1, r2, er, onr = y1[rest], y2[rest], ee[rest], om[rest]
+                tt = T[mr].copy()
+                hh = np.full(rest.size, -1)
+                for gid in gids:
+                    # the scalar code skips the at-t=0 rounding check on the guard just fired
+                    # and on its reverse: the event put the state on that line
+                    ex = er | tab.rev[gid, onr + 1] | (onr == gid)
+                    n1, n2, o = (_pick(v[gid], lr) for v in (n1g, n2g, og))
+                    r, bad = first_up_roots(fr, r1, r2, n1, n2, o, tt, ex)
+                    found = ~np.isnan(r)
+                    take = found & ((r < tt) | (hh < 0))
+                    tie = found & (hh >= 0) & (np.abs(r - tt) <= _TINY * np.abs(tt))
+                    unsure[mr[bad | tie]] = True
+                    tt = np.where(take, r, tt)
+                    hh = np.where(take, gid, hh)
+                tau[mr] = tt
+                hit[mr] = hh
         unsure |= np.isnan(tau)  # a lane no piece of the table took: never guessed
         scalar[act[unsure]] = True
         active[act[unsure]] = False
@@ -929,9 +942,8 @@ def _batch_loop(tab: _Table, x0, q0, t_max, j_max, stop, until_bounce: bool) -> 
         qa, ca = q[act], contact[act]
         nx1, nx2 = x1[act].copy(), x2[act].copy()
         for cq, ccont in tab.flows:
-            m = np.nonzero((qa == cq) & (ca == ccont) & (tau > 0.0))[0]
-            if m.size:
-                f = tab.flow((cq, ccont), act[m])
+            here = np.nonzero((qa == cq) & (ca == ccont) & (tau > 0.0))[0]
+            for m, f in tab.split((cq, ccont), act, here):
                 nx1[m], nx2[m] = flow_states(f, x1[act[m]], x2[act[m]], tau[m])
         moved = tau > 0.0
         exact[act[moved]] = False
