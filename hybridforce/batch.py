@@ -401,6 +401,17 @@ class BatchResult:
     scalar : ndarray of bool
         The lanes that ran on the scalar engine (a decision within rounding,
         or a case the batch does not take).
+    first_switch : ndarray, shape (N, 2)
+        The state at the lane's first jump to q = 1 (the first ``jump``
+        event with q = 1 of the scalar run), NaN when it never jumps there.
+    final_contact : ndarray of bool
+        The contact flag at the end: the final force is
+        ``k_c x1 + b_c x2`` where it is set, 0 elsewhere (``Metrics.final_force``).
+    last_x0 : ndarray, shape (N, 2)
+        The state at the start of the last piece flowed (the start itself
+        when none was).
+    last_t0 : ndarray
+        The time (s) at which the last piece starts (0 when none was flowed).
     """
 
     bounced: np.ndarray
@@ -414,6 +425,10 @@ class BatchResult:
     termination: np.ndarray
     impact: np.ndarray
     scalar: np.ndarray
+    first_switch: np.ndarray
+    final_contact: np.ndarray
+    last_x0: np.ndarray
+    last_t0: np.ndarray
 
     def terminations(self) -> list[str]:
         """The termination of every lane, by name.
@@ -507,7 +522,8 @@ def _scalar_fill(res: dict, lanes, p, x0, q0, law, model, t_max, j_max, stop) ->
 
         loop = IvpLoop
     for i in lanes:
-        run = loop.start(p, (float(x0[i, 0]), float(x0[i, 1])), int(q0[i]), law, model, t_max, j_max, stop)  # fmt: skip
+        t_end = float(t_max[i]) if np.ndim(t_max) else t_max
+        run = loop.start(p, (float(x0[i, 0]), float(x0[i, 1])), int(q0[i]), law, model, t_end, j_max, stop)  # fmt: skip
         kinds = [e.kind for e in run.events]
         res["bounces"][i] = run.bounces
         res["jumps"][i] = run.j
@@ -519,6 +535,12 @@ def _scalar_fill(res: dict, lanes, p, x0, q0, law, model, t_max, j_max, stop) ->
         res["term"][i] = TERMINATIONS.index(run.termination)
         res["impact"][i] = math.nan if run.impact is None else run.impact
         res["scalar"][i] = True
+        up = next((e.x for e in run.events if e.kind == "jump" and e.q == 1), (math.nan, math.nan))
+        res["switch"][i] = up
+        res["contact"][i] = run.contact
+        last = run.pieces[-1] if run.pieces else None
+        res["last_x0"][i] = x0[i] if last is None else last.x0
+        res["last_t0"][i] = 0.0 if last is None else last.t0
 
 
 def run_batch(
@@ -528,7 +550,7 @@ def run_batch(
     *,
     law: str = "hybrid",
     contact="kelvin-voigt",
-    t_max: float = 10.0,
+    t_max=10.0,
     j_max: int = 1000,
     stop: StopInside | None = None,
 ) -> BatchResult:
@@ -546,8 +568,8 @@ def run_batch(
         Registered law.
     contact : str or ContactModel
         Registered contact model, by name, or a model instance.
-    t_max : float
-        Final flow time (s).
+    t_max : float or array_like, shape (N,)
+        Final flow time (s), one for the batch or one per lane.
     j_max : int
         Jump limit.
     stop : StopInside, optional
@@ -564,11 +586,14 @@ def run_batch(
     q0 = np.broadcast_to(np.asarray(q0, dtype=int), (N,)).copy()
     model = as_contact_model(contact, params)
     sw = switching_law(law, params)  # ValueError names the registered laws
-    t_max, j_max = float(t_max), int(j_max)
+    t_max = np.asarray(t_max, dtype=float)
+    t_max = float(t_max) if t_max.ndim == 0 else np.broadcast_to(t_max, (N,)).copy()
+    j_max = int(j_max)
     res = dict(
         bounces=np.zeros(N, dtype=int), jumps=np.zeros(N, dtype=int), contacts=np.zeros(N, dtype=int),
         releases=np.zeros(N, dtype=int), pieces=np.zeros(N, dtype=int), x1=x0[:, 0].copy(), x2=x0[:, 1].copy(),
         q=q0.copy(), term=np.zeros(N, dtype=int), impact=np.full(N, np.nan), scalar=np.zeros(N, dtype=bool),
+        switch=np.full((N, 2), np.nan), contact=np.zeros(N, dtype=bool), last_x0=x0.copy(), last_t0=np.zeros(N),
     )  # fmt: skip
     batchable = (
         type(sw) in _LAWS
@@ -590,6 +615,7 @@ def _freeze(res: dict) -> BatchResult:
         bounced=res["bounces"] > 0, bounces=res["bounces"], jumps=res["jumps"], contacts=res["contacts"],
         releases=res["releases"], pieces=res["pieces"], final_x=np.column_stack([res["x1"], res["x2"]]),
         final_q=res["q"], termination=res["term"], impact=res["impact"], scalar=res["scalar"],
+        first_switch=res["switch"], final_contact=res["contact"], last_x0=res["last_x0"], last_t0=res["last_t0"],
     )  # fmt: skip
 
 
@@ -615,7 +641,11 @@ def _batch_loop(res, tab: _Table, p, x0, q0, t_max, j_max, stop) -> None:
     fc = _force(model, x1, x2, contact)
     qn, _, _ = _settle(sw, q, x1, x2, fc, side, True)
     j = (qn != q).astype(int)
+    switch = res["switch"]  # the state at the first jump to q = 1
+    up = (qn != q) & (qn == 1)
+    switch[up, 0], switch[up, 1] = x1[up], x2[up]
     q = qn
+    last_x0, last_t0 = res["last_x0"], res["last_t0"]
     t = np.zeros(N)
     on = np.full(N, -1)  # the guard of the event just applied (-1: none)
     exact = np.ones(N, dtype=bool)  # the state is the input, bit for bit
@@ -658,7 +688,7 @@ def _batch_loop(res, tab: _Table, p, x0, q0, t_max, j_max, stop) -> None:
         unsure = np.zeros(act.size, dtype=bool)
         xa1, xa2 = x1[act], x2[act]
         qa, sa, ca, oa, ea = q[act], side[act], contact[act], on[act], exact[act]
-        T = t_max - t[act]
+        T = (t_max[act] if np.ndim(t_max) else t_max) - t[act]
         for key, gids in tab.config.items():
             cq, cside, ccont = key
             m = np.nonzero((qa == cq) & (sa == cside) & (ca == ccont))[0]
@@ -732,6 +762,7 @@ def _batch_loop(res, tab: _Table, p, x0, q0, t_max, j_max, stop) -> None:
                 nx1[m], nx2[m] = flow_states(f, x1[act[m]], x2[act[m]], tau[m])
         moved = tau > 0.0
         exact[act[moved]] = False
+        last_x0[act, 0], last_x0[act, 1], last_t0[act] = x1[act], x2[act], t[act]
         pieces[act] += 1
         t[act] += tau
         x1[act], x2[act] = nx1, nx2
@@ -749,6 +780,8 @@ def _batch_loop(res, tab: _Table, p, x0, q0, t_max, j_max, stop) -> None:
         ja, jq = act[jmp], tab.g_q[hit[jmp]]
         j[ja] += 1
         q[ja] = jq
+        up = ja[(jq == 1) & np.isnan(switch[ja, 0])]
+        switch[up, 0], switch[up, 1] = x1[up], x2[up]
         reg = ~jmp
         ra, rh = act[reg], hit[reg]
         if ra.size == 0:
@@ -771,10 +804,13 @@ def _batch_loop(res, tab: _Table, p, x0, q0, t_max, j_max, stop) -> None:
         active[ra[shaky]] = False
         jumped = qn != q[ra]
         j[ra[jumped]] += 1
+        up = ra[jumped & (qn == 1)]
+        up = up[np.isnan(switch[up, 0])]
+        switch[up, 0], switch[up, 1] = x1[up], x2[up]
         q[ra] = qn
     res.update(
         bounces=bounces, jumps=j, contacts=contacts, releases=releases, pieces=pieces, x1=x1, x2=x2, q=q,
-        term=term, impact=impact, scalar=scalar,
+        term=term, impact=impact, scalar=scalar, contact=contact,
     )  # fmt: skip
 
 

@@ -37,8 +37,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .batch import TERMINATIONS
 from .certify import SWITCH_TOL, free_flight, impact, lyapunov_value, safe_level
 from .config import Config
+from .contact import KelvinVoigt
 from .design import CHECK_SWITCH, Check, Design, design
 from .executors import chunk_ranges, using
 
@@ -105,17 +107,64 @@ def _V(d: Design, x1: float, x2: float) -> float:
     return lyapunov_value(d.P_f, d.x1_F, x1, x2)
 
 
-def _first_switch(r) -> tuple[float, float] | None:
+def _first_switch(events) -> tuple[float, float] | None:
     """The state at the first jump to q = 1, or None."""
-    for e in r.events:
+    for e in events:
         if e.kind == "jump" and e.q == 1:
             return e.x
     return None
 
 
-def _settled(r, d: Design, tol: float, r_safe: float | None) -> bool:
-    """At t_max, q = 1 and |f_c - f_c_d| <= tol f_c_d, or inside the certified invariant set {V_F <= r_safe}."""
+@dataclass(frozen=True)
+class _Run:
+    """What the evidence reads of one run: the fields of its Metrics it uses, and its first switch."""
+
+    bounced: bool
+    termination: str
+    final_q: int
+    final_state: tuple[float, float]
+    final_force: float
+    switch: tuple[float, float] | None  # the state at the first jump to q = 1
+    impact_velocity: float | None
+    limits: tuple[tuple[str, float], ...] = ()  # (Metrics field, value) of the law's limits
+
+
+def _from_result(r, metrics: tuple[str, ...]) -> _Run:
+    """The :class:`_Run` of a SimulationResult (the reference path)."""
     m = r.metrics
+    return _Run(
+        m.bounced, m.termination, m.final_q, m.final_state, m.final_force, _first_switch(r.events),
+        m.impact_velocity, tuple((k, getattr(m, k)) for k in metrics),
+    )  # fmt: skip
+
+
+def _from_loop(run, metrics: tuple[str, ...]) -> _Run:
+    """The :class:`_Run` of a finished :class:`~hybridforce.exact.ExactLoop`: the numbers ``simulate`` reports.
+
+    ``simulate`` builds its Metrics from the same loop (``build_metrics``):
+    the final force is the model's at the final state, the peaks come from
+    ``extent``; only what the law's limits name is computed (not the settling
+    time, most of a run's cost).
+    """
+    values = {}
+    if metrics:
+        pen, peak, low = run.extent()
+        values = {"peak_penetration": pen, "peak_force": peak}
+        values["min_contact_force"] = low if math.isfinite(low) else None
+        if not set(metrics) <= set(values):
+            from .engine import build_metrics
+
+            full = build_metrics(run, None)
+            values = {k: getattr(full, k) for k in metrics}
+    return _Run(
+        run.bounces > 0, run.termination, run.q, (run.x1, run.x2),
+        run.model.force(run.x1, run.x2, run.contact), _first_switch(run.events), run.impact,
+        tuple((k, values[k]) for k in metrics),
+    )  # fmt: skip
+
+
+def _settled(m: _Run, d: Design, tol: float, r_safe: float | None) -> bool:
+    """At t_max, q = 1 and |f_c - f_c_d| <= tol f_c_d, or inside the certified invariant set {V_F <= r_safe}."""
     if m.termination != "t_max" or m.final_q != 1:
         return False
     if abs(m.final_force - d.f_c_d) <= tol * d.f_c_d:
@@ -170,13 +219,14 @@ class _Tally:
         self.worst_ratio, self.worst_ratio_at = -math.inf, math.nan
         self.max_impact = 0.0
 
-    def add(self, at: float, r) -> None:
-        d, m = self.d, r.metrics
+    def add(self, at: float, m: _Run) -> None:
+        d = self.d
+        values = dict(m.limits)
         for _, metric, _ in self.limits:
-            value = getattr(m, metric)
+            value = values[metric]
             if value > self.limit_max[metric]:
                 self.limit_max[metric], self.limit_at[metric] = value, at
-        x = _first_switch(r)
+        x = m.switch
         if not self.switch_inside:
             pass
         elif x is None:
@@ -192,7 +242,7 @@ class _Tally:
         err = abs(m.final_force - d.f_c_d) / d.f_c_d
         if err > self.worst_err or not math.isfinite(err):
             self.worst_err, self.worst_err_at = err, at
-        if not _settled(r, d, self.tol, self.r_safe):
+        if not _settled(m, d, self.tol, self.r_safe):
             self.unsettled.append(at)
         elif err > self.tol:
             self.slow += 1
@@ -267,33 +317,230 @@ class _Tally:
 
 #: Estimated cost (s) of one evidence run, for chunk sizes only.
 _RUN_COST = 0.3e-3
+#: Relative bound assumed on how far a batched lane's numbers are from the scalar run's
+#: (the batch's own margin is 1e-9 of a decision's scale; this is 100 times looser).
+_ROUNDING = 1e-7
 
 
-def _runs(args) -> list:
-    """One chunk of evidence runs, exact, without dense output (a task of the executor)."""
-    p, law, runs = args
-    return [simulate(p, x0, 0, law=law, t_max=t, dense=False) for x0, t in runs]
+@dataclass(frozen=True)
+class _Spec:
+    """What decides an evidence run's outcome (for the lanes whose batched numbers must be confirmed)."""
+
+    f_c_d: float
+    tol: float
+    r_safe: float | None
+    P: np.ndarray
+    x1_F: float
+    r_max: float
+    switch_inside: bool
 
 
-def _simulated(p, law: str, runs: list, executor=None, progress=None) -> list:
-    """``simulate`` from each (x0, t_max) of ``runs``, in chunks on ``executor``, in order."""
+def _spec(d: Design, tol: float, law: str) -> _Spec:
+    return _Spec(d.f_c_d, tol, _safe_level(d), d.P_f, d.x1_F, d.r_max, law == "hybrid")
+
+
+def _runs_reference(args) -> list[_Run]:
+    """One chunk of evidence runs by ``simulate`` (exact, no dense output): the reference path."""
+    p, law, runs = args[:3]
+    metrics = tuple(m for _, m, _ in switching_law(law, p).limits())
+    return [
+        _from_result(simulate(p, x0, 0, law=law, t_max=t, dense=False), metrics) for x0, t in runs
+    ]
+
+
+def _scalar_run(p, law: str, x0, t: float, metrics: tuple[str, ...]) -> _Run:
+    """One run on the scalar event loop (:class:`~hybridforce.exact.ExactLoop`): ``simulate``'s numbers."""
+    from .exact import ExactLoop
+
+    return _from_loop(ExactLoop.start(p, x0, 0, law, "kelvin-voigt", t, 1000, None), metrics)
+
+
+def _ulp(x) -> np.ndarray:
+    return np.spacing(np.abs(np.asarray(x, dtype=float)))
+
+
+def _final_uncertainty(p, sw, b, T: np.ndarray):
+    """Bounds on how far each lane's final x1, x2 and f_c may be from the scalar run's: (u1, u2, uf).
+
+    A lane's final state is that of its last piece, x = x_e + (transient),
+    flowed for tau from the piece's start s0. The transient is bounded by
+    ``E (|y0| + tau (|x2_0| + h |y0|))`` with E the piece's decay over tau
+    (``e^{(mu - h) tau}``, ``e^{-h tau}``), y0 counted as |x1_0| + |x_e|. When
+    that bound is below an eighth of an ulp of x_e, x1 is x_e in both runs
+    (the same float: both add the same transient-sized terms to it) and its
+    uncertainty is 0; then f_c = k_c x1 + b_c x2 is exact too when b_c |x2|
+    is below an eighth of an ulp of k_c x1. Otherwise the bound is
+    :data:`_ROUNDING` of the transient plus a few ulps. Lanes the scalar
+    engine ran are exact (0).
+    """
+    from .model import piece_flow
+
+    model = KelvinVoigt(p.k_c, p.b_c)
+    ctrl = sw.controllers()
+    n = T.shape[0]
+    m1, m2 = np.full(n, np.inf), np.full(n, np.inf)
+    xe_all = np.full(n, np.nan)
+    x1, x2 = b.final_x[:, 0], b.final_x[:, 1]
+    tau = T - b.last_t0
+    a1_0, a2_0 = np.abs(b.last_x0[:, 0]), np.abs(b.last_x0[:, 1])
+    for q in sw.modes:
+        for contact in (False, True):
+            sel = (b.final_q == q) & (b.final_contact == contact)
+            f = piece_flow(ctrl[q], model, contact, p.mass)
+            if not sel.any() or not f.k > 0.0:
+                continue  # no decay on a k = 0 piece: the whole state is uncertain
+            xe = f.u / f.k
+            h = 0.5 * f.d
+            rate = (math.sqrt(f.s) - h) if f.s > 0.0 else -h
+            with np.errstate(over="ignore"):
+                E = np.exp(rate * tau[sel])
+            A1 = a1_0[sel] + abs(xe)
+            A2 = a2_0[sel] + math.sqrt(f.k) * A1
+            m1[sel] = E * A1 + E * tau[sel] * (A2 + h * A1)
+            m2[sel] = E * A2 + E * tau[sel] * (h * A2 + f.k * A1)
+            xe_all[sel] = xe
+    sure1 = (m1 < _ulp(xe_all) / 8.0) & (x1 == xe_all)
+    u1 = np.where(sure1, 0.0, _ROUNDING * m1 + 4.0 * _ulp(x1))
+    u2 = _ROUNDING * m2 + 4.0 * _ulp(x2)
+    kx = p.k_c * x1
+    f = p.k_c * x1 + p.b_c * x2
+    sure_f = sure1 & (p.b_c * (np.abs(x2) + u2) < _ulp(kx) / 8.0)
+    uf = np.where(sure_f, 0.0, p.k_c * u1 + p.b_c * u2 + 4.0 * (_ulp(f) + _ulp(kx)))
+    uf = np.where(b.final_contact, uf, 0.0)  # out of contact f_c is 0, exactly
+    exact = b.scalar
+    return (np.where(exact, 0.0, u1), np.where(exact, 0.0, u2), np.where(exact, 0.0, uf))
+
+
+def _near_max(y: np.ndarray, u: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Lanes that could hold the family's maximum of y (or tie it) once rounding is counted."""
+    if not valid.any():
+        return np.zeros(y.shape, dtype=bool)
+    top = np.max(np.where(valid, y - u, -np.inf))
+    return valid & (u > 0.0) & (y + u >= top)
+
+
+def _to_confirm(p, sw, b, x0: np.ndarray, T: np.ndarray, s: _Spec) -> np.ndarray:
+    """The lanes whose reported numbers or decisions could differ from the scalar run's by rounding.
+
+    Those are rerun on the scalar loop: a lane that did not end at t_max or
+    whose numbers are not finite; a lane whose force error, switch ratio or
+    impact velocity could be the family's worst; a lane whose force error
+    lies within its uncertainty of ``tol``, whose switch ratio lies within it
+    of 1 + SWITCH_TOL, or, when the certified invariant set decides, whose
+    final x1 lies within it of 0 or V_F within it of r_safe.
+    """
+    u1, u2, uf = _final_uncertainty(p, sw, b, T)
+    x1, x2 = b.final_x[:, 0], b.final_x[:, 1]
+    fc = np.where(b.final_contact, p.k_c * x1 + p.b_c * x2, 0.0)
+    err = np.abs(fc - s.f_c_d) / s.f_c_d
+    u_err = np.where(uf > 0.0, uf / s.f_c_d + 4.0 * _ulp(err), 0.0)
+    t_max = np.array([t == "t_max" for t in b.terminations()])
+    redo = ~t_max | ~np.isfinite(fc) | ~np.isfinite(u_err)
+    ok = t_max & np.isfinite(fc)
+    redo |= _near_max(err, u_err, ok)
+    redo |= ok & (u_err > 0.0) & (np.abs(err - s.tol) <= u_err)
+    if s.r_safe is not None:
+        decides = ok & (b.final_q == 1) & (err + u_err > s.tol)
+        redo |= decides & (u1 > 0.0) & (np.abs(x1) <= u1)
+        z1, z2 = np.abs(x1 - s.x1_F), np.abs(x2)
+        a, c, e = abs(s.P[0, 0]), abs(s.P[0, 1]), abs(s.P[1, 1])
+        mag = a * z1 * z1 + 2.0 * c * z1 * z2 + e * z2 * z2
+        big = a * (z1 + u1) ** 2 + 2.0 * c * (z1 + u1) * (z2 + u2) + e * (z2 + u2) ** 2
+        v = lyapunov_value(s.P, s.x1_F, x1, x2)
+        redo |= decides & (np.abs(v - s.r_safe) <= (big - mag) + 1e-9 * mag)
+    sw_x = b.first_switch
+    has = ~np.isnan(sw_x[:, 0])
+    if s.switch_inside and has.any():
+        a1, a2 = np.abs(sw_x[:, 0]) + abs(s.x1_F), np.abs(sw_x[:, 1])
+        mag = abs(s.P[0, 0]) * a1 * a1 + 2.0 * abs(s.P[0, 1]) * a1 * a2 + abs(s.P[1, 1]) * a2 * a2
+        ratio = lyapunov_value(s.P, s.x1_F, sw_x[:, 0], sw_x[:, 1]) / s.r_max
+        # a switch at the start is the start itself, bit for bit
+        at_start = np.all(sw_x == x0, axis=1)
+        u_r = np.where(b.scalar | at_start, 0.0, _ROUNDING * mag / s.r_max + 4.0 * _ulp(ratio))
+        ok_r = has & np.isfinite(ratio)
+        redo |= _near_max(ratio, u_r, ok_r) | (has & ~np.isfinite(ratio))
+        redo |= ok_r & (u_r > 0.0) & (np.abs(ratio - (1.0 + SWITCH_TOL)) <= u_r)
+    imp = b.impact
+    has_i = ~np.isnan(imp)
+    u_i = np.where(b.scalar, 0.0, _ROUNDING * np.abs(imp) + 4.0 * _ulp(imp))
+    redo |= _near_max(imp, u_i, has_i & np.isfinite(imp))
+    return redo
+
+
+def _runs(args) -> list[_Run]:
+    """One chunk of evidence runs (a task of the executor): batched, confirmed where rounding matters.
+
+    The runs go through :func:`~hybridforce.batch.run_batch` together; the
+    lanes whose numbers could reach the output through rounding
+    (:func:`_to_confirm`) are rerun on the scalar loop, so the chunk's
+    evidence is the reference's (:func:`_runs_reference`) bit for bit. A law
+    with limits (:meth:`~hybridforce.laws.SwitchingLaw.limits`, e.g. the peak
+    penetration of position hysteresis) names peaks the batch does not
+    compute: its runs all go on the scalar loop, with ``extent`` for the
+    peaks (still without the settling time ``simulate`` computes).
+    """
+    from .batch import run_batch
+
+    p, law, runs, spec = args
+    sw = switching_law(law, p)
+    metrics = tuple(m for _, m, _ in sw.limits())
+    if metrics or not runs:
+        return [_scalar_run(p, law, x0, t, metrics) for x0, t in runs]
+    x0 = np.array([x for x, _ in runs], dtype=float).reshape(-1, 2)
+    T = np.array([t for _, t in runs], dtype=float)
+    b = run_batch(p, x0, 0, law=law, t_max=T)  # Kelvin-Voigt, j_max 1000, no stop: simulate's
+    redo = _to_confirm(p, sw, b, x0, T, spec)
+    out = []
+    for i, (x, t) in enumerate(runs):
+        if redo[i]:
+            out.append(_scalar_run(p, law, x, t, ()))
+            continue
+        x1, x2 = float(b.final_x[i, 0]), float(b.final_x[i, 1])
+        contact = bool(b.final_contact[i])
+        sw_i = None if math.isnan(b.first_switch[i, 0]) else tuple(map(float, b.first_switch[i]))
+        imp = float(b.impact[i])
+        force = p.k_c * x1 + p.b_c * x2 if contact else 0.0  # KelvinVoigt.force
+        term = TERMINATIONS[int(b.termination[i])]
+        impact_v = None if math.isnan(imp) else imp
+        out.append(
+            _Run(bool(b.bounced[i]), term, int(b.final_q[i]), (x1, x2), force, sw_i, impact_v)
+        )
+    return out
+
+
+def _simulated(
+    p, law: str, runs: list, executor=None, progress=None, spec: _Spec | None = None
+) -> list[_Run]:
+    """The :class:`_Run` from each (x0, t_max) of ``runs``, in chunks on ``executor``, in order.
+
+    With ``spec``, batched (:func:`_runs`); without, by ``simulate`` run by
+    run (:func:`_runs_reference`, the reference the batched path equals).
+    """
     parts = chunk_ranges(len(runs), _RUN_COST)
+    task = _runs if spec is not None else _runs_reference
     with using(executor) as ex:
         done = ex.map(
-            _runs, [(p, law, runs[a:b]) for a, b in parts], progress, [b - a for a, b in parts]
+            task, [(p, law, runs[a:b], spec) for a, b in parts], progress, [b - a for a, b in parts]
         )
     return [r for chunk in done for r in chunk]
 
 
 def _impact_checks(
-    d: Design, n: int, t_max: float, tol: float, law: str = "hybrid", executor=None, progress=None
-) -> tuple[list[Check], dict]:
-    """Remark 5.2 by simulation: impacts (0, v), v in [0, x2*], switch inside, land and regulate."""
+    d: Design, n: int, t_max: float, tol: float, law: str = "hybrid", executor=None, progress=None,
+    reference: bool = False,
+) -> tuple[list[Check], dict]:  # fmt: skip
+    """Remark 5.2 by simulation: impacts (0, v), v in [0, x2*], switch inside, land and regulate.
+
+    The runs are batched (:func:`_runs`); ``reference`` runs them one by one
+    through ``simulate`` instead (:func:`_runs_reference`), for the tests and
+    the benchmark: the checks and evidence are the same.
+    """
     p = _certified_loop(d)
     tally = _Tally(d, tol, "v", "mm/s", law, switching_law(law, p).limits())
     vs = [float(v) for v in np.linspace(0.0, d.x2_star, n)]
     runs = [((0.0, v), t_max + _switch_time(d, v)) for v in vs]
-    for v, r in zip(vs, _simulated(p, law, runs, executor, progress)):
+    spec = None if reference else _spec(d, tol, law)
+    for v, r in zip(vs, _simulated(p, law, runs, executor, progress, spec)):
         tally.add(v, r)
     tried = f"{n} impact velocities v in [0, {_g(d.x2_star)}] mm/s from (0, v), q0 = 0"
     switch = "; " + tally.switch_detail("switch") if tally.switch_inside else ""
@@ -319,12 +566,14 @@ UNBOUNDED_REACH = 1000.0
 
 
 def _k0_check(
-    d: Design, n: int, t_max: float, tol: float, law: str = "hybrid", executor=None, progress=None
-) -> tuple[list[Check], dict]:
+    d: Design, n: int, t_max: float, tol: float, law: str = "hybrid", executor=None, progress=None,
+    reference: bool = False,
+) -> tuple[list[Check], dict]:  # fmt: skip
     """K0 along the x1 axis: starts (-d, 0), 0 < d <= d_cert, land without bouncing and regulate.
 
     When every start from rest is certified (d_cert = inf), the starts are
-    spread geometrically over (0, UNBOUNDED_REACH] mm instead.
+    spread geometrically over (0, UNBOUNDED_REACH] mm instead. Batched, or
+    one by one with ``reference``, as :func:`_impact_checks`.
     """
     p = _certified_loop(d)
     cert = d.certified
@@ -344,7 +593,8 @@ def _k0_check(
         hit = free_flight(p, float(dist))
         run_for = t_max + (0.0 if hit is None else hit[0] + _switch_time(d, hit[1]))
         runs.append(((-float(dist), 0.0), run_for))
-    for dist, r in zip(dists, _simulated(p, law, runs, executor, progress)):
+    spec = None if reference else _spec(d, tol, law)
+    for dist, r in zip(dists, _simulated(p, law, runs, executor, progress, spec)):
         tally.add(float(dist), r)
     tried = f"{n} starts (-d, 0), q0 = 0, {span} (impact velocity up to {_g(tally.max_impact)} mm/s, x2* = {_g(d.x2_star)})"
     extra = (
