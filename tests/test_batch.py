@@ -96,7 +96,8 @@ def _compare(p, x0, q0, law, contact, t_max, j_max, stop) -> tuple[int, int]:
     terms = r.terminations()
     q0 = np.broadcast_to(np.asarray(q0), (len(x0),))
     for i in range(len(x0)):
-        run = ExactLoop.start(p, tuple(x0[i]), int(q0[i]), law, contact, t_max, j_max, stop)
+        t_end = float(t_max[i]) if np.ndim(t_max) else t_max
+        run = ExactLoop.start(p, tuple(x0[i]), int(q0[i]), law, contact, t_end, j_max, stop)
         kinds = [e.kind for e in run.events]
         got = (
             bool(r.bounced[i]), int(r.bounces[i]), int(r.jumps[i]), int(r.contacts[i]),
@@ -114,6 +115,17 @@ def _compare(p, x0, q0, law, contact, t_max, j_max, stop) -> tuple[int, int]:
             assert math.isnan(r.impact[i])
         else:
             assert r.impact[i] == pytest.approx(run.impact, rel=1e-8, abs=1e-9)
+        # the outputs verify's evidence reads: the first switch, the final contact, the last piece
+        up = next((e.x for e in run.events if e.kind == "jump" and e.q == 1), None)
+        if up is None:
+            assert np.isnan(r.first_switch[i]).all(), f"start {x0[i].tolist()}: no switch"
+        else:
+            np.testing.assert_allclose(r.first_switch[i], up, rtol=1e-8, atol=1e-9)
+        assert bool(r.final_contact[i]) == run.contact
+        last = run.pieces[-1] if run.pieces else None
+        want_x0 = tuple(x0[i]) if last is None else last.x0
+        np.testing.assert_allclose(r.last_x0[i], want_x0, rtol=1e-8, atol=1e-9)
+        assert r.last_t0[i] == pytest.approx(0.0 if last is None else last.t0, rel=1e-12, abs=1e-12)
     return len(x0), int(r.scalar.sum())
 
 
@@ -220,6 +232,21 @@ def test_bad_law_is_refused():
     p = _design("worked").loop_params()
     with pytest.raises(ValueError, match="unknown switching law"):
         run_batch(p, np.zeros((1, 2)), law="nope")
+
+
+@pytest.mark.parametrize("law", law_names())
+def test_a_t_max_per_lane_agrees_with_scalar_and_with_one_t_max(law):
+    """t_max per lane: each lane is the scalar run to its own t_max, and equal t_max give the same bits."""
+    d = _design("worked")
+    p = d.loop_params()
+    rng = np.random.default_rng(11)
+    x0 = _starts(d, p, 300, rng)
+    t_max = rng.uniform(0.5, 20.0, len(x0))
+    _compare(p, x0, 0, law, "kelvin-voigt", t_max, 1000, None)
+    one = run_batch(p, x0, 0, law=law, t_max=7.5)
+    each = run_batch(p, x0, 0, law=law, t_max=np.full(len(x0), 7.5))
+    for f in ("bounces", "jumps", "final_x", "final_q", "termination", "pieces", "first_switch"):
+        np.testing.assert_array_equal(getattr(one, f), getattr(each, f))
 
 
 def test_same_input_same_output_and_batch_independence():

@@ -129,6 +129,25 @@ def test_verify_on_a_box_covers_grid_and_random_surfaces():
     assert {c.coverage for c in r.checks} == {"grid:9+random:4"}
 
 
+@pytest.mark.parametrize("law", ["hybrid", "position-hysteresis"])
+def test_verify_on_a_box_is_the_same_batched_or_run_by_run(monkeypatch, law):
+    """Every surface's evidence goes through verify's batched path; the box's JSON is the reference's."""
+    import hybridforce.batch as B
+    import hybridforce.verify as V
+    from hybridforce.robust import verify_box
+
+    calls = []
+    run_batch = B.run_batch
+    monkeypatch.setattr(B, "run_batch", lambda *a, **k: calls.append(1) or run_batch(*a, **k))
+    cfg = _cfg([5.0, 50.0], [0.2, 0.4])
+    batched = verify_box(cfg, n=2, random=2, impacts=11, starts=7, law=law).to_dict()
+    # 6 surfaces x 2 families; position hysteresis names a peak: the scalar loop, no batch
+    assert len(calls) == (12 if law == "hybrid" else 0)
+    monkeypatch.setattr(V, "_spec", lambda d, tol, law: None)  # simulate, run by run
+    reference = verify_box(cfg, n=2, random=2, impacts=11, starts=7, law=law).to_dict()
+    assert json.dumps(batched) == json.dumps(reference)
+
+
 def test_verify_on_a_box_finds_where_a_fixed_controller_stops_working():
     """The worked example's controller, fixed, on a box reaching stiffer surfaces: the worst one fails."""
     from hybridforce.robust import verify_box

@@ -6,12 +6,16 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from hybridforce.cli import app
 from hybridforce.config import config_from_mapping, load_config
 from hybridforce.design import design
+from hybridforce.laws import law_names
 from hybridforce.verify import CHECK_IMPACT, CHECK_K0, CHECK_SWITCH, verify
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -125,3 +129,100 @@ def test_slow_force_loop_counts_certified_set():
     c = next(c for c in rep.checks if c.name == CHECK_IMPACT)
     assert c.passed and "certified invariant set" in c.detail
     assert math.isfinite(rep.evidence["impacts"]["worst_force_error"])
+
+
+# ---------------------------------------------------------------------------
+# The evidence on the batched engine equals the evidence run by run (issue 14)
+
+
+def _reference(monkeypatch):
+    """Make verify's evidence take the reference path (``simulate`` run by run)."""
+    import hybridforce.verify as V
+
+    monkeypatch.setattr(V, "_spec", lambda d, tol, law: None)
+
+
+def _evidence_json(fn, d, n, law, reference):
+    checks, ev = fn(d, n, 20.0, 1e-3, law, reference=reference)
+    return json.dumps([[c.to_dict() for c in checks], ev], allow_nan=True)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    k_c=st.floats(1.0, 300.0),
+    b_c=st.floats(0.03, 2.0),
+    f_c_d=st.floats(1.0, 10.0),
+    law=st.sampled_from(law_names()),
+)
+def test_batched_evidence_equals_the_reference_on_random_designs(k_c, b_c, f_c_d, law):
+    """Checks and evidence JSON, impacts and K0 starts: the batch (with its reruns) is the reference, bit for bit."""
+    from hybridforce.verify import _blocked, _impact_checks, _k0_check
+
+    cfg = config_from_mapping(
+        {"environment": {"k_c": k_c, "b_c": b_c}, "setpoint": {"f_c_d": f_c_d}}
+    )
+    d = design(cfg)
+    assume(_blocked(d) is None)
+    for fn, n in ((_impact_checks, 31), (_k0_check, 21)):
+        assert _evidence_json(fn, d, n, law, False) == _evidence_json(fn, d, n, law, True)
+
+
+@settings(max_examples=15, deadline=None)
+@given(k_c=st.floats(1.0, 300.0), b_c=st.floats(0.03, 2.0), law=st.sampled_from(law_names()))
+def test_a_lane_left_to_the_batch_is_within_its_bound_of_the_scalar_run(k_c, b_c, law):
+    """The final x1, x2, f_c of every batched lane lie within their bounds of the scalar run's (equal where 0)."""
+    from hybridforce.batch import run_batch
+    from hybridforce.exact import ExactLoop
+    from hybridforce.laws import switching_law
+    from hybridforce.verify import _blocked, _certified_loop, _final_uncertainty
+
+    d = design(
+        config_from_mapping({"environment": {"k_c": k_c, "b_c": b_c}, "setpoint": {"f_c_d": 5.0}})
+    )
+    assume(_blocked(d) is None)
+    p = _certified_loop(d)
+    x0 = np.array(
+        [(0.0, v) for v in np.linspace(0.0, d.x2_star, 25)] + [(-s, 0.0) for s in (0.1, 1.0, 10.0)]
+    )
+    T = np.linspace(1.0, 20.0, len(x0))
+    b = run_batch(p, x0, 0, law=law, t_max=T)
+    u1, u2, uf = _final_uncertainty(p, switching_law(law, p), b, T)
+    for i in range(len(x0)):
+        run = ExactLoop.start(p, tuple(x0[i]), 0, law, "kelvin-voigt", float(T[i]), 1000, None)
+        if run.termination != "t_max":
+            continue
+        f = run.model.force(run.x1, run.x2, run.contact)
+        x1, x2 = b.final_x[i]
+        fb = p.k_c * x1 + p.b_c * x2 if b.final_contact[i] else 0.0
+        for got, want, u in ((x1, run.x1, u1[i]), (x2, run.x2, u2[i]), (fb, f, uf[i])):
+            assert abs(got - want) <= u, (x0[i].tolist(), got, want, u)
+
+
+@pytest.mark.parametrize(
+    "config,law",
+    [(c, "hybrid") for c in ("paper_example", "stiff", "very_stiff", "robot_steel")]
+    + [("paper_example", law) for law in ("disc", "threshold", "position-hysteresis")],
+)
+def test_cli_verify_json_is_the_reference_byte_for_byte(monkeypatch, config, law):
+    """``hforce verify --json`` (default counts) prints the same bytes as with the evidence run by run."""
+    args = ("verify", str(ROOT / "configs" / f"{config}.yaml"), "--law", law, "--json")
+    batched = _invoke(*args)
+    _reference(monkeypatch)
+    reference = _invoke(*args)
+    assert batched.exit_code == reference.exit_code
+    assert batched.stdout == reference.stdout
+
+
+def test_cli_verify_on_a_box_is_the_reference_byte_for_byte(monkeypatch, tmp_path):
+    """A box with a fixed controller (one surface fails): the same bytes, batched or run by run."""
+    f = tmp_path / "box.yaml"
+    f.write_text(
+        "environment: {k_c: [8.0, 40.0], b_c: [0.2, 0.4]}\nsetpoint: {f_c_d: 5.0}\n"
+        "controller: {k_f: 40.0, x1_d: 1.58, gamma1: 0.61, gamma2: 1.98}\n"
+    )
+    args = ("verify", str(f), "--json", "--impacts", "15", "--starts", "11")
+    batched = _invoke(*args)
+    _reference(monkeypatch)
+    reference = _invoke(*args)
+    assert batched.exit_code == reference.exit_code == 1
+    assert batched.stdout == reference.stdout
