@@ -719,7 +719,70 @@ def bench_batch(ref: float, quick: bool) -> dict:
         "goal": ">= 10x",
         "frontiers_identical": same,
     }
+    out["verify"] = _bench_verify(quick)
     out["in_reference_units"] = {"basin_batch_per_start": ref_units(batch_per_start, ref)}
+    return out
+
+
+def _bench_verify(quick: bool) -> dict:
+    """verify's evidence and a robust verify: run by run (the reference path) against batched, in turns.
+
+    The evidence is the worked example's (201 impacts and 101 starts, as
+    ``hforce verify``); the robust verify is ``hforce verify`` on a box
+    (5 x 5 grid and 10 random surfaces, 201 + 101 runs each), in process.
+    """
+    from hybridforce import verify as V
+    from hybridforce.config import config_from_mapping
+    from hybridforce.robust import verify_box
+
+    d = make_design(10.0, 40.0)
+
+    def evidence(reference: bool) -> str:
+        a = V._impact_checks(d, 201, 20.0, 1e-3, reference=reference)
+        b = V._k0_check(d, 101, 20.0, 1e-3, reference=reference)
+        return json.dumps([[c.to_dict() for c in a[0] + b[0]], a[1], b[1]])
+
+    box = config_from_mapping(
+        {"environment": {"k_c": [5.0, 50.0], "b_c": [0.2, 0.4]}, "setpoint": {"f_c_d": 5.0}}
+    )
+    n_box = 3 if quick else 5
+    spec = V._spec
+
+    def robust(reference: bool) -> str:
+        V._spec = (lambda *a: None) if reference else spec
+        try:
+            return json.dumps(
+                verify_box(box, n=n_box, impacts=201, starts=101).to_dict()
+            )  # the CLI's
+        finally:
+            V._spec = spec
+
+    k = 1 if quick else 3
+    t = {"evidence": [math.inf, math.inf], "box": [math.inf, math.inf]}
+    same = {}
+    for _ in range(k):  # alternate the two paths, best of k each
+        for name, fn in (("evidence", evidence), ("box", robust)):
+            outs = []
+            for i, reference in enumerate((True, False)):
+                dt, o = best_of(1, lambda fn=fn, reference=reference: fn(reference))
+                t[name][i] = min(t[name][i], dt)
+                outs.append(o)
+            same[name] = outs[0] == outs[1]
+    out = {
+        "evidence": {
+            "runs": 302, "reference_s": t["evidence"][0], "batched_s": t["evidence"][1],
+            "speedup": t["evidence"][0] / t["evidence"][1], "identical_json": same["evidence"],
+        },
+        "box": {
+            "surfaces": n_box * n_box + 10, "reference_s": t["box"][0], "batched_s": t["box"][1],
+            "speedup": t["box"][0] / t["box"][1], "identical_json": same["box"],
+        },
+    }  # fmt: skip
+    log(
+        f"  batch verify: evidence (201 impacts + 101 starts) {1e3 * t['evidence'][0]:.1f} ms run by run, "
+        f"{1e3 * t['evidence'][1]:.1f} ms batched; box ({n_box}x{n_box} + 10 surfaces) {t['box'][0]:.2f} s "
+        f"against {t['box'][1]:.2f} s; identical JSON {same['evidence'] and same['box']}"
+    )
     return out
 
 
@@ -829,6 +892,14 @@ def text_report(doc: dict) -> str:
             f"   sweep per row: scalar {sw['scalar_per_row_ms']:.1f} ms, batched {sw['batch_per_row_ms']:.1f} ms "
             f"({sw['speedup']:.2f}x, goal {sw['goal']}), frontiers identical {sw['frontiers_identical']}",
         ]
+        if "verify" in bb:
+            ve, vb = bb["verify"]["evidence"], bb["verify"]["box"]
+            lines.append(
+                f"   verify evidence ({ve['runs']} runs): {1e3 * ve['reference_s']:.1f} ms run by run, "
+                f"{1e3 * ve['batched_s']:.1f} ms batched ({ve['speedup']:.2f}x); robust verify ({vb['surfaces']} surfaces): "
+                f"{vb['reference_s']:.2f} s against {vb['batched_s']:.2f} s ({vb['speedup']:.2f}x); "
+                f"identical JSON {ve['identical_json'] and vb['identical_json']}"
+            )
     lines.append(f"total wall time {doc['total_s']:.1f} s")
     return "\n".join(lines)
 
