@@ -32,8 +32,11 @@ that is not in the registry's four, or a contact model that is not affine
 What it returns is what the studies use (:class:`BatchResult`): the verdict
 of :class:`~hybridforce.results.Verdict` (bounces, jumps, final state, final
 q, termination), the counts of contact and release events, the impact
-velocity, and how many pieces each lane flowed. Metrics over the pieces
-(peak force, settling) and dense output stay with :func:`~hybridforce.simulate.simulate`.
+velocity, and how many pieces each lane flowed; for ``verify``'s evidence
+also the state at the first jump to q = 1, the final contact flag (so the
+final force) and the start of the last piece. ``t_max`` may differ per lane.
+Metrics over the pieces (peak force, settling) and dense output stay with
+:func:`~hybridforce.simulate.simulate`.
 
 :func:`first_up_roots` (the vectorised first upward root on one piece),
 :func:`in_K0` and :func:`in_level_set` (the certified sets, for arrays of

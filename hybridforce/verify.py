@@ -23,6 +23,22 @@ A design too broken for the evidence to mean anything (P_f not positive
 definite, r_max or x2* not positive and finite) gets these checks failed with
 a detail saying why; :func:`verify` never raises on a bad design.
 
+**The evidence runs on the batched engine** (:func:`~hybridforce.batch.run_batch`,
+one batch per chunk of the executor, each run to its own t_max), and is the
+same, byte for byte, as running ``simulate`` run by run (kept as the reference,
+:func:`_runs_reference`). A batched lane equals its scalar run only to
+rounding (numpy's exp is not ``math``'s), so a lane whose numbers could reach
+the output is rerun on the scalar loop: one that could hold a family's worst
+force error, switch ratio or impact velocity, one within rounding of a
+decision (``tol``, 1 + SWITCH_TOL, x1 = 0 or r_safe for the certified set),
+one that did not end at t_max. What "could" means is a per-lane bound
+(:func:`_final_uncertainty`): a run that has settled onto its last piece's
+equilibrium ends there in both engines, bit for bit, and needs no rerun. A law
+with limits (position hysteresis: its peak penetration) runs on the scalar
+loop, with the peaks from ``extent``: the batch does not compute peaks. Either
+way the settling time, most of what ``simulate`` costs per run, is not
+computed. ``robust.verify_box`` calls the same functions per surface.
+
 References
 ----------
 R. Carloni, R. G. Sanfelice, A. R. Teel, C. Melchiorri, "A Hybrid Control
@@ -362,16 +378,17 @@ def _ulp(x) -> np.ndarray:
 def _final_uncertainty(p, sw, b, T: np.ndarray):
     """Bounds on how far each lane's final x1, x2 and f_c may be from the scalar run's: (u1, u2, uf).
 
-    A lane's final state is that of its last piece, x = x_e + (transient),
-    flowed for tau from the piece's start s0. The transient is bounded by
-    ``E (|y0| + tau (|x2_0| + h |y0|))`` with E the piece's decay over tau
-    (``e^{(mu - h) tau}``, ``e^{-h tau}``), y0 counted as |x1_0| + |x_e|. When
-    that bound is below an eighth of an ulp of x_e, x1 is x_e in both runs
-    (the same float: both add the same transient-sized terms to it) and its
-    uncertainty is 0; then f_c = k_c x1 + b_c x2 is exact too when b_c |x2|
-    is below an eighth of an ulp of k_c x1. Otherwise the bound is
-    :data:`_ROUNDING` of the transient plus a few ulps. Lanes the scalar
-    engine ran are exact (0).
+    A lane's final state is that of its last piece, x1 = x_e + D1, x2 = D2,
+    flowed for tau from the piece's start (x1_0, x2_0). With E the piece's
+    decay over tau (``e^{(mu - h) tau}`` overdamped, ``e^{-h tau}`` otherwise),
+    |e^{-h t} C| <= E and |e^{-h t} S| <= tau E, so with A1 = |x1_0| + |x_e|
+    and A2 = |x2_0| + sqrt(k) A1, |D1| <= E A1 + tau E (A2 + h A1) = M1 and
+    |D2| <= E A2 + tau E (h A2 + k A1) = M2. When M1 is below an eighth of an
+    ulp of x_e, x1 is x_e in both engines (the same float, with terms too
+    small to move it) and u1 = 0; f_c = k_c x1 + b_c x2 is then exact too
+    when b_c (|x2| + u2) is below an eighth of an ulp of k_c x1. Otherwise a
+    bound is :data:`_ROUNDING` of M plus a few ulps. A lane on a k = 0 piece
+    (free flight) has infinite bounds; a lane the scalar engine ran has 0.
     """
     from .model import piece_flow
 
