@@ -33,7 +33,7 @@ from hybridforce.laws import law_names
 
 FIELDS = (
     "bounced", "bounces", "jumps", "contacts", "releases", "pieces", "final_x", "final_q",
-    "termination", "impact", "scalar",
+    "termination", "impact", "scalar", "first_switch", "final_contact", "last_x0", "last_t0",
 )  # fmt: skip
 
 _DESIGNS: dict = {}
