@@ -151,17 +151,24 @@ def flow_states(f: Flow, x1: float, x2: float, t: np.ndarray) -> np.ndarray:
 
 
 class _Scalar:
-    """g(t) = n . x(t) + o along one piece, with its critical points in closed form."""
+    """g(t) = n . x(t) + o along one piece, with its critical points in closed form.
 
-    __slots__ = ("f", "g_inf", "P", "Q", "A1", "B1", "crit", "amp", "w", "phi", "quad")
+    The closed form is evaluated inline from the flow's constants
+    (:class:`~hybridforce.model.Flow` ``h``, ``r``) on an underdamped piece,
+    the common case: the same arithmetic as :func:`~hybridforce.model.cs`,
+    without its call.
+    """
+
+    __slots__ = ("f", "g_inf", "P", "Q", "A1", "B1", "crit", "amp", "w", "phi", "quad", "h")
 
     def __init__(self, f: Flow, x1: float, x2: float, n1: float, n2: float, o: float):
         self.f = f
         self.w = 0.0
         self.amp = None
         if f.k > 0.0:
-            k, d = f.k, f.d
-            h = 0.5 * d
+            k = f.k
+            h = f.h
+            self.h = h
             xe = f.u / k
             y0 = x1 - xe
             self.g_inf = n1 * xe + o
@@ -174,13 +181,13 @@ class _Scalar:
             self.A1, self.B1 = a1, b1
             self.quad = None
             if s < 0.0:
-                w = math.sqrt(-s)
+                w = f.r
                 self.w = w
                 self.phi = math.atan2(b1 / w, a1)
                 self.amp = math.hypot(P, Q / w)
                 self.crit = None
             elif s > 0.0:
-                mu = math.sqrt(s)
+                mu = f.r
                 r = -a1 * mu / b1 if b1 != 0.0 else math.inf
                 self.crit = [math.atanh(r) / mu] if 0.0 < r < 1.0 else []
             else:
@@ -196,6 +203,10 @@ class _Scalar:
             self.crit = [-c1 / (2.0 * c2)] if c2 != 0.0 and -c1 / (2.0 * c2) > 0.0 else []
 
     def __call__(self, t: float) -> float:
+        if self.amp is not None:  # underdamped: cs(f, t) inline
+            w = self.w
+            e = math.exp(-self.h * t)
+            return self.g_inf + e * math.cos(w * t) * self.P + e * math.sin(w * t) / w * self.Q
         if self.quad is not None:
             c0, c1, c2 = self.quad
             return c0 + t * (c1 + t * c2)
@@ -207,34 +218,96 @@ class _Scalar:
         if self.quad is not None:
             c0, c1, c2 = self.quad
             return c0 + t * (c1 + t * c2), c1 + 2.0 * t * c2
-        ec, es = cs(self.f, t)
+        if self.amp is not None:
+            w = self.w
+            e = math.exp(-self.h * t)
+            ec, es = e * math.cos(w * t), e * math.sin(w * t) / w
+        else:
+            ec, es = cs(self.f, t)
         return self.g_inf + ec * self.P + es * self.Q, ec * self.A1 + es * self.B1
 
-    def breakpoints(self, T: float):
-        """Yield the critical points of g in (0, T), in order, then T."""
+    def breakpoints(self, T: float) -> list[float]:
+        """The critical points of g in (0, T), in order, then T."""
         if self.crit is not None:
-            for c in sorted(self.crit):
-                if 0.0 < c < T:
-                    yield c
-            yield T
-            return
+            return [c for c in sorted(self.crit) if 0.0 < c < T] + [T]
+        w = self.w
+        base = self.phi + 0.5 * math.pi
+        m = math.floor(-base / math.pi) + 1
+        out = []
+        while True:
+            c = (base + m * math.pi) / w
+            if c >= T:
+                break
+            if c > 0.0:
+                out.append(c)
+            m += 1
+        out.append(T)
+        return out
+
+    def first_breakpoint(self, T: float) -> float:
+        """The first critical point of g in (0, T), or T."""
+        if self.crit is not None:
+            return next((c for c in sorted(self.crit) if 0.0 < c < T), T)
         w = self.w
         base = self.phi + 0.5 * math.pi
         m = math.floor(-base / math.pi) + 1
         while True:
             c = (base + m * math.pi) / w
             if c >= T:
-                break
+                return T
             if c > 0.0:
-                yield c
+                return c
             m += 1
-        yield T
 
     def decayed_below(self, t: float) -> bool:
         """True when g can no longer reach 0 after t (decaying oscillation, g_inf < 0)."""
         if self.amp is None or self.g_inf >= 0.0:
             return False
         return self.amp * math.exp(-0.5 * self.f.d * t) < -self.g_inf
+
+
+def _root(g: _Scalar, a: float, b: float, ga: float) -> float:
+    """The root of g in [a, b] (g monotone there, changing sign; ga = g(a)): :func:`_brent`.
+
+    On an underdamped piece the same iteration as :func:`_brent`, step for
+    step, with the closed form and the absolute values inline (no call per
+    step but the exponential, cosine and sine); otherwise, and should it not
+    converge, :func:`_brent` itself.
+    """
+    if g.amp is None:
+        return _brent(g, a, b)
+    w, h, gi, P, Q, A1, B1 = g.w, g.h, g.g_inf, g.P, g.Q, g.A1, g.B1
+    exp, cos, sin = math.exp, math.cos, math.sin
+    sign = 1.0 if ga < 0.0 else -1.0
+    lo, hi = a, b
+    x = 0.5 * (lo + hi)
+    dx_old = dx = hi - lo
+    e = exp(-h * x)
+    ec, es = e * cos(w * x), e * sin(w * x) / w
+    f, df = sign * (gi + ec * P + es * Q), sign * (ec * A1 + es * B1)
+    for _ in range(2000):
+        if f == 0.0:
+            return x
+        if f < 0.0:
+            lo = x
+        else:
+            hi = x
+        two_f, lim = 2.0 * f, dx_old * df
+        if ((x - hi) * df - f) * ((x - lo) * df - f) > 0.0 or (two_f if two_f >= 0.0 else -two_f) > (
+            lim if lim >= 0.0 else -lim
+        ):
+            dx_old, dx = dx, 0.5 * (hi - lo)
+            xn = lo + dx
+        else:
+            dx_old, dx = dx, f / df
+            xn = x - dx
+        if xn == x or (dx if dx >= 0.0 else -dx) <= _EPS4 * (xn if xn >= 0.0 else -xn):
+            return xn
+        x = xn
+        e = exp(-h * x)
+        ec, es = e * cos(w * x), e * sin(w * x) / w
+        f, df = sign * (gi + ec * P + es * Q), sign * (ec * A1 + es * B1)
+    return _brent(g, a, b)
 
 
 def _brent(g: _Scalar, a: float, b: float) -> float:
@@ -322,18 +395,42 @@ def first_up_root(f: Flow, x1: float, x2: float, guard: Guard, T: float) -> floa
     """
     g = _Scalar(f, x1, x2, guard.n1, guard.n2, guard.o)
     ta, ga = 0.0, g(0.0)
+    if g.amp is None:  # at most one critical point: no oscillation to cut short
+        for tb in g.breakpoints(T):
+            gb = g(tb)
+            if ga < 0.0 <= gb:
+                return _root(g, ta, tb, ga) if gb != 0.0 else tb
+            ta, ga = tb, gb
+        return None
+    # underdamped: the critical points (base + m pi) / w in (0, T), then T, one at a time
+    w, pi, amp, g_inf = g.w, math.pi, g.amp, g.g_inf
+    base = g.phi + 0.5 * pi
+    m = math.floor(-base / pi) + 1
     first = True
-    for tb in g.breakpoints(T):
+    while True:
+        tb = (base + m * pi) / w
+        m += 1
+        last = tb >= T
+        if last:
+            tb = T
+        elif not tb > 0.0:
+            continue
         gb = g(tb)
         if ga < 0.0 <= gb:
-            return _brent(g, ta, tb) if gb != 0.0 else tb
-        if g.amp is not None and tb < T and (ga < gb < 0.0 or ga > gb > 0.0):
+            return _root(g, ta, tb, ga) if gb != 0.0 else tb
+        if not last and (ga < gb < 0.0 or ga > gb > 0.0):
             return None  # a maximum below 0 (or a minimum above it): every later one is too
-        if not first and g.decayed_below(tb) and gb < 0.0:
+        if (
+            not first
+            and gb < 0.0
+            and g_inf < 0.0
+            and amp * math.exp(-0.5 * f.d * tb) < -g_inf  # g.decayed_below(tb)
+        ):
+            return None
+        if last:
             return None
         first = False
         ta, ga = tb, gb
-    return None
 
 
 def all_roots(
@@ -363,13 +460,66 @@ def all_roots(
     for tb in g.breakpoints(T):
         gb = g(tb)
         if ga * gb < 0.0:
-            out.append(_brent(g, ta, tb))
+            out.append(_root(g, ta, tb, ga))
         elif gb == 0.0:
             out.append(tb)
         ta, ga = tb, gb
         if g.amp is not None and g.amp * math.exp(-0.5 * f.d * tb) < abs(g.g_inf):
             break
     return out
+
+
+def _last_of_roots(
+    f: Flow, x1: float, x2: float, n1: float, n2: float, o: float, T: float
+) -> float | None:
+    """``max(all_roots(...))``, or None: the same scan, with a root search in the last bracket only.
+
+    The brackets of :func:`all_roots` are consecutive, so its roots increase
+    and the last one is the largest: only that bracket is searched (a root
+    outside its bracket, which a search never returns, falls back to
+    :func:`all_roots` itself).
+    """
+    g = _Scalar(f, x1, x2, n1, n2, o)
+    ta, ga = 0.0, g(0.0)
+    best = None  # (a, b, g(a)) of the last bracket with a sign change, or (t, t, 0.0) at a zero
+    if g.amp is None:
+        for tb in g.breakpoints(T):
+            gb = g(tb)
+            if ga * gb < 0.0:
+                best = (ta, tb, ga)
+            elif gb == 0.0:
+                best = (tb, tb, 0.0)
+            ta, ga = tb, gb
+    else:
+        w, pi, amp, d = g.w, math.pi, g.amp, f.d
+        lim = g.g_inf if g.g_inf >= 0.0 else -g.g_inf
+        base = g.phi + 0.5 * pi
+        m = math.floor(-base / pi) + 1
+        while True:
+            tb = (base + m * pi) / w
+            m += 1
+            last = tb >= T
+            if last:
+                tb = T
+            elif not tb > 0.0:
+                continue
+            gb = g(tb)
+            if ga * gb < 0.0:
+                best = (ta, tb, ga)
+            elif gb == 0.0:
+                best = (tb, tb, 0.0)
+            ta, ga = tb, gb
+            if last or amp * math.exp(-0.5 * d * tb) < lim:
+                break
+    if best is None:
+        return None
+    a, b, g_a = best
+    if a == b:
+        return b
+    r = _root(g, a, b, g_a)
+    if not a <= r <= b:
+        return max(all_roots(f, x1, x2, n1, n2, o, T))
+    return r
 
 
 def extremes(
@@ -399,14 +549,35 @@ def extremes(
     """
     g = _Scalar(f, x1, x2, n1, n2, o)
     lo = hi = g(0.0)
+    if g.amp is None:
+        for tb in g.breakpoints(T):
+            v = g(tb)
+            if v < lo:
+                lo = v
+            if v > hi:
+                hi = v
+        return lo, hi
+    # underdamped: the first two critical points in (0, T), or T before them
+    w, pi = g.w, math.pi
+    base = g.phi + 0.5 * pi
+    m = math.floor(-base / pi) + 1
     interior = 0
-    for tb in g.breakpoints(T):
+    while interior < 2:
+        tb = (base + m * pi) / w
+        m += 1
+        last = tb >= T
+        if last:
+            tb = T
+        elif not tb > 0.0:
+            continue
         v = g(tb)
-        lo, hi = min(lo, v), max(hi, v)
-        if g.amp is not None and tb < T:
-            interior += 1
-            if interior == 2:
-                break
+        if v < lo:
+            lo = v
+        if v > hi:
+            hi = v
+        if last:
+            break
+        interior += 1
     return lo, hi
 
 
@@ -439,7 +610,7 @@ def last_root(
     g = _Scalar(f, x1, x2, n1, n2, o)
     start = 0.0
     if g.amp is not None and g.w > 0.0:
-        crit = next(iter(g.breakpoints(T)))
+        crit = g.first_breakpoint(T)
         if crit < T:
             h = 0.5 * f.d
             y = abs(g(crit) - g.g_inf) * math.exp(h * crit) if h > 0.0 else abs(g(crit) - g.g_inf)
@@ -447,14 +618,14 @@ def last_root(
             if h > 0.0 and g.g_inf != 0.0 and y > 0.0:
                 t_end = min(T, max(0.0, math.log(y / abs(g.g_inf)) / h))
             start = max(0.0, t_end - 4.0 * math.pi / g.w)
-    roots = (
-        all_roots(f, *flow_state(f, x1, x2, start), n1, n2, o, T - start)
-        if start > 0.0
-        else all_roots(f, x1, x2, n1, n2, o, T)
-    )
-    if start > 0.0 and g(start) == 0.0:
-        roots.append(0.0)
-    return start + max(roots) if roots else None
+    if start > 0.0:
+        y1, y2 = flow_state(f, x1, x2, start)
+        r = _last_of_roots(f, y1, y2, n1, n2, o, T - start)
+        if r is None and g(start) == 0.0:
+            r = 0.0
+    else:
+        r = _last_of_roots(f, x1, x2, n1, n2, o, T)
+    return start + r if r is not None else None
 
 
 def settling_time(

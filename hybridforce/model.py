@@ -28,7 +28,7 @@ Units are the paper's: mm, s, N; mass in N s^2/mm (1 kg = 0.001), 1 by default.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
@@ -112,15 +112,27 @@ class Flow:
 
     which is stable through critical damping. With k = 0 (and d = 0) the flow
     is constant acceleration: x1 = x1_0 + v0 t + u t^2 / 2.
+
+    The per-flow constants of the closed form are computed once, at
+    construction: ``s`` = d^2/4 - k, ``h`` = d/2 and ``r`` = sqrt(|s|)
+    (w when s < 0, mu when s > 0, 0 at critical damping). They are not
+    fields: equality, hashing and the repr are those of (k, d, u).
     """
 
     k: float
     d: float
     u: float
+    s: float = field(init=False, repr=False, compare=False)
+    h: float = field(init=False, repr=False, compare=False)
+    r: float = field(init=False, repr=False, compare=False)
 
-    @property
-    def s(self) -> float:
-        return 0.25 * self.d * self.d - self.k
+    def __post_init__(self):
+        # written into __dict__ (the class is frozen): no __setattr__ per constant
+        v = self.__dict__
+        s = 0.25 * self.d * self.d - self.k
+        v["s"] = s
+        v["h"] = 0.5 * self.d
+        v["r"] = math.sqrt(-s if s < 0.0 else s)
 
     @property
     def x1_eq(self) -> float:
@@ -138,13 +150,13 @@ class Flow:
 def cs(flow: Flow, t: float) -> tuple[float, float]:
     """Return (e^{-dt/2} C(t), e^{-dt/2} S(t)) for ``flow``, overflow-safe."""
     s = flow.s
-    h = 0.5 * flow.d
+    h = flow.h
     if s < 0.0:
-        w = math.sqrt(-s)
+        w = flow.r
         e = math.exp(-h * t)
         return e * math.cos(w * t), e * math.sin(w * t) / w
     if s > 0.0:
-        mu = math.sqrt(s)
+        mu = flow.r
         z = mu * t
         if z < 1.0:
             e = math.exp(-h * t)
