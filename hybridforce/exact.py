@@ -293,9 +293,8 @@ def _root(g: _Scalar, a: float, b: float, ga: float) -> float:
         else:
             hi = x
         two_f, lim = 2.0 * f, dx_old * df
-        if ((x - hi) * df - f) * ((x - lo) * df - f) > 0.0 or (two_f if two_f >= 0.0 else -two_f) > (
-            lim if lim >= 0.0 else -lim
-        ):
+        two_f, lim = (two_f if two_f >= 0.0 else -two_f), (lim if lim >= 0.0 else -lim)
+        if ((x - hi) * df - f) * ((x - lo) * df - f) > 0.0 or two_f > lim:
             dx_old, dx = dx, 0.5 * (hi - lo)
             xn = lo + dx
         else:
