@@ -677,7 +677,12 @@ def dense_samples(
     """Samples of every piece for plotting, resolving each piece's time scale.
 
     ``states(i, tt)`` gives the states (n, 2) of piece i at local times tt;
-    the closed form by default.
+    the closed form by default. Each piece gets
+    ``min(max_pts, max(min_pts, ceil(per_period T / scale) + 1))`` samples
+    spaced as ``np.linspace(0, T, n)`` (scale: the period 2 pi / sqrt(k), or
+    T). With the closed form the pieces are sampled together, in one set of
+    array operations for all the underdamped pieces (the same arithmetic,
+    element by element, as :func:`flow_states` on each piece).
 
     Parameters
     ----------
@@ -695,25 +700,59 @@ def dense_samples(
     dict
         The dense fields of a HybridArc.
     """
-    ts, js, xs, qs, fs = [], [], [], [], []
-    for i, pc in enumerate(pieces):
-        T = pc.t1 - pc.t0
-        f = pc.flow
-        scale = 2.0 * math.pi / math.sqrt(f.k) if f.k > 0 else max(T, 1e-12)
-        n = int(min(max_pts, max(min_pts, math.ceil(per_period * T / scale) + 1)))
-        tt = np.linspace(0.0, T, n)
-        xx = flow_states(f, *pc.x0, tt) if states is None else states(i, tt)
-        ts.append(pc.t0 + tt)
-        js.append(np.full(n, pc.j))
-        qs.append(np.full(n, pc.q))
-        xs.append(xx)
-        fs.append(model.active_force(xx[:, 0], xx[:, 1]) if pc.contact else np.zeros(n))
-    if not ts:
+    if not pieces:
         return empty_dense()
+    rows = np.array(
+        [(pc.t0, pc.t1, pc.flow.k, pc.flow.d, pc.flow.u, *pc.x0) for pc in pieces], dtype=float
+    )
+    t0, k = rows[:, 0], rows[:, 2]
+    T = rows[:, 1] - t0
+    pos = k > 0.0
+    scale = np.where(pos, 2.0 * math.pi / np.sqrt(np.where(pos, k, 1.0)), np.maximum(T, 1e-12))
+    n = np.minimum(max_pts, np.maximum(min_pts, np.ceil(per_period * T / scale) + 1)).astype(int)
+    # np.linspace(0, T, n) on every piece at once: i * (T / (n - 1)), the last sample T itself
+    pid = np.repeat(np.arange(len(pieces)), n)
+    ends = np.cumsum(n)
+    idx = np.arange(ends[-1]) - np.repeat(ends - n, n).astype(float)
+    div = (n - 1)[pid]
+    Ts = T[pid]
+    step = Ts / div
+    zero = step == 0.0  # linspace's special case (gh-5437): i / (n - 1) * T
+    tt = (np.where(zero, idx / div * Ts, idx * step) if zero.any() else idx * step) + 0.0
+    tt[ends - 1] = T
+    if states is None:
+        xx = np.empty((len(tt), 2))
+        h = 0.5 * rows[:, 3]
+        under = pos & (h * h - k < 0.0)  # affine_states' underdamped branch
+        if under.any():
+            m = under[pid]
+            kk, dd, uu, a1, a2 = (rows[pid[m], c] for c in (2, 3, 4, 5, 6))
+            xx[m, 0], xx[m, 1] = _underdamped_states(kk, dd, uu, a1, a2, tt[m])
+        for i in np.flatnonzero(~under):
+            sl = slice(ends[i] - n[i], ends[i])
+            pc = pieces[i]
+            xx[sl] = flow_states(pc.flow, *pc.x0, tt[sl])
+    else:
+        xx = np.vstack([states(i, tt[ends[i] - n[i] : ends[i]]) for i in range(len(pieces))])
+    contact = np.array([pc.contact for pc in pieces], dtype=bool)[pid]
+    fc = np.zeros(len(tt))
+    if contact.any():
+        fc[contact] = model.active_force(xx[contact, 0], xx[contact, 1])
+    jq = np.array([(pc.j, pc.q) for pc in pieces], dtype=int)
     return dict(
-        dense_t=np.concatenate(ts), dense_j=np.concatenate(js), dense_x=np.vstack(xs),
-        dense_q=np.concatenate(qs), dense_f_c=np.concatenate(fs),
+        dense_t=t0[pid] + tt, dense_j=jq[pid, 0], dense_x=xx, dense_q=jq[pid, 1], dense_f_c=fc,
     )  # fmt: skip
+
+
+def _underdamped_states(k, d, u, x1, x2, t) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`affine_states`' underdamped branch with k, d, u arrays (one entry per sample)."""
+    xe = u / k
+    y0 = x1 - xe
+    h = 0.5 * d
+    w = np.sqrt(-(h * h - k))
+    e = np.exp(-h * t)
+    ec, es = e * np.cos(w * t), e * np.sin(w * t) / w
+    return xe + ec * y0 + es * (x2 + h * y0), ec * x2 - es * (h * x2 + k * y0)
 
 
 class ExactLoop(EventLoop):
