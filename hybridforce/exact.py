@@ -159,7 +159,7 @@ class _Scalar:
     without its call.
     """
 
-    __slots__ = ("f", "g_inf", "P", "Q", "A1", "B1", "crit", "amp", "w", "phi", "quad", "h")
+    __slots__ = ("f", "g_inf", "P", "Q", "A1", "B1", "crit", "amp", "w", "phi", "quad", "h", "g0")
 
     def __init__(self, f: Flow, x1: float, x2: float, n1: float, n2: float, o: float):
         self.f = f
@@ -175,6 +175,8 @@ class _Scalar:
             P = n1 * y0 + n2 * x2
             Q = n1 * (x2 + h * y0) + n2 * (-h * x2 - k * y0)
             self.P, self.Q = P, Q
+            # g(0): the closed form at t = 0, where e^0 C(0) = 1 and e^0 S(0) = 0 exactly
+            self.g0 = self.g_inf + 1.0 * P + 0.0 * Q
             s = f.s
             a1 = Q - h * P  # g' = e^{-dt/2} (a1 C + b1 S)
             b1 = s * P - h * Q
@@ -199,6 +201,7 @@ class _Scalar:
             c1 = n1 * x2 + n2 * u
             c2 = 0.5 * n1 * u
             self.quad = (c0, c1, c2)
+            self.g0 = c0 + 0.0 * (c1 + 0.0 * c2)
             self.g_inf = math.nan
             self.crit = [-c1 / (2.0 * c2)] if c2 != 0.0 and -c1 / (2.0 * c2) > 0.0 else []
 
@@ -393,7 +396,7 @@ def first_up_root(f: Flow, x1: float, x2: float, guard: Guard, T: float) -> floa
         The event time on the piece, or None.
     """
     g = _Scalar(f, x1, x2, guard.n1, guard.n2, guard.o)
-    ta, ga = 0.0, g(0.0)
+    ta, ga = 0.0, g.g0
     if g.amp is None:  # at most one critical point: no oscillation to cut short
         for tb in g.breakpoints(T):
             gb = g(tb)
@@ -455,7 +458,7 @@ def all_roots(
     """
     g = _Scalar(f, x1, x2, n1, n2, o)
     out = []
-    ta, ga = 0.0, g(0.0)
+    ta, ga = 0.0, g.g0
     for tb in g.breakpoints(T):
         gb = g(tb)
         if ga * gb < 0.0:
@@ -468,57 +471,47 @@ def all_roots(
     return out
 
 
-def _last_of_roots(
+def _last_bracket_from(
     f: Flow, x1: float, x2: float, n1: float, n2: float, o: float, T: float
-) -> float | None:
-    """``max(all_roots(...))``, or None: the same scan, with a root search in the last bracket only.
+) -> tuple | None:
+    """Where ``max(all_roots(...))`` lies: (a, b, g, g(a)), (t, t, g, 0.0) at an exact zero, or None.
 
-    The brackets of :func:`all_roots` are consecutive, so its roots increase
-    and the last one is the largest: only that bracket is searched (a root
-    outside its bracket, which a search never returns, falls back to
-    :func:`all_roots` itself).
+    The same scan as :func:`all_roots`. Its brackets are consecutive, so its
+    roots increase and the last one is the largest: only the last bracket
+    with a sign change needs a root search (:func:`_bracket_root`).
     """
     g = _Scalar(f, x1, x2, n1, n2, o)
-    ta, ga = 0.0, g(0.0)
-    best = None  # (a, b, g(a)) of the last bracket with a sign change, or (t, t, 0.0) at a zero
+    ta, ga = 0.0, g.g0
+    best = None
     if g.amp is None:
         for tb in g.breakpoints(T):
             gb = g(tb)
             if ga * gb < 0.0:
-                best = (ta, tb, ga)
+                best = (ta, tb, g, ga)
             elif gb == 0.0:
-                best = (tb, tb, 0.0)
+                best = (tb, tb, g, 0.0)
             ta, ga = tb, gb
-    else:
-        w, pi, amp, d = g.w, math.pi, g.amp, f.d
-        lim = g.g_inf if g.g_inf >= 0.0 else -g.g_inf
-        base = g.phi + 0.5 * pi
-        m = math.floor(-base / pi) + 1
-        while True:
-            tb = (base + m * pi) / w
-            m += 1
-            last = tb >= T
-            if last:
-                tb = T
-            elif not tb > 0.0:
-                continue
-            gb = g(tb)
-            if ga * gb < 0.0:
-                best = (ta, tb, ga)
-            elif gb == 0.0:
-                best = (tb, tb, 0.0)
-            ta, ga = tb, gb
-            if last or amp * math.exp(-0.5 * d * tb) < lim:
-                break
-    if best is None:
-        return None
-    a, b, g_a = best
-    if a == b:
-        return b
-    r = _root(g, a, b, g_a)
-    if not a <= r <= b:
-        return max(all_roots(f, x1, x2, n1, n2, o, T))
-    return r
+        return best
+    w, pi, amp, d = g.w, math.pi, g.amp, f.d
+    lim = g.g_inf if g.g_inf >= 0.0 else -g.g_inf
+    base = g.phi + 0.5 * pi
+    m = math.floor(-base / pi) + 1
+    while True:
+        tb = (base + m * pi) / w
+        m += 1
+        last = tb >= T
+        if last:
+            tb = T
+        elif not tb > 0.0:
+            continue
+        gb = g(tb)
+        if ga * gb < 0.0:
+            best = (ta, tb, g, ga)
+        elif gb == 0.0:
+            best = (tb, tb, g, 0.0)
+        ta, ga = tb, gb
+        if last or amp * math.exp(-0.5 * d * tb) < lim:
+            return best
 
 
 def extremes(
@@ -547,7 +540,7 @@ def extremes(
         The minimum and maximum over [0, T].
     """
     g = _Scalar(f, x1, x2, n1, n2, o)
-    lo = hi = g(0.0)
+    lo = hi = g.g0
     if g.amp is None:
         for tb in g.breakpoints(T):
             v = g(tb)
@@ -606,6 +599,19 @@ def last_root(
     float or None
         The last root in (0, T], or None.
     """
+    br = _last_bracket(f, x1, x2, n1, n2, o, T)
+    return None if br is None else _bracket_root(br)
+
+
+def _last_bracket(
+    f: Flow, x1: float, x2: float, n1: float, n2: float, o: float, T: float
+) -> tuple | None:
+    """The bracket of :func:`last_root`'s root: (start, a, b, g, g(a), (x1, x2, n1, n2, o, T)) or None.
+
+    ``start`` is where the search begins (see :func:`last_root`); a, b, g
+    are on the piece restarted there, and the last element is that search's
+    arguments (for :func:`_bracket_root`'s fallback). a == b is an exact zero.
+    """
     g = _Scalar(f, x1, x2, n1, n2, o)
     start = 0.0
     if g.amp is not None and g.w > 0.0:
@@ -619,16 +625,35 @@ def last_root(
             start = max(0.0, t_end - 4.0 * math.pi / g.w)
     if start > 0.0:
         y1, y2 = flow_state(f, x1, x2, start)
-        r = _last_of_roots(f, y1, y2, n1, n2, o, T - start)
-        if r is None and g(start) == 0.0:
-            r = 0.0
+        args = (y1, y2, n1, n2, o, T - start)
+        br = _last_bracket_from(f, *args)
+        if br is None and g(start) == 0.0:
+            br = (0.0, 0.0, g, 0.0)
     else:
-        r = _last_of_roots(f, x1, x2, n1, n2, o, T)
-    return start + r if r is not None else None
+        args = (x1, x2, n1, n2, o, T)
+        br = _last_bracket_from(f, *args)
+    return None if br is None else (start, *br, args)
+
+
+def _bracket_root(br: tuple) -> float:
+    """start + the root in a bracket of :func:`_last_bracket` (start + max(all_roots) after start)."""
+    start, a, b, g, ga, args = br
+    if a == b:
+        return start + b
+    r = _root(g, a, b, ga)
+    if not a <= r <= b:  # never returned by a search: all_roots' own maximum, to be sure
+        r = max(all_roots(g.f, *args))
+    return start + r
 
 
 def settling_time(
-    pieces, k_c: float, b_c: float, f_c_d: float, final_force: float, band: float = 0.02
+    pieces,
+    k_c: float,
+    b_c: float,
+    f_c_d: float,
+    final_force: float,
+    band: float = 0.02,
+    force_extremes=None,
 ) -> float | None:
     """Time after which f_c stays within +-band*f_c_d of f_c_d to the end, or None.
 
@@ -644,6 +669,10 @@ def settling_time(
         f_c at the end of the run (N).
     band : float
         Relative half-width of the band.
+    force_extremes : sequence, optional
+        Per piece, (min, max) of f_c over it (as :func:`extremes` gives) or
+        None: extremes already computed (by ``ExactLoop.extent``) are not
+        computed again.
 
     Returns
     -------
@@ -653,16 +682,31 @@ def settling_time(
     lo, hi = (1.0 - band) * f_c_d, (1.0 + band) * f_c_d
     if not pieces or not (lo <= final_force <= hi):
         return None
-    for pc in reversed(pieces):
+    for i in range(len(pieces) - 1, -1, -1):
+        pc = pieces[i]
         T = pc.t1 - pc.t0
         if not pc.contact:
             return pc.t1
-        mn, mx = extremes(pc.flow, *pc.x0, k_c, b_c, 0.0, T)
+        ext = force_extremes[i] if force_extremes is not None else None
+        mn, mx = ext if ext is not None else extremes(pc.flow, *pc.x0, k_c, b_c, 0.0, T)
         if lo <= mn and mx <= hi:
             continue
-        roots = [last_root(pc.flow, *pc.x0, k_c, b_c, -edge, T) for edge in (hi, lo)]
-        roots = [r for r in roots if r is not None]
-        return pc.t0 + max(roots) if roots else pc.t1
+        # the later of the last roots of f_c - hi and f_c - lo; a bracket that ends before
+        # the other begins holds the earlier root, and is not searched
+        bh = _last_bracket(pc.flow, *pc.x0, k_c, b_c, -hi, T)
+        bl = _last_bracket(pc.flow, *pc.x0, k_c, b_c, -lo, T)
+        if bh is not None and bl is not None:
+            if bh[0] + bh[2] <= bl[0] + bl[1]:
+                bh = None
+            elif bl[0] + bl[2] <= bh[0] + bh[1]:
+                bl = None
+        if bh is None and bl is None:
+            return pc.t1
+        if bl is None:
+            return pc.t0 + _bracket_root(bh)
+        if bh is None:
+            return pc.t0 + _bracket_root(bl)
+        return pc.t0 + max(_bracket_root(bh), _bracket_root(bl))
     return pieces[0].t0
 
 
@@ -760,6 +804,8 @@ class ExactLoop(EventLoop):
 
     method = "exact"
     needs_affine = True
+    #: Per piece, (min, max) of f_c as :meth:`extent` found them, for :meth:`settling`.
+    _force_extremes: list | None = None
 
     def locate(
         self, f: Flow, guards: list[Guard], T: float
@@ -777,18 +823,33 @@ class ExactLoop(EventLoop):
         """(max x1 on the surface side, max f_c, min f_c in contact) over the pieces, exactly."""
         kc, bc = self.model.k_c, self.model.b_c
         pen, peak, low = 0.0, 0.0, math.inf
+        fext = self._force_extremes = [None] * len(self.pieces)
+        i = 0
         for pc in self.pieces:
             T = pc.t1 - pc.t0
             if pc.side:
-                pen = max(pen, extremes(pc.flow, *pc.x0, 1.0, 0.0, 0.0, T)[1])
+                v = extremes(pc.flow, *pc.x0, 1.0, 0.0, 0.0, T)[1]
+                if v > pen:  # max(pen, v)
+                    pen = v
             if pc.contact:
-                mn, mx = extremes(pc.flow, *pc.x0, kc, bc, 0.0, T)
-                peak, low = max(peak, mx), min(low, mn)
+                mn, mx = fext[i] = extremes(pc.flow, *pc.x0, kc, bc, 0.0, T)
+                if mx > peak:
+                    peak = mx
+                if mn < low:
+                    low = mn
+            i += 1
         return pen, peak, low
 
     def settling(self, final_force: float) -> float | None:
         m = self.model
-        return settling_time(self.pieces, m.k_c, m.b_c, self.p.f_c_d, final_force)
+        return settling_time(
+            self.pieces,
+            m.k_c,
+            m.b_c,
+            self.p.f_c_d,
+            final_force,
+            force_extremes=self._force_extremes,
+        )
 
     def dense_output(self) -> dict:
         return dense_samples(self.pieces, self.model)
