@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -43,6 +44,7 @@ from .results import (
     Event,
     HybridArc,
     Metrics,
+    PendingMetrics,
     Piece,
     SimulationResult,
     empty_dense,
@@ -523,11 +525,11 @@ def build_result(
     pts = np.array([(t, j, a, b, q) for t, j, a, b, q in loop.points], dtype=float)
     arc_kw = dict(t=pts[:, 0], j=pts[:, 1].astype(int), x=pts[:, 2:4], q=pts[:, 4].astype(int))
     arc = HybridArc(**arc_kw, **(loop.dense_output() if dense else empty_dense()))
-    metrics = build_metrics(loop, f_c_max)
+    metrics = PendingMetrics(partial(build_metrics, loop, f_c_max), loop.termination)
     return SimulationResult(
         params=loop.p, x0=loop.x0, q0=loop.q0, law=law, contact=contact, method=loop.method, t_max=loop.t_max,
         j_max=loop.j_max, arc=arc, events=tuple(loop.events), metrics=metrics,
-        message=termination_message(metrics.termination, loop.t, loop.j), f_c_max=f_c_max, pieces=tuple(loop.pieces),
+        message=termination_message(loop.termination, loop.t, loop.j), f_c_max=f_c_max, pieces=tuple(loop.pieces),
     )  # fmt: skip
 
 

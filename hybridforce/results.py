@@ -18,6 +18,7 @@ __all__ = [
     "Event",
     "HybridArc",
     "Metrics",
+    "PendingMetrics",
     "Piece",
     "SimulationResult",
     "Verdict",
@@ -129,6 +130,52 @@ class Metrics:
         }
 
 
+class _LazyMetrics:
+    """The ``metrics`` field of :class:`SimulationResult`: built on first access.
+
+    A method may give the result its :class:`Metrics`, or a function of no
+    arguments that builds them, with a ``termination`` attribute (a
+    :class:`PendingMetrics`); the function is called once, on first access,
+    and its Metrics kept. A run whose metrics are never read never computes
+    them.
+    """
+
+    def __set_name__(self, owner, name):
+        self.slot = "_" + name
+
+    def __get__(self, obj, objtype=None):
+        if obj is None:
+            raise AttributeError("metrics")  # the class attribute: no default for the dataclass
+        v = obj.__dict__[self.slot]
+        if not isinstance(v, Metrics):
+            v = obj.__dict__[self.slot] = v()
+        return v
+
+    def __set__(self, obj, value):
+        obj.__dict__[self.slot] = value
+
+
+class PendingMetrics:
+    """Metrics not built yet: ``build()`` builds them, ``termination`` is known already.
+
+    Parameters
+    ----------
+    build : callable
+        build() -> Metrics.
+    termination : str
+        How the run ended (one of :data:`TERMINATIONS`).
+    """
+
+    __slots__ = ("build", "termination")
+
+    def __init__(self, build, termination: str):
+        self.build = build
+        self.termination = termination
+
+    def __call__(self) -> Metrics:
+        return self.build()
+
+
 @dataclass(frozen=True, eq=False)
 class SimulationResult:
     """A simulation of H_cl: arc, events, metrics and how it ended.
@@ -137,6 +184,11 @@ class SimulationResult:
     (Zeno or chattering: the run hit the jump limit), ``non_finite``,
     ``settled`` (stopped early inside a certified set) or ``event_limit``;
     ``message`` says it in words.
+
+    ``metrics`` may be given as a :class:`PendingMetrics`: they are then
+    built on first access (once; the result keeps them), so a run whose
+    metrics are never read does not compute them. ``termination`` does not
+    build them.
     """
 
     params: LoopParams
@@ -149,14 +201,18 @@ class SimulationResult:
     j_max: int
     arc: HybridArc
     events: tuple[Event, ...]
-    metrics: Metrics
+    metrics: Metrics = _LazyMetrics()  # type: ignore[assignment]  # a descriptor, no default
     message: str
     f_c_max: float | None = None
     pieces: tuple[Piece, ...] = field(default=(), repr=False)
 
     @property
     def termination(self) -> str:
-        return self.metrics.termination
+        return self.__dict__["_metrics"].termination  # Metrics or PendingMetrics: not built here
+
+    def __getstate__(self) -> dict:
+        self.metrics  # noqa: B018  # built before pickling: the function that builds them is not picklable
+        return dict(self.__dict__)
 
     def to_dict(self, events: bool = True) -> dict:
         p = self.params
