@@ -44,14 +44,19 @@ the engine performed, times the cost of one evaluation per array element).
 from __future__ import annotations
 
 import argparse
+import atexit
+import importlib
 import importlib.util
+import io
 import json
 import math
 import os
 import platform
+import shutil
 import statistics
 import subprocess
 import sys
+import tarfile
 import tempfile
 import time
 from pathlib import Path
@@ -245,6 +250,145 @@ def bench_simulate(ref: float, quick: bool) -> dict:
             "ivp_per_run": ref_units(per_i, ref),
         },
     }
+
+
+# ---------------------------------------------------------------------------
+# (1b) calls: Python function calls per single run, now and at the session's start
+
+#: The revision the call counts are compared with (issue 14: "the Python calls per run halved").
+CALLS_BEFORE = "3d62423"
+
+
+def package_at(rev: str, name: str):
+    """``hybridforce`` as it was at git revision ``rev``, imported as the package ``name``.
+
+    ``git archive`` of the package into a temporary directory (removed at
+    exit), its absolute imports renamed. Returns the package module, or None
+    when git or the revision is not available (a tarball, a shallow clone).
+    """
+    try:
+        data = subprocess.run(
+            ["git", "-C", str(REPO), "archive", rev, "hybridforce"],
+            capture_output=True,
+            check=True,
+            timeout=60,
+        ).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
+    tmp = Path(tempfile.mkdtemp(prefix="hforce-before-"))
+    atexit.register(shutil.rmtree, tmp, True)
+    with tarfile.open(fileobj=io.BytesIO(data)) as tf:
+        tf.extractall(tmp, filter="data")
+    pkg = tmp / name
+    (tmp / "hybridforce").rename(pkg)
+    for f in pkg.glob("*.py"):
+        text = f.read_text(encoding="utf-8")
+        text = text.replace("from hybridforce.", f"from {name}.")
+        f.write_text(text.replace("import hybridforce.", f"import {name}."), encoding="utf-8")
+    sys.path.insert(0, str(tmp))
+    try:
+        return importlib.import_module(name)
+    finally:
+        sys.path.remove(str(tmp))  # the package is imported: its own modules resolve through it
+
+
+def python_calls(fn) -> int:
+    """Function calls cProfile records while fn() runs (Python and builtin), fn itself excluded."""
+    import cProfile
+    import pstats
+
+    pr = cProfile.Profile()
+    pr.runcall(fn)
+    return pstats.Stats(pr).total_calls - 1
+
+
+def bench_calls(ref: float, quick: bool) -> dict:
+    """Python function calls per run on the simulate workload, against the code at CALLS_BEFORE.
+
+    The workload of :func:`bench_simulate` (k_c 10/100/500, 4 starts, laws
+    hybrid and disc, 10 s, exact method). Each variant is called once
+    untimed (first-call caches), then counted once with cProfile (counts
+    are deterministic): ``simulate`` with dense output and its metrics read
+    (what ``hforce simulate`` prints), without dense output, without dense
+    output and its metrics never read, and ``verdict``. "Before" is the
+    package at CALLS_BEFORE, loaded from git into this process; its metrics
+    are eager, so its last two simulate variants cost the same. The
+    worked example (k_c 10, (-1, 0), hybrid) is also given alone.
+    """
+    import dataclasses
+
+    now = importlib.import_module(
+        "hybridforce.simulate"
+    )  # the module (the package's name is the function)
+
+    designs = {10.0: 40.0, 100.0: 4.0, 500.0: 0.8}
+    starts = [((-1.0, 0.0), 0), ((-3.0, 0.0), 0), ((-0.5, 5.0), 0), ((0.2, 0.0), 0)]
+    cases = [
+        (make_design(k_c, k_f).loop_params(), x0, q0, law)
+        for k_c, k_f in designs.items()
+        for x0, q0 in starts
+        for law in ("hybrid", "disc")
+    ]
+    old_pkg = package_at(CALLS_BEFORE, "hybridforce_" + CALLS_BEFORE)
+    versions = {"after": (now, lambda p: p)}
+    if old_pkg is not None:
+        old = importlib.import_module(old_pkg.__name__ + ".simulate")
+        lp = importlib.import_module(old_pkg.__name__ + ".model").LoopParams
+
+        def convert(p):
+            return lp(**{f.name: getattr(p, f.name) for f in dataclasses.fields(p)})
+
+        versions["before"] = (old, convert)
+
+    def variants(S, p, x0, q0, law):
+        kw = dict(law=law, t_max=T_MAX)
+        return {
+            "simulate_dense_metrics": lambda: S.simulate(p, x0, q0, **kw).metrics,
+            "simulate_metrics": lambda: S.simulate(p, x0, q0, dense=False, **kw).metrics,
+            "simulate_no_metrics": lambda: S.simulate(p, x0, q0, dense=False, **kw),
+            "verdict": lambda: S.verdict(p, x0, q0, **kw),
+        }
+
+    counts: dict[str, dict[str, list[int]]] = {}
+    same = 0
+    for p, x0, q0, law in cases:
+        got = {}
+        for which, (S, conv) in versions.items():
+            for name, fn in variants(S, conv(p), x0, q0, law).items():
+                fn()  # untimed: first-call caches
+                counts.setdefault(name, {}).setdefault(which, []).append(python_calls(fn))
+            got[which] = S.simulate(conv(p), x0, q0, law=law, t_max=T_MAX).metrics.to_dict()
+        same += "before" not in got or got["before"] == got["after"]
+    out: dict = {
+        "what": "Python function calls per run that cProfile records (Python and builtin, the call itself excluded)",
+        "set": "the simulate workload: k_c 10/100/500, starts (-1,0), (-3,0), (-0.5,5), (0.2,0), q0 = 0, laws hybrid and disc, 10 s, exact",
+        "runs": len(cases),
+        "before": CALLS_BEFORE if old_pkg is not None else None,
+        "results_identical": f"{same}/{len(cases)}" if old_pkg is not None else None,
+        "mean_per_run": {},
+        "worked_example": {},
+    }
+    for name, by in counts.items():
+        row, one = {}, {}
+        for which in ("before", "after"):
+            if which in by:
+                row[which] = statistics.fmean(by[which])
+                one[which] = by[which][0]
+        if "before" in row:
+            row["ratio"] = row["after"] / row["before"]
+            one["ratio"] = one["after"] / one["before"]
+        out["mean_per_run"][name], out["worked_example"][name] = row, one
+    we = out["worked_example"]["simulate_dense_metrics"]
+    out["goal"] = (
+        "simulate with dense output and metrics, worked example: at most half the calls of before"
+    )
+    out["meets_goal"] = we["ratio"] <= 0.5 if "ratio" in we else None
+    for name, row in out["mean_per_run"].items():
+        before = f"{row['before']:.0f} -> " if "before" in row else ""
+        log(
+            f"  calls {name}: {before}{row['after']:.0f} per run (worked example {out['worked_example'][name]})"
+        )
+    return out
 
 
 def bench_sampled(ref: float, quick: bool) -> dict:
@@ -869,6 +1013,8 @@ def main(argv=None) -> int:
     if not args.startup:
         log("simulate ...")
         doc["simulate"] = bench_simulate(ref, args.quick)
+        log("calls ...")
+        doc["calls"] = bench_calls(ref, args.quick)
         log("sampled ...")
         doc["sampled"] = bench_sampled(ref, args.quick)
         log("sweep ...")
