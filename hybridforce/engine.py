@@ -51,6 +51,8 @@ from .results import (
     termination_message,
 )
 
+_INF = math.inf
+
 __all__ = [
     "EventLoop",
     "StopInside",
@@ -210,6 +212,7 @@ class EventLoop:
         self.on: Guard | None = None  # guard of the event just applied: x lies on its line
         self.u_max = float(p.u_max)
         self.sat = 0  # actuator saturation: u = sat * u_max when +-1, kappa when 0
+        self._flows: dict[tuple[int, bool], Flow] = {}  # unsaturated flows by (q, contact)
         if stop is not None and not self._stop_certified(stop):
             self.stop = None
 
@@ -279,6 +282,7 @@ class EventLoop:
             self._jump(qn)
         saturable = self.u_max != math.inf
         arrived = True  # the state has just arrived: the saturation state is re-decided
+        watched: dict[tuple[int, bool, bool], list[Guard]] = {}
         limit = 20 * self.j_max + 10_000
         for _ in range(limit):
             if self.j >= self.j_max:
@@ -291,11 +295,16 @@ class EventLoop:
                 self._set_sat(self._classify_sat())
             arrived = True
             f = self._flow()
-            guards = self.model.guards(self.side, self.contact) + self.sw.guards(
-                self.q, self.side, self.contact, self.model
-            )
+            # the guards of a region and mode are the same all run long: built once per key
+            key = (self.q, self.side, self.contact)
+            try:
+                guards = watched[key]
+            except KeyError:
+                guards = watched[key] = self.model.guards(self.side, self.contact) + self.sw.guards(
+                    self.q, self.side, self.contact, self.model
+                )
             if saturable:
-                guards += self._sat_guards()
+                guards = guards + self._sat_guards()
             hit = self._at_once(f, guards)
             if hit is not None:
                 tau, x1n, x2n = 0.0, self.x1, self.x2
@@ -316,7 +325,7 @@ class EventLoop:
             )
             self.t += tau
             self.x1, self.x2 = x1n, x2n
-            if not (math.isfinite(x1n) and math.isfinite(x2n)):
+            if not (-_INF < x1n < _INF and -_INF < x2n < _INF):  # not both finite
                 self.termination = "non_finite"
                 self.points.append((self.t, self.j, x1n, x2n, self.q))
                 return
@@ -352,10 +361,20 @@ class EventLoop:
     # -- actuator saturation ---------------------------------------------------
 
     def _flow(self) -> Flow:
-        """The affine flow of the current piece (q, contact region, saturation state)."""
+        """The affine flow of the current piece (q, contact region, saturation state).
+
+        Unsaturated flows are built once per (q, contact) and kept for the run.
+        """
         if self.sat:
             return saturated_flow(self.sat * self.u_max, self.model, self.contact, self.p.mass)
-        return piece_flow(self.ctrl[self.q], self.model, self.contact, self.p.mass)
+        key = (self.q, self.contact)
+        try:
+            return self._flows[key]
+        except KeyError:
+            f = self._flows[key] = piece_flow(
+                self.ctrl[self.q], self.model, self.contact, self.p.mass
+            )
+            return f
 
     def accel_function(self):
         """x2' = (u - f_c) / m on the current piece, u through the actuator limit: a function of (x1, x2).
@@ -443,8 +462,19 @@ class EventLoop:
 
     def _at_once(self, f: Flow, guards: list[Guard]) -> Guard | None:
         """A guard that fires at t = 0: x is on its line and the flow enters it."""
+        x1, x2, on = self.x1, self.x2, self.on
         for gd in guards:
-            if (gd.value(self.x1, self.x2) == 0.0 or _reverse(gd, self.on)) and self._enters(f, gd):
+            if type(gd) is Guard:  # a line: Guard.value and Guard.reverse_of, inline
+                at = gd.n1 * x1 + gd.n2 * x2 + gd.o == 0.0 or (
+                    on is not None
+                    and on.linear
+                    and gd.n1 == -on.n1
+                    and gd.n2 == -on.n2
+                    and gd.o == -on.o
+                )
+            else:
+                at = gd.value(x1, x2) == 0.0 or _reverse(gd, on)
+            if at and self._enters(f, gd):
                 return gd
         return None
 

@@ -71,7 +71,12 @@ def flow_state(f: Flow, x1: float, x2: float, t: float) -> tuple[float, float]:
     if f.k > 0.0:
         xe = f.u / f.k
         y0 = x1 - xe
-        ec, es = cs(f, t)
+        if f.s < 0.0:  # underdamped: cs(f, t) inline
+            w = f.r
+            e = math.exp(-f.h * t)
+            ec, es = e * math.cos(w * t), e * math.sin(w * t) / w
+        else:
+            ec, es = cs(f, t)
         h = 0.5 * f.d
         return (xe + ec * y0 + es * (x2 + h * y0), ec * x2 - es * (h * x2 + f.k * y0))
     # k = 0: x2' = -d x2 + u; only d = 0 occurs in H_cl
