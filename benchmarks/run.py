@@ -359,6 +359,22 @@ def bench_calls(ref: float, quick: bool) -> dict:
                 counts.setdefault(name, {}).setdefault(which, []).append(python_calls(fn))
             got[which] = S.simulate(conv(p), x0, q0, law=law, t_max=T_MAX).metrics.to_dict()
         same += "before" not in got or got["before"] == got["after"]
+    # wall time per run beside the counts: best of k, the two versions taking turns
+    k = 3 if quick else 7
+    timed: dict[str, dict[str, float]] = {"simulate_dense_metrics": {}, "verdict": {}}
+    for _ in range(k):
+        for which, (S, conv) in versions.items():
+            runs = [(conv(p), x0, q0, law) for p, x0, q0, law in cases]
+            for name in timed:
+                t0 = time.perf_counter()
+                if name == "verdict":
+                    for p, x0, q0, law in runs:
+                        S.verdict(p, x0, q0, law=law, t_max=T_MAX)
+                else:
+                    for p, x0, q0, law in runs:
+                        S.simulate(p, x0, q0, law=law, t_max=T_MAX).metrics  # noqa: B018
+                dt = (time.perf_counter() - t0) / len(runs)
+                timed[name][which] = min(timed[name].get(which, math.inf), dt)
     out: dict = {
         "what": "Python function calls per run that cProfile records (Python and builtin, the call itself excluded)",
         "set": "the simulate workload: k_c 10/100/500, starts (-1,0), (-3,0), (-0.5,5), (0.2,0), q0 = 0, laws hybrid and disc, 10 s, exact",
@@ -378,6 +394,11 @@ def bench_calls(ref: float, quick: bool) -> dict:
             row["ratio"] = row["after"] / row["before"]
             one["ratio"] = one["after"] / one["before"]
         out["mean_per_run"][name], out["worked_example"][name] = row, one
+    out["seconds_per_run"] = {
+        name: {**t, **({"speedup": t["before"] / t["after"]} if "before" in t else {})}
+        for name, t in timed.items()
+    }
+    out["repeats"] = k
     we = out["worked_example"]["simulate_dense_metrics"]
     out["goal"] = (
         "simulate with dense output and metrics, worked example: at most half the calls of before"
@@ -385,9 +406,14 @@ def bench_calls(ref: float, quick: bool) -> dict:
     out["meets_goal"] = we["ratio"] <= 0.5 if "ratio" in we else None
     for name, row in out["mean_per_run"].items():
         before = f"{row['before']:.0f} -> " if "before" in row else ""
+        one = out["worked_example"][name]
         log(
-            f"  calls {name}: {before}{row['after']:.0f} per run (worked example {out['worked_example'][name]})"
+            f"  calls {name}: {before}{row['after']:.0f} per run"
+            + (f" (worked example {one['before']} -> {one['after']})" if "before" in one else "")
         )
+    for name, t in out["seconds_per_run"].items():
+        before = f"{1e6 * t['before']:.0f} -> " if "before" in t else ""
+        log(f"  time {name}: {before}{1e6 * t['after']:.0f} us per run, best of {k}")
     return out
 
 

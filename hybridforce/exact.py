@@ -773,10 +773,11 @@ def dense_samples(
         xx = np.empty((len(tt), 2))
         h = 0.5 * rows[:, 3]
         under = pos & (h * h - k < 0.0)  # affine_states' underdamped branch
-        if under.any():
+        if under.all():
+            xx[:, 0], xx[:, 1] = _underdamped_states(rows, n, tt)
+        elif under.any():
             m = under[pid]
-            kk, dd, uu, a1, a2 = (rows[pid[m], c] for c in (2, 3, 4, 5, 6))
-            xx[m, 0], xx[m, 1] = _underdamped_states(kk, dd, uu, a1, a2, tt[m])
+            xx[m, 0], xx[m, 1] = _underdamped_states(rows[under], n[under], tt[m])
         for i in np.flatnonzero(~under):
             sl = slice(ends[i] - n[i], ends[i])
             pc = pieces[i]
@@ -793,15 +794,24 @@ def dense_samples(
     )  # fmt: skip
 
 
-def _underdamped_states(k, d, u, x1, x2, t) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`affine_states`' underdamped branch with k, d, u arrays (one entry per sample)."""
+def _underdamped_states(rows: np.ndarray, n: np.ndarray, t: np.ndarray):
+    """:func:`affine_states`' underdamped branch for pieces at once: ``rows`` (k, d, u, x1, x2 in
+    columns 2-6) has one row per piece, ``n`` its sample count, ``t`` the samples in order.
+
+    The per-piece constants are computed per piece, with the same arithmetic
+    as the scalar call, and repeated over the piece's samples.
+    """
+    k, d, u, x1, x2 = (rows[:, c] for c in (2, 3, 4, 5, 6))
     xe = u / k
     y0 = x1 - xe
     h = 0.5 * d
     w = np.sqrt(-(h * h - k))
-    e = np.exp(-h * t)
-    ec, es = e * np.cos(w * t), e * np.sin(w * t) / w
-    return xe + ec * y0 + es * (x2 + h * y0), ec * x2 - es * (h * x2 + k * y0)
+    b1, b2 = x2 + h * y0, h * x2 + k * y0
+    nh, w_, xe, y0, b1, x2, b2 = (np.repeat(v, n) for v in (-h, w, xe, y0, b1, x2, b2))
+    e = np.exp(nh * t)
+    wt = w_ * t
+    ec, es = e * np.cos(wt), e * np.sin(wt) / w_
+    return xe + ec * y0 + es * b1, ec * x2 - es * b2
 
 
 class ExactLoop(EventLoop):
