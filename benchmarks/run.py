@@ -31,6 +31,11 @@ when Dask is installed: basin on a 1000 x 1000 grid, 1e6 starts, 400 x 400
 with ``--quick``, on a 2-worker LocalCluster against this process and
 ``--jobs 2``; a 50 x 50
 basin on the running cluster and through the CLI against ``--jobs 1``).
+``calls.{mean_per_run, worked_example, seconds_per_run}``: Python function
+calls per single run (cProfile) of ``simulate`` (dense output and metrics,
+metrics without dense output, neither) and ``verdict`` on the simulate
+workload, before (the package at ``CALLS_BEFORE``, loaded from git into the
+same process) and after, with the wall time per run of both.
 ``batch.{basin, basin_800, sweep, per_piece}``: the batched exact engine
 (hybridforce/batch.py) against the scalar engine in the same run: basin per
 start (the same grid through ``basin._row``, the scalar reference, and
@@ -293,12 +298,23 @@ def package_at(rev: str, name: str):
 
 
 def python_calls(fn) -> int:
-    """Function calls cProfile records while fn() runs (Python and builtin), fn itself excluded."""
+    """Function calls cProfile records while fn() runs (Python and builtin), fn itself excluded.
+
+    The garbage collector is off meanwhile: a collection would run finalizers
+    and weakref callbacks of other objects inside the count, by the luck of
+    the process's allocation history.
+    """
     import cProfile
+    import gc
     import pstats
 
     pr = cProfile.Profile()
-    pr.runcall(fn)
+    gc.collect()
+    gc.disable()
+    try:
+        pr.runcall(fn)
+    finally:
+        gc.enable()
     return pstats.Stats(pr).total_calls - 1
 
 
@@ -415,6 +431,28 @@ def bench_calls(ref: float, quick: bool) -> dict:
         before = f"{1e6 * t['before']:.0f} -> " if "before" in t else ""
         log(f"  time {name}: {before}{1e6 * t['after']:.0f} us per run, best of {k}")
     return out
+
+
+def calls_report(c: dict | None) -> list[str]:
+    """The text lines of the ``calls`` section (none when it did not run)."""
+    if not c:
+        return []
+    before = c["before"]
+    lines = [
+        f"calls per run ({c['runs']} runs, cProfile{', against ' + before if before else ''}; "
+        f"results identical {c['results_identical']}):"
+    ]
+    for name, row in c["mean_per_run"].items():
+        one = c["worked_example"][name]
+        was = f"{row['before']:.0f} -> " if "before" in row else ""
+        ratio = f" ({row['ratio']:.2f}x)" if "ratio" in row else ""
+        we = f"{one['before']} -> {one['after']}" if "before" in one else f"{one['after']}"
+        lines.append(f"   {name:<24} {was}{row['after']:.0f}{ratio}; worked example {we}")
+    for name, t in c["seconds_per_run"].items():
+        was = f"{1e6 * t['before']:.0f} -> " if "before" in t else ""
+        sp = f" ({t['speedup']:.2f}x)" if "speedup" in t else ""
+        lines.append(f"   time {name:<19} {was}{1e6 * t['after']:.0f} us per run{sp}")
+    return lines
 
 
 def bench_sampled(ref: float, quick: bool) -> dict:
@@ -946,6 +984,7 @@ def text_report(doc: dict) -> str:
         f"simulate ({s['runs']} runs of {s['t_max']:g} s): exact {1e3 * s['exact_per_run_s']:.3f} ms/run "
         f"[{s['in_reference_units']['exact_per_run']:.4f}], ivp {1e3 * s['ivp_per_run_s']:.1f} ms/run "
         f"[{s['in_reference_units']['ivp_per_run']:.3f}], speedup {s['speedup']:.0f}x, verdicts agree {s['verdicts_agree']}",
+        *calls_report(doc.get("calls")),
         f"sweep (Table I, {len(w['rows'])} rows, {w['frontier_runs']} frontier runs): exact {w['exact_s']:.3f} s "
         f"[{w['in_reference_units']['exact']:.2f}]; ivp {'~' if w['ivp_s_is_estimate'] else ''}{w['ivp_s']:.0f} s, speedup {w['speedup']:.0f}x",
         f"   ivp subset: {w['ivp_subset']['runs']}/{w['ivp_subset']['of_runs']} runs, exact {w['ivp_subset']['exact_s']:.3f} s, "

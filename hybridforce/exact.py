@@ -751,18 +751,23 @@ def dense_samples(
     """
     if not pieces:
         return empty_dense()
+    P = len(pieces)
     rows = np.array(
-        [(pc.t0, pc.t1, pc.flow.k, pc.flow.d, pc.flow.u, *pc.x0) for pc in pieces], dtype=float
-    )
+        [
+            (pc.t0, pc.t1, pc.flow.k, pc.flow.d, pc.flow.u, *pc.x0, pc.j, pc.q, pc.contact)
+            for pc in pieces
+        ],
+        dtype=float,
+    )  # j and q are small integers, exact as floats
     t0, k = rows[:, 0], rows[:, 2]
     T = rows[:, 1] - t0
     pos = k > 0.0
     scale = np.where(pos, 2.0 * math.pi / np.sqrt(np.where(pos, k, 1.0)), np.maximum(T, 1e-12))
     n = np.minimum(max_pts, np.maximum(min_pts, np.ceil(per_period * T / scale) + 1)).astype(int)
     # np.linspace(0, T, n) on every piece at once: i * (T / (n - 1)), the last sample T itself
-    pid = np.repeat(np.arange(len(pieces)), n)
-    ends = np.cumsum(n)
-    idx = np.arange(ends[-1]) - np.repeat(ends - n, n).astype(float)
+    pid = np.arange(P).repeat(n)
+    ends = n.cumsum()
+    idx = np.arange(ends[-1], dtype=float) - (ends - n).repeat(n)
     div = (n - 1)[pid]
     Ts = T[pid]
     step = Ts / div
@@ -775,22 +780,23 @@ def dense_samples(
         under = pos & (h * h - k < 0.0)  # affine_states' underdamped branch
         if under.all():
             xx[:, 0], xx[:, 1] = _underdamped_states(rows, n, tt)
-        elif under.any():
-            m = under[pid]
-            xx[m, 0], xx[m, 1] = _underdamped_states(rows[under], n[under], tt[m])
-        for i in np.flatnonzero(~under):
-            sl = slice(ends[i] - n[i], ends[i])
-            pc = pieces[i]
-            xx[sl] = flow_states(pc.flow, *pc.x0, tt[sl])
+        else:
+            if under.any():
+                m = under[pid]
+                xx[m, 0], xx[m, 1] = _underdamped_states(rows[under], n[under], tt[m])
+            for i in (~under).nonzero()[0]:
+                sl = slice(ends[i] - n[i], ends[i])
+                pc = pieces[i]
+                xx[sl] = flow_states(pc.flow, *pc.x0, tt[sl])
     else:
-        xx = np.vstack([states(i, tt[ends[i] - n[i] : ends[i]]) for i in range(len(pieces))])
-    contact = np.array([pc.contact for pc in pieces], dtype=bool)[pid]
+        xx = np.vstack([states(i, tt[ends[i] - n[i] : ends[i]]) for i in range(P)])
+    jqc = rows[:, 7:10].astype(int)[pid]
+    contact = jqc[:, 2] != 0
     fc = np.zeros(len(tt))
     if contact.any():
         fc[contact] = model.active_force(xx[contact, 0], xx[contact, 1])
-    jq = np.array([(pc.j, pc.q) for pc in pieces], dtype=int)
     return dict(
-        dense_t=t0[pid] + tt, dense_j=jq[pid, 0], dense_x=xx, dense_q=jq[pid, 1], dense_f_c=fc,
+        dense_t=t0[pid] + tt, dense_j=jqc[:, 0], dense_x=xx, dense_q=jqc[:, 1], dense_f_c=fc,
     )  # fmt: skip
 
 
@@ -801,16 +807,16 @@ def _underdamped_states(rows: np.ndarray, n: np.ndarray, t: np.ndarray):
     The per-piece constants are computed per piece, with the same arithmetic
     as the scalar call, and repeated over the piece's samples.
     """
-    k, d, u, x1, x2 = (rows[:, c] for c in (2, 3, 4, 5, 6))
+    k, d, u, x1, x2 = rows[:, 2:7].T
     xe = u / k
     y0 = x1 - xe
     h = 0.5 * d
     w = np.sqrt(-(h * h - k))
     b1, b2 = x2 + h * y0, h * x2 + k * y0
-    nh, w_, xe, y0, b1, x2, b2 = (np.repeat(v, n) for v in (-h, w, xe, y0, b1, x2, b2))
+    nh, w, xe, y0, b1, x2, b2 = np.array((-h, w, xe, y0, b1, x2, b2)).repeat(n, axis=1)
     e = np.exp(nh * t)
-    wt = w_ * t
-    ec, es = e * np.cos(wt), e * np.sin(wt) / w_
+    wt = w * t
+    ec, es = e * np.cos(wt), e * np.sin(wt) / w
     return xe + ec * y0 + es * b1, ec * x2 - es * b2
 
 
