@@ -226,9 +226,10 @@ def bench_simulate(ref: float, quick: bool) -> dict:
     n = len(cases)
 
     def run_all(method):
-        return [
-            simulate(p, x0, q0, law=law, t_max=T_MAX, method=method) for p, x0, q0, law in cases
-        ]
+        out = [simulate(p, x0, q0, law=law, t_max=T_MAX, method=method) for p, x0, q0, law in cases]
+        for r in out:
+            r.metrics  # noqa: B018  # built on first access: inside the timing, as hforce simulate reads them
+        return out
 
     run_all("exact")  # warm-up (imports, caches)
     k_exact, k_ivp = (3, 1) if quick else (7, 3)
@@ -244,7 +245,7 @@ def bench_simulate(ref: float, quick: bool) -> dict:
     return {
         "runs": n,
         "t_max": T_MAX,
-        "set": "designs k_c = 10 (k_f 40), 100 (k_f 4), 500 (k_f 0.8); starts (-1,0), (-3,0), (-0.5,5), (0.2,0), q0 = 0; laws hybrid, disc; dense output on",
+        "set": "designs k_c = 10 (k_f 40), 100 (k_f 4), 500 (k_f 0.8); starts (-1,0), (-3,0), (-0.5,5), (0.2,0), q0 = 0; laws hybrid, disc; dense output on, metrics read",
         "repeats": {"exact": k_exact, "ivp": k_ivp},
         "exact_per_run_s": per_e,
         "ivp_per_run_s": per_i,
