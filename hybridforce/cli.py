@@ -777,9 +777,10 @@ def simulate_cmd(
     cont = Method.ivp.value if method is Method.ivp else Method.exact.value
     clean = None
     if not sampled or sigma is not None:
+        # dense samples only for the CSV and the figure (the tables and the JSON use the arc)
         clean = simulate(
             p, start, q0, law=law.value, contact=model, t_max=t_max, j_max=j_max, method=cont,
-            f_c_max=d.f_c_max,
+            f_c_max=d.f_c_max, dense=csv_file is not None or plot_file is not None,
         )  # fmt: skip
     r = clean
     if sampled:
