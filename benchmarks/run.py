@@ -303,11 +303,13 @@ def python_calls(fn) -> int:
 
     The garbage collector is off meanwhile: a collection would run finalizers
     and weakref callbacks of other objects inside the count, by the luck of
-    the process's allocation history.
+    the process's allocation history. The calls are summed over the
+    profiler's own entries, one per function: ``pstats`` keys functions by
+    (file, line, name), under which every dataclass's generated
+    ``<string>:2(__init__)`` is one key, and keeps only one of them.
     """
     import cProfile
     import gc
-    import pstats
 
     pr = cProfile.Profile()
     gc.collect()
@@ -316,7 +318,7 @@ def python_calls(fn) -> int:
         pr.runcall(fn)
     finally:
         gc.enable()
-    return pstats.Stats(pr).total_calls - 1
+    return sum(e.callcount for e in pr.getstats()) - 1
 
 
 def bench_calls(ref: float, quick: bool) -> dict:
@@ -393,7 +395,7 @@ def bench_calls(ref: float, quick: bool) -> dict:
                 dt = (time.perf_counter() - t0) / len(runs)
                 timed[name][which] = min(timed[name].get(which, math.inf), dt)
     out: dict = {
-        "what": "Python function calls per run that cProfile records (Python and builtin, the call itself excluded)",
+        "what": "Python function calls per run that cProfile records (Python and builtin, summed over its entries, the call itself excluded)",
         "set": "the simulate workload: k_c 10/100/500, starts (-1,0), (-3,0), (-0.5,5), (0.2,0), q0 = 0, laws hybrid and disc, 10 s, exact",
         "runs": len(cases),
         "before": CALLS_BEFORE if old_pkg is not None else None,
