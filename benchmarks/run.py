@@ -31,6 +31,11 @@ when Dask is installed: basin on a 1000 x 1000 grid, 1e6 starts, 400 x 400
 with ``--quick``, on a 2-worker LocalCluster against this process and
 ``--jobs 2``; a 50 x 50
 basin on the running cluster and through the CLI against ``--jobs 1``).
+``calls.{mean_per_run, worked_example, seconds_per_run}``: Python function
+calls per single run (cProfile) of ``simulate`` (dense output and metrics,
+metrics without dense output, neither) and ``verdict`` on the simulate
+workload, before (the package at ``CALLS_BEFORE``, loaded from git into the
+same process) and after, with the wall time per run of both.
 ``batch.{basin, basin_800, sweep, per_piece}``: the batched exact engine
 (hybridforce/batch.py) against the scalar engine in the same run: basin per
 start (the same grid through ``basin._row``, the scalar reference, and
@@ -45,14 +50,19 @@ the engine performed, times the cost of one evaluation per array element).
 from __future__ import annotations
 
 import argparse
+import atexit
+import importlib
 import importlib.util
+import io
 import json
 import math
 import os
 import platform
+import shutil
 import statistics
 import subprocess
 import sys
+import tarfile
 import tempfile
 import time
 from pathlib import Path
@@ -217,9 +227,10 @@ def bench_simulate(ref: float, quick: bool) -> dict:
     n = len(cases)
 
     def run_all(method):
-        return [
-            simulate(p, x0, q0, law=law, t_max=T_MAX, method=method) for p, x0, q0, law in cases
-        ]
+        out = [simulate(p, x0, q0, law=law, t_max=T_MAX, method=method) for p, x0, q0, law in cases]
+        for r in out:
+            r.metrics  # noqa: B018  # built on first access: inside the timing, as hforce simulate reads them
+        return out
 
     run_all("exact")  # warm-up (imports, caches)
     k_exact, k_ivp = (3, 1) if quick else (7, 3)
@@ -235,7 +246,7 @@ def bench_simulate(ref: float, quick: bool) -> dict:
     return {
         "runs": n,
         "t_max": T_MAX,
-        "set": "designs k_c = 10 (k_f 40), 100 (k_f 4), 500 (k_f 0.8); starts (-1,0), (-3,0), (-0.5,5), (0.2,0), q0 = 0; laws hybrid, disc; dense output on",
+        "set": "designs k_c = 10 (k_f 40), 100 (k_f 4), 500 (k_f 0.8); starts (-1,0), (-3,0), (-0.5,5), (0.2,0), q0 = 0; laws hybrid, disc; dense output on, metrics read",
         "repeats": {"exact": k_exact, "ivp": k_ivp},
         "exact_per_run_s": per_e,
         "ivp_per_run_s": per_i,
@@ -246,6 +257,206 @@ def bench_simulate(ref: float, quick: bool) -> dict:
             "ivp_per_run": ref_units(per_i, ref),
         },
     }
+
+
+# ---------------------------------------------------------------------------
+# (1b) calls: Python function calls per single run, now and at the session's start
+
+#: The revision the call counts are compared with (issue 14: "the Python calls per run halved").
+CALLS_BEFORE = "3d62423"
+
+
+def package_at(rev: str, name: str):
+    """``hybridforce`` as it was at git revision ``rev``, imported as the package ``name``.
+
+    ``git archive`` of the package into a temporary directory (removed at
+    exit), its absolute imports renamed. Returns the package module, or None
+    when git or the revision is not available (a tarball, a shallow clone).
+    """
+    try:
+        data = subprocess.run(
+            ["git", "-C", str(REPO), "archive", rev, "hybridforce"],
+            capture_output=True,
+            check=True,
+            timeout=60,
+        ).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
+    tmp = Path(tempfile.mkdtemp(prefix="hforce-before-"))
+    atexit.register(shutil.rmtree, tmp, True)
+    with tarfile.open(fileobj=io.BytesIO(data)) as tf:
+        tf.extractall(tmp, filter="data")
+    pkg = tmp / name
+    (tmp / "hybridforce").rename(pkg)
+    for f in pkg.glob("*.py"):
+        text = f.read_text(encoding="utf-8")
+        text = text.replace("from hybridforce.", f"from {name}.")
+        f.write_text(text.replace("import hybridforce.", f"import {name}."), encoding="utf-8")
+    sys.path.insert(0, str(tmp))
+    try:
+        return importlib.import_module(name)
+    finally:
+        sys.path.remove(str(tmp))  # the package is imported: its own modules resolve through it
+
+
+def python_calls(fn) -> int:
+    """Function calls cProfile records while fn() runs (Python and builtin), fn itself excluded.
+
+    The garbage collector is off meanwhile: a collection would run finalizers
+    and weakref callbacks of other objects inside the count, by the luck of
+    the process's allocation history. The calls are summed over the
+    profiler's own entries, one per function: ``pstats`` keys functions by
+    (file, line, name), under which every dataclass's generated
+    ``<string>:2(__init__)`` is one key, and keeps only one of them.
+    """
+    import cProfile
+    import gc
+
+    pr = cProfile.Profile()
+    gc.collect()
+    gc.disable()
+    try:
+        pr.runcall(fn)
+    finally:
+        gc.enable()
+    return sum(e.callcount for e in pr.getstats()) - 1
+
+
+def bench_calls(ref: float, quick: bool) -> dict:
+    """Python function calls per run on the simulate workload, against the code at CALLS_BEFORE.
+
+    The workload of :func:`bench_simulate` (k_c 10/100/500, 4 starts, laws
+    hybrid and disc, 10 s, exact method). Each variant is called once
+    untimed (first-call caches), then counted once with cProfile (counts
+    are deterministic): ``simulate`` with dense output and its metrics read
+    (what ``hforce simulate`` prints), without dense output, without dense
+    output and its metrics never read, and ``verdict``. "Before" is the
+    package at CALLS_BEFORE, loaded from git into this process; its metrics
+    are eager, so its last two simulate variants cost the same. The
+    worked example (k_c 10, (-1, 0), hybrid) is also given alone.
+    """
+    import dataclasses
+
+    now = importlib.import_module(
+        "hybridforce.simulate"
+    )  # the module (the package's name is the function)
+
+    designs = {10.0: 40.0, 100.0: 4.0, 500.0: 0.8}
+    starts = [((-1.0, 0.0), 0), ((-3.0, 0.0), 0), ((-0.5, 5.0), 0), ((0.2, 0.0), 0)]
+    cases = [
+        (make_design(k_c, k_f).loop_params(), x0, q0, law)
+        for k_c, k_f in designs.items()
+        for x0, q0 in starts
+        for law in ("hybrid", "disc")
+    ]
+    old_pkg = package_at(CALLS_BEFORE, "hybridforce_" + CALLS_BEFORE)
+    versions = {"after": (now, lambda p: p)}
+    if old_pkg is not None:
+        old = importlib.import_module(old_pkg.__name__ + ".simulate")
+        lp = importlib.import_module(old_pkg.__name__ + ".model").LoopParams
+
+        def convert(p):
+            return lp(**{f.name: getattr(p, f.name) for f in dataclasses.fields(p)})
+
+        versions["before"] = (old, convert)
+
+    def variants(S, p, x0, q0, law):
+        kw = dict(law=law, t_max=T_MAX)
+        return {
+            "simulate_dense_metrics": lambda: S.simulate(p, x0, q0, **kw).metrics,
+            "simulate_metrics": lambda: S.simulate(p, x0, q0, dense=False, **kw).metrics,
+            "simulate_no_metrics": lambda: S.simulate(p, x0, q0, dense=False, **kw),
+            "verdict": lambda: S.verdict(p, x0, q0, **kw),
+        }
+
+    counts: dict[str, dict[str, list[int]]] = {}
+    same = 0
+    for p, x0, q0, law in cases:
+        got = {}
+        for which, (S, conv) in versions.items():
+            for name, fn in variants(S, conv(p), x0, q0, law).items():
+                fn()  # untimed: first-call caches
+                counts.setdefault(name, {}).setdefault(which, []).append(python_calls(fn))
+            got[which] = S.simulate(conv(p), x0, q0, law=law, t_max=T_MAX).metrics.to_dict()
+        same += "before" not in got or got["before"] == got["after"]
+    # wall time per run beside the counts: best of k, the two versions taking turns
+    k = 3 if quick else 7
+    timed: dict[str, dict[str, float]] = {"simulate_dense_metrics": {}, "verdict": {}}
+    for _ in range(k):
+        for which, (S, conv) in versions.items():
+            runs = [(conv(p), x0, q0, law) for p, x0, q0, law in cases]
+            for name in timed:
+                t0 = time.perf_counter()
+                if name == "verdict":
+                    for p, x0, q0, law in runs:
+                        S.verdict(p, x0, q0, law=law, t_max=T_MAX)
+                else:
+                    for p, x0, q0, law in runs:
+                        S.simulate(p, x0, q0, law=law, t_max=T_MAX).metrics  # noqa: B018
+                dt = (time.perf_counter() - t0) / len(runs)
+                timed[name][which] = min(timed[name].get(which, math.inf), dt)
+    out: dict = {
+        "what": "Python function calls per run that cProfile records (Python and builtin, summed over its entries, the call itself excluded)",
+        "set": "the simulate workload: k_c 10/100/500, starts (-1,0), (-3,0), (-0.5,5), (0.2,0), q0 = 0, laws hybrid and disc, 10 s, exact",
+        "runs": len(cases),
+        "before": CALLS_BEFORE if old_pkg is not None else None,
+        "results_identical": f"{same}/{len(cases)}" if old_pkg is not None else None,
+        "mean_per_run": {},
+        "worked_example": {},
+    }
+    for name, by in counts.items():
+        row, one = {}, {}
+        for which in ("before", "after"):
+            if which in by:
+                row[which] = statistics.fmean(by[which])
+                one[which] = by[which][0]
+        if "before" in row:
+            row["ratio"] = row["after"] / row["before"]
+            one["ratio"] = one["after"] / one["before"]
+        out["mean_per_run"][name], out["worked_example"][name] = row, one
+    out["seconds_per_run"] = {
+        name: {**t, **({"speedup": t["before"] / t["after"]} if "before" in t else {})}
+        for name, t in timed.items()
+    }
+    out["repeats"] = k
+    we = out["worked_example"]["simulate_dense_metrics"]
+    out["goal"] = (
+        "simulate with dense output and metrics, worked example: at most half the calls of before"
+    )
+    out["meets_goal"] = we["ratio"] <= 0.5 if "ratio" in we else None
+    for name, row in out["mean_per_run"].items():
+        before = f"{row['before']:.0f} -> " if "before" in row else ""
+        one = out["worked_example"][name]
+        log(
+            f"  calls {name}: {before}{row['after']:.0f} per run"
+            + (f" (worked example {one['before']} -> {one['after']})" if "before" in one else "")
+        )
+    for name, t in out["seconds_per_run"].items():
+        before = f"{1e6 * t['before']:.0f} -> " if "before" in t else ""
+        log(f"  time {name}: {before}{1e6 * t['after']:.0f} us per run, best of {k}")
+    return out
+
+
+def calls_report(c: dict | None) -> list[str]:
+    """The text lines of the ``calls`` section (none when it did not run)."""
+    if not c:
+        return []
+    before = c["before"]
+    lines = [
+        f"calls per run ({c['runs']} runs, cProfile{', against ' + before if before else ''}; "
+        f"results identical {c['results_identical']}):"
+    ]
+    for name, row in c["mean_per_run"].items():
+        one = c["worked_example"][name]
+        was = f"{row['before']:.0f} -> " if "before" in row else ""
+        ratio = f" ({row['ratio']:.2f}x)" if "ratio" in row else ""
+        we = f"{one['before']} -> {one['after']}" if "before" in one else f"{one['after']}"
+        lines.append(f"   {name:<24} {was}{row['after']:.0f}{ratio}; worked example {we}")
+    for name, t in c["seconds_per_run"].items():
+        was = f"{1e6 * t['before']:.0f} -> " if "before" in t else ""
+        sp = f" ({t['speedup']:.2f}x)" if "speedup" in t else ""
+        lines.append(f"   time {name:<19} {was}{1e6 * t['after']:.0f} us per run{sp}")
+    return lines
 
 
 def bench_sampled(ref: float, quick: bool) -> dict:
@@ -845,6 +1056,7 @@ def text_report(doc: dict) -> str:
         f"simulate ({s['runs']} runs of {s['t_max']:g} s): exact {1e3 * s['exact_per_run_s']:.3f} ms/run "
         f"[{s['in_reference_units']['exact_per_run']:.4f}], ivp {1e3 * s['ivp_per_run_s']:.1f} ms/run "
         f"[{s['in_reference_units']['ivp_per_run']:.3f}], speedup {s['speedup']:.0f}x, verdicts agree {s['verdicts_agree']}",
+        *calls_report(doc.get("calls")),
         f"sweep (Table I, {len(w['rows'])} rows, {w['frontier_runs']} frontier runs): exact {w['exact_s']:.3f} s "
         f"[{w['in_reference_units']['exact']:.2f}]; ivp {'~' if w['ivp_s_is_estimate'] else ''}{w['ivp_s']:.0f} s, speedup {w['speedup']:.0f}x",
         f"   ivp subset: {w['ivp_subset']['runs']}/{w['ivp_subset']['of_runs']} runs, exact {w['ivp_subset']['exact_s']:.3f} s, "
@@ -946,6 +1158,8 @@ def main(argv=None) -> int:
     if not args.startup:
         log("simulate ...")
         doc["simulate"] = bench_simulate(ref, args.quick)
+        log("calls ...")
+        doc["calls"] = bench_calls(ref, args.quick)
         log("sampled ...")
         doc["sampled"] = bench_sampled(ref, args.quick)
         log("sweep ...")

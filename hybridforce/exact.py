@@ -71,7 +71,12 @@ def flow_state(f: Flow, x1: float, x2: float, t: float) -> tuple[float, float]:
     if f.k > 0.0:
         xe = f.u / f.k
         y0 = x1 - xe
-        ec, es = cs(f, t)
+        if f.s < 0.0:  # underdamped: cs(f, t) inline
+            w = f.r
+            e = math.exp(-f.h * t)
+            ec, es = e * math.cos(w * t), e * math.sin(w * t) / w
+        else:
+            ec, es = cs(f, t)
         h = 0.5 * f.d
         return (xe + ec * y0 + es * (x2 + h * y0), ec * x2 - es * (h * x2 + f.k * y0))
     # k = 0: x2' = -d x2 + u; only d = 0 occurs in H_cl
@@ -151,36 +156,45 @@ def flow_states(f: Flow, x1: float, x2: float, t: np.ndarray) -> np.ndarray:
 
 
 class _Scalar:
-    """g(t) = n . x(t) + o along one piece, with its critical points in closed form."""
+    """g(t) = n . x(t) + o along one piece, with its critical points in closed form.
 
-    __slots__ = ("f", "g_inf", "P", "Q", "A1", "B1", "crit", "amp", "w", "phi", "quad")
+    The closed form is evaluated inline from the flow's constants
+    (:class:`~hybridforce.model.Flow` ``h``, ``r``) on an underdamped piece,
+    the common case: the same arithmetic as :func:`~hybridforce.model.cs`,
+    without its call.
+    """
+
+    __slots__ = ("f", "g_inf", "P", "Q", "A1", "B1", "crit", "amp", "w", "phi", "quad", "h", "g0")
 
     def __init__(self, f: Flow, x1: float, x2: float, n1: float, n2: float, o: float):
         self.f = f
         self.w = 0.0
         self.amp = None
         if f.k > 0.0:
-            k, d = f.k, f.d
-            h = 0.5 * d
+            k = f.k
+            h = f.h
+            self.h = h
             xe = f.u / k
             y0 = x1 - xe
             self.g_inf = n1 * xe + o
             P = n1 * y0 + n2 * x2
             Q = n1 * (x2 + h * y0) + n2 * (-h * x2 - k * y0)
             self.P, self.Q = P, Q
+            # g(0): the closed form at t = 0, where e^0 C(0) = 1 and e^0 S(0) = 0 exactly
+            self.g0 = self.g_inf + 1.0 * P + 0.0 * Q
             s = f.s
             a1 = Q - h * P  # g' = e^{-dt/2} (a1 C + b1 S)
             b1 = s * P - h * Q
             self.A1, self.B1 = a1, b1
             self.quad = None
             if s < 0.0:
-                w = math.sqrt(-s)
+                w = f.r
                 self.w = w
                 self.phi = math.atan2(b1 / w, a1)
                 self.amp = math.hypot(P, Q / w)
                 self.crit = None
             elif s > 0.0:
-                mu = math.sqrt(s)
+                mu = f.r
                 r = -a1 * mu / b1 if b1 != 0.0 else math.inf
                 self.crit = [math.atanh(r) / mu] if 0.0 < r < 1.0 else []
             else:
@@ -192,10 +206,15 @@ class _Scalar:
             c1 = n1 * x2 + n2 * u
             c2 = 0.5 * n1 * u
             self.quad = (c0, c1, c2)
+            self.g0 = c0 + 0.0 * (c1 + 0.0 * c2)
             self.g_inf = math.nan
             self.crit = [-c1 / (2.0 * c2)] if c2 != 0.0 and -c1 / (2.0 * c2) > 0.0 else []
 
     def __call__(self, t: float) -> float:
+        if self.amp is not None:  # underdamped: cs(f, t) inline
+            w = self.w
+            e = math.exp(-self.h * t)
+            return self.g_inf + e * math.cos(w * t) * self.P + e * math.sin(w * t) / w * self.Q
         if self.quad is not None:
             c0, c1, c2 = self.quad
             return c0 + t * (c1 + t * c2)
@@ -207,34 +226,95 @@ class _Scalar:
         if self.quad is not None:
             c0, c1, c2 = self.quad
             return c0 + t * (c1 + t * c2), c1 + 2.0 * t * c2
-        ec, es = cs(self.f, t)
+        if self.amp is not None:
+            w = self.w
+            e = math.exp(-self.h * t)
+            ec, es = e * math.cos(w * t), e * math.sin(w * t) / w
+        else:
+            ec, es = cs(self.f, t)
         return self.g_inf + ec * self.P + es * self.Q, ec * self.A1 + es * self.B1
 
-    def breakpoints(self, T: float):
-        """Yield the critical points of g in (0, T), in order, then T."""
+    def breakpoints(self, T: float) -> list[float]:
+        """The critical points of g in (0, T), in order, then T."""
         if self.crit is not None:
-            for c in sorted(self.crit):
-                if 0.0 < c < T:
-                    yield c
-            yield T
-            return
+            return [c for c in sorted(self.crit) if 0.0 < c < T] + [T]
+        w = self.w
+        base = self.phi + 0.5 * math.pi
+        m = math.floor(-base / math.pi) + 1
+        out = []
+        while True:
+            c = (base + m * math.pi) / w
+            if c >= T:
+                break
+            if c > 0.0:
+                out.append(c)
+            m += 1
+        out.append(T)
+        return out
+
+    def first_breakpoint(self, T: float) -> float:
+        """The first critical point of g in (0, T), or T."""
+        if self.crit is not None:
+            return next((c for c in sorted(self.crit) if 0.0 < c < T), T)
         w = self.w
         base = self.phi + 0.5 * math.pi
         m = math.floor(-base / math.pi) + 1
         while True:
             c = (base + m * math.pi) / w
             if c >= T:
-                break
+                return T
             if c > 0.0:
-                yield c
+                return c
             m += 1
-        yield T
 
     def decayed_below(self, t: float) -> bool:
         """True when g can no longer reach 0 after t (decaying oscillation, g_inf < 0)."""
         if self.amp is None or self.g_inf >= 0.0:
             return False
         return self.amp * math.exp(-0.5 * self.f.d * t) < -self.g_inf
+
+
+def _root(g: _Scalar, a: float, b: float, ga: float) -> float:
+    """The root of g in [a, b] (g monotone there, changing sign; ga = g(a)): :func:`_brent`.
+
+    On an underdamped piece the same iteration as :func:`_brent`, step for
+    step, with the closed form and the absolute values inline (no call per
+    step but the exponential, cosine and sine); otherwise, and should it not
+    converge, :func:`_brent` itself.
+    """
+    if g.amp is None:
+        return _brent(g, a, b)
+    w, h, gi, P, Q, A1, B1 = g.w, g.h, g.g_inf, g.P, g.Q, g.A1, g.B1
+    exp, cos, sin = math.exp, math.cos, math.sin
+    sign = 1.0 if ga < 0.0 else -1.0
+    lo, hi = a, b
+    x = 0.5 * (lo + hi)
+    dx_old = dx = hi - lo
+    e = exp(-h * x)
+    ec, es = e * cos(w * x), e * sin(w * x) / w
+    f, df = sign * (gi + ec * P + es * Q), sign * (ec * A1 + es * B1)
+    for _ in range(2000):
+        if f == 0.0:
+            return x
+        if f < 0.0:
+            lo = x
+        else:
+            hi = x
+        two_f, lim = 2.0 * f, dx_old * df
+        two_f, lim = (two_f if two_f >= 0.0 else -two_f), (lim if lim >= 0.0 else -lim)
+        if ((x - hi) * df - f) * ((x - lo) * df - f) > 0.0 or two_f > lim:
+            dx_old, dx = dx, 0.5 * (hi - lo)
+            xn = lo + dx
+        else:
+            dx_old, dx = dx, f / df
+            xn = x - dx
+        if xn == x or (dx if dx >= 0.0 else -dx) <= _EPS4 * (xn if xn >= 0.0 else -xn):
+            return xn
+        x = xn
+        e = exp(-h * x)
+        ec, es = e * cos(w * x), e * sin(w * x) / w
+        f, df = sign * (gi + ec * P + es * Q), sign * (ec * A1 + es * B1)
+    return _brent(g, a, b)
 
 
 def _brent(g: _Scalar, a: float, b: float) -> float:
@@ -321,19 +401,43 @@ def first_up_root(f: Flow, x1: float, x2: float, guard: Guard, T: float) -> floa
         The event time on the piece, or None.
     """
     g = _Scalar(f, x1, x2, guard.n1, guard.n2, guard.o)
-    ta, ga = 0.0, g(0.0)
+    ta, ga = 0.0, g.g0
+    if g.amp is None:  # at most one critical point: no oscillation to cut short
+        for tb in g.breakpoints(T):
+            gb = g(tb)
+            if ga < 0.0 <= gb:
+                return _root(g, ta, tb, ga) if gb != 0.0 else tb
+            ta, ga = tb, gb
+        return None
+    # underdamped: the critical points (base + m pi) / w in (0, T), then T, one at a time
+    w, pi, amp, g_inf = g.w, math.pi, g.amp, g.g_inf
+    base = g.phi + 0.5 * pi
+    m = math.floor(-base / pi) + 1
     first = True
-    for tb in g.breakpoints(T):
+    while True:
+        tb = (base + m * pi) / w
+        m += 1
+        last = tb >= T
+        if last:
+            tb = T
+        elif not tb > 0.0:
+            continue
         gb = g(tb)
         if ga < 0.0 <= gb:
-            return _brent(g, ta, tb) if gb != 0.0 else tb
-        if g.amp is not None and tb < T and (ga < gb < 0.0 or ga > gb > 0.0):
+            return _root(g, ta, tb, ga) if gb != 0.0 else tb
+        if not last and (ga < gb < 0.0 or ga > gb > 0.0):
             return None  # a maximum below 0 (or a minimum above it): every later one is too
-        if not first and g.decayed_below(tb) and gb < 0.0:
+        if (
+            not first
+            and gb < 0.0
+            and g_inf < 0.0
+            and amp * math.exp(-0.5 * f.d * tb) < -g_inf  # g.decayed_below(tb)
+        ):
+            return None
+        if last:
             return None
         first = False
         ta, ga = tb, gb
-    return None
 
 
 def all_roots(
@@ -359,17 +463,60 @@ def all_roots(
     """
     g = _Scalar(f, x1, x2, n1, n2, o)
     out = []
-    ta, ga = 0.0, g(0.0)
+    ta, ga = 0.0, g.g0
     for tb in g.breakpoints(T):
         gb = g(tb)
         if ga * gb < 0.0:
-            out.append(_brent(g, ta, tb))
+            out.append(_root(g, ta, tb, ga))
         elif gb == 0.0:
             out.append(tb)
         ta, ga = tb, gb
         if g.amp is not None and g.amp * math.exp(-0.5 * f.d * tb) < abs(g.g_inf):
             break
     return out
+
+
+def _last_bracket_from(
+    f: Flow, x1: float, x2: float, n1: float, n2: float, o: float, T: float
+) -> tuple | None:
+    """Where ``max(all_roots(...))`` lies: (a, b, g, g(a)), (t, t, g, 0.0) at an exact zero, or None.
+
+    The same scan as :func:`all_roots`. Its brackets are consecutive, so its
+    roots increase and the last one is the largest: only the last bracket
+    with a sign change needs a root search (:func:`_bracket_root`).
+    """
+    g = _Scalar(f, x1, x2, n1, n2, o)
+    ta, ga = 0.0, g.g0
+    best = None
+    if g.amp is None:
+        for tb in g.breakpoints(T):
+            gb = g(tb)
+            if ga * gb < 0.0:
+                best = (ta, tb, g, ga)
+            elif gb == 0.0:
+                best = (tb, tb, g, 0.0)
+            ta, ga = tb, gb
+        return best
+    w, pi, amp, d = g.w, math.pi, g.amp, f.d
+    lim = g.g_inf if g.g_inf >= 0.0 else -g.g_inf
+    base = g.phi + 0.5 * pi
+    m = math.floor(-base / pi) + 1
+    while True:
+        tb = (base + m * pi) / w
+        m += 1
+        last = tb >= T
+        if last:
+            tb = T
+        elif not tb > 0.0:
+            continue
+        gb = g(tb)
+        if ga * gb < 0.0:
+            best = (ta, tb, g, ga)
+        elif gb == 0.0:
+            best = (tb, tb, g, 0.0)
+        ta, ga = tb, gb
+        if last or amp * math.exp(-0.5 * d * tb) < lim:
+            return best
 
 
 def extremes(
@@ -398,15 +545,36 @@ def extremes(
         The minimum and maximum over [0, T].
     """
     g = _Scalar(f, x1, x2, n1, n2, o)
-    lo = hi = g(0.0)
+    lo = hi = g.g0
+    if g.amp is None:
+        for tb in g.breakpoints(T):
+            v = g(tb)
+            if v < lo:
+                lo = v
+            if v > hi:
+                hi = v
+        return lo, hi
+    # underdamped: the first two critical points in (0, T), or T before them
+    w, pi = g.w, math.pi
+    base = g.phi + 0.5 * pi
+    m = math.floor(-base / pi) + 1
     interior = 0
-    for tb in g.breakpoints(T):
+    while interior < 2:
+        tb = (base + m * pi) / w
+        m += 1
+        last = tb >= T
+        if last:
+            tb = T
+        elif not tb > 0.0:
+            continue
         v = g(tb)
-        lo, hi = min(lo, v), max(hi, v)
-        if g.amp is not None and tb < T:
-            interior += 1
-            if interior == 2:
-                break
+        if v < lo:
+            lo = v
+        if v > hi:
+            hi = v
+        if last:
+            break
+        interior += 1
     return lo, hi
 
 
@@ -436,10 +604,23 @@ def last_root(
     float or None
         The last root in (0, T], or None.
     """
+    br = _last_bracket(f, x1, x2, n1, n2, o, T)
+    return None if br is None else _bracket_root(br)
+
+
+def _last_bracket(
+    f: Flow, x1: float, x2: float, n1: float, n2: float, o: float, T: float
+) -> tuple | None:
+    """The bracket of :func:`last_root`'s root: (start, a, b, g, g(a), (x1, x2, n1, n2, o, T)) or None.
+
+    ``start`` is where the search begins (see :func:`last_root`); a, b, g
+    are on the piece restarted there, and the last element is that search's
+    arguments (for :func:`_bracket_root`'s fallback). a == b is an exact zero.
+    """
     g = _Scalar(f, x1, x2, n1, n2, o)
     start = 0.0
     if g.amp is not None and g.w > 0.0:
-        crit = next(iter(g.breakpoints(T)))
+        crit = g.first_breakpoint(T)
         if crit < T:
             h = 0.5 * f.d
             y = abs(g(crit) - g.g_inf) * math.exp(h * crit) if h > 0.0 else abs(g(crit) - g.g_inf)
@@ -447,18 +628,37 @@ def last_root(
             if h > 0.0 and g.g_inf != 0.0 and y > 0.0:
                 t_end = min(T, max(0.0, math.log(y / abs(g.g_inf)) / h))
             start = max(0.0, t_end - 4.0 * math.pi / g.w)
-    roots = (
-        all_roots(f, *flow_state(f, x1, x2, start), n1, n2, o, T - start)
-        if start > 0.0
-        else all_roots(f, x1, x2, n1, n2, o, T)
-    )
-    if start > 0.0 and g(start) == 0.0:
-        roots.append(0.0)
-    return start + max(roots) if roots else None
+    if start > 0.0:
+        y1, y2 = flow_state(f, x1, x2, start)
+        args = (y1, y2, n1, n2, o, T - start)
+        br = _last_bracket_from(f, *args)
+        if br is None and g(start) == 0.0:
+            br = (0.0, 0.0, g, 0.0)
+    else:
+        args = (x1, x2, n1, n2, o, T)
+        br = _last_bracket_from(f, *args)
+    return None if br is None else (start, *br, args)
+
+
+def _bracket_root(br: tuple) -> float:
+    """start + the root in a bracket of :func:`_last_bracket` (start + max(all_roots) after start)."""
+    start, a, b, g, ga, args = br
+    if a == b:
+        return start + b
+    r = _root(g, a, b, ga)
+    if not a <= r <= b:  # never returned by a search: all_roots' own maximum, to be sure
+        r = max(all_roots(g.f, *args))
+    return start + r
 
 
 def settling_time(
-    pieces, k_c: float, b_c: float, f_c_d: float, final_force: float, band: float = 0.02
+    pieces,
+    k_c: float,
+    b_c: float,
+    f_c_d: float,
+    final_force: float,
+    band: float = 0.02,
+    force_extremes=None,
 ) -> float | None:
     """Time after which f_c stays within +-band*f_c_d of f_c_d to the end, or None.
 
@@ -474,6 +674,10 @@ def settling_time(
         f_c at the end of the run (N).
     band : float
         Relative half-width of the band.
+    force_extremes : sequence, optional
+        Per piece, (min, max) of f_c over it (as :func:`extremes` gives) or
+        None: extremes already computed (by ``ExactLoop.extent``) are not
+        computed again.
 
     Returns
     -------
@@ -483,16 +687,31 @@ def settling_time(
     lo, hi = (1.0 - band) * f_c_d, (1.0 + band) * f_c_d
     if not pieces or not (lo <= final_force <= hi):
         return None
-    for pc in reversed(pieces):
+    for i in range(len(pieces) - 1, -1, -1):
+        pc = pieces[i]
         T = pc.t1 - pc.t0
         if not pc.contact:
             return pc.t1
-        mn, mx = extremes(pc.flow, *pc.x0, k_c, b_c, 0.0, T)
+        ext = force_extremes[i] if force_extremes is not None else None
+        mn, mx = ext if ext is not None else extremes(pc.flow, *pc.x0, k_c, b_c, 0.0, T)
         if lo <= mn and mx <= hi:
             continue
-        roots = [last_root(pc.flow, *pc.x0, k_c, b_c, -edge, T) for edge in (hi, lo)]
-        roots = [r for r in roots if r is not None]
-        return pc.t0 + max(roots) if roots else pc.t1
+        # the later of the last roots of f_c - hi and f_c - lo; a bracket that ends before
+        # the other begins holds the earlier root, and is not searched
+        bh = _last_bracket(pc.flow, *pc.x0, k_c, b_c, -hi, T)
+        bl = _last_bracket(pc.flow, *pc.x0, k_c, b_c, -lo, T)
+        if bh is not None and bl is not None:
+            if bh[0] + bh[2] <= bl[0] + bl[1]:
+                bh = None
+            elif bl[0] + bl[2] <= bh[0] + bh[1]:
+                bl = None
+        if bh is None and bl is None:
+            return pc.t1
+        if bl is None:
+            return pc.t0 + _bracket_root(bh)
+        if bh is None:
+            return pc.t0 + _bracket_root(bl)
+        return pc.t0 + max(_bracket_root(bh), _bracket_root(bl))
     return pieces[0].t0
 
 
@@ -507,7 +726,12 @@ def dense_samples(
     """Samples of every piece for plotting, resolving each piece's time scale.
 
     ``states(i, tt)`` gives the states (n, 2) of piece i at local times tt;
-    the closed form by default.
+    the closed form by default. Each piece gets
+    ``min(max_pts, max(min_pts, ceil(per_period T / scale) + 1))`` samples
+    spaced as ``np.linspace(0, T, n)`` (scale: the period 2 pi / sqrt(k), or
+    T). With the closed form the pieces are sampled together, in one set of
+    array operations for all the underdamped pieces (the same arithmetic,
+    element by element, as :func:`flow_states` on each piece).
 
     Parameters
     ----------
@@ -525,25 +749,75 @@ def dense_samples(
     dict
         The dense fields of a HybridArc.
     """
-    ts, js, xs, qs, fs = [], [], [], [], []
-    for i, pc in enumerate(pieces):
-        T = pc.t1 - pc.t0
-        f = pc.flow
-        scale = 2.0 * math.pi / math.sqrt(f.k) if f.k > 0 else max(T, 1e-12)
-        n = int(min(max_pts, max(min_pts, math.ceil(per_period * T / scale) + 1)))
-        tt = np.linspace(0.0, T, n)
-        xx = flow_states(f, *pc.x0, tt) if states is None else states(i, tt)
-        ts.append(pc.t0 + tt)
-        js.append(np.full(n, pc.j))
-        qs.append(np.full(n, pc.q))
-        xs.append(xx)
-        fs.append(model.active_force(xx[:, 0], xx[:, 1]) if pc.contact else np.zeros(n))
-    if not ts:
+    if not pieces:
         return empty_dense()
+    P = len(pieces)
+    rows = np.array(
+        [
+            (pc.t0, pc.t1, pc.flow.k, pc.flow.d, pc.flow.u, *pc.x0, pc.j, pc.q, pc.contact)
+            for pc in pieces
+        ],
+        dtype=float,
+    )  # j and q are small integers, exact as floats
+    t0, k = rows[:, 0], rows[:, 2]
+    T = rows[:, 1] - t0
+    pos = k > 0.0
+    scale = np.where(pos, 2.0 * math.pi / np.sqrt(np.where(pos, k, 1.0)), np.maximum(T, 1e-12))
+    n = np.minimum(max_pts, np.maximum(min_pts, np.ceil(per_period * T / scale) + 1)).astype(int)
+    # np.linspace(0, T, n) on every piece at once: i * (T / (n - 1)), the last sample T itself
+    pid = np.arange(P).repeat(n)
+    ends = n.cumsum()
+    idx = np.arange(ends[-1], dtype=float) - (ends - n).repeat(n)
+    div = (n - 1)[pid]
+    Ts = T[pid]
+    step = Ts / div
+    zero = step == 0.0  # linspace's special case (gh-5437): i / (n - 1) * T
+    tt = (np.where(zero, idx / div * Ts, idx * step) if zero.any() else idx * step) + 0.0
+    tt[ends - 1] = T
+    if states is None:
+        xx = np.empty((len(tt), 2))
+        h = 0.5 * rows[:, 3]
+        under = pos & (h * h - k < 0.0)  # affine_states' underdamped branch
+        if under.all():
+            xx[:, 0], xx[:, 1] = _underdamped_states(rows, n, tt)
+        else:
+            if under.any():
+                m = under[pid]
+                xx[m, 0], xx[m, 1] = _underdamped_states(rows[under], n[under], tt[m])
+            for i in (~under).nonzero()[0]:
+                sl = slice(ends[i] - n[i], ends[i])
+                pc = pieces[i]
+                xx[sl] = flow_states(pc.flow, *pc.x0, tt[sl])
+    else:
+        xx = np.vstack([states(i, tt[ends[i] - n[i] : ends[i]]) for i in range(P)])
+    jqc = rows[:, 7:10].astype(int)[pid]
+    contact = jqc[:, 2] != 0
+    fc = np.zeros(len(tt))
+    if contact.any():
+        fc[contact] = model.active_force(xx[contact, 0], xx[contact, 1])
     return dict(
-        dense_t=np.concatenate(ts), dense_j=np.concatenate(js), dense_x=np.vstack(xs),
-        dense_q=np.concatenate(qs), dense_f_c=np.concatenate(fs),
+        dense_t=t0[pid] + tt, dense_j=jqc[:, 0], dense_x=xx, dense_q=jqc[:, 1], dense_f_c=fc,
     )  # fmt: skip
+
+
+def _underdamped_states(rows: np.ndarray, n: np.ndarray, t: np.ndarray):
+    """:func:`affine_states`' underdamped branch for pieces at once: ``rows`` (k, d, u, x1, x2 in
+    columns 2-6) has one row per piece, ``n`` its sample count, ``t`` the samples in order.
+
+    The per-piece constants are computed per piece, with the same arithmetic
+    as the scalar call, and repeated over the piece's samples.
+    """
+    k, d, u, x1, x2 = rows[:, 2:7].T
+    xe = u / k
+    y0 = x1 - xe
+    h = 0.5 * d
+    w = np.sqrt(-(h * h - k))
+    b1, b2 = x2 + h * y0, h * x2 + k * y0
+    nh, w, xe, y0, b1, x2, b2 = np.array((-h, w, xe, y0, b1, x2, b2)).repeat(n, axis=1)
+    e = np.exp(nh * t)
+    wt = w * t
+    ec, es = e * np.cos(wt), e * np.sin(wt) / w
+    return xe + ec * y0 + es * b1, ec * x2 - es * b2
 
 
 class ExactLoop(EventLoop):
@@ -551,6 +825,8 @@ class ExactLoop(EventLoop):
 
     method = "exact"
     needs_affine = True
+    #: Per piece, (min, max) of f_c as :meth:`extent` found them, for :meth:`settling`.
+    _force_extremes: list | None = None
 
     def locate(
         self, f: Flow, guards: list[Guard], T: float
@@ -568,18 +844,33 @@ class ExactLoop(EventLoop):
         """(max x1 on the surface side, max f_c, min f_c in contact) over the pieces, exactly."""
         kc, bc = self.model.k_c, self.model.b_c
         pen, peak, low = 0.0, 0.0, math.inf
+        fext = self._force_extremes = [None] * len(self.pieces)
+        i = 0
         for pc in self.pieces:
             T = pc.t1 - pc.t0
             if pc.side:
-                pen = max(pen, extremes(pc.flow, *pc.x0, 1.0, 0.0, 0.0, T)[1])
+                v = extremes(pc.flow, *pc.x0, 1.0, 0.0, 0.0, T)[1]
+                if v > pen:  # max(pen, v)
+                    pen = v
             if pc.contact:
-                mn, mx = extremes(pc.flow, *pc.x0, kc, bc, 0.0, T)
-                peak, low = max(peak, mx), min(low, mn)
+                mn, mx = fext[i] = extremes(pc.flow, *pc.x0, kc, bc, 0.0, T)
+                if mx > peak:
+                    peak = mx
+                if mn < low:
+                    low = mn
+            i += 1
         return pen, peak, low
 
     def settling(self, final_force: float) -> float | None:
         m = self.model
-        return settling_time(self.pieces, m.k_c, m.b_c, self.p.f_c_d, final_force)
+        return settling_time(
+            self.pieces,
+            m.k_c,
+            m.b_c,
+            self.p.f_c_d,
+            final_force,
+            force_extremes=self._force_extremes,
+        )
 
     def dense_output(self) -> dict:
         return dense_samples(self.pieces, self.model)
