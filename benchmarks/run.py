@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import argparse
 import atexit
+import functools
 import importlib
 import importlib.util
 import io
@@ -266,6 +267,7 @@ def bench_simulate(ref: float, quick: bool) -> dict:
 CALLS_BEFORE = "3d62423"
 
 
+@functools.cache
 def package_at(rev: str, name: str):
     """``hybridforce`` as it was at git revision ``rev``, imported as the package ``name``.
 
@@ -918,21 +920,62 @@ def bench_batch(ref: float, quick: bool) -> dict:
     def batched_frontiers():
         return frontiers(searches, opts.contact, opts.t_max, opts.search_range)
 
-    same = scalar_frontiers() == batched_frontiers()
+    # and the scalar searches of the engine at CALLS_BEFORE (issue 14's "today's engine"), same searches
+    old = package_at(CALLS_BEFORE, "hybridforce_" + CALLS_BEFORE)
+    old_frontiers = None
+    if old is not None:
+        from importlib import import_module
+
+        oa, oc, od = (
+            import_module(f"{old.__name__}.{m}") for m in ("analysis", "config", "design")
+        )
+        old_searches = []
+        for spec in specs:
+            dd = od.design(
+                oc.Config(
+                    oc.Environment(spec.k_c, 0.3), oc.Setpoint(5.0),
+                    oc.ControllerSpec(k_p=2.0, k_d=0.5, k_f=spec.k_f),
+                )
+            )  # fmt: skip
+            dc = oa.certified_distance(dd.loop_params(), dd.x2_star)
+            scale = dc if math.isfinite(dc) else opts.search_range
+            old_searches += [(dd, law, scale) for law in ("hybrid", "disc")]
+
+        def old_frontiers():
+            return [
+                oa.frontier(
+                    oa.bounce_test(dd, law, opts.contact, opts.t_max, opts.bounce),
+                    sc,
+                    opts.search_range,
+                )
+                for dd, law, sc in old_searches
+            ]
+
+    want = [(f.clean, f.first_bounce, f.runs) for f in scalar_frontiers()]
+    same = want == [(f.clean, f.first_bounce, f.runs) for f in batched_frontiers()]
+    if old_frontiers is not None:
+        same = same and want == [(f.clean, f.first_bounce, f.runs) for f in old_frontiers()]
     k = 3 if quick else 7
-    t_s = t_b = math.inf
-    for _ in range(k):  # in turns, so that a change of load falls on both
+    t_s = t_b = t_o = math.inf
+    for _ in range(k):  # in turns, so that a change of load falls on all
         t_s = min(t_s, best_of(1, scalar_frontiers)[0])
         t_b = min(t_b, best_of(1, batched_frontiers)[0])
+        if old_frontiers is not None:
+            t_o = min(t_o, best_of(1, old_frontiers)[0])
+    per = 1e3 / len(specs)
     log(
-        f"  batch sweep: {1e3 * t_s / len(specs):.1f} ms/row scalar, {1e3 * t_b / len(specs):.1f} ms/row batched "
-        f"({t_s / t_b:.2f}x), frontiers identical: {same}"
+        f"  batch sweep: {per * t_s:.1f} ms/row scalar, {per * t_b:.1f} ms/row batched "
+        f"({t_s / t_b:.2f}x); scalar at {CALLS_BEFORE} {per * t_o:.1f} ms/row ({t_o / t_b:.2f}x); "
+        f"frontiers identical: {same}"
     )
     out["sweep"] = {
         "rows": len(specs),
         "scalar_per_row_ms": 1e3 * t_s / len(specs),
         "batch_per_row_ms": 1e3 * t_b / len(specs),
         "speedup": t_s / t_b,
+        "before": CALLS_BEFORE,
+        "scalar_before_per_row_ms": per * t_o if math.isfinite(t_o) else None,
+        "speedup_against_before": t_o / t_b if math.isfinite(t_o) else None,
         "goal": ">= 10x",
         "frontiers_identical": same,
     }
