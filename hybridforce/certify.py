@@ -36,6 +36,7 @@ import numpy as np
 from .contact import KelvinVoigt
 from .exact import affine_states, extremes, first_up_root, flow_state
 from .model import Guard, LoopParams, kappa_F, kappa_P, lyapunov_value, piece_flow
+from .roots import brentq, minimize_bounded
 
 __all__ = [
     "CertifiedDistance",
@@ -301,8 +302,6 @@ def k0_boundary(p: LoopParams, x2_star: float, x1_min: float = -math.inf) -> np.
     ValueError
         If x2* is not a positive finite number.
     """
-    from scipy.optimize import brentq
-
     if not (math.isfinite(x2_star) and x2_star > 0):
         raise ValueError(f"x2* = {x2_star!r} is not a positive admissible impact velocity")
     f = piece_flow(kappa_P(p), KelvinVoigt(p.k_c, p.b_c), False, p.mass)
@@ -394,8 +393,6 @@ def certified_distance(p: LoopParams, x2_star: float) -> CertifiedDistance:
     ValueError
         If x2* is not a positive finite number.
     """
-    from scipy.optimize import brentq
-
     if not (math.isfinite(x2_star) and x2_star > 0):
         raise ValueError(f"x2* = {x2_star!r} is not a positive admissible impact velocity")
     sup = impact_velocity_sup(p)
@@ -512,15 +509,11 @@ class ImpactScan:
 
 def _refine_max(fun, grid: np.ndarray, values: np.ndarray) -> tuple[float, float]:
     """Refine the largest sample of a smooth function of v by a bounded 1-D search."""
-    from scipy.optimize import minimize_scalar
-
     i = int(np.argmax(values))
     best_v, best = float(grid[i]), float(values[i])
     lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, len(grid) - 1)])
     if hi > lo and math.isfinite(best):
-        res = minimize_scalar(
-            lambda v: -fun(v), bounds=(lo, hi), method="bounded", options={"xatol": 1e-10 * hi}
-        )
+        res = minimize_bounded(lambda v: -fun(v), (lo, hi), xatol=1e-10 * hi)
         if -res.fun > best:
             best_v, best = float(res.x), float(-res.fun)
     return best_v, best

@@ -36,6 +36,7 @@ from .config import Config, ControllerSpec
 from .laws import LAWS
 from .model import LoopParams
 from .robot import Robot
+from .roots import brentq, minimize_bounded
 
 # ---------------------------------------------------------------------------
 # Lemma 5.1
@@ -159,8 +160,6 @@ def _polish(f, r: float, lo: float, hi: float) -> float:
         if fb == 0.0:
             return b
         if fa * fb < 0.0:
-            from scipy.optimize import brentq  # lazy: scipy costs start-up time
-
             return brentq(f, a, b, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=200)
         if a == lo and b == hi:
             break
@@ -375,12 +374,7 @@ def best_rho(k_c: float, b_c: float, k_f: float, span: tuple[float, float]) -> f
         P = lyapunov_matrix(r, k_c, b_c)
         return -decay_rate(P, q_matrix(P, k_c, b_c, k_f))
 
-    from scipy.optimize import minimize_scalar  # lazy: scipy costs start-up time
-
-    res = minimize_scalar(
-        neg, bounds=(lo, hi), method="bounded", options={"xatol": (hi - lo) * 1e-10}
-    )
-    return float(res.x)
+    return float(minimize_bounded(neg, (lo, hi), xatol=(hi - lo) * 1e-10).x)
 
 
 def rho_for_x2_star(k_c: float, b_c: float, x1_F: float, target: float) -> float | None:
@@ -407,8 +401,6 @@ def rho_for_x2_star(k_c: float, b_c: float, x1_F: float, target: float) -> float
     lo, hi = 1e-15, 1.0 - 1e-15
     if f(lo) * f(hi) > 0.0:
         return None
-    from scipy.optimize import brentq  # lazy: scipy costs start-up time
-
     return float(brentq(f, lo, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=200))
 
 
@@ -455,9 +447,7 @@ def min_over_level_set(P: np.ndarray, r: float, w: np.ndarray) -> float:
     vals = w @ z
     i = int(np.argmin(vals))
     a, b = th[max(i - 1, 0)], th[min(i + 1, len(th) - 1)]
-    from scipy.optimize import minimize_scalar  # lazy: scipy costs start-up time
-
-    res = minimize_scalar(val, bounds=(a, b), method="bounded", options={"xatol": 1e-13})
+    res = minimize_bounded(val, (a, b), xatol=1e-13)
     return float(min(res.fun, vals[i]))
 
 

@@ -272,7 +272,7 @@ def _brent(g: _Scalar, a: float, b: float) -> float:
         x = xn
         f, df = g.with_slope(x)
         f, df = sign * f, sign * df
-    from scipy.optimize import brentq  # lazy (a fallback, rarely reached): scipy costs start-up
+    from .roots import brentq  # scipy's, ported (hybridforce.roots)
 
     return brentq(g, a, b, xtol=1e-300, rtol=_EPS4, maxiter=2000)
 
