@@ -1,4 +1,4 @@
-"""Start-up: importing the package and ``hforce --version`` load neither scipy nor matplotlib.
+"""Start-up: importing the package, ``hforce --version`` and ``hforce design`` load neither scipy nor matplotlib.
 
 scipy (``scipy.optimize``, ``scipy.integrate``) and matplotlib are most of
 the package's import time, and only some commands need them, so they are
@@ -60,6 +60,17 @@ def test_version_loads_no_scipy_or_matplotlib() -> None:
     assert "hybridforce.cli" in imported  # importtime output was read
     assert not _heavy(imported), f"hforce --version imported {_heavy(imported)[:10]}"
     assert "scipy" not in proc.stderr and "matplotlib" not in proc.stderr
+
+
+@pytest.mark.parametrize("args", [[], ["configs/paper_example.yaml"], ["--json"]])
+def test_design_loads_no_scipy_or_matplotlib(args: list[str]) -> None:
+    """``hforce design`` synthesises with :mod:`hybridforce.roots`, not ``scipy.optimize``."""
+    proc = _python("-X", "importtime", "-m", "hybridforce", "design", *args)
+    assert proc.returncode == 0, proc.stderr
+    assert "r_max" in proc.stdout  # the design was computed and printed
+    imported = _imported(proc.stderr)
+    assert {"hybridforce.design", "hybridforce.certify"} <= imported
+    assert not _heavy(imported), f"hforce design imported {_heavy(imported)[:10]}"
 
 
 @pytest.mark.parametrize("first", ["", "import hybridforce.verify", "import hybridforce.design"])
