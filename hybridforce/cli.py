@@ -8,23 +8,48 @@ usage. Data goes to stdout, progress and errors to stderr.
 from __future__ import annotations
 
 import contextlib
+import importlib
 import math
 import os
 import re
 import sys
 from enum import Enum
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 import typer
 import typer.core
-from rich.console import Console
 
-from . import report
-from .config import SUPPORTED_RANGES, load_config
 from .contact import CONTACT_MODELS
 from .errors import ClusterError, ConfigError, UsageError
 from .laws import LAWS
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+
+class _OnFirstUse:
+    """A module imported on first attribute access: ``hforce --version`` needs none of it.
+
+    :mod:`hybridforce.report` (rich.table, json, csv) and :mod:`hybridforce.config`
+    are for the commands' bodies; importing them with this module would add to
+    every start-up (tests/test_startup.py, ``benchmarks/run.py --startup``).
+    """
+
+    def __init__(self, name: str) -> None:
+        self._name = name
+
+    def __getattr__(self, attr: str):
+        return getattr(importlib.import_module(self._name), attr)
+
+
+report = _OnFirstUse("hybridforce.report")
+_config = _OnFirstUse("hybridforce.config")
+
+
+def load_config(*args, **kwargs):
+    """:func:`hybridforce.config.load_config`, importing the module on first use."""
+    return _config.load_config(*args, **kwargs)
 
 
 class _Commands(typer.core.TyperGroup):
@@ -59,9 +84,10 @@ class _Commands(typer.core.TyperGroup):
 
 
 def _broken_pool():
-    from concurrent.futures.process import BrokenProcessPool
-
-    return BrokenProcessPool
+    # Evaluated whenever an exception leaves a command, typer.Exit included: without a
+    # process pool (concurrent.futures.process never imported) none can have broken.
+    process = sys.modules.get("concurrent.futures.process")
+    return process.BrokenProcessPool if process is not None else ()
 
 
 def _last_resort(message: str) -> None:
@@ -129,6 +155,8 @@ class BasinMethod(str, Enum):
 
 
 def _stdout() -> Console:
+    from rich.console import Console
+
     c = Console(highlight=False)
     if not c.is_terminal:
         c = Console(highlight=False, width=200, no_color=True, emoji=False)
@@ -136,6 +164,8 @@ def _stdout() -> Console:
 
 
 def _stderr() -> Console:
+    from rich.console import Console
+
     return Console(stderr=True, highlight=False)
 
 
@@ -561,7 +591,9 @@ def design_cmd(
         cfg = load_config(config)
     if cfg.box is not None:
         _robust_design(cfg, json_, output)
-    d = _load_design(config)
+    from .design import design
+
+    d = design(cfg)  # one surface: what _load_design(config) gives, without reading the file again
     if output is not None:
         from .config import dump_config_yaml
 
@@ -1044,7 +1076,7 @@ def sweep_cmd(
             k_cs = sw.parse_kc(spec, npts)
     except ValueError as e:
         raise _fail(f"hforce: error: --kc: {e}") from None
-    low, high = SUPPORTED_RANGES["environment.k_c"]
+    low, high = _config.SUPPORTED_RANGES["environment.k_c"]
     outside = [k for k in k_cs if not low <= k <= high]
     if outside:
         raise _fail(

@@ -8,21 +8,22 @@ Units are the paper's: mm, s, N; mass in N s^2/mm (1 kg = 0.001).
 
 from __future__ import annotations
 
-import difflib
 import math
 import numbers
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
 from hybridforce.errors import ConfigError, Problem
-from hybridforce.io import write_text_atomic
 from hybridforce.laws import LAWS
 from hybridforce.robot import FILTERS, Robot, SensorFilter, contact_params
+
+if TYPE_CHECKING:
+    from hybridforce.io import write_text_atomic
 
 __all__ = [
     "SUPPORTED_RANGES",
@@ -43,6 +44,27 @@ __all__ = [
     "SweepFile",
     "write_text_atomic",
 ]
+
+
+def __getattr__(name: str):
+    # write_text_atomic is re-exported from hybridforce.io, imported on first use
+    # (io imports secrets and hashlib; loading a config never writes).
+    if name == "write_text_atomic":
+        from hybridforce.io import write_text_atomic
+
+        return write_text_atomic
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | {"write_text_atomic"})
+
+
+def _close_matches(word: str, options) -> list[str]:
+    """The closest of ``options`` to ``word`` (difflib, imported only for a misspelt key)."""
+    import difflib
+
+    return difflib.get_close_matches(word, options, n=1)
 
 
 #: Contact models a file may name (hybridforce.contact.CONTACT_MODELS; hunt-crossley is non-affine).
@@ -928,7 +950,7 @@ def _check_unknown(
         name = _key_name(key)
         path = f"{prefix}.{name}" if prefix else name
         by_case = [k for k in known if k.lower() == name.lower()]
-        close = by_case or difflib.get_close_matches(name, known, n=1)
+        close = by_case or _close_matches(name, known)
         if close:
             look_alikes.setdefault(close[0], name)
             hint = f"did you mean '{close[0]}'?"
@@ -1043,7 +1065,7 @@ def _check_choice(value: Any, kind: _Choice, path: str, report: _Problems) -> st
         return value
     hint = ""
     if isinstance(value, str):
-        close = difflib.get_close_matches(value, kind.options, n=1)
+        close = _close_matches(value, kind.options)
         hint = f"did you mean {close[0]!r}?" if close else ""
     report.add(path, kind.text, _describe(value), hint)
     return None

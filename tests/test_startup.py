@@ -64,13 +64,23 @@ def test_version_loads_no_scipy_or_matplotlib() -> None:
 
 @pytest.mark.parametrize("args", [[], ["configs/paper_example.yaml"], ["--json"]])
 def test_design_loads_no_scipy_or_matplotlib(args: list[str]) -> None:
-    """``hforce design`` synthesises with :mod:`hybridforce.roots`, not ``scipy.optimize``."""
-    proc = _python("-X", "importtime", "-m", "hybridforce", "design", *args)
+    """``hforce design`` synthesises with :mod:`hybridforce.roots`, not ``scipy.optimize``.
+
+    The modules are read from ``sys.modules`` as the process exits (``-X importtime``
+    does not list a module imported through ``importlib.import_module``).
+    """
+    code = (
+        "import atexit, runpy, sys\n"
+        "atexit.register(lambda: sys.stderr.write('\\nMODULES ' + ' '.join(sorted(sys.modules))))\n"
+        f"sys.argv = ['hforce', 'design', *{args!r}]\n"
+        "runpy.run_module('hybridforce', run_name='__main__')\n"
+    )
+    proc = _python("-c", code)
     assert proc.returncode == 0, proc.stderr
     assert "r_max" in proc.stdout  # the design was computed and printed
-    imported = _imported(proc.stderr)
-    assert {"hybridforce.design", "hybridforce.certify"} <= imported
-    assert not _heavy(imported), f"hforce design imported {_heavy(imported)[:10]}"
+    loaded = set(proc.stderr.rsplit("MODULES ", 1)[1].split())
+    assert {"hybridforce.design", "hybridforce.certify", "hybridforce.roots"} <= loaded
+    assert not _heavy(loaded), f"hforce design loaded {_heavy(loaded)[:10]}"
 
 
 @pytest.mark.parametrize("first", ["", "import hybridforce.verify", "import hybridforce.design"])
