@@ -15,7 +15,7 @@ import re
 import sys
 from enum import Enum
 from pathlib import Path
-from typing import TYPE_CHECKING, Optional
+from typing import TYPE_CHECKING, Optional, get_origin
 
 import typer
 import typer.core
@@ -81,6 +81,68 @@ class _Commands(typer.core.TyperGroup):
             _last_resort(f"hforce: error: --scheduler: {e}")
         except _broken_pool() as e:
             _last_resort(f"hforce: error: a worker process died ({e}); try fewer --jobs")
+
+    def parse_args(self, ctx, args):
+        _defer_coercion(self.get_params(ctx))
+        return super().parse_args(ctx, args)
+
+
+class _Command(typer.core.TyperCommand):
+    """A command whose options build typer's coercion only when needed (:class:`_DeferredCoercion`).
+
+    Used by ``hforce design``, whose start-up is a goal (issue 14); the other
+    commands run for seconds, where typer's pydantic import does not count.
+    """
+
+    def parse_args(self, ctx, args):
+        _defer_coercion(self.get_params(ctx))
+        return super().parse_args(ctx, args)
+
+
+class _DeferredCoercion:
+    """typer's coercion of one parameter's value, built only for a value that needs it.
+
+    typer 0.2x coerces every non-flag parameter through a pydantic TypeAdapter
+    that it builds, importing pydantic (about 70 ms, more than the rest of
+    ``hforce design``), even for an option that was not given. This returns
+    what typer's coercion returns in the two cases that need no adapter: an
+    absent value is None, and a value that the parameter's ``parser`` accepts
+    is the parser's result (typer's adapter for a parser passes that result
+    through unchanged). Everything else, a parser's ValueError included (for
+    typer's own message), goes to typer's coercion, built then.
+    """
+
+    def coerce(self, value, param, ctx):
+        if not (param.multiple or param.nargs == -1):
+            if value is None:
+                return None
+            desc = param.type_descriptor
+            parser = desc.parameter_info.parser
+            plain = desc.file_annotation is None and get_origin(desc.annotation) not in (
+                list,
+                tuple,
+            )
+            if parser is not None and plain:
+                try:
+                    return parser(value)
+                except (ValueError, AssertionError):
+                    pass
+        param._runtime_param = None
+        return param.get_runtime_param().coerce(value, param=param, ctx=ctx)
+
+
+def _defer_coercion(params) -> None:
+    """Give each typer parameter not yet coerced a :class:`_DeferredCoercion`.
+
+    A typer without these internals (older or newer than 0.2x) is left as it is.
+    """
+    for param in params:
+        if (
+            getattr(param, "_runtime_param", ...) is None
+            and hasattr(param, "get_runtime_param")
+            and hasattr(param, "type_descriptor")
+        ):
+            param._runtime_param = _DeferredCoercion()
 
 
 def _broken_pool():
@@ -551,7 +613,9 @@ def _load_design(config: Optional[Path]):
 
 
 @app.command(
-    "design", short_help="Section V synthesis from k_c, b_c, f_c^d, and every check it relies on."
+    "design",
+    cls=_Command,
+    short_help="Section V synthesis from k_c, b_c, f_c^d, and every check it relies on.",
 )
 def design_cmd(
     config: Optional[Path] = ConfigArg,

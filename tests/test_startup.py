@@ -117,3 +117,58 @@ def test_ivp_method_still_dispatches_to_the_reference_module() -> None:
     proc = _python("-c", code)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["ivp", "True"]
+
+
+def test_design_loads_no_pydantic() -> None:
+    """typer 0.2x coerces options with pydantic; ``hforce design`` defers that until needed."""
+    proc = _python("-X", "importtime", "-m", "hybridforce", "design", "configs/paper_example.yaml")
+    assert proc.returncode == 0, proc.stderr
+    imported = _imported(proc.stderr)
+    assert "hybridforce.design" in imported
+    assert not [n for n in imported if n.split(".", 1)[0] == "pydantic"]
+
+
+def _design_params():
+    """The design command's click parameters, its help option included, and a context."""
+    import typer.main
+
+    from hybridforce.cli import app
+
+    group = typer.main.get_command(app)
+    ctx = group.make_context("hforce", ["design"], resilient_parsing=True)
+    cmd = group.get_command(ctx, "design")
+    sub = cmd.make_context("design", [], parent=ctx, resilient_parsing=True)
+    return cmd.get_params(sub), sub
+
+
+@pytest.mark.parametrize("given", [None, "configs/paper_example.yaml", "", "x y.yaml", True, False])
+def test_deferred_coercion_is_typers_coercion(given) -> None:
+    """Each design parameter coerces a value (or raises) as typer's own coercion does."""
+    import typer.core
+
+    from hybridforce.cli import _DeferredCoercion
+
+    _TyperParameter = getattr(typer.core, "_TyperParameter", None)
+    if not hasattr(_TyperParameter, "get_runtime_param"):
+        pytest.skip("this typer coerces without pydantic: nothing is deferred")
+    params, ctx = _design_params()
+    checked = 0
+    for param in params:
+        if not isinstance(param, _TyperParameter):
+            continue
+        if (
+            isinstance(given, bool) != (param.type_descriptor.annotation is bool)
+            and given is not None
+        ):
+            continue
+        outcomes = []
+        for coercion in (_DeferredCoercion(), None):
+            param._runtime_param = coercion
+            try:
+                outcomes.append(("value", param.process_value(ctx, given)))
+            except Exception as e:  # typer.BadParameter, from its vendored click
+                outcomes.append(("error", type(e), str(e)))
+        param._runtime_param = None
+        assert outcomes[0] == outcomes[1], param.name
+        checked += 1
+    assert checked >= 2
