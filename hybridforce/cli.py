@@ -1706,6 +1706,12 @@ def basin_cmd(
 
 def main() -> None:
     """Entry point of the ``hforce`` console script."""
+    # The modules imported so far (numpy, typer, this one) live as long as the process:
+    # exempt them from every garbage collection that the command's own imports and work
+    # trigger (about 15 ms of ``hforce design``; benchmarks/run.py --startup).
+    import gc
+
+    gc.freeze()
     app(prog_name="hforce")
 
 
