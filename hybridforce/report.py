@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import csv
 import io
-import json
 import math
 from collections.abc import Iterable, Sequence
 from typing import Any
@@ -37,6 +35,8 @@ def jsonable(obj: Any) -> Any:
 
 def to_json(obj: Any) -> str:
     """One JSON document (strict: no NaN), for stdout."""
+    import json  # here, not at the top: the text tables need neither json nor csv
+
     return json.dumps(jsonable(obj), indent=2, allow_nan=False)
 
 
@@ -402,6 +402,8 @@ def simulation_tables(r, plain: bool = False, x2_star: float | None = None) -> l
 
 def csv_text(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
     """CSV text with a header row; floats with repr precision, None as empty."""
+    import csv
+
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(header)
@@ -901,6 +903,8 @@ def html_report(dossier, command: str, version: str) -> str:
     str
         The page: inline CSS, images as data URIs, no external reference.
     """
+    import json
+
     d, run, rep = dossier.design, dossier.run, dossier.verify
     parts = [
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
