@@ -22,7 +22,7 @@ every command needs (goal: at most 1.5x). ``python benchmarks/run.py
 --startup`` runs only that part.
 
 Keys of the JSON document: ``reference``, ``startup.{baseline_s, version_s,
-design_s, version_ratio, design_ratio}``, ``simulate.{exact_per_run_s,
+design_s, design_file_s, version_ratio, design_ratio, design_file_ratio}``, ``simulate.{exact_per_run_s,
 ivp_per_run_s, speedup}``, ``sweep.{exact_s, ivp_s, speedup, ivp_subset}``,
 ``noise.{runs, per_study_s, per_run_ms}``, ``basin.{grid, seconds}``,
 ``dask.{trajectories, one_process_s, local_cluster_s, speedup, pool_speedup,
@@ -123,7 +123,11 @@ STARTUP_COMMANDS = {
     ),
     "version": (["-m", "hybridforce", "--version"], "python -m hybridforce --version"),
     "design": (["-m", "hybridforce", "design"], "python -m hybridforce design"),
-    # not a goal: the floor under design, which needs scipy.optimize for its synthesis
+    "design_file": (
+        ["-m", "hybridforce", "design", "configs/paper_example.yaml"],
+        "python -m hybridforce design configs/paper_example.yaml",
+    ),
+    # not a goal: the floor design had while it imported scipy.optimize (before roots.py)
     "baseline_scipy": (
         ["-c", "import numpy, yaml, typer, rich, scipy.optimize"],
         'python -c "import numpy, yaml, typer, rich, scipy.optimize"',
@@ -189,11 +193,12 @@ def bench_startup(ref: float, quick: bool) -> dict:
         out[f"{name}_s"] = med
         log(f"  {what}: median of {STARTUP_RUNS}: {med:.3f} s, min {min(times):.3f} s (exit {rc})")
     base, base_min = out["baseline_s"], commands["baseline"]["min_s"]
-    for name in ("version", "design", "baseline_scipy"):
+    for name in ("version", "design", "design_file", "baseline_scipy"):
         out[f"{name}_ratio"] = out[f"{name}_s"] / base
         # less sensitive to other load on the machine than the ratio of medians
         commands[name]["ratio_of_min"] = commands[name]["min_s"] / base_min
-    out["meets_goal"] = {n: out[f"{n}_ratio"] <= STARTUP_GOAL for n in ("version", "design")}
+    goals = ("version", "design", "design_file")
+    out["meets_goal"] = {n: out[f"{n}_ratio"] <= STARTUP_GOAL for n in goals}
     out["commands"] = commands
     out["in_reference_units"] = {n: ref_units(out[f"{n}_s"], ref) for n in STARTUP_COMMANDS}
     return out
