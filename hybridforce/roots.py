@@ -204,7 +204,9 @@ def minimize_bounded(
     Parameters
     ----------
     f : callable
-        A function of one float returning a float.
+        A function of one float returning a float. It is called with Python
+        floats (scipy passes numpy float64 from the second call on: the
+        same values, but a float64 divides by zero without raising).
     bounds : (float, float)
         Finite bounds (x1, x2), x1 <= x2.
     xatol : float
