@@ -8,23 +8,48 @@ usage. Data goes to stdout, progress and errors to stderr.
 from __future__ import annotations
 
 import contextlib
+import importlib
 import math
 import os
 import re
 import sys
 from enum import Enum
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Optional, get_origin
 
 import typer
 import typer.core
-from rich.console import Console
 
-from . import report
-from .config import SUPPORTED_RANGES, load_config
 from .contact import CONTACT_MODELS
 from .errors import ClusterError, ConfigError, UsageError
 from .laws import LAWS
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+
+class _OnFirstUse:
+    """A module imported on first attribute access: ``hforce --version`` needs none of it.
+
+    :mod:`hybridforce.report` (rich.table, json, csv) and :mod:`hybridforce.config`
+    are for the commands' bodies; importing them with this module would add to
+    every start-up (tests/test_startup.py, ``benchmarks/run.py --startup``).
+    """
+
+    def __init__(self, name: str) -> None:
+        self._name = name
+
+    def __getattr__(self, attr: str):
+        return getattr(importlib.import_module(self._name), attr)
+
+
+report = _OnFirstUse("hybridforce.report")
+_config = _OnFirstUse("hybridforce.config")
+
+
+def load_config(*args, **kwargs):
+    """:func:`hybridforce.config.load_config`, importing the module on first use."""
+    return _config.load_config(*args, **kwargs)
 
 
 class _Commands(typer.core.TyperGroup):
@@ -57,11 +82,74 @@ class _Commands(typer.core.TyperGroup):
         except _broken_pool() as e:
             _last_resort(f"hforce: error: a worker process died ({e}); try fewer --jobs")
 
+    def parse_args(self, ctx, args):
+        _defer_coercion(self.get_params(ctx))
+        return super().parse_args(ctx, args)
+
+
+class _Command(typer.core.TyperCommand):
+    """A command whose options build typer's coercion only when needed (:class:`_DeferredCoercion`).
+
+    Used by ``hforce design``, whose start-up is a goal (issue 14); the other
+    commands run for seconds, where typer's pydantic import does not count.
+    """
+
+    def parse_args(self, ctx, args):
+        _defer_coercion(self.get_params(ctx))
+        return super().parse_args(ctx, args)
+
+
+class _DeferredCoercion:
+    """typer's coercion of one parameter's value, built only for a value that needs it.
+
+    typer 0.2x coerces every non-flag parameter through a pydantic TypeAdapter
+    that it builds, importing pydantic (about 70 ms, more than the rest of
+    ``hforce design``), even for an option that was not given. This returns
+    what typer's coercion returns in the two cases that need no adapter: an
+    absent value is None, and a value that the parameter's ``parser`` accepts
+    is the parser's result (typer's adapter for a parser passes that result
+    through unchanged). Everything else, a parser's ValueError included (for
+    typer's own message), goes to typer's coercion, built then.
+    """
+
+    def coerce(self, value, param, ctx):
+        if not (param.multiple or param.nargs == -1):
+            if value is None:
+                return None
+            desc = param.type_descriptor
+            parser = desc.parameter_info.parser
+            plain = desc.file_annotation is None and get_origin(desc.annotation) not in (
+                list,
+                tuple,
+            )
+            if parser is not None and plain:
+                try:
+                    return parser(value)
+                except (ValueError, AssertionError):
+                    pass
+        param._runtime_param = None
+        return param.get_runtime_param().coerce(value, param=param, ctx=ctx)
+
+
+def _defer_coercion(params) -> None:
+    """Give each typer parameter not yet coerced a :class:`_DeferredCoercion`.
+
+    A typer without these internals (older or newer than 0.2x) is left as it is.
+    """
+    for param in params:
+        if (
+            getattr(param, "_runtime_param", ...) is None
+            and hasattr(param, "get_runtime_param")
+            and hasattr(param, "type_descriptor")
+        ):
+            param._runtime_param = _DeferredCoercion()
+
 
 def _broken_pool():
-    from concurrent.futures.process import BrokenProcessPool
-
-    return BrokenProcessPool
+    # Evaluated whenever an exception leaves a command, typer.Exit included: without a
+    # process pool (concurrent.futures.process never imported) none can have broken.
+    process = sys.modules.get("concurrent.futures.process")
+    return process.BrokenProcessPool if process is not None else ()
 
 
 def _last_resort(message: str) -> None:
@@ -129,6 +217,8 @@ class BasinMethod(str, Enum):
 
 
 def _stdout() -> Console:
+    from rich.console import Console
+
     c = Console(highlight=False)
     if not c.is_terminal:
         c = Console(highlight=False, width=200, no_color=True, emoji=False)
@@ -136,6 +226,8 @@ def _stdout() -> Console:
 
 
 def _stderr() -> Console:
+    from rich.console import Console
+
     return Console(stderr=True, highlight=False)
 
 
@@ -521,7 +613,9 @@ def _load_design(config: Optional[Path]):
 
 
 @app.command(
-    "design", short_help="Section V synthesis from k_c, b_c, f_c^d, and every check it relies on."
+    "design",
+    cls=_Command,
+    short_help="Section V synthesis from k_c, b_c, f_c^d, and every check it relies on.",
 )
 def design_cmd(
     config: Optional[Path] = ConfigArg,
@@ -561,7 +655,9 @@ def design_cmd(
         cfg = load_config(config)
     if cfg.box is not None:
         _robust_design(cfg, json_, output)
-    d = _load_design(config)
+    from .design import design
+
+    d = design(cfg)  # one surface: what _load_design(config) gives, without reading the file again
     if output is not None:
         from .config import dump_config_yaml
 
@@ -1045,7 +1141,7 @@ def sweep_cmd(
             k_cs = sw.parse_kc(spec, npts)
     except ValueError as e:
         raise _fail(f"hforce: error: --kc: {e}") from None
-    low, high = SUPPORTED_RANGES["environment.k_c"]
+    low, high = _config.SUPPORTED_RANGES["environment.k_c"]
     outside = [k for k in k_cs if not low <= k <= high]
     if outside:
         raise _fail(
@@ -1611,6 +1707,12 @@ def basin_cmd(
 
 def main() -> None:
     """Entry point of the ``hforce`` console script."""
+    # The modules imported so far (numpy, typer, this one) live as long as the process:
+    # exempt them from every garbage collection that the command's own imports and work
+    # trigger (about 15 ms of ``hforce design``; benchmarks/run.py --startup).
+    import gc
+
+    gc.freeze()
     app(prog_name="hforce")
 
 
