@@ -496,7 +496,7 @@ def bench_sampled(ref: float, quick: bool) -> dict:
         best[name] = best[name + "_cold"] = math.inf
     for _ in range(k):
         t0 = time.perf_counter()
-        simulate(p, x0, t_max=10.0, dense=False)
+        simulate(p, x0, t_max=10.0, dense=False).metrics  # noqa: B018 (built on first access; a robot run builds its own)
         best["exact"] = min(best["exact"], time.perf_counter() - t0)
         for name, robot in robots.items():
             sampled._MEMO.clear()

@@ -54,6 +54,7 @@ __all__ = [
     "position_lyapunov_value",
     "safe_level",
     "start_outside",
+    "switch_time",
 ]
 
 #: Relative slack on V_F/r_max <= 1 at the switch: rounding, not physics.
@@ -457,21 +458,47 @@ def impact(p: LoopParams, P: np.ndarray, r_max: float, v: float) -> Impact:
     """
     model = KelvinVoigt(p.k_c, p.b_c)
     T = _horizon(p)
-    if p.b_c * v >= p.gamma2:  # arrives inside D_0: the jump happens at the impact
-        x, up = (0.0, v), 0.0
+    up = switch_time(p, v)
+    if not math.isfinite(up):
+        return Impact(v, None, math.inf, math.nan)
+    if up == 0.0:
+        x = (0.0, v)
     else:
-        fp = piece_flow(kappa_P(p), model, True, p.mass)
-        up = first_up_root(fp, 0.0, v, Guard(p.k_c, p.b_c, -p.gamma2, "jump"), T)
-        if up is None:
-            return Impact(v, None, math.inf, math.nan)
-        release = first_up_root(fp, 0.0, v, Guard(-1.0, 0.0, 0.0, "release"), up)
-        if release is not None and release < up:
-            return Impact(v, None, math.inf, math.nan)
-        x = flow_state(fp, 0.0, v, up)
+        x = flow_state(piece_flow(kappa_P(p), model, True, p.mass), 0.0, v, up)
     ratio = lyapunov_value(P, p.x1_F, *x) / r_max
     ff = piece_flow(kappa_F(p), model, True, p.mass)
     peak = max(p.gamma2, extremes(ff, x[0], x[1], p.k_c, p.b_c, 0.0, T)[1])
     return Impact(v, x, ratio, peak, up)
+
+
+def switch_time(p: LoopParams, v: float) -> float:
+    """Time (s) from the impact (0, v) under kappa_P in contact to the switch on ell_gamma2 (:func:`impact`'s).
+
+    0 when b_c v >= gamma2 (the jump happens at the impact), ``inf`` when the
+    flow leaves the surface first or never reaches gamma2 within the horizon.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop.
+    v : float
+        Impact velocity (mm/s), >= 0.
+
+    Returns
+    -------
+    float
+        The time (s).
+    """
+    if p.b_c * v >= p.gamma2:  # arrives inside D_0
+        return 0.0
+    fp = piece_flow(kappa_P(p), KelvinVoigt(p.k_c, p.b_c), True, p.mass)
+    up = first_up_root(fp, 0.0, v, Guard(p.k_c, p.b_c, -p.gamma2, "jump"), _horizon(p))
+    if up is None:
+        return math.inf
+    release = first_up_root(fp, 0.0, v, Guard(-1.0, 0.0, 0.0, "release"), up)
+    if release is not None and release < up:
+        return math.inf
+    return up
 
 
 @dataclass(frozen=True)

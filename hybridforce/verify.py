@@ -54,7 +54,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .batch import TERMINATIONS
-from .certify import SWITCH_TOL, free_flight, impact, lyapunov_value, safe_level
+from .certify import SWITCH_TOL, free_flight, lyapunov_value, safe_level, switch_time
 from .config import Config
 from .contact import KelvinVoigt
 from .design import CHECK_SWITCH, Check, Design, design
@@ -574,7 +574,7 @@ def _certified_loop(d: Design):
 
 def _switch_time(d: Design, v: float) -> float:
     """Time (s) from the impact (0, v) to the switch to kappa_F (0 when it never switches)."""
-    t = impact(_certified_loop(d), d.P_f, d.r_max, v).t_switch
+    t = switch_time(_certified_loop(d), v)
     return t if math.isfinite(t) else 0.0
 
 
