@@ -225,6 +225,16 @@ def _stdout() -> Console:
     return c
 
 
+def _emit(json_: bool, doc, tables) -> None:
+    """A result on stdout: ``doc()``'s JSON with ``--json``, else ``tables(plain)``, plain off a terminal."""
+    if json_:
+        sys.stdout.write(report.to_json(doc()) + "\n")
+        return
+    out = _stdout()
+    for t in tables(not out.is_terminal):
+        out.print(t)
+
+
 def _stderr() -> Console:
     from rich.console import Console
 
@@ -715,12 +725,7 @@ def _robust_design(cfg, json_: bool, output) -> None:
         r = robust_design(cfg, progress=advance)
     finally:
         close()
-    if json_:
-        sys.stdout.write(report.to_json(r.to_dict()) + "\n")
-    else:
-        out = _stdout()
-        for t in report.robust_tables(r, plain=not out.is_terminal):
-            out.print(t)
+    _emit(json_, r.to_dict, lambda plain: report.robust_tables(r, plain=plain))
     raise typer.Exit(0 if r.ok else 1)
 
 
@@ -894,12 +899,9 @@ def simulate_cmd(
         # the noise-free run is drawn beside a noisy one only (without noise r is that run)
         ref = clean if clean is not r else None
         _plot(plot_file, lambda path: r.plot(path, design=d, noise_free=ref))
-    if json_:
-        sys.stdout.write(report.to_json(r.to_dict()) + "\n")
-    else:
-        out = _stdout()
-        for t in report.simulation_tables(r, plain=not out.is_terminal, x2_star=d.x2_star):
-            out.print(t)
+    _emit(
+        json_, r.to_dict, lambda plain: report.simulation_tables(r, plain=plain, x2_star=d.x2_star)
+    )
     m = r.metrics
     bad = (
         m.bounced
@@ -1429,12 +1431,9 @@ def verify_cmd(
                 cfg, impacts=impacts, starts=starts, t_max=t_max, law=law.value, progress=advance,
                 executor=ex,
             )  # fmt: skip
-        if json_:
-            sys.stdout.write(report.to_json(rb.to_dict()) + "\n")
-        else:
-            out = _stdout()
-            for t in report.robust_tables(rb, plain=not out.is_terminal, command="verify"):
-                out.print(t)
+        _emit(
+            json_, rb.to_dict, lambda plain: report.robust_tables(rb, plain=plain, command="verify")
+        )
         raise typer.Exit(0 if rb.ok else 1)
     stages = _StageProgress()
     try:
@@ -1445,12 +1444,7 @@ def verify_cmd(
             )  # fmt: skip
     finally:
         stages.close()
-    if json_:
-        sys.stdout.write(report.to_json(rep.to_dict()) + "\n")
-    else:
-        out = _stdout()
-        for t in report.verify_tables(rep, plain=not out.is_terminal):
-            out.print(t)
+    _emit(json_, rep.to_dict, lambda plain: report.verify_tables(rep, plain=plain))
     raise typer.Exit(0 if rep.ok else 1)
 
 
