@@ -40,9 +40,10 @@ same process) and after, with the wall time per run of both.
 (hybridforce/batch.py) against the scalar engine in the same run: basin per
 start (the same grid through ``basin._row``, the scalar reference, and
 through ``basin.basin``, batched), the 800 x 800 grid, the sweep per row
-(``analysis.frontier`` on the scalar test, search by search, against
-``analysis.frontiers``, every search of the table at once on the batched
-engine; identical frontiers), and the cost per piece per
+(``analysis.frontier`` on the scalar engine, search by search, against
+``analysis.frontiers``, every scan of the table at once on the batched
+engine, both refining by aimed runs; identical frontiers; against the
+bisection at ``CALLS_BEFORE``, overlapping brackets), and the cost per piece per
 trajectory beside its physical limit (the closed-form evaluations per piece
 the engine performed, times the cost of one evaluation per array element).
 """
@@ -73,7 +74,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 
 from hybridforce import paper  # noqa: E402
-from hybridforce.analysis import bounced, certified_distance, frontier, stop_for  # noqa: E402
+from hybridforce.analysis import (  # noqa: E402
+    bounce_runs,
+    bounced,
+    certified_distance,
+    frontier,
+    stop_for,
+)
 from hybridforce.config import Config, ControllerSpec, Environment, Setpoint  # noqa: E402
 from hybridforce.design import design  # noqa: E402
 from hybridforce.simulate import simulate  # noqa: E402
@@ -568,8 +575,9 @@ def frontier_runs(opts: SweepOptions) -> list[tuple]:
                 return bounced(r, opts.bounce)
 
             rec = _Recorder(test)
-            frontier(rec, dc, opts.search_range)
-            out += [(spec.k_c, p, law, stop, dist) for dist in rec.calls]
+            aimed = _Recorder(bounce_runs(d, law, opts.contact, opts.t_max))
+            frontier(rec, dc, opts.search_range, run_at=aimed)
+            out += [(spec.k_c, p, law, stop, dist) for dist in rec.calls + aimed.calls]
     return out
 
 
@@ -917,10 +925,11 @@ def bench_batch(ref: float, quick: bool) -> dict:
     def scalar_frontiers():
         return [
             frontier(
-                bounce_test(dd, law, opts.contact, opts.t_max, opts.bounce), sc, opts.search_range
+                bounce_test(dd, law, opts.contact, opts.t_max, opts.bounce), sc, opts.search_range,
+                run_at=bounce_runs(dd, law, opts.contact, opts.t_max),
             )
             for dd, law, sc in searches
-        ]
+        ]  # fmt: skip
 
     def batched_frontiers():
         return frontiers(searches, opts.contact, opts.t_max, opts.search_range)
@@ -958,8 +967,16 @@ def bench_batch(ref: float, quick: bool) -> dict:
 
     want = [(f.clean, f.first_bounce, f.runs) for f in scalar_frontiers()]
     same = want == [(f.clean, f.first_bounce, f.runs) for f in batched_frontiers()]
+
+    def overlap(o, n) -> bool:
+        """The bisection's bracket at CALLS_BEFORE and today's aimed one: the same scan, overlapping brackets."""
+        if o.first_bounce is None or n[1] is None:
+            return o.first_bounce is None and n[1] is None and o.clean == n[0]
+        return n[0] < o.first_bounce and o.clean < n[1]
+
+    agree = None
     if old_frontiers is not None:
-        same = same and want == [(f.clean, f.first_bounce, f.runs) for f in old_frontiers()]
+        agree = all(overlap(o, n) for o, n in zip(old_frontiers(), want))
     k = 3 if quick else 7
     t_s = t_b = t_o = math.inf
     for _ in range(k):  # in turns, so that a change of load falls on all
@@ -971,7 +988,7 @@ def bench_batch(ref: float, quick: bool) -> dict:
     log(
         f"  batch sweep: {per * t_s:.1f} ms/row scalar, {per * t_b:.1f} ms/row batched "
         f"({t_s / t_b:.2f}x); scalar at {CALLS_BEFORE} {per * t_o:.1f} ms/row ({t_o / t_b:.2f}x); "
-        f"frontiers identical: {same}"
+        f"frontiers identical: {same}; brackets agree with {CALLS_BEFORE}'s: {agree}"
     )
     out["sweep"] = {
         "rows": len(specs),
@@ -983,6 +1000,7 @@ def bench_batch(ref: float, quick: bool) -> dict:
         "speedup_against_before": t_o / t_b if math.isfinite(t_o) else None,
         "goal": ">= 10x",
         "frontiers_identical": same,
+        "brackets_agree_with_before": agree,
     }
     out["verify"] = _bench_verify(quick)
     out["in_reference_units"] = {"basin_batch_per_start": ref_units(batch_per_start, ref)}

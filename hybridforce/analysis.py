@@ -5,12 +5,14 @@
   the admissible impact velocity x2* (method.md §6, "certified").
 * :func:`frontier` — the far end of the largest no-bounce interval [-d, 0)
   (method.md §6, "simulated"). The set of bouncing starts is not an interval, so
-  the search scans outward first and refines only the first bracket it finds.
+  the search scans outward first and refines only the first bracket it finds:
+  by bisection on verdicts, or, given the runs themselves (:func:`bounce_runs`),
+  by :func:`refine` on the margin of the guard where the bracket's two runs part
+  (:func:`parting_margins`), in a handful of runs instead of about twenty.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -18,6 +20,8 @@ import numpy as np
 
 from .certify import certified_distance as _certified_distance
 from .certify import free_flight_impact, safe_level
+from .engine import EventLoop, as_contact_model
+from .exact import ExactLoop, guard_critical
 from .laws import switching_law
 from .model import LoopParams
 from .simulate import StopInside, simulate, verdict
@@ -25,6 +29,7 @@ from .simulate import StopInside, simulate, verdict
 __all__ = [
     "BOUNCE_DEFINITIONS",
     "Frontier",
+    "bounce_runs",
     "bounce_test",
     "bounced",
     "certified_distance",
@@ -32,6 +37,8 @@ __all__ = [
     "frontier",
     "frontier_batch",
     "frontiers",
+    "parting_margins",
+    "refine",
     "safe_level",
     "sampled_bounce_test",
     "scan_points",
@@ -147,6 +154,187 @@ def bounce_test(
     return test
 
 
+def bounce_runs(
+    design, law: str = "hybrid", contact="kelvin-voigt", t_max: float = 10.0
+) -> Callable[[float], EventLoop] | None:
+    """A function d -> the finished exact run from (-d, 0), q0 = 0: :func:`bounce_test`'s run, kept whole.
+
+    Its verdict (``run.bounces > 0``) is :func:`bounce_test`'s with the
+    ``x1`` definition; its pieces let :func:`refine` aim. None when the
+    contact model is not affine (no closed form, no exact run).
+
+    Parameters
+    ----------
+    design : Design
+        The design simulated.
+    law : str
+        Registered law.
+    contact : str or ContactModel
+        Registered contact model, by name, or a model instance.
+    t_max : float
+        Length of each run (s).
+
+    Returns
+    -------
+    callable or None
+        d (mm) -> EventLoop, or None.
+    """
+    p = design.loop_params()
+    model = as_contact_model(contact, p)
+    if not model.is_affine:
+        return None
+    stop = stop_for(design, law)
+
+    def run(d: float) -> EventLoop:
+        return ExactLoop.start(p, (-d, 0.0), 0, law, model, t_max, 1000, stop)
+
+    return run
+
+
+def _region(piece) -> tuple:
+    return piece.q, piece.side, piece.contact
+
+
+def _fired(run: EventLoop, i: int):
+    """The guard that ended piece ``i`` of ``run`` (one more piece follows), or None."""
+    pc, nx = run.pieces[i], run.pieces[i + 1]
+    guards = run.model.guards(pc.side, pc.contact) + run.sw.guards(
+        pc.q, pc.side, pc.contact, run.model
+    )
+    if (nx.side, nx.contact) != (pc.side, pc.contact):
+        cand = [
+            g
+            for g in guards
+            if g.kind not in ("jump", "saturation") and (g.side, g.contact) == (nx.side, nx.contact)
+        ]
+    else:
+        cand = [g for g in guards if g.kind == "jump" and g.q == nx.q]
+    if not cand:
+        return None
+    x1, x2 = nx.x0
+    return min(
+        cand,
+        key=lambda g: abs(g.value(x1, x2)) / (abs(g.n1 * x1) + abs(g.n2 * x2) + abs(g.o) or 1.0),
+    )
+
+
+def parting_margins(clean: EventLoop, bounce: EventLoop) -> tuple[float, float] | None:
+    """Signed margins of two exact runs, one clean and one bouncing, at the event where they part.
+
+    The runs follow the same regions and modes up to a piece i; at its end
+    one of them fires a guard g that the other does not (it grazes g, or
+    ends there). Along each run's piece i, ``g`` at the critical point that
+    follows the firing run's crossing is > 0 for the run that fired and < 0
+    for the other; the two values belong to one smooth function of the
+    start, which changes sign at the frontier. Returned as (clean > 0,
+    bounce < 0), or None when the runs part otherwise (both fire, in a
+    different order) or the guard has no critical point there.
+
+    Parameters
+    ----------
+    clean, bounce : EventLoop
+        Finished exact runs (:func:`bounce_runs`), the first clean, the second bouncing.
+
+    Returns
+    -------
+    (float, float) or None
+    """
+    P, Q = clean.pieces, bounce.pieces
+    k = 0
+    while k < len(P) and k < len(Q) and _region(P[k]) == _region(Q[k]):
+        k += 1
+    i = k - 1
+    if i < 0 or (i + 1 < len(P)) == (i + 1 < len(Q)):
+        return None
+    fires, other = (bounce, clean) if i + 1 < len(Q) else (clean, bounce)
+    g = _fired(fires, i)
+    if g is None or not g.linear:
+        return None
+    pf, po = fires.pieces[i], other.pieces[i]
+    n = guard_critical(pf.flow, pf.x0, g, before=pf.t1 - pf.t0)
+    vf = guard_critical(pf.flow, pf.x0, g, n=n)
+    vo = guard_critical(po.flow, po.x0, g, n=n)
+    if vf is None or vo is None or not vf > 0.0 > vo:
+        return None
+    return (-vo, -vf) if fires is bounce else (vf, vo)
+
+
+def refine(
+    at: Callable[[float], object],
+    a: float,
+    b: float,
+    rtol: float,
+    bounced: Callable[[object], bool],
+    margins: Callable[[object, object], tuple[float, float] | None],
+) -> tuple[float, float, int]:
+    """Shrink a bracket [a, b] (a clean or 0, b bouncing) to a relative width rtol, aimed by margins.
+
+    Each step runs one start: where the line through the margins of the
+    bracket's ends (clean > 0, bounce < 0) crosses zero, with the Illinois
+    rule (an end kept twice counts half), at least rtol b / 2.5 inside the
+    bracket so that an accurate aim closes it; the midpoint when the
+    margins are unknown or two steps in a row did not halve the bracket.
+    Every step keeps a verdict-checked bracket, so the result is as sound
+    as bisection's whatever the margins are; with good ones it takes a
+    handful of runs instead of log2(width / (rtol b)).
+
+    Parameters
+    ----------
+    at : callable
+        d -> a run (or any object) at d.
+    a, b : float
+        The bracket: a clean (or 0, the surface, never run), b bouncing.
+    rtol : float
+        Relative width to reach.
+    bounced : callable
+        run -> bool.
+    margins : callable
+        (clean run, bouncing run) -> (m_clean > 0, m_bounce < 0) or None.
+
+    Returns
+    -------
+    (float, float, int)
+        The final bracket (clean, bouncing) and the runs made.
+    """
+    ra = at(a) if a > 0.0 else None
+    rb = at(b)
+    runs = 1 + (ra is not None)
+    if not bounced(rb) or (ra is not None and bounced(ra)):
+        raise ValueError(f"[{a}, {b}] is not a bracket: its ends' verdicts are not clean, bouncing")
+    slow = 0  # steps in a row that did not halve the bracket
+    last = 0  # the end the last step replaced: -1 clean, +1 bouncing
+    weight = 1.0
+    while b - a > rtol * b:
+        w0 = b - a
+        m = margins(ra, rb) if ra is not None and slow < 3 else None
+        if m is None:
+            x, slow = 0.5 * (a + b), 0
+        else:
+            ma, mb = m
+            if last == 1:
+                ma *= weight
+            elif last == -1:
+                mb *= weight
+            x = a + (b - a) * (ma / (ma - mb))
+        delta = 0.4 * rtol * b
+        x = min(max(x, a + delta), b - delta)
+        r = at(x)
+        runs += 1
+        side = 1 if bounced(r) else -1
+        weight = weight * 0.5 if side == last else 1.0
+        last = side
+        if side == 1:
+            b, rb = x, r
+        else:
+            a, ra = x, r
+        slow = slow + 1 if b - a > 0.5 * w0 else 0
+    return a, b, runs
+
+
+def _did_bounce(run: EventLoop) -> bool:
+    return run.bounces > 0
+
+
 @dataclass(frozen=True)
 class Frontier:
     """Result of a frontier search along the x1 axis (distances in mm, > 0).
@@ -168,6 +356,7 @@ def frontier(
     search_range: float = 100.0,
     growth: float = 0.02,
     rtol: float = 1e-7,
+    run_at: Callable[[float], EventLoop] | None = None,
 ) -> Frontier:
     """Search outward from the surface for the first bouncing start, then refine.
 
@@ -185,6 +374,10 @@ def frontier(
         than this fraction of their distance can be stepped over.
     rtol : float
         Relative width of the final bracket [clean, first_bounce].
+    run_at : callable, optional
+        d -> the exact run (:func:`bounce_runs`, whose verdict is
+        ``bounces``'): the bracket is refined by :func:`refine` on
+        :func:`parting_margins`. Without it, by bisection.
 
     Returns
     -------
@@ -207,7 +400,16 @@ def frontier(
         d = min(search_range, d + max(h0, growth * d))
     if hit is None:
         return Frontier(search_range, None, runs, search_range)
-    a, b = last_clean, hit
+    if run_at is None:
+        a, b, n = _bisect(bounces, last_clean, hit, rtol)
+    else:
+        a, b, n = refine(run_at, last_clean, hit, rtol, _did_bounce, parting_margins)
+    return Frontier(a, b, runs + n, search_range)
+
+
+def _bisect(bounces: Callable[[float], bool], a: float, b: float, rtol: float):
+    """Bisection of the bracket [a, b] to a relative width rtol: (a, b, runs)."""
+    runs = 0
     while b - a > rtol * b:
         m = 0.5 * (a + b)
         runs += 1
@@ -215,26 +417,7 @@ def frontier(
             b = m
         else:
             a = m
-    return Frontier(a, b, runs, search_range)
-
-
-def _midpoints(a: float, b: float, rtol: float, depth: int) -> list[float]:
-    """Every midpoint the next ``depth`` steps of :func:`frontier`'s bisection of [a, b] could ask about."""
-    mids: list[float] = []
-    level = [(a, b)]
-    for _ in range(depth):
-        nxt = []
-        for lo, hi in level:
-            if hi - lo > rtol * hi:
-                m = 0.5 * (lo + hi)
-                mids.append(m)
-                nxt += [(lo, m), (m, hi)]
-        level = nxt
-    return mids
-
-
-#: Lanes a batch of :func:`frontiers`' bisection aims at: more levels per batch below it, fewer above.
-BISECTION_LANES = 2048
+    return a, b, runs
 
 
 def frontiers(
@@ -244,18 +427,18 @@ def frontiers(
     search_range: float = 100.0,
     growth: float = 0.02,
     rtol: float = 1e-7,
-    depth: int | None = None,
 ) -> list[Frontier]:
-    """:func:`frontier` of :func:`bounce_test` (``x1`` definition) for many searches at once, the same results.
+    """:func:`frontier` of :func:`bounce_test` (``x1`` definition) and :func:`bounce_runs` for many searches, the same results.
 
     Every search's outward scan is known in advance, so the scans of all the
     searches of one law run as one batch of the batched engine (one lane per
-    start, each with its own design; a lane ends at its first bounce), and
-    the bisections of all the brackets advance together, ``depth`` levels
-    per batch (every midpoint the next ``depth`` steps could ask about).
-    With the batched engine's verdicts equal to the scalar engine's (they
-    are: lanes whose decisions are within rounding of zero rerun on it),
-    each result is :func:`frontier`'s bit for bit, ``runs`` included.
+    start, each with its own design; a lane ends at its first bounce). Each
+    bracket is then refined as :func:`frontier` refines it, by
+    :func:`refine` on the scalar engine: a handful of runs, each aimed by
+    the last. With the batched engine's verdicts equal to the scalar
+    engine's (they are: lanes whose decisions are within rounding of zero
+    rerun on it), each result is :func:`frontier`'s bit for bit, ``runs``
+    included. A contact model that is not affine is refined by bisection.
 
     Parameters
     ----------
@@ -267,74 +450,40 @@ def frontiers(
         Length of each run (s).
     search_range, growth, rtol : float
         As :func:`frontier`.
-    depth : int, optional
-        Bisection levels per batch (>= 1); by default as many as keep a
-        batch near :data:`BISECTION_LANES` lanes, between 2 and 6.
 
     Returns
     -------
     list of Frontier, in the order of ``searches``.
     """
-    searches = list(searches)
-    out: list[Frontier] = [None] * len(searches)  # type: ignore[list-item]
-    for law in dict.fromkeys(s[1] for s in searches):
-        idx = [i for i, s in enumerate(searches) if s[1] == law]
-        done = _frontiers_of_law(
-            [searches[i] for i in idx], law, contact, t_max, search_range, growth, rtol, depth
-        )
-        for i, f in zip(idx, done):
-            out[i] = f
-    return out
-
-
-def _frontiers_of_law(searches, law, contact, t_max, search_range, growth, rtol, depth):
-    """:func:`frontiers` for searches of one law (one batch per step, across the searches)."""
     from .batch import run_batch
 
-    loops = [s[0].loop_params() for s in searches]
-    stops = [stop_for(s[0], law) for s in searches]
-
-    def verdicts(ks: list[int], ds: list[np.ndarray]) -> list[np.ndarray]:
-        """Bounced or not, for the distances ``ds[n]`` of search ``ks[n]``: one batch."""
-        which = np.concatenate([np.full(d.size, k) for k, d in zip(ks, ds)])
-        d = np.concatenate(ds)
-        x0 = np.column_stack([-d, np.zeros(d.size)])
-        b = run_batch(
-            loops, x0, 0, law=law, contact=contact, t_max=t_max, stop=stops, which=which,
-            until_bounce=True,
-        ).bounced  # fmt: skip
-        return np.split(b, np.cumsum([x.size for x in ds])[:-1])
-
+    searches = list(searches)
     out: list[Frontier] = [None] * len(searches)  # type: ignore[list-item]
     pts = [scan_points(s[2], search_range, growth) for s in searches]
-    brackets = {}
-    for k, (p, b) in enumerate(zip(pts, verdicts(list(range(len(pts))), pts))):
+    verdicts: list[np.ndarray] = [None] * len(searches)  # type: ignore[list-item]
+    for law in dict.fromkeys(s[1] for s in searches):
+        idx = [i for i, s in enumerate(searches) if s[1] == law]
+        which = np.concatenate([np.full(pts[i].size, n) for n, i in enumerate(idx)])
+        d = np.concatenate([pts[i] for i in idx])
+        b = run_batch(
+            [searches[i][0].loop_params() for i in idx], np.column_stack([-d, np.zeros(d.size)]),
+            0, law=law, contact=contact, t_max=t_max, stop=[stop_for(searches[i][0], law) for i in idx],
+            which=which, until_bounce=True,
+        ).bounced  # fmt: skip
+        for i, v in zip(idx, np.split(b, np.cumsum([pts[i].size for i in idx])[:-1])):
+            verdicts[i] = v
+    for k, ((design, law, _), p, b) in enumerate(zip(searches, pts, verdicts)):
         if not b.any():
             out[k] = Frontier(search_range, None, len(p), search_range)
             continue
         j = int(np.argmax(b))
-        brackets[k] = (float(p[j - 1]) if j else 0.0, float(p[j]), j + 1)
-    while brackets:
-        ks = list(brackets)
-        levels = depth or min(6, max(2, int(math.log2(BISECTION_LANES / len(ks) + 1))))
-        mids = [_midpoints(*brackets[k][:2], rtol, levels) for k in ks]
-        for k, m, b in zip(ks, mids, verdicts(ks, [np.array(m) for m in mids])):
-            said = dict(zip(m, b.tolist()))
-            a, hb, runs = brackets[k]
-            for _ in range(levels):  # the steps frontier() takes, on the verdicts just found
-                if not hb - a > rtol * hb:
-                    break
-                mid = 0.5 * (a + hb)
-                runs += 1
-                if said[mid]:
-                    hb = mid
-                else:
-                    a = mid
-            if hb - a > rtol * hb:
-                brackets[k] = (a, hb, runs)
-            else:
-                del brackets[k]
-                out[k] = Frontier(a, hb, runs, search_range)
+        a, hb = (float(p[j - 1]) if j else 0.0), float(p[j])
+        run_at = bounce_runs(design, law, contact, t_max)
+        if run_at is None:
+            a, hb, n = _bisect(bounce_test(design, law, contact, t_max), a, hb, rtol)
+        else:
+            a, hb, n = refine(run_at, a, hb, rtol, _did_bounce, parting_margins)
+        out[k] = Frontier(a, hb, j + 1 + n, search_range)
     return out
 
 

@@ -40,6 +40,7 @@ __all__ = [
     "first_up_root",
     "flow_state",
     "flow_states",
+    "guard_critical",
     "last_root",
     "run_exact",
     "settling_time",
@@ -272,6 +273,52 @@ class _Scalar:
         if self.amp is None or self.g_inf >= 0.0:
             return False
         return self.amp * math.exp(-0.5 * self.f.d * t) < -self.g_inf
+
+
+def guard_critical(
+    f: Flow, x0: tuple[float, float], guard: Guard, before: float | None = None, n: int = 0
+) -> int | float | None:
+    """The critical points of ``g(t) = n . x(t) + o`` along a piece's closed form, t > 0.
+
+    With ``before``: how many lie in (0, before). Otherwise: g at the
+    critical point of index ``n`` (0 the first), or None when g has fewer
+    (it is monotone from there on). The closed form is followed past the
+    end of the piece, so this measures how near a run came to an event it
+    did not fire, or how far past the event it fired the piece would have
+    gone (:func:`hybridforce.analysis.parting_margins`).
+
+    Parameters
+    ----------
+    f : Flow
+        The affine piece.
+    x0 : (float, float)
+        The state at the start of the piece (mm, mm/s).
+    guard : Guard
+        A linear guard.
+    before : float, optional
+        A time (s) on the piece.
+    n : int
+        Index of the critical point, without ``before``.
+
+    Returns
+    -------
+    int, float or None
+        The count (with ``before``), else g there or None.
+    """
+    g = _Scalar(f, float(x0[0]), float(x0[1]), guard.n1, guard.n2, guard.o)
+    if g.crit is not None:
+        crit = sorted(c for c in g.crit if c > 0.0)
+        if before is not None:
+            return sum(1 for c in crit if c < before)
+        return g(crit[n]) if n < len(crit) else None
+    # underdamped: (base + m pi) / w, m = m0, m0 + 1, ... (all positive)
+    base = g.phi + 0.5 * math.pi
+    m0 = math.floor(-base / math.pi) + 1
+    if (base + m0 * math.pi) / g.w <= 0.0:
+        m0 += 1
+    if before is not None:
+        return max(0, math.ceil((before * g.w - base) / math.pi) - m0)
+    return g((base + (m0 + n) * math.pi) / g.w)
 
 
 def _root(g: _Scalar, a: float, b: float, ga: float) -> float:

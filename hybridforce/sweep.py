@@ -18,6 +18,7 @@ import numpy as np
 
 from . import paper
 from .analysis import (
+    bounce_runs,
     bounce_test,
     certified_distance,
     frontier,
@@ -207,9 +208,12 @@ def compute_rows(specs: Sequence[RowSpec], opts: SweepOptions) -> list[Row]:
     """Design the rows and search their frontiers.
 
     With the exact integrator and the paper's bounce definition, the
-    frontier searches of all the rows and both laws run together on the
-    batched engine (:func:`hybridforce.analysis.frontiers`, the results of
-    :func:`~hybridforce.analysis.frontier` bit for bit); otherwise row by row.
+    frontier scans of all the rows and both laws run together on the
+    batched engine, and each bracket is refined by a few aimed runs
+    (:func:`hybridforce.analysis.frontiers`, the results of
+    :func:`~hybridforce.analysis.frontier` with
+    :func:`~hybridforce.analysis.bounce_runs` bit for bit); otherwise row by
+    row, by bisection.
     """
     designed = [_designed(spec, opts) for spec in specs]
     if opts.integrator == "exact" and opts.bounce == "x1":
@@ -311,7 +315,8 @@ def _fixed_row(k_c: float, opts: SweepOptions) -> dict:
         cert = -dc
     test = bounce_test(d, "hybrid", opts.contact, opts.t_max, opts.bounce)
     scale = -cert if cert is not None and math.isfinite(cert) else opts.search_range
-    fr = frontier(test, scale, opts.search_range)
+    run_at = bounce_runs(d, "hybrid", opts.contact, opts.t_max) if opts.bounce == "x1" else None
+    fr = frontier(test, scale, opts.search_range, run_at=run_at)
     return {
         "design_ok": d.ok, "failed_checks": failed, "x2_star": d.x2_star if d.ok else None,
         "hcl_certified": cert, "hcl_simulated": -fr.clean,

@@ -15,7 +15,13 @@ import functools
 import numpy as np
 import pytest
 
-from hybridforce.analysis import bounce_test, certified_distance, free_flight_impact, frontier
+from hybridforce.analysis import (
+    bounce_runs,
+    bounce_test,
+    certified_distance,
+    free_flight_impact,
+    frontier,
+)
 from hybridforce.config import Config, ControllerSpec, Environment, Setpoint
 from hybridforce.design import design
 from hybridforce.simulate import simulate
@@ -142,23 +148,26 @@ ROWS = [(10.0, 40.0), (100.0, 4.0)]
 
 
 @functools.cache
-def row_frontier(k_c: float, k_f: float, law: str):
+def row_frontier(k_c: float, k_f: float, law: str, aimed: bool = False):
     d = row_design(k_c, k_f)
     dc = certified_distance(d.loop_params(), d.x2_star)
-    return frontier(bounce_test(d, law), dc, 100.0)
+    run_at = bounce_runs(d, law) if aimed else None
+    return frontier(bounce_test(d, law), dc, 100.0, run_at=run_at)
 
 
+@pytest.mark.parametrize("aimed", [False, True], ids=["bisection", "aimed"])
 @pytest.mark.parametrize("law", ["hybrid", "disc"])
 @pytest.mark.parametrize("k_c,k_f", ROWS)
-def test_row_frontier_by_simulation(k_c, k_f, law):
+def test_row_frontier_by_simulation(k_c, k_f, law, aimed):
     """Inside the frontier no start bounces; at the reported first bounce the arm bounces.
 
     Simulated with simulate() directly (full t_max = 10 s, no early stop), so
-    the check does not share the search's shortcut.
+    the check does not share the search's shortcut. Both refinements: bisection,
+    and the runs aimed by the parting margins.
     """
     d = row_design(k_c, k_f)
     p = d.loop_params()
-    fr = row_frontier(k_c, k_f, law)
+    fr = row_frontier(k_c, k_f, law, aimed)
     assert fr.first_bounce is not None, "Table I rows 10 and 100 bounce within 100 mm"
     assert fr.first_bounce - fr.clean <= 1e-6 * fr.first_bounce
     inside = [fr.clean * (1 - 1e-3)] + list(np.geomspace(1e-3 * fr.clean, 0.9 * fr.clean, 6))

@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 
 from hybridforce import paper
 from hybridforce.analysis import (
+    bounce_runs,
     bounce_test,
     certified_distance,
     frontier,
@@ -145,11 +146,14 @@ def _search(d, law: str) -> tuple:
     return d, law, dc if math.isfinite(dc) else 100.0
 
 
-@pytest.mark.parametrize("depth", [1, 5])
-def test_frontiers_are_frontier_bit_for_bit_on_table_one(depth):
+def _scalar_frontier(d, law, scale, contact="kelvin-voigt", rng=100.0):
+    return frontier(bounce_test(d, law, contact), scale, rng, run_at=bounce_runs(d, law, contact))
+
+
+def test_frontiers_are_frontier_bit_for_bit_on_table_one():
     searches = [_search(_design(r.k_c), law) for r in paper.TABLE_I for law in ("hybrid", "disc")]
-    want = [frontier(bounce_test(d, law), scale, 100.0) for d, law, scale in searches]
-    assert frontiers(searches, depth=depth) == want
+    want = [_scalar_frontier(*s) for s in searches]
+    assert frontiers(searches) == want
     assert any(f.first_bounce is not None for f in want)  # the bisection was exercised
     assert any(f.first_bounce is None for f in want)  # and the scan without a bounce
 
@@ -157,12 +161,12 @@ def test_frontiers_are_frontier_bit_for_bit_on_table_one(depth):
 def test_frontiers_on_unilateral_contact_and_a_short_range():
     searches = [_search(_design(k_c), law) for k_c in (5.0, 20.0) for law in law_names()]
     for contact, rng in (("unilateral", 100.0), ("kelvin-voigt", 3.0)):
-        want = [frontier(bounce_test(d, law, contact), scale, rng) for d, law, scale in searches]
+        want = [_scalar_frontier(d, law, scale, contact, rng) for d, law, scale in searches]
         assert frontiers(searches, contact, search_range=rng) == want
 
 
 def test_frontier_runs_count_the_sequential_search():
-    """``runs`` is what frontier() would have run: the scan up to the first bounce and the bisection path."""
+    """``runs`` is what frontier() would have run: the scan up to the first bounce and the refinement's runs."""
     d, law, scale = _search(_design(10.0), "hybrid")
     (f,) = frontiers([(d, law, scale)])
     pts = scan_points(scale, 100.0)
