@@ -505,13 +505,14 @@ def scan_points(scale: float, search_range: float, growth: float = 0.02) -> np.n
         The scan distances (mm), increasing.
     """
     h0 = max(scale, 1e-12) / 20.0
-    pts = []
     d = min(h0, search_range)
-    while True:
+    pts = [d]
+    while d < search_range:  # frontier()'s steps, float for float, without a call per step
+        step = growth * d
+        d += step if step > h0 else h0
+        if d > search_range:
+            d = search_range
         pts.append(d)
-        if d >= search_range:
-            break
-        d = min(search_range, d + max(h0, growth * d))
     return np.array(pts)
 
 

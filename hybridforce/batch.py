@@ -553,9 +553,11 @@ class _Table:
         if not self.multi:
             return [(m, self.flows[key])]
         reg = self.regimes[key][act[m]]
+        # the regimes present, in order: np.unique's, at a tenth of its cost on small ints
+        present = np.flatnonzero(np.bincount(reg, minlength=4))
         out = []
-        for r in np.unique(reg):
-            mm = m if r == reg[0] and np.all(reg == r) else m[reg == r]
+        for r in present:
+            mm = m if present.size == 1 else m[reg == r]
             ll = act[mm]
             out.append(
                 (mm, _LaneFlow(self.fk[key][ll], self.fd[key][ll], self.fu[key][ll], int(r)))

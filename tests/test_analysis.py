@@ -14,6 +14,8 @@ import functools
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from hybridforce.analysis import (
     bounce_runs,
@@ -21,6 +23,7 @@ from hybridforce.analysis import (
     certified_distance,
     free_flight_impact,
     frontier,
+    scan_points,
 )
 from hybridforce.config import Config, ControllerSpec, Environment, Setpoint
 from hybridforce.design import design
@@ -128,6 +131,19 @@ def test_frontier_first_scan_point_bounces():
     """Bouncing from the very first start: the bracket is [0, first scan point]."""
     fr = frontier(lambda d: d >= 0.01, scale=1.0, search_range=10.0)
     check_bracket(fr, 0.01)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    scale=st.floats(1e-6, 1e3),
+    search_range=st.floats(1e-3, 1e3),
+    growth=st.floats(1e-3, 0.5),
+)
+def test_scan_points_are_the_scan_of_frontier_float_for_float(scale, search_range, growth):
+    """frontiers() runs scan_points() in a batch and must ask exactly what frontier() asks."""
+    asked = Recorder(lambda d: False)
+    frontier(asked, scale, search_range, growth)
+    assert np.array_equal(np.array(asked.calls), scan_points(scale, search_range, growth))
 
 
 # ---------------------------------------------------------------------------
