@@ -1332,7 +1332,8 @@ def noise_cmd(
     if plot_file is not None:
         from . import plots
 
-        traces, clean = nz.noise_traces(p, sigmas, start, q0, t_max, rate, sigma_x, seed)
+        robot = None if d.robot.ideal else d.robot
+        traces, clean = nz.noise_traces(p, sigmas, start, q0, t_max, rate, sigma_x, seed, robot)
         shown = [s for s in sigmas if s > 0]  # the traces drawn, one per sigma > 0
         _plot(
             plot_file,

@@ -698,9 +698,21 @@ def sampled_result(
 
 
 def noise_traces(
-    p: LoopParams, sigmas, x0, q0: int, t_max: float, rate: float, sigma_x: float, seed: int
+    p: LoopParams,
+    sigmas,
+    x0,
+    q0: int,
+    t_max: float,
+    rate: float,
+    sigma_x: float,
+    seed: int,
+    robot=None,
 ):
-    """The runs a noise figure draws: one hybrid run per sigma > 0, and the noise-free exact run.
+    """The runs a noise figure draws: one hybrid run per sigma > 0, and the noise-free run.
+
+    The loop is the study's: the paper's loop sampled at ``rate`` and the
+    exact noise-free run, or with ``robot`` the robot's loop (its mass,
+    sensor, filter, delay and actuator, at ``rate``), with and without noise.
 
     Parameters
     ----------
@@ -716,6 +728,8 @@ def noise_traces(
         Run length (s), controller rate (Hz), position noise (mm).
     seed : int
         Noise seed.
+    robot : Robot, optional
+        The robot of the study (:func:`noise_study`'s ``robot``).
 
     Returns
     -------
@@ -723,6 +737,16 @@ def noise_traces(
         The noisy traces and the noise-free run.
     """
     from .exact import run_exact
+
+    if robot is not None:
+        from .sampled import simulate_robot
+
+        rb = robot.at_rate(rate)
+        run = lambda s: simulate_robot(  # noqa: E731
+            p, rb, x0, q0, law="hybrid", t_max=t_max, sigma=s, sigma_x=sigma_x if s else 0.0,
+            seed=seed,
+        )  # fmt: skip
+        return [run(s) for s in sigmas if s > 0], run(0.0)
 
     traces = [
         sampled_result(p, x0, q0, "hybrid", t_max, rate, s, sigma_x, seed) for s in sigmas if s > 0

@@ -1739,7 +1739,8 @@ def _noise_verdict(traces, sigmas, design) -> str:
         return rf"$\sigma$ = {', '.join(_g(float(s)) for s, r in zip(sigmas, traces) if r in rs)} N"
 
     parts = [f"{_plural(n, 'noisy run')}" + (f" ({at(traces)})" if named else "")]
-    parts[0] += f": {nb} bounced, {jr} switches of $q$ per run"
+    word = "switch" if max(js) == 1 else "switches"
+    parts[0] += f": {nb} bounced, {jr} {word} of $q$ per run"
     false = [r for r in traces if _free_air_switches(r)]
     if false:
         parts.append(
@@ -1807,6 +1808,17 @@ def plot_noise(
     p = clean.params
     geom = _design_geometry(design, p)
     plan = _plan(runs + ([clean] if traces else []), [p], [geom])
+    head = title
+    if head is None:
+        head = _header(clean)
+        if clean.method == "sampled":  # the robot's loop: its rate and mass make the line too long
+            head = head.replace(":  ", " — measurement noise (Fig. 9)\n", 1)
+        else:
+            head += " — measurement noise (Fig. 9)"
+    verdict = f"noise-free: {_verdict(clean, design)}" + (
+        f"\n{_noise_verdict(traces, sigmas, design)}" if traces else ""
+    )
+    lines = 1 + head.count("\n") + verdict.count("\n") + 1
     fig = Figure(figsize=(20.5 if plan.panel else 15.5, 8.8))
     outer = fig.add_gridspec(
         1,
@@ -1814,7 +1826,7 @@ def plot_noise(
         width_ratios=[2.05 if plan.panel else 1.2, 0.85],
         left=0.05,
         right=0.97,
-        top=0.86 if traces else 0.885,
+        top=0.935 - 0.025 * lines,
         bottom=0.065,
         wspace=0.16,
     )
@@ -1934,10 +1946,6 @@ def plot_noise(
         a.tick_params(labelbottom=False)
     for a in (axb, axf, axs):
         a.grid(True, color="0.9", lw=0.6)
-    head = title if title is not None else _header(clean) + " — measurement noise (Fig. 9)"
-    verdict = f"noise-free: {_verdict(clean, design)}" + (
-        f"\n{_noise_verdict(traces, sigmas, design)}" if traces else ""
-    )
     fig.suptitle(f"{head}\n{verdict}", fontsize=11.5, y=0.985)
     if path is not None:
         save_figure(fig, path)

@@ -206,3 +206,17 @@ def test_checker_finds_a_legend_over_an_axis_label():
     problems = layout_problems(fig)
     assert any("'x label' overlaps legend" in s for s in problems), problems
     assert not any("outside" in s for s in problems)
+
+
+def test_noise_figure_of_a_robot():
+    """`hforce noise configs/robot_foam.yaml --plot`: the robot's loop in the study and the traces, a longer header."""
+    from hybridforce.noise import noise_study, noise_traces
+
+    d = design(load_config(CONFIGS / "robot_foam.yaml"))
+    p = d.loop_params()
+    sigmas = (0.0, 1.0)
+    rate = d.robot.rate
+    res = noise_study(p, sigmas, ("hybrid",), runs=4, x0=(-1.0, 0.0), rate=rate, robot=d.robot)
+    traces, clean = noise_traces(p, sigmas, (-1.0, 0.0), 0, 10.0, rate, 0.0, 0, d.robot)
+    assert clean.method == "sampled"
+    assert_clean_layout(plot_noise(res, traces, clean, design=d, sigmas=[1.0]))

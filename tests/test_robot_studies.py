@@ -213,3 +213,24 @@ def test_the_tail_changes_nothing_on_random_robots_laws_and_surfaces(
         if va is not None:
             assert abs(va - vb) <= 1e-7 * (1.0 + abs(a.peak_force)), name
     np.testing.assert_allclose(a.final_x, b.final_x, rtol=1e-7, atol=1e-7)
+
+
+def test_the_noise_figure_draws_the_robot_the_study_ran():
+    """``noise --plot`` on a robot: its traces are runs of the robot's loop, as the study's runs are."""
+    from hybridforce.noise import noise_traces
+    from hybridforce.sampled import simulate_robot
+
+    d = design(default_config())
+    p = d.loop_params()
+    robot = ROBOTS[1]
+    traces, clean = noise_traces(p, [0.0, 1.0], (-1.0, 0.0), 0, 2.0, 1000.0, 0.0, 3, robot)
+    assert len(traces) == 1  # sigma = 0 is the noise-free run, not a trace
+    rb = robot.at_rate(1000.0)
+    want = simulate_robot(p, rb, (-1.0, 0.0), 0, t_max=2.0, sigma=1.0, seed=3)
+    np.testing.assert_array_equal(traces[0].arc.x, want.arc.x)
+    quiet = simulate_robot(p, rb, (-1.0, 0.0), 0, t_max=2.0)
+    np.testing.assert_array_equal(clean.arc.x, quiet.arc.x)
+    ideal, ideal_clean = noise_traces(p, [1.0], (-1.0, 0.0), 0, 2.0, 1000.0, 0.0, 3)
+    assert not np.array_equal(
+        ideal_clean.arc.x, clean.arc.x
+    )  # the robot's loop is not the ideal one
