@@ -216,13 +216,74 @@ class BasinMethod(str, Enum):
 # shared plumbing
 
 
-def _stdout() -> Console:
+def _plain_console() -> Console:
+    """The console of stdout off a terminal: plain text 200 columns wide, no colour, no emoji."""
+    from rich.console import Console
+
+    return Console(highlight=False, width=200, no_color=True, emoji=False)
+
+
+def _stdout() -> Console | _PlainStdout:
+    """The console for a command's tables: rich's, or off a terminal a plain writer of them.
+
+    Off a terminal (as rich decides it: stdout's ``isatty()`` False, neither
+    ``FORCE_COLOR`` nor ``TTY_COMPATIBLE`` set, not Jupyter), :class:`_PlainStdout`
+    writes the report's tables without importing rich's console (about 25 ms of
+    ``hforce design``); anything it cannot write as rich would goes to rich.
+    """
+    if _plainly_not_a_terminal():
+        return _PlainStdout()
     from rich.console import Console
 
     c = Console(highlight=False)
     if not c.is_terminal:
-        c = Console(highlight=False, width=200, no_color=True, emoji=False)
+        c = _plain_console()
     return c
+
+
+def _plainly_not_a_terminal() -> bool:
+    """True when rich's ``Console().is_terminal`` is certainly False for stdout (else ask rich)."""
+    import builtins
+
+    if "FORCE_COLOR" in os.environ or "TTY_COMPATIBLE" in os.environ:
+        return False
+    if hasattr(builtins, "get_ipython"):  # IPython or Jupyter: rich has its own rules
+        return False
+    isatty = getattr(sys.stdout, "isatty", None)
+    if isatty is None:
+        return False
+    try:
+        return not isatty()
+    except ValueError:  # closed
+        return False
+
+
+class _PlainStdout:
+    """stdout off a terminal: the tables of :mod:`hybridforce.report` as plain ASCII.
+
+    ``print(table)`` writes :meth:`report.FitTable.plain_text` at 200 columns,
+    the very characters rich's console (:func:`_plain_console`) would write;
+    where that method declines (a table that needs wrapping or splitting, a rich
+    cell, anything unusual), and for anything else, rich's console prints it.
+    """
+
+    is_terminal = False
+    width = 200
+
+    def __init__(self) -> None:
+        self._rich: Console | None = None
+
+    def print(self, *objects, **kwargs) -> None:
+        """Print one table as rich would; hand anything else to rich's console."""
+        if len(objects) == 1 and not kwargs and isinstance(objects[0], report.FitTable):
+            text = objects[0].plain_text(self.width)
+            if text is not None:
+                sys.stdout.write(text)
+                sys.stdout.flush()
+                return
+        if self._rich is None:
+            self._rich = _plain_console()
+        self._rich.print(*objects, **kwargs)
 
 
 def _emit(json_: bool, doc, tables) -> None:
