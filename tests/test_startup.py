@@ -172,3 +172,37 @@ def test_deferred_coercion_is_typers_coercion(given) -> None:
         assert outcomes[0] == outcomes[1], param.name
         checked += 1
     assert checked >= 2
+
+
+RICH_RENDERING = ("rich.console", "rich.table", "rich.text")
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["plain", "through-rich"])
+def test_design_off_a_terminal_loads_no_rich_console(fast: bool) -> None:
+    """Off a terminal ``hforce design`` writes its tables itself (``cli._PlainStdout``).
+
+    Neither ``-X importtime`` nor ``sys.modules`` at exit shows rich's console,
+    table or text (``report``, imported through ``importlib``, is only in the latter). With ``TTY_COMPATIBLE=0`` rich decides "not a terminal" and
+    prints, as before: then they are loaded (so this check can tell).
+    """
+    env = {k: v for k, v in ENV.items() if k not in ("FORCE_COLOR", "TTY_COMPATIBLE")}
+    if not fast:
+        env["TTY_COMPATIBLE"] = "0"
+    code = (
+        "import atexit, runpy, sys\n"
+        "atexit.register(lambda: sys.stderr.write('\\nMODULES ' + ' '.join(sorted(sys.modules))))\n"
+        "sys.argv = ['hforce', 'design', 'configs/paper_example.yaml']\n"
+        "runpy.run_module('hybridforce', run_name='__main__')\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-X", "importtime", "-c", code],
+        capture_output=True, text=True, env=env, timeout=60, cwd=REPO,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "| r_max " in proc.stdout and "checks: all pass" in proc.stdout
+    imported = _imported(proc.stderr)
+    loaded = set(proc.stderr.rsplit("MODULES ", 1)[1].split())
+    assert "hybridforce.design" in imported and "hybridforce.report" in loaded
+    for name in RICH_RENDERING:
+        assert (name in imported) is (not fast), name
+        assert (name in loaded) is (not fast), name
