@@ -31,7 +31,7 @@ if TYPE_CHECKING:
 class _OnFirstUse:
     """A module imported on first attribute access: ``hforce --version`` needs none of it.
 
-    :mod:`hybridforce.report` (rich.table, json, csv) and :mod:`hybridforce.config`
+    :mod:`hybridforce.report` (its tables, json, csv) and :mod:`hybridforce.config`
     are for the commands' bodies; importing them with this module would add to
     every start-up (tests/test_startup.py, ``benchmarks/run.py --startup``).
     """

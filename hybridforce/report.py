@@ -1,4 +1,4 @@
-"""Results -> rich tables, JSON, CSV and Markdown. No numerics here."""
+"""Results -> tables (rich on a terminal, else plain ASCII), JSON, CSV, Markdown. No numerics here."""
 
 from __future__ import annotations
 
