@@ -273,7 +273,7 @@ def refine(
     bracket's ends (clean > 0, bounce < 0) crosses zero, with the Illinois
     rule (an end kept twice counts half), at least rtol b / 2.5 inside the
     bracket so that an accurate aim closes it; the midpoint when the
-    margins are unknown or two steps in a row did not halve the bracket.
+    margins are unknown or three steps in a row did not halve the bracket.
     Every step keeps a verdict-checked bracket, so the result is as sound
     as bisection's whatever the margins are; with good ones it takes a
     handful of runs instead of log2(width / (rtol b)).
@@ -375,8 +375,8 @@ def frontier(
     rtol : float
         Relative width of the final bracket [clean, first_bounce].
     run_at : callable, optional
-        d -> the exact run (:func:`bounce_runs`, whose verdict is
-        ``bounces``'): the bracket is refined by :func:`refine` on
+        d -> the exact run (:func:`bounce_runs`; its verdict must be that
+        of ``bounces``): the bracket is refined by :func:`refine` on
         :func:`parting_margins`. Without it, by bisection.
 
     Returns
