@@ -28,6 +28,7 @@ Remark 5.2, Theorem 6.3.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -456,19 +457,34 @@ def impact(p: LoopParams, P: np.ndarray, r_max: float, v: float) -> Impact:
     Impact
         Where it switches, V_F/r_max there, the peak force after it, and when.
     """
-    model = KelvinVoigt(p.k_c, p.b_c)
-    T = _horizon(p)
+    fp, ff, T, _, _ = _impact_pieces(p)
     up = switch_time(p, v)
     if not math.isfinite(up):
         return Impact(v, None, math.inf, math.nan)
     if up == 0.0:
         x = (0.0, v)
     else:
-        x = flow_state(piece_flow(kappa_P(p), model, True, p.mass), 0.0, v, up)
+        x = flow_state(fp, 0.0, v, up)
     ratio = lyapunov_value(P, p.x1_F, *x) / r_max
-    ff = piece_flow(kappa_F(p), model, True, p.mass)
     peak = max(p.gamma2, extremes(ff, x[0], x[1], p.k_c, p.b_c, 0.0, T)[1])
     return Impact(v, x, ratio, peak, up)
+
+
+@functools.lru_cache(maxsize=256)
+def _impact_pieces(p: LoopParams) -> tuple:
+    """What every impact of a loop shares: the kappa_P and kappa_F pieces in contact, the
+    horizon, and the guards of the switch (f_c = gamma2) and of a release (x1 = 0).
+
+    An impact scan asks about a hundred impacts of one loop; these are built once.
+    """
+    model = KelvinVoigt(p.k_c, p.b_c)
+    return (
+        piece_flow(kappa_P(p), model, True, p.mass),
+        piece_flow(kappa_F(p), model, True, p.mass),
+        _horizon(p),
+        Guard(p.k_c, p.b_c, -p.gamma2, "jump"),
+        Guard(-1.0, 0.0, 0.0, "release"),
+    )
 
 
 def switch_time(p: LoopParams, v: float) -> float:
@@ -491,11 +507,11 @@ def switch_time(p: LoopParams, v: float) -> float:
     """
     if p.b_c * v >= p.gamma2:  # arrives inside D_0
         return 0.0
-    fp = piece_flow(kappa_P(p), KelvinVoigt(p.k_c, p.b_c), True, p.mass)
-    up = first_up_root(fp, 0.0, v, Guard(p.k_c, p.b_c, -p.gamma2, "jump"), _horizon(p))
+    fp, _, T, to_gamma2, release_guard = _impact_pieces(p)
+    up = first_up_root(fp, 0.0, v, to_gamma2, T)
     if up is None:
         return math.inf
-    release = first_up_root(fp, 0.0, v, Guard(-1.0, 0.0, 0.0, "release"), up)
+    release = first_up_root(fp, 0.0, v, release_guard, up)
     if release is not None and release < up:
         return math.inf
     return up
