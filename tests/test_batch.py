@@ -26,6 +26,7 @@ the batch it runs in; the same input gives the same output.
 from __future__ import annotations
 
 import math
+import zlib
 
 import numpy as np
 import pytest
@@ -125,7 +126,9 @@ def _compare(p, x0, q0, law, contact, t_max, j_max, stop) -> tuple[int, int]:
         last = run.pieces[-1] if run.pieces else None
         want_x0 = tuple(x0[i]) if last is None else last.x0
         np.testing.assert_allclose(r.last_x0[i], want_x0, rtol=1e-8, atol=1e-9)
-        assert r.last_t0[i] == pytest.approx(0.0 if last is None else last.t0, rel=1e-12, abs=1e-12)
+        # t0 as tight as the states: a nearly grazing return to the surface turns a state's
+        # rounding into ~1e-11 s (a start of the stiff design, disc law, was off by 7e-11 s)
+        assert r.last_t0[i] == pytest.approx(0.0 if last is None else last.t0, rel=1e-9, abs=1e-9)
     return len(x0), int(r.scalar.sum())
 
 
@@ -144,7 +147,8 @@ def test_batch_agrees_with_scalar(name, law, contact, with_stop):
     d = _design(name)
     p = d.loop_params()
     stop = stop_for(d, law) if (with_stop and d.ok) else None
-    seed = abs(hash((name, law, contact, with_stop))) % (2**32)
+    # not hash(), which changes from one process to the next
+    seed = zlib.crc32(repr((name, law, contact, with_stop)).encode())
     rng = np.random.default_rng(seed)
     x0 = _starts(d, p, 1050, rng)
     q0 = rng.integers(0, 2, len(x0))
