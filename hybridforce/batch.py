@@ -276,8 +276,11 @@ def _quad_root(g: _G, a, b):
     return np.where(in1 & in2, np.minimum(r1, r2), np.where(in1, r1, np.where(in2, r2, np.nan)))
 
 
-def _rtsafe(g: _G, a, b) -> tuple[np.ndarray, np.ndarray]:
-    """The root of g in [a, b] per lane (g monotone, changing sign): (root, unsure)."""
+def _rtsafe(g: _G, a, b, ga=None, gb=None) -> tuple[np.ndarray, np.ndarray]:
+    """The root of g in [a, b] per lane (g monotone, changing sign; ga = g(a), gb = g(b) if known): (root, unsure).
+
+    It starts where :func:`hybridforce.exact.root_start` starts, elementwise.
+    """
     n = a.shape[0]
     out = np.full(n, np.nan)
     unsure = np.zeros(n, dtype=bool)
@@ -290,10 +293,18 @@ def _rtsafe(g: _G, a, b) -> tuple[np.ndarray, np.ndarray]:
         if idx.size == 0:
             return out, unsure
         g, a, b = g.take(idx), a[idx], b[idx]
-    ga, _ = g.value(a)
+        ga = None if ga is None else ga[idx]
+        gb = None if gb is None else gb[idx]
+    if ga is None:
+        ga, _ = g.value(a)
     sign = np.where(ga < 0.0, 1.0, -1.0)
     lo, hi = a.copy(), b.copy()
-    x = 0.5 * (lo + hi)
+    if gb is None:
+        x = 0.5 * (lo + hi)
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            c = np.clip(1.0 - 2.0 * ga / (ga - gb), -1.0, 1.0)
+        x = a + (b - a) * np.arccos(c) / math.pi
     dx_old = dx = hi - lo
     f, df = g.with_slope(x)
     f, df = sign * f, sign * df
@@ -371,6 +382,8 @@ def first_up_roots(
     live = np.ones(n, dtype=bool)
     bra_a = np.zeros(n)
     bra_b = np.zeros(n)
+    bra_ga = np.zeros(n)
+    bra_gb = np.zeros(n)
     bracket = np.zeros(n, dtype=bool)
     cands = g.candidates(T)
     under = g.under
@@ -392,6 +405,7 @@ def first_up_roots(
             out[exact_hit] = tb[exact_hit]
             br = up & ~exact_hit
             bra_a[br], bra_b[br], bracket[br] = ta[br], tb[br], True
+            bra_ga[br], bra_gb[br] = ga[br], gb[br]
             live &= ~up
             step &= ~up
             stop = step & is_T
@@ -408,7 +422,7 @@ def first_up_roots(
     unsure |= live  # the walk did not end within _WALK critical points
     if bracket.any():
         ib = np.nonzero(bracket)[0]
-        r, bad = _rtsafe(g.take(ib), bra_a[ib], bra_b[ib])
+        r, bad = _rtsafe(g.take(ib), bra_a[ib], bra_b[ib], bra_ga[ib], bra_gb[ib])
         out[ib] = r
         unsure[ib] |= bad
     return out, unsure

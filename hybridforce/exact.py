@@ -321,21 +321,36 @@ def guard_critical(
     return g((base + (m0 + n) * math.pi) / g.w)
 
 
-def _root(g: _Scalar, a: float, b: float, ga: float) -> float:
-    """The root of g in [a, b] (g monotone there, changing sign; ga = g(a)): :func:`_brent`.
+def root_start(a: float, b: float, ga: float, gb: float | None) -> float:
+    """Where a root search on [a, b] begins: the midpoint, or (given gb = g(b)) the root of a half cosine.
+
+    The half cosine runs from ga at a to gb at b, flat at both ends. A
+    bracket of :func:`first_up_root` lies between critical points of g (or
+    0, or T), where g is close to such a half wave; Newton from there takes
+    about half the steps it takes from the midpoint (and the same root, to
+    its convergence test).
+    """
+    if gb is None:
+        return 0.5 * (a + b)
+    c = 1.0 - 2.0 * ga / (ga - gb)
+    return a + (b - a) * math.acos(min(1.0, max(-1.0, c))) / math.pi
+
+
+def _root(g: _Scalar, a: float, b: float, ga: float, gb: float | None = None) -> float:
+    """The root of g in [a, b] (g monotone there, changing sign; ga = g(a), gb = g(b) if known): :func:`_brent`.
 
     On an underdamped piece the same iteration as :func:`_brent`, step for
     step, with the closed form and the absolute values inline (no call per
     step but the exponential, cosine and sine); otherwise, and should it not
-    converge, :func:`_brent` itself.
+    converge, :func:`_brent` itself. It starts at :func:`root_start`.
     """
     if g.amp is None:
-        return _brent(g, a, b)
+        return _brent(g, a, b, root_start(a, b, ga, gb))
     w, h, gi, P, Q, A1, B1 = g.w, g.h, g.g_inf, g.P, g.Q, g.A1, g.B1
     exp, cos, sin = math.exp, math.cos, math.sin
     sign = 1.0 if ga < 0.0 else -1.0
     lo, hi = a, b
-    x = 0.5 * (lo + hi)
+    x = root_start(a, b, ga, gb)
     dx_old = dx = hi - lo
     e = exp(-h * x)
     ec, es = e * cos(w * x), e * sin(w * x) / w
@@ -364,8 +379,8 @@ def _root(g: _Scalar, a: float, b: float, ga: float) -> float:
     return _brent(g, a, b)
 
 
-def _brent(g: _Scalar, a: float, b: float) -> float:
-    """The root of g in [a, b], where g is monotone and changes sign.
+def _brent(g: _Scalar, a: float, b: float, x: float | None = None) -> float:
+    """The root of g in [a, b], where g is monotone and changes sign; the search starts at x (the midpoint).
 
     Safeguarded Newton (``rtsafe``): g' is known in closed form, a Newton step
     is taken when it stays inside the bracket and shrinks fast enough, else the
@@ -377,7 +392,8 @@ def _brent(g: _Scalar, a: float, b: float) -> float:
             return r
     sign = 1.0 if g(a) < 0.0 else -1.0
     lo, hi = a, b
-    x = 0.5 * (lo + hi)
+    if x is None:
+        x = 0.5 * (lo + hi)
     dx_old = dx = hi - lo
     f, df = g.with_slope(x)
     f, df = sign * f, sign * df
@@ -453,7 +469,7 @@ def first_up_root(f: Flow, x1: float, x2: float, guard: Guard, T: float) -> floa
         for tb in g.breakpoints(T):
             gb = g(tb)
             if ga < 0.0 <= gb:
-                return _root(g, ta, tb, ga) if gb != 0.0 else tb
+                return _root(g, ta, tb, ga, gb) if gb != 0.0 else tb
             ta, ga = tb, gb
         return None
     # underdamped: the critical points (base + m pi) / w in (0, T), then T, one at a time
@@ -471,7 +487,7 @@ def first_up_root(f: Flow, x1: float, x2: float, guard: Guard, T: float) -> floa
             continue
         gb = g(tb)
         if ga < 0.0 <= gb:
-            return _root(g, ta, tb, ga) if gb != 0.0 else tb
+            return _root(g, ta, tb, ga, gb) if gb != 0.0 else tb
         if not last and (ga < gb < 0.0 or ga > gb > 0.0):
             return None  # a maximum below 0 (or a minimum above it): every later one is too
         if (
@@ -514,7 +530,7 @@ def all_roots(
     for tb in g.breakpoints(T):
         gb = g(tb)
         if ga * gb < 0.0:
-            out.append(_root(g, ta, tb, ga))
+            out.append(_root(g, ta, tb, ga, gb))
         elif gb == 0.0:
             out.append(tb)
         ta, ga = tb, gb
@@ -526,7 +542,7 @@ def all_roots(
 def _last_bracket_from(
     f: Flow, x1: float, x2: float, n1: float, n2: float, o: float, T: float
 ) -> tuple | None:
-    """Where ``max(all_roots(...))`` lies: (a, b, g, g(a)), (t, t, g, 0.0) at an exact zero, or None.
+    """Where ``max(all_roots(...))`` lies: (a, b, g, g(a), g(b)), (t, t, g, 0.0, 0.0) at an exact zero, or None.
 
     The same scan as :func:`all_roots`. Its brackets are consecutive, so its
     roots increase and the last one is the largest: only the last bracket
@@ -539,9 +555,9 @@ def _last_bracket_from(
         for tb in g.breakpoints(T):
             gb = g(tb)
             if ga * gb < 0.0:
-                best = (ta, tb, g, ga)
+                best = (ta, tb, g, ga, gb)
             elif gb == 0.0:
-                best = (tb, tb, g, 0.0)
+                best = (tb, tb, g, 0.0, 0.0)
             ta, ga = tb, gb
         return best
     w, pi, amp, d = g.w, math.pi, g.amp, f.d
@@ -558,9 +574,9 @@ def _last_bracket_from(
             continue
         gb = g(tb)
         if ga * gb < 0.0:
-            best = (ta, tb, g, ga)
+            best = (ta, tb, g, ga, gb)
         elif gb == 0.0:
-            best = (tb, tb, g, 0.0)
+            best = (tb, tb, g, 0.0, 0.0)
         ta, ga = tb, gb
         if last or amp * math.exp(-0.5 * d * tb) < lim:
             return best
@@ -658,7 +674,7 @@ def last_root(
 def _last_bracket(
     f: Flow, x1: float, x2: float, n1: float, n2: float, o: float, T: float
 ) -> tuple | None:
-    """The bracket of :func:`last_root`'s root: (start, a, b, g, g(a), (x1, x2, n1, n2, o, T)) or None.
+    """The bracket of :func:`last_root`'s root: (start, a, b, g, g(a), g(b), (x1, x2, n1, n2, o, T)) or None.
 
     ``start`` is where the search begins (see :func:`last_root`); a, b, g
     are on the piece restarted there, and the last element is that search's
@@ -680,7 +696,7 @@ def _last_bracket(
         args = (y1, y2, n1, n2, o, T - start)
         br = _last_bracket_from(f, *args)
         if br is None and g(start) == 0.0:
-            br = (0.0, 0.0, g, 0.0)
+            br = (0.0, 0.0, g, 0.0, 0.0)
     else:
         args = (x1, x2, n1, n2, o, T)
         br = _last_bracket_from(f, *args)
@@ -689,10 +705,10 @@ def _last_bracket(
 
 def _bracket_root(br: tuple) -> float:
     """start + the root in a bracket of :func:`_last_bracket` (start + max(all_roots) after start)."""
-    start, a, b, g, ga, args = br
+    start, a, b, g, ga, gb, args = br
     if a == b:
         return start + b
-    r = _root(g, a, b, ga)
+    r = _root(g, a, b, ga, gb)
     if not a <= r <= b:  # never returned by a search: all_roots' own maximum, to be sure
         r = max(all_roots(g.f, *args))
     return start + r

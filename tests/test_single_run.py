@@ -19,7 +19,7 @@ import pickle
 
 import numpy as np
 import pytest
-from hypothesis import example, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from hybridforce.config import Config, ControllerSpec, Environment, Setpoint
@@ -35,6 +35,7 @@ from hybridforce.exact import (
     first_up_root,
     flow_states,
     last_root,
+    root_start,
     settling_time,
 )
 from hybridforce.model import Flow, Guard
@@ -136,14 +137,16 @@ class _Plain:
         return self.amp * math.exp(-0.5 * self.f.d * t) < -self.g_inf
 
 
-def plain_first_up_root(f, x1, x2, guard, T):
+def plain_first_up_root(f, x1, x2, guard, T, half_cosine=True):
     g = _Plain(f, x1, x2, guard.n1, guard.n2, guard.o)
     ta, ga = 0.0, g(0.0)
     first = True
     for tb in g.breakpoints(T):
         gb = g(tb)
         if ga < 0.0 <= gb:
-            return _brent(g, ta, tb) if gb != 0.0 else tb
+            if gb == 0.0:
+                return tb
+            return _brent(g, ta, tb, root_start(ta, tb, ga, gb) if half_cosine else None)
         if g.amp is not None and tb < T and (ga < gb < 0.0 or ga > gb > 0.0):
             return None
         if not first and g.decayed_below(tb) and gb < 0.0:
@@ -160,7 +163,7 @@ def plain_all_roots(f, x1, x2, n1, n2, o, T):
     for tb in g.breakpoints(T):
         gb = g(tb)
         if ga * gb < 0.0:
-            out.append(_brent(g, ta, tb))
+            out.append(_brent(g, ta, tb, root_start(ta, tb, ga, gb)))
         elif gb == 0.0:
             out.append(tb)
         ta, ga = tb, gb
@@ -301,6 +304,29 @@ def test_first_up_root_and_extremes_match_the_plain_search(f, x1, x2, n1, n2, o,
     g = _Scalar(f, x1, x2, n1, n2, o)
     assert same(g.g0, _Plain(f, x1, x2, n1, n2, o)(0.0))
     assert same(g(0.5 * T), _Plain(f, x1, x2, n1, n2, o)(0.5 * T))
+
+
+@given(st.floats(-5.0, 5.0), st.floats(0.1, 10.0), st.floats(0.1, 50.0), st.floats(0.0, 10.0))
+def test_root_start_is_the_root_of_an_undamped_half_wave(c, A, w, a):
+    """g = c - A cos(w (t - a)) rises from its minimum at a to its maximum at a + pi/w: the start is its root."""
+    assume(abs(c) < 0.99 * A)
+    b = a + math.pi / w
+    t0 = root_start(a, b, c - A, c + A)
+    assert a <= t0 <= b
+    assert c - A * math.cos(w * (t0 - a)) == pytest.approx(0.0, abs=1e-9 * A)
+    assert root_start(a, b, c - A, None) == 0.5 * (a + b)
+
+
+@settings(max_examples=400)
+@given(flows, coords, st.floats(-50.0, 50.0), coords, coords, coords, horizons)
+def test_where_the_root_search_starts_changes_its_steps_not_its_root(f, x1, x2, n1, n2, o, T):
+    """From the half cosine or from the midpoint: the same event, to rounding."""
+    guard = Guard(n1, n2, o, "jump")
+    r = first_up_root(f, x1, x2, guard, T)
+    m = plain_first_up_root(f, x1, x2, guard, T, half_cosine=False)
+    assert (r is None) == (m is None)
+    if r is not None:
+        assert r == pytest.approx(m, rel=1e-9, abs=1e-12)
 
 
 @settings(max_examples=400)
