@@ -420,6 +420,12 @@ def _bisect(bounces: Callable[[float], bool], a: float, b: float, rtol: float):
     return a, b, runs
 
 
+#: Where the batched scans of :func:`frontiers` stop to drop the searches that have found their
+#: first bounce (scan points per search; the last stage runs the rest). Table I's frontiers lie
+#: at 120-190 points; the points past a frontier would otherwise be half of the batch.
+SCAN_STAGES = (200, None)
+
+
 def frontiers(
     searches,
     contact: str = "kelvin-voigt",
@@ -432,7 +438,10 @@ def frontiers(
 
     Every search's outward scan is known in advance, so the scans of all the
     searches of one law run as one batch of the batched engine (one lane per
-    start, each with its own design; a lane ends at its first bounce). Each
+    start, each with its own design; a lane ends at its first bounce), in
+    the stages of :data:`SCAN_STAGES`: a search that has found its first
+    bounce runs no further stage, so the points past it are mostly not run,
+    and the verdicts are the same whatever the stages. Each
     bracket is then refined as :func:`frontier` refines it, by
     :func:`refine` on the scalar engine: a handful of runs, each aimed by
     the last. With the batched engine's verdicts equal to the scalar
@@ -459,19 +468,36 @@ def frontiers(
 
     searches = list(searches)
     out: list[Frontier] = [None] * len(searches)  # type: ignore[list-item]
-    pts = [scan_points(s[2], search_range, growth) for s in searches]
-    verdicts: list[np.ndarray] = [None] * len(searches)  # type: ignore[list-item]
-    for law in dict.fromkeys(s[1] for s in searches):
-        idx = [i for i, s in enumerate(searches) if s[1] == law]
-        which = np.concatenate([np.full(pts[i].size, n) for n, i in enumerate(idx)])
-        d = np.concatenate([pts[i] for i in idx])
-        b = run_batch(
-            [searches[i][0].loop_params() for i in idx], np.column_stack([-d, np.zeros(d.size)]),
-            0, law=law, contact=contact, t_max=t_max, stop=[stop_for(searches[i][0], law) for i in idx],
-            which=which, until_bounce=True,
-        ).bounced  # fmt: skip
-        for i, v in zip(idx, np.split(b, np.cumsum([pts[i].size for i in idx])[:-1])):
-            verdicts[i] = v
+    scans: dict[float, np.ndarray] = {}  # the laws of a row share its scale, and so its scan
+    for s in searches:
+        if s[2] not in scans:
+            scans[s[2]] = scan_points(s[2], search_range, growth)
+    pts = [scans[s[2]] for s in searches]
+    verdicts: list[list[np.ndarray]] = [[] for _ in searches]
+    done = [0] * len(searches)  # scan points run so far
+    for end in SCAN_STAGES:  # a search leaves at its first bounce: the rest of its scan is not run
+        for law in dict.fromkeys(s[1] for s in searches):
+            idx = [
+                i
+                for i, s in enumerate(searches)
+                if s[1] == law
+                and done[i] < pts[i].size
+                and not (verdicts[i] and verdicts[i][-1].any())
+            ]
+            if not idx:
+                continue
+            chunks = [pts[i][done[i] : end] for i in idx]
+            which = np.concatenate([np.full(c.size, n) for n, c in enumerate(chunks)])
+            d = np.concatenate(chunks)
+            b = run_batch(
+                [searches[i][0].loop_params() for i in idx], np.column_stack([-d, np.zeros(d.size)]),
+                0, law=law, contact=contact, t_max=t_max, stop=[stop_for(searches[i][0], law) for i in idx],
+                which=which, until_bounce=True,
+            ).bounced  # fmt: skip
+            for i, c, v in zip(idx, chunks, np.split(b, np.cumsum([c.size for c in chunks])[:-1])):
+                verdicts[i].append(v)
+                done[i] += c.size
+    verdicts = [np.concatenate(v) for v in verdicts]
     for k, ((design, law, _), p, b) in enumerate(zip(searches, pts, verdicts)):
         if not b.any():
             out[k] = Frontier(search_range, None, len(p), search_range)

@@ -165,6 +165,39 @@ def test_frontiers_on_unilateral_contact_and_a_short_range():
         assert frontiers(searches, contact, search_range=rng) == want
 
 
+@pytest.mark.parametrize("stages", [(None,), (1, 2, 130, 131, None), (40, 400, None)])
+def test_frontiers_do_not_depend_on_the_scan_stages(monkeypatch, stages):
+    """A stage ends anywhere, before, at or after a first bounce (k_c = 10: point 130 of 191): the same results."""
+    import hybridforce.analysis as analysis
+
+    searches = [
+        _search(_design(k_c), law) for k_c in (5.0, 10.0, 200.0) for law in ("hybrid", "disc")
+    ]
+    want = [_scalar_frontier(*s) for s in searches]
+    monkeypatch.setattr(analysis, "SCAN_STAGES", stages)
+    assert frontiers(searches) == want
+
+
+def test_a_search_that_found_its_first_bounce_runs_no_further_stage(monkeypatch):
+    import hybridforce.analysis as analysis
+    import hybridforce.batch as batch
+
+    lanes = []
+    real = batch.run_batch
+
+    def counting(*args, **kw):
+        lanes.append(len(args[1]))
+        return real(*args, **kw)
+
+    monkeypatch.setattr(batch, "run_batch", counting)
+    search = _search(_design(200.0), "hybrid")
+    pts = scan_points(search[2], 100.0)
+    (f,) = frontiers([search])
+    first = int(np.argmax(pts >= f.first_bounce))  # the scan's first bouncing point
+    assert first < analysis.SCAN_STAGES[0] < pts.size  # the case this test is about
+    assert lanes == [analysis.SCAN_STAGES[0]]
+
+
 def test_frontier_runs_count_the_sequential_search():
     """``runs`` is what frontier() would have run: the scan up to the first bounce and the refinement's runs."""
     d, law, scale = _search(_design(10.0), "hybrid")
