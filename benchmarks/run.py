@@ -833,10 +833,118 @@ def _closed_form_ns() -> float:
     return 1e9 * dt / n
 
 
+def _searches(specs, opts: SweepOptions, pkg=None) -> list:
+    """(design, law, scale) of every frontier search of the rows ``specs``, by the package ``pkg`` (today's)."""
+    from importlib import import_module
+
+    name = "hybridforce" if pkg is None else pkg.__name__
+    A, C, D = (import_module(f"{name}.{m}") for m in ("analysis", "config", "design"))
+    out = []
+    for spec in specs:
+        dd = D.design(
+            C.Config(
+                C.Environment(spec.k_c, 0.3), C.Setpoint(5.0),
+                C.ControllerSpec(k_p=2.0, k_d=0.5, k_f=spec.k_f),
+            )
+        )  # fmt: skip
+        dc = A.certified_distance(dd.loop_params(), dd.x2_star)
+        scale = dc if math.isfinite(dc) else opts.search_range
+        out += [(dd, law, scale) for law in ("hybrid", "disc")]
+    return out
+
+
+def _sweep_rows(k_cs, quick: bool, old, k: int) -> dict:
+    """The frontier searches of the rows k_cs: the scalar search, the batched one, and CALLS_BEFORE's, in turns."""
+    from hybridforce.analysis import bounce_test, frontiers
+
+    opts = SweepOptions()
+    specs = row_specs(list(k_cs), opts)
+    searches = _searches(specs, opts)
+
+    def scalar_frontiers():
+        return [
+            frontier(
+                bounce_test(dd, law, opts.contact, opts.t_max, opts.bounce), sc, opts.search_range,
+                run_at=bounce_runs(dd, law, opts.contact, opts.t_max),
+            )
+            for dd, law, sc in searches
+        ]  # fmt: skip
+
+    def batched_frontiers():
+        return frontiers(searches, opts.contact, opts.t_max, opts.search_range)
+
+    old_frontiers = None
+    # the scalar searches of the engine at CALLS_BEFORE (issue 14's "today's engine")
+    if old is not None:
+        from importlib import import_module
+
+        oa = import_module(f"{old.__name__}.analysis")
+        old_searches = _searches(specs, opts, old)
+
+        def old_frontiers():
+            return [
+                oa.frontier(
+                    oa.bounce_test(dd, law, opts.contact, opts.t_max, opts.bounce),
+                    sc,
+                    opts.search_range,
+                )
+                for dd, law, sc in old_searches
+            ]
+
+    want = [(f.clean, f.first_bounce, f.runs) for f in scalar_frontiers()]
+    same = want == [(f.clean, f.first_bounce, f.runs) for f in batched_frontiers()]
+
+    def overlap(o, n) -> bool:
+        """The bisection's bracket at CALLS_BEFORE and today's aimed one: the same scan, overlapping brackets."""
+        if o.first_bounce is None or n[1] is None:
+            return o.first_bounce is None and n[1] is None and o.clean == n[0]
+        return n[0] < o.first_bounce and o.clean < n[1]
+
+    agree = None
+    if old_frontiers is not None:
+        agree = all(overlap(o, n) for o, n in zip(old_frontiers(), want))
+    t_s = t_b = t_o = math.inf
+    for _ in range(k):  # in turns, so that a change of load falls on all
+        t_s = min(t_s, best_of(1, scalar_frontiers)[0])
+        t_b = min(t_b, best_of(1, batched_frontiers)[0])
+        if old_frontiers is not None:
+            t_o = min(t_o, best_of(1, old_frontiers)[0])
+    per = 1e3 / len(specs)
+    log(
+        f"  {len(specs)} rows: {per * t_s:.2f} ms/row scalar, {per * t_b:.2f} ms/row batched "
+        f"({t_s / t_b:.2f}x); scalar at {CALLS_BEFORE} {per * t_o:.2f} ms/row ({t_o / t_b:.2f}x); "
+        f"frontiers identical: {same}; brackets agree with {CALLS_BEFORE}'s: {agree}"
+    )
+    return {
+        "rows": len(specs),
+        "scalar_per_row_ms": per * t_s,
+        "batch_per_row_ms": per * t_b,
+        "speedup": t_s / t_b,
+        "before": CALLS_BEFORE,
+        "scalar_before_per_row_ms": per * t_o if math.isfinite(t_o) else None,
+        "speedup_against_before": t_o / t_b if math.isfinite(t_o) else None,
+        "goal": ">= 10x",
+        "frontiers_identical": same,
+        "brackets_agree_with_before": agree,
+    }
+
+
+def bench_sweep_rows(quick: bool) -> dict:
+    """The sweep per row (issue 14): Table I's 8 rows, and 64 rows k_c 1..1000 (``--kc 1..1000 --points 64``).
+
+    Per row, the fixed cost of a batch weighs on 8 rows and hardly on 64.
+    """
+    old = package_at(CALLS_BEFORE, "hybridforce_" + CALLS_BEFORE)
+    out = _sweep_rows([r.k_c for r in paper.TABLE_I], quick, old, 3 if quick else 7)
+    long = [float(v) for v in np.geomspace(1.0, 1000.0, 16 if quick else 64)]
+    out["long"] = _sweep_rows(long, quick, old, 2 if quick else 3)
+    out["long"]["k_c"] = f"geomspace(1, 1000, {len(long)})"
+    return out
+
+
 def bench_batch(ref: float, quick: bool) -> dict:
     from hybridforce import basin as B
     from hybridforce import batch as BT
-    from hybridforce.analysis import bounce_test, frontiers
 
     d = make_design(10.0, 40.0)
     n = 100 if quick else 200
@@ -912,96 +1020,7 @@ def bench_batch(ref: float, quick: bool) -> dict:
         f"  batch per piece: {1e6 * tr / pieces:.2f} us achieved; limit {evals * ns / 1e3:.2f} us "
         f"({evals:.1f} closed-form evaluations per piece x {ns:.0f} ns)"
     )
-    # the sweep per row: analysis.frontier (scalar, search by search) against frontiers (all at once)
-    opts = SweepOptions()
-    specs = row_specs([r.k_c for r in paper.TABLE_I], opts)
-    searches = []
-    for spec in specs:
-        dd = make_design(spec.k_c, spec.k_f)
-        dc = certified_distance(dd.loop_params(), dd.x2_star)
-        scale = dc if math.isfinite(dc) else opts.search_range
-        searches += [(dd, law, scale) for law in ("hybrid", "disc")]
-
-    def scalar_frontiers():
-        return [
-            frontier(
-                bounce_test(dd, law, opts.contact, opts.t_max, opts.bounce), sc, opts.search_range,
-                run_at=bounce_runs(dd, law, opts.contact, opts.t_max),
-            )
-            for dd, law, sc in searches
-        ]  # fmt: skip
-
-    def batched_frontiers():
-        return frontiers(searches, opts.contact, opts.t_max, opts.search_range)
-
-    # and the scalar searches of the engine at CALLS_BEFORE (issue 14's "today's engine"), same searches
-    old = package_at(CALLS_BEFORE, "hybridforce_" + CALLS_BEFORE)
-    old_frontiers = None
-    if old is not None:
-        from importlib import import_module
-
-        oa, oc, od = (
-            import_module(f"{old.__name__}.{m}") for m in ("analysis", "config", "design")
-        )
-        old_searches = []
-        for spec in specs:
-            dd = od.design(
-                oc.Config(
-                    oc.Environment(spec.k_c, 0.3), oc.Setpoint(5.0),
-                    oc.ControllerSpec(k_p=2.0, k_d=0.5, k_f=spec.k_f),
-                )
-            )  # fmt: skip
-            dc = oa.certified_distance(dd.loop_params(), dd.x2_star)
-            scale = dc if math.isfinite(dc) else opts.search_range
-            old_searches += [(dd, law, scale) for law in ("hybrid", "disc")]
-
-        def old_frontiers():
-            return [
-                oa.frontier(
-                    oa.bounce_test(dd, law, opts.contact, opts.t_max, opts.bounce),
-                    sc,
-                    opts.search_range,
-                )
-                for dd, law, sc in old_searches
-            ]
-
-    want = [(f.clean, f.first_bounce, f.runs) for f in scalar_frontiers()]
-    same = want == [(f.clean, f.first_bounce, f.runs) for f in batched_frontiers()]
-
-    def overlap(o, n) -> bool:
-        """The bisection's bracket at CALLS_BEFORE and today's aimed one: the same scan, overlapping brackets."""
-        if o.first_bounce is None or n[1] is None:
-            return o.first_bounce is None and n[1] is None and o.clean == n[0]
-        return n[0] < o.first_bounce and o.clean < n[1]
-
-    agree = None
-    if old_frontiers is not None:
-        agree = all(overlap(o, n) for o, n in zip(old_frontiers(), want))
-    k = 3 if quick else 7
-    t_s = t_b = t_o = math.inf
-    for _ in range(k):  # in turns, so that a change of load falls on all
-        t_s = min(t_s, best_of(1, scalar_frontiers)[0])
-        t_b = min(t_b, best_of(1, batched_frontiers)[0])
-        if old_frontiers is not None:
-            t_o = min(t_o, best_of(1, old_frontiers)[0])
-    per = 1e3 / len(specs)
-    log(
-        f"  batch sweep: {per * t_s:.1f} ms/row scalar, {per * t_b:.1f} ms/row batched "
-        f"({t_s / t_b:.2f}x); scalar at {CALLS_BEFORE} {per * t_o:.1f} ms/row ({t_o / t_b:.2f}x); "
-        f"frontiers identical: {same}; brackets agree with {CALLS_BEFORE}'s: {agree}"
-    )
-    out["sweep"] = {
-        "rows": len(specs),
-        "scalar_per_row_ms": 1e3 * t_s / len(specs),
-        "batch_per_row_ms": 1e3 * t_b / len(specs),
-        "speedup": t_s / t_b,
-        "before": CALLS_BEFORE,
-        "scalar_before_per_row_ms": per * t_o if math.isfinite(t_o) else None,
-        "speedup_against_before": t_o / t_b if math.isfinite(t_o) else None,
-        "goal": ">= 10x",
-        "frontiers_identical": same,
-        "brackets_agree_with_before": agree,
-    }
+    out["sweep"] = bench_sweep_rows(quick)
     out["verify"] = _bench_verify(quick)
     out["in_reference_units"] = {"basin_batch_per_start": ref_units(batch_per_start, ref)}
     return out
@@ -1105,6 +1124,21 @@ def startup_report(u: dict) -> list[str]:
     ]
 
 
+def sweep_rows_report(sw: dict) -> str:
+    """The sweep-per-row lines of the text report."""
+
+    def line(w: dict, what: str) -> str:
+        before = w["speedup_against_before"]
+        return (
+            f"sweep per row, {what}: scalar {w['scalar_per_row_ms']:.2f} ms, batched {w['batch_per_row_ms']:.2f} ms "
+            f"({w['speedup']:.2f}x); at {w['before']} {w['scalar_before_per_row_ms'] or math.nan:.2f} ms: "
+            f"{before or math.nan:.2f}x (goal {w['goal']}); frontiers identical {w['frontiers_identical']}, "
+            f"brackets agree with {w['before']}'s {w['brackets_agree_with_before']}"
+        )
+
+    return line(sw, f"Table I ({sw['rows']} rows)") + "\n" + line(sw["long"], sw["long"]["k_c"])
+
+
 def text_report(doc: dict) -> str:
     r = doc["reference"]["seconds"]
     lines = [
@@ -1173,8 +1207,7 @@ def text_report(doc: dict) -> str:
             f"   per piece per trajectory: {pp['achieved_us_per_piece']:.2f} us achieved, physical limit "
             f"{pp['limit_us_per_piece']:.2f} us ({pp['evaluations_per_piece']:.1f} closed-form evaluations per piece x "
             f"{pp['closed_form_ns_per_element']:.0f} ns); {pp['pieces_per_trajectory']:.2f} pieces per trajectory",
-            f"   sweep per row: scalar {sw['scalar_per_row_ms']:.1f} ms, batched {sw['batch_per_row_ms']:.1f} ms "
-            f"({sw['speedup']:.2f}x, goal {sw['goal']}), frontiers identical {sw['frontiers_identical']}",
+            *("   " + line for line in sweep_rows_report(sw).splitlines()),
         ]
         if "verify" in bb:
             ve, vb = bb["verify"]["evidence"], bb["verify"]["box"]
@@ -1200,6 +1233,11 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--startup", action="store_true", help="only the start-up measurement (about 15 s)"
     )
+    ap.add_argument(
+        "--sweep-rows",
+        action="store_true",
+        help="only the sweep per row against CALLS_BEFORE (Table I and 64 rows; about a minute)",
+    )
     ap.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     ap.add_argument(
         "--dask",
@@ -1219,6 +1257,13 @@ def main(argv=None) -> int:
         "seconds": ref,
         "workload": "16000 x np.where/exp/cos/sum on 500 floats, then 800000 scalar Python steps with math.sin; best of k",
     }
+    if args.sweep_rows:
+        log("sweep per row ...")
+        doc["sweep_rows"] = bench_sweep_rows(args.quick)
+        doc["total_s"] = time.perf_counter() - t_all
+        text = json.dumps(doc, indent=2) if args.json else sweep_rows_report(doc["sweep_rows"])
+        sys.stdout.write(text + "\n")
+        return 0
     log("start-up ...")
     doc["startup"] = bench_startup(ref, args.quick)
     if not args.startup:
