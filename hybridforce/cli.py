@@ -15,7 +15,7 @@ import re
 import sys
 from enum import Enum
 from pathlib import Path
-from typing import TYPE_CHECKING, Optional, get_origin
+from typing import TYPE_CHECKING, NoReturn, Optional, get_origin
 
 import typer
 import typer.core
@@ -1769,7 +1769,41 @@ def main() -> None:
     import gc
 
     gc.freeze()
-    app(prog_name="hforce")
+    try:
+        app(prog_name="hforce")
+    except SystemExit:
+        # click and typer turn a closed stdout (``hforce design | head -1``) into exit code 1,
+        # which here means "a check failed": a reader that stopped reading is not a verdict
+        if _stdout_closed():
+            _exit_broken_pipe()
+        _flush_or_exit()
+        raise
+    _flush_or_exit()
+
+
+#: The exit code when the reader of stdout goes away: a process killed by SIGPIPE, as the shell reports it.
+EXIT_BROKEN_PIPE = 141
+
+
+def _stdout_closed() -> bool:
+    """click and typer put a ``PacifyFlushWrapper`` on stdout where it broke (EPIPE), and nowhere else."""
+    return "PacifyFlushWrapper" in type(sys.stdout).__name__
+
+
+def _flush_or_exit() -> None:
+    """Flush stdout now, so that a reader gone away is an exit code, not a message at interpreter exit."""
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        _exit_broken_pipe()
+
+
+def _exit_broken_pipe() -> NoReturn:
+    try:  # the interpreter flushes stdout once more at exit: into /dev/null, not into the closed pipe
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.__stdout__.fileno())
+    except (OSError, AttributeError, ValueError):
+        pass
+    raise SystemExit(EXIT_BROKEN_PIPE)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -114,6 +114,24 @@ def test_python_dash_m_hybridforce_help() -> None:
         assert name in proc.stdout
 
 
+@pytest.mark.parametrize(
+    "args", [["design"], ["design", "--json"], ["sweep", "--kc", "10", "--json"], ["--version"]]
+)
+def test_a_reader_that_goes_away_is_exit_141_not_a_failed_check(args) -> None:
+    """``hforce design | head -1``: stdout closed before the first write. Exit 1 would say "a check failed"."""
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hybridforce", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=env,
+    )
+    proc.stdout.close()  # the command takes a few hundred ms to import: every write finds it closed
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141
+    assert err == ""  # no traceback, no "Exception ignored" at exit
+
+
 # --------------------------------------------------------------------------
 # design: exit 0 and its outputs
 # --------------------------------------------------------------------------
