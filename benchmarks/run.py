@@ -313,6 +313,27 @@ def package_at(rev: str, name: str):
         sys.path.remove(str(tmp))  # the package is imported: its own modules resolve through it
 
 
+def _close(a, b, rel: float = 1e-9) -> bool:
+    """Equal, floats to ``rel`` (or 1e-12 absolute), through dicts and lists."""
+    if isinstance(a, dict):
+        return (
+            isinstance(b, dict) and a.keys() == b.keys() and all(_close(a[k], b[k], rel) for k in a)
+        )
+    if isinstance(a, (list, tuple)):
+        return (
+            isinstance(b, (list, tuple))
+            and len(a) == len(b)
+            and all(_close(x, y, rel) for x, y in zip(a, b))
+        )
+    if isinstance(a, float) and isinstance(b, float):
+        return (
+            a == b
+            or abs(a - b) <= max(rel * max(abs(a), abs(b)), 1e-12)
+            or (math.isnan(a) and math.isnan(b))
+        )
+    return a == b
+
+
 def python_calls(fn) -> int:
     """Function calls cProfile records while fn() runs (Python and builtin), fn itself excluded.
 
@@ -384,7 +405,7 @@ def bench_calls(ref: float, quick: bool) -> dict:
         }
 
     counts: dict[str, dict[str, list[int]]] = {}
-    same = 0
+    same = close = 0
     for p, x0, q0, law in cases:
         got = {}
         for which, (S, conv) in versions.items():
@@ -393,6 +414,7 @@ def bench_calls(ref: float, quick: bool) -> dict:
                 counts.setdefault(name, {}).setdefault(which, []).append(python_calls(fn))
             got[which] = S.simulate(conv(p), x0, q0, law=law, t_max=T_MAX).metrics.to_dict()
         same += "before" not in got or got["before"] == got["after"]
+        close += "before" not in got or _close(got["before"], got["after"])
     # wall time per run beside the counts: best of k, the two versions taking turns
     k = 3 if quick else 7
     timed: dict[str, dict[str, float]] = {"simulate_dense_metrics": {}, "verdict": {}}
@@ -415,6 +437,7 @@ def bench_calls(ref: float, quick: bool) -> dict:
         "runs": len(cases),
         "before": CALLS_BEFORE if old_pkg is not None else None,
         "results_identical": f"{same}/{len(cases)}" if old_pkg is not None else None,
+        "results_equal_to_1e-9": f"{close}/{len(cases)}" if old_pkg is not None else None,
         "mean_per_run": {},
         "worked_example": {},
     }
@@ -458,7 +481,7 @@ def calls_report(c: dict | None) -> list[str]:
     before = c["before"]
     lines = [
         f"calls per run ({c['runs']} runs, cProfile{', against ' + before if before else ''}; "
-        f"results identical {c['results_identical']}):"
+        f"results identical {c['results_identical']}, equal to 1e-9 {c.get('results_equal_to_1e-9')}):"
     ]
     for name, row in c["mean_per_run"].items():
         one = c["worked_example"][name]
