@@ -303,7 +303,8 @@ def _rtsafe(g: _G, a, b, ga=None, gb=None) -> tuple[np.ndarray, np.ndarray]:
         x = 0.5 * (lo + hi)
     else:
         with np.errstate(divide="ignore", invalid="ignore"):
-            c = np.clip(1.0 - 2.0 * ga / (ga - gb), -1.0, 1.0)
+            c = 1.0 - 2.0 * ga / (ga - gb)
+            c = np.where(np.isnan(c), 0.0, np.clip(c, -1.0, 1.0))  # NaN: the midpoint
         x = a + (b - a) * np.arccos(c) / math.pi
     dx_old = dx = hi - lo
     f, df = g.with_slope(x)

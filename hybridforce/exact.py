@@ -333,6 +333,8 @@ def root_start(a: float, b: float, ga: float, gb: float | None) -> float:
     if gb is None:
         return 0.5 * (a + b)
     c = 1.0 - 2.0 * ga / (ga - gb)
+    if c != c:  # NaN: both ends overflowed; the midpoint
+        c = 0.0
     return a + (b - a) * math.acos(min(1.0, max(-1.0, c))) / math.pi
 
 

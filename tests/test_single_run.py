@@ -315,6 +315,8 @@ def test_root_start_is_the_root_of_an_undamped_half_wave(c, A, w, a):
     assert a <= t0 <= b
     assert c - A * math.cos(w * (t0 - a)) == pytest.approx(0.0, abs=1e-9 * A)
     assert root_start(a, b, c - A, None) == 0.5 * (a + b)
+    assert root_start(a, b, -math.inf, math.inf) == pytest.approx(0.5 * (a + b))  # overflowed ends
+    assert a <= root_start(a, b, -1.0, math.inf) <= b
 
 
 @settings(max_examples=400)
