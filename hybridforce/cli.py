@@ -651,18 +651,28 @@ def _path(value: str) -> Path:
     return Path(value)
 
 
+def _in_path(value: str) -> Path:
+    """An input file name; ``-`` is stdin (``generate | hforce design -``)."""
+    return Path("/dev/stdin") if value == "-" else _path(value)
+
+
+def _out_path(value: str) -> Path:
+    """An output file name; ``-`` is stdout, with stdout's rules (:func:`_outputs`)."""
+    return Path("/dev/stdout") if value == "-" else _path(value)
+
+
 ConfigArg = typer.Argument(
     None,
-    help="YAML file (environment, or a design from 'hforce design -o'). Default: the paper's worked example.",
+    help="YAML file (environment, or a design from 'hforce design -o'); - reads stdin. Default: the paper's worked example.",
     show_default=False,
-    parser=_path,
+    parser=_in_path,
     metavar="CONFIG",
 )
 JsonOpt = typer.Option(False, "--json", help="Print one JSON document on stdout, and nothing else.")
 
 
 def _output_option(flag: str, help: str):
-    return typer.Option(None, flag, help=help, show_default=False, parser=_path, metavar="FILE")
+    return typer.Option(None, flag, help=help, show_default=False, parser=_out_path, metavar="FILE")
 
 
 def _load_design(config: Optional[Path]):
@@ -697,7 +707,7 @@ def design_cmd(
         "--output",
         help="Write the complete design as YAML (every controller key explicit, P_f included).",
         show_default=False,
-        parser=_path,
+        parser=_out_path,
         metavar="FILE",
     ),
     rate_min: Optional[bool] = typer.Option(
@@ -1046,9 +1056,9 @@ class _StageProgress:
 def sweep_cmd(
     config: Optional[Path] = typer.Argument(
         None,
-        help="Sweep YAML (a 'sweep:' section, e.g. configs/table1.yaml). Options override it.",
+        help="Sweep YAML (a 'sweep:' section, e.g. configs/table1.yaml); - reads stdin. Options override it.",
         show_default=False,
-        parser=_path,
+        parser=_in_path,
         metavar="SWEEP",
     ),
     kc: Optional[str] = typer.Option(
@@ -1124,7 +1134,7 @@ def sweep_cmd(
         help="A design file (hforce design -o): run its one fixed controller on every row, beside "
         "the per-row designs, to see where it stops working.",
         show_default=False,
-        parser=_path,
+        parser=_in_path,
         metavar="FILE",
     ),
     max_memory: int = MaxMemoryOpt,
@@ -1518,13 +1528,13 @@ def verify_cmd(
 def report_cmd(
     config: Optional[Path] = ConfigArg,
     output: Path = typer.Option(
-        ..., "-o", "--output", help="The HTML file to write.", parser=_path, metavar="FILE"
+        ..., "-o", "--output", help="The HTML file to write.", parser=_out_path, metavar="FILE"
     ),
     sweep_file: Optional[Path] = typer.Option(
         None,
         "--sweep",
         help="Add the Table I comparison for this sweep file.",
-        parser=_path,
+        parser=_in_path,
         metavar="SWEEP",
         show_default=False,
     ),

@@ -132,6 +132,38 @@ def test_a_reader_that_goes_away_is_exit_141_not_a_failed_check(args) -> None:
     assert err == ""  # no traceback, no "Exception ignored" at exit
 
 
+def _hforce_subprocess(*args: str, stdin: str = "") -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    return subprocess.run(
+        [sys.executable, "-m", "hybridforce", *args],
+        input=stdin, capture_output=True, text=True, env=env, timeout=120,
+    )  # fmt: skip
+
+
+def test_a_dash_config_is_read_from_stdin() -> None:
+    text = (REPO / "configs" / "paper_example.yaml").read_text(encoding="utf-8")
+    piped = _hforce_subprocess("design", "-", "--json", stdin=text)
+    named = _hforce_subprocess("design", str(REPO / "configs" / "paper_example.yaml"), "--json")
+    assert piped.returncode == named.returncode == 0, piped.stderr
+    a, b = json.loads(piped.stdout), json.loads(named.stdout)
+    a.pop("source", None), b.pop("source", None)
+    assert a == b
+
+
+def test_a_dash_config_with_bad_yaml_on_stdin_is_one_line_and_exit_2() -> None:
+    proc = _hforce_subprocess("design", "-", stdin="environment: {k_c: -1}\n")
+    assert proc.returncode == 2
+    assert "k_c" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_a_dash_output_is_stdout_and_refused_where_the_report_goes() -> None:
+    """``--csv -`` is stdout, never a file named "-"; the report goes to the same pipe: exit 2."""
+    proc = _hforce_subprocess("simulate", "--csv", "-")
+    assert proc.returncode == 2
+    assert "expected a file other than stdout" in proc.stderr
+    assert not (Path.cwd() / "-").exists()
+
+
 # --------------------------------------------------------------------------
 # design: exit 0 and its outputs
 # --------------------------------------------------------------------------
