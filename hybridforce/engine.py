@@ -37,7 +37,7 @@ from functools import partial
 
 import numpy as np
 
-from .contact import ContactModel, contact_model
+from .contact import ContactModel, HuntCrossley, contact_model
 from .laws import SwitchingLaw, switching_law
 from .model import AffineControl, Flow, Guard, lyapunov_value, piece_flow, saturated_flow
 from .results import (
@@ -517,7 +517,10 @@ def as_contact_model(contact: str | ContactModel, params) -> ContactModel:
     ----------
     contact : str or ContactModel
         A name of :data:`~hybridforce.contact.CONTACT_MODELS` (built with
-        ``params.k_c``, ``params.b_c`` and no parameters of its own) or a model.
+        ``params.k_c``, ``params.b_c`` and the defaults of its own
+        parameters: ``hunt-crossley`` matched to k_c at the force loop's
+        equilibrium x1_F, as the command line and a file's ``environment``
+        build it) or a model.
     params : LoopParams
         The loop.
 
@@ -527,6 +530,8 @@ def as_contact_model(contact: str | ContactModel, params) -> ContactModel:
     """
     if isinstance(contact, ContactModel):
         return contact
+    if contact == HuntCrossley.name:
+        return HuntCrossley.matched(params.k_c, params.b_c, params.x1_F)
     return contact_model(contact, params.k_c, params.b_c)
 
 

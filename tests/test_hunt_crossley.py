@@ -9,6 +9,7 @@ with an independent ``solve_ivp`` integration (:func:`test_saturation.reference_
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -278,3 +279,33 @@ def test_a_model_instance_is_the_named_model(p0):
         )  # fmt: skip
         assert b.contact == "kelvin-voigt" and a.metrics == b.metrics
         assert [(e.t, e.x) for e in a.events] == [(e.t, e.x) for e in b.events]
+
+
+def test_by_name_alone_a_run_gets_the_model_matched_at_x1_F(p0):
+    """``contact="hunt-crossley"`` in the library (the sweep passes names) is the command line's default model."""
+    from hybridforce.engine import as_contact_model
+    from hybridforce.robot import Robot
+
+    hc = as_contact_model("hunt-crossley", p0)
+    robot = Robot().with_contact("hunt-crossley", p0.k_c, p0.f_c_d)
+    want = robot.contact_model(p0.k_c, p0.b_c)
+    assert isinstance(hc, HuntCrossley)
+    assert (hc.k, hc.n, hc.alpha) == pytest.approx((want.k, want.n, want.alpha), rel=1e-12)
+    a = simulate(p0, (-1.0, 0.0), contact="hunt-crossley", t_max=1.0, dense=False)
+    b = simulate(p0, (-1.0, 0.0), contact=want, t_max=1.0, dense=False)
+    assert a.method == "ivp" and a.metrics == b.metrics
+
+
+def test_sweep_on_hunt_crossley_runs():
+    """``hforce sweep --contact hunt-crossley`` is offered: it runs (a short range keeps the ivp runs few)."""
+    from typer.testing import CliRunner
+
+    from hybridforce.cli import app
+
+    r = CliRunner().invoke(
+        app,
+        ["sweep", "--kc", "10", "--contact", "hunt-crossley", "--search-range", "0.05", "--json"],
+    )
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert doc["options"]["contact"] == "hunt-crossley" and len(doc["rows"]) == 1
