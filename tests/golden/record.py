@@ -106,6 +106,34 @@ CASES: dict[str, list[str]] = {
     "basin_grid_10_q0_1": ["basin", "--json", "--grid", "10", "--q0", "1"],
     "verify_paper_printed": ["verify", "configs/paper_printed.yaml", "--json"],
     "design_very_stiff": ["design", "configs/very_stiff.yaml", "--json"],
+    # (c) robot files, a box design, a fixed-design sweep (recorded before the layout move)
+    "design_robot_foam": ["design", "configs/robot_foam.yaml", "--json"],
+    "design_robot_steel": ["design", "configs/robot_steel.yaml", "--json"],
+    "design_box": ["design", "tests/data/box.yaml", "--json"],
+    "simulate_robot_foam": ["simulate", "configs/robot_foam.yaml", "--json"],
+    "simulate_robot_steel_x0_-0.2": [
+        "simulate",
+        "configs/robot_steel.yaml",
+        "--json",
+        "--x0",
+        "-0.2,0",
+    ],
+    "verify_robot_foam": ["verify", "configs/robot_foam.yaml", "--json"],
+    "sweep_design_stiff": ["sweep", "--json", "--kc", "5,50", "--design", "configs/stiff.yaml"],
+    "basin_robot_foam_grid_8": ["basin", "configs/robot_foam.yaml", "--json", "--grid", "8"],
+    "noise_robot_foam_seed_4": [
+        "noise",
+        "configs/robot_foam.yaml",
+        "--json",
+        "--sigma",
+        "0.2",
+        "--runs",
+        "10",
+        "--seed",
+        "4",
+        "--t-max",
+        "2",
+    ],
 }
 
 
