@@ -74,17 +74,17 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 
 from hybridforce import paper  # noqa: E402
-from hybridforce.analysis import (  # noqa: E402
+from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint  # noqa: E402
+from hybridforce.simulation.driver import simulate  # noqa: E402
+from hybridforce.studies.frontier import (  # noqa: E402
     bounce_runs,
     bounced,
     certified_distance,
     frontier,
     stop_for,
 )
-from hybridforce.config import Config, ControllerSpec, Environment, Setpoint  # noqa: E402
-from hybridforce.design import design  # noqa: E402
-from hybridforce.simulate import simulate  # noqa: E402
-from hybridforce.sweep import SweepOptions, row_specs, sweep  # noqa: E402
+from hybridforce.studies.sweep import SweepOptions, row_specs, sweep  # noqa: E402
+from hybridforce.synthesis.design import design  # noqa: E402
 
 T_MAX = 10.0
 REPO = Path(__file__).resolve().parents[1]
@@ -373,7 +373,7 @@ def bench_calls(ref: float, quick: bool) -> dict:
     import dataclasses
 
     now = importlib.import_module(
-        "hybridforce.simulate"
+        "hybridforce.simulation.driver"
     )  # the module (the package's name is the function)
 
     designs = {10.0: 40.0, 100.0: 4.0, 500.0: 0.8}
@@ -507,9 +507,9 @@ def bench_sampled(ref: float, quick: bool) -> dict:
     the same design), and ``cold``, the first run of a design (the memo
     cleared before every call). The exact and sampled calls take turns.
     """
-    from hybridforce import sampled
-    from hybridforce.robot import Robot, SensorFilter
-    from hybridforce.sampled import run_robot
+    from hybridforce.core.robot import Robot, SensorFilter
+    from hybridforce.simulation import robot_loop as sampled
+    from hybridforce.simulation.robot_loop import run_robot
 
     p = make_design(10.0, 40.0).loop_params()
     x0 = (-1.0, 0.0)
@@ -689,7 +689,7 @@ def bench_sweep(ref: float, quick: bool) -> dict:
 
 
 def bench_noise(ref: float, quick: bool) -> dict:
-    from hybridforce.noise import noise_study
+    from hybridforce.studies.noise import noise_study
 
     p = make_design(10.0, 40.0).loop_params()
     runs, law, sigma, rate = 1000, "hybrid", 1.0, 1000.0
@@ -713,14 +713,14 @@ def bench_noise(ref: float, quick: bool) -> dict:
 
 
 # ---------------------------------------------------------------------------
-# (4) basin: a 200 x 200 grid, if hybridforce.basin exists
+# (4) basin: a 200 x 200 grid, if hybridforce.studies.basin exists
 
 
 def bench_basin(ref: float, quick: bool) -> dict:
-    if importlib.util.find_spec("hybridforce.basin") is None:
-        return {"skipped": "hybridforce.basin does not exist yet"}
+    if importlib.util.find_spec("hybridforce.studies.basin") is None:
+        return {"skipped": "hybridforce.studies.basin does not exist yet"}
     try:
-        from hybridforce import basin as B
+        from hybridforce.studies import basin as B
 
         d = make_design(10.0, 40.0)
         n = 200
@@ -728,7 +728,7 @@ def bench_basin(ref: float, quick: bool) -> dict:
         k = 1 if quick else 2
         t, res = best_of(k, lambda: B.basin(d, grid, "hybrid", 0))
     except Exception as e:  # the module is being written concurrently; report, do not crash
-        return {"skipped": f"hybridforce.basin failed: {type(e).__name__}: {e}"}
+        return {"skipped": f"hybridforce.studies.basin failed: {type(e).__name__}: {e}"}
     log(f"  basin: {n}x{n} grid, best of {k}: {t:.3f} s")
     return {
         "grid": f"{n}x{n}",
@@ -763,8 +763,8 @@ def bench_dask(ref: float, quick: bool) -> dict:
     the time."""
     if importlib.util.find_spec("distributed") is None:
         return {"skipped": "Dask is not installed (pip install 'hybridforce[dask]')"}
-    from hybridforce import basin as B
-    from hybridforce.executors import Dask, Pool, Serial
+    from hybridforce.studies import basin as B
+    from hybridforce.studies.executors import Dask, Pool, Serial
 
     d = make_design(10.0, 40.0)
     n_big, n_small = (400, 50) if quick else (1000, 50)  # 1.6e5 and 1e6 starts (batched engine)
@@ -878,7 +878,7 @@ def _searches(specs, opts: SweepOptions, pkg=None) -> list:
 
 def _sweep_rows(k_cs, quick: bool, old, k: int) -> dict:
     """The frontier searches of the rows k_cs: the scalar search, the batched one, and CALLS_BEFORE's, in turns."""
-    from hybridforce.analysis import bounce_test, frontiers
+    from hybridforce.studies.frontier import bounce_test, frontiers
 
     opts = SweepOptions()
     specs = row_specs(list(k_cs), opts)
@@ -966,8 +966,8 @@ def bench_sweep_rows(quick: bool) -> dict:
 
 
 def bench_batch(ref: float, quick: bool) -> dict:
-    from hybridforce import basin as B
-    from hybridforce import batch as BT
+    from hybridforce.simulation import batch as BT
+    from hybridforce.studies import basin as B
 
     d = make_design(10.0, 40.0)
     n = 100 if quick else 200
@@ -1056,9 +1056,9 @@ def _bench_verify(quick: bool) -> dict:
     ``hforce verify``); the robust verify is ``hforce verify`` on a box
     (5 x 5 grid and 10 random surfaces, 201 + 101 runs each), in process.
     """
-    from hybridforce import verify as V
-    from hybridforce.config import config_from_mapping
-    from hybridforce.robust import verify_box
+    from hybridforce.config.load import config_from_mapping
+    from hybridforce.studies import verify as V
+    from hybridforce.synthesis.robust import verify_box
 
     d = make_design(10.0, 40.0)
 

@@ -1,5 +1,5 @@
 """``python -m hybridforce``: the same as the ``hforce`` command."""
 
-from .cli import main
+from hybridforce.cli.app import main
 
 main()

@@ -1,4 +1,4 @@
-"""Exceptions of hybridforce. Only :mod:`hybridforce.cli` turns them into exit codes."""
+"""Exceptions of hybridforce. Only :mod:`hybridforce.cli.app` turns them into exit codes."""
 
 from __future__ import annotations
 

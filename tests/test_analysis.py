@@ -1,10 +1,10 @@
-"""Tests of hybridforce.analysis: the frontier search, the certified start, bounce verdicts.
+"""Tests of hybridforce.studies.frontier: the frontier search, the certified start, bounce verdicts.
 
 The frontier search (method.md §6, "simulated") is checked first on synthetic
 bounce sets whose answer is known by construction, including sets that are
 not intervals, where a plain bisection over the search range would be wrong.
 Then the frontier of real rows (Table I, k_c = 10 and 100) is checked by
-simulating, with :func:`hybridforce.simulate.simulate` directly and no early
+simulating, with :func:`hybridforce.simulation.driver.simulate` directly and no early
 stop, inside the reported no-bounce interval and at the reported first bounce.
 """
 
@@ -17,7 +17,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hybridforce.analysis import (
+from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint
+from hybridforce.simulation.driver import simulate
+from hybridforce.studies.frontier import (
     bounce_runs,
     bounce_test,
     certified_distance,
@@ -25,9 +27,7 @@ from hybridforce.analysis import (
     frontier,
     scan_points,
 )
-from hybridforce.config import Config, ControllerSpec, Environment, Setpoint
-from hybridforce.design import design
-from hybridforce.simulate import simulate
+from hybridforce.synthesis.design import design
 
 RTOL = 1e-7
 

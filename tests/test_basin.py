@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from hybridforce.analysis import certified_distance, stop_for
-from hybridforce.basin import Grid, basin, default_grid, in_K0, parse_range
-from hybridforce.cli import app
-from hybridforce.config import load_config
-from hybridforce.design import design
-from hybridforce.simulate import simulate
+from hybridforce.cli.app import app
+from hybridforce.config.load import load_config
+from hybridforce.simulation.driver import simulate
+from hybridforce.studies.basin import Grid, basin, default_grid, in_K0, parse_range
+from hybridforce.studies.frontier import certified_distance, stop_for
+from hybridforce.synthesis.design import design
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
@@ -151,7 +151,7 @@ def test_parse_range():
 
 def test_certified_bounce_is_a_loud_defect(monkeypatch):
     # pretend every start is certified: the bouncing ones must be reported, exit code 1
-    import hybridforce.basin as bs
+    import hybridforce.studies.basin as bs
 
     monkeypatch.setattr(bs, "in_K0", lambda *a: True)
     monkeypatch.setattr(bs, "in_K0_array", lambda p, x2s, x1, x2: np.ones(np.shape(x1), bool))

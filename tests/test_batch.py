@@ -1,25 +1,25 @@
 """The batched exact engine (hybridforce/batch.py) against the scalar engine, start by start.
 
 How many starts are compared with the scalar engine: every one. The cases
-below run 102,624 starts through :func:`~hybridforce.batch.run_batch` (six
+below run 102,624 starts through :func:`~hybridforce.simulation.batch.run_batch` (six
 designs: the paper's worked example, stiff k_c = 100, soft k_c = 1,
 an overdamped and a critically damped kappa_P, and a 2 kg arm; the four
 registered laws; Kelvin-Voigt and unilateral contact; early stop on and off;
 q0 = 0 and 1; t_max 1, 2 or 5 s and j_max 100, so that chattering runs end;
 a separate test takes j_max down to 1), and each start is also run on
-:class:`~hybridforce.exact.ExactLoop` (the scalar reference): the verdict
-(bounced, by :func:`hybridforce.analysis.bounced`'s ``x1`` definition, which
+:class:`~hybridforce.simulation.exact.ExactLoop` (the scalar reference): the verdict
+(bounced, by :func:`hybridforce.studies.frontier.bounced`'s ``x1`` definition, which
 is ``Verdict.bounced``), the counts of bounces, jumps, contact and release
 events and pieces, the termination and the final q must be equal, and the
 final state equal to 1e-8 (relative) or 1e-9 (absolute). The starts mix
 random states with the hard cases: starts on every guard (the surface, the
 thresholds gamma1 and gamma2, the position-hysteresis bands), at rest on the
 surface, at the equilibria, and the grazing starts of the k_c = 10 frontier
-(−30.0967 mm), found by :func:`hybridforce.analysis.frontier` and refined by
+(−30.0967 mm), found by :func:`hybridforce.studies.frontier.frontier` and refined by
 bisection to adjacent floats, with starts at it and within a few ulps and
 1e-12..1e-9 mm of it. Property checks (hypothesis) cover the root finder:
 an event lies on its guard and agrees with the scalar
-:func:`~hybridforce.exact.first_up_root`; a lane's result does not depend on
+:func:`~hybridforce.simulation.exact.first_up_root`; a lane's result does not depend on
 the batch it runs in; the same input gives the same output.
 """
 
@@ -33,15 +33,21 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hybridforce.analysis import bounce_test, certified_distance, frontier, stop_for
-from hybridforce.basin import in_K0 as scalar_in_K0
-from hybridforce.basin import in_level_set as scalar_in_level_set
-from hybridforce.batch import TERMINATIONS, first_up_roots, in_K0, in_level_set, run_batch
-from hybridforce.config import Config, ControllerSpec, Environment, Plant, Setpoint
-from hybridforce.design import design
-from hybridforce.exact import ExactLoop, first_up_root
-from hybridforce.laws import law_names
-from hybridforce.model import Flow, Guard
+from hybridforce.config.load import Config, ControllerSpec, Environment, Plant, Setpoint
+from hybridforce.core.laws import law_names
+from hybridforce.core.model import Flow, Guard
+from hybridforce.simulation.batch import (
+    TERMINATIONS,
+    first_up_roots,
+    in_K0,
+    in_level_set,
+    run_batch,
+)
+from hybridforce.simulation.exact import ExactLoop, first_up_root
+from hybridforce.studies.basin import in_K0 as scalar_in_K0
+from hybridforce.studies.basin import in_level_set as scalar_in_level_set
+from hybridforce.studies.frontier import bounce_test, certified_distance, frontier, stop_for
+from hybridforce.synthesis.design import design
 
 DESIGNS = {
     "worked": dict(k_c=10.0),
@@ -294,7 +300,7 @@ def test_roots_lie_on_their_guard_and_match_scalar(f, states, line, T):
     x = np.array(states, dtype=float)
     Tv = np.full(len(x), T)
     r, unsure = first_up_roots(f, x[:, 0], x[:, 1], n1, n2, o, Tv)
-    from hybridforce.batch import flow_states
+    from hybridforce.simulation.batch import flow_states
 
     for i in range(len(x)):
         if unsure[i]:

@@ -4,7 +4,7 @@
 must come out exactly as it would in a batch of its own loop alone (the
 same floats, not merely close), since the sweep's frontiers rely on it.
 ``until_bounce`` may only shorten bouncing lanes. ``analysis.frontiers``
-must give :func:`~hybridforce.analysis.frontier`'s results bit for bit.
+must give :func:`~hybridforce.studies.frontier.frontier`'s results bit for bit.
 """
 
 from __future__ import annotations
@@ -17,7 +17,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hybridforce import paper
-from hybridforce.analysis import (
+from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint
+from hybridforce.core.contact import KelvinVoigt
+from hybridforce.core.laws import law_names
+from hybridforce.simulation.batch import TERMINATIONS, run_batch
+from hybridforce.studies.frontier import (
     bounce_runs,
     bounce_test,
     certified_distance,
@@ -26,11 +30,7 @@ from hybridforce.analysis import (
     scan_points,
     stop_for,
 )
-from hybridforce.batch import TERMINATIONS, run_batch
-from hybridforce.config import Config, ControllerSpec, Environment, Setpoint
-from hybridforce.contact import KelvinVoigt
-from hybridforce.design import design
-from hybridforce.laws import law_names
+from hybridforce.synthesis.design import design
 
 FIELDS = (
     "bounced", "bounces", "jumps", "contacts", "releases", "pieces", "final_x", "final_q",
@@ -168,7 +168,7 @@ def test_frontiers_on_unilateral_contact_and_a_short_range():
 @pytest.mark.parametrize("stages", [(None,), (1, 2, 130, 131, None), (40, 400, None)])
 def test_frontiers_do_not_depend_on_the_scan_stages(monkeypatch, stages):
     """A stage ends anywhere, before, at or after a first bounce (k_c = 10: point 130 of 191): the same results."""
-    import hybridforce.analysis as analysis
+    import hybridforce.studies.frontier as analysis
 
     searches = [
         _search(_design(k_c), law) for k_c in (5.0, 10.0, 200.0) for law in ("hybrid", "disc")
@@ -179,8 +179,8 @@ def test_frontiers_do_not_depend_on_the_scan_stages(monkeypatch, stages):
 
 
 def test_a_search_that_found_its_first_bounce_runs_no_further_stage(monkeypatch):
-    import hybridforce.analysis as analysis
-    import hybridforce.batch as batch
+    import hybridforce.simulation.batch as batch
+    import hybridforce.studies.frontier as analysis
 
     lanes = []
     real = batch.run_batch

@@ -19,7 +19,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hybridforce.certify import (
+from hybridforce.config.load import ConfigError, config_from_mapping
+from hybridforce.simulation.driver import simulate
+from hybridforce.studies.verify import CHECK_K0, verify
+from hybridforce.synthesis.certify import (
     certified_distance,
     free_flight_impact,
     impact,
@@ -27,10 +30,7 @@ from hybridforce.certify import (
     impact_velocity_sup,
     lyapunov_value,
 )
-from hybridforce.config import ConfigError, config_from_mapping
-from hybridforce.design import CHECK_PEAK, CHECK_SWITCH, design
-from hybridforce.simulate import simulate
-from hybridforce.verify import CHECK_K0, verify
+from hybridforce.synthesis.design import CHECK_PEAK, CHECK_SWITCH, design
 
 BASE = {"environment": {"k_c": 10.0, "b_c": 0.3}, "setpoint": {"f_c_d": 5.0}}
 
@@ -217,7 +217,7 @@ def test_design_pass_implies_verify_pass_property(seed: int):
 
 
 def test_start_outside_names_why_and_agrees_with_k0():
-    from hybridforce.certify import start_outside
+    from hybridforce.synthesis.certify import start_outside
 
     d = design(_cfg())
     dc = d.certified.distance
@@ -232,7 +232,7 @@ def test_start_outside_names_why_and_agrees_with_k0():
 def test_simulate_says_when_the_start_is_not_certified():
     from typer.testing import CliRunner
 
-    from hybridforce.cli import app
+    from hybridforce.cli.app import app
 
     runner = CliRunner()
     from pathlib import Path

@@ -1,6 +1,6 @@
 """Tests of the ``hforce`` command line: every command's help, every exit code.
 
-Exit codes (hybridforce.cli): 0 all checks pass, 1 a check failed, 2 bad input
+Exit codes (hybridforce.cli.app): 0 all checks pass, 1 a check failed, 2 bad input
 or usage. Data goes to stdout, messages to stderr: the tests read the two
 streams separately.
 """
@@ -19,8 +19,8 @@ import pytest
 from typer.testing import CliRunner
 
 from hybridforce import paper
-from hybridforce.cli import app
-from hybridforce.config import load_config
+from hybridforce.cli.app import app
+from hybridforce.config.load import load_config
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = Path(__file__).parent / "data"

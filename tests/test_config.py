@@ -1,4 +1,4 @@
-"""Tests of hybridforce.config: the YAML loader, its messages, and atomic writes.
+"""Tests of hybridforce.config.load: the YAML loader, its messages, and atomic writes.
 
 Each ``tests/data/bad_*.yaml`` starts with one ``# expect: <message>`` line per
 problem the loader must report, in order, written as ``str(Problem)`` without
@@ -17,8 +17,8 @@ import yaml
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from hybridforce import config as config_module
-from hybridforce.config import (
+from hybridforce.config import load as config_module
+from hybridforce.config.load import (
     SUPPORTED_RANGES,
     Config,
     ControllerSpec,
@@ -27,10 +27,10 @@ from hybridforce.config import (
     default_config,
     dump_config_yaml,
     load_config,
-    write_text_atomic,
 )
+from hybridforce.core.laws import LAWS
 from hybridforce.errors import ConfigError, Problem
-from hybridforce.laws import LAWS
+from hybridforce.io import write_text_atomic
 
 DATA = Path(__file__).parent / "data"
 CONFIGS = Path(__file__).parents[1] / "configs"
@@ -725,14 +725,14 @@ def test_failure_before_the_rename_leaves_the_old_file(
 
 
 def test_shipped_sweep_file_loads() -> None:
-    from hybridforce.config import load_sweep_config
+    from hybridforce.config.load import load_sweep_config
 
     spec = load_sweep_config(CONFIGS / "table1.yaml")
     assert spec["k_c"] == [1.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0]  # Table I's rows
 
 
 def test_sweep_file_problems_are_all_reported(tmp_path: Path) -> None:
-    from hybridforce.config import load_sweep_config
+    from hybridforce.config.load import load_sweep_config
 
     f = tmp_path / "s.yaml"
     f.write_text("sweep:\n  k_c: [1, -5]\n  b_cc: 0.3\n  contact: rubber\n")

@@ -30,7 +30,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from hybridforce.cli import app
+from hybridforce.cli.app import app
 
 REPO = Path(__file__).resolve().parents[1]
 ENV = {
@@ -204,7 +204,7 @@ def test_two_processes_give_the_same_bytes(name, serial):
 
 @needs_dask
 def test_the_executor_returns_chunk_order_and_feeds_progress_as_chunks_complete(cluster):
-    from hybridforce.executors import Dask
+    from hybridforce.studies.executors import Dask
 
     chunks = [list(range(i, i + 3)) for i in range(0, 30, 3)]
     seen = []
@@ -276,7 +276,7 @@ def test_the_scheduler_gone_mid_study_is_exit_2_and_no_result():
 def test_a_worker_with_other_code_is_exit_2_before_any_work(tmp_path):
     """A worker importing a copy of hybridforce with one changed line: refused at the start."""
     shutil.copytree(REPO / "hybridforce", tmp_path / "hybridforce")
-    with open(tmp_path / "hybridforce" / "basin.py", "a", encoding="utf-8") as f:
+    with open(tmp_path / "hybridforce" / "studies" / "basin.py", "a", encoding="utf-8") as f:
         f.write("\n# another version\n")
     c = Cluster(workers=1, worker_path=tmp_path)
     try:
@@ -343,12 +343,12 @@ def test_jobs_with_a_scheduler_address_is_exit_2(study):
 
 @needs_dask
 def test_version_and_import_load_no_dask():
-    """``hforce --version`` and ``import hybridforce.cli`` in a fresh interpreter: no dask."""
+    """``hforce --version`` and ``import hybridforce.cli.app`` in a fresh interpreter: no dask."""
     for code in (
         "import runpy, sys\nsys.argv = ['hforce', '--version']\n"
         "try:\n    runpy.run_module('hybridforce', run_name='__main__')\n"
         "except SystemExit:\n    pass\n",
-        "import sys, hybridforce.cli\n",
+        "import sys, hybridforce.cli.app\n",
     ):
         proc = subprocess.run(
             [sys.executable, "-c", code + "print(' '.join(sorted(sys.modules)))"],
@@ -356,7 +356,7 @@ def test_version_and_import_load_no_dask():
         )  # fmt: skip
         assert proc.returncode == 0, proc.stderr
         loaded = set(proc.stdout.split())
-        assert "hybridforce.cli" in loaded  # the check itself works
+        assert "hybridforce.cli.app" in loaded  # the check itself works
         assert not {m.split(".")[0] for m in loaded} & {"dask", "distributed"}, code
 
 

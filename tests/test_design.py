@@ -1,4 +1,4 @@
-"""Tests of hybridforce.design: the promises of Section V, not stored digits.
+"""Tests of hybridforce.synthesis.design: the promises of Section V, not stored digits.
 
 The method is the corrected one of ``docs/method.md`` (cited as
 "method.md §n"). Where a test compares with the paper, the golden number names its
@@ -19,8 +19,8 @@ from hypothesis import strategies as st
 from scipy.optimize import minimize, minimize_scalar
 
 from hybridforce import paper
-from hybridforce.config import config_from_mapping
-from hybridforce.design import Design, design
+from hybridforce.config.load import config_from_mapping
+from hybridforce.synthesis.design import Design, design
 
 # The worked example of Section VII: k_c 10 N/mm, b_c 0.3 N s/mm, f_c_d 5 N.
 WORKED = {"k_c": 10.0, "b_c": 0.3, "f_c_d": 5.0}

@@ -10,10 +10,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from hybridforce.config import default_config
-from hybridforce.design import design
-from hybridforce.executors import Pool, Serial, chunk_ranges, make_executor
-from hybridforce.noise import (
+from hybridforce.config.load import default_config
+from hybridforce.studies.executors import Pool, Serial, chunk_ranges, make_executor
+from hybridforce.studies.noise import (
     CHUNK_RUNS,
     SAMPLED_LAWS,
     cell_chunks,
@@ -21,6 +20,7 @@ from hybridforce.noise import (
     run_sampled,
     summarise,
 )
+from hybridforce.synthesis.design import design
 
 
 @given(

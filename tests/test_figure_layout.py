@@ -20,17 +20,17 @@ pytest.importorskip("matplotlib")
 from layout_check import assert_clean_layout, layout_problems  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from hybridforce.config import default_config, load_config  # noqa: E402
-from hybridforce.design import design  # noqa: E402
-from hybridforce.plots import (  # noqa: E402
+from hybridforce.config.load import default_config, load_config  # noqa: E402
+from hybridforce.output.plots import (  # noqa: E402
     plot_basin,
     plot_frontiers,
     plot_noise,
     plot_phase_portraits,
     plot_simulation,
 )
-from hybridforce.sampled import simulate_robot  # noqa: E402
-from hybridforce.simulate import simulate  # noqa: E402
+from hybridforce.simulation.driver import simulate  # noqa: E402
+from hybridforce.simulation.robot_loop import simulate_robot  # noqa: E402
+from hybridforce.synthesis.design import design  # noqa: E402
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
@@ -120,7 +120,7 @@ def test_fig7_many_runs(worked):
 
 
 def test_fig8_phase_portraits():
-    from hybridforce.sweep import run_sweep_trajectories
+    from hybridforce.studies.sweep import run_sweep_trajectories
 
     pairs = run_sweep_trajectories()
     results = {k: v[0] for k, v in pairs.items()}
@@ -129,7 +129,7 @@ def test_fig8_phase_portraits():
 
 
 def test_sweep_frontier_panel():
-    from hybridforce.sweep import SweepOptions, compute_row, row_specs
+    from hybridforce.studies.sweep import SweepOptions, compute_row, row_specs
 
     opts = SweepOptions(search_range=5.0)
     rows = [compute_row(s, opts) for s in row_specs([1.0, 10.0, 100.0], opts)]
@@ -141,7 +141,7 @@ def test_sweep_frontier_panel():
 
 
 def test_noise_figure(worked):
-    from hybridforce.noise import noise_study, noise_traces
+    from hybridforce.studies.noise import noise_study, noise_traces
 
     p = worked.loop_params()
     sigmas = (0.0, 0.5, 1.0)
@@ -152,7 +152,7 @@ def test_noise_figure(worked):
 
 
 def test_basin_figure(worked):
-    from hybridforce.basin import basins, default_grid
+    from hybridforce.studies.basin import basins, default_grid
 
     res = basins(worked, default_grid(worked, 0, 12), ["hybrid", "disc"], 0, t_max=20.0)
     assert_clean_layout(plot_basin(res, design=worked))
@@ -210,7 +210,7 @@ def test_checker_finds_a_legend_over_an_axis_label():
 
 def test_noise_figure_of_a_robot():
     """`hforce noise configs/robot_foam.yaml --plot`: the robot's loop in the study and the traces, a longer header."""
-    from hybridforce.noise import noise_study, noise_traces
+    from hybridforce.studies.noise import noise_study, noise_traces
 
     d = design(load_config(CONFIGS / "robot_foam.yaml"))
     p = d.loop_params()

@@ -17,18 +17,18 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_saturation import reference_run
 
-from hybridforce.config import default_config
-from hybridforce.contact import (
+from hybridforce.config.load import default_config
+from hybridforce.core.contact import (
     CONTACT_MODELS,
     ForceGuard,
     HuntCrossley,
     contact_model,
     matched_k,
 )
-from hybridforce.design import design
-from hybridforce.exact import run_exact
-from hybridforce.model import LoopParams
-from hybridforce.simulate import simulate, verdict
+from hybridforce.core.model import LoopParams
+from hybridforce.simulation.driver import simulate, verdict
+from hybridforce.simulation.exact import run_exact
+from hybridforce.synthesis.design import design
 
 
 @pytest.fixture(scope="module")
@@ -269,7 +269,7 @@ def test_registry_and_parameters(p0):
 
 def test_a_model_instance_is_the_named_model(p0):
     """Passing a model instance runs the same loop as its name (Kelvin-Voigt: bit for bit)."""
-    from hybridforce.contact import KelvinVoigt
+    from hybridforce.core.contact import KelvinVoigt
 
     for method in ("exact", "ivp"):
         a = simulate(p0, (-1.0, 0.0), t_max=2.0, dense=False, method=method)
@@ -283,8 +283,8 @@ def test_a_model_instance_is_the_named_model(p0):
 
 def test_by_name_alone_a_run_gets_the_model_matched_at_x1_F(p0):
     """``contact="hunt-crossley"`` in the library (the sweep passes names) is the command line's default model."""
-    from hybridforce.engine import as_contact_model
-    from hybridforce.robot import Robot
+    from hybridforce.core.robot import Robot
+    from hybridforce.simulation.engine import as_contact_model
 
     hc = as_contact_model("hunt-crossley", p0)
     robot = Robot().with_contact("hunt-crossley", p0.k_c, p0.f_c_d)
@@ -300,7 +300,7 @@ def test_sweep_on_hunt_crossley_runs():
     """``hforce sweep --contact hunt-crossley`` is offered: it runs (a short range keeps the ivp runs few)."""
     from typer.testing import CliRunner
 
-    from hybridforce.cli import app
+    from hybridforce.cli.app import app
 
     r = CliRunner().invoke(
         app,

@@ -15,13 +15,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from hybridforce.cli import app
-from hybridforce.config import config_from_mapping, default_config
-from hybridforce.design import design
-from hybridforce.laws import LAWS, PositionHysteresis, switching_law
-from hybridforce.noise import noise_study
-from hybridforce.simulate import simulate
-from hybridforce.verify import verify
+from hybridforce.cli.app import app
+from hybridforce.config.load import config_from_mapping, default_config
+from hybridforce.core.laws import LAWS, PositionHysteresis, switching_law
+from hybridforce.simulation.driver import simulate
+from hybridforce.studies.noise import noise_study
+from hybridforce.studies.verify import verify
+from hybridforce.synthesis.design import design
 
 runner = CliRunner()
 PH = "position-hysteresis"

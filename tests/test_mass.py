@@ -34,11 +34,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hybridforce.config import config_from_mapping, default_config
-from hybridforce.design import design
-from hybridforce.robot import Robot, SensorFilter
-from hybridforce.sampled import run_robot
-from hybridforce.simulate import simulate
+from hybridforce.config.load import config_from_mapping, default_config
+from hybridforce.core.robot import Robot, SensorFilter
+from hybridforce.simulation.driver import simulate
+from hybridforce.simulation.robot_loop import run_robot
+from hybridforce.synthesis.design import design
 
 #: Environments and position gains: the worked example, a soft and two stiff
 #: surfaces (two with f_c_max), and a 2 kg arm.

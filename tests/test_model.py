@@ -1,4 +1,4 @@
-"""Tests of the affine pieces of H_cl (:mod:`hybridforce.model`) and their closed-form flow."""
+"""Tests of the affine pieces of H_cl (:mod:`hybridforce.core.model`) and their closed-form flow."""
 
 from __future__ import annotations
 
@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from hybridforce.config import default_config
-from hybridforce.contact import contact_model
-from hybridforce.design import design
-from hybridforce.laws import switching_law
-from hybridforce.model import Flow, Guard, cs, kappa_F, kappa_P, piece_flow
-from hybridforce.simulate import flow_state, flow_states
+from hybridforce.config.load import default_config
+from hybridforce.core.contact import contact_model
+from hybridforce.core.laws import switching_law
+from hybridforce.core.model import Flow, Guard, cs, kappa_F, kappa_P, piece_flow
+from hybridforce.simulation.driver import flow_state, flow_states
+from hybridforce.synthesis.design import design
 
 
 def controllers(p):

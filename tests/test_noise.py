@@ -1,4 +1,4 @@
-"""Tests of hybridforce.noise and ``hforce noise``: the sampled, noisy loop (Theorem 6.4, Fig. 9).
+"""Tests of hybridforce.studies.noise and ``hforce noise``: the sampled, noisy loop (Theorem 6.4, Fig. 9).
 
 Seeds fix every noise sample, so the statistical checks here are exact,
 repeatable computations, not chances. With no noise, the sampled loop must
@@ -17,8 +17,8 @@ import pytest
 from typer.testing import CliRunner
 
 from hybridforce import design, load_config, simulate
-from hybridforce.cli import app
-from hybridforce.noise import SampledRuns, noise_study, run_sampled
+from hybridforce.cli.app import app
+from hybridforce.studies.noise import SampledRuns, noise_study, run_sampled
 
 runner = CliRunner()
 

@@ -1,7 +1,7 @@
 """Off a terminal the tables are written without rich, and the bytes are rich's.
 
-:meth:`hybridforce.report.FitTable.plain_text` renders a plain table itself and
-:class:`hybridforce.cli._PlainStdout` prints it, so that ``hforce design`` need
+:meth:`hybridforce.output.tables.FitTable.plain_text` renders a plain table itself and
+:class:`hybridforce.cli.app._PlainStdout` prints it, so that ``hforce design`` need
 not import rich's console. The promise: wherever ``plain_text`` answers, its text
 is exactly what rich writes on the console ``hforce`` uses off a terminal
 (``Console(highlight=False, width=200, no_color=True, emoji=False)``), and
@@ -26,7 +26,8 @@ from rich.console import Console
 from rich.text import Text
 from typer.testing import CliRunner
 
-from hybridforce import cli, report
+from hybridforce.cli import app as cli
+from hybridforce.output import tables as report
 
 REPO = Path(__file__).resolve().parents[1]
 WIDTH = 200
@@ -306,8 +307,8 @@ def test_command_output_is_riches(monkeypatch, name: str) -> None:
 
 def test_design_output_is_riches_rendering_of_design_tables(monkeypatch) -> None:
     """A subprocess's stdout (a pipe) against rich printing report.design_tables of design()."""
-    from hybridforce.config import load_config
-    from hybridforce.design import design
+    from hybridforce.config.load import load_config
+    from hybridforce.synthesis.design import design
 
     monkeypatch.chdir(REPO)  # the design's source is the path as given
     env = {**os.environ, "PYTHONPATH": str(REPO), "OPENBLAS_NUM_THREADS": "1"}

@@ -1,4 +1,4 @@
-"""Tests of hybridforce.plots: files are written whole, inputs are checked, every layout draws."""
+"""Tests of hybridforce.output.plots: files are written whole, inputs are checked, every layout draws."""
 
 from __future__ import annotations
 
@@ -12,9 +12,8 @@ pytest.importorskip("matplotlib")
 
 from matplotlib.figure import Figure  # noqa: E402
 
-from hybridforce.config import Config, ControllerSpec, Environment, Setpoint, default_config  # noqa: E402
-from hybridforce.design import design  # noqa: E402
-from hybridforce.plots import (  # noqa: E402
+from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint, default_config  # noqa: E402
+from hybridforce.output.plots import (  # noqa: E402
     level_set_ellipse,
     plot_noise,
     plot_phase_portraits,
@@ -22,7 +21,8 @@ from hybridforce.plots import (  # noqa: E402
     plot_sweep,
     save_figure,
 )
-from hybridforce.simulate import simulate  # noqa: E402
+from hybridforce.simulation.driver import simulate  # noqa: E402
+from hybridforce.synthesis.design import design  # noqa: E402
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -177,7 +177,7 @@ def test_plot_sweep_takes_result_design_pairs(tmp_path):
     for kc in (1.0, 100.0):
         d = design(Config(Environment(kc, 0.3), Setpoint(5.0)))
         pairs[f"k_c = {kc:g} N/mm"] = (simulate(d.loop_params(), (-1.0, 0.0), 0), d)
-    from hybridforce.sweep import SweepOptions, compute_row, row_specs
+    from hybridforce.studies.sweep import SweepOptions, compute_row, row_specs
 
     rows = [
         compute_row(s, SweepOptions(search_range=5.0))
@@ -239,7 +239,7 @@ def test_fig7_has_u_and_lyapunov_panels(worked):
         "time:x1", "time:x2", "time:f_c", "time:u", "time:V_F", "time:q",
     ]  # fmt: skip
     # u(t) is kappa_q(x, f_c): kappa_P before the jump, kappa_F after it
-    from hybridforce.model import kappa_F, kappa_P
+    from hybridforce.core.model import kappa_F, kappa_P
 
     axu = _axes(fig, "time:u")
     x, q, f = r.arc.dense_x, r.arc.dense_q, r.arc.dense_f_c
@@ -262,7 +262,7 @@ def test_fig7_has_u_and_lyapunov_panels(worked):
 
 def test_fig7_draws_the_certified_level_set_of_V_P(worked):
     d, r = worked
-    from hybridforce.certify import position_level
+    from hybridforce.synthesis.certify import position_level
 
     fig = plot_simulation(r, design=d)
     c_P = position_level(d.loop_params(), d.x2_star)
@@ -283,7 +283,7 @@ def _g3(x: float) -> str:
 
 
 def _noisy(d, law: str, sigma: float = 0.5):
-    from hybridforce.sampled import simulate_robot
+    from hybridforce.simulation.robot_loop import simulate_robot
 
     p = d.loop_params()
     clean = simulate(p, (-1.0, 0.0), 0, law=law, t_max=10.0)
@@ -365,7 +365,7 @@ def _label_rows(ax) -> dict[str, float]:
 
 def test_reference_line_labels_sit_at_their_lines():
     # configs/very_stiff.yaml: gamma1 = 0.0003 N and gamma2 = 0.001 N on a 0-30 N axis
-    from hybridforce.config import load_config
+    from hybridforce.config.load import load_config
 
     d = design(
         load_config(os.path.join(os.path.dirname(__file__), "..", "configs", "very_stiff.yaml"))

@@ -26,11 +26,12 @@ pytest.importorskip("matplotlib")
 from layout_check import assert_clean_layout  # noqa: E402  (tests/ is on the path)
 from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 
-from hybridforce import basin as bs  # noqa: E402
-from hybridforce import design, load_config, plots  # noqa: E402
-from hybridforce import noise as nz  # noqa: E402
-from hybridforce.certify import certified_distance, k0_boundary, lyapunov_value  # noqa: E402
-from hybridforce.cli import app  # noqa: E402
+from hybridforce import design, load_config
+from hybridforce.cli.app import app  # noqa: E402
+from hybridforce.output import plots  # noqa: E402
+from hybridforce.studies import basin as bs  # noqa: E402
+from hybridforce.studies import noise as nz  # noqa: E402
+from hybridforce.synthesis.certify import certified_distance, k0_boundary, lyapunov_value  # noqa: E402
 
 runner = CliRunner()
 SIGMAS = (0.0, 0.01, 0.5, 1.0, 2.0)

@@ -10,10 +10,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hybridforce.certify import position_level, position_lyapunov_value, start_outside
-from hybridforce.config import default_config
-from hybridforce.design import design
-from hybridforce.simulate import simulate
+from hybridforce.config.load import default_config
+from hybridforce.simulation.driver import simulate
+from hybridforce.synthesis.certify import position_level, position_lyapunov_value, start_outside
+from hybridforce.synthesis.design import design
 
 D = design(default_config())
 P = D.loop_params()

@@ -18,7 +18,11 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from hybridforce import paper
-from hybridforce.analysis import (
+from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint
+from hybridforce.core.contact import HuntCrossley
+from hybridforce.core.model import Flow, Guard
+from hybridforce.simulation.exact import flow_states, guard_critical
+from hybridforce.studies.frontier import (
     bounce_runs,
     bounce_test,
     certified_distance,
@@ -27,11 +31,7 @@ from hybridforce.analysis import (
     refine,
     scan_points,
 )
-from hybridforce.config import Config, ControllerSpec, Environment, Setpoint
-from hybridforce.contact import HuntCrossley
-from hybridforce.design import design
-from hybridforce.exact import flow_states, guard_critical
-from hybridforce.model import Flow, Guard
+from hybridforce.synthesis.design import design
 
 RTOL = 1e-7
 

@@ -15,7 +15,8 @@ import pytest
 from rich.console import Console
 from typer.testing import CliRunner
 
-from hybridforce import cli, report
+from hybridforce.cli import app as cli
+from hybridforce.output import tables as report
 
 WIDTHS = (80, 120, 200)
 
@@ -164,8 +165,8 @@ def test_check_tables_show_rounding_noise_as_zero(monkeypatch, argv) -> None:
 
 
 def test_rounding_noise_rule_is_relative_to_the_check_scale() -> None:
-    from hybridforce.design import Check
-    from hybridforce.robust import RobustCheck
+    from hybridforce.synthesis.design import Check
+    from hybridforce.synthesis.robust import RobustCheck
 
     assert report.check_value(Check("c", True, -8.9e-16, "", scale=0.5)) == 0.0
     assert report.check_value(Check("c", True, -8.9e-16, "", scale=1e-6)) == -8.9e-16

@@ -1,4 +1,4 @@
-"""The robot's sampled loop (:func:`hybridforce.sampled.run_robot`): its promises, not its digits.
+"""The robot's sampled loop (:func:`hybridforce.simulation.robot_loop.run_robot`): its promises, not its digits.
 
 1. Ideal limits: at 100 kHz with the ideal robot the sampled loop gives the
    exact method's answers (verdict, impact velocity, switch times, final
@@ -32,12 +32,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hybridforce.config import config_from_mapping, default_config
-from hybridforce.design import design
-from hybridforce.model import LoopParams
-from hybridforce.robot import Robot, SensorFilter
-from hybridforce.sampled import run_robot, simulate_robot
-from hybridforce.simulate import simulate
+from hybridforce.config.load import config_from_mapping, default_config
+from hybridforce.core.model import LoopParams
+from hybridforce.core.robot import Robot, SensorFilter
+from hybridforce.simulation.driver import simulate
+from hybridforce.simulation.robot_loop import run_robot, simulate_robot
+from hybridforce.synthesis.design import design
 
 # ---------------------------------------------------------------------------
 # Designs

@@ -7,12 +7,12 @@ import math
 
 import pytest
 
-from hybridforce.config import config_from_mapping, load_config
-from hybridforce.design import design
+from hybridforce.config.load import config_from_mapping, load_config
+from hybridforce.core.robot import Robot, SensorFilter
 from hybridforce.errors import ConfigError
-from hybridforce.robot import Robot, SensorFilter
-from hybridforce.robotcheck import _passes, rate_min, robot_cases
-from hybridforce.verify import verify
+from hybridforce.studies.robotcheck import _passes, rate_min, robot_cases
+from hybridforce.studies.verify import verify
+from hybridforce.synthesis.design import design
 
 BASE = {"environment": {"k_c": 10.0, "b_c": 0.3}, "setpoint": {"f_c_d": 5.0}}
 
@@ -73,7 +73,7 @@ def test_filter_kind_is_inferred_and_coefficient_read_as_ros_writes_it():
 
 
 def test_design_output_keeps_the_robot(tmp_path):
-    from hybridforce.config import dump_config_yaml
+    from hybridforce.config.load import dump_config_yaml
 
     cfg = config_from_mapping(
         _with(plant={"mass": 0.5}, controller={"rate": 800.0}, actuator={"u_max": 40.0})
@@ -171,7 +171,7 @@ def test_robot_values_outside_their_ranges(section, key, value):
 def test_bad_robot_file_is_exit_2_with_one_line(tmp_path):
     from typer.testing import CliRunner
 
-    from hybridforce.cli import app
+    from hybridforce.cli.app import app
 
     f = tmp_path / "robot.yaml"
     f.write_text(
@@ -220,7 +220,7 @@ def test_verify_reports_the_robot_and_json_keys(tmp_path):
 def test_design_with_a_robot_runs_the_robot_checks_as_verify_does():
     from typer.testing import CliRunner
 
-    from hybridforce.cli import app
+    from hybridforce.cli.app import app
 
     r = CliRunner().invoke(app, ["design", "configs/robot_foam.yaml", "--json"])
     doc = json.loads(r.output)

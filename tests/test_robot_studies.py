@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybridforce.basin import Grid, basin
-from hybridforce.config import config_from_mapping, default_config
-from hybridforce.design import design
-from hybridforce.noise import run_sampled
-from hybridforce.robot import Robot, SensorFilter
-from hybridforce.sampled import run_robot
+from hybridforce.config.load import config_from_mapping, default_config
+from hybridforce.core.robot import Robot, SensorFilter
+from hybridforce.simulation.robot_loop import run_robot
+from hybridforce.studies.basin import Grid, basin
+from hybridforce.studies.noise import run_sampled
+from hybridforce.synthesis.design import design
 
 ROBOTS = [
     Robot(rate=500.0),
@@ -217,8 +217,8 @@ def test_the_tail_changes_nothing_on_random_robots_laws_and_surfaces(
 
 def test_the_noise_figure_draws_the_robot_the_study_ran():
     """``noise --plot`` on a robot: its traces are runs of the robot's loop, as the study's runs are."""
-    from hybridforce.noise import noise_traces
-    from hybridforce.sampled import simulate_robot
+    from hybridforce.simulation.robot_loop import simulate_robot
+    from hybridforce.studies.noise import noise_traces
 
     d = design(default_config())
     p = d.loop_params()

@@ -10,12 +10,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from hybridforce.cli import app
-from hybridforce.config import config_from_mapping, default_config
-from hybridforce.design import design
+from hybridforce.cli.app import app
+from hybridforce.config.load import config_from_mapping, default_config
 from hybridforce.errors import ConfigError
-from hybridforce.robust import design_at, grid_surfaces, robust_design
-from hybridforce.simulate import simulate
+from hybridforce.simulation.driver import simulate
+from hybridforce.synthesis.design import design
+from hybridforce.synthesis.robust import design_at, grid_surfaces, robust_design
 
 
 def _cfg(k_c, b_c=0.3, **setpoint):
@@ -120,7 +120,7 @@ def test_design_on_a_box_from_the_command_line(tmp_path):
 
 
 def test_verify_on_a_box_covers_grid_and_random_surfaces():
-    from hybridforce.robust import verify_box
+    from hybridforce.synthesis.robust import verify_box
 
     r = verify_box(_cfg([5.0, 50.0], [0.2, 0.4]), n=3, random=4, impacts=5, starts=5)
     assert r.ok
@@ -132,9 +132,9 @@ def test_verify_on_a_box_covers_grid_and_random_surfaces():
 @pytest.mark.parametrize("law", ["hybrid", "position-hysteresis"])
 def test_verify_on_a_box_is_the_same_batched_or_run_by_run(monkeypatch, law):
     """Every surface's evidence goes through verify's batched path; the box's JSON is the reference's."""
-    import hybridforce.batch as B
-    import hybridforce.verify as V
-    from hybridforce.robust import verify_box
+    import hybridforce.simulation.batch as B
+    import hybridforce.studies.verify as V
+    from hybridforce.synthesis.robust import verify_box
 
     calls = []
     run_batch = B.run_batch
@@ -150,7 +150,7 @@ def test_verify_on_a_box_is_the_same_batched_or_run_by_run(monkeypatch, law):
 
 def test_verify_on_a_box_finds_where_a_fixed_controller_stops_working():
     """The worked example's controller, fixed, on a box reaching stiffer surfaces: the worst one fails."""
-    from hybridforce.robust import verify_box
+    from hybridforce.synthesis.robust import verify_box
 
     d = design(default_config())
     fixed = {k: v for k, v in d.controller_dict().items()}

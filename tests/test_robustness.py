@@ -30,7 +30,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from hybridforce.cli import app
+from hybridforce.cli.app import app
 
 REPO = Path(__file__).resolve().parents[1]
 README = (REPO / "README.md").read_text(encoding="utf-8")
@@ -396,7 +396,7 @@ _LIMITED = textwrap.dedent(
     """
     import json, resource, sys, time
     from typer.testing import CliRunner
-    from hybridforce.cli import app
+    from hybridforce.cli.app import app
     cases = json.loads(sys.argv[1])
     out = []
     for args in cases:
@@ -543,7 +543,9 @@ def test_last_resort_handler_turns_a_numeric_error_into_one_line_exit_2(
 ) -> None:
     import importlib
 
-    design_module = importlib.import_module("hybridforce.design")  # not the function of __init__
+    design_module = importlib.import_module(
+        "hybridforce.synthesis.design"
+    )  # not the function of __init__
 
     def explode(*args, **kwargs):
         raise error("math range error")
@@ -742,7 +744,7 @@ _KILLED_CLI = textwrap.dedent(
         print("writing", flush=True)
         time.sleep(60)
     io.os.fsync = slow_fsync
-    from hybridforce.cli import main
+    from hybridforce.cli.app import main
     sys.argv = ["hforce", "basin", "--grid", "4", "--t-max", "1", "--csv", sys.argv[1]]
     main()
     """
@@ -770,11 +772,11 @@ def test_sigterm_during_a_cli_write_leaves_no_temporary_file(tmp_path: Path) -> 
 @pytest.mark.parametrize(
     "args, module, name",
     [
-        (["noise", "--plot", "{t}/x.txt"], "hybridforce.noise", "noise_study"),
-        (["basin", "--csv", "{t}/no/such/b.csv"], "hybridforce.basin", "basin"),
-        (["sweep", "--markdown", "{t}"], "hybridforce.sweep", "sweep"),
-        (["simulate", "--plot", "{t}/fig.pdf"], "hybridforce.simulate", "simulate"),
-        (["design", "-o", "{t}/no/such/d.yaml"], "hybridforce.design", "design"),
+        (["noise", "--plot", "{t}/x.txt"], "hybridforce.studies.noise", "noise_study"),
+        (["basin", "--csv", "{t}/no/such/b.csv"], "hybridforce.studies.basin", "basin"),
+        (["sweep", "--markdown", "{t}"], "hybridforce.studies.sweep", "sweep"),
+        (["simulate", "--plot", "{t}/fig.pdf"], "hybridforce.simulation.driver", "simulate"),
+        (["design", "-o", "{t}/no/such/d.yaml"], "hybridforce.synthesis.design", "design"),
     ],
     ids=["noise", "basin", "sweep", "simulate", "design"],
 )

@@ -1,4 +1,4 @@
-"""hybridforce.roots is scipy's brentq and bounded minimize_scalar, float for float.
+"""hybridforce.core.roots is scipy's brentq and bounded minimize_scalar, float for float.
 
 Each property draws a smooth function and a bracket (or bounds) and runs the
 port and scipy side by side: the points at which each evaluates f, and what
@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from scipy.optimize import brentq as scipy_brentq
 from scipy.optimize import minimize_scalar
 
-from hybridforce.roots import RTOL_MIN, BoundedMinimum, brentq, minimize_bounded
+from hybridforce.core.roots import RTOL_MIN, BoundedMinimum, brentq, minimize_bounded
 
 coef = st.floats(-10.0, 10.0, allow_nan=False)
 ends = st.floats(-50.0, 50.0, allow_nan=False)
@@ -97,7 +97,7 @@ def test_brentq_finds_a_bracketed_root(f, a, b) -> None:
 
 def test_brentq_divides_by_zero_as_c_does(monkeypatch) -> None:
     """A zero divisor inside the step gives inf or NaN (then a bisection), never an exception."""
-    import hybridforce.roots as roots
+    import hybridforce.core.roots as roots
 
     zero_divisors = []
     div = roots._div

@@ -19,11 +19,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from hybridforce.config import default_config
-from hybridforce.contact import KelvinVoigt
-from hybridforce.design import design
-from hybridforce.exact import ExactLoop, flow_states
-from hybridforce.simulate import simulate
+from hybridforce.config.load import default_config
+from hybridforce.core.contact import KelvinVoigt
+from hybridforce.simulation.driver import simulate
+from hybridforce.simulation.exact import ExactLoop, flow_states
+from hybridforce.synthesis.design import design
 
 SAT_KINDS = ("saturate", "desaturate")
 

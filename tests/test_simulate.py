@@ -1,7 +1,7 @@
 """Tests of the hybrid-time simulation of H_cl (Section IV-D).
 
-The exact simulator (:mod:`hybridforce.simulate`, closed form) is checked
-against the reference (:mod:`hybridforce.reference`, scipy ``solve_ivp`` with
+The exact simulator (:mod:`hybridforce.simulation.driver`, closed form) is checked
+against the reference (:mod:`hybridforce.simulation.ivp`, scipy ``solve_ivp`` with
 event functions) on the same hybrid semantics, and both against the
 semantics themselves: events lie on their guards, an arrival in the jump set
 D jumps at that instant, chattering ends the run as ``j_max``, and a start
@@ -20,12 +20,10 @@ from hypothesis import strategies as st
 from scipy.linalg import expm
 from scipy.optimize import brentq
 
-from hybridforce.config import Config, ControllerSpec, Environment, Setpoint, default_config
-from hybridforce.contact import KelvinVoigt
-from hybridforce.design import design
-from hybridforce.model import Flow, Guard, kappa_F, kappa_P, piece_flow
-from hybridforce.reference import MAX_STEP
-from hybridforce.simulate import (
+from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint, default_config
+from hybridforce.core.contact import KelvinVoigt
+from hybridforce.core.model import Flow, Guard, kappa_F, kappa_P, piece_flow
+from hybridforce.simulation.driver import (
     StopInside,
     all_roots,
     enters_at_once,
@@ -33,6 +31,8 @@ from hybridforce.simulate import (
     flow_state,
     simulate,
 )
+from hybridforce.simulation.ivp import MAX_STEP
+from hybridforce.synthesis.design import design
 
 # Table I's environments (b_c = 0.3, f_c_d = 5) with k_f = 430, 40, 4, 0.8
 # (k_c = 10: the text's 40, not the table's misprinted 16; method.md §4).
@@ -530,7 +530,7 @@ def test_certified_start_does_not_bounce(k_c, b_c, contact):
 
 def test_a_contact_model_without_closed_form_routes_to_ivp(monkeypatch):
     """A non-affine contact model has no closed form: simulate() runs it on the ivp method."""
-    import hybridforce.contact as contact
+    import hybridforce.core.contact as contact
 
     class Curved(contact.KelvinVoigt):
         name = "curved-test"

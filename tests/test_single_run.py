@@ -22,11 +22,12 @@ import pytest
 from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
-from hybridforce.config import Config, ControllerSpec, Environment, Setpoint
-from hybridforce.contact import contact_model
-from hybridforce.design import design
-from hybridforce.engine import build_metrics
-from hybridforce.exact import (
+from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint
+from hybridforce.core.contact import contact_model
+from hybridforce.core.model import Flow, Guard
+from hybridforce.simulation.driver import simulate, verdict
+from hybridforce.simulation.engine import build_metrics
+from hybridforce.simulation.exact import (
     ExactLoop,
     _brent,
     _Scalar,
@@ -38,9 +39,8 @@ from hybridforce.exact import (
     root_start,
     settling_time,
 )
-from hybridforce.model import Flow, Guard
-from hybridforce.results import Metrics, PendingMetrics
-from hybridforce.simulate import simulate, verdict
+from hybridforce.simulation.results import Metrics, PendingMetrics
+from hybridforce.synthesis.design import design
 
 # ---------------------------------------------------------------------------
 # The plain computations, as they were before the fast paths

@@ -42,7 +42,7 @@ def _heavy(names: set[str]) -> list[str]:
     return sorted(n for n in names if n.split(".", 1)[0] in HEAVY)
 
 
-@pytest.mark.parametrize("module", ["hybridforce", "hybridforce.cli"])
+@pytest.mark.parametrize("module", ["hybridforce", "hybridforce.cli.app"])
 def test_import_loads_no_scipy_or_matplotlib(module: str) -> None:
     code = f"import sys, {module}; print(' '.join(sorted(sys.modules)))"
     proc = _python("-c", code)
@@ -57,14 +57,14 @@ def test_version_loads_no_scipy_or_matplotlib() -> None:
     assert proc.returncode == 0, proc.stderr
     assert __version__ in proc.stdout
     imported = _imported(proc.stderr)
-    assert "hybridforce.cli" in imported  # importtime output was read
+    assert "hybridforce.cli.app" in imported  # importtime output was read
     assert not _heavy(imported), f"hforce --version imported {_heavy(imported)[:10]}"
     assert "scipy" not in proc.stderr and "matplotlib" not in proc.stderr
 
 
 @pytest.mark.parametrize("args", [[], ["configs/paper_example.yaml"], ["--json"]])
 def test_design_loads_no_scipy_or_matplotlib(args: list[str]) -> None:
-    """``hforce design`` synthesises with :mod:`hybridforce.roots`, not ``scipy.optimize``.
+    """``hforce design`` synthesises with :mod:`hybridforce.core.roots`, not ``scipy.optimize``.
 
     The modules are read from ``sys.modules`` as the process exits (``-X importtime``
     does not list a module imported through ``importlib.import_module``).
@@ -79,20 +79,25 @@ def test_design_loads_no_scipy_or_matplotlib(args: list[str]) -> None:
     assert proc.returncode == 0, proc.stderr
     assert "r_max" in proc.stdout  # the design was computed and printed
     loaded = set(proc.stderr.rsplit("MODULES ", 1)[1].split())
-    assert {"hybridforce.design", "hybridforce.certify", "hybridforce.roots"} <= loaded
+    assert {
+        "hybridforce.synthesis.design",
+        "hybridforce.synthesis.certify",
+        "hybridforce.core.roots",
+    } <= loaded
     assert not _heavy(loaded), f"hforce design loaded {_heavy(loaded)[:10]}"
 
 
-@pytest.mark.parametrize("first", ["", "import hybridforce.verify", "import hybridforce.design"])
+@pytest.mark.parametrize(
+    "first", ["", "import hybridforce.studies.verify", "import hybridforce.synthesis.design"]
+)
 def test_the_lazy_api_is_the_eager_one(first: str) -> None:
-    """``hybridforce.design`` and ``.simulate`` are the functions, whatever was imported first."""
+    """``hybridforce.design`` and ``hybridforce.simulate`` are the functions, whatever was imported first."""
     code = (
         f"{first}\n"
-        "import hybridforce, hybridforce.design as d, hybridforce.simulate as s\n"
+        "import hybridforce, hybridforce.synthesis.design as d, hybridforce.simulation.driver as s\n"
         "from hybridforce import *\n"
-        "m = __import__('sys').modules\n"
-        "assert hybridforce.design is d is design is m['hybridforce.design'].design, d\n"
-        "assert hybridforce.simulate is s is simulate is m['hybridforce.simulate'].simulate, s\n"
+        "assert hybridforce.design is d.design is design, hybridforce.design\n"
+        "assert hybridforce.simulate is s.simulate is simulate, hybridforce.simulate\n"
         "assert set(hybridforce.__all__) <= set(dir(hybridforce))\n"
         "assert all(getattr(hybridforce, n) is globals()[n] for n in hybridforce.__all__)\n"
         "print('ok')\n"
@@ -103,16 +108,16 @@ def test_the_lazy_api_is_the_eager_one(first: str) -> None:
 
 
 def test_ivp_method_still_dispatches_to_the_reference_module() -> None:
-    """The lazy ``ivp`` entry of METHODS imports :mod:`hybridforce.reference` on first use."""
+    """The lazy ``ivp`` entry of METHODS imports :mod:`hybridforce.simulation.ivp` on first use."""
     code = (
         "import sys\n"
-        "from hybridforce.simulate import METHODS, simulate\n"
-        "from hybridforce.design import design\n"
-        "from hybridforce.config import default_config\n"
-        "assert 'hybridforce.reference' not in sys.modules\n"
+        "from hybridforce.simulation.driver import METHODS, simulate\n"
+        "from hybridforce.synthesis.design import design\n"
+        "from hybridforce.config.load import default_config\n"
+        "assert 'hybridforce.simulation.ivp' not in sys.modules\n"
         "p = design(default_config()).loop_params()\n"
         "r = simulate(p, (-1.0, 0.0), t_max=2.0, method='ivp', dense=False)\n"
-        "print(r.method, 'hybridforce.reference' in sys.modules)\n"
+        "print(r.method, 'hybridforce.simulation.ivp' in sys.modules)\n"
     )
     proc = _python("-c", code)
     assert proc.returncode == 0, proc.stderr
@@ -124,7 +129,7 @@ def test_design_loads_no_pydantic() -> None:
     proc = _python("-X", "importtime", "-m", "hybridforce", "design", "configs/paper_example.yaml")
     assert proc.returncode == 0, proc.stderr
     imported = _imported(proc.stderr)
-    assert "hybridforce.design" in imported
+    assert "hybridforce.synthesis.design" in imported
     assert not [n for n in imported if n.split(".", 1)[0] == "pydantic"]
 
 
@@ -132,7 +137,7 @@ def _design_params():
     """The design command's click parameters, its help option included, and a context."""
     import typer.main
 
-    from hybridforce.cli import app
+    from hybridforce.cli.app import app
 
     group = typer.main.get_command(app)
     ctx = group.make_context("hforce", ["design"], resilient_parsing=True)
@@ -146,7 +151,7 @@ def test_deferred_coercion_is_typers_coercion(given) -> None:
     """Each design parameter coerces a value (or raises) as typer's own coercion does."""
     import typer.core
 
-    from hybridforce.cli import _DeferredCoercion
+    from hybridforce.cli.app import _DeferredCoercion
 
     _TyperParameter = getattr(typer.core, "_TyperParameter", None)
     if not hasattr(_TyperParameter, "get_runtime_param"):
@@ -202,7 +207,7 @@ def test_design_off_a_terminal_loads_no_rich_console(fast: bool) -> None:
     assert "| r_max " in proc.stdout and "checks: all pass" in proc.stdout
     imported = _imported(proc.stderr)
     loaded = set(proc.stderr.rsplit("MODULES ", 1)[1].split())
-    assert "hybridforce.design" in imported and "hybridforce.report" in loaded
+    assert "hybridforce.synthesis.design" in imported and "hybridforce.output.tables" in loaded
     for name in RICH_RENDERING:
         assert (name in imported) is (not fast), name
         assert (name in loaded) is (not fast), name

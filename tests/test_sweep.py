@@ -1,4 +1,4 @@
-"""Tests of hybridforce.sweep and ``hforce sweep``: Table I regenerated, row by row.
+"""Tests of hybridforce.studies.sweep and ``hforce sweep``: Table I regenerated, row by row.
 
 Range parsing (the 1-2-5 series, log-spaced points, bad ranges) is checked on
 :func:`parse_kc` and through the command line, where bad input exits with
@@ -20,8 +20,8 @@ import pytest
 from typer.testing import CliRunner
 
 from hybridforce import paper
-from hybridforce.cli import app
-from hybridforce.sweep import SweepOptions, parse_kc, row_specs, series_125
+from hybridforce.cli.app import app
+from hybridforce.studies.sweep import SweepOptions, parse_kc, row_specs, series_125
 
 ROOT = Path(__file__).resolve().parents[1]
 ROW_KEYS = {
@@ -186,7 +186,7 @@ def test_table1_yaml_runs():
 
 def test_fig8_draws_the_papers_stiffnesses_from_certified_starts():
     """Fig. 8's default: k_c = 5, 10, 25, 50, each from inside K0; none bounces, every impact within x2*."""
-    from hybridforce.sweep import FIG8_K_C, run_sweep_trajectories
+    from hybridforce.studies.sweep import FIG8_K_C, run_sweep_trajectories
 
     runs = run_sweep_trajectories()
     assert len(runs) == len(FIG8_K_C) == 4

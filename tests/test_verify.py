@@ -12,11 +12,11 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from hybridforce.cli import app
-from hybridforce.config import config_from_mapping, load_config
-from hybridforce.design import design
-from hybridforce.laws import law_names
-from hybridforce.verify import CHECK_IMPACT, CHECK_K0, CHECK_SWITCH, verify
+from hybridforce.cli.app import app
+from hybridforce.config.load import config_from_mapping, load_config
+from hybridforce.core.laws import law_names
+from hybridforce.studies.verify import CHECK_IMPACT, CHECK_K0, CHECK_SWITCH, verify
+from hybridforce.synthesis.design import design
 
 ROOT = Path(__file__).resolve().parents[1]
 PRINTED = ROOT / "configs" / "paper_printed.yaml"
@@ -137,7 +137,7 @@ def test_slow_force_loop_counts_certified_set():
 
 def _reference(monkeypatch):
     """Make verify's evidence take the reference path (``simulate`` run by run)."""
-    import hybridforce.verify as V
+    import hybridforce.studies.verify as V
 
     monkeypatch.setattr(V, "_spec", lambda d, tol, law: None)
 
@@ -156,7 +156,7 @@ def _evidence_json(fn, d, n, law, reference):
 )
 def test_batched_evidence_equals_the_reference_on_random_designs(k_c, b_c, f_c_d, law):
     """Checks and evidence JSON, impacts and K0 starts: the batch (with its reruns) is the reference, bit for bit."""
-    from hybridforce.verify import _blocked, _impact_checks, _k0_check
+    from hybridforce.studies.verify import _blocked, _impact_checks, _k0_check
 
     cfg = config_from_mapping(
         {"environment": {"k_c": k_c, "b_c": b_c}, "setpoint": {"f_c_d": f_c_d}}
@@ -171,10 +171,10 @@ def test_batched_evidence_equals_the_reference_on_random_designs(k_c, b_c, f_c_d
 @given(k_c=st.floats(1.0, 300.0), b_c=st.floats(0.03, 2.0), law=st.sampled_from(law_names()))
 def test_a_lane_left_to_the_batch_is_within_its_bound_of_the_scalar_run(k_c, b_c, law):
     """The final x1, x2, f_c of every batched lane lie within their bounds of the scalar run's (equal where 0)."""
-    from hybridforce.batch import run_batch
-    from hybridforce.exact import ExactLoop
-    from hybridforce.laws import switching_law
-    from hybridforce.verify import _blocked, _certified_loop, _final_uncertainty
+    from hybridforce.core.laws import switching_law
+    from hybridforce.simulation.batch import run_batch
+    from hybridforce.simulation.exact import ExactLoop
+    from hybridforce.studies.verify import _blocked, _certified_loop, _final_uncertainty
 
     d = design(
         config_from_mapping({"environment": {"k_c": k_c, "b_c": b_c}, "setpoint": {"f_c_d": 5.0}})

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from typer.testing import CliRunner
 
-from hybridforce.cli import app
+from hybridforce.cli.app import app
 
 GOLDEN = Path(__file__).resolve().parent
 REPO = GOLDEN.parents[1]

@@ -1,0 +1,215 @@
+"""Simulate H_cl on hybrid time: the driver, dispatching to a method by name.
+
+As scipy's ``solve_ivp`` dispatches through ``METHODS``, :func:`simulate`
+dispatches through :data:`METHODS`: ``exact`` (closed form,
+:mod:`hybridforce.simulation.exact`), ``ivp`` (scipy's DOP853, :mod:`hybridforce.simulation.ivp`)
+and ``sampled`` (a sampled controller, :mod:`hybridforce.studies.noise`). Each method
+is a function with the signature of :func:`~hybridforce.simulation.exact.run_exact`
+returning a :class:`~hybridforce.simulation.results.SimulationResult`; the continuous
+methods share the event loop of :mod:`hybridforce.simulation.engine`. A new method is one
+module and one entry here.
+
+Hybrid time: a jump keeps x and t, changes q and adds one to j. Jumps have
+priority on C ∩ D. A state that *arrives* in D (at the start, or at an
+impact with b_c x2 >= gamma2) jumps at that instant.
+
+The contact model is named (``kelvin-voigt``, ``unilateral``) or given as an
+instance (:class:`~hybridforce.core.contact.HuntCrossley` with its k, n, alpha);
+a model that is not affine has no closed form, so ``exact`` runs it on
+``ivp``, and :func:`verdict` does the same. A finite ``LoopParams.u_max``
+saturates the actuator, u = clip(kappa, -u_max, u_max), exactly on both
+continuous methods (:mod:`hybridforce.simulation.engine`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from hybridforce.core.contact import ContactModel
+from hybridforce.core.model import LoopParams
+from hybridforce.simulation.engine import EventLoop, StopInside, as_contact_model, enters_at_once
+from hybridforce.simulation.exact import (
+    ExactLoop,
+    affine_states,
+    all_roots,
+    dense_samples,
+    extremes,
+    first_up_root,
+    flow_state,
+    flow_states,
+    last_root,
+    run_exact,
+    settling_time,
+)
+from hybridforce.simulation.results import (
+    TERMINATIONS,
+    Event,
+    HybridArc,
+    Metrics,
+    Piece,
+    SimulationResult,
+    Verdict,
+    termination_message,
+)
+from hybridforce.studies.noise import simulate_sampled
+
+__all__ = [
+    "METHODS",
+    "TERMINATIONS",
+    "Event",
+    "EventLoop",
+    "HybridArc",
+    "Metrics",
+    "Piece",
+    "SimulationResult",
+    "StopInside",
+    "Verdict",
+    "affine_states",
+    "all_roots",
+    "dense_samples",
+    "enters_at_once",
+    "extremes",
+    "first_up_root",
+    "flow_state",
+    "flow_states",
+    "last_root",
+    "settling_time",
+    "simulate",
+    "termination_message",
+    "verdict",
+]
+
+
+def _simulate_ivp(params: LoopParams, x0=(-1.0, 0.0), q0: int = 0, **kwargs) -> SimulationResult:
+    """:func:`hybridforce.simulation.ivp.simulate_ivp`, imported on first use.
+
+    :mod:`hybridforce.simulation.ivp` imports ``scipy.integrate`` (most of the
+    package's start-up time), which only this method needs.
+    """
+    from hybridforce.simulation.ivp import simulate_ivp
+
+    return simulate_ivp(params, x0, q0, **kwargs)
+
+
+#: Simulation methods by name: each returns a SimulationResult.
+METHODS: dict[str, Callable[..., SimulationResult]] = {
+    "exact": run_exact,
+    "ivp": _simulate_ivp,
+    "sampled": simulate_sampled,
+}
+
+
+def simulate(
+    params: LoopParams,
+    x0: tuple[float, float] = (-1.0, 0.0),
+    q0: int = 0,
+    *,
+    law: str = "hybrid",
+    contact: str | ContactModel = "kelvin-voigt",
+    t_max: float = 10.0,
+    j_max: int = 1000,
+    method: str = "exact",
+    dense: bool = True,
+    f_c_max: float | None = None,
+    stop: StopInside | None = None,
+    **options,
+) -> SimulationResult:
+    """Simulate H_cl from (x0, q0) on hybrid time.
+
+    Parameters
+    ----------
+    params : LoopParams
+        Plant, contact and controller numbers.
+    x0 : (float, float)
+        Initial position (mm) and velocity (mm/s).
+    q0 : {0, 1}
+        Initial logic state (0: position control, 1: force control).
+    law : str
+        ``hybrid`` (H_c, Section IV), ``disc`` (Section III) or ``threshold``.
+    contact : str or ContactModel
+        ``kelvin-voigt`` (eq. (5)) or ``unilateral`` by name, or a model
+        instance, e.g. :class:`~hybridforce.core.contact.HuntCrossley` (not affine:
+        ``exact`` runs it on ``ivp``). The result's ``contact`` is its name.
+    t_max : float
+        Final flow time (s).
+    j_max : int
+        Jump limit; reaching it ends the run as Zeno/chattering.
+    method : str
+        A key of :data:`METHODS`: ``exact`` (closed form, the default),
+        ``ivp`` (scipy's DOP853, :mod:`hybridforce.simulation.ivp`) or ``sampled``
+        (a sampled controller with a zero-order hold, :mod:`hybridforce.studies.noise`;
+        options ``rate``, ``sigma``, ``sigma_x``, ``seed``).
+    dense : bool
+        Also return samples for plotting.
+    f_c_max : float, optional
+        Maximum allowed force, for the ``exceeds_f_c_max`` verdict.
+    stop : StopInside, optional
+        Early stop for verdict-only analyses.
+    **options
+        Options of the method (``sampled``: rate, sigma, sigma_x, seed).
+
+    Returns
+    -------
+    SimulationResult
+    """
+    if method == "exact" and not as_contact_model(contact, params).is_affine:
+        method = "ivp"  # no closed form: the general method, cross-checked in the tests
+    try:
+        run = METHODS[method]
+    except KeyError:
+        raise ValueError(f"unknown method {method!r}; expected one of {list(METHODS)}") from None
+    return run(
+        params, x0, q0, law=law, contact=contact, t_max=t_max, j_max=j_max, dense=dense,
+        f_c_max=f_c_max, stop=stop, **options,
+    )  # fmt: skip
+
+
+def verdict(
+    params: LoopParams,
+    x0: tuple[float, float],
+    q0: int = 0,
+    *,
+    law: str = "hybrid",
+    contact: str | ContactModel = "kelvin-voigt",
+    t_max: float = 10.0,
+    j_max: int = 1000,
+    stop: StopInside | None = None,
+) -> Verdict:
+    """Run :func:`simulate` (exact) and keep only the verdict.
+
+    The same event loop, without dense samples or metrics (which cost as much
+    as the run itself), for analyses that simulate thousands of starts. A
+    contact model that is not affine runs on the ``ivp`` method's loop.
+
+    Parameters
+    ----------
+    params : LoopParams
+        The loop.
+    x0 : (float, float)
+        Initial state (mm, mm/s).
+    q0 : int
+        Initial mode.
+    law : str
+        Registered law.
+    contact : str or ContactModel
+        Registered contact model, by name, or a model instance.
+    t_max : float
+        Final flow time (s).
+    j_max : int
+        Jump limit.
+    stop : StopInside, optional
+        Early stop inside a certified invariant set (ignored for a model that
+        is not affine, and with a u_max the set does not keep below).
+
+    Returns
+    -------
+    Verdict
+    """
+    model = as_contact_model(contact, params)
+    loop: type[EventLoop] = ExactLoop
+    if not model.is_affine:
+        from hybridforce.simulation.ivp import IvpLoop  # lazy: scipy.integrate costs start-up
+
+        loop = IvpLoop
+    run = loop.start(params, x0, q0, law, model, t_max, j_max, stop)
+    return Verdict(run.bounces > 0, run.bounces, run.j, (run.x1, run.x2), run.q, run.termination)

@@ -1,0 +1,154 @@
+"""Everything a design report shows, computed once: the design, its runs, studies and figures.
+
+:func:`build` runs the studies a reviewer needs (the Fig. 7 run, and on
+request the basin map, a noise summary and the Table I comparison) and the
+verification, and renders each figure to PNG bytes. The HTML itself is
+:func:`hybridforce.output.tables.html_report`'s; this module never formats text.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from hybridforce.config.load import Config, load_config, load_sweep_config
+
+__all__ = ["Dossier", "build"]
+
+
+@dataclass(frozen=True, eq=False)
+class Dossier:
+    """The contents of one report.
+
+    Attributes
+    ----------
+    source : str
+        The input file (or ``<defaults>``).
+    digest : str
+        SHA-256 of the input file's bytes (``built-in defaults`` without one).
+    design : Design
+    run : SimulationResult
+        The Fig. 7 run.
+    verify : VerifyReport
+    basin, noise, sweep : list
+        The studies asked for (empty when not).
+    figures : dict of str to bytes
+        PNG images by section name.
+    """
+
+    source: str
+    digest: str
+    design: object
+    run: object
+    verify: object
+    basin: list = field(default_factory=list)
+    noise: list = field(default_factory=list)
+    sweep: list = field(default_factory=list)
+    figures: dict = field(default_factory=dict)
+
+
+def _png(fig) -> bytes:
+    """A matplotlib figure as PNG bytes (then closed)."""
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _digest(path: Path | None) -> str:
+    if path is None:
+        return "built-in defaults"
+    return "sha256:" + hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def build(
+    config: Path | None,
+    *,
+    x0: tuple[float, float] = (-1.0, 0.0),
+    basin_grid: int = 0,
+    noise_runs: int = 0,
+    sweep_file: Path | None = None,
+    progress=None,
+) -> Dossier:
+    """Compute every section of a design report.
+
+    Parameters
+    ----------
+    config : Path or None
+        The input file (None: the worked example).
+    x0 : (float, float)
+        Start of the Fig. 7 run (mm, mm/s).
+    basin_grid : int
+        Points per axis of the basin map, and as many columns again on the
+        contact side x1 >= 0 (0: no basin section).
+    noise_runs : int
+        Runs per cell of the noise summary (0: no noise section).
+    sweep_file : Path, optional
+        A sweep file for the Table I section.
+    progress : callable, optional
+        ``progress(stage)`` before each stage.
+
+    Returns
+    -------
+    Dossier
+    """
+    from hybridforce.output import plots
+    from hybridforce.simulation.driver import simulate
+    from hybridforce.studies.basin import basins, default_grid
+    from hybridforce.studies.verify import verify
+    from hybridforce.synthesis.design import design
+
+    step = progress or (lambda stage: None)
+    cfg: Config = load_config(config)
+    d = design(cfg)
+    figures = {}
+    step("simulate")
+    run = simulate(d.loop_params(), x0, 0, t_max=10.0, f_c_max=d.f_c_max)
+    figures["run"] = _png(plots.plot_simulation(run, design=d))
+    step("verify")
+    rep = verify(cfg, impacts=51, starts=51, with_rate_min=True)
+    basin_results: list = []
+    if basin_grid:
+        step("basin")
+        grid = default_grid(d, 0, basin_grid, basin_grid)  # the contact side: columns of its own
+        basin_results = basins(d, grid, ["hybrid", "disc"], 0, t_max=20.0)
+        figures["basin"] = _png(plots.plot_basin(basin_results, design=d))
+    noise_results: list = []
+    if noise_runs:
+        from hybridforce.studies.noise import noise_study, noise_traces
+
+        step("noise")
+        sigmas = (0.0, 0.5, 1.0)
+        laws = ("hybrid", "threshold", "position-hysteresis")
+        p = d.loop_params()
+        noise_results = noise_study(
+            p, sigmas, laws, runs=noise_runs, x0=x0, f_c_max=d.f_c_max, x2_star=d.x2_star
+        )
+        traces, clean = noise_traces(p, sigmas, x0, 0, 10.0, 1000.0, 0.0, 0)
+        figures["noise"] = _png(
+            plots.plot_noise(
+                noise_results, traces, clean, design=d, sigmas=[s for s in sigmas if s > 0]
+            )
+        )
+    sweep_rows: list = []
+    if sweep_file is not None:
+        from hybridforce.studies import sweep as sw
+
+        step("sweep")
+        spec = load_sweep_config(sweep_file)
+        opts = sw.SweepOptions(**spec.options())
+        if spec.k_c is None:
+            k_cs = [r.k_c for r in sw.paper.TABLE_I]
+        elif isinstance(spec.k_c, (list, tuple)):
+            k_cs = list(spec.k_c)
+        else:
+            k_cs = sw.parse_kc(spec.k_c, spec.points)
+        sweep_rows = sw.sweep(k_cs, opts)
+    return Dossier(
+        source=cfg.source, digest=_digest(config), design=d, run=run, verify=rep,
+        basin=basin_results, noise=noise_results, sweep=sweep_rows, figures=figures,
+    )  # fmt: skip

@@ -1,0 +1,1110 @@
+"""Section V synthesis, made exact: Lemma 5.1, items a)-e), and the checks.
+
+The paper's printed formulas are garbled in places; this module implements
+the corrected statement derived in ``docs/method.md`` (§2-§5, and §9 for the
+differences from the printed text):
+
+* P_f = R(beta) diag(p1, p2) R(beta)^T with beta = arctan(-k_c/b_c), p1 = 1,
+  p2 = rho (eq. (10)); Q_f = -(A_F^T P_f + P_f A_F) (eq. (11)).
+* The admissible rho are those with Q_f > 0. Q_f is affine in rho, so
+  det Q_f is a quadratic in rho: its roots are computed exactly and polished
+  by bracketing root finding, never found on a grid.
+* r_max = x1_F^2 (a - c^2/b), x2* = (c/b) x1_F, and items a)-e).
+
+References
+----------
+R. Carloni, R. G. Sanfelice, A. R. Teel, C. Melchiorri, "A Hybrid Control
+Strategy for Robust Contact Detection and Force Regulation", Section V.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from hybridforce.config.load import Config, ControllerSpec
+from hybridforce.core.laws import LAWS
+from hybridforce.core.model import LoopParams
+from hybridforce.core.robot import Robot
+from hybridforce.core.roots import brentq, minimize_bounded
+from hybridforce.synthesis.certify import (
+    SWITCH_TOL,
+    CertifiedDistance,
+    ImpactScan,
+    certified_distance,
+    impact,
+    impact_scan,
+)
+
+# ---------------------------------------------------------------------------
+# Lemma 5.1
+
+
+def beta_angle(k_c: float, b_c: float) -> float:
+    """beta = arctan(-k_c / b_c) (rad), the angle of eq. (10).
+
+    Parameters
+    ----------
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm), > 0.
+
+    Returns
+    -------
+    float
+        beta in (-pi/2, 0).
+    """
+    return math.atan(-k_c / b_c)
+
+
+def lyapunov_matrix(rho: float, k_c: float, b_c: float) -> np.ndarray:
+    """P_f = R diag(1, rho) R^T, eq. (10), shape (2, 2).
+
+    Its eigenvector for p2 = rho is (1/k_c, -1/b_c) up to scale: the
+    direction of the switching lines, eq. (9).
+
+    Parameters
+    ----------
+    rho : float
+        p2/p1, with p1 = 1.
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+
+    Returns
+    -------
+    ndarray, shape (2, 2)
+        P_f = [[a, c], [c, b]].
+    """
+    b = beta_angle(k_c, b_c)
+    s, c = math.sin(b), math.cos(b)
+    R = np.array([[-s, -c], [c, -s]])
+    return R @ np.diag([1.0, rho]) @ R.T
+
+
+def force_loop_matrix(k_c: float, b_c: float, k_f: float) -> np.ndarray:
+    """A_F of the force-controlled loop in contact, z' = A_F z (docs/method.md §2).
+
+    Parameters
+    ----------
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+    k_f : float
+        Force gain, eq. (7).
+
+    Returns
+    -------
+    ndarray, shape (2, 2)
+        [[0, 1], [-k_f k_c, -k_f b_c]].
+    """
+    return np.array([[0.0, 1.0], [-k_f * k_c, -k_f * b_c]])
+
+
+def q_matrix(P: np.ndarray, k_c: float, b_c: float, k_f: float) -> np.ndarray:
+    """Q_f = -(A_F^T P_f + P_f A_F), which is eq. (11) written out.
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        P_f.
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+    k_f : float
+        Force gain.
+
+    Returns
+    -------
+    ndarray, shape (2, 2)
+        Q_f, symmetrised.
+    """
+    A = force_loop_matrix(k_c, b_c, k_f)
+    Q = -(A.T @ P + P @ A)
+    return 0.5 * (Q + Q.T)
+
+
+def _quadratic_roots(a2: float, a1: float, a0: float) -> list[float]:
+    """Real roots of a2 r^2 + a1 r + a0, by the cancellation-free formula."""
+    if a2 == 0.0:
+        return [] if a1 == 0.0 else [-a0 / a1]
+    disc = a1 * a1 - 4.0 * a2 * a0
+    if disc < 0.0:
+        return []
+    q = -0.5 * (a1 + math.copysign(math.sqrt(disc), a1))
+    roots = [q / a2]
+    if q != 0.0:
+        roots.append(a0 / q)
+    return sorted(roots)
+
+
+def _admissible_intervals(breaks, ok, lo, hi) -> list[tuple[float, float]]:
+    """Maximal sub-intervals of (lo, hi) between ``breaks`` whose midpoints satisfy ``ok``."""
+    pts = sorted({lo, hi, *[b for b in breaks if lo < b < hi]})
+    out: list[tuple[float, float]] = []
+    for a, b in zip(pts[:-1], pts[1:]):
+        if ok(0.5 * (a + b)):
+            if out and out[-1][1] == a:
+                out[-1] = (out[-1][0], b)
+            else:
+                out.append((a, b))
+    return out
+
+
+def _polish(f, r: float, lo: float, hi: float) -> float:
+    """Refine a root r of f by bracketing root finding near r, inside [lo, hi]."""
+    w = max(abs(r) * 1e-6, 1e-300)
+    for _ in range(40):
+        a, b = max(lo, r - w), min(hi, r + w)
+        fa, fb = f(a), f(b)
+        if fa == 0.0:
+            return a
+        if fb == 0.0:
+            return b
+        if fa * fb < 0.0:
+            return brentq(f, a, b, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=200)
+        if a == lo and b == hi:
+            break
+        w *= 4.0
+    return r
+
+
+def rho_interval(k_c: float, b_c: float, k_f: float) -> tuple[float, float] | None:
+    """The admissible interval of rho = p2/p1 in (0, 1) for which Q_f > 0.
+
+    Q_f(rho) is affine in rho, so Q_f > 0 (Q11 > 0, Q22 > 0, det > 0) is one
+    quadratic and two linear conditions: their roots bound the interval
+    exactly. det Q_f is concave in rho, so the admissible set is one interval
+    (docs/method.md §2).
+
+    Parameters
+    ----------
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+    k_f : float
+        Force gain.
+
+    Returns
+    -------
+    (float, float) or None
+        The widest admissible open interval (rho_lo, rho_hi), or None if there
+        is none.
+    """
+    Q0 = q_matrix(lyapunov_matrix(0.0, k_c, b_c), k_c, b_c, k_f)
+    D = q_matrix(lyapunov_matrix(1.0, k_c, b_c), k_c, b_c, k_f) - Q0
+
+    def det(r: float) -> float:
+        Q = Q0 + r * D
+        return Q[0, 0] * Q[1, 1] - Q[0, 1] * Q[1, 0]
+
+    a2 = D[0, 0] * D[1, 1] - D[0, 1] ** 2
+    a1 = Q0[0, 0] * D[1, 1] + Q0[1, 1] * D[0, 0] - 2.0 * Q0[0, 1] * D[0, 1]
+    a0 = Q0[0, 0] * Q0[1, 1] - Q0[0, 1] ** 2
+    breaks = [_polish(det, r, 0.0, 1.0) for r in _quadratic_roots(a2, a1, a0) if 0.0 < r < 1.0]
+    for i in (0, 1):
+        if D[i, i] != 0.0:
+            breaks.append(-Q0[i, i] / D[i, i])
+
+    def ok(r: float) -> bool:
+        Q = Q0 + r * D
+        return Q[0, 0] > 0.0 and Q[1, 1] > 0.0 and det(r) > 0.0
+
+    spans = _admissible_intervals(breaks, ok, 0.0, 1.0)
+    if not spans:
+        return None
+    return max(spans, key=lambda s: s[1] - s[0])
+
+
+def k_f_interval(P: np.ndarray, k_c: float, b_c: float) -> tuple[float, float] | None:
+    """The exact k_f interval with Q_f > 0 for a given P_f (docs/method.md §2).
+
+    Q_f > 0 exactly when c k_f > 0, k_f > c/(b b_c) and
+    -(b k_c - c b_c)^2 k_f^2 + 2 [a (b k_c + c b_c) - 2 c^2 k_c] k_f - a^2 > 0.
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        P_f = [[a, c], [c, b]].
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+
+    Returns
+    -------
+    (float, float) or None
+        The widest open interval of k_f > 0 with Q_f > 0, or None when no
+        k_f > 0 works.
+    """
+    a, b, c = float(P[0, 0]), float(P[1, 1]), float(P[0, 1])
+    a2 = -((b * k_c - c * b_c) ** 2)
+    a1 = 2.0 * (a * (b * k_c + c * b_c) - 2.0 * c * c * k_c)
+    a0 = -(a * a)
+    breaks = list(_quadratic_roots(a2, a1, a0))
+    if b != 0.0:
+        breaks.append(c / (b * b_c))
+
+    def ok(kf: float) -> bool:
+        return bool(np.all(np.linalg.eigvalsh(q_matrix(P, k_c, b_c, kf)) > 0.0))
+
+    hi = max([1.0, *[abs(x) for x in breaks]]) * 4.0
+    spans = _admissible_intervals([x for x in breaks if x > 0], ok, 0.0, hi)
+    if not spans:
+        return None
+    return max(spans, key=lambda s: s[1] - s[0])
+
+
+def k_f_eq12(P: np.ndarray, k_c: float, b_c: float) -> float:
+    """The upper bound printed as eq. (12): the vertex of the det Q_f parabola, not a root.
+
+    Reported beside :func:`k_f_interval` for comparison only (docs/method.md §2, §9).
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        P_f = [[a, c], [c, b]].
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+
+    Returns
+    -------
+    float
+        (-2 c^2 k_c + a b k_c + a c b_c) / (b k_c - c b_c)^2, or ``inf`` when
+        the denominator vanishes.
+    """
+    a, b, c = float(P[0, 0]), float(P[1, 1]), float(P[0, 1])
+    den = (b * k_c - c * b_c) ** 2
+    return (-2.0 * c * c * k_c + a * b * k_c + a * c * b_c) / den if den > 0 else math.inf
+
+
+def decay_rate(P: np.ndarray, Q: np.ndarray) -> float:
+    """Guaranteed decay rate lambda_min(Q_f) / lambda_max(P_f) of V_F (1/s).
+
+    Parameters
+    ----------
+    P, Q : ndarray, shape (2, 2)
+        P_f and Q_f.
+
+    Returns
+    -------
+    float
+        The rate (1/s); negative when Q_f is not positive definite.
+    """
+    return float(np.linalg.eigvalsh(Q)[0] / np.linalg.eigvalsh(P)[-1])
+
+
+def impact_velocity_bound(P: np.ndarray, x1_F: float) -> float:
+    """x2* = (c/b) x1_F (mm/s): where L_VF(r_max) touches x1 = 0 (docs/method.md §3).
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        P_f.
+    x1_F : float
+        Force-loop equilibrium f_c_d / k_c (mm).
+
+    Returns
+    -------
+    float
+        The maximum admissible impact velocity x2* (mm/s).
+    """
+    return float(P[0, 1] / P[1, 1] * x1_F)
+
+
+def r_max_of(P: np.ndarray, x1_F: float) -> float:
+    """r_max = x1_F^2 (a - c^2/b): the largest level of V_F inside x1 >= 0 (docs/method.md §3).
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        P_f, with b = P[1, 1] != 0.
+    x1_F : float
+        Force-loop equilibrium f_c_d / k_c (mm).
+
+    Returns
+    -------
+    float
+        r_max.
+    """
+    a, b, c = float(P[0, 0]), float(P[1, 1]), float(P[0, 1])
+    return x1_F * x1_F * (a - c * c / b)
+
+
+def gamma1_max_of(P: np.ndarray, k_c: float, b_c: float, f_c_d: float, r_max: float) -> float:
+    """gamma1_max = f_c_d - sqrt(r_max w^T P_f^{-1} w), w = (k_c, b_c): item b).
+
+    The minimum of f_c over L_VF(r_max) (docs/method.md §3).
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        P_f, positive definite.
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+    f_c_d : float
+        Desired contact force (N).
+    r_max : float
+        The largest level of V_F inside x1 >= 0 (negative values count as 0).
+
+    Returns
+    -------
+    float
+        gamma1_max (N).
+    """
+    w = np.array([k_c, b_c])
+    return float(f_c_d - math.sqrt(max(r_max, 0.0) * float(w @ np.linalg.solve(P, w))))
+
+
+def best_rho(k_c: float, b_c: float, k_f: float, span: tuple[float, float]) -> float:
+    """The rho in ``span`` that maximises lambda_min(Q_f)/lambda_max(P_f) (docs/method.md §4).
+
+    Parameters
+    ----------
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+    k_f : float
+        Force gain.
+    span : (float, float)
+        The interval searched, normally :func:`rho_interval`.
+
+    Returns
+    -------
+    float
+        The maximising rho (bounded 1-D search).
+    """
+    lo, hi = span
+
+    def neg(r: float) -> float:
+        P = lyapunov_matrix(r, k_c, b_c)
+        return -decay_rate(P, q_matrix(P, k_c, b_c, k_f))
+
+    return float(minimize_bounded(neg, (lo, hi), xatol=(hi - lo) * 1e-10).x)
+
+
+def rho_for_x2_star(k_c: float, b_c: float, x1_F: float, target: float) -> float | None:
+    """The rho in (0, 1) with x2*(rho) = target, or None (x2* falls as rho grows).
+
+    Parameters
+    ----------
+    k_c, b_c : float
+        Contact stiffness (N/mm) and damping (N s/mm).
+    x1_F : float
+        Force-loop equilibrium f_c_d / k_c (mm).
+    target : float
+        The x2* wanted (mm/s).
+
+    Returns
+    -------
+    float or None
+        The rho, or None when ``target`` is outside the range of x2* on (0, 1).
+    """
+
+    def f(r: float) -> float:
+        return impact_velocity_bound(lyapunov_matrix(r, k_c, b_c), x1_F) - target
+
+    lo, hi = 1e-15, 1.0 - 1e-15
+    if f(lo) * f(hi) > 0.0:
+        return None
+    return float(brentq(f, lo, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=200))
+
+
+# ---------------------------------------------------------------------------
+# Numerical (not formula) checks of the level set
+
+
+def _ellipse(P: np.ndarray, r: float, n: int = 721) -> tuple[np.ndarray, np.ndarray]:
+    """Points z on z^T P z = r, and the angles that parametrise them."""
+    L = np.linalg.cholesky(P)
+    th = np.linspace(0.0, 2.0 * math.pi, n)
+    u = np.vstack([np.cos(th), np.sin(th)]) * math.sqrt(max(r, 0.0))
+    return np.linalg.solve(L.T, u), th
+
+
+def min_over_level_set(P: np.ndarray, r: float, w: np.ndarray) -> float:
+    """min of w . z over the ellipse z^T P z <= r, by sampling and 1-D refinement.
+
+    Used to check L_VF(r_max) and ell_gamma1 numerically, independently of the
+    closed forms of item b) and r_max.
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        A positive definite matrix (P_f).
+    r : float
+        The level (negative values count as 0).
+    w : ndarray, shape (2,)
+        The linear function's coefficients, e.g. (1, 0) for x1, (k_c, b_c) for f_c.
+
+    Returns
+    -------
+    float
+        The minimum of w . z, z relative to the ellipse's centre.
+    """
+    L = np.linalg.cholesky(P)
+    sr = math.sqrt(max(r, 0.0))
+
+    def val(t: float) -> float:
+        z = np.linalg.solve(L.T, np.array([math.cos(t), math.sin(t)]) * sr)
+        return float(w @ z)
+
+    z, th = _ellipse(P, r)
+    vals = w @ z
+    i = int(np.argmin(vals))
+    a, b = th[max(i - 1, 0)], th[min(i + 1, len(th) - 1)]
+    res = minimize_bounded(val, (a, b), xatol=1e-13)
+    return float(min(res.fun, vals[i]))
+
+
+# ---------------------------------------------------------------------------
+# The design
+
+
+@dataclass(frozen=True)
+class Check:
+    """One condition the design relies on: name, verdict, value and its bound.
+
+    ``scale`` (optional, not in the JSON) is the size the value is measured
+    against, in its unit: a value within 1e-12 of it is rounding noise, which
+    the tables show as 0 (the JSON keeps the raw value).
+    """
+
+    name: str
+    passed: bool
+    value: float | None
+    bound: str
+    detail: str = ""
+    scale: float | None = None
+
+    def to_dict(self) -> dict:
+        """The JSON form: ``{name, passed, value, bound, detail}``."""
+        return {
+            "name": self.name,
+            "passed": self.passed,
+            "value": self.value,
+            "bound": self.bound,
+            "detail": self.detail,
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class Design:
+    """A complete hybrid controller H_c for one environment (Section V).
+
+    Attributes hold the paper's symbols; :meth:`to_dict` gives the JSON
+    interface. ``given`` lists the controller keys taken from the input,
+    ``synthesised`` those computed here.
+    """
+
+    k_c: float
+    b_c: float
+    f_c_d: float
+    f_c_max: float | None
+    k_p: float
+    k_d: float
+    k_f: float
+    x1_d: float
+    gamma1: float
+    gamma2: float
+    P_f: np.ndarray
+    Q_f: np.ndarray
+    rho: float
+    rho_interval: tuple[float, float] | None
+    beta: float
+    x1_F: float
+    x2_star: float
+    x2_star_sup: float | None
+    r_max: float
+    gamma1_min: float
+    gamma1_max: float
+    x1_d_min: float
+    gamma2_min: float
+    gamma2_max: float
+    k_f_interval: tuple[float, float] | None
+    k_f_eq12: float
+    decay_rate: float
+    checks: tuple[Check, ...]
+    rho_rule: str
+    source: str = "<defaults>"
+    given: tuple[str, ...] = ()
+    synthesised: tuple[str, ...] = ()
+    extra: dict = field(default_factory=dict)
+    law_params: tuple[tuple[str, float], ...] = ()
+    gamma2_max_switch: float = math.nan
+    impacts: ImpactScan | None = None
+    certified: CertifiedDistance | None = None
+    mass: float = 1.0
+    robot: Robot = field(default_factory=Robot)
+    robot_keys: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """Whether every check passes."""
+        return all(c.passed for c in self.checks)
+
+    @property
+    def x1_P(self) -> float:
+        """x1_P = k_p x1_d / (k_p + k_c) (mm): the position loop's equilibrium in contact."""
+        return self.k_p * self.x1_d / (self.k_p + self.k_c)
+
+    def loop_params(self):
+        """The :class:`~hybridforce.core.model.LoopParams` of this design (law keys in ``extra``)."""
+        return LoopParams(
+            self.k_c,
+            self.b_c,
+            self.k_p,
+            self.k_d,
+            self.k_f,
+            self.x1_d,
+            self.f_c_d,
+            self.gamma1,
+            self.gamma2,
+            self.law_params,
+            mass=self.mass,
+            u_max=self.robot.u_max,
+        )
+
+    def controller_dict(self) -> dict:
+        """The six controller numbers k_p, k_d, k_f, x1_d, gamma1, gamma2."""
+        return {
+            "k_p": self.k_p,
+            "k_d": self.k_d,
+            "k_f": self.k_f,
+            "x1_d": self.x1_d,
+            "gamma1": self.gamma1,
+            "gamma2": self.gamma2,
+        }
+
+    def to_dict(self) -> dict:
+        """The JSON form printed by ``hforce design --json`` (README, JSON output reference)."""
+        iv = lambda s: None if s is None else [s[0], s[1]]  # noqa: E731
+        return {
+            "source": self.source,
+            "environment": {"k_c": self.k_c, "b_c": self.b_c},
+            "setpoint": {"f_c_d": self.f_c_d, "f_c_max": self.f_c_max},
+            "controller": self.controller_dict(),
+            "lyapunov": {
+                "P_f": self.P_f.tolist(),
+                "Q_f": self.Q_f.tolist(),
+                "rho": self.rho,
+                "rho_interval": iv(self.rho_interval),
+                "rho_rule": self.rho_rule,
+                "beta": self.beta,
+                "decay_rate": self.decay_rate,
+            },
+            "bounds": {
+                "x1_F": self.x1_F,
+                "x2_star": self.x2_star,
+                "x2_star_sup": self.x2_star_sup,
+                "r_max": self.r_max,
+                "gamma1_min": self.gamma1_min,
+                "gamma1_max": self.gamma1_max,
+                "x1_d_min": self.x1_d_min,
+                "gamma2_min": self.gamma2_min,
+                "gamma2_max": self.gamma2_max,
+                "k_f_interval": iv(self.k_f_interval),
+                "k_f_eq12": self.k_f_eq12,
+                "gamma2_max_switch": self.gamma2_max_switch,
+                "switch_ratio_worst": None if self.impacts is None else self.impacts.worst_ratio,
+                "peak_force_certified": None if self.impacts is None else self.impacts.peak_force,
+                "certified_start": None if self.certified is None else self.certified.to_dict(),
+            },
+            "robot": self.robot.to_dict(),
+            "given": list(self.given),
+            "synthesised": list(self.synthesised),
+            "checks": [c.to_dict() for c in self.checks],
+            "ok": self.ok,
+        }
+
+    def to_config_mapping(self) -> dict:
+        """The design in the input format, every controller key explicit (``design -o``)."""
+        env = {"k_c": self.k_c, "b_c": self.b_c}
+        sp = {"f_c_d": self.f_c_d}
+        if self.f_c_max is not None:
+            sp["f_c_max"] = self.f_c_max
+        ctl = {**self.controller_dict(), "P_f": self.P_f.tolist()}
+        out = {"environment": env, "setpoint": sp, "controller": ctl}
+        for section, keys in self.robot_keys.items():  # the robot, as the file gave it
+            out.setdefault(section, {}).update(keys)
+        return out
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.6g}"
+
+
+def _rel_tol(scale: float) -> float:
+    return 1e-9 * max(abs(scale), 1e-300)
+
+
+def design(cfg: Config) -> Design:
+    """Synthesise (or complete) a hybrid controller from a configuration.
+
+    Keys given in ``cfg.controller`` are used as given and checked; absent
+    ones are synthesised by Section V (docs/method.md §3-§5). An infeasible
+    request is not an error: it comes back as a design whose checks fail.
+
+    Parameters
+    ----------
+    cfg : Config
+        Environment (k_c, b_c), set-point (f_c_d, f_c_max) and controller keys.
+
+    Returns
+    -------
+    Design
+        The controller, its bounds and every check.
+    """
+    env, sp, ctl = cfg.environment, cfg.setpoint, cfg.controller
+    k_c, b_c, f_c_d = env.k_c, env.b_c, sp.f_c_d
+    m = cfg.robot.mass  # the plant m x1'' = u - f_c; m = 1 is the paper's
+    given: list[str] = []
+    synth: list[str] = []
+    x1_F = f_c_d / k_c
+    beta = beta_angle(k_c, b_c)
+
+    # k_f -------------------------------------------------------------------
+    if ctl.k_f is not None:
+        k_f = ctl.k_f
+        given.append("k_f")
+    else:
+        k_f = m * ctl.force_bandwidth**2 / k_c
+        synth.append("k_f")
+    # A_F, hence Q_f and Lemma 5.1, depend on k_f and m only through g = k_f / m
+    g = k_f / m if m != 1.0 else k_f
+    span = rho_interval(k_c, b_c, g)
+    x2_sup = impact_velocity_bound(lyapunov_matrix(span[0], k_c, b_c), x1_F) if span else None
+
+    # P_f -------------------------------------------------------------------
+    if ctl.P_f is not None:
+        P = np.array(ctl.P_f, dtype=float)
+        ev = np.linalg.eigvalsh(P)
+        rho = float(ev[0] / ev[1]) if ev[1] > 0 else math.nan
+        rule = "given P_f"
+        given.append("P_f")
+    else:
+        synth.append("P_f")
+        if ctl.rho is not None:
+            rho, rule = ctl.rho, "given rho"
+            given.append("rho")
+        elif ctl.margin is not None:
+            rule = f"x2* = (1 - {ctl.margin:g}) x2*_sup"
+            target = (1.0 - ctl.margin) * (x2_sup if x2_sup is not None else math.nan)
+            if ctl.margin == 0.0 and span is not None:
+                # x2*_sup is attained only at the open end span[0], where Q_f is singular:
+                # take that end exactly, so the rho check fails whatever the rounding.
+                r = span[0]
+            else:
+                r = rho_for_x2_star(k_c, b_c, x1_F, target) if x2_sup is not None else None
+            rho = r if r is not None else (span[1] if span else 0.5)
+            given.append("margin")
+        elif span is not None:
+            rho, rule = (
+                best_rho(k_c, b_c, g, span),
+                "max decay rate lambda_min(Q_f)/lambda_max(P_f)",
+            )
+            synth.append("rho")
+        else:
+            # no admissible rho: report the best over (0, 1); the Q_f check fails
+            rho, rule = (
+                best_rho(k_c, b_c, g, (1e-9, 1.0 - 1e-9)),
+                "no admissible rho (best over (0, 1))",
+            )
+            synth.append("rho")
+        P = lyapunov_matrix(rho, k_c, b_c)
+
+    Q = q_matrix(P, k_c, b_c, g)
+    b = float(P[1, 1])
+    P_pd = bool(np.all(np.linalg.eigvalsh(P) > 0.0))
+    r_max = r_max_of(P, x1_F) if b > 0 else math.nan
+    x2_star = impact_velocity_bound(P, x1_F) if b > 0 else math.nan
+    g1_min = 0.0
+    g1_max = gamma1_max_of(P, k_c, b_c, f_c_d, r_max) if P_pd else math.nan
+    x1d_min = x2_star * b_c * (ctl.k_p + k_c) / (ctl.k_p * k_c)
+    g2_min = b_c * x2_star
+
+    if ctl.gamma1 is not None:
+        gamma1 = ctl.gamma1
+    else:
+        gamma1 = g1_min + ctl.gamma1_position * (g1_max - g1_min)
+    given += [k for k in ("x1_d", "gamma1", "gamma2") if getattr(ctl, k) is not None]
+    synth += [k for k in ("x1_d", "gamma1", "gamma2") if getattr(ctl, k) is None]
+    base = LoopParams(k_c, b_c, ctl.k_p, ctl.k_d, k_f, math.nan, f_c_d, gamma1, math.nan, mass=m)
+    certifiable = P_pd and _positive_finite(r_max) and _positive_finite(x2_star)
+    x1_d, gamma2, g2_max, g2_switch, scan = _choose_x1d_gamma2(
+        ctl, base, P, r_max, x2_star, x1d_min, g2_min, certifiable
+    )
+    certified = None
+    if certifiable and _positive_finite(x1_d):
+        certified = certified_distance(replace(base, x1_d=x1_d, gamma2=gamma2), x2_star)
+
+    checks = _checks(
+        cfg,
+        ctl,
+        k_f,
+        P,
+        Q,
+        rho,
+        span,
+        x1_F,
+        r_max,
+        gamma1,
+        gamma2,
+        g1_min,
+        g1_max,
+        x1_d,
+        x1d_min,
+        g2_min,
+        g2_max,
+    )
+    checks += _certificate_checks(sp.f_c_max, certifiable, scan, g2_switch, gamma2, x2_star)
+    checks.append(_finite_check(P, Q, x2_star, r_max, g1_max, x1_d, gamma2, scan))
+    checks += _law_checks(ctl, replace(base, x1_d=x1_d, gamma2=gamma2, extra=ctl.law_params))
+    given = [k for k in ("k_p", "k_d") if f"controller.{k}" in cfg.given] + given
+    synth = [k for k in ("k_p", "k_d") if f"controller.{k}" not in cfg.given] + synth
+    return Design(
+        k_c=k_c, b_c=b_c, f_c_d=f_c_d, f_c_max=sp.f_c_max, k_p=ctl.k_p, k_d=ctl.k_d, k_f=k_f,
+        x1_d=x1_d, gamma1=gamma1, gamma2=gamma2, P_f=P, Q_f=Q, rho=rho, rho_interval=span, beta=beta,
+        x1_F=x1_F, x2_star=x2_star, x2_star_sup=x2_sup, r_max=r_max, gamma1_min=g1_min, gamma1_max=g1_max,
+        x1_d_min=x1d_min, gamma2_min=g2_min, gamma2_max=g2_max, k_f_interval=_scaled(k_f_interval(P, k_c, b_c), m),
+        k_f_eq12=m * k_f_eq12(P, k_c, b_c), mass=m, robot=cfg.robot, robot_keys=_robot_keys(cfg), decay_rate=decay_rate(P, Q) if P_pd else math.nan,
+        checks=tuple(checks), rho_rule=rule, source=cfg.source, given=tuple(given), synthesised=tuple(synth),
+        gamma2_max_switch=g2_switch, impacts=scan, certified=certified, law_params=ctl.law_params,
+    )  # fmt: skip
+
+
+#: The robot's keys of a file, by section (``design -o`` writes them back).
+_ROBOT_KEYS = {
+    "environment": ("model", "k", "n", "alpha"),
+    "controller": ("rate", "delay", "delay_samples"),
+    "plant": ("mass",),
+    "sensor": ("filter", "cutoff", "coefficient", "samples", "bias"),
+    "actuator": ("u_max",),
+}
+
+
+def _robot_keys(cfg: Config) -> dict:
+    """The robot keys the file gave, as {section: {key: value}}."""
+    out: dict = {}
+    for section, keys in _ROBOT_KEYS.items():
+        body = getattr(cfg, section)
+        got = {k: getattr(body, k) for k in keys if f"{section}.{k}" in cfg.given}
+        if got:
+            out[section] = got
+    return out
+
+
+def _scaled(span: tuple[float, float] | None, m: float) -> tuple[float, float] | None:
+    """An interval of g = k_f / m as an interval of k_f."""
+    if span is None or m == 1.0:
+        return span
+    return (m * span[0], m * span[1])
+
+
+def _positive_finite(x: float) -> bool:
+    return math.isfinite(x) and x > 0
+
+
+#: Fallback x1_d factors tried, in order, when the requested one admits no gamma2 (x1_d synthesised).
+_X1D_FALLBACK = (0.75, 0.5, 0.25, 0.1)
+#: gamma2 values tried across [gamma2_min, gamma2_max] for the fastest impact.
+_GAMMA2_GRID = 17
+
+
+def _top_ratio(p: LoopParams, P: np.ndarray, r_max: float, x2_star: float) -> float:
+    """V_F/r_max at the switch of the fastest certified impact, (0, x2*)."""
+    return impact(p, P, r_max, x2_star).ratio
+
+
+def _gamma2_switch_max(p, P, r_max, x2_star, g2_min, g2_max) -> float:
+    """The largest g with every gamma2 in [gamma2_min, g] switching the impact (0, x2*) inside.
+
+    Scans the fastest impact on a grid of gamma2, then bisects the first
+    failing cell. At gamma2_min the impact switches on the boundary of
+    L_VF(r_max) itself and, to first order, enters it, so the interval is
+    never empty; it can be narrow when kappa_P pushes hard.
+    """
+    if not g2_max > g2_min:
+        return g2_max
+    grid = np.linspace(g2_min, g2_max, _GAMMA2_GRID)
+    ok = [_top_ratio(replace(p, gamma2=float(g)), P, r_max, x2_star) <= 1.0 for g in grid[1:]]
+    if all(ok):
+        return g2_max
+    k = ok.index(False) + 1
+    lo, hi = float(grid[k - 1]), float(grid[k])
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):
+            break
+        if _top_ratio(replace(p, gamma2=mid), P, r_max, x2_star) <= 1.0:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def _choose_x1d_gamma2(ctl, base, P, r_max, x2_star, x1d_min, g2_min, certifiable):
+    """x1_d and gamma2 such that every impact 0 <= v <= x2* switches inside L_VF(r_max).
+
+    Items c)-e) bound gamma2 by [gamma2_min, gamma2_max]; Remark 5.2 asks in
+    addition that the switch on ell_gamma2 happen inside L_VF(r_max). A
+    synthesised gamma2 is placed at ``gamma2_position`` of
+    [gamma2_min, min(gamma2_max, gamma2_max_switch)], and checked on every
+    impact by :func:`~hybridforce.synthesis.certify.impact_scan`. When that fails (or the
+    usable gamma2 range collapses) and both x1_d and gamma2 are synthesised,
+    smaller x1_d (gentler kappa_P) are tried (docs/method.md §5).
+
+    Returns (x1_d, gamma2, gamma2_max, gamma2_max_switch, scan or None).
+    """
+    factors = [ctl.x1_d_factor] if ctl.x1_d is None else [math.nan]
+    if ctl.x1_d is None and ctl.gamma2 is None:
+        factors += [
+            1.0 + (ctl.x1_d_factor - 1.0) * f for f in _X1D_FALLBACK if ctl.x1_d_factor > 1.0
+        ]
+    first = None
+    for factor in factors:
+        x1_d = ctl.x1_d if ctl.x1_d is not None else factor * x1d_min
+        g2_max = base.k_c * min(base.k_p * x1_d / (base.k_p + base.k_c), base.x1_F)
+        p = replace(base, x1_d=x1_d)
+        if ctl.gamma2 is not None:
+            gamma2, g2_switch = ctl.gamma2, math.nan
+        else:
+            gamma2 = g2_min + ctl.gamma2_position * (g2_max - g2_min)
+            g2_switch = math.nan
+        if not certifiable or not _positive_finite(x1_d):
+            return x1_d, gamma2, g2_max, g2_switch, None
+        if ctl.gamma2 is None:
+            g2_switch = _gamma2_switch_max(p, P, r_max, x2_star, g2_min, g2_max)
+            gamma2 = g2_min + ctl.gamma2_position * (g2_switch - g2_min)
+        scan = impact_scan(replace(p, gamma2=gamma2), P, r_max, x2_star)
+        # a slower impact can be worse than the fastest: shrink towards gamma2_min
+        shrunk = False
+        for _ in range(12):
+            if scan.switches_inside or ctl.gamma2 is not None:
+                break
+            shrunk, hi = True, gamma2
+            gamma2 = g2_min + ctl.gamma2_position * (hi - g2_min)
+            scan = impact_scan(replace(p, gamma2=gamma2), P, r_max, x2_star)
+        if shrunk and scan.switches_inside:
+            g2_switch = gamma2  # the largest gamma2 found for which every impact switches inside
+        wide = ctl.gamma2 is not None or g2_switch - g2_min > 1e-6 * max(g2_max - g2_min, 0.0)
+        choice = (x1_d, gamma2, g2_max, g2_switch, scan)
+        first = first or choice
+        if scan.switches_inside and wide:
+            return choice
+    return first
+
+
+def _checks(
+    cfg,
+    ctl: ControllerSpec,
+    k_f,
+    P,
+    Q,
+    rho,
+    span,
+    x1_F,
+    r_max,
+    g1,
+    g2,
+    g1_min,
+    g1_max,
+    x1_d,
+    x1d_min,
+    g2_min,
+    g2_max,
+):
+    """Every condition of Section V, each with its value and bound."""
+    k_c, b_c, f_c_d = cfg.environment.k_c, cfg.environment.b_c, cfg.setpoint.f_c_d
+    out: list[Check] = []
+    evP = np.linalg.eigvalsh(P)
+    evQ = np.linalg.eigvalsh(Q)
+    out.append(
+        Check("P_f positive definite", bool(evP[0] > 0), float(evP[0]), "lambda_min(P_f) > 0")
+    )
+    out.append(
+        Check(
+            "Q_f positive definite (Lemma 5.1, eq. (11))",
+            bool(evQ[0] > 0),
+            float(evQ[0]),
+            "lambda_min(Q_f) > 0",
+            f"k_f = {_fmt(k_f)}",
+        )
+    )
+    if span is None:
+        out.append(
+            Check(
+                "rho in admissible interval",
+                False,
+                float(rho),
+                "empty: no P_f of eq. (10) has Q_f > 0 for this k_f",
+            )
+        )
+    else:
+        inside = span[0] < rho < span[1]
+        out.append(
+            Check(
+                "rho in admissible interval",
+                bool(inside),
+                float(rho),
+                f"({_fmt(span[0])}, {_fmt(span[1])})",
+            )
+        )
+    # eq. (9): (1/k_c, -1/b_c) is an eigenvector of P_f
+    v = np.array([1.0 / k_c, -1.0 / b_c])
+    v /= np.linalg.norm(v)
+    Pv = P @ v
+    resid = float(np.linalg.norm(Pv - (v @ Pv) * v) / max(np.linalg.norm(P, 2), 1e-300))
+    out.append(
+        Check(
+            "eq. (9) eigenvector (1/k_c, -1/b_c) of P_f",
+            resid <= 1e-9,
+            resid,
+            "<= 1e-9 (relative residual)",
+            scale=1.0,
+        )
+    )
+    # eq. (13)
+    a, c = float(P[0, 0]), float(P[0, 1])
+    lam = float(v @ Pv)
+    other = float(np.trace(P) - lam)
+    out.append(
+        Check(
+            "eq. (13) p2 < p1",
+            bool(lam < other),
+            lam / other if other else math.inf,
+            "p2/p1 < 1",
+            "p2: eigenvalue along (1/k_c, -1/b_c)",
+        )
+    )
+    ratio = a / c if c > 0 else math.inf
+    out.append(
+        Check(
+            "eq. (13) a/c < 2 k_c/b_c",
+            bool(ratio < 2 * k_c / b_c),
+            ratio,
+            f"< {_fmt(2 * k_c / b_c)}",
+        )
+    )
+    out.append(
+        Check(
+            "gamma1 in [gamma1_min, gamma1_max]",
+            bool(g1_min <= g1 <= g1_max),
+            g1,
+            f"[{_fmt(g1_min)}, {_fmt(g1_max)}]",
+        )
+    )
+    out.append(
+        Check(
+            "gamma2 in [gamma2_min, gamma2_max]",
+            bool(g2_min <= g2 <= g2_max),
+            g2,
+            f"[{_fmt(g2_min)}, {_fmt(g2_max)}]",
+        )
+    )
+    out.append(Check("gamma1 < gamma2", bool(g1 < g2), g1, f"< {_fmt(g2)}"))
+    out.append(
+        Check("x1_d >= x1_d_min", bool(x1_d >= x1d_min * (1 - 1e-12)), x1_d, f">= {_fmt(x1d_min)}")
+    )
+    if evP[0] > 0 and r_max > 0:
+        x1_low = x1_F + min_over_level_set(P, r_max, np.array([1.0, 0.0]))
+        out.append(
+            Check(
+                "L_VF(r_max) inside x1 >= 0",
+                bool(x1_low >= -_rel_tol(x1_F)),
+                x1_low,
+                ">= 0 (min x1 over the level set, numerical)",
+                scale=x1_F,
+            )
+        )
+        f_low = f_c_d + min_over_level_set(P, r_max, np.array([k_c, b_c]))
+        out.append(
+            Check(
+                "ell_gamma1 misses L_VF(r_max)",
+                bool(f_low > g1),
+                f_low,
+                f"> gamma1 = {_fmt(g1)} (min f_c over the level set, numerical)",
+            )
+        )
+    else:
+        out.append(Check("L_VF(r_max) inside x1 >= 0", False, None, "needs P_f > 0 and r_max > 0"))
+        out.append(
+            Check("ell_gamma1 misses L_VF(r_max)", False, None, "needs P_f > 0 and r_max > 0")
+        )
+    if cfg.setpoint.f_c_max is not None:
+        fm = cfg.setpoint.f_c_max
+        out.append(Check("0 < f_c_d < f_c_max", bool(0 < f_c_d < fm), f_c_d, f"(0, {_fmt(fm)})"))
+    return out
+
+
+CHECK_SWITCH = "Remark 5.2: impacts 0 <= v <= x2* switch inside L_VF(r_max)"
+CHECK_PEAK = "peak force over certified impacts <= f_c_max"
+CHECK_FINITE = "design numbers finite"
+
+
+def _certificate_checks(f_c_max, certifiable, scan, g2_switch, gamma2, x2_star) -> list[Check]:
+    """Remark 5.2 on every impact (0, v), 0 <= v <= x2*, and the peak force against f_c_max."""
+    out: list[Check] = []
+    if not certifiable or scan is None:
+        why = "not computed: needs P_f > 0 and positive, finite r_max, x2* and x1_d"
+        out.append(Check(CHECK_SWITCH, False, None, "V_F/r_max <= 1 at the switch", why))
+        if f_c_max is not None:
+            out.append(Check(CHECK_PEAK, False, None, f"<= {_fmt(f_c_max)}", why))
+        return out
+    where = f"checked on {scan.n} impact velocities in [0, {_fmt(x2_star)}] mm/s, worst refined"
+    if scan.no_switch:
+        detail = (
+            f"{where}: {len(scan.no_switch)} never reach ell_gamma2 under kappa_P "
+            f"(first at v = {_fmt(scan.no_switch[0])} mm/s)"
+        )
+        value = None
+    else:
+        detail = (
+            f"{where}: worst V_F/r_max = {scan.worst_ratio:.9g} at v = {_fmt(scan.worst_v)} mm/s"
+        )
+        value = scan.worst_ratio
+    if math.isfinite(g2_switch):
+        detail += f"; gamma2 = {_fmt(gamma2)} chosen in [gamma2_min, {_fmt(g2_switch)}]"
+    out.append(
+        Check(
+            CHECK_SWITCH,
+            scan.switches_inside,
+            value,
+            f"V_F/r_max <= 1 (+{SWITCH_TOL:g}) at the switch",
+            detail,
+        )
+    )
+    if f_c_max is not None:
+        ok = bool(math.isfinite(scan.peak_force) and scan.peak_force <= f_c_max)
+        detail = (
+            f"{where}: peak f_c {_fmt(scan.peak_force)} N at v = {_fmt(scan.peak_v)} mm/s "
+            "(starts outside K0 and noisy runs can push harder)"
+        )
+        out.append(Check(CHECK_PEAK, ok, scan.peak_force, f"<= {_fmt(f_c_max)}", detail))
+    return out
+
+
+def _finite_check(P, Q, x2_star, r_max, g1_max, x1_d, gamma2, scan) -> Check:
+    """Every number the design relies on is finite (no overflow or underflow to 0 in the synthesis)."""
+    named = {
+        "P_f": float(np.max(np.abs(P))),
+        "Q_f": float(np.max(np.abs(Q))),
+        "x2*": x2_star,
+        "r_max": r_max,
+        "gamma1_max": g1_max,
+        "x1_d": x1_d,
+        "gamma2": gamma2,
+    }
+    if scan is not None:
+        named["peak force"] = scan.peak_force
+    bad = [k for k, v in named.items() if not math.isfinite(v)]
+    if r_max == 0.0 or x2_star == 0.0:
+        bad.append("r_max or x2* underflows to 0")
+    detail = (
+        "non-finite: " + ", ".join(bad) if bad else "P_f, Q_f, x2*, r_max, gamma1_max, x1_d, gamma2"
+    )
+    return Check(CHECK_FINITE, not bad, float(len(bad)), "0 non-finite", detail)
+
+
+def _law_checks(ctl: ControllerSpec, p: LoopParams) -> list[Check]:
+    """The checks of every switching law whose own keys the file gives (e.g. phi2 > x1_F)."""
+    given = {name for name, _ in ctl.law_params}
+    out: list[Check] = []
+    for law in LAWS.values():
+        if given & {q.name for q in law.params}:
+            out += [Check(*c) for c in law(p).design_checks()]
+    return out

@@ -1,0 +1,552 @@
+"""One controller for a box of surfaces: Section V over k_c in [k_lo, k_hi], b_c in [b_lo, b_hi].
+
+The controller (k_p, k_d, k_f, x1_d, gamma1, gamma2) is shared; each surface
+keeps a certificate of its own, P_f(k_c, b_c) of eq. (10). The objective is
+the worst-case certified impact velocity: one x2* = v that every surface
+certifies, each with the P_f of eq. (10) whose x2* is v (the ``margin``
+rule, :func:`hybridforce.synthesis.design.rho_for_x2_star`). For a given v the shared
+values follow from the per-surface bounds of items a)-e) and Remark 5.2:
+
+* k_f: given, or m omega^2 / k_c at the nominal (geometric-mean) surface;
+* x1_d = x1_d_factor * max over the box of x1_d_min(k_c, b_c);
+* gamma1 at gamma1_position of [0, min gamma1_max];
+* gamma2 at gamma2_position of [max gamma2_min, min(min gamma2_max, min gamma2_max_switch)].
+
+The largest v for which every surface then passes every check of
+:func:`hybridforce.synthesis.design.design` is found by bisection on log v. When no v
+works, the conflicting conditions are named with the surfaces that set them,
+and the widest sub-box around the nominal surface that admits a controller
+is reported.
+
+Coverage is what was computed, and no more: every check is run on an N x N
+grid of surfaces (geometric in k_c and b_c, corners included), ``grid:N^2``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from hybridforce.config.load import Config
+from hybridforce.studies.executors import chunk_ranges, using
+from hybridforce.synthesis.design import (
+    Check,
+    Design,
+    design,
+    impact_velocity_bound,
+    lyapunov_matrix,
+    rho_for_x2_star,
+    rho_interval,
+)
+
+__all__ = ["GRID", "RobustDesign", "design_at", "grid_surfaces", "robust_design", "verify_box"]
+
+#: Surfaces per axis of the box checked (N x N).
+GRID = 5
+_V_STEPS = 14  # bisection steps on log v
+_SUB_STEPS = 8  # bisection steps on the sub-box
+
+
+def grid_surfaces(box, n: int = GRID) -> list[tuple[float, float]]:
+    """The N x N surfaces (k_c, b_c) checked: geometric in each axis, corners included.
+
+    Parameters
+    ----------
+    box : ((float, float), (float, float))
+        (k_lo, k_hi), (b_lo, b_hi).
+    n : int
+        Points per axis.
+
+    Returns
+    -------
+    list of (float, float)
+    """
+    (k_lo, k_hi), (b_lo, b_hi) = box
+    ks = np.unique(np.geomspace(k_lo, k_hi, n)) if k_hi > k_lo else np.array([k_lo])
+    bs = np.unique(np.geomspace(b_lo, b_hi, n)) if b_hi > b_lo else np.array([b_lo])
+    return [(float(k), float(b)) for k in ks for b in bs]
+
+
+@dataclass(frozen=True)
+class RobustCheck:
+    """One condition over the box: passed everywhere checked, how it was covered, the worst surface.
+
+    ``scale`` is the worst surface's check's :attr:`~hybridforce.synthesis.design.Check.scale`
+    (for the tables' rounding noise; not in the JSON).
+    """
+
+    name: str
+    passed: bool
+    coverage: str
+    worst: dict
+    detail: str = ""
+    scale: float | None = None
+
+    def to_dict(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k != "scale"}
+
+
+@dataclass(frozen=True, eq=False)
+class RobustDesign:
+    """A controller shared by every surface of a box, and what covers the claim.
+
+    Attributes
+    ----------
+    box : ((float, float), (float, float))
+        (k_lo, k_hi), (b_lo, b_hi).
+    grid : int
+        Surfaces per axis checked.
+    objective : str
+        What was maximised.
+    controller : dict or None
+        k_p, k_d, k_f, x1_d, gamma1, gamma2 (None when no controller was found).
+    x2_star_worst : float or None
+        The certified impact velocity common to the box (mm/s).
+    checks : tuple of RobustCheck
+        Every check of Section V over the box.
+    conflict : str or None
+        Why no shared controller exists, naming the conditions and surfaces.
+    subrange : ((float, float), (float, float)) or None
+        The widest sub-box around the nominal surface that admits one (when
+        the box does not).
+    designs : list of (float, float, Design)
+        The per-surface designs with the shared controller.
+    """
+
+    box: tuple
+    grid: int
+    objective: str
+    controller: dict | None
+    x2_star_worst: float | None
+    checks: tuple[RobustCheck, ...]
+    conflict: str | None = None
+    subrange: tuple | None = None
+    designs: list = field(default_factory=list, repr=False)
+    source: str = "<defaults>"
+
+    @property
+    def ok(self) -> bool:
+        """A controller was found and every check passes on every surface checked."""
+        return self.controller is not None and all(c.passed for c in self.checks)
+
+    def to_dict(self) -> dict:
+        """The JSON form: ``robust.{box, objective, x2_star_worst, checks, subrange, ...}``."""
+        box = lambda b: None if b is None else {"k_c": list(b[0]), "b_c": list(b[1])}  # noqa: E731
+        return {
+            "source": self.source,
+            "robust": {
+                "box": box(self.box),
+                "grid": f"{self.grid}x{self.grid}",
+                "objective": self.objective,
+                "controller": self.controller,
+                "x2_star_worst": self.x2_star_worst,
+                "checks": [c.to_dict() for c in self.checks],
+                "conflict": self.conflict,
+                "subrange": box(self.subrange),
+            },
+            "ok": self.ok,
+        }
+
+
+_OBJECTIVE = (
+    "maximise the worst-case certified impact velocity x2* over the box: one x2* that every "
+    "surface certifies, each with its own P_f of eq. (10)"
+)
+
+
+def _at(cfg: Config, k: float, b: float, **controller) -> Config:
+    """The configuration of one surface of the box, with controller keys fixed."""
+    env = replace(cfg.environment, k_c=k, b_c=b, k_c_range=None, b_c_range=None)
+    return replace(cfg, environment=env, controller=replace(cfg.controller, **controller))
+
+
+def _rho_for(s, span, f_c_d: float, v: float) -> float:
+    """The rho of eq. (10) whose x2* is v at surface s, kept inside its admissible interval.
+
+    Below the interval's smallest x2* (at its upper end) the surface certifies
+    more than v; that is the most lenient choice it has.
+    """
+    k, b = s
+    lo, hi = span
+    inner = (lo + 1e-3 * (hi - lo), hi - 1e-3 * (hi - lo))  # keep Q_f well inside > 0
+    r = rho_for_x2_star(k, b, f_c_d / k, v)
+    if r is None:
+        r = (
+            inner[1]
+            if v < impact_velocity_bound(lyapunov_matrix(inner[1], k, b), f_c_d / k)
+            else inner[0]
+        )
+    return min(max(r, inner[0]), inner[1])
+
+
+class _Attempt:
+    """The shared controller for one common x2* = v, and the designs it gives on every surface."""
+
+    def __init__(self, cfg: Config, surfaces, k_f: float, spans: dict, v: float):
+        ctl = cfg.controller
+        self.conflict = None
+        base = {"k_f": k_f, "margin": None, "P_f": None}
+        fd = cfg.setpoint.f_c_d
+        rho = {s: _rho_for(s, spans[s], fd, v) for s in surfaces}
+        first = {s: design(_at(cfg, *s, **base, rho=rho[s], x1_d=ctl.x1_d)) for s in surfaces}
+        self.v = min(d.x2_star for d in first.values())  # what every surface certifies
+        x1d_s = max(surfaces, key=lambda s: first[s].x1_d_min)
+        x1_d = ctl.x1_d if ctl.x1_d is not None else ctl.x1_d_factor * first[x1d_s].x1_d_min
+        second = {s: design(_at(cfg, *s, **base, rho=rho[s], x1_d=x1_d)) for s in surfaces}
+        g1_s = min(surfaces, key=lambda s: second[s].gamma1_max)
+        g1_hi = second[g1_s].gamma1_max
+        gamma1 = ctl.gamma1 if ctl.gamma1 is not None else ctl.gamma1_position * g1_hi
+        lo_s = max(surfaces, key=lambda s: second[s].gamma2_min)
+        hi_s = min(surfaces, key=lambda s: second[s].gamma2_max)
+        sw_s = min(surfaces, key=lambda s: second[s].gamma2_max_switch)
+        lo, hi = second[lo_s].gamma2_min, second[hi_s].gamma2_max
+        sw = second[sw_s].gamma2_max_switch
+        top, top_s, top_name = (hi, hi_s, "gamma2_max (item e))")
+        if math.isfinite(sw) and sw < hi:
+            top, top_s, top_name = (sw, sw_s, "gamma2_max_switch (Remark 5.2)")
+        if not lo <= top and ctl.gamma2 is None:
+            self.conflict = (
+                f"gamma2_min = b_c x2* = {_g(lo)} N at k_c = {_g(lo_s[0])}, b_c = {_g(lo_s[1])} "
+                f"(x2* = {_g(second[lo_s].x2_star)} mm/s, the least its admissible P_f reach) lies above "
+                f"{top_name} = {_g(top)} N at k_c = {_g(top_s[0])}, b_c = {_g(top_s[1])} "
+                f"(x1_d = {_g(x1_d)} mm)"
+            )
+        gamma2 = ctl.gamma2 if ctl.gamma2 is not None else lo + ctl.gamma2_position * (top - lo)
+        self.controller = {
+            "k_p": ctl.k_p, "k_d": ctl.k_d, "k_f": k_f, "x1_d": x1_d, "gamma1": gamma1, "gamma2": gamma2,
+        }  # fmt: skip
+        fixed = dict(base, x1_d=x1_d, gamma1=gamma1, gamma2=gamma2)
+        self.designs = {s: design(_at(cfg, *s, **fixed, rho=rho[s])) for s in surfaces}
+        self.ok = self.conflict is None and all(d.ok for d in self.designs.values())
+        if self.conflict is None and not self.ok:
+            bad = [(s, c) for s, d in self.designs.items() for c in d.checks if not c.passed]
+            (k, b), c = bad[0]
+            names = sorted({c.name for _, c in bad})
+            self.conflict = f"with x2* = {_g(v)} mm/s: {'; '.join(names)} fail(s), first at k_c = {_g(k)}, b_c = {_g(b)}"
+
+
+def _spans(cfg: Config, surfaces, k_f: float) -> tuple[dict, dict, str | None]:
+    """Each surface's admissible rho interval and x2*_sup for k_f, or why one has none."""
+    spans, sups = {}, {}
+    m = cfg.robot.mass
+    for k, b in surfaces:
+        span = rho_interval(k, b, k_f / m)
+        if span is None:
+            return (
+                spans,
+                sups,
+                (
+                    f"Lemma 5.1: no P_f of eq. (10) has Q_f > 0 for k_f = {_g(k_f)} at k_c = {_g(k)}, "
+                    f"b_c = {_g(b)} (the shared force gain does not fit the whole box)"
+                ),
+            )
+        spans[(k, b)] = span
+        sups[(k, b)] = impact_velocity_bound(lyapunov_matrix(span[0], k, b), cfg.setpoint.f_c_d / k)
+    return spans, sups, None
+
+
+def _search(cfg: Config, surfaces, k_f: float, progress=None):
+    """The attempt with the largest feasible common x2*, or the most lenient failing one."""
+    spans, sups, why = _spans(cfg, surfaces, k_f)
+    if why is not None:
+        return None, why
+    v_hi = min(sups.values()) * (1.0 - 1e-6)
+    best = _Attempt(cfg, surfaces, k_f, spans, v_hi)
+    if progress:
+        progress(1, _V_STEPS + 2)
+    if best.ok:
+        return best, None
+    lo_v = v_hi * 1e-4
+    low = _Attempt(cfg, surfaces, k_f, spans, lo_v)
+    if progress:
+        progress(2, _V_STEPS + 2)
+    if not low.ok:
+        return None, low.conflict
+    hi_v, good = v_hi, low
+    for i in range(_V_STEPS):  # invariant: lo_v feasible, hi_v not
+        mid = math.sqrt(lo_v * hi_v)
+        at = _Attempt(cfg, surfaces, k_f, spans, mid)
+        if at.ok:
+            lo_v, good = mid, at
+        else:
+            hi_v = mid
+        if progress:
+            progress(3 + i, _V_STEPS + 2)
+    return good, None
+
+
+def _shrink(box, nominal, s: float):
+    """The sub-box around the nominal surface, a fraction s of the way (in log) to the edges."""
+    (k_lo, k_hi), (b_lo, b_hi) = box
+    k0, b0 = nominal
+    return (
+        (k0 * (k_lo / k0) ** s, k0 * (k_hi / k0) ** s),
+        (b0 * (b_lo / b0) ** s, b0 * (b_hi / b0) ** s),
+    )
+
+
+def _coverage(name: str, checks_by_surface: dict, cover: str | None = None) -> RobustCheck:
+    """One check over the surfaces: passed everywhere?, and the worst surface.
+
+    ``checks_by_surface`` maps (k_c, b_c) to that surface's checks; the worst
+    is a failing one, else the one with the smallest value. A surface that
+    lacks the check (its simulation was not run) counts against it.
+    """
+    rows = [(s, c) for s, cs in checks_by_surface.items() for c in cs if c.name == name]
+    failing = [(s, c) for s, c in rows if not c.passed]
+    numeric = [(s, c) for s, c in rows if isinstance(c.value, float) and math.isfinite(c.value)]
+    if failing:
+        (k, b), c = failing[0]
+    elif numeric:
+        (k, b), c = min(numeric, key=lambda r: r[1].value)
+    else:
+        (k, b), c = rows[0]
+    missing = len(checks_by_surface) - len(rows)
+    detail = (
+        f"{len(failing)} of {len(rows)} surfaces fail" if failing else f"passes on all {len(rows)}"
+    ) + (f" ({missing} not simulated: their design checks fail)" if missing else "")
+    return RobustCheck(
+        name, not failing and not missing, cover or f"grid:{len(rows)}",
+        {"k_c": k, "b_c": b, "value": c.value}, detail, c.scale,
+    )  # fmt: skip
+
+
+def robust_design(cfg: Config, n: int = GRID, progress=None) -> RobustDesign:
+    """Synthesise one controller for every surface of the file's box (Section V over the box).
+
+    Parameters
+    ----------
+    cfg : Config
+        A configuration whose ``environment.k_c`` and/or ``b_c`` is a range.
+    n : int
+        Surfaces per axis checked (an n x n grid, corners included).
+    progress : callable, optional
+        ``progress(done, total)``.
+
+    Returns
+    -------
+    RobustDesign
+
+    Raises
+    ------
+    ValueError
+        Without a box, or with ``rho`` or ``P_f`` given (each surface needs its own).
+    """
+    box = cfg.box
+    if box is None:
+        raise ValueError(
+            "robust_design needs environment.k_c or environment.b_c as a range [lo, hi]"
+        )
+    if cfg.controller.rho is not None or cfg.controller.P_f is not None:
+        raise ValueError(
+            "a box needs a P_f per surface: controller.rho and controller.P_f cannot be given"
+        )
+    nominal = (cfg.environment.k_c, cfg.environment.b_c)
+    surfaces = grid_surfaces(box, n)
+    m = cfg.robot.mass
+    ctl = cfg.controller
+    k_f = ctl.k_f if ctl.k_f is not None else m * ctl.force_bandwidth**2 / nominal[0]
+    if len(surfaces) == 1:  # a box of zero width: the nominal design, exactly
+        d = design(_at(cfg, *surfaces[0]))
+        designs = {surfaces[0]: d}
+        checks = tuple(
+            _coverage(c.name, {s: d.checks for s, d in designs.items()}) for c in d.checks
+        )
+        return RobustDesign(
+            box, 1, "the nominal design (a box of zero width)", d.controller_dict(), d.x2_star, checks,
+            None if d.ok else "the nominal design fails its checks", None, [(*surfaces[0], d)], cfg.source,
+        )  # fmt: skip
+    best, conflict = _search(cfg, surfaces, k_f, progress)
+    subrange = None
+    if best is None:
+        # the widest sub-box around the nominal surface that admits a controller
+        lo, hi = 0.0, 1.0
+        for _ in range(_SUB_STEPS):
+            mid = 0.5 * (lo + hi)
+            sub = grid_surfaces(_shrink(box, nominal, mid), min(n, 3))
+            ok, _ = _search(cfg, sub, k_f)
+            lo, hi = (mid, hi) if ok is not None else (lo, mid)
+        subrange = _shrink(box, nominal, lo) if lo > 0.0 else None
+        if subrange is None:
+            conflict += "; no sub-box around the nominal surface admits a controller either" + (
+                " (the nominal surface fails alone)" if not _nominal_design(cfg).ok else ""
+            )
+        return RobustDesign(box, n, _OBJECTIVE, None, None, (), conflict, subrange, [], cfg.source)
+    names = [c.name for c in next(iter(best.designs.values())).checks]
+    by_surface = {s: d.checks for s, d in best.designs.items()}
+    checks = tuple(_coverage(name, by_surface) for name in names)
+    designs = [(k, b, d) for (k, b), d in best.designs.items()]
+    return RobustDesign(
+        box, n, _OBJECTIVE, best.controller, best.v, checks, None, None, designs, cfg.source
+    )
+
+
+def design_at(cfg: Config, r: RobustDesign, k_c: float, b_c: float) -> Design:
+    """The design of one surface of the box with the shared controller and a P_f of its own.
+
+    Any surface, not only the grid's: P_f is the eq. (10) matrix whose x2* is
+    the box's common x2* (kept inside the surface's admissible rho interval),
+    as :func:`robust_design` chose it on the grid.
+
+    Parameters
+    ----------
+    cfg : Config
+        The box's configuration.
+    r : RobustDesign
+        A design over the box that found a controller.
+    k_c, b_c : float
+        The surface (N/mm, N s/mm).
+
+    Returns
+    -------
+    Design
+        Its checks say whether Section V holds there.
+
+    Raises
+    ------
+    ValueError
+        When ``r`` has no controller.
+    """
+    if r.controller is None:
+        raise ValueError("the robust design found no controller")
+    ctl = r.controller
+    span = rho_interval(k_c, b_c, ctl["k_f"] / cfg.robot.mass)
+    keys = dict(
+        k_f=ctl["k_f"],
+        x1_d=ctl["x1_d"],
+        gamma1=ctl["gamma1"],
+        gamma2=ctl["gamma2"],
+        margin=None,
+        P_f=None,
+    )
+    if span is None:  # no certificate: the design reports the failing Q_f check
+        return design(_at(cfg, k_c, b_c, rho=None, **keys))
+    rho = _rho_for((k_c, b_c), span, cfg.setpoint.f_c_d, r.x2_star_worst)
+    return design(_at(cfg, k_c, b_c, rho=rho, **keys))
+
+
+def _g(x: float) -> str:
+    return f"{x:.4g}"
+
+
+def _nominal_design(cfg: Config) -> Design:
+    """The design at the nominal surface (for the commands that take one surface)."""
+    return design(_at(cfg, cfg.environment.k_c, cfg.environment.b_c))
+
+
+#: Estimated cost (s) of one surface of verify_box per evidence run, for chunk sizes only.
+_SURFACE_COST = 0.5e-3
+
+
+def _surfaces(args) -> list[tuple[float, list[Check]]]:
+    """One chunk of surfaces of :func:`verify_box`: (x2*, checks) of each (a task of the executor)."""
+    from hybridforce.studies.verify import _impact_checks, _k0_check
+
+    cfg, r, fixed, surfaces, impacts, starts, t_max, tol, law = args
+    out = []
+    for k, b in surfaces:
+        d = design(_at(cfg, k, b)) if fixed else design_at(cfg, r, k, b)
+        checks = list(d.checks)
+        if d.ok:
+            checks += _impact_checks(d, impacts, t_max, tol, law)[0]
+            checks += _k0_check(d, starts, t_max, tol, law)[0]
+            if not d.robot.ideal:
+                from hybridforce.studies.robotcheck import robot_evidence
+
+                checks += robot_evidence(d, law=law, n=5)[0]
+        out.append((d.x2_star, checks))
+    return out
+
+
+def verify_box(
+    cfg: Config,
+    *,
+    n: int = GRID,
+    random: int = 10,
+    seed: int = 0,
+    impacts: int = 21,
+    starts: int = 21,
+    t_max: float = 20.0,
+    tol: float = 1e-3,
+    law: str = "hybrid",
+    progress=None,
+    executor=None,
+) -> RobustDesign:
+    """Check a controller against every surface of a box: design checks and simulation.
+
+    The controller is the file's: as given when it fixes k_f, x1_d, gamma1
+    and gamma2 (each surface then takes the default P_f rule), otherwise
+    completed by :func:`robust_design`. Every surface of the N x N grid and ``random``
+    surfaces drawn log-uniformly in the box (seeded) gets its own P_f
+    (:func:`design_at`), the checks of Section V, and the simulation checks
+    of :func:`hybridforce.studies.verify.verify` (certified impacts and starts, exact),
+    plus the robot's when the file describes one. Each check reports its
+    coverage and its worst surface.
+
+    Parameters
+    ----------
+    cfg : Config
+        A configuration with a box.
+    n : int
+        Grid surfaces per axis.
+    random : int
+        Random surfaces inside the box.
+    seed : int
+        Seed of the random surfaces.
+    impacts, starts : int
+        Impact velocities and starts simulated per surface.
+    t_max : float
+        Length of each run (s).
+    tol : float
+        Force tolerance, relative to f_c_d.
+    law : str
+        The switching law simulated.
+    progress : callable, optional
+        ``progress(done, total)`` over the surfaces, as chunks of them complete.
+    executor : Executor, optional
+        Where the chunks of surfaces go (:mod:`hybridforce.studies.executors`;
+        default: this process); the robust design itself runs here.
+
+    Returns
+    -------
+    RobustDesign
+        With the checks over every surface tried.
+    """
+    ctl = cfg.controller
+    fixed = all(getattr(ctl, k) is not None for k in ("k_f", "x1_d", "gamma1", "gamma2"))
+    if fixed:  # the file's controller, as given: each surface with the default P_f rule
+        keys = {k: getattr(ctl, k) for k in ("k_p", "k_d", "k_f", "x1_d", "gamma1", "gamma2")}
+        r = RobustDesign(
+            cfg.box, n, "the file's controller, checked on every surface (P_f by the default rule)",
+            keys, None, (), source=cfg.source,
+        )  # fmt: skip
+    else:
+        r = robust_design(cfg, n)
+        if r.controller is None:
+            return r
+    (k_lo, k_hi), (b_lo, b_hi) = r.box
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed)]))
+    extra = [
+        (float(np.exp(rng.uniform(math.log(k_lo), math.log(k_hi)))), float(np.exp(rng.uniform(math.log(b_lo), math.log(b_hi)))))
+        for _ in range(random)
+    ]  # fmt: skip
+    surfaces = grid_surfaces(r.box, n) + extra
+    parts = chunk_ranges(len(surfaces), _SURFACE_COST * (impacts + starts))
+    work = [(cfg, r, fixed, surfaces[a:b], impacts, starts, t_max, tol, law) for a, b in parts]
+    with using(executor) as ex:
+        done = ex.map(_surfaces, work, progress, [b - a for a, b in parts])
+    rows: dict = {}
+    x2s = []
+    for (k, b), (x2_star, checks) in zip(surfaces, (s for chunk in done for s in chunk)):
+        if math.isfinite(x2_star):
+            x2s.append(x2_star)
+        rows[(k, b)] = checks
+    names = list(dict.fromkeys(c.name for cs in rows.values() for c in cs))
+    cover = f"grid:{len(surfaces) - random}+random:{random}"
+    out = [_coverage(name, rows, cover) for name in names]
+    return replace(
+        r, checks=tuple(out), objective=r.objective + f"; verified on {len(surfaces)} surfaces",
+        x2_star_worst=r.x2_star_worst if r.x2_star_worst is not None else min(x2s, default=None),
+    )  # fmt: skip
