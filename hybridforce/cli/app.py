@@ -969,7 +969,9 @@ def simulate_cmd(
     if plot_file is not None:
         # the noise-free run is drawn beside a noisy one only (without noise r is that run)
         ref = clean if clean is not r else None
-        _plot(plot_file, lambda path: r.plot(path, design=d, noise_free=ref))
+        from hybridforce.output import plots
+
+        _plot(plot_file, lambda path: plots.plot_simulation(r, path=path, design=d, noise_free=ref))
     _emit(
         json_, r.to_dict, lambda plain: report.simulation_tables(r, plain=plain, x2_star=d.x2_star)
     )

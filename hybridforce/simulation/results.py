@@ -248,12 +248,6 @@ class SimulationResult:
             }
         return out
 
-    def plot(self, path=None, design=None, **kw):
-        """Draw the Fig. 7 picture (phase plane and time plots); see :mod:`hybridforce.output.plots`."""
-        from hybridforce.output import plots
-
-        return plots.plot_simulation(self, path=path, design=design, **kw)
-
 
 @dataclass(frozen=True)
 class Verdict:
