@@ -19,7 +19,7 @@ surface, at the equilibria, and the grazing starts of the k_c = 10 frontier
 bisection to adjacent floats, with starts at it and within a few ulps and
 1e-12..1e-9 mm of it. Property checks (hypothesis) cover the root finder:
 an event lies on its guard and agrees with the scalar
-:func:`~hybridforce.simulation.exact.first_up_root`; a lane's result does not depend on
+:func:`~hybridforce.core.closed_form.first_up_root`; a lane's result does not depend on
 the batch it runs in; the same input gives the same output.
 """
 
@@ -34,6 +34,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hybridforce.config.load import Config, ControllerSpec, Environment, Plant, Setpoint
+from hybridforce.core.closed_form import first_up_root
 from hybridforce.core.laws import law_names
 from hybridforce.core.model import Flow, Guard
 from hybridforce.simulation.batch import (
@@ -43,7 +44,7 @@ from hybridforce.simulation.batch import (
     in_level_set,
     run_batch,
 )
-from hybridforce.simulation.exact import ExactLoop, first_up_root
+from hybridforce.simulation.exact import ExactLoop
 from hybridforce.studies.basin import in_K0 as scalar_in_K0
 from hybridforce.studies.basin import in_level_set as scalar_in_level_set
 from hybridforce.studies.frontier import bounce_test, certified_distance, frontier, stop_for

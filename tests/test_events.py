@@ -14,8 +14,8 @@ import numpy as np
 from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
+from hybridforce.core.closed_form import first_up_root, flow_state, flow_states
 from hybridforce.core.model import Flow, Guard
-from hybridforce.simulation.driver import first_up_root, flow_state, flow_states
 
 finite = dict(allow_nan=False, allow_infinity=False)
 
@@ -90,7 +90,7 @@ def light_pieces(draw):
     o=st.floats(-10, 10, **finite),
 )
 def test_lightly_damped_searches_agree_with_a_dense_scan(f, x1, x2, o):
-    from hybridforce.simulation.driver import extremes, last_root
+    from hybridforce.core.closed_form import extremes, last_root
 
     w = math.sqrt(f.k)
     T = 40 * 2 * math.pi / w  # forty periods: a dense scan can afford that
@@ -118,7 +118,7 @@ def test_many_oscillations_cost_no_more_than_a_few():
     import importlib
     from unittest import mock
 
-    sim = importlib.import_module("hybridforce.simulation.exact")  # the closed form lives there
+    sim = importlib.import_module("hybridforce.core.closed_form")  # the closed form lives there
 
     f = Flow(199640.0, 0.026449, 199640.0 * 1.0)
     with mock.patch.object(sim, "cs", wraps=sim.cs) as calls:

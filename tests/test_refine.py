@@ -19,9 +19,9 @@ from hypothesis import strategies as st
 
 from hybridforce import paper
 from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint
+from hybridforce.core.closed_form import flow_states, guard_critical
 from hybridforce.core.contact import HuntCrossley
 from hybridforce.core.model import Flow, Guard
-from hybridforce.simulation.exact import flow_states, guard_critical
 from hybridforce.studies.frontier import (
     bounce_runs,
     bounce_test,

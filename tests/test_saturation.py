@@ -20,9 +20,10 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from hybridforce.config.load import default_config
+from hybridforce.core.closed_form import flow_states
 from hybridforce.core.contact import KelvinVoigt
 from hybridforce.simulation.driver import simulate
-from hybridforce.simulation.exact import ExactLoop, flow_states
+from hybridforce.simulation.exact import ExactLoop
 from hybridforce.synthesis.design import design
 
 SAT_KINDS = ("saturate", "desaturate")

@@ -21,16 +21,11 @@ from scipy.linalg import expm
 from scipy.optimize import brentq
 
 from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint, default_config
+from hybridforce.core.closed_form import all_roots, first_up_root, flow_state
 from hybridforce.core.contact import KelvinVoigt
 from hybridforce.core.model import Flow, Guard, kappa_F, kappa_P, piece_flow
-from hybridforce.simulation.driver import (
-    StopInside,
-    all_roots,
-    enters_at_once,
-    first_up_root,
-    flow_state,
-    simulate,
-)
+from hybridforce.simulation.driver import simulate
+from hybridforce.simulation.engine import StopInside, enters_at_once
 from hybridforce.simulation.ivp import MAX_STEP
 from hybridforce.synthesis.design import design
 

@@ -23,15 +23,9 @@ from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint
-from hybridforce.core.contact import contact_model
-from hybridforce.core.model import Flow, Guard
-from hybridforce.simulation.driver import simulate, verdict
-from hybridforce.simulation.engine import build_metrics
-from hybridforce.simulation.exact import (
-    ExactLoop,
+from hybridforce.core.closed_form import (
     _brent,
     _Scalar,
-    dense_samples,
     extremes,
     first_up_root,
     flow_states,
@@ -39,6 +33,11 @@ from hybridforce.simulation.exact import (
     root_start,
     settling_time,
 )
+from hybridforce.core.contact import contact_model
+from hybridforce.core.model import Flow, Guard
+from hybridforce.simulation.driver import simulate, verdict
+from hybridforce.simulation.engine import build_metrics
+from hybridforce.simulation.exact import ExactLoop, dense_samples
 from hybridforce.simulation.results import Metrics, PendingMetrics
 from hybridforce.synthesis.design import design
 

@@ -156,7 +156,7 @@ class SwitchingLaw:
     def limits(self) -> list[tuple[str, str, float]]:
         """Bounds a run must respect for the law to work, as (name, metric, bound).
 
-        ``metric`` names a :class:`~hybridforce.simulation.driver.Metrics` field whose
+        ``metric`` names a :class:`~hybridforce.simulation.results.Metrics` field whose
         maximum over a study must stay below ``bound`` (``hforce verify``).
 
         Returns

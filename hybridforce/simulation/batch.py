@@ -4,7 +4,7 @@
 the closed-form numerics of :mod:`hybridforce.simulation.exact` for N starts of one loop
 (one design, law and contact model) together: every lane is one trajectory,
 and each round of the loop flows every active lane over its current piece.
-The numerics are those of :func:`~hybridforce.simulation.exact.first_up_root`, written
+The numerics are those of :func:`~hybridforce.core.closed_form.first_up_root`, written
 for arrays: on each piece ``g(t) = n . x(t) + o`` is a constant plus
 ``e^{-dt/2} (P C(t) + Q S(t))`` (or a quadratic on the constant-acceleration
 piece), its critical points are closed form (a arctan, an artanh, or a
@@ -150,7 +150,7 @@ def _cs(f: Flow | _LaneFlow, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def flow_states(f: Flow, x1, x2, t) -> tuple[np.ndarray, np.ndarray]:
     """State after time t on the piece ``f`` from (x1, x2), elementwise over arrays.
 
-    The formula of :func:`hybridforce.simulation.exact.flow_state` (not of
+    The formula of :func:`hybridforce.core.closed_form.flow_state` (not of
     ``exact.affine_states``), so a lane equals the scalar run to rounding.
 
     Parameters
@@ -279,7 +279,7 @@ def _quad_root(g: _G, a, b):
 def _rtsafe(g: _G, a, b, ga=None, gb=None) -> tuple[np.ndarray, np.ndarray]:
     """The root of g in [a, b] per lane (g monotone, changing sign; ga = g(a), gb = g(b) if known): (root, unsure).
 
-    It starts where :func:`hybridforce.simulation.exact.root_start` starts, elementwise.
+    It starts where :func:`hybridforce.core.closed_form.root_start` starts, elementwise.
     """
     n = a.shape[0]
     out = np.full(n, np.nan)
@@ -341,7 +341,7 @@ def _rtsafe(g: _G, a, b, ga=None, gb=None) -> tuple[np.ndarray, np.ndarray]:
 def first_up_roots(
     f: Flow, x1, x2, n1, n2, o, T, exact_start=None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`hybridforce.simulation.exact.first_up_root` for arrays of lanes on one piece.
+    """:func:`hybridforce.core.closed_form.first_up_root` for arrays of lanes on one piece.
 
     The first t in (0, T] where ``n . x(t) + o`` goes from < 0 to >= 0, by the
     scalar code's walk over the critical points and its safeguarded Newton

@@ -27,57 +27,15 @@ from collections.abc import Callable
 
 from hybridforce.core.contact import ContactModel
 from hybridforce.core.model import LoopParams
-from hybridforce.simulation.engine import EventLoop, StopInside, as_contact_model, enters_at_once
-from hybridforce.simulation.exact import (
-    ExactLoop,
-    affine_states,
-    all_roots,
-    dense_samples,
-    extremes,
-    first_up_root,
-    flow_state,
-    flow_states,
-    last_root,
-    run_exact,
-    settling_time,
-)
+from hybridforce.simulation.engine import EventLoop, StopInside, as_contact_model
+from hybridforce.simulation.exact import ExactLoop, run_exact
 from hybridforce.simulation.results import (
-    TERMINATIONS,
-    Event,
-    HybridArc,
-    Metrics,
-    Piece,
     SimulationResult,
     Verdict,
-    termination_message,
 )
 from hybridforce.studies.noise import simulate_sampled
 
-__all__ = [
-    "METHODS",
-    "TERMINATIONS",
-    "Event",
-    "EventLoop",
-    "HybridArc",
-    "Metrics",
-    "Piece",
-    "SimulationResult",
-    "StopInside",
-    "Verdict",
-    "affine_states",
-    "all_roots",
-    "dense_samples",
-    "enters_at_once",
-    "extremes",
-    "first_up_root",
-    "flow_state",
-    "flow_states",
-    "last_root",
-    "settling_time",
-    "simulate",
-    "termination_message",
-    "verdict",
-]
+__all__ = ["METHODS", "simulate", "verdict"]
 
 
 def _simulate_ivp(params: LoopParams, x0=(-1.0, 0.0), q0: int = 0, **kwargs) -> SimulationResult:

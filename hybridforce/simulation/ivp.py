@@ -302,7 +302,7 @@ class IvpLoop(EventLoop):
         return pen, peak, low
 
     def settling(self, final_force):
-        """As :func:`hybridforce.simulation.driver.settling_time`, on samples, the last band crossing polished."""
+        """As :func:`hybridforce.core.closed_form.settling_time`, on samples, the last band crossing polished."""
         fd, w = self.p.f_c_d, self._force_weights()
         lo, hi = (1.0 - SETTLING_BAND) * fd, (1.0 + SETTLING_BAND) * fd
         if not self.pieces or not (lo <= final_force <= hi):

@@ -13,7 +13,7 @@ affine contact model (Kelvin-Voigt, unilateral) every interval is a piece of
 closed form, and the surface crossings inside it are located exactly: in
 free flight x1 is a quadratic in t (its first root is taken in closed form),
 in contact the crossing is the first root of the closed form
-(:func:`~hybridforce.simulation.exact.first_up_root`), looked for only where one can lie
+(:func:`~hybridforce.core.closed_form.first_up_root`), looked for only where one can lie
 (the guard is reached at the end, or has an interior maximum, or the piece
 oscillates more than half a period per interval). A non-affine model
 (Hunt-Crossley) is integrated by classical RK4 with enough sub-steps per
@@ -38,11 +38,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hybridforce.core.closed_form import affine_states, extremes, first_up_root, flow_state
 from hybridforce.core.contact import ContactModel, contact_model
 from hybridforce.core.laws import switching_law
 from hybridforce.core.model import Flow, LoopParams
 from hybridforce.core.robot import Robot
-from hybridforce.simulation.exact import affine_states, extremes, first_up_root, flow_state
 from hybridforce.simulation.results import (
     Event,
     HybridArc,

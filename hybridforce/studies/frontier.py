@@ -18,11 +18,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hybridforce.core.closed_form import guard_critical
 from hybridforce.core.laws import switching_law
 from hybridforce.core.model import LoopParams
-from hybridforce.simulation.driver import StopInside, simulate, verdict
-from hybridforce.simulation.engine import EventLoop, as_contact_model
-from hybridforce.simulation.exact import ExactLoop, guard_critical
+from hybridforce.simulation.driver import simulate, verdict
+from hybridforce.simulation.engine import EventLoop, StopInside, as_contact_model
+from hybridforce.simulation.exact import ExactLoop
 from hybridforce.synthesis.certify import certified_distance as _certified_distance
 from hybridforce.synthesis.certify import free_flight_impact, safe_level
 

@@ -23,9 +23,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from hybridforce.core.closed_form import affine_states
 from hybridforce.core.laws import LAWS, switching_law
 from hybridforce.core.model import LoopParams
-from hybridforce.simulation.exact import affine_states
 from hybridforce.studies.executors import chunk_ranges, using
 
 #: Every registered law runs in the sampled loop (through its vectorised ``decide``).
@@ -609,7 +609,7 @@ def sampled_result(
     f_c_max=None,
     j_max: int | None = None,
 ):
-    """One noisy run as a :class:`~hybridforce.simulation.driver.SimulationResult` (method ``sampled``).
+    """One noisy run as a :class:`~hybridforce.simulation.results.SimulationResult` (method ``sampled``).
 
     Events are read off the samples: a jump is a change of q between samples,
     a contact/release a change of side. Times are sample times. The run ends

@@ -34,10 +34,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hybridforce.core.closed_form import affine_states, extremes, first_up_root, flow_state
 from hybridforce.core.contact import KelvinVoigt
 from hybridforce.core.model import Guard, LoopParams, kappa_F, kappa_P, lyapunov_value, piece_flow
 from hybridforce.core.roots import brentq, minimize_bounded
-from hybridforce.simulation.exact import affine_states, extremes, first_up_root, flow_state
 
 __all__ = [
     "CertifiedDistance",
