@@ -76,14 +76,9 @@ import numpy as np  # noqa: E402
 from hybridforce import paper  # noqa: E402
 from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint  # noqa: E402
 from hybridforce.simulation.driver import simulate  # noqa: E402
-from hybridforce.studies.frontier import (  # noqa: E402
-    bounce_runs,
-    bounced,
-    certified_distance,
-    frontier,
-    stop_for,
-)
+from hybridforce.studies.frontier import bounce_runs, bounced, frontier, stop_for
 from hybridforce.studies.sweep import SweepOptions, row_specs, sweep  # noqa: E402
+from hybridforce.synthesis.certify import certified_distance
 from hybridforce.synthesis.design import design  # noqa: E402
 
 T_MAX = 10.0
@@ -580,7 +575,7 @@ def frontier_runs(opts: SweepOptions) -> list[tuple]:
     for spec in row_specs([r.k_c for r in paper.TABLE_I], opts):
         d = make_design(spec.k_c, spec.k_f)
         p = d.loop_params()
-        dc = certified_distance(p, d.x2_star)
+        dc = certified_distance(p, d.x2_star).distance
         for law in ("hybrid", "disc"):
             stop = stop_for(d, law)
 

@@ -22,11 +22,11 @@ from hybridforce.simulation.driver import simulate
 from hybridforce.studies.frontier import (
     bounce_runs,
     bounce_test,
-    certified_distance,
     free_flight_impact,
     frontier,
     scan_points,
 )
+from hybridforce.synthesis.certify import certified_distance
 from hybridforce.synthesis.design import design
 
 RTOL = 1e-7
@@ -166,7 +166,7 @@ ROWS = [(10.0, 40.0), (100.0, 4.0)]
 @functools.cache
 def row_frontier(k_c: float, k_f: float, law: str, aimed: bool = False):
     d = row_design(k_c, k_f)
-    dc = certified_distance(d.loop_params(), d.x2_star)
+    dc = certified_distance(d.loop_params(), d.x2_star).distance
     run_at = bounce_runs(d, law) if aimed else None
     return frontier(bounce_test(d, law), dc, 100.0, run_at=run_at)
 
@@ -201,7 +201,7 @@ def test_certified_start(k_c, k_f):
     """The certified start (method.md §6) hits the surface at exactly x2*, and does not bounce."""
     d = row_design(k_c, k_f)
     p = d.loop_params()
-    dc = certified_distance(p, d.x2_star)
+    dc = certified_distance(p, d.x2_star).distance
     assert free_flight_impact(p, dc) == pytest.approx(d.x2_star, rel=1e-9)
     r = simulate(p, (-dc, 0.0), 0, t_max=10.0)
     assert r.metrics.impact_velocity == pytest.approx(d.x2_star, rel=1e-9)

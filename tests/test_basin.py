@@ -14,8 +14,9 @@ from typer.testing import CliRunner
 from hybridforce.cli.app import app
 from hybridforce.config.load import load_config
 from hybridforce.simulation.driver import simulate
-from hybridforce.studies.basin import Grid, basin, default_grid, in_K0, parse_range
-from hybridforce.studies.frontier import certified_distance, stop_for
+from hybridforce.studies.basin import Grid, basin, default_grid, parse_range
+from hybridforce.studies.frontier import stop_for
+from hybridforce.synthesis.certify import certified_distance, in_K0
 from hybridforce.synthesis.design import design
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -55,7 +56,7 @@ def test_verdicts_match_simulate(d):
 
 
 def test_k0_on_axis_is_certified_distance(d):
-    dc = certified_distance(d.loop_params(), d.x2_star)
+    dc = certified_distance(d.loop_params(), d.x2_star).distance
     p = d.loop_params()
     assert in_K0(p, d.x2_star, -0.999 * dc, 0.0)
     assert not in_K0(p, d.x2_star, -1.001 * dc, 0.0)

@@ -35,19 +35,17 @@ from hypothesis import strategies as st
 
 from hybridforce.config.load import Config, ControllerSpec, Environment, Plant, Setpoint
 from hybridforce.core.closed_form import first_up_root
+from hybridforce.core.closed_form_arrays import first_up_roots
 from hybridforce.core.laws import law_names
 from hybridforce.core.model import Flow, Guard
-from hybridforce.simulation.batch import (
-    TERMINATIONS,
-    first_up_roots,
-    in_K0,
-    in_level_set,
-    run_batch,
-)
+from hybridforce.simulation.batch import TERMINATIONS, run_batch
 from hybridforce.simulation.exact import ExactLoop
-from hybridforce.studies.basin import in_K0 as scalar_in_K0
-from hybridforce.studies.basin import in_level_set as scalar_in_level_set
-from hybridforce.studies.frontier import bounce_test, certified_distance, frontier, stop_for
+from hybridforce.studies.frontier import bounce_test, frontier, stop_for
+from hybridforce.synthesis.certify import certified_distance
+from hybridforce.synthesis.certify import in_K0 as scalar_in_K0
+from hybridforce.synthesis.certify import in_K0_array as in_K0
+from hybridforce.synthesis.certify import in_level_set as scalar_in_level_set
+from hybridforce.synthesis.certify import in_level_set_array as in_level_set
 from hybridforce.synthesis.design import design
 
 DESIGNS = {
@@ -88,7 +86,7 @@ def _special_starts(d, p) -> np.ndarray:
 
 
 def _starts(d, p, n: int, rng) -> np.ndarray:
-    dc = certified_distance(p, d.x2_star) if d.ok else 30.0
+    dc = certified_distance(p, d.x2_star).distance if d.ok else 30.0
     reach = 3.0 * (dc if math.isfinite(dc) else 30.0)
     x2s = d.x2_star if math.isfinite(d.x2_star) else 5.0
     x1 = rng.uniform(-reach, 4.0 * p.x1_F, n)
@@ -190,7 +188,7 @@ def _grazing_frontier():
     d = _design("worked")
     p = d.loop_params()
     test = bounce_test(d, "hybrid", "kelvin-voigt", 10.0, "x1")
-    fr = frontier(test, certified_distance(p, d.x2_star), 100.0)
+    fr = frontier(test, certified_distance(p, d.x2_star).distance, 100.0)
     a, b = fr.clean, fr.first_bounce
     assert a == pytest.approx(30.0967, abs=1e-4)
     while True:
@@ -301,7 +299,7 @@ def test_roots_lie_on_their_guard_and_match_scalar(f, states, line, T):
     x = np.array(states, dtype=float)
     Tv = np.full(len(x), T)
     r, unsure = first_up_roots(f, x[:, 0], x[:, 1], n1, n2, o, Tv)
-    from hybridforce.simulation.batch import flow_states
+    from hybridforce.core.closed_form_arrays import lane_states as flow_states
 
     for i in range(len(x)):
         if unsure[i]:
@@ -339,7 +337,7 @@ def test_certified_sets_on_the_K0_boundary():
     """Starts whose impact velocity is x2* (the K0 boundary) are decided as the scalar function does."""
     d = _design("worked")
     p = d.loop_params()
-    dc = certified_distance(p, d.x2_star)
+    dc = certified_distance(p, d.x2_star).distance
     xs = np.array(
         [-dc, math.nextafter(-dc, 0.0), math.nextafter(-dc, -math.inf), -dc * (1 + 1e-12)]
     )

@@ -24,12 +24,12 @@ from hybridforce.simulation.batch import TERMINATIONS, run_batch
 from hybridforce.studies.frontier import (
     bounce_runs,
     bounce_test,
-    certified_distance,
     frontier,
     frontiers,
     scan_points,
     stop_for,
 )
+from hybridforce.synthesis.certify import certified_distance
 from hybridforce.synthesis.design import design
 
 FIELDS = (
@@ -51,7 +51,7 @@ def _design(k_c: float, b_c: float = 0.3, k_d: float = 0.5):
 
 def _starts(d, n: int, rng) -> np.ndarray:
     p = d.loop_params()
-    dc = certified_distance(p, d.x2_star)
+    dc = certified_distance(p, d.x2_star).distance
     reach = 3.0 * (dc if math.isfinite(dc) else 30.0)
     x2s = d.x2_star if math.isfinite(d.x2_star) else 5.0
     x1 = rng.uniform(-reach, 4.0 * p.x1_F, n)
@@ -142,7 +142,7 @@ def test_until_bounce_only_shortens_bouncing_lanes(k_c, law, seed):
 
 
 def _search(d, law: str) -> tuple:
-    dc = certified_distance(d.loop_params(), d.x2_star)
+    dc = certified_distance(d.loop_params(), d.x2_star).distance
     return d, law, dc if math.isfinite(dc) else 100.0
 
 

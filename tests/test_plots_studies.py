@@ -31,6 +31,7 @@ from hybridforce.cli.app import app  # noqa: E402
 from hybridforce.output import plots  # noqa: E402
 from hybridforce.studies import basin as bs  # noqa: E402
 from hybridforce.studies import noise as nz  # noqa: E402
+from hybridforce.synthesis import certify  # noqa: E402
 from hybridforce.synthesis.certify import certified_distance, k0_boundary, lyapunov_value  # noqa: E402
 
 runner = CliRunner()
@@ -260,7 +261,7 @@ def _on_boundary(p, x2s, pts):
     inner = pts[pts[:, 0] < -1e-9 * max(1.0, abs(pts[:, 0]).max())]
     assert len(inner) > 20
     for x1, x2 in inner:
-        v = bs.impact_velocity(p, float(x1), float(x2))
+        v = certify.impact_velocity(p, float(x1), float(x2))
         assert v == pytest.approx(x2s, rel=1e-7, abs=1e-12), (x1, x2)
 
 
@@ -293,7 +294,7 @@ def test_k0_boundary_encloses_exactly_the_starts_in_K0():
         if dd < 0.05:  # too close to the polyline to tell by a point-in-polygon test
             continue
         checked += 1
-        assert poly.contains_point((x1, x2)) == bs.in_K0(p, d.x2_star, x1, x2), (x1, x2)
+        assert poly.contains_point((x1, x2)) == certify.in_K0(p, d.x2_star, x1, x2), (x1, x2)
     assert checked > 250
 
 

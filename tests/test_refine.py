@@ -25,12 +25,12 @@ from hybridforce.core.model import Flow, Guard
 from hybridforce.studies.frontier import (
     bounce_runs,
     bounce_test,
-    certified_distance,
     frontier,
     parting_margins,
     refine,
     scan_points,
 )
+from hybridforce.synthesis.certify import certified_distance
 from hybridforce.synthesis.design import design
 
 RTOL = 1e-7
@@ -127,7 +127,7 @@ def _design(k_c: float):
 
 
 def _scan_bracket(d, law):
-    dc = certified_distance(d.loop_params(), d.x2_star)
+    dc = certified_distance(d.loop_params(), d.x2_star).distance
     test = bounce_test(d, law)
     pts = scan_points(dc if math.isfinite(dc) else 100.0, 100.0)
     j = next(i for i, x in enumerate(pts) if test(x))
@@ -154,7 +154,7 @@ def test_aimed_refinement_runs_fewer_than_bisection_on_table_one():
     aimed = bisect = 0
     for row in paper.TABLE_I:
         d = _design(row.k_c)
-        dc = certified_distance(d.loop_params(), d.x2_star)
+        dc = certified_distance(d.loop_params(), d.x2_star).distance
         for law in ("hybrid", "disc"):
             scale = dc if math.isfinite(dc) else 100.0
             f0 = frontier(bounce_test(d, law), scale, 100.0)

@@ -12,7 +12,7 @@ the reference; the robot's sampled loop still runs a row at a time):
   flight (kappa_P, no contact) reaches the surface x1 = 0 at an impact
   velocity in [0, x2*], together with the surface points (0, x2), 0 <= x2 <= x2*
   (Remark 5.2, Theorem 6.3). Along the x1 axis this is [-d_cert, 0), with
-  d_cert from :func:`~hybridforce.studies.frontier.certified_distance`.
+  d_cert from :func:`~hybridforce.synthesis.certify.certified_distance`.
 * q0 = 1, either law: L_VF(r_max) = {x : V_F(x) <= r_max} (Lemma 5.1, method.md §3).
 * q0 = 0, disc. law: no certified set (Section III's law has none). K0 of
   H_c is still computed, for comparison only.
@@ -42,12 +42,16 @@ import numpy as np
 
 from hybridforce.core.laws import switching_law
 from hybridforce.simulation.batch import TERMINATIONS, run_batch
-from hybridforce.simulation.batch import in_K0 as in_K0_array
-from hybridforce.simulation.batch import in_level_set as in_level_set_array
 from hybridforce.simulation.driver import verdict
 from hybridforce.studies.executors import chunk_ranges, using
-from hybridforce.studies.frontier import certified_distance, stop_for
-from hybridforce.synthesis.certify import free_flight_from, lyapunov_value
+from hybridforce.studies.frontier import stop_for
+from hybridforce.synthesis.certify import (
+    certified_distance,
+    in_K0,
+    in_K0_array,
+    in_level_set,
+    in_level_set_array,
+)
 
 #: Estimated costs (s), for chunk sizes only: one exact start; per sample of a sampled row,
 #: its fixed part and its part per start (measured on the 2-core project machine).
@@ -163,7 +167,7 @@ def default_grid(design, q0: int = 0, n: int = 50, n_contact: int = 0) -> Grid:
     """
     x2s = design.x2_star if math.isfinite(design.x2_star) and design.x2_star > 0 else 5.0
     try:
-        dc = certified_distance(design.loop_params(), x2s)
+        dc = certified_distance(design.loop_params(), x2s).distance
     except (ValueError, ArithmeticError):
         dc = math.nan
     if not (math.isfinite(dc) and dc > 0):
@@ -175,27 +179,6 @@ def default_grid(design, q0: int = 0, n: int = 50, n_contact: int = 0) -> Grid:
         if det > 0:
             x2_hi = max(x2_hi, 1.2 * math.sqrt(design.r_max * P[0, 0] / det))
     return Grid((-2.0 * dc, 2.0 * design.x1_F), (-x2_hi, x2_hi), n, n_contact)
-
-
-def impact_velocity(p, x1: float, x2: float) -> float | None:
-    """Velocity (mm/s) at which the kappa_P free flight from (x1 < 0, x2) first reaches x1 = 0, or None."""
-    hit = free_flight_from(p, x1, x2)
-    return None if hit is None else hit[1]
-
-
-def in_K0(p, x2_star: float, x1: float, x2: float) -> bool:
-    """The start (x1, x2), q0 = 0, is in K0: its free flight hits x1 = 0 at a velocity in [0, x2*]."""
-    if x1 > 0.0:
-        return False
-    if x1 == 0.0:
-        return 0.0 <= x2 <= x2_star
-    v = impact_velocity(p, x1, x2)
-    return v is not None and 0.0 <= v <= x2_star
-
-
-def in_level_set(P: np.ndarray, x1_F: float, r: float, x1: float, x2: float) -> bool:
-    """V_F(x) = (x - (x1_F, 0))^T P_f (x - (x1_F, 0)) <= r."""
-    return lyapunov_value(P, x1_F, x1, x2) <= r
 
 
 @dataclass(frozen=True)

@@ -20,11 +20,9 @@ import numpy as np
 
 from hybridforce.core.closed_form import guard_critical
 from hybridforce.core.laws import switching_law
-from hybridforce.core.model import LoopParams
 from hybridforce.simulation.driver import simulate, verdict
 from hybridforce.simulation.engine import EventLoop, StopInside, as_contact_model
 from hybridforce.simulation.exact import ExactLoop
-from hybridforce.synthesis.certify import certified_distance as _certified_distance
 from hybridforce.synthesis.certify import free_flight_impact, safe_level
 
 __all__ = [
@@ -33,7 +31,6 @@ __all__ = [
     "bounce_runs",
     "bounce_test",
     "bounced",
-    "certified_distance",
     "free_flight_impact",
     "frontier",
     "frontier_batch",
@@ -47,26 +44,6 @@ __all__ = [
 ]
 
 BOUNCE_DEFINITIONS = ("x1", "force")
-
-
-def certified_distance(p: LoopParams, x2_star: float) -> float:
-    """Distance d (mm) of K0 along the x1 axis; ``inf`` when every start from rest is certified.
-
-    See :func:`hybridforce.synthesis.certify.certified_distance`, which also gives the reason.
-
-    Parameters
-    ----------
-    p : LoopParams
-        The loop.
-    x2_star : float
-        The admissible impact velocity (mm/s).
-
-    Returns
-    -------
-    float
-        The distance (mm), ``inf`` when unbounded.
-    """
-    return _certified_distance(p, x2_star).distance
 
 
 def stop_for(design, law: str) -> StopInside | None:

@@ -22,12 +22,12 @@ from hybridforce.studies.executors import chunk_ranges, using
 from hybridforce.studies.frontier import (
     bounce_runs,
     bounce_test,
-    certified_distance,
     frontier,
     frontier_batch,
     frontiers,
     sampled_bounce_test,
 )
+from hybridforce.synthesis.certify import certified_distance
 from hybridforce.synthesis.design import design
 
 DEVIATION_MARK = 0.05
@@ -238,7 +238,7 @@ def _designed(spec: RowSpec, opts: SweepOptions):
     d = design(cfg)
     dc = certified_distance(
         d.loop_params(), d.x2_star
-    )  # inf when every start from rest is certified
+    ).distance  # inf when every start from rest is certified
     return d, dc, (dc if math.isfinite(dc) else opts.search_range)
 
 
@@ -311,7 +311,7 @@ def _fixed_row(k_c: float, opts: SweepOptions) -> dict:
     failed = [c.name for c in d.checks if not c.passed]
     cert = None
     if d.ok:
-        dc = certified_distance(d.loop_params(), d.x2_star)
+        dc = certified_distance(d.loop_params(), d.x2_star).distance
         cert = -dc
     test = bounce_test(d, "hybrid", opts.contact, opts.t_max, opts.bounce)
     scale = -cert if cert is not None and math.isfinite(cert) else opts.search_range
@@ -415,7 +415,7 @@ def run_sweep_trajectories(
         d = design(cfg)
         start = x0
         if start is None:
-            dc = certified_distance(d.loop_params(), d.x2_star) if d.ok else 1.0
+            dc = certified_distance(d.loop_params(), d.x2_star).distance if d.ok else 1.0
             start = (-0.9 * (dc if math.isfinite(dc) else 1.0), 0.0)
         out[f"k_c = {spec.k_c:g} N/mm, from x1 = {start[0]:.3g} mm"] = (
             simulate(d.loop_params(), start, 0, contact=opts.contact, t_max=opts.t_max),

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hybridforce.core.closed_form import affine_states, extremes, first_up_root, flow_state
+from hybridforce.core.closed_form_arrays import TINY, first_up_roots, lane_states
 from hybridforce.core.contact import KelvinVoigt
 from hybridforce.core.model import Guard, LoopParams, kappa_F, kappa_P, lyapunov_value, piece_flow
 from hybridforce.core.roots import brentq, minimize_bounded
@@ -48,7 +49,12 @@ __all__ = [
     "free_flight_impact",
     "impact",
     "impact_scan",
+    "impact_velocity",
     "impact_velocity_sup",
+    "in_K0",
+    "in_K0_array",
+    "in_level_set",
+    "in_level_set_array",
     "k0_boundary",
     "lyapunov_value",
     "position_level",
@@ -662,3 +668,92 @@ def start_outside(design, x0: tuple[float, float], q0: int, law: str) -> str | N
         return None
     v = "never reaches the surface" if hit is None else f"reaches the surface at {hit[1]:.4g} mm/s"
     return f"the free flight {v}; K0 needs 0 <= v <= x2* = {design.x2_star:.4g} mm/s"
+
+
+def impact_velocity(p, x1: float, x2: float) -> float | None:
+    """Velocity (mm/s) at which the kappa_P free flight from (x1 < 0, x2) first reaches x1 = 0, or None."""
+    hit = free_flight_from(p, x1, x2)
+    return None if hit is None else hit[1]
+
+
+def in_K0(p, x2_star: float, x1: float, x2: float) -> bool:
+    """The start (x1, x2), q0 = 0, is in K0: its free flight hits x1 = 0 at a velocity in [0, x2*]."""
+    if x1 > 0.0:
+        return False
+    if x1 == 0.0:
+        return 0.0 <= x2 <= x2_star
+    v = impact_velocity(p, x1, x2)
+    return v is not None and 0.0 <= v <= x2_star
+
+
+def in_level_set(P: np.ndarray, x1_F: float, r: float, x1: float, x2: float) -> bool:
+    """V_F(x) = (x - (x1_F, 0))^T P_f (x - (x1_F, 0)) <= r."""
+    return lyapunov_value(P, x1_F, x1, x2) <= r
+
+
+def in_level_set_array(P: np.ndarray, x1_F: float, r: float, x1, x2) -> np.ndarray:
+    """V_F(x) <= r for arrays of states (:func:`in_level_set`, the same arithmetic).
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        P_f.
+    x1_F : float
+        The force-loop equilibrium (mm).
+    r : float
+        The level.
+    x1, x2 : ndarray
+        States (mm, mm/s).
+
+    Returns
+    -------
+    ndarray of bool
+    """
+    x1 = np.asarray(x1, dtype=float)
+    x2 = np.broadcast_to(np.asarray(x2, dtype=float), x1.shape)
+    return np.asarray(lyapunov_value(P, x1_F, x1, x2) <= r)
+
+
+def in_K0_array(p: LoopParams, x2_star: float, x1, x2) -> np.ndarray:
+    """:func:`in_K0` for arrays of starts (q0 = 0).
+
+    The kappa_P free flight from every x1 < 0 to the surface, its first root
+    by :func:`first_up_roots`; a start whose impact velocity lies within
+    rounding of 0 or x2*, or whose root search is unsure, is decided by the
+    scalar function.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop.
+    x2_star : float
+        The admissible impact velocity (mm/s).
+    x1, x2 : ndarray
+        Starts (mm, mm/s).
+
+    Returns
+    -------
+    ndarray of bool
+    """
+    x1 = np.asarray(x1, dtype=float)
+    x2 = np.broadcast_to(np.asarray(x2, dtype=float), x1.shape)
+    a1, a2 = x1.ravel(), x2.ravel()
+    out = np.zeros(a1.shape, dtype=bool)
+    on = a1 == 0.0
+    out[on] = (0.0 <= a2[on]) & (a2[on] <= x2_star)
+    neg = np.nonzero(a1 < 0.0)[0]
+    if neg.size:
+        f = piece_flow(kappa_P(p), KelvinVoigt(p.k_c, p.b_c), False, p.mass)
+        T = np.full(neg.size, _horizon(p))
+        r, unsure = first_up_roots(f, a1[neg], a2[neg], 1.0, 0.0, 0.0, T, np.ones(neg.size, bool))
+        got = ~np.isnan(r)
+        v = np.full(neg.size, np.nan)
+        if got.any():
+            v[got] = lane_states(f, a1[neg][got], a2[neg][got], r[got])[1]
+        inside = got & (0.0 <= v) & (v <= x2_star)
+        scale = abs(x2_star) + np.abs(v)
+        unsure |= got & ((np.abs(v) <= TINY * scale) | (np.abs(v - x2_star) <= TINY * scale))
+        out[neg] = inside
+        for i in neg[unsure]:
+            out[i] = in_K0(p, x2_star, float(a1[i]), float(a2[i]))
+    return out.reshape(x1.shape)
