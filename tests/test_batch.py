@@ -38,8 +38,9 @@ from hybridforce.core.closed_form import first_up_root
 from hybridforce.core.closed_form_arrays import first_up_roots
 from hybridforce.core.laws import law_names
 from hybridforce.core.model import Flow, Guard
-from hybridforce.simulation.batch import TERMINATIONS, run_batch
+from hybridforce.simulation.batch import run_batch
 from hybridforce.simulation.exact import ExactLoop
+from hybridforce.simulation.results import Termination
 from hybridforce.studies.frontier import bounce_test, frontier, stop_for
 from hybridforce.synthesis.certify import certified_distance
 from hybridforce.synthesis.certify import in_K0 as scalar_in_K0
@@ -273,7 +274,7 @@ def test_same_input_same_output_and_batch_independence():
         np.testing.assert_array_equal(getattr(r1, f), getattr(r3, f)[::-1])
     one = run_batch(p, x0[5:6], 0, stop=stop)
     np.testing.assert_array_equal(one.final_x[0], r1.final_x[5])
-    assert set(r1.terminations()) <= set(TERMINATIONS)
+    assert set(r1.terminations()) <= set(Termination)
 
 
 FLOWS = [

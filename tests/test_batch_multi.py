@@ -20,7 +20,8 @@ from hybridforce import paper
 from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint
 from hybridforce.core.contact import KelvinVoigt
 from hybridforce.core.laws import law_names
-from hybridforce.simulation.batch import TERMINATIONS, run_batch
+from hybridforce.simulation.batch import run_batch
+from hybridforce.simulation.results import Termination
 from hybridforce.studies.frontier import (
     bounce_runs,
     bounce_test,
@@ -135,7 +136,7 @@ def test_until_bounce_only_shortens_bouncing_lanes(k_c, law, seed):
     assert np.array_equal(full.bounced, short.bounced)
     b = full.bounced
     ended = short.termination[b & ~short.scalar]
-    assert np.all(ended == TERMINATIONS.index("bounced"))
+    assert np.all(ended == Termination.BOUNCED.code)
     assert np.all(short.bounces[b] >= 1)
     assert np.all(short.pieces <= full.pieces)
     _equal(short, run_batch(p, x0[~b], 0, law=law, stop=stop, t_max=5.0, j_max=100), ~b)

@@ -56,10 +56,10 @@ from hybridforce.core.laws import Disc, Hybrid, PositionHysteresis, Threshold, s
 from hybridforce.core.model import Flow, Guard, LoopParams, piece_flow
 from hybridforce.simulation.engine import StopInside, as_contact_model
 from hybridforce.simulation.exact import ExactLoop
+from hybridforce.simulation.results import Termination
 
 __all__ = [
     "MAX_ROUNDS",
-    "TERMINATIONS",
     "BatchResult",
     "run_batch",
 ]
@@ -67,9 +67,8 @@ __all__ = [
 #: Rounds of the batched loop before the lanes still running go to the scalar engine.
 MAX_ROUNDS = 400
 
-#: Termination codes of :attr:`BatchResult.termination`, by index.
-TERMINATIONS = ("t_max", "j_max", "non_finite", "event_limit", "settled", "bounced")
-_T_MAX, _J_MAX, _NON_FINITE, _EVENT_LIMIT, _SETTLED, _BOUNCED = range(6)
+#: Termination codes of :attr:`BatchResult.termination` (:attr:`Termination.code`).
+_T_MAX, _J_MAX, _NON_FINITE, _EVENT_LIMIT, _SETTLED, _BOUNCED = (t.code for t in Termination)
 
 _LAWS = (Hybrid, Disc, Threshold, PositionHysteresis)
 _MODELS = (KelvinVoigt, Unilateral)
@@ -95,7 +94,7 @@ class BatchResult:
     final_q : ndarray of int
         The final mode.
     termination : ndarray of int
-        Index into :data:`TERMINATIONS`.
+        A :attr:`Termination.code`.
     impact : ndarray
         x2 at the first contact from x1 < 0 (mm/s), NaN when none.
     scalar : ndarray of bool
@@ -137,7 +136,7 @@ class BatchResult:
         -------
         list of str
         """
-        return [TERMINATIONS[int(i)] for i in self.termination]
+        return [Termination.from_code(int(i)) for i in self.termination]
 
 
 class _Table:
@@ -333,7 +332,7 @@ def _scalar_fill(res: dict, lanes, loops, which, x0, q0, law, models, t_max, j_m
         res["pieces"][i] = len(run.pieces)
         res["x1"][i], res["x2"][i] = run.x1, run.x2
         res["q"][i] = run.q
-        res["term"][i] = TERMINATIONS.index(run.termination)
+        res["term"][i] = Termination(run.termination).code
         res["impact"][i] = math.nan if run.impact is None else run.impact
         res["scalar"][i] = True
         up = next((e.x for e in run.events if e.kind == "jump" and e.q == 1), (math.nan, math.nan))

@@ -54,6 +54,7 @@ from hybridforce.simulation.results import (
     PendingMetrics,
     Piece,
     SimulationResult,
+    Termination,
     empty_dense,
     termination_message,
 )
@@ -215,7 +216,7 @@ class EventLoop:
         self.bounces = 0
         self.touched = False
         self.impact: float | None = None
-        self.termination = "t_max"
+        self.termination = Termination.T_MAX
         self.on: Guard | None = None  # guard of the event just applied: x lies on its line
         self.u_max = float(p.u_max)
         self.sat = 0  # actuator saturation: u = sat * u_max when +-1, kappa when 0
@@ -293,10 +294,10 @@ class EventLoop:
         limit = 20 * self.j_max + 10_000
         for _ in range(limit):
             if self.j >= self.j_max:
-                self.termination = "j_max"
+                self.termination = Termination.J_MAX
                 return
             if self.stop is not None and self.stop(self.x1, self.x2, self.q, self.contact):
-                self.termination = "settled"
+                self.termination = Termination.SETTLED
                 return
             if saturable and arrived:
                 self._set_sat(self._classify_sat())
@@ -333,11 +334,11 @@ class EventLoop:
             self.t += tau
             self.x1, self.x2 = x1n, x2n
             if not (-_INF < x1n < _INF and -_INF < x2n < _INF):  # not both finite
-                self.termination = "non_finite"
+                self.termination = Termination.NON_FINITE
                 self.points.append((self.t, self.j, x1n, x2n, self.q))
                 return
             if hit is None:
-                self.termination = "t_max"
+                self.termination = Termination.T_MAX
                 self.points.append((self.t, self.j, x1n, x2n, self.q))
                 return
             if hit.kind == "jump":
@@ -363,7 +364,7 @@ class EventLoop:
             qn = self.sw.settle(self.q, x1n, x2n, fc, self.side)
             if qn != self.q:
                 self._jump(qn)
-        self.termination = "event_limit"
+        self.termination = Termination.EVENT_LIMIT
 
     # -- actuator saturation ---------------------------------------------------
 

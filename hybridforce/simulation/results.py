@@ -8,13 +8,14 @@ Every simulation method (:data:`hybridforce.simulation.driver.METHODS`) returns 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
 from hybridforce.core.model import Flow, LoopParams
 
 __all__ = [
-    "TERMINATIONS",
+    "Termination",
     "Event",
     "HybridArc",
     "Metrics",
@@ -26,7 +27,33 @@ __all__ = [
     "termination_message",
 ]
 
-TERMINATIONS = ("t_max", "j_max", "non_finite", "settled", "event_limit")
+
+class Termination(StrEnum):
+    """How a run ended. A ``str``: its value is what the JSON prints (``"t_max"`` ...).
+
+    ``bounced`` ends only a batched run that stops at its first bounce
+    (:func:`hybridforce.simulation.batch.run_batch`, ``until_bounce``).
+    """
+
+    T_MAX = "t_max"
+    J_MAX = "j_max"
+    NON_FINITE = "non_finite"
+    EVENT_LIMIT = "event_limit"
+    SETTLED = "settled"
+    BOUNCED = "bounced"
+
+    @property
+    def code(self) -> int:
+        """The small integer the batched engine stores for this termination."""
+        return _TERMINATION_ORDER.index(self)
+
+    @classmethod
+    def from_code(cls, code: int) -> Termination:
+        """The termination stored as ``code`` (:attr:`code`)."""
+        return _TERMINATION_ORDER[code]
+
+
+_TERMINATION_ORDER = tuple(Termination)
 
 
 @dataclass(frozen=True)
@@ -163,7 +190,7 @@ class PendingMetrics:
     build : callable
         build() -> Metrics.
     termination : str
-        How the run ended (one of :data:`TERMINATIONS`).
+        How the run ended (a :class:`Termination`).
     """
 
     __slots__ = ("build", "termination")
@@ -267,7 +294,7 @@ def termination_message(term: str, t: float, j: int) -> str:
     Parameters
     ----------
     term : str
-        One of :data:`TERMINATIONS`.
+        A :class:`Termination`.
     t : float
         The final flow time (s).
     j : int

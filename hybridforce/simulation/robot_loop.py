@@ -48,6 +48,7 @@ from hybridforce.simulation.results import (
     HybridArc,
     Metrics,
     SimulationResult,
+    Termination,
     termination_message,
 )
 
@@ -527,7 +528,7 @@ def run_robot(
     sent: list[float] = []
     events: list[Event] = []
     tape = _Tape()
-    termination = "t_max"
+    termination = Termination.T_MAX
     k = 0
     if stop_settled is not None:
         s_force, s_band, s_window = stop_settled
@@ -603,7 +604,7 @@ def run_robot(
         t = k * h
         f_true = model.force(x1, x2, contact)
         if not (math.isfinite(x1) and math.isfinite(x2)):
-            termination = "non_finite"
+            termination = Termination.NON_FINITE
             break
         if not lo_band <= f_true <= hi_band:
             last_out = t
@@ -612,7 +613,7 @@ def run_robot(
         if stop_settled is not None:
             calm = calm + 1 if (q == 1 and contact and abs(f_true - s_force) <= s_band) else 0
             if calm > s_need:
-                termination = "settled"
+                termination = Termination.SETTLED
                 if record:
                     tape.add(t, x1, x2, q, f_true, tape.last_fm if tape.n else f_true, tape.last_u)
                 break
@@ -641,7 +642,7 @@ def run_robot(
         if record and t >= record_from:
             tape.add(t, x1, x2, q, f_true, fm, u)
         if jumps >= j_max:
-            termination = "j_max"
+            termination = Termination.J_MAX
             break
         # the command sent at sample i acts from t_i + delay: in [t_k, t_k + d_frac) the
         # one of sample k - d_whole - 1, then that of k - d_whole (the first before any)
@@ -668,7 +669,7 @@ def run_robot(
             x1, x2, side, contact = y1, y2, nside, ncontact
             t_in += dt
         if plant.exhausted:
-            termination = "event_limit"
+            termination = Termination.EVENT_LIMIT
             break
         if stop_on_bounce and bounces:
             termination = "bounced"

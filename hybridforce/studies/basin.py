@@ -41,8 +41,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from hybridforce.core.laws import switching_law
-from hybridforce.simulation.batch import TERMINATIONS, run_batch
+from hybridforce.simulation.batch import run_batch
 from hybridforce.simulation.driver import verdict
+from hybridforce.simulation.results import Termination
 from hybridforce.studies.executors import chunk_ranges, using
 from hybridforce.studies.frontier import stop_for
 from hybridforce.synthesis.certify import (
@@ -227,8 +228,8 @@ def _block(job: _Job) -> list[tuple[list[bool], list[int], list[bool], list[bool
     )  # fmt: skip
     term = r.termination
     fx1, fx2 = r.final_x[:, 0], r.final_x[:, 1]
-    settled = term == TERMINATIONS.index("settled")
-    at_end = term == TERMINATIONS.index("t_max")
+    settled = term == Termination.SETTLED.code
+    at_end = term == Termination.T_MAX.code
     conv = settled | (
         at_end
         & (r.final_q == 1)

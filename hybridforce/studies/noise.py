@@ -621,6 +621,7 @@ def sampled_result(
         HybridArc,
         Metrics,
         SimulationResult,
+        Termination,
         termination_message,
     )
 
@@ -674,11 +675,11 @@ def sampled_result(
     iv = float(r.impact_velocity[0])
     contact_f = F[side & finite]
     if r.diverged[0]:
-        termination = "non_finite"
+        termination = Termination.NON_FINITE
     elif r.reached_j_max[0]:
-        termination = "j_max"
+        termination = Termination.J_MAX
     else:
-        termination = "t_max"
+        termination = Termination.T_MAX
     peak_x1 = float(np.max(X[finite, 0])) if finite.any() else 0.0
     m = Metrics(
         bounced=bool(r.bounces[0] > 0), bounces=int(r.bounces[0]), jumps=int(r.switches[0]),

@@ -55,7 +55,7 @@ import numpy as np
 
 from hybridforce.config.load import Config
 from hybridforce.core.contact import KelvinVoigt
-from hybridforce.simulation.batch import TERMINATIONS
+from hybridforce.simulation.results import Termination
 from hybridforce.studies.executors import chunk_ranges, using
 from hybridforce.synthesis.certify import (
     SWITCH_TOL,
@@ -523,7 +523,7 @@ def _runs(args) -> list[_Run]:
         sw_i = None if math.isnan(b.first_switch[i, 0]) else tuple(map(float, b.first_switch[i]))
         imp = float(b.impact[i])
         force = p.k_c * x1 + p.b_c * x2 if contact else 0.0  # KelvinVoigt.force
-        term = TERMINATIONS[int(b.termination[i])]
+        term = Termination.from_code(int(b.termination[i]))
         impact_v = None if math.isnan(imp) else imp
         out.append(
             _Run(bool(b.bounced[i]), term, int(b.final_q[i]), (x1, x2), force, sw_i, impact_v)
