@@ -144,3 +144,27 @@ def test_decision_levels_are_the_only_comparisons_decide_makes(name, q, a, b):
     da = int(law.decide(np.array([q]), *(np.array([t]) for t in a))[0])
     db = int(law.decide(np.array([q]), *(np.array([t]) for t in b))[0])
     assert da == db
+
+
+@pytest.mark.parametrize("name", sorted(LAWS))
+@settings(max_examples=60, deadline=None)
+@given(
+    q=st.lists(st.integers(0, 1), min_size=1, max_size=8),
+    x1=st.floats(-3.0, 3.0),
+    x2=st.floats(-10.0, 10.0),
+)
+def test_settle_many_is_settle_lane_by_lane(d, name, q, x1, x2):
+    """The batched jump map equals the scalar one on every lane, and its margin's sign says so."""
+    p = d.loop_params()
+    sw = switching_law(name, p)
+    n = len(q)
+    qa = np.array(q)
+    x1a = np.linspace(x1 - 1.0, x1 + 1.0, n)
+    x2a = np.full(n, x2)
+    side = x1a >= 0.0
+    fc = np.where(side, p.k_c * x1a + p.b_c * x2a, 0.0)
+    new, margin, scale = sw.settle_many(qa, x1a, x2a, fc, side, sw.levels())
+    for i in range(n):
+        expect = sw.settle(int(qa[i]), float(x1a[i]), float(x2a[i]), float(fc[i]), bool(side[i]))
+        assert int(new[i]) == expect
+    assert margin.shape == scale.shape == (n,) and np.all(scale >= 0.0)

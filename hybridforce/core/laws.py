@@ -187,6 +187,44 @@ class SwitchingLaw:
         """
         return None
 
+    def levels(self) -> tuple[float, float]:
+        """The two levels of the jump map that :meth:`settle_many` compares against.
+
+        Returns
+        -------
+        tuple of float
+            (gamma1, gamma2) (N) by default; a law on another variable gives its own.
+        """
+        return self.p.gamma1, self.p.gamma2
+
+    def settle_many(self, q, x1, x2, f_c, side, levels):
+        """:meth:`settle` for arrays of lanes, with the margin of each decision.
+
+        The batched engine (:mod:`hybridforce.simulation.batch`) calls it; a
+        decision whose margin is within rounding of its scale is rerun on the
+        scalar engine, so the margin must be the signed distance of the
+        compared value to the level the decision turned on.
+
+        Parameters
+        ----------
+        q : int array
+            The modes before the jump map.
+        x1, x2 : float arrays
+            Position (mm) and velocity (mm/s).
+        f_c : float array
+            Contact force (N).
+        side : bool array
+            x1 >= 0.
+        levels : tuple of (float or array)
+            :meth:`levels`, per lane when a batch stacks several loops.
+
+        Returns
+        -------
+        tuple of arrays
+            (new q, margin, scale).
+        """
+        raise NotImplementedError
+
     def decide(self, q: np.ndarray, x1: np.ndarray, x2: np.ndarray, f_c: np.ndarray) -> np.ndarray:
         """The new modes from sampled measurements (arrays of one shape).
 
@@ -253,6 +291,14 @@ class Hybrid(SwitchingLaw):
         down = (q == 1) & (f_c <= self.p.gamma1)
         return np.where(up, 1, np.where(down, 0, q))
 
+    def settle_many(self, q, x1, x2, f_c, side, levels):
+        g1, g2 = levels
+        up = (q == 0) & (f_c >= g2)
+        down = (q == 1) & (f_c <= g1)
+        margin = np.where(q == 0, f_c - g2, f_c - g1)
+        scale = np.abs(f_c) + np.where(q == 0, np.abs(g2), np.abs(g1))
+        return np.where(up, 1, np.where(down, 0, q)), margin, scale
+
 
 class Disc(SwitchingLaw):
     """Section III's discontinuous law: kappa_P while x1 < 0, kappa_F while x1 >= 0."""
@@ -280,6 +326,9 @@ class Disc(SwitchingLaw):
 
     def decide(self, q, x1, x2, f_c):
         return (x1 >= 0.0).astype(int)
+
+    def settle_many(self, q, x1, x2, f_c, side, levels):
+        return side.astype(int), np.ones_like(x1), np.zeros_like(x1)
 
 
 class Threshold(SwitchingLaw):
@@ -310,6 +359,10 @@ class Threshold(SwitchingLaw):
 
     def decide(self, q, x1, x2, f_c):
         return (f_c >= self.p.gamma2).astype(int)
+
+    def settle_many(self, q, x1, x2, f_c, side, levels):
+        g2 = levels[1]
+        return (f_c >= g2).astype(int), f_c - g2, np.abs(f_c) + np.abs(g2)
 
 
 class PositionHysteresis(SwitchingLaw):
@@ -365,6 +418,18 @@ class PositionHysteresis(SwitchingLaw):
         up = (q == 0) & (np.abs(x1) <= self.phi1)
         down = (q == 1) & (np.abs(x1) >= self.phi2)
         return np.where(up, 1, np.where(down, 0, q))
+
+    def levels(self):
+        return self.phi1, self.phi2
+
+    def settle_many(self, q, x1, x2, f_c, side, levels):
+        phi1, phi2 = levels
+        ax = np.abs(x1)
+        up = (q == 0) & (ax <= phi1)
+        down = (q == 1) & (ax >= phi2)
+        margin = np.where(q == 0, ax - phi1, ax - phi2)
+        scale = ax + np.where(q == 0, phi1, phi2)
+        return np.where(up, 1, np.where(down, 0, q)), margin, scale
 
     def design_checks(self):
         phi1, phi2, x1_F = self.phi1, self.phi2, self.p.x1_F

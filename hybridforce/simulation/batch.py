@@ -26,7 +26,7 @@ and so is a lane whose root search does not converge, or that is still
 running after :data:`MAX_ROUNDS` rounds (chattering towards ``j_max``). A
 whole batch runs on the scalar engine when the loop has an actuator limit
 (``u_max``: the saturation state machine is left to the reference), a law
-that is not in the registry's four, or a contact model that is not affine
+without a batched jump map (:meth:`~hybridforce.core.laws.SwitchingLaw.settle_many`), or a contact model that is not affine
 (Hunt-Crossley: the ``ivp`` loop, as :func:`~hybridforce.simulation.driver.verdict`).
 
 What it returns is what the studies use (:class:`BatchResult`): the verdict
@@ -52,7 +52,7 @@ import numpy as np
 
 from hybridforce.core.closed_form_arrays import TINY, LaneFlow, first_up_roots, lane_states, regime
 from hybridforce.core.contact import KelvinVoigt, Unilateral
-from hybridforce.core.laws import Disc, Hybrid, PositionHysteresis, Threshold, switching_law
+from hybridforce.core.laws import SwitchingLaw, switching_law
 from hybridforce.core.model import Flow, Guard, LoopParams, piece_flow
 from hybridforce.simulation.engine import StopInside, as_contact_model
 from hybridforce.simulation.exact import ExactLoop
@@ -70,7 +70,6 @@ MAX_ROUNDS = 400
 #: Termination codes of :attr:`BatchResult.termination` (:attr:`Termination.code`).
 _T_MAX, _J_MAX, _NON_FINITE, _EVENT_LIMIT, _SETTLED, _BOUNCED = (t.code for t in Termination)
 
-_LAWS = (Hybrid, Disc, Threshold, PositionHysteresis)
 _MODELS = (KelvinVoigt, Unilateral)
 
 
@@ -185,7 +184,7 @@ class _Table:
         self.p = p
         self.kc, self.bc = model.k_c, model.b_c
         # the law's levels (_settle), and the flows' coefficients, as numbers or (stacked) per lane
-        self.levels = _law_levels(sw)
+        self.levels = sw.levels()
         self.fk = {key: f.k for key, f in self.flows.items()}
         self.fd = {key: f.d for key, f in self.flows.items()}
         self.fu = {key: f.u for key, f in self.flows.items()}
@@ -240,13 +239,6 @@ def _table(p: LoopParams, law: str, model, contact) -> _Table:
     return tab
 
 
-def _law_levels(sw) -> tuple[float, float]:
-    """The two levels of a law's jump map in :func:`_settle`: (gamma1, gamma2) or (phi1, phi2)."""
-    if isinstance(sw, PositionHysteresis):
-        return sw.phi1, sw.phi2
-    return sw.p.gamma1, sw.p.gamma2
-
-
 def _stacked(tabs: list[_Table], which: np.ndarray) -> _Table:
     """One table for lanes of several loops of one signature: every number becomes an array over the lanes.
 
@@ -280,29 +272,8 @@ def _pick(v, lanes):
 
 
 def _settle(tab: _Table, lanes, q, x1, x2, fc, side, initial: bool):
-    """The jump map (``settle``/``initial_q``) for arrays: (new q, margin, scale) of its decision."""
-    sw = tab.sw
-    zero = np.zeros_like(x1)
-    if isinstance(sw, Disc):
-        return side.astype(int), np.ones_like(x1), zero
-    lo, hi = (_pick(v, lanes) for v in tab.levels)
-    if isinstance(sw, Threshold):
-        g2 = hi
-        return (fc >= g2).astype(int), fc - g2, np.abs(fc) + np.abs(g2)
-    if isinstance(sw, Hybrid):
-        g1, g2 = lo, hi
-        up = (q == 0) & (fc >= g2)
-        down = (q == 1) & (fc <= g1)
-        margin = np.where(q == 0, fc - g2, fc - g1)
-        scale = np.abs(fc) + np.where(q == 0, np.abs(g2), np.abs(g1))
-        return np.where(up, 1, np.where(down, 0, q)), margin, scale
-    phi1, phi2 = lo, hi  # PositionHysteresis
-    ax = np.abs(x1)
-    up = (q == 0) & (ax <= phi1)
-    down = (q == 1) & (ax >= phi2)
-    margin = np.where(q == 0, ax - phi1, ax - phi2)
-    scale = ax + np.where(q == 0, phi1, phi2)
-    return np.where(up, 1, np.where(down, 0, q)), margin, scale
+    """The jump map for arrays (:meth:`SwitchingLaw.settle_many`): (new q, margin, scale) of its decision."""
+    return tab.sw.settle_many(q, x1, x2, fc, side, tuple(_pick(v, lanes) for v in tab.levels))
 
 
 def _force(tab: _Table, lanes, x1, x2, contact):
@@ -425,7 +396,7 @@ def run_batch(
         if mine.size == 0:
             continue
         batchable = (
-            type(sw) in _LAWS
+            type(sw).settle_many is not SwitchingLaw.settle_many
             and type(model) in _MODELS
             and p.u_max == math.inf
             and set(np.unique(q0[mine])) <= set(sw.modes)
