@@ -11,15 +11,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from hybridforce.config.load import default_config
+from hybridforce.simulation.sampled_batch import SAMPLED_LAWS, run_sampled
 from hybridforce.studies.executors import Pool, Serial, chunk_ranges, make_executor
-from hybridforce.studies.noise import (
-    CHUNK_RUNS,
-    SAMPLED_LAWS,
-    cell_chunks,
-    noise_study,
-    run_sampled,
-    summarise,
-)
+from hybridforce.studies.noise import CHUNK_RUNS, cell_chunks, noise_study, summarise
 from hybridforce.synthesis.design import design
 
 

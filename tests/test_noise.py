@@ -18,7 +18,8 @@ from typer.testing import CliRunner
 
 from hybridforce import design, load_config, simulate
 from hybridforce.cli.app import app
-from hybridforce.studies.noise import SampledRuns, noise_study, run_sampled
+from hybridforce.simulation.sampled_batch import SampledRuns, run_sampled
+from hybridforce.studies.noise import noise_study
 
 runner = CliRunner()
 

@@ -8,8 +8,8 @@ import pytest
 from hybridforce.config.load import config_from_mapping, default_config
 from hybridforce.core.robot import Robot, SensorFilter
 from hybridforce.simulation.robot_loop import run_robot
+from hybridforce.simulation.sampled_batch import run_sampled
 from hybridforce.studies.basin import Grid, basin
-from hybridforce.studies.noise import run_sampled
 from hybridforce.synthesis.design import design
 
 ROBOTS = [

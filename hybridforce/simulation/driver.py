@@ -33,7 +33,7 @@ from hybridforce.simulation.results import (
     SimulationResult,
     Verdict,
 )
-from hybridforce.studies.noise import simulate_sampled
+from hybridforce.simulation.sampled_batch import simulate_sampled
 
 __all__ = ["METHODS", "simulate", "verdict"]
 

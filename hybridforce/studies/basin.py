@@ -311,7 +311,7 @@ def _rows(jobs: list[_Job]) -> list:
 
 def _row_sampled(job: _Job) -> tuple[list[bool], list[int], list[bool], list[bool], list[bool]]:
     """One grid row on the robot's sampled loop, every start of the row advancing together."""
-    from hybridforce.studies.noise import run_sampled
+    from hybridforce.simulation.sampled_batch import run_sampled
 
     p = job.params
     x0 = np.column_stack([np.asarray(job.x1, dtype=float), np.full(len(job.x1), job.x2)])

@@ -595,7 +595,7 @@ def sampled_bounce_test(
     callable
         d (array, mm) -> bool array.
     """
-    from hybridforce.studies.noise import run_sampled
+    from hybridforce.simulation.sampled_batch import run_sampled
 
     p = design.loop_params()
 
