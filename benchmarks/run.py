@@ -1052,14 +1052,14 @@ def _bench_verify(quick: bool) -> dict:
     (5 x 5 grid and 10 random surfaces, 201 + 101 runs each), in process.
     """
     from hybridforce.config.load import config_from_mapping
-    from hybridforce.studies import verify as V
-    from hybridforce.synthesis.robust import verify_box
+    from hybridforce.studies import evidence as V
+    from hybridforce.studies.verify_box import verify_box
 
     d = make_design(10.0, 40.0)
 
     def evidence(reference: bool) -> str:
-        a = V._impact_checks(d, 201, 20.0, 1e-3, reference=reference)
-        b = V._k0_check(d, 101, 20.0, 1e-3, reference=reference)
+        a = V.impact_checks(d, 201, 20.0, 1e-3, reference=reference)
+        b = V.k0_check(d, 101, 20.0, 1e-3, reference=reference)
         return json.dumps([[c.to_dict() for c in a[0] + b[0]], a[1], b[1]])
 
     box = config_from_mapping(

@@ -120,7 +120,7 @@ def test_design_on_a_box_from_the_command_line(tmp_path):
 
 
 def test_verify_on_a_box_covers_grid_and_random_surfaces():
-    from hybridforce.synthesis.robust import verify_box
+    from hybridforce.studies.verify_box import verify_box
 
     r = verify_box(_cfg([5.0, 50.0], [0.2, 0.4]), n=3, random=4, impacts=5, starts=5)
     assert r.ok
@@ -132,13 +132,12 @@ def test_verify_on_a_box_covers_grid_and_random_surfaces():
 @pytest.mark.parametrize("law", ["hybrid", "position-hysteresis"])
 def test_verify_on_a_box_is_the_same_batched_or_run_by_run(monkeypatch, law):
     """Every surface's evidence goes through verify's batched path; the box's JSON is the reference's."""
-    import hybridforce.simulation.batch as B
-    import hybridforce.studies.verify as V
-    from hybridforce.synthesis.robust import verify_box
+    import hybridforce.studies.evidence as V
+    from hybridforce.studies.verify_box import verify_box
 
     calls = []
-    run_batch = B.run_batch
-    monkeypatch.setattr(B, "run_batch", lambda *a, **k: calls.append(1) or run_batch(*a, **k))
+    run_batch = V.run_batch
+    monkeypatch.setattr(V, "run_batch", lambda *a, **k: calls.append(1) or run_batch(*a, **k))
     cfg = _cfg([5.0, 50.0], [0.2, 0.4])
     batched = verify_box(cfg, n=2, random=2, impacts=11, starts=7, law=law).to_dict()
     # 6 surfaces x 2 families; position hysteresis names a peak: the scalar loop, no batch
@@ -150,7 +149,7 @@ def test_verify_on_a_box_is_the_same_batched_or_run_by_run(monkeypatch, law):
 
 def test_verify_on_a_box_finds_where_a_fixed_controller_stops_working():
     """The worked example's controller, fixed, on a box reaching stiffer surfaces: the worst one fails."""
-    from hybridforce.synthesis.robust import verify_box
+    from hybridforce.studies.verify_box import verify_box
 
     d = design(default_config())
     fixed = {k: v for k, v in d.controller_dict().items()}

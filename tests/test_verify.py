@@ -137,7 +137,7 @@ def test_slow_force_loop_counts_certified_set():
 
 def _reference(monkeypatch):
     """Make verify's evidence take the reference path (``simulate`` run by run)."""
-    import hybridforce.studies.verify as V
+    import hybridforce.studies.evidence as V
 
     monkeypatch.setattr(V, "_spec", lambda d, tol, law: None)
 
@@ -156,14 +156,14 @@ def _evidence_json(fn, d, n, law, reference):
 )
 def test_batched_evidence_equals_the_reference_on_random_designs(k_c, b_c, f_c_d, law):
     """Checks and evidence JSON, impacts and K0 starts: the batch (with its reruns) is the reference, bit for bit."""
-    from hybridforce.studies.verify import _blocked, _impact_checks, _k0_check
+    from hybridforce.studies.evidence import blocked, impact_checks, k0_check
 
     cfg = config_from_mapping(
         {"environment": {"k_c": k_c, "b_c": b_c}, "setpoint": {"f_c_d": f_c_d}}
     )
     d = design(cfg)
-    assume(_blocked(d) is None)
-    for fn, n in ((_impact_checks, 31), (_k0_check, 21)):
+    assume(blocked(d) is None)
+    for fn, n in ((impact_checks, 31), (k0_check, 21)):
         assert _evidence_json(fn, d, n, law, False) == _evidence_json(fn, d, n, law, True)
 
 
@@ -174,19 +174,19 @@ def test_a_lane_left_to_the_batch_is_within_its_bound_of_the_scalar_run(k_c, b_c
     from hybridforce.core.laws import switching_law
     from hybridforce.simulation.batch import run_batch
     from hybridforce.simulation.exact import ExactLoop
-    from hybridforce.studies.verify import _blocked, _certified_loop, _final_uncertainty
+    from hybridforce.studies.evidence import blocked, certified_loop, final_uncertainty
 
     d = design(
         config_from_mapping({"environment": {"k_c": k_c, "b_c": b_c}, "setpoint": {"f_c_d": 5.0}})
     )
-    assume(_blocked(d) is None)
-    p = _certified_loop(d)
+    assume(blocked(d) is None)
+    p = certified_loop(d)
     x0 = np.array(
         [(0.0, v) for v in np.linspace(0.0, d.x2_star, 25)] + [(-s, 0.0) for s in (0.1, 1.0, 10.0)]
     )
     T = np.linspace(1.0, 20.0, len(x0))
     b = run_batch(p, x0, 0, law=law, t_max=T)
-    u1, u2, uf = _final_uncertainty(p, switching_law(law, p), b, T)
+    u1, u2, uf = final_uncertainty(p, switching_law(law, p), b, T)
     for i in range(len(x0)):
         run = ExactLoop.start(p, tuple(x0[i]), 0, law, "kelvin-voigt", float(T[i]), 1000, None)
         if run.termination != "t_max":

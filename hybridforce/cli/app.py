@@ -1497,7 +1497,8 @@ def verify_cmd(
     with _input_errors():
         cfg = load_config(config)
     if cfg.box is not None:
-        from hybridforce.synthesis.robust import GRID, grid_surfaces, verify_box
+        from hybridforce.studies.verify_box import verify_box
+        from hybridforce.synthesis.robust import GRID, grid_surfaces
 
         total = len(grid_surfaces(cfg.box, GRID)) + 10
         with _executor(jobs, scheduler) as ex, _closing(_progress("surfaces", total)) as advance:

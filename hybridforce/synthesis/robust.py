@@ -30,9 +30,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from hybridforce.config.load import Config
-from hybridforce.studies.executors import chunk_ranges, using
 from hybridforce.synthesis.design import (
-    Check,
     Design,
     design,
     impact_velocity_bound,
@@ -41,7 +39,17 @@ from hybridforce.synthesis.design import (
     rho_interval,
 )
 
-__all__ = ["GRID", "RobustDesign", "design_at", "grid_surfaces", "robust_design", "verify_box"]
+__all__ = [
+    "GRID",
+    "RobustCheck",
+    "RobustDesign",
+    "config_at",
+    "coverage",
+    "design_at",
+    "grid_surfaces",
+    "nominal_design",
+    "robust_design",
+]
 
 #: Surfaces per axis of the box checked (N x N).
 GRID = 5
@@ -156,7 +164,7 @@ _OBJECTIVE = (
 )
 
 
-def _at(cfg: Config, k: float, b: float, **controller) -> Config:
+def config_at(cfg: Config, k: float, b: float, **controller) -> Config:
     """The configuration of one surface of the box, with controller keys fixed."""
     env = replace(cfg.environment, k_c=k, b_c=b, k_c_range=None, b_c_range=None)
     return replace(cfg, environment=env, controller=replace(cfg.controller, **controller))
@@ -190,11 +198,11 @@ class _Attempt:
         base = {"k_f": k_f, "margin": None, "P_f": None}
         fd = cfg.setpoint.f_c_d
         rho = {s: _rho_for(s, spans[s], fd, v) for s in surfaces}
-        first = {s: design(_at(cfg, *s, **base, rho=rho[s], x1_d=ctl.x1_d)) for s in surfaces}
+        first = {s: design(config_at(cfg, *s, **base, rho=rho[s], x1_d=ctl.x1_d)) for s in surfaces}
         self.v = min(d.x2_star for d in first.values())  # what every surface certifies
         x1d_s = max(surfaces, key=lambda s: first[s].x1_d_min)
         x1_d = ctl.x1_d if ctl.x1_d is not None else ctl.x1_d_factor * first[x1d_s].x1_d_min
-        second = {s: design(_at(cfg, *s, **base, rho=rho[s], x1_d=x1_d)) for s in surfaces}
+        second = {s: design(config_at(cfg, *s, **base, rho=rho[s], x1_d=x1_d)) for s in surfaces}
         g1_s = min(surfaces, key=lambda s: second[s].gamma1_max)
         g1_hi = second[g1_s].gamma1_max
         gamma1 = ctl.gamma1 if ctl.gamma1 is not None else ctl.gamma1_position * g1_hi
@@ -218,7 +226,7 @@ class _Attempt:
             "k_p": ctl.k_p, "k_d": ctl.k_d, "k_f": k_f, "x1_d": x1_d, "gamma1": gamma1, "gamma2": gamma2,
         }  # fmt: skip
         fixed = dict(base, x1_d=x1_d, gamma1=gamma1, gamma2=gamma2)
-        self.designs = {s: design(_at(cfg, *s, **fixed, rho=rho[s])) for s in surfaces}
+        self.designs = {s: design(config_at(cfg, *s, **fixed, rho=rho[s])) for s in surfaces}
         self.ok = self.conflict is None and all(d.ok for d in self.designs.values())
         if self.conflict is None and not self.ok:
             bad = [(s, c) for s, d in self.designs.items() for c in d.checks if not c.passed]
@@ -287,7 +295,7 @@ def _shrink(box, nominal, s: float):
     )
 
 
-def _coverage(name: str, checks_by_surface: dict, cover: str | None = None) -> RobustCheck:
+def coverage(name: str, checks_by_surface: dict, cover: str | None = None) -> RobustCheck:
     """One check over the surfaces: passed everywhere?, and the worst surface.
 
     ``checks_by_surface`` maps (k_c, b_c) to that surface's checks; the worst
@@ -349,10 +357,10 @@ def robust_design(cfg: Config, n: int = GRID, progress=None) -> RobustDesign:
     ctl = cfg.controller
     k_f = ctl.k_f if ctl.k_f is not None else m * ctl.force_bandwidth**2 / nominal[0]
     if len(surfaces) == 1:  # a box of zero width: the nominal design, exactly
-        d = design(_at(cfg, *surfaces[0]))
+        d = design(config_at(cfg, *surfaces[0]))
         designs = {surfaces[0]: d}
         checks = tuple(
-            _coverage(c.name, {s: d.checks for s, d in designs.items()}) for c in d.checks
+            coverage(c.name, {s: d.checks for s, d in designs.items()}) for c in d.checks
         )
         return RobustDesign(
             box, 1, "the nominal design (a box of zero width)", d.controller_dict(), d.x2_star, checks,
@@ -371,12 +379,12 @@ def robust_design(cfg: Config, n: int = GRID, progress=None) -> RobustDesign:
         subrange = _shrink(box, nominal, lo) if lo > 0.0 else None
         if subrange is None:
             conflict += "; no sub-box around the nominal surface admits a controller either" + (
-                " (the nominal surface fails alone)" if not _nominal_design(cfg).ok else ""
+                " (the nominal surface fails alone)" if not nominal_design(cfg).ok else ""
             )
         return RobustDesign(box, n, _OBJECTIVE, None, None, (), conflict, subrange, [], cfg.source)
     names = [c.name for c in next(iter(best.designs.values())).checks]
     by_surface = {s: d.checks for s, d in best.designs.items()}
-    checks = tuple(_coverage(name, by_surface) for name in names)
+    checks = tuple(coverage(name, by_surface) for name in names)
     designs = [(k, b, d) for (k, b), d in best.designs.items()]
     return RobustDesign(
         box, n, _OBJECTIVE, best.controller, best.v, checks, None, None, designs, cfg.source
@@ -422,131 +430,15 @@ def design_at(cfg: Config, r: RobustDesign, k_c: float, b_c: float) -> Design:
         P_f=None,
     )
     if span is None:  # no certificate: the design reports the failing Q_f check
-        return design(_at(cfg, k_c, b_c, rho=None, **keys))
+        return design(config_at(cfg, k_c, b_c, rho=None, **keys))
     rho = _rho_for((k_c, b_c), span, cfg.setpoint.f_c_d, r.x2_star_worst)
-    return design(_at(cfg, k_c, b_c, rho=rho, **keys))
+    return design(config_at(cfg, k_c, b_c, rho=rho, **keys))
 
 
 def _g(x: float) -> str:
     return f"{x:.4g}"
 
 
-def _nominal_design(cfg: Config) -> Design:
+def nominal_design(cfg: Config) -> Design:
     """The design at the nominal surface (for the commands that take one surface)."""
-    return design(_at(cfg, cfg.environment.k_c, cfg.environment.b_c))
-
-
-#: Estimated cost (s) of one surface of verify_box per evidence run, for chunk sizes only.
-_SURFACE_COST = 0.5e-3
-
-
-def _surfaces(args) -> list[tuple[float, list[Check]]]:
-    """One chunk of surfaces of :func:`verify_box`: (x2*, checks) of each (a task of the executor)."""
-    from hybridforce.studies.verify import _impact_checks, _k0_check
-
-    cfg, r, fixed, surfaces, impacts, starts, t_max, tol, law = args
-    out = []
-    for k, b in surfaces:
-        d = design(_at(cfg, k, b)) if fixed else design_at(cfg, r, k, b)
-        checks = list(d.checks)
-        if d.ok:
-            checks += _impact_checks(d, impacts, t_max, tol, law)[0]
-            checks += _k0_check(d, starts, t_max, tol, law)[0]
-            if not d.robot.ideal:
-                from hybridforce.studies.robotcheck import robot_evidence
-
-                checks += robot_evidence(d, law=law, n=5)[0]
-        out.append((d.x2_star, checks))
-    return out
-
-
-def verify_box(
-    cfg: Config,
-    *,
-    n: int = GRID,
-    random: int = 10,
-    seed: int = 0,
-    impacts: int = 21,
-    starts: int = 21,
-    t_max: float = 20.0,
-    tol: float = 1e-3,
-    law: str = "hybrid",
-    progress=None,
-    executor=None,
-) -> RobustDesign:
-    """Check a controller against every surface of a box: design checks and simulation.
-
-    The controller is the file's: as given when it fixes k_f, x1_d, gamma1
-    and gamma2 (each surface then takes the default P_f rule), otherwise
-    completed by :func:`robust_design`. Every surface of the N x N grid and ``random``
-    surfaces drawn log-uniformly in the box (seeded) gets its own P_f
-    (:func:`design_at`), the checks of Section V, and the simulation checks
-    of :func:`hybridforce.studies.verify.verify` (certified impacts and starts, exact),
-    plus the robot's when the file describes one. Each check reports its
-    coverage and its worst surface.
-
-    Parameters
-    ----------
-    cfg : Config
-        A configuration with a box.
-    n : int
-        Grid surfaces per axis.
-    random : int
-        Random surfaces inside the box.
-    seed : int
-        Seed of the random surfaces.
-    impacts, starts : int
-        Impact velocities and starts simulated per surface.
-    t_max : float
-        Length of each run (s).
-    tol : float
-        Force tolerance, relative to f_c_d.
-    law : str
-        The switching law simulated.
-    progress : callable, optional
-        ``progress(done, total)`` over the surfaces, as chunks of them complete.
-    executor : Executor, optional
-        Where the chunks of surfaces go (:mod:`hybridforce.studies.executors`;
-        default: this process); the robust design itself runs here.
-
-    Returns
-    -------
-    RobustDesign
-        With the checks over every surface tried.
-    """
-    ctl = cfg.controller
-    fixed = all(getattr(ctl, k) is not None for k in ("k_f", "x1_d", "gamma1", "gamma2"))
-    if fixed:  # the file's controller, as given: each surface with the default P_f rule
-        keys = {k: getattr(ctl, k) for k in ("k_p", "k_d", "k_f", "x1_d", "gamma1", "gamma2")}
-        r = RobustDesign(
-            cfg.box, n, "the file's controller, checked on every surface (P_f by the default rule)",
-            keys, None, (), source=cfg.source,
-        )  # fmt: skip
-    else:
-        r = robust_design(cfg, n)
-        if r.controller is None:
-            return r
-    (k_lo, k_hi), (b_lo, b_hi) = r.box
-    rng = np.random.default_rng(np.random.SeedSequence([int(seed)]))
-    extra = [
-        (float(np.exp(rng.uniform(math.log(k_lo), math.log(k_hi)))), float(np.exp(rng.uniform(math.log(b_lo), math.log(b_hi)))))
-        for _ in range(random)
-    ]  # fmt: skip
-    surfaces = grid_surfaces(r.box, n) + extra
-    parts = chunk_ranges(len(surfaces), _SURFACE_COST * (impacts + starts))
-    work = [(cfg, r, fixed, surfaces[a:b], impacts, starts, t_max, tol, law) for a, b in parts]
-    with using(executor) as ex:
-        done = ex.map(_surfaces, work, progress, [b - a for a, b in parts])
-    rows: dict = {}
-    x2s = []
-    for (k, b), (x2_star, checks) in zip(surfaces, (s for chunk in done for s in chunk)):
-        if math.isfinite(x2_star):
-            x2s.append(x2_star)
-        rows[(k, b)] = checks
-    names = list(dict.fromkeys(c.name for cs in rows.values() for c in cs))
-    cover = f"grid:{len(surfaces) - random}+random:{random}"
-    out = [_coverage(name, rows, cover) for name in names]
-    return replace(
-        r, checks=tuple(out), objective=r.objective + f"; verified on {len(surfaces)} surfaces",
-        x2_star_worst=r.x2_star_worst if r.x2_star_worst is not None else min(x2s, default=None),
-    )  # fmt: skip
+    return design(config_at(cfg, cfg.environment.k_c, cfg.environment.b_c))
