@@ -11,9 +11,9 @@ from scipy.linalg import expm
 
 from hybridforce.config.load import default_config
 from hybridforce.core.closed_form import flow_state, flow_states
-from hybridforce.core.contact import contact_model
+from hybridforce.core.contact import contact_model, piece_flow
 from hybridforce.core.laws import switching_law
-from hybridforce.core.model import Flow, Guard, cs, kappa_F, kappa_P, piece_flow
+from hybridforce.core.model import Flow, Guard, cs, kappa_F, kappa_P
 from hybridforce.synthesis.design import design
 
 

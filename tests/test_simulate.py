@@ -22,8 +22,8 @@ from scipy.optimize import brentq
 
 from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint, default_config
 from hybridforce.core.closed_form import all_roots, first_up_root, flow_state
-from hybridforce.core.contact import KelvinVoigt
-from hybridforce.core.model import Flow, Guard, kappa_F, kappa_P, piece_flow
+from hybridforce.core.contact import KelvinVoigt, piece_flow
+from hybridforce.core.model import Flow, Guard, kappa_F, kappa_P
 from hybridforce.simulation.driver import simulate
 from hybridforce.simulation.engine import StopInside, enters_at_once
 from hybridforce.simulation.ivp import MAX_STEP

@@ -1562,6 +1562,7 @@ def report_cmd(
       hforce report -o table1.html --sweep configs/table1.yaml
     """
     from hybridforce import __version__
+    from hybridforce.output import figures
     from hybridforce.studies import dossier
 
     if not _have_matplotlib():
@@ -1593,6 +1594,7 @@ def report_cmd(
             config, basin_grid=60 if basin else 0, noise_runs=100 if noise else 0,
             sweep_file=sweep_file, progress=step,
         )  # fmt: skip
+        doc = figures.with_figures(doc)
     finally:
         close()
     command = "hforce " + " ".join(sys.argv[1:]) if sys.argv[1:] else "hforce report"

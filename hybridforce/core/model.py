@@ -18,7 +18,7 @@ entry.
 
 An actuator limit ``u_max`` (:class:`LoopParams`) keeps the loop piecewise
 affine: where u = clip(kappa, -u_max, u_max) is held at a limit the piece is
-m x2' = +-u_max - f_c (:func:`saturated_flow`), and the limits kappa = +-u_max
+m x2' = +-u_max - f_c (:func:`hybridforce.core.contact.saturated_flow`), and the limits kappa = +-u_max
 are lines of the piece (guards of kind ``"saturation"``; the event loop,
 :mod:`hybridforce.simulation.engine`, carries the saturation state).
 
@@ -29,12 +29,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, ClassVar
+from typing import ClassVar
 
 import numpy as np
-
-if TYPE_CHECKING:  # annotations only: contact.py imports this module
-    from hybridforce.core.contact import ContactModel
 
 # ---------------------------------------------------------------------------
 # Parameters of the closed loop
@@ -273,54 +270,6 @@ class Guard:
             and self.n2 == -other.n2
             and self.o == -other.o
         )
-
-
-def piece_flow(
-    control: AffineControl, model: ContactModel, contact: bool, mass: float = 1.0
-) -> Flow:
-    """The affine flow of the plant m x2' = u - f_c under ``control`` in a contact region.
-
-    With u = -a1 x1 - a2 x2 + af f_c + u0 and f_c = k_c x1 + b_c x2 in contact
-    (0 out of it), m x2' = -k' x1 - d' x2 + u0 with k' = a1 + (1 - af) k_c,
-    d' = a2 + (1 - af) b_c; the flow is the unit-mass one with k = k'/m,
-    d = d'/m, u = u0/m (m = 1 is the paper's plant (4), and dividing by 1 is exact).
-    """
-    if contact:
-        g = 1.0 - control.af
-        k, d = control.a1 + g * model.k_c, control.a2 + g * model.b_c
-    else:
-        k, d = control.a1, control.a2
-    if mass == 1.0:
-        return Flow(k, d, control.u0)
-    return Flow(k / mass, d / mass, control.u0 / mass)
-
-
-def saturated_flow(u: float, model: ContactModel, contact: bool, mass: float = 1.0) -> Flow:
-    """The affine flow of m x2' = u - f_c with the actuator held at its limit u = +-u_max.
-
-    In contact m x2' = -k_c x1 - b_c x2 + u, out of it m x2' = u (constant
-    acceleration, k = d = 0): both closed form.
-
-    Parameters
-    ----------
-    u : float
-        The saturated input, +u_max or -u_max (N).
-    model : ContactModel
-        The contact model (its k_c, b_c; nominal for a model that is not affine).
-    contact : bool
-        The contact region.
-    mass : float
-        The plant's mass m (N s^2/mm).
-
-    Returns
-    -------
-    Flow
-        The piece's flow.
-    """
-    k, d = (model.k_c, model.b_c) if contact else (0.0, 0.0)
-    if mass == 1.0:
-        return Flow(k, d, u)
-    return Flow(k / mass, d / mass, u / mass)
 
 
 def lyapunov_value(P: np.ndarray, x1_F: float, x1, x2):

@@ -51,9 +51,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from hybridforce.core.closed_form_arrays import TINY, LaneFlow, first_up_roots, lane_states, regime
-from hybridforce.core.contact import KelvinVoigt, Unilateral
+from hybridforce.core.contact import KelvinVoigt, Unilateral, piece_flow
 from hybridforce.core.laws import SwitchingLaw, switching_law
-from hybridforce.core.model import Flow, Guard, LoopParams, piece_flow
+from hybridforce.core.model import Flow, Guard, LoopParams
 from hybridforce.simulation.engine import StopInside, as_contact_model
 from hybridforce.simulation.exact import ExactLoop
 from hybridforce.simulation.results import Termination

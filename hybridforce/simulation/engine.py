@@ -15,7 +15,7 @@ piece the controller is affine in x and f_c, so the limits kappa = +-u_max
 are the guards ``n . x + o + c f_c = 0`` of kind ``"saturation"``
 (:meth:`~hybridforce.core.contact.ContactModel.level_guard`: lines for an affine
 contact model), and the saturated piece, m x2' = +-u_max - f_c, is affine
-too (:func:`~hybridforce.core.model.saturated_flow`): the exact method stays
+too (:func:`~hybridforce.core.contact.saturated_flow`): the exact method stays
 closed form. s is set by these events and re-decided wherever a state
 arrives (the start, a contact event, a jump), ties on a limit going the way
 the flow goes. A change of s is recorded as an event of kind ``saturate``
@@ -37,16 +37,15 @@ from functools import partial
 
 import numpy as np
 
-from hybridforce.core.contact import ContactModel, HuntCrossley, contact_model
-from hybridforce.core.laws import SwitchingLaw, switching_law
-from hybridforce.core.model import (
-    AffineControl,
-    Flow,
-    Guard,
-    lyapunov_value,
+from hybridforce.core.contact import (
+    ContactModel,
+    HuntCrossley,
+    contact_model,
     piece_flow,
     saturated_flow,
 )
+from hybridforce.core.laws import SwitchingLaw, switching_law
+from hybridforce.core.model import AffineControl, Flow, Guard, lyapunov_value
 from hybridforce.simulation.results import (
     Event,
     HybridArc,

@@ -1,15 +1,15 @@
-"""Everything a design report shows, computed once: the design, its runs, studies and figures.
+"""Everything a design report shows, computed once: the design, its runs and its studies.
 
 :func:`build` runs the studies a reviewer needs (the Fig. 7 run, and on
 request the basin map, a noise summary and the Table I comparison) and the
-verification, and renders each figure to PNG bytes. The HTML itself is
-:func:`hybridforce.output.tables.html_report`'s; this module never formats text.
+verification. It computes and never draws: the figures are
+:func:`hybridforce.output.figures.with_figures`'s, the HTML
+:func:`hybridforce.output.tables.html_report`'s.
 """
 
 from __future__ import annotations
 
 import hashlib
-import io
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,8 +34,10 @@ class Dossier:
     verify : VerifyReport
     basin, noise, sweep : list
         The studies asked for (empty when not).
+    noise_traces : tuple
+        (traces, noise-free run) for the noise figure, or None.
     figures : dict of str to bytes
-        PNG images by section name.
+        PNG images by section name, once drawn (:func:`hybridforce.output.figures.with_figures`).
     """
 
     source: str
@@ -46,17 +48,9 @@ class Dossier:
     basin: list = field(default_factory=list)
     noise: list = field(default_factory=list)
     sweep: list = field(default_factory=list)
+    noise_traces: tuple | None = None
+    noise_sigmas: tuple = ()
     figures: dict = field(default_factory=dict)
-
-
-def _png(fig) -> bytes:
-    """A matplotlib figure as PNG bytes (then closed)."""
-    import matplotlib.pyplot as plt
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return buf.getvalue()
 
 
 def _digest(path: Path | None) -> str:
@@ -96,7 +90,6 @@ def build(
     -------
     Dossier
     """
-    from hybridforce.output import plots
     from hybridforce.simulation.driver import simulate
     from hybridforce.studies.basin import basins, default_grid
     from hybridforce.studies.verify import verify
@@ -105,10 +98,8 @@ def build(
     step = progress or (lambda stage: None)
     cfg: Config = load_config(config)
     d = design(cfg)
-    figures = {}
     step("simulate")
     run = simulate(d.loop_params(), x0, 0, t_max=10.0, f_c_max=d.f_c_max)
-    figures["run"] = _png(plots.plot_simulation(run, design=d))
     step("verify")
     rep = verify(cfg, impacts=51, starts=51, with_rate_min=True)
     basin_results: list = []
@@ -116,8 +107,9 @@ def build(
         step("basin")
         grid = default_grid(d, 0, basin_grid, basin_grid)  # the contact side: columns of its own
         basin_results = basins(d, grid, ["hybrid", "disc"], 0, t_max=20.0)
-        figures["basin"] = _png(plots.plot_basin(basin_results, design=d))
     noise_results: list = []
+    traces = None
+    sigmas = ()
     if noise_runs:
         from hybridforce.studies.noise import noise_study, noise_traces
 
@@ -128,12 +120,7 @@ def build(
         noise_results = noise_study(
             p, sigmas, laws, runs=noise_runs, x0=x0, f_c_max=d.f_c_max, x2_star=d.x2_star
         )
-        traces, clean = noise_traces(p, sigmas, x0, 0, 10.0, 1000.0, 0.0, 0)
-        figures["noise"] = _png(
-            plots.plot_noise(
-                noise_results, traces, clean, design=d, sigmas=[s for s in sigmas if s > 0]
-            )
-        )
+        traces = noise_traces(p, sigmas, x0, 0, 10.0, 1000.0, 0.0, 0)
     sweep_rows: list = []
     if sweep_file is not None:
         from hybridforce.studies import sweep as sw
@@ -150,5 +137,6 @@ def build(
         sweep_rows = sw.sweep(k_cs, opts)
     return Dossier(
         source=cfg.source, digest=_digest(config), design=d, run=run, verify=rep,
-        basin=basin_results, noise=noise_results, sweep=sweep_rows, figures=figures,
+        basin=basin_results, noise=noise_results, sweep=sweep_rows,
+        noise_traces=traces, noise_sigmas=tuple(s for s in sigmas if s > 0),
     )  # fmt: skip

@@ -34,9 +34,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from hybridforce.core.contact import KelvinVoigt
+from hybridforce.core.contact import KelvinVoigt, piece_flow
 from hybridforce.core.laws import switching_law
-from hybridforce.core.model import piece_flow
 from hybridforce.simulation.batch import run_batch
 from hybridforce.simulation.driver import simulate
 from hybridforce.simulation.exact import ExactLoop

@@ -36,8 +36,8 @@ import numpy as np
 
 from hybridforce.core.closed_form import affine_states, extremes, first_up_root, flow_state
 from hybridforce.core.closed_form_arrays import TINY, first_up_roots, lane_states
-from hybridforce.core.contact import KelvinVoigt
-from hybridforce.core.model import Guard, LoopParams, kappa_F, kappa_P, lyapunov_value, piece_flow
+from hybridforce.core.contact import KelvinVoigt, piece_flow
+from hybridforce.core.model import Guard, LoopParams, kappa_F, kappa_P, lyapunov_value
 from hybridforce.core.roots import brentq, minimize_bounded
 
 __all__ = [
