@@ -18,9 +18,21 @@ and ``import hybridforce.cli`` load only what they need (tests/test_startup.py).
 import importlib as _importlib
 
 __all__ = [
-    "Config", "ControllerSpec", "Environment", "Setpoint", "default_config", "load_config",
-    "Design", "design", "ConfigError", "DesignError", "SimulationError", "UsageError",
-    "LoopParams", "SimulationResult", "simulate",
+    "Config",
+    "ConfigError",
+    "ControllerSpec",
+    "Design",
+    "DesignError",
+    "Environment",
+    "LoopParams",
+    "Setpoint",
+    "SimulationError",
+    "SimulationResult",
+    "UsageError",
+    "default_config",
+    "design",
+    "load_config",
+    "simulate",
 ]  # fmt: skip
 __version__ = "0.1.0"
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+__all__ = ["ClusterError", "ConfigError", "DesignError", "Problem", "SimulationError", "UsageError"]
+
 
 @dataclass(frozen=True)
 class Problem:

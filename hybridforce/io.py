@@ -22,6 +22,8 @@ import signal
 import stat
 import threading
 
+__all__ = ["write_bytes_atomic", "write_text_atomic", "writes_in_place"]
+
 _IN_FLIGHT: set[str] = set()
 """Temporary files being written right now; the signal handler removes them."""
 _CLEANUP_SIGNALS = tuple(

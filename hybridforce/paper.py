@@ -9,6 +9,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+__all__ = [
+    "TABLE_I",
+    "TABLE_I_CONSTANTS",
+    "WORKED_EXAMPLE",
+    "TableRow",
+    "is_worked_example",
+    "table_row",
+]
+
 #: Section VII, "Nominal case": k_c = 10 N/mm, b_c = 0.3 N s/mm, f_c_d = 5 N,
 #: k_f = 40, k_p = 2, k_d = 0.5, and the printed P_f = [a c; c b].
 WORKED_EXAMPLE = {

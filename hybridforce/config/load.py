@@ -32,13 +32,13 @@ __all__ = [
     "Plant",
     "Sensor",
     "Setpoint",
+    "SweepFile",
     "config_from_mapping",
     "config_to_mapping",
     "default_config",
     "dump_config_yaml",
     "load_config",
     "load_sweep_config",
-    "SweepFile",
 ]
 
 

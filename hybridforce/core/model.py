@@ -33,6 +33,19 @@ from typing import ClassVar
 
 import numpy as np
 
+__all__ = [
+    "AffineControl",
+    "Flow",
+    "ForceControl",
+    "Guard",
+    "LoopParams",
+    "PositionControl",
+    "cs",
+    "kappa_F",
+    "kappa_P",
+    "lyapunov_value",
+]
+
 # ---------------------------------------------------------------------------
 # Parameters of the closed loop
 

@@ -34,13 +34,13 @@ from matplotlib.patches import Patch
 from hybridforce.core.laws import LAWS
 
 __all__ = [
-    "plot_simulation",
-    "position_level_arc",
-    "plot_phase_portraits",
-    "plot_sweep",
-    "plot_noise",
     "level_set_ellipse",
     "lyapunov_ratio",
+    "plot_noise",
+    "plot_phase_portraits",
+    "plot_simulation",
+    "plot_sweep",
+    "position_level_arc",
     "save_figure",
 ]
 

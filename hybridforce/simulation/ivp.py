@@ -62,6 +62,20 @@ from hybridforce.simulation.engine import EventLoop, StopInside
 from hybridforce.simulation.exact import dense_samples
 from hybridforce.simulation.results import SimulationResult
 
+__all__ = [
+    "ATOL",
+    "MAX_SAMPLES",
+    "MAX_STEP",
+    "MAX_STEP_NONAFFINE",
+    "METHOD",
+    "MIN_SAMPLES",
+    "RTOL",
+    "SAMPLES_PER_PERIOD",
+    "SETTLING_BAND",
+    "IvpLoop",
+    "simulate_ivp",
+]
+
 METHOD = "DOP853"  # the solver class below; solve_ivp's name for it
 RTOL = 1e-10
 ATOL = 1e-12

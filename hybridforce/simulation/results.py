@@ -15,13 +15,13 @@ import numpy as np
 from hybridforce.core.model import Flow, LoopParams
 
 __all__ = [
-    "Termination",
     "Event",
     "HybridArc",
     "Metrics",
     "PendingMetrics",
     "Piece",
     "SimulationResult",
+    "Termination",
     "Verdict",
     "empty_dense",
     "termination_message",

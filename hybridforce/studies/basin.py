@@ -54,6 +54,21 @@ from hybridforce.synthesis.certify import (
     in_level_set_array,
 )
 
+__all__ = [
+    "BLOCK",
+    "CSV_COLUMNS",
+    "LAWS",
+    "RANGE_LIMIT",
+    "BasinResult",
+    "Grid",
+    "basin",
+    "basin_doc",
+    "basins",
+    "certificate_valid",
+    "default_grid",
+    "parse_range",
+]
+
 #: Estimated costs (s), for chunk sizes only: one exact start; per sample of a sampled row,
 #: its fixed part and its part per start (measured on the 2-core project machine).
 _BATCH_START_COST = 3e-6  # one start of a block on the batched engine

@@ -24,6 +24,8 @@ from hybridforce.simulation.sampled_batch import (
 )
 from hybridforce.studies.executors import chunk_ranges, using
 
+__all__ = ["CHUNK_RUNS", "NoiseResult", "cell_chunks", "noise_study", "noise_traces", "summarise"]
+
 
 @dataclass(frozen=True)
 class NoiseResult:

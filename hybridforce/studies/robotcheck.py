@@ -38,9 +38,9 @@ __all__ = [
     "RateMin",
     "RobotCase",
     "rate_min",
-    "steady_force",
     "robot_cases",
     "robot_evidence",
+    "steady_force",
 ]
 
 CHECK_ROBOT_BOUNCE = "robot: certified starts and impacts do not bounce"

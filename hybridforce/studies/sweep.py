@@ -30,6 +30,22 @@ from hybridforce.studies.frontier import (
 from hybridforce.synthesis.certify import certified_distance
 from hybridforce.synthesis.design import design
 
+__all__ = [
+    "DEVIATION_MARK",
+    "FIG8_K_C",
+    "LAWS",
+    "Row",
+    "RowSpec",
+    "SweepOptions",
+    "compute_row",
+    "compute_rows",
+    "parse_kc",
+    "row_specs",
+    "run_sweep_trajectories",
+    "series_125",
+    "sweep",
+]
+
 DEVIATION_MARK = 0.05
 
 

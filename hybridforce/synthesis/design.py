@@ -38,6 +38,29 @@ from hybridforce.synthesis.certify import (
     impact_scan,
 )
 
+__all__ = [
+    "CHECK_FINITE",
+    "CHECK_PEAK",
+    "CHECK_SWITCH",
+    "Check",
+    "Design",
+    "best_rho",
+    "beta_angle",
+    "decay_rate",
+    "design",
+    "force_loop_matrix",
+    "gamma1_max_of",
+    "impact_velocity_bound",
+    "k_f_eq12",
+    "k_f_interval",
+    "lyapunov_matrix",
+    "min_over_level_set",
+    "q_matrix",
+    "r_max_of",
+    "rho_for_x2_star",
+    "rho_interval",
+]
+
 # ---------------------------------------------------------------------------
 # Lemma 5.1
 
