@@ -25,10 +25,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from hybridforce.core.contact import ContactModel
 from hybridforce.core.model import LoopParams
-from hybridforce.simulation.engine import EventLoop, StopInside, as_contact_model
+from hybridforce.simulation.engine import EventLoop, as_contact_model
 from hybridforce.simulation.exact import ExactLoop, run_exact
+from hybridforce.simulation.options import RunOptions, run_options
 from hybridforce.simulation.results import (
     SimulationResult,
     Verdict,
@@ -38,7 +38,7 @@ from hybridforce.simulation.sampled_batch import simulate_sampled
 __all__ = ["METHODS", "simulate", "verdict"]
 
 
-def _simulate_ivp(params: LoopParams, x0=(-1.0, 0.0), q0: int = 0, **kwargs) -> SimulationResult:
+def _simulate_ivp(params: LoopParams, x0=(-1.0, 0.0), q0: int = 0, options=None, **changes):
     """:func:`hybridforce.simulation.ivp.simulate_ivp`, imported on first use.
 
     :mod:`hybridforce.simulation.ivp` imports ``scipy.integrate`` (most of the
@@ -46,7 +46,7 @@ def _simulate_ivp(params: LoopParams, x0=(-1.0, 0.0), q0: int = 0, **kwargs) -> 
     """
     from hybridforce.simulation.ivp import simulate_ivp
 
-    return simulate_ivp(params, x0, q0, **kwargs)
+    return simulate_ivp(params, x0, q0, options, **changes)
 
 
 #: Simulation methods by name: each returns a SimulationResult.
@@ -61,16 +61,10 @@ def simulate(
     params: LoopParams,
     x0: tuple[float, float] = (-1.0, 0.0),
     q0: int = 0,
+    options: RunOptions | None = None,
     *,
-    law: str = "hybrid",
-    contact: str | ContactModel = "kelvin-voigt",
-    t_max: float = 10.0,
-    j_max: int = 1000,
     method: str = "exact",
-    dense: bool = True,
-    f_c_max: float | None = None,
-    stop: StopInside | None = None,
-    **options,
+    **changes,
 ) -> SimulationResult:
     """Simulate H_cl from (x0, q0) on hybrid time.
 
@@ -82,56 +76,47 @@ def simulate(
         Initial position (mm) and velocity (mm/s).
     q0 : {0, 1}
         Initial logic state (0: position control, 1: force control).
-    law : str
-        ``hybrid`` (H_c, Section IV), ``disc`` (Section III) or ``threshold``.
-    contact : str or ContactModel
-        ``kelvin-voigt`` (eq. (5)) or ``unilateral`` by name, or a model
-        instance, e.g. :class:`~hybridforce.core.contact.HuntCrossley` (not affine:
-        ``exact`` runs it on ``ivp``). The result's ``contact`` is its name.
-    t_max : float
-        Final flow time (s).
-    j_max : int
-        Jump limit; reaching it ends the run as Zeno/chattering.
+    options : RunOptions, optional
+        How the run is made (:class:`~hybridforce.simulation.options.RunOptions`:
+        law, contact, t_max, j_max, dense, f_c_max, stop, and the sampled
+        loop's rate, sigma, sigma_x, seed and robot).
     method : str
         A key of :data:`METHODS`: ``exact`` (closed form, the default),
         ``ivp`` (scipy's DOP853, :mod:`hybridforce.simulation.ivp`) or ``sampled``
-        (a sampled controller with a zero-order hold, :mod:`hybridforce.studies.noise`;
-        options ``rate``, ``sigma``, ``sigma_x``, ``seed``).
-    dense : bool
-        Also return samples for plotting.
-    f_c_max : float, optional
-        Maximum allowed force, for the ``exceeds_f_c_max`` verdict.
-    stop : StopInside, optional
-        Early stop for verdict-only analyses.
-    **options
-        Options of the method (``sampled``: rate, sigma, sigma_x, seed).
+        (a sampled controller with a zero-order hold,
+        :mod:`hybridforce.simulation.sampled_batch`, on the robot when
+        ``options.robot`` is given). A contact model that is not affine has
+        no closed form: ``exact`` runs it on ``ivp``.
+    **changes
+        Fields of ``options`` to change, e.g. ``law="disc", t_max=20.0``.
 
     Returns
     -------
     SimulationResult
+
+    Examples
+    --------
+    >>> from hybridforce import design, load_config, simulate
+    >>> d = design(load_config(None))
+    >>> simulate(d.loop_params(), (-1.0, 0.0), law="disc").metrics.bounced
+    False
     """
-    if method == "exact" and not as_contact_model(contact, params).is_affine:
+    o = run_options(options, changes)
+    if method == "exact" and not as_contact_model(o.contact, params).is_affine:
         method = "ivp"  # no closed form: the general method, cross-checked in the tests
     try:
         run = METHODS[method]
     except KeyError:
         raise ValueError(f"unknown method {method!r}; expected one of {list(METHODS)}") from None
-    return run(
-        params, x0, q0, law=law, contact=contact, t_max=t_max, j_max=j_max, dense=dense,
-        f_c_max=f_c_max, stop=stop, **options,
-    )  # fmt: skip
+    return run(params, x0, q0, o)
 
 
 def verdict(
     params: LoopParams,
     x0: tuple[float, float],
     q0: int = 0,
-    *,
-    law: str = "hybrid",
-    contact: str | ContactModel = "kelvin-voigt",
-    t_max: float = 10.0,
-    j_max: int = 1000,
-    stop: StopInside | None = None,
+    options: RunOptions | None = None,
+    **changes,
 ) -> Verdict:
     """Run :func:`simulate` (exact) and keep only the verdict.
 
@@ -147,27 +132,24 @@ def verdict(
         Initial state (mm, mm/s).
     q0 : int
         Initial mode.
-    law : str
-        Registered law.
-    contact : str or ContactModel
-        Registered contact model, by name, or a model instance.
-    t_max : float
-        Final flow time (s).
-    j_max : int
-        Jump limit.
-    stop : StopInside, optional
-        Early stop inside a certified invariant set (ignored for a model that
-        is not affine, and with a u_max the set does not keep below).
+    options : RunOptions, optional
+        How the run is made (:class:`~hybridforce.simulation.options.RunOptions`:
+        law, contact, t_max, j_max, and ``stop``, the early stop inside a
+        certified invariant set, ignored for a model that is not affine and
+        with a u_max the set does not keep below).
+    **changes
+        Fields of ``options`` to change.
 
     Returns
     -------
     Verdict
     """
-    model = as_contact_model(contact, params)
+    o = run_options(options, changes)
+    model = as_contact_model(o.contact, params)
     loop: type[EventLoop] = ExactLoop
     if not model.is_affine:
         from hybridforce.simulation.ivp import IvpLoop  # lazy: scipy.integrate costs start-up
 
         loop = IvpLoop
-    run = loop.start(params, x0, q0, law, model, t_max, j_max, stop)
+    run = loop.start(params, x0, q0, o.law, model, o.t_max, o.j_max, o.stop)
     return Verdict(run.bounces > 0, run.bounces, run.j, (run.x1, run.x2), run.q, run.termination)

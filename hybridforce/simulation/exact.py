@@ -35,7 +35,8 @@ from hybridforce.core.closed_form import (
 )
 from hybridforce.core.contact import ContactModel
 from hybridforce.core.model import Flow, Guard, LoopParams
-from hybridforce.simulation.engine import EventLoop, StopInside
+from hybridforce.simulation.engine import EventLoop
+from hybridforce.simulation.options import RunOptions, run_options
 from hybridforce.simulation.results import SimulationResult, empty_dense
 
 __all__ = ["ExactLoop", "dense_samples", "run_exact"]
@@ -208,18 +209,12 @@ class ExactLoop(EventLoop):
 
 def run_exact(
     params: LoopParams,
-    x0: tuple[float, float],
+    x0: tuple[float, float] = (-1.0, 0.0),
     q0: int = 0,
-    *,
-    law: str = "hybrid",
-    contact: str | ContactModel = "kelvin-voigt",
-    t_max: float = 10.0,
-    j_max: int = 1000,
-    dense: bool = True,
-    f_c_max: float | None = None,
-    stop: StopInside | None = None,
+    options: RunOptions | None = None,
+    **changes,
 ) -> SimulationResult:
-    """The ``exact`` method of :func:`hybridforce.simulation.driver.simulate` (same parameters).
+    """The ``exact`` method of :func:`hybridforce.simulation.driver.simulate`.
 
     Parameters
     ----------
@@ -229,25 +224,16 @@ def run_exact(
         Initial state (mm, mm/s).
     q0 : int
         Initial mode.
-    law : str
-        Registered law.
-    contact : str or ContactModel
-        Registered contact model, by name, or a model instance; it must be
-        affine. The result's ``contact`` is its name.
-    t_max : float
-        Final flow time (s).
-    j_max : int
-        Jump limit.
-    dense : bool
-        Also return samples for plotting.
-    f_c_max : float, optional
-        Maximum allowed force.
-    stop : StopInside, optional
-        Early stop for verdict-only analyses.
+    options : RunOptions, optional
+        How the run is made (:class:`~hybridforce.simulation.options.RunOptions`);
+        the contact model must be affine. The result's ``contact`` is its name.
+    **changes
+        Fields of ``options`` to change.
 
     Returns
     -------
     SimulationResult
     """
-    run = ExactLoop.start(params, x0, q0, law, contact, t_max, j_max, stop)
-    return run.result(law, contact, dense, f_c_max)
+    o = run_options(options, changes)
+    run = ExactLoop.start(params, x0, q0, o.law, o.contact, o.t_max, o.j_max, o.stop)
+    return run.result(o.law, o.contact, o.dense, o.f_c_max)

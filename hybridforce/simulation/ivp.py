@@ -56,10 +56,10 @@ import numpy as np
 from scipy.integrate import DOP853, OdeSolution
 from scipy.optimize import brentq, minimize_scalar
 
-from hybridforce.core.contact import ContactModel
 from hybridforce.core.model import Flow, Guard, LoopParams
-from hybridforce.simulation.engine import EventLoop, StopInside
+from hybridforce.simulation.engine import EventLoop
 from hybridforce.simulation.exact import dense_samples
+from hybridforce.simulation.options import RunOptions, run_options
 from hybridforce.simulation.results import SimulationResult
 
 __all__ = [
@@ -92,14 +92,8 @@ def simulate_ivp(
     params: LoopParams,
     x0: tuple[float, float] = (-1.0, 0.0),
     q0: int = 0,
-    *,
-    law: str = "hybrid",
-    contact: str | ContactModel = "kelvin-voigt",
-    t_max: float = 10.0,
-    j_max: int = 1000,
-    dense: bool = True,
-    f_c_max: float | None = None,
-    stop: StopInside | None = None,
+    options: RunOptions | None = None,
+    **changes,
 ) -> SimulationResult:
     """Simulate H_cl from (x0, q0) with scipy's DOP853 and guards tested on its dense output.
 
@@ -119,28 +113,18 @@ def simulate_ivp(
         Initial position (mm) and velocity (mm/s).
     q0 : {0, 1}
         Initial logic state.
-    law : str
-        Switching law, by name (:mod:`hybridforce.core.laws`).
-    contact : str or ContactModel
-        Contact model, by name or as an instance (:mod:`hybridforce.core.contact`;
-        any model, affine or not). The result's ``contact`` is its name.
-    t_max : float
-        Final flow time (s).
-    j_max : int
-        Jump limit (Zeno or chattering).
-    dense : bool
-        Also return samples for plotting.
-    f_c_max : float, optional
-        Maximum allowed force (N), for the ``exceeds_f_c_max`` verdict.
-    stop : StopInside, optional
-        Early stop for verdict-only analyses.
+    options : RunOptions, optional
+        How the run is made (:class:`~hybridforce.simulation.options.RunOptions`).
+    **changes
+        Fields of ``options`` to change.
 
     Returns
     -------
     SimulationResult
     """
-    run = IvpLoop.start(params, x0, q0, law, contact, t_max, j_max, stop)
-    return run.result(law, contact, dense, f_c_max)
+    o = run_options(options, changes)
+    run = IvpLoop.start(params, x0, q0, o.law, o.contact, o.t_max, o.j_max, o.stop)
+    return run.result(o.law, o.contact, o.dense, o.f_c_max)
 
 
 def _root(fun, a: float, b: float) -> float:

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -43,6 +43,7 @@ from hybridforce.core.contact import ContactModel, contact_model
 from hybridforce.core.laws import switching_law
 from hybridforce.core.model import Flow, LoopParams
 from hybridforce.core.robot import Robot
+from hybridforce.simulation.options import RunOptions, run_options
 from hybridforce.simulation.results import (
     Event,
     HybridArc,
@@ -427,20 +428,8 @@ def run_robot(
     robot: Robot,
     x0: tuple[float, float],
     q0: int = 0,
-    *,
-    law: str = "hybrid",
-    model: ContactModel | None = None,
-    t_max: float = 10.0,
-    j_max: int = 1000,
-    sigma: float = 0.0,
-    sigma_x: float = 0.0,
-    seed: int = 0,
-    record: bool = True,
-    f_c_max: float | None = None,
-    stop_settled: tuple[float, float, float] | None = None,
-    stop_on_bounce: bool = False,
-    record_from: float = 0.0,
-    fast: bool = True,
+    options: RunOptions | None = None,
+    **changes,
 ) -> RobotRun:
     """Run the robot's sampled loop from (x0, q0) for t_max seconds.
 
@@ -455,33 +444,16 @@ def run_robot(
         Initial state (mm, mm/s).
     q0 : int
         Initial mode.
-    law : str
-        A registered switching law; it decides on the measured values.
-    model : ContactModel, optional
-        The true surface; default Kelvin-Voigt with p's k_c, b_c.
-    t_max : float
-        Run length (s).
-    j_max : int
-        Switch limit: the run stops at its ``j_max``-th switch.
-    sigma, sigma_x : float
-        Standard deviations of force (N) and position (mm) noise.
-    seed : int
-        Noise seed.
-    record : bool
-        Keep the samples (for plots and results).
-    f_c_max : float, optional
-        Maximum allowed force (sets the stiffness resolved on non-affine contact).
-    stop_settled : (float, float, float), optional
-        (f, band, window): stop (termination ``settled``) once the run has been
-        in force control, in contact, with |f_c - f| <= band at every sample
-        for ``window`` seconds (and at least 50 samples).
-    stop_on_bounce : bool
-        Stop (termination ``bounced``) at the first bounce.
-    record_from : float
-        With ``record``, keep only the samples from this time on (s).
-    fast : bool
-        Take many samples at once while nothing can change (noise-free,
-        affine contact; :class:`_Block`); the same run to rounding.
+    options : RunOptions, optional
+        How the run is made (:class:`~hybridforce.simulation.options.RunOptions`):
+        the law (it decides on the measured values), the true surface
+        (``contact``: a model instance, else the robot's own), t_max, j_max
+        (the run stops at its ``j_max``-th switch), the noise (sigma, sigma_x,
+        seed), f_c_max (it sets the stiffness resolved on non-affine contact),
+        and the robot loop's own fields (record, record_from, stop_settled,
+        stop_on_bounce, fast).
+    **changes
+        Fields of ``options`` to change.
 
     Returns
     -------
@@ -492,6 +464,11 @@ def run_robot(
     ValueError
         Without a rate.
     """
+    o = run_options(options, changes)
+    law, t_max, j_max, seed, f_c_max = o.law, o.t_max, o.j_max, o.seed, o.f_c_max
+    sigma, sigma_x, record, record_from = o.sigma, o.sigma_x, o.record, o.record_from
+    stop_settled, stop_on_bounce, fast = o.stop_settled, o.stop_on_bounce, o.fast
+    model = o.contact if isinstance(o.contact, ContactModel) else None
     if robot.rate is None:
         raise ValueError("the sampled loop needs robot.rate (Hz)")
     rate = float(robot.rate)
@@ -694,14 +671,8 @@ def simulate_robot(
     robot: Robot,
     x0: tuple[float, float],
     q0: int = 0,
-    *,
-    law: str = "hybrid",
-    t_max: float = 10.0,
-    j_max: int = 1000,
-    f_c_max: float | None = None,
-    sigma: float = 0.0,
-    sigma_x: float = 0.0,
-    seed: int = 0,
+    options: RunOptions | None = None,
+    **changes,
 ) -> SimulationResult:
     """One run of the robot's loop as a :class:`~hybridforce.simulation.results.SimulationResult`.
 
@@ -718,27 +689,19 @@ def simulate_robot(
         Initial state (mm, mm/s).
     q0 : int
         Initial mode.
-    law : str
-        A registered law.
-    t_max : float
-        Run length (s).
-    j_max : int
-        Switch limit.
-    f_c_max : float, optional
-        Maximum allowed force.
-    sigma, sigma_x : float
-        Force (N) and position (mm) noise.
-    seed : int
-        Noise seed.
+    options : RunOptions, optional
+        How the run is made (:func:`run_robot`'s options).
+    **changes
+        Fields of ``options`` to change.
 
     Returns
     -------
     SimulationResult
     """
-    r = run_robot(
-        params, robot, x0, q0, law=law, t_max=t_max, j_max=j_max, sigma=sigma, sigma_x=sigma_x,
-        seed=seed, f_c_max=f_c_max,
-    )  # fmt: skip
+    o = run_options(options, changes)
+    law, t_max, j_max, f_c_max = o.law, o.t_max, o.j_max, o.f_c_max
+    sigma, sigma_x, seed = o.sigma, o.sigma_x, o.seed
+    r = run_robot(params, robot, x0, q0, replace(o, record=True, record_from=0.0))
     # dense output: the samples, and the exact crossings between them
     t, X, Q, F = r.t, r.x, r.q, r.f_true
     cross = [e for e in r.events if e.kind != "jump"]

@@ -20,7 +20,7 @@ of many such runs is :mod:`hybridforce.studies.noise`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -28,6 +28,7 @@ from hybridforce.core.closed_form import affine_states
 from hybridforce.core.laws import LAWS, switching_law
 from hybridforce.core.model import LoopParams
 from hybridforce.core.robot import Robot
+from hybridforce.simulation.options import RunOptions, run_options
 from hybridforce.simulation.results import (
     Event,
     HybridArc,
@@ -381,22 +382,11 @@ def _run_sampled(
 
 def simulate_sampled(
     params: LoopParams,
-    x0,
+    x0: tuple[float, float] = (-1.0, 0.0),
     q0: int = 0,
-    *,
-    law: str = "hybrid",
-    contact: str = "kelvin-voigt",
-    t_max: float = 10.0,
-    j_max: int = 1000,
-    dense: bool = True,
-    f_c_max: float | None = None,
-    stop=None,
-    rate: float = 1000.0,
-    sigma: float = 0.0,
-    sigma_x: float = 0.0,
-    seed: int = 0,
-    robot=None,
-):
+    options: RunOptions | None = None,
+    **changes,
+) -> SimulationResult:
     """The ``sampled`` method of :func:`hybridforce.simulation.driver.simulate`: one run of the robot's loop.
 
     A thin adapter to :func:`hybridforce.simulation.robot_loop.simulate_robot`: without a
@@ -410,43 +400,28 @@ def simulate_sampled(
         Initial state (mm, mm/s).
     q0 : int
         Initial mode.
-    law : str
-        A registered law.
-    contact : str
-        A contact model name (used when ``robot`` is not given).
-    t_max : float
-        Final time (s).
-    j_max : int
-        Switch limit.
-    dense : bool
-        Ignored: the samples are the dense output.
-    f_c_max : float, optional
-        Maximum allowed force.
-    stop : None
-        Not supported (the sampled loop has no early stop).
-    rate : float
-        Controller rate (Hz), zero-order hold.
-    sigma, sigma_x : float
-        Force (N) and position (mm) noise.
-    seed : int
-        Noise seed.
-    robot : Robot, optional
-        The robot (mass, delay, filter, bias, u_max, contact); its rate wins over ``rate``.
+    options : RunOptions, optional
+        How the run is made (:class:`~hybridforce.simulation.options.RunOptions`):
+        without ``robot`` it is the paper's loop (the loop's mass and u_max)
+        sampled at ``rate`` on ``contact``; a robot's own rate wins over
+        ``rate``. ``dense`` is ignored (the samples are the dense output) and
+        ``stop`` is not supported (the sampled loop has no early stop).
+    **changes
+        Fields of ``options`` to change.
 
     Returns
     -------
     SimulationResult
     """
 
+    o = run_options(options, changes)
+    robot = o.robot
     if robot is None:
-        name = contact if isinstance(contact, str) else contact.name
-        robot = Robot(mass=params.mass, rate=float(rate), u_max=params.u_max, contact=name)
+        name = o.contact if isinstance(o.contact, str) else o.contact.name
+        robot = Robot(mass=params.mass, rate=float(o.rate), u_max=params.u_max, contact=name)
     elif robot.rate is None:
-        robot = robot.at_rate(rate)
-    return simulate_robot(
-        params, robot, x0, q0, law=law, t_max=t_max, j_max=j_max, f_c_max=f_c_max,
-        sigma=sigma, sigma_x=sigma_x, seed=seed,
-    )  # fmt: skip
+        robot = robot.at_rate(o.rate)
+    return simulate_robot(params, robot, x0, q0, replace(o, contact="kelvin-voigt"))
 
 
 def sampled_result(
