@@ -74,7 +74,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 
 from hybridforce import paper  # noqa: E402
-from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint  # noqa: E402
+from hybridforce.config.model import Config, ControllerSpec, Environment, Setpoint  # noqa: E402
 from hybridforce.simulation.driver import simulate  # noqa: E402
 from hybridforce.studies.frontier import (  # noqa: E402
     bounce_runs,

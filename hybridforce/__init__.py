@@ -26,8 +26,8 @@ __version__ = "0.1.0"
 
 #: public name -> the module that defines it
 _LAZY = {
-    "Config": "config.load", "ControllerSpec": "config.load", "Environment": "config.load",
-    "Setpoint": "config.load", "default_config": "config.load", "load_config": "config.load",
+    "Config": "config.model", "ControllerSpec": "config.model", "Environment": "config.model",
+    "Setpoint": "config.model", "default_config": "config.model", "load_config": "config.load",
     "Design": "synthesis.design", "design": "synthesis.design",
     "ConfigError": "errors", "DesignError": "errors", "SimulationError": "errors",
     "UsageError": "errors",

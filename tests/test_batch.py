@@ -33,7 +33,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hybridforce.config.load import Config, ControllerSpec, Environment, Plant, Setpoint
+from hybridforce.config.model import Config, ControllerSpec, Environment, Plant, Setpoint
 from hybridforce.core.laws import law_names
 from hybridforce.core.model import Flow, Guard
 from hybridforce.simulation.batch import (

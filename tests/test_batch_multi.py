@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hybridforce import paper
-from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint
+from hybridforce.config.model import Config, ControllerSpec, Environment, Setpoint
 from hybridforce.core.contact import KelvinVoigt
 from hybridforce.core.laws import law_names
 from hybridforce.simulation.batch import TERMINATIONS, run_batch

@@ -19,7 +19,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hybridforce.config.load import ConfigError, config_from_mapping
+from hybridforce.config.load import config_from_mapping
+from hybridforce.errors import ConfigError
 from hybridforce.simulation.driver import simulate
 from hybridforce.studies.verify import CHECK_K0, verify
 from hybridforce.synthesis.certify import (

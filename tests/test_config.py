@@ -1,4 +1,4 @@
-"""Tests of hybridforce.config.load: the YAML loader, its messages, and atomic writes.
+"""Tests of hybridforce.config: the YAML loader, its messages, and atomic writes.
 
 Each ``tests/data/bad_*.yaml`` starts with one ``# expect: <message>`` line per
 problem the loader must report, in order, written as ``str(Problem)`` without
@@ -18,16 +18,16 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hybridforce.config import load as config_module
+from hybridforce.config import model
+from hybridforce.config import schema as config_schema
 from hybridforce.config.load import (
-    SUPPORTED_RANGES,
-    Config,
-    ControllerSpec,
     config_from_mapping,
     config_to_mapping,
-    default_config,
     dump_config_yaml,
     load_config,
 )
+from hybridforce.config.model import Config, ControllerSpec, default_config
+from hybridforce.config.schema import SUPPORTED_RANGES
 from hybridforce.core.laws import LAWS
 from hybridforce.errors import ConfigError, Problem
 from hybridforce.io import write_text_atomic
@@ -493,15 +493,13 @@ def test_paper_example_matches_the_defaults() -> None:
 
 
 def test_schema_covers_every_dataclass_field() -> None:
-    schema = {s.name: [k.name for k in s.keys] for s in config_module._SECTIONS}
+    schema = {s.name: [k.name for k in s.keys] for s in config_schema.SECTIONS}
     assert schema == {
         # k_c_range and b_c_range hold the ranges that k_c and b_c may be given as
         "environment": [
-            f.name
-            for f in dataclasses.fields(config_module.Environment)
-            if not f.name.endswith("_range")
+            f.name for f in dataclasses.fields(model.Environment) if not f.name.endswith("_range")
         ],
-        "setpoint": [f.name for f in dataclasses.fields(config_module.Setpoint)],
+        "setpoint": [f.name for f in dataclasses.fields(model.Setpoint)],
         # law_params holds the switching laws' own keys, which follow the dataclass fields
         # law_params holds the switching laws' own keys; the robot's controller keys come last
         "controller": [
@@ -511,9 +509,9 @@ def test_schema_covers_every_dataclass_field() -> None:
         ]
         + [p.name for law in LAWS.values() for p in law.params]
         + ["rate", "delay", "delay_samples"],
-        "plant": [f.name for f in dataclasses.fields(config_module.Plant)],
-        "sensor": [f.name for f in dataclasses.fields(config_module.Sensor)],
-        "actuator": [f.name for f in dataclasses.fields(config_module.Actuator)],
+        "plant": [f.name for f in dataclasses.fields(model.Plant)],
+        "sensor": [f.name for f in dataclasses.fields(model.Sensor)],
+        "actuator": [f.name for f in dataclasses.fields(model.Actuator)],
     }
 
 
@@ -725,14 +723,14 @@ def test_failure_before_the_rename_leaves_the_old_file(
 
 
 def test_shipped_sweep_file_loads() -> None:
-    from hybridforce.config.load import load_sweep_config
+    from hybridforce.config.sweep_file import load_sweep_config
 
     spec = load_sweep_config(CONFIGS / "table1.yaml")
     assert spec["k_c"] == [1.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0]  # Table I's rows
 
 
 def test_sweep_file_problems_are_all_reported(tmp_path: Path) -> None:
-    from hybridforce.config.load import load_sweep_config
+    from hybridforce.config.sweep_file import load_sweep_config
 
     f = tmp_path / "s.yaml"
     f.write_text("sweep:\n  k_c: [1, -5]\n  b_cc: 0.3\n  contact: rubber\n")

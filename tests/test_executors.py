@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from hybridforce.config.load import default_config
+from hybridforce.config.model import default_config
 from hybridforce.studies.executors import Pool, Serial, chunk_ranges, make_executor
 from hybridforce.studies.noise import (
     CHUNK_RUNS,

@@ -20,7 +20,8 @@ pytest.importorskip("matplotlib")
 from layout_check import assert_clean_layout, layout_problems  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from hybridforce.config.load import default_config, load_config  # noqa: E402
+from hybridforce.config.load import load_config  # noqa: E402
+from hybridforce.config.model import default_config  # noqa: E402
 from hybridforce.output.plots import (  # noqa: E402
     plot_basin,
     plot_frontiers,

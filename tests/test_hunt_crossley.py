@@ -17,7 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_saturation import reference_run
 
-from hybridforce.config.load import default_config
+from hybridforce.config.model import default_config
 from hybridforce.core.contact import (
     CONTACT_MODELS,
     ForceGuard,

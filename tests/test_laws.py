@@ -16,7 +16,8 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from hybridforce.cli.app import app
-from hybridforce.config.load import config_from_mapping, default_config
+from hybridforce.config.load import config_from_mapping
+from hybridforce.config.model import default_config
 from hybridforce.core.laws import LAWS, PositionHysteresis, switching_law
 from hybridforce.simulation.driver import simulate
 from hybridforce.studies.noise import noise_study

@@ -34,7 +34,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hybridforce.config.load import config_from_mapping, default_config
+from hybridforce.config.load import config_from_mapping
+from hybridforce.config.model import default_config
 from hybridforce.core.robot import Robot, SensorFilter
 from hybridforce.simulation.driver import simulate
 from hybridforce.simulation.robot_loop import run_robot

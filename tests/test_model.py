@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from hybridforce.config.load import default_config
+from hybridforce.config.model import default_config
 from hybridforce.core.contact import contact_model
 from hybridforce.core.laws import switching_law
 from hybridforce.core.model import Flow, Guard, cs, kappa_F, kappa_P, piece_flow

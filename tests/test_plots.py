@@ -12,7 +12,7 @@ pytest.importorskip("matplotlib")
 
 from matplotlib.figure import Figure  # noqa: E402
 
-from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint, default_config  # noqa: E402
+from hybridforce.config.model import Config, ControllerSpec, Environment, Setpoint, default_config  # noqa: E402
 from hybridforce.output.plots import (  # noqa: E402
     level_set_ellipse,
     plot_noise,

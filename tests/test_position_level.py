@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hybridforce.config.load import default_config
+from hybridforce.config.model import default_config
 from hybridforce.simulation.driver import simulate
 from hybridforce.synthesis.certify import position_level, position_lyapunov_value, start_outside
 from hybridforce.synthesis.design import design

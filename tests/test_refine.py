@@ -18,7 +18,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from hybridforce import paper
-from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint
+from hybridforce.config.model import Config, ControllerSpec, Environment, Setpoint
 from hybridforce.core.contact import HuntCrossley
 from hybridforce.core.model import Flow, Guard
 from hybridforce.simulation.exact import flow_states, guard_critical

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybridforce.config.load import config_from_mapping, default_config
+from hybridforce.config.load import config_from_mapping
+from hybridforce.config.model import default_config
 from hybridforce.core.robot import Robot, SensorFilter
 from hybridforce.simulation.robot_loop import run_robot
 from hybridforce.studies.basin import Grid, basin

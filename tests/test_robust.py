@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from hybridforce.cli.app import app
-from hybridforce.config.load import config_from_mapping, default_config
+from hybridforce.config.load import config_from_mapping
+from hybridforce.config.model import default_config
 from hybridforce.errors import ConfigError
 from hybridforce.simulation.driver import simulate
 from hybridforce.synthesis.design import design

@@ -19,7 +19,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from hybridforce.config.load import default_config
+from hybridforce.config.model import default_config
 from hybridforce.core.contact import KelvinVoigt
 from hybridforce.simulation.driver import simulate
 from hybridforce.simulation.exact import ExactLoop, flow_states

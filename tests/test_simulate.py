@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 from scipy.linalg import expm
 from scipy.optimize import brentq
 
-from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint, default_config
+from hybridforce.config.model import Config, ControllerSpec, Environment, Setpoint, default_config
 from hybridforce.core.contact import KelvinVoigt
 from hybridforce.core.model import Flow, Guard, kappa_F, kappa_P, piece_flow
 from hybridforce.simulation.driver import (

@@ -22,7 +22,7 @@ import pytest
 from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
-from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint
+from hybridforce.config.model import Config, ControllerSpec, Environment, Setpoint
 from hybridforce.core.contact import contact_model
 from hybridforce.core.model import Flow, Guard
 from hybridforce.simulation.driver import simulate, verdict

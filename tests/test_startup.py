@@ -113,7 +113,7 @@ def test_ivp_method_still_dispatches_to_the_reference_module() -> None:
         "import sys\n"
         "from hybridforce.simulation.driver import METHODS, simulate\n"
         "from hybridforce.synthesis.design import design\n"
-        "from hybridforce.config.load import default_config\n"
+        "from hybridforce.config.model import default_config\n"
         "assert 'hybridforce.simulation.ivp' not in sys.modules\n"
         "p = design(default_config()).loop_params()\n"
         "r = simulate(p, (-1.0, 0.0), t_max=2.0, method='ivp', dense=False)\n"

@@ -31,7 +31,7 @@ if TYPE_CHECKING:
 class _OnFirstUse:
     """A module imported on first attribute access: ``hforce --version`` needs none of it.
 
-    :mod:`hybridforce.output.tables` (its tables, json, csv) and :mod:`hybridforce.config.load`
+    :mod:`hybridforce.output.tables` (its tables, json, csv) and :mod:`hybridforce.config`
     are for the commands' bodies; importing them with this module would add to
     every start-up (tests/test_startup.py, ``benchmarks/run.py --startup``).
     """
@@ -44,11 +44,11 @@ class _OnFirstUse:
 
 
 report = _OnFirstUse("hybridforce.output.tables")
-_config = _OnFirstUse("hybridforce.config.load")
+_config = _OnFirstUse("hybridforce.config")
 
 
 def load_config(*args, **kwargs):
-    """:func:`hybridforce.config.load.load_config`, importing the module on first use."""
+    """:func:`hybridforce.config.load.load_config`, importing the package on first use."""
     return _config.load_config(*args, **kwargs)
 
 
@@ -533,7 +533,7 @@ def _in_range(value: float, bounds: tuple[float, float], flag: str, unit: str = 
 
 def _sweep_range(key: str) -> tuple[float, float]:
     """The supported range of a sweep number (the same as in a sweep file)."""
-    from hybridforce.config.load import SWEEP_RANGES
+    from hybridforce.config.schema import SWEEP_RANGES
 
     return SWEEP_RANGES[key]
 
@@ -1158,7 +1158,7 @@ def sweep_cmd(
       hforce sweep configs/table1.yaml --markdown table1.md
       hforce design -o d.yaml && hforce sweep --kc 1..500 --design d.yaml  # one controller
     """
-    from hybridforce.config.load import SweepFile, load_sweep_config
+    from hybridforce.config.sweep_file import SweepFile, load_sweep_config
     from hybridforce.studies import sweep as sw
 
     _outputs(("--csv", csv_file), ("--markdown", md_file), ("--plot", plot_file))
@@ -1571,7 +1571,7 @@ def report_cmd(
     with _input_errors():
         load_config(config)
         if sweep_file is not None:
-            from hybridforce.config.load import load_sweep_config
+            from hybridforce.config.sweep_file import load_sweep_config
 
             load_sweep_config(sweep_file)
     stages = (

@@ -13,7 +13,9 @@ import io
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hybridforce.config.load import Config, load_config, load_sweep_config
+from hybridforce.config.load import load_config
+from hybridforce.config.model import Config
+from hybridforce.config.sweep_file import load_sweep_config
 
 __all__ = ["Dossier", "build"]
 

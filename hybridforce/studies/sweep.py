@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hybridforce import paper
-from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint
+from hybridforce.config.model import Config, ControllerSpec, Environment, Setpoint
 from hybridforce.studies.executors import chunk_ranges, using
 from hybridforce.studies.frontier import (
     bounce_runs,

@@ -53,7 +53,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from hybridforce.config.load import Config
+from hybridforce.config.model import Config
 from hybridforce.core.contact import KelvinVoigt
 from hybridforce.simulation.batch import TERMINATIONS
 from hybridforce.studies.executors import chunk_ranges, using

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from hybridforce.config.load import Config, ControllerSpec
+from hybridforce.config.model import Config, ControllerSpec
 from hybridforce.core.laws import LAWS
 from hybridforce.core.model import LoopParams
 from hybridforce.core.robot import Robot

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from hybridforce.config.load import Config
+from hybridforce.config.model import Config
 from hybridforce.studies.executors import chunk_ranges, using
 from hybridforce.synthesis.design import (
     Check,
