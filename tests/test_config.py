@@ -515,6 +515,17 @@ def test_schema_covers_every_dataclass_field() -> None:
     }
 
 
+def test_contact_names_are_the_registry_in_the_order_messages_print() -> None:
+    from hybridforce.core.contact import CONTACT_MODELS
+
+    assert config_schema.CONTACT_NAMES == tuple(CONTACT_MODELS)
+    data = {**MINIMAL, "environment": {"k_c": 10, "b_c": 0.3, "model": "hunt"}}
+    with pytest.raises(ConfigError) as info:
+        config_from_mapping(data)
+    [problem] = info.value.problems
+    assert problem.expected == "one of kelvin-voigt, unilateral, hunt-crossley"
+
+
 # --------------------------------------------------------------------------
 # config_to_mapping, dump_config_yaml: round trips
 # --------------------------------------------------------------------------

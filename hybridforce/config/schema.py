@@ -40,8 +40,8 @@ __all__ = [
     "Section",
 ]
 
-#: Contact models a file may name (hybridforce.core.contact.CONTACT_MODELS; hunt-crossley is non-affine).
-CONTACT_NAMES = ("kelvin-voigt", "unilateral", "hunt-crossley")
+#: Contact models a file may name, in registry order (:data:`hybridforce.core.contact.CONTACT_MODELS`).
+CONTACT_NAMES: tuple[str, ...] = tuple(CONTACT_MODELS)
 
 
 # --------------------------------------------------------------------------
