@@ -6,7 +6,9 @@ The package is layered, each module importing only those above it here:
 * :mod:`~hybridforce.config.schema`: every key, its unit, range and meaning;
 * :mod:`~hybridforce.config.checks`: the checks of a parsed file;
 * :mod:`~hybridforce.config.load`: reading (and writing) input files;
-* :mod:`~hybridforce.config.sweep_file`: sweep files (``hforce sweep CONFIG``).
+* :mod:`~hybridforce.config.sweep_file`: sweep files (``hforce sweep CONFIG``);
+* :mod:`~hybridforce.config.reference`: docs/configuration.md from the schema
+  (``python -m hybridforce.config.reference``; not imported here).
 """
 
 from hybridforce.config.load import (

@@ -2,9 +2,9 @@
 
 This table is the single description of the keys. The checks
 (:mod:`hybridforce.config.checks`) read their admissible values from it, the
-writer (:func:`hybridforce.config.load.dump_config_yaml`) its unit comments.
-Each key also carries its unit, its default and its meaning, for the
-reference documentation.
+writer (:func:`hybridforce.config.load.dump_config_yaml`) its unit comments,
+and :mod:`hybridforce.config.reference` the key tables of
+``docs/configuration.md``.
 
 Units are the paper's: mm, s, N; mass in N s^2/mm (1 kg = 0.001).
 """
@@ -165,7 +165,7 @@ class Key:
         Whether the file must give it.
     unit : str
         Its unit ("" for a pure number or a name).
-    default : str
+    default : str or float
         Its default as docs/configuration.md states it, when the dataclass's own
         default (None) does not say it; "" takes the dataclass's default.
     meaning : str
@@ -177,7 +177,7 @@ class Key:
     doc: str
     required: bool = False
     unit: str = ""
-    default: str = ""
+    default: str | float = ""
     meaning: str = ""
 
 
@@ -224,7 +224,7 @@ def _law_key(law, p) -> Key:
     )
 
 
-_CONTACTS = "; ".join(f"`{name}`: {cls.summary}" for name, cls in CONTACT_MODELS.items())
+_CONTACTS = "; ".join(f"`{name}` — {cls.summary}" for name, cls in CONTACT_MODELS.items())
 
 SECTIONS: tuple[Section, ...] = (
     Section(
@@ -269,7 +269,7 @@ SECTIONS: tuple[Section, ...] = (
                 "n",
                 _HC_N,
                 "Hunt-Crossley exponent (default 1.5)",
-                default=f"{HC_N:g}",
+                default=HC_N,
                 meaning="Hunt–Crossley exponent; needs `model: hunt-crossley`",
             ),
             Key(
@@ -277,10 +277,10 @@ SECTIONS: tuple[Section, ...] = (
                 _HC_ALPHA,
                 "s/mm, Hunt-Crossley restitution factor (default 2e-4)",
                 unit="s/mm",
-                default=f"{HC_ALPHA:g} (RigidBodyDynamics.jl's 0.2 s/m)",
+                default=HC_ALPHA,
                 meaning="Hunt–Crossley restitution factor: f_c = max(0, k x1ⁿ (1 + 1.5 α x2)), "
-                "λ = 1.5 α k, restitution e ≈ 1 − α v (Marhefka and Orin); "
-                "needs `model: hunt-crossley`",
+                "λ = 1.5 α k, restitution e ≈ 1 − α v (Marhefka and Orin); the default is "
+                "RigidBodyDynamics.jl's 0.2 s/m; needs `model: hunt-crossley`",
             ),
         ),
         required=True,
@@ -563,7 +563,7 @@ SWEEP_K_C = Key(
     _STIFFNESS,
     "N/mm, the rows' stiffnesses",
     unit="N/mm",
-    default="Table I's eight rows",
+    default="Table I's rows",
     meaning='the rows\' stiffnesses: a list, or a range `"A..B"` (the 1-2-5 series in it, '
     "or `points` log-spaced values)",
 )
