@@ -529,7 +529,7 @@ LAW_KEYS = frozenset(p.name for law in LAWS.values() for p in law.params)
 #: Keys that accept a range [lo, hi] as well as a number (a box of surfaces, robust design).
 RANGE_KEYS = frozenset({"environment.k_c", "environment.b_c"})
 
-#: Supported range of every numeric key of the input file, by dotted key (README, "supported").
+#: Supported range of every numeric key of the input file, by dotted key (docs/configuration.md).
 SUPPORTED_RANGES: dict[str, tuple[float, float]] = {
     f"{section.name}.{key.name}": (key.kind.low, key.kind.high)
     for section in SECTIONS

@@ -43,7 +43,7 @@ class SweepFile:
     points : int or None
         With a range, this many log-spaced values instead of the 1-2-5 series.
     b_c, f_c_d, k_p, k_d, force_bandwidth, search_range, t_max : float or None
-        The row parameters and the frontier search (units as in README).
+        The row parameters and the frontier search (units as in docs/configuration.md).
     contact, bounce : str or None
         Contact model and bounce definition of the frontier runs.
     """
