@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from hybridforce.config.load import default_config
+from hybridforce.config.model import default_config
 from hybridforce.core.closed_form import flow_state, flow_states
 from hybridforce.core.contact import contact_model, piece_flow
 from hybridforce.core.laws import switching_law

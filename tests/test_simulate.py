@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 from scipy.linalg import expm
 from scipy.optimize import brentq
 
-from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint, default_config
+from hybridforce.config.model import Config, ControllerSpec, Environment, Setpoint, default_config
 from hybridforce.core.closed_form import all_roots, first_up_root, flow_state
 from hybridforce.core.contact import KelvinVoigt, piece_flow
 from hybridforce.core.model import Flow, Guard, kappa_F, kappa_P

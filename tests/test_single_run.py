@@ -22,7 +22,7 @@ import pytest
 from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
-from hybridforce.config.load import Config, ControllerSpec, Environment, Setpoint
+from hybridforce.config.model import Config, ControllerSpec, Environment, Setpoint
 from hybridforce.core.closed_form import (
     _brent,
     _Scalar,

@@ -52,7 +52,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hybridforce.config.load import Config
+from hybridforce.config.model import Config
 from hybridforce.studies.evidence import CHECK_IMPACT, CHECK_K0, blocked, impact_checks, k0_check
 from hybridforce.synthesis.design import CHECK_SWITCH, Check, Design, design
 

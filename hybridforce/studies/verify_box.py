@@ -15,7 +15,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from hybridforce.config.load import Config
+from hybridforce.config.model import Config
 from hybridforce.studies.evidence import impact_checks, k0_check
 from hybridforce.studies.executors import chunk_ranges, using
 from hybridforce.studies.robotcheck import robot_evidence
