@@ -1,3 +1,7 @@
+# Ported from SciPy, statement for statement: brentq (scipy/optimize/Zeros/brentq.c, zeros.c)
+# and fminbound (scipy/optimize/_optimize.py). Copyright (c) 2001-2002 Enthought, Inc.
+# 2003, SciPy Developers; BSD-3-Clause, reproduced in the NOTICE file at the top of this
+# repository.
 """Scalar root finding and bounded minimisation without scipy: the same floats as scipy's.
 
 The design (:mod:`hybridforce.synthesis.design`, :mod:`hybridforce.synthesis.certify`) needs a
