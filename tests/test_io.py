@@ -1,6 +1,6 @@
 """Tests of hybridforce.io: atomic writes to regular files, in-place writes to anything else.
 
-The promises (README, Reliability): a regular file is replaced atomically and
+The promises (docs/reliability.md): a regular file is replaced atomically and
 never left half-written; a device, FIFO or descriptor path is written in place
 and never renamed over; a directory is refused; SIGTERM, SIGINT or an exception
 during a write leave no temporary file; only SIGKILL can leave one.
@@ -193,7 +193,7 @@ def test_sigterm_with_a_python_handler_cleans_up_then_calls_it(tmp_path: Path) -
 
 @posix_only
 def test_sigkill_can_leave_only_a_hidden_temporary_file(tmp_path: Path) -> None:
-    """What README documents: SIGKILL cannot be caught; it may leave .NAME.XXXXXXXX.tmp."""
+    """What docs/reliability.md documents: SIGKILL cannot be caught; it may leave .NAME.XXXXXXXX.tmp."""
     target = tmp_path / "out.txt"
     target.write_text("old\n")
     proc = _start_slow_writer(target)

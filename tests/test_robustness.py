@@ -1,4 +1,4 @@
-"""Robustness: no input crashes or hangs ``hforce`` (README, "Reliability").
+"""Robustness: no input crashes or hangs ``hforce`` (docs/reliability.md).
 
 Two hypothesis tests generate malformed YAML and bad command-line arguments
 for every command and assert exit code 2, one message and no traceback, in
@@ -33,7 +33,7 @@ from typer.testing import CliRunner
 from hybridforce.cli.app import app
 
 REPO = Path(__file__).resolve().parents[1]
-README = (REPO / "README.md").read_text(encoding="utf-8")
+DOCS = REPO / "docs"
 ENV = {**os.environ, "PYTHONPATH": str(REPO), "OPENBLAS_NUM_THREADS": "1"}
 posix_only = pytest.mark.skipif(os.name != "posix", reason="POSIX devices, FIFOs and signals")
 
@@ -860,12 +860,14 @@ def test_basin_law_both_top_level_describes_the_whole_run() -> None:
 
 
 def _usage_line(command: str) -> str:
-    [line] = [ln for ln in README.splitlines() if ln.startswith(f"| `hforce {command} ")]
+    """The row of ``command`` in docs/commands.md's table of every command and option."""
+    text = (DOCS / "commands.md").read_text(encoding="utf-8")
+    [line] = [ln for ln in text.splitlines() if ln.startswith(f"| `hforce {command} ")]
     return line
 
 
 @pytest.mark.parametrize("command", ALL_COMMANDS)
-def test_readme_usage_line_names_every_option(command: str) -> None:
+def test_commands_page_usage_line_names_every_option(command: str) -> None:
     import typer.main
 
     group = typer.main.get_command(app)
@@ -878,14 +880,13 @@ def test_readme_usage_line_names_every_option(command: str) -> None:
         assert any(re.search(rf"{re.escape(n)}(?![\w-])", usage) for n in names), (command, names)
 
 
-def _json_paragraph(command: str) -> set[str]:
-    """Every identifier inside backticks in README's JSON reference paragraph of ``command``."""
-    part = README.split("## JSON output reference", 1)[1].split("\n## ", 1)[0]
-    start = part.index(f"`hforce {command} --json`")
-    rest = part[start + 1 :]
-    end = rest.find("`hforce ", 1)
-    text = part[start : start + 1 + (end if end >= 0 else len(rest))]
-    return {w for span in re.findall(r"`([^`]*)`", text) for w in re.findall(r"\w+", span)}
+def _json_section(command: str) -> set[str]:
+    """Every identifier inside backticks in docs/json.md's section on ``command``."""
+    text = (DOCS / "json.md").read_text(encoding="utf-8")
+    [section] = [
+        part for part in text.split("\n## ")[1:] if part.startswith(f"`hforce {command} --json`")
+    ]
+    return {w for span in re.findall(r"`([^`]*)`", section) for w in re.findall(r"\w+", span)}
 
 
 @pytest.mark.parametrize(
@@ -901,21 +902,24 @@ def _json_paragraph(command: str) -> set[str]:
     ],
     ids=["design", "simulate", "sampled", "sweep", "noise", "verify", "basin"],
 )
-def test_readme_documents_every_json_key(command: str, args: list[str], nested: list[str]) -> None:
+def test_json_page_documents_every_json_key(
+    command: str, args: list[str], nested: list[str]
+) -> None:
     result = run(command, *args, "--json")
     assert result.exit_code in (0, 1), result.stderr
     doc = json.loads(result.stdout)
-    documented = _json_paragraph(command)
+    documented = _json_section(command)
     missing = [k for k in doc if k not in documented]
     for key in nested:
         inner = doc[key]
         item = inner[0] if isinstance(inner, list) else next(iter(inner.values()))
         missing += [f"{key}.{k}" for k in item if k not in documented]
-    assert not missing, f"README's JSON reference for {command} lacks {missing}"
+    assert not missing, f"docs/json.md's section on {command} lacks {missing}"
 
 
-def test_readme_reliability_section_states_the_promises() -> None:
-    part = README.split("## Reliability", 1)[1].split("\n## ", 1)[0]
+def test_reliability_page_states_the_promises() -> None:
+    part = (DOCS / "reliability.md").read_text(encoding="utf-8")
+    part = part.split("## What the tool promises", 1)[1].split("\n## ", 1)[0]
     for phrase in (
         "--max-memory",
         "SIGTERM",
