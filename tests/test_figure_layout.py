@@ -41,7 +41,7 @@ def worked():
 
 
 def _cli_run(d, robot, start=(-1.0, 0.0), q0=0, law="hybrid", sigma=None, rate=1000.0):
-    """The runs `hforce simulate` draws: (run, noise-free run or None), as cli.simulate_cmd makes them."""
+    """The runs `hforce simulate` draws: (run, noise-free run or None), as cli.simulate.simulate_cmd makes them."""
     p = d.loop_params()
     if sigma is None and robot.rate is None:
         return simulate(p, start, q0, law=law, t_max=10.0, f_c_max=d.f_c_max), None

@@ -1,7 +1,7 @@
 """Off a terminal the tables are written without rich, and the bytes are rich's.
 
 :meth:`hybridforce.output.tables.FitTable.plain_text` renders a plain table itself and
-:class:`hybridforce.cli.app._PlainStdout` prints it, so that ``hforce design`` need
+:class:`hybridforce.cli.console.PlainStdout` prints it, so that ``hforce design`` need
 not import rich's console. The promise: wherever ``plain_text`` answers, its text
 is exactly what rich writes on the console ``hforce`` uses off a terminal
 (``Console(highlight=False, width=200, no_color=True, emoji=False)``), and
@@ -26,7 +26,8 @@ from rich.console import Console
 from rich.text import Text
 from typer.testing import CliRunner
 
-from hybridforce.cli import app as cli
+from hybridforce.cli import console
+from hybridforce.cli.app import app
 from hybridforce.output import tables as report
 
 REPO = Path(__file__).resolve().parents[1]
@@ -171,16 +172,16 @@ def test_declines_where_identity_is_not_certain(name: str, capsys) -> None:
     assert t.plain_text(WIDTH) is None
     if not t.columns:
         return  # rich's own renderer cannot lay out a table without columns either
-    cli._PlainStdout().print(t)  # the fallback: rich prints it, to the same stdout
+    console.PlainStdout().print(t)  # the fallback: rich prints it, to the same stdout
     assert capsys.readouterr().out == _rich(t)
 
 
 def test_the_fallback_is_taken_for_a_table_wider_than_200(capsys, monkeypatch) -> None:
-    """_PlainStdout prints a table that plain_text declines through rich's console."""
+    """PlainStdout prints a table that plain_text declines through rich's console."""
     made = []
-    real = cli._plain_console
-    monkeypatch.setattr(cli, "_plain_console", lambda: made.append(1) or real())
-    out = cli._PlainStdout()
+    real = console.plain_console
+    monkeypatch.setattr(console, "plain_console", lambda: made.append(1) or real())
+    out = console.PlainStdout()
     narrow = report.table("narrow", ["a"], [["a cell"]], plain=True)
     out.print(narrow)
     assert made == []  # the fast path: no rich console
@@ -194,11 +195,11 @@ def test_the_fallback_is_taken_for_a_table_wider_than_200(capsys, monkeypatch) -
 
 
 def test_plain_stdout_is_not_a_terminal() -> None:
-    assert cli._PlainStdout().is_terminal is False
+    assert console.PlainStdout().is_terminal is False
 
 
 # ---------------------------------------------------------------------------
-# rich's terminal test, replayed: _stdout() off a terminal is _PlainStdout only when rich agrees
+# rich's terminal test, replayed: stdout() off a terminal is PlainStdout only when rich agrees
 
 
 class _Stream(io.StringIO):
@@ -230,8 +231,8 @@ def test_stdout_is_plain_only_when_certainly_not_a_terminal(monkeypatch, tty, en
     for k, v in env.items():
         monkeypatch.setenv(k, v)
     monkeypatch.setattr(sys, "stdout", _Stream(tty))
-    out = cli._stdout()
-    assert isinstance(out, cli._PlainStdout) is plain
+    out = console.stdout()
+    assert isinstance(out, console.PlainStdout) is plain
     if plain:  # rich, asked the same, says not a terminal
         assert not Console(highlight=False).is_terminal
 
@@ -245,7 +246,7 @@ def test_stdout_without_isatty_asks_rich(monkeypatch) -> None:
             pass
 
     monkeypatch.setattr(sys, "stdout", NoIsatty())
-    assert not isinstance(cli._stdout(), cli._PlainStdout)
+    assert not isinstance(console.stdout(), console.PlainStdout)
 
 
 # ---------------------------------------------------------------------------
@@ -285,7 +286,7 @@ def _invoke(monkeypatch, argv, fast: bool) -> tuple[str, int, list[bool]]:
         monkeypatch.delenv("TTY_COMPATIBLE", raising=False)
     else:
         monkeypatch.setenv("TTY_COMPATIBLE", "0")  # rich: not a terminal; the fast path: off
-    r = CliRunner().invoke(cli.app, argv)
+    r = CliRunner().invoke(app, argv)
     monkeypatch.undo()
     assert r.exception is None or isinstance(r.exception, SystemExit), r.output
     return r.stdout, r.exit_code, answered
@@ -297,7 +298,7 @@ def test_command_output_is_riches(monkeypatch, name: str) -> None:
     fast, code, answered = _invoke(monkeypatch, argv, fast=True)
     slow, slow_code, slow_answered = _invoke(monkeypatch, argv, fast=False)
     assert slow_answered == []  # through rich only
-    assert answered  # the tables went through _PlainStdout
+    assert answered  # the tables went through PlainStdout
     assert fast.encode() == slow.encode()
     assert code == slow_code
     assert "|" in fast and "+--" in fast  # tables were printed

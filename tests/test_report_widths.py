@@ -15,7 +15,8 @@ import pytest
 from rich.console import Console
 from typer.testing import CliRunner
 
-from hybridforce.cli import app as cli
+from hybridforce.cli import console
+from hybridforce.cli.app import app
 from hybridforce.output import tables as report
 
 WIDTHS = (80, 120, 200)
@@ -33,11 +34,11 @@ COMMANDS = {
 def _invoke(monkeypatch, argv, width=None) -> str:
     if width is not None:
         monkeypatch.setattr(
-            cli,
-            "_stdout",
+            console,
+            "stdout",
             lambda: Console(highlight=False, width=width, no_color=True, emoji=False),
         )
-    r = CliRunner().invoke(cli.app, argv + (["--json"] if width is None else []))
+    r = CliRunner().invoke(app, argv + (["--json"] if width is None else []))
     assert r.exception is None or isinstance(r.exception, SystemExit), r.output
     return r.stdout
 

@@ -151,7 +151,7 @@ def test_deferred_coercion_is_typers_coercion(given) -> None:
     """Each design parameter coerces a value (or raises) as typer's own coercion does."""
     import typer.core
 
-    from hybridforce.cli.app import _DeferredCoercion
+    from hybridforce.cli.app import DeferredCoercion
 
     _TyperParameter = getattr(typer.core, "_TyperParameter", None)
     if not hasattr(_TyperParameter, "get_runtime_param"):
@@ -167,7 +167,7 @@ def test_deferred_coercion_is_typers_coercion(given) -> None:
         ):
             continue
         outcomes = []
-        for coercion in (_DeferredCoercion(), None):
+        for coercion in (DeferredCoercion(), None):
             param._runtime_param = coercion
             try:
                 outcomes.append(("value", param.process_value(ctx, given)))
@@ -184,7 +184,7 @@ RICH_RENDERING = ("rich.console", "rich.table", "rich.text")
 
 @pytest.mark.parametrize("fast", [True, False], ids=["plain", "through-rich"])
 def test_design_off_a_terminal_loads_no_rich_console(fast: bool) -> None:
-    """Off a terminal ``hforce design`` writes its tables itself (``cli._PlainStdout``).
+    """Off a terminal ``hforce design`` writes its tables itself (``cli.console.PlainStdout``).
 
     Neither ``-X importtime`` nor ``sys.modules`` at exit shows rich's console,
     table or text (``report``, imported through ``importlib``, is only in the latter). With ``TTY_COMPATIBLE=0`` rich decides "not a terminal" and

@@ -1,0 +1,105 @@
+"""What a request may cost: supported ranges, sample and memory budgets, the executor of --jobs.
+
+Every limit is checked up front, before any work starts (README, "Reliability"):
+a request past one exits 2 with a message naming the option to change.
+"""
+
+from __future__ import annotations
+
+from hybridforce.cli.console import fail, num
+
+# ---------------------------------------------------------------------------
+# supported ranges of the options, and resource limits (README, "Reliability")
+
+X_LIMIT = 1e6  # mm and mm/s: |x1|, |x2| of a start or a basin range
+T_MAX_LIMIT = 1e4  # s: any --t-max
+T_MAX_IVP_LIMIT = 1e3  # s: --method ivp costs about 7 ms of solve_ivp per simulated second
+RATE_LIMIT = 1e6  # Hz: --rate
+SAMPLES_LIMIT = 10_000_000  # samples per sampled run, t_max * rate (about 10 min of one run)
+SWEEP_SAMPLES_LIMIT = 100_000  # samples per sampled frontier run (a Table I row: about a minute)
+J_MAX_LIMIT = 100_000  # --j-max; the exact simulator's work and memory grow with it
+JOBS_LIMIT = 256  # --jobs
+
+# Memory estimates (bytes), measured with some margin on the 2-core project machine.
+NOISE_PER_RUN = 400  # state arrays of one run of a chunk of a cell, while the chunk runs
+NOISE_PER_KEPT_RUN = 128  # one run's outcome, kept until its cell is summarised
+NOISE_PER_CELL = 4096  # one (law, sigma) result
+SAMPLED_PER_SAMPLE = 120  # one sample of a kept trace (simulate --sigma, noise --plot)
+CSV_PER_SAMPLE = 240  # one CSV row, as text and while it is built
+PLOT_PER_SAMPLE = 120  # one plotted sample
+BASIN_PER_POINT = 120  # one grid point's outcome
+VERIFY_PER_RUN = 256  # one sampled impact or start, worst case (every run listed as failing)
+SWEEP_PER_ROW = 64 << 10  # one Table I row
+SWEEP_PLOT_PER_ROW = 8 << 20  # one Fig. 8 trajectory with dense output, drawn
+PER_WORKER = 64 << 20  # one worker process of --jobs
+
+
+def bytes_text(n: float) -> str:
+    """1.5 GiB, 300 MiB, 7.3 TiB."""
+    for unit, size in (("TiB", 1 << 40), ("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n:.0f} B"
+
+
+class Budget:
+    """The memory a request needs, estimated up front from its sizes, against --max-memory."""
+
+    def __init__(self, limit: int):
+        self.limit = limit
+        self.items: list[tuple[float, str]] = []
+
+    def add(self, nbytes: float, what: str) -> None:
+        """Count ``nbytes`` for ``what`` (the options that ask for them, as the message names them)."""
+        self.items.append((float(nbytes), what))
+
+    def check(self) -> None:
+        """Exit 2 naming the largest item when the total exceeds the limit."""
+        total = sum(n for n, _ in self.items)
+        if total > self.limit:
+            what = max(self.items)[1]
+            raise fail(
+                f"hforce: error: {what} needs about {bytes_text(total)}; the limit is "
+                f"{bytes_text(self.limit)} (raise it with --max-memory, or ask for less)"
+            )
+
+
+def samples(
+    t_max: float, rate: float, limit: int = SAMPLES_LIMIT, run: str = "run", t_flag: str = "--t-max"
+) -> int:
+    """Samples of one sampled run, refused past ``limit`` (a bound on its time)."""
+    steps = round(t_max * rate)
+    if steps > limit:
+        raise fail(
+            f"hforce: error: {t_flag} {num(t_max)} at --rate {num(rate)}: expected at most "
+            f"{limit} samples per {run}, found {steps} (lower --t-max or --rate)"
+        )
+    return steps + 1
+
+
+# ---------------------------------------------------------------------------
+# --jobs and --scheduler
+
+
+def check_jobs(jobs: int, scheduler: str | None) -> None:
+    """--jobs N > 1 goes with no scheduler or ``local``, never with an address."""
+    scheduler = (scheduler or "").strip()
+    if scheduler and scheduler != "local" and jobs > 1:
+        raise fail(
+            f"hforce: error: --jobs: expected 1 with --scheduler {scheduler} (the cluster's "
+            f"workers run the chunks), found {jobs}"
+        )
+
+
+def workers(jobs: int, tasks: int, scheduler: str | None = None) -> int:
+    """The worker processes actually started: never more than there are tasks."""
+    check_jobs(jobs, scheduler)
+    return max(1, min(jobs, tasks))
+
+
+def executor(jobs: int, scheduler: str | None):
+    """The executor of --jobs and --scheduler (a context manager); ClusterError when Dask fails."""
+    from hybridforce.studies.executors import make_executor
+
+    check_jobs(jobs, scheduler)
+    return make_executor(jobs, (scheduler or "").strip() or None)

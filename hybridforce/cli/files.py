@@ -1,0 +1,138 @@
+"""The files of a command: the YAML it reads, the files it writes (checked before any work).
+
+A file that cannot be read or written is exit code 2 and one line naming the
+option; :func:`check_outputs` runs before a command starts its work, so a
+long study never fails at its end for a path it could have refused up front.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+from hybridforce.cli.console import fail, input_errors, num, stderr
+
+
+def load_config(path: Path | None):
+    """The command's configuration (:func:`hybridforce.config.load.load_config`); bad input: exit 2."""
+    from hybridforce.config.load import load_config
+
+    with input_errors():
+        return load_config(path)
+
+
+def load_design(config: Path | None):
+    """The Section V design of a file of one surface (a box: its nominal surface, with a note)."""
+    from hybridforce.synthesis.design import design
+
+    cfg = load_config(config)
+    if cfg.box is not None:
+        env = cfg.environment
+        sys.stderr.write(
+            f"note: the file gives a box of surfaces; this command uses its nominal surface "
+            f"k_c = {num(env.k_c)} N/mm, b_c = {num(env.b_c)} N s/mm ('hforce design' covers the box)\n"
+        )
+    return design(cfg)
+
+
+def write(path: Path, text: str, what: str) -> None:
+    """Write ``text`` atomically and say so on stderr; a failed write is exit code 2."""
+    from hybridforce.io import write_text_atomic
+
+    try:
+        write_text_atomic(path, text)
+    except OSError as e:
+        raise fail(f"hforce: error: {path}: cannot write the {what}: {e.strerror or e}") from None
+    stderr().print(f"wrote {what} to {path}")
+
+
+def write_plot(path: Path, draw) -> None:
+    """Draw and write a figure; the path and matplotlib were checked by :func:`check_outputs`."""
+    try:
+        draw(path)
+    except OSError as e:
+        raise fail(f"hforce: error: {path}: cannot write the plot: {e.strerror or e}") from None
+    stderr().print(f"wrote plot to {path}")
+
+
+def check_outputs(*outputs: tuple[str, Path | None]) -> None:
+    """Check every output file of a command before any work starts.
+
+    Each (option, path): --plot must end in .png (and matplotlib be
+    installed), the path must not be a directory and its directory must exist
+    and be writable; no two options may name the same file, and none may be
+    stdout when stdout is a file or a pipe (the report goes there).
+    """
+    seen: dict[tuple, str] = {}
+    stdout = _stdout_key()
+    for option, path in outputs:
+        if path is None:
+            continue
+        where = f"hforce: error: {option} {path}"
+        if option == "--plot":
+            if path.suffix.lower() != ".png":
+                found = repr(path.suffix) if path.suffix else "no suffix"
+                raise fail(f"{where}: expected a file name ending in .png, found {found}")
+            if not have_matplotlib():
+                raise fail(
+                    "hforce: error: --plot needs matplotlib: pip install 'hybridforce[plot]'"
+                )
+        problem = _output_problem(path)
+        if problem:
+            raise fail(f"{where}: {problem}")
+        key = _file_key(path)
+        if key in seen:
+            raise fail(f"{where}: expected a file no other option writes, found {seen[key]} too")
+        seen[key] = f"{option} {path}"
+        if stdout is not None and key == stdout:
+            raise fail(
+                f"{where}: expected a file other than stdout, where the report goes, found stdout"
+            )
+
+
+def _output_problem(path: Path) -> str:
+    """Why ``path`` cannot be an output file, or ""."""
+    from hybridforce.io import writes_in_place
+
+    if path.is_dir():
+        return "expected a file, found a directory"
+    if writes_in_place(path):  # a device, FIFO or /dev/stdout: written in place
+        if path.exists() and not os.access(path, os.W_OK):
+            return "expected a writable file, found one that cannot be written (permission denied)"
+        return ""
+    parent = Path(os.path.realpath(path)).parent
+    if not parent.is_dir():
+        return f"expected a file in an existing directory, found no directory {parent}"
+    if not os.access(parent, os.W_OK):
+        return f"expected a file in a writable directory, found {parent} not writable"
+    return ""
+
+
+def _file_key(path: Path) -> tuple:
+    """What identifies the file a path writes: its inode if it exists, else its real path."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return ("path", os.path.realpath(path))
+    return ("inode", st.st_dev, st.st_ino)
+
+
+def _stdout_key() -> tuple | None:
+    """stdout's file when it is a regular file or a pipe (not a terminal or /dev/null)."""
+    import stat
+
+    try:
+        st = os.fstat(1)
+    except OSError:
+        return None
+    if stat.S_ISCHR(st.st_mode):
+        return None
+    return ("inode", st.st_dev, st.st_ino)
+
+
+def have_matplotlib() -> bool:
+    """True when matplotlib can be imported (without importing it)."""
+    import importlib.util
+
+    return importlib.util.find_spec("matplotlib") is not None

@@ -1,0 +1,78 @@
+"""``hforce report``: one self-contained HTML report of a design, for a reviewer."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import typer
+
+from hybridforce.cli import options as opt
+from hybridforce.cli.console import fail, input_errors, progress
+from hybridforce.cli.files import check_outputs, have_matplotlib, load_config, write
+
+
+def report_cmd(
+    config: opt.Config = None,
+    output: Path = opt.output("The HTML file to write.", required=True),
+    sweep_file: Path | None = opt.input_file(
+        "--sweep", "Add the Table I comparison for this sweep file.", metavar="SWEEP"
+    ),
+    noise: bool = typer.Option(False, "--noise", help="Add a noise summary (100 runs per cell)."),
+    basin: bool = typer.Option(
+        False,
+        "--basin",
+        help="Add the basin map (both laws; 60 rows, 60 columns on x1 < 0 and 60 on x1 >= 0).",
+    ),
+) -> None:
+    """Write one self-contained HTML report: design, checks, the Fig. 7 run, verification.
+
+    Inline CSS, figures embedded as PNG data, nothing fetched: readable offline
+    and printable. The header states the tool version, the input file's
+    SHA-256 and the exact command. Exit code 0 when the design and its
+    verification pass, 1 otherwise, 2 for bad input.
+
+    \b
+    Examples:
+      hforce report -o report.html
+      hforce report configs/robot_foam.yaml -o foam.html --basin --noise
+      hforce report -o table1.html --sweep configs/table1.yaml
+    """
+    from hybridforce import __version__
+    from hybridforce.output import tables
+    from hybridforce.studies import dossier
+
+    if not have_matplotlib():
+        raise fail(
+            "hforce: error: report needs matplotlib for its figures: pip install 'hybridforce[plot]'"
+        )
+    check_outputs(("-o", output))
+    load_config(config)
+    if sweep_file is not None:
+        from hybridforce.config.load import load_sweep_config
+
+        with input_errors():
+            load_sweep_config(sweep_file)
+    stages = (
+        ["simulate", "verify"]
+        + ["basin"] * basin
+        + ["noise"] * noise
+        + ["sweep"] * (sweep_file is not None)
+    )
+    advance, close = progress("report", len(stages))
+    done = []
+
+    def step(stage: str) -> None:
+        done.append(stage)
+        advance(len(done) - 1, len(stages))
+
+    try:
+        doc = dossier.build(
+            config, basin_grid=60 if basin else 0, noise_runs=100 if noise else 0,
+            sweep_file=sweep_file, progress=step,
+        )  # fmt: skip
+    finally:
+        close()
+    command = "hforce " + " ".join(sys.argv[1:]) if sys.argv[1:] else "hforce report"
+    write(output, tables.html_report(doc, command, __version__), "report")
+    raise typer.Exit(0 if doc.design.ok and doc.verify.ok else 1)

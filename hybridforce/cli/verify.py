@@ -1,0 +1,88 @@
+"""``hforce verify``: any design's checks, plus simulation evidence for Remark 5.2 (a box too)."""
+
+from __future__ import annotations
+
+import typer
+
+from hybridforce.cli import options as opt
+from hybridforce.cli.budget import VERIFY_PER_RUN, Budget, executor
+from hybridforce.cli.console import StageProgress, closing, emit, fail, progress
+from hybridforce.cli.files import load_config
+
+
+def _count(value: int, what: str) -> int:
+    if value < 2:
+        raise fail(f"hforce: error: {what}: expected a whole number >= 2, found {value}")
+    return value
+
+
+def verify_cmd(
+    config: opt.Config = None,
+    impacts: int = typer.Option(
+        201, "--impacts", help="Impact velocities sampled in [0, x2*] (Remark 5.2)."
+    ),
+    starts: int = typer.Option(
+        101, "--starts", help="Starts (-d, 0) sampled in K0 along the x1 axis."
+    ),
+    t_max: float = opt.t_max(20.0, "Length of each simulation (s), at most 1e4."),
+    law: opt.Law = opt.law(f"The law simulated for the evidence. {opt.LAW_HELP}."),
+    jobs: int = opt.jobs("chunks of evidence runs, or of surfaces of a box, in parallel"),
+    scheduler: opt.Scheduler = None,
+    json_: opt.Json = False,
+    max_memory: opt.MaxMemory = opt.DEFAULT_MAX_MEMORY,
+) -> None:
+    """Verify any design: every check of 'hforce design', plus simulation evidence for Remark 5.2.
+
+    Keys given in CONFIG are checked as given; absent ones are synthesised as
+    'hforce design' does, and the output says which is which. Then, by exact
+    simulation: impacts at every sampled v in [0, x2*] switch to force control
+    inside L_VF(r_max), never bounce and regulate f_c to f_c^d; every sampled
+    start of K0 lands without bouncing. With a robot in CONFIG (plant.mass,
+    controller.rate, sensor, actuator, environment.model), the certified
+    starts also run on the robot's loop; rate_min, the lowest controller rate
+    that works, is always reported. With a box of surfaces (environment.k_c
+    or b_c a range), the controller is checked on a 5 x 5 grid of surfaces
+    and 10 random ones (seed 0), each with its own P_f, and each check
+    reports its coverage and worst surface. Exit code 0 when every check
+    passes, 1 when one fails, 2 for bad input.
+
+    \b
+    Examples:
+      hforce verify configs/paper_printed.yaml   # the printed P_f: fails Q_f
+      hforce design -o d.yaml && hforce verify d.yaml
+      hforce verify configs/stiff.yaml --json
+      hforce verify configs/robot_steel.yaml     # the certified starts on the robot's loop
+    """
+    from hybridforce.output import tables
+    from hybridforce.studies.verify import verify
+
+    _count(impacts, "--impacts")
+    _count(starts, "--starts")
+    budget = Budget(max_memory)
+    budget.add((impacts + starts) * VERIFY_PER_RUN, f"--impacts {impacts} and --starts {starts}")
+    budget.check()
+    cfg = load_config(config)
+    if cfg.box is not None:
+        from hybridforce.synthesis.robust import GRID, grid_surfaces, verify_box
+
+        total = len(grid_surfaces(cfg.box, GRID)) + 10
+        with executor(jobs, scheduler) as ex, closing(progress("surfaces", total)) as advance:
+            rb = verify_box(
+                cfg, impacts=impacts, starts=starts, t_max=t_max, law=law.value, progress=advance,
+                executor=ex,
+            )  # fmt: skip
+        emit(
+            json_, rb.to_dict, lambda plain: tables.robust_tables(rb, plain=plain, command="verify")
+        )
+        raise typer.Exit(0 if rb.ok else 1)
+    stages = StageProgress()
+    try:
+        with executor(jobs, scheduler) as ex:
+            rep = verify(
+                cfg, impacts=impacts, starts=starts, t_max=t_max, law=law.value,
+                with_rate_min=True, progress=stages, executor=ex,
+            )  # fmt: skip
+    finally:
+        stages.close()
+    emit(json_, rep.to_dict, lambda plain: tables.verify_tables(rep, plain=plain))
+    raise typer.Exit(0 if rep.ok else 1)
