@@ -332,7 +332,7 @@ def basin_runs(q0: int = 0, n_contact: int = 14):
 
 
 def _orange_lines(ax):
-    return [ln for ln in ax.get_lines() if ln.get_color() == plots._ELLIPSE_COLOUR]
+    return [ln for ln in ax.get_lines() if ln.get_color() == plots.layout.ELLIPSE_COLOUR]
 
 
 def test_basin_plot_split_panels_with_their_own_scales():
