@@ -168,9 +168,10 @@ def plot_simulation(
     level set L_VF(r_max) = {x : (x - (x1_F, 0))^T P_f (x - (x1_F, 0)) = r_max}
     and the admissible impact velocities 0 <= x2 <= x2* on x1 = 0 (Fig. 6),
     and the position controller's certified level set {V_P <= c_P} in x1 < 0
-    (:func:`position_level_arc`; none with an actuator limit, and the legend
-    says so). When the region near the surface would be too small to read, a
-    zoom shows it: an inset where it hides no data, else a panel beside.
+    (:func:`~hybridforce.output.plots.phase.position_level_arc`; none with an
+    actuator limit, and the legend says so). When the region near the surface
+    would be too small to read, a zoom shows it: an inset where it hides no
+    data, else a panel beside.
 
     The time plots share one window: the whole run, or, when everything
     happens early, a window holding every jump, contact and release of every

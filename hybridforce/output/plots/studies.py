@@ -237,8 +237,8 @@ def plot_noise(
 ) -> Figure:
     """Fig. 9 and the Monte Carlo summary: noisy runs (solid) over the noise-free one (dashed).
 
-    Left: the phase plane of :func:`plot_simulation` with the noisy ``traces``
-    drawn solid and transparent and ``clean`` dashed. Right, against the
+    Left: the phase plane of :func:`~hybridforce.output.plots.simulation.plot_simulation`
+    with the noisy ``traces`` drawn solid and transparent and ``clean`` dashed. Right, against the
     force-noise sd sigma on a numeric axis, one colour per switching law, from
     the study ``results``: the share of runs that bounced (a panel that says
     so when none did); the share of runs with a false detection (a switch to
