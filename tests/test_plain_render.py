@@ -1,6 +1,6 @@
 """Off a terminal the tables are written without rich, and the bytes are rich's.
 
-:meth:`hybridforce.output.tables.FitTable.plain_text` renders a plain table itself and
+:meth:`hybridforce.output.terminal.FitTable.plain_text` renders a plain table itself and
 :class:`hybridforce.cli.app._PlainStdout` prints it, so that ``hforce design`` need
 not import rich's console. The promise: wherever ``plain_text`` answers, its text
 is exactly what rich writes on the console ``hforce`` uses off a terminal
@@ -27,7 +27,7 @@ from rich.text import Text
 from typer.testing import CliRunner
 
 from hybridforce.cli import app as cli
-from hybridforce.output import tables as report
+from hybridforce.output import tables, terminal
 
 REPO = Path(__file__).resolve().parents[1]
 WIDTH = 200
@@ -42,7 +42,7 @@ def _rich(*tables) -> str:
     return buf.getvalue()
 
 
-def _table_width(t: report.FitTable) -> int:
+def _table_width(t: terminal.FitTable) -> int:
     """The width a table that fits takes, from its strings: each column as wide as its longest."""
     cols = []
     for i, c in enumerate(t.columns):
@@ -81,7 +81,9 @@ def ascii_tables(draw, max_cols=6):
         )
     )
     nowrap = draw(st.sets(st.integers(0, n - 1)))
-    return report.table(title, columns, rows, plain=True, header=header, notes=notes, nowrap=nowrap)
+    return terminal.table(
+        title, columns, rows, plain=True, header=header, notes=notes, nowrap=nowrap
+    )
 
 
 @given(ascii_tables())
@@ -112,7 +114,7 @@ def any_tables(draw):
     rows = draw(st.lists(st.lists(unusual | numbers, min_size=n, max_size=n), max_size=4))
     title = draw(unusual)
     notes = draw(st.lists(unusual, max_size=2))
-    return report.table(title, columns, rows, plain=True, header=header, notes=notes)
+    return terminal.table(title, columns, rows, plain=True, header=header, notes=notes)
 
 
 @given(any_tables())
@@ -126,7 +128,7 @@ def test_a_split_table_in_the_fast_path() -> None:
     """Twenty columns that need two tables, each at its natural width."""
     cols = [f"c {i}" for i in range(20)]
     rows = [[f"{1000 + i * j:g}.5 mm" for j in range(20)] for i in range(4)]
-    t = report.table("study: twenty columns", cols, rows, plain=True, notes=["one note"])
+    t = terminal.table("study: twenty columns", cols, rows, plain=True, notes=["one note"])
     out = t.plain_text(WIDTH)
     assert out is not None and "study (continued)" in out
     assert out == _rich(t)
@@ -136,7 +138,7 @@ def test_a_split_table_in_the_fast_path() -> None:
     "title", ["x in [-1.5, 2] mm", "[1] and [2]", "a ] b [", "TITLE [A]"], ids=repr
 )
 def test_brackets_that_are_not_markup_stay_on_the_fast_path(title: str) -> None:
-    t = report.table(title, ["a", "b"], [["a cell", "another cell"]], plain=True)
+    t = terminal.table(title, ["a", "b"], [["a cell", "another cell"]], plain=True)
     out = t.plain_text(WIDTH)
     assert out is not None and out.startswith(title)
     assert out == _rich(t)
@@ -144,24 +146,24 @@ def test_brackets_that_are_not_markup_stay_on_the_fast_path(title: str) -> None:
 
 # Each reason to decline, with a table that has it; rich prints these.
 DECLINED = {
-    "wider than 200": report.table("wide", ["a", "b"], [["x" * 120, "y" * 120]], plain=True),
-    "wraps a long text column": report.table(
+    "wider than 200": terminal.table("wide", ["a", "b"], [["x" * 120, "y" * 120]], plain=True),
+    "wraps a long text column": terminal.table(
         "wrap", ["k", "v"], [["k", " ".join(["word"] * 60)]], plain=True
     ),
-    "a rich cell": report.table("styled", ["a"], [[Text("red", style="red")]], plain=True),
-    "a verdict with colour": report.table(
-        "verdict", ["a"], [[report.verdict(True, plain=False)]], plain=True
+    "a rich cell": terminal.table("styled", ["a"], [[Text("red", style="red")]], plain=True),
+    "a verdict with colour": terminal.table(
+        "verdict", ["a"], [[terminal.verdict(True, plain=False)]], plain=True
     ),
-    "markup in the title": report.table("a [bold]b[/bold]", ["a"], [["1"]], plain=True),
-    "an escaped bracket in the title": report.table("a \\[b] c", ["a"], [["1"]], plain=True),
-    "a title longer than the table": report.table("t" * 30, ["a"], [["1"]], plain=True),
-    "a note longer than the console": report.table("n", ["a"], [["1"]], True, notes=["x" * 200]),
-    "not ASCII": report.table("mu", ["a"], [["5 µm"]], plain=True),
-    "a newline in a cell": report.table("nl", ["a"], [["1\n2"]], plain=True),
-    "a tab in a header": report.table("tab", ["a\tb"], [["1"]], plain=True),
-    "not plain (a terminal's box)": report.table("box", ["a"], [["1"]], plain=False),
-    "no header and no rows": report.table("empty", ["a"], [], plain=True, header=False),
-    "no columns": report.table("none", [], [], plain=True),
+    "markup in the title": terminal.table("a [bold]b[/bold]", ["a"], [["1"]], plain=True),
+    "an escaped bracket in the title": terminal.table("a \\[b] c", ["a"], [["1"]], plain=True),
+    "a title longer than the table": terminal.table("t" * 30, ["a"], [["1"]], plain=True),
+    "a note longer than the console": terminal.table("n", ["a"], [["1"]], True, notes=["x" * 200]),
+    "not ASCII": terminal.table("mu", ["a"], [["5 µm"]], plain=True),
+    "a newline in a cell": terminal.table("nl", ["a"], [["1\n2"]], plain=True),
+    "a tab in a header": terminal.table("tab", ["a\tb"], [["1"]], plain=True),
+    "not plain (a terminal's box)": terminal.table("box", ["a"], [["1"]], plain=False),
+    "no header and no rows": terminal.table("empty", ["a"], [], plain=True, header=False),
+    "no columns": terminal.table("none", [], [], plain=True),
 }
 
 
@@ -181,7 +183,7 @@ def test_the_fallback_is_taken_for_a_table_wider_than_200(capsys, monkeypatch) -
     real = cli._plain_console
     monkeypatch.setattr(cli, "_plain_console", lambda: made.append(1) or real())
     out = cli._PlainStdout()
-    narrow = report.table("narrow", ["a"], [["a cell"]], plain=True)
+    narrow = terminal.table("narrow", ["a"], [["a cell"]], plain=True)
     out.print(narrow)
     assert made == []  # the fast path: no rich console
     wide = DECLINED["wider than 200"]
@@ -272,14 +274,14 @@ ALL_FAST = {"design", "design printed", "design stiff", "design robot", "design 
 def _invoke(monkeypatch, argv, fast: bool) -> tuple[str, int, list[bool]]:
     """stdout, exit code and, per table printed, whether plain_text answered."""
     answered = []
-    real = report.FitTable.plain_text
+    real = terminal.FitTable.plain_text
 
     def spy(self, max_width=200):
         out = real(self, max_width)
         answered.append(out is not None)
         return out
 
-    monkeypatch.setattr(report.FitTable, "plain_text", spy)
+    monkeypatch.setattr(terminal.FitTable, "plain_text", spy)
     monkeypatch.delenv("FORCE_COLOR", raising=False)
     if fast:
         monkeypatch.delenv("TTY_COMPATIBLE", raising=False)
@@ -306,7 +308,7 @@ def test_command_output_is_riches(monkeypatch, name: str) -> None:
 
 
 def test_design_output_is_riches_rendering_of_design_tables(monkeypatch) -> None:
-    """A subprocess's stdout (a pipe) against rich printing report.design_tables of design()."""
+    """A subprocess's stdout (a pipe) against rich printing tables.design_tables of design()."""
     from hybridforce.config.load import load_config
     from hybridforce.synthesis.design import design
 
@@ -320,4 +322,4 @@ def test_design_output_is_riches_rendering_of_design_tables(monkeypatch) -> None
             capture_output=True, cwd=REPO, env=env, timeout=60,
         )  # fmt: skip
         d = design(load_config(Path(path)))
-        assert proc.stdout == _rich(*report.design_tables(d, plain=True)).encode(), path
+        assert proc.stdout == _rich(*tables.design_tables(d, plain=True)).encode(), path

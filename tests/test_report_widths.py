@@ -16,7 +16,7 @@ from rich.console import Console
 from typer.testing import CliRunner
 
 from hybridforce.cli import app as cli
-from hybridforce.output import tables as report
+from hybridforce.output import formats, tables
 
 WIDTHS = (80, 120, 200)
 
@@ -72,7 +72,7 @@ def _count(token: str, text: str) -> int:
 
 
 def _tokens(doc) -> set[str]:
-    return {report.fmt(x, d) for x in _numbers(doc) for d in (3, 4, 5, 6)}
+    return {formats.fmt(x, d) for x in _numbers(doc) for d in (3, 4, 5, 6)}
 
 
 def _noise(v) -> bool:
@@ -83,24 +83,24 @@ def _noise(v) -> bool:
 def _required(name: str, doc) -> list[str]:
     """The numbers each table exists to show, as it formats them."""
     if name in ("design", "verify"):  # rounding noise prints as 0 (test below), the rest intact
-        return [report.fmt(c["value"], 6) for c in doc["checks"] if not _noise(c["value"])]
+        return [formats.fmt(c["value"], 6) for c in doc["checks"] if not _noise(c["value"])]
     if name == "noise":
         keys = ("sigma", "runs", "bounce_rate", "switches_mean", "switches_max")
         keys += ("force_error_mean", "force_error_sd", "peak_force_max", "impact_velocity_max")
         keys += ("false_detection_runs", "false_detections_mean", "impacts_above_x2_star")
-        return [report.fmt(r[k]) for r in doc["results"] for k in keys]
+        return [formats.fmt(r[k]) for r in doc["results"] for k in keys]
     if name == "basin":
         keys = ("no_bounce_fraction", "success_fraction", "certified_fraction")
-        return [report.fmt(r[k]) for r in doc["by_law"].values() for k in keys]
+        return [formats.fmt(r[k]) for r in doc["by_law"].values() for k in keys]
     if name == "sweep":
         out = []
         for r in doc["rows"]:
-            out += [report.fmt(r["x1_d"], 5), report.fmt(r["x2_star"], 5)]
-            out += [report.fmt(r[k]) for k in ("k_c", "gamma1", "gamma2", "hcl_certified")]
-            out += [report.fmt(r[k]) for k in ("hcl_simulated", "disc_simulated")]
+            out += [formats.fmt(r["x1_d"], 5), formats.fmt(r["x2_star"], 5)]
+            out += [formats.fmt(r[k]) for k in ("k_c", "gamma1", "gamma2", "hcl_certified")]
+            out += [formats.fmt(r[k]) for k in ("hcl_simulated", "disc_simulated")]
         return out
     if name == "simulate":
-        return [report.fmt(doc[k]) for k in ("impact_velocity", "peak_penetration", "peak_force")]
+        return [formats.fmt(doc[k]) for k in ("impact_velocity", "peak_penetration", "peak_force")]
     raise AssertionError(name)
 
 
@@ -159,7 +159,7 @@ def test_check_tables_show_rounding_noise_as_zero(monkeypatch, argv) -> None:
     for width in (80, 200):
         text = _invoke(monkeypatch, argv, width)
         for c in noisy:
-            assert report.fmt(c["value"], 6) not in text, (width, c["name"])
+            assert formats.fmt(c["value"], 6) not in text, (width, c["name"])
     rows = [line for line in text.splitlines() if any(c["name"] in line for c in noisy)]
     assert len(rows) == len(noisy) and all(re.search(r"\|\s*0\s*\|", r) for r in rows), rows
 
@@ -168,10 +168,10 @@ def test_rounding_noise_rule_is_relative_to_the_check_scale() -> None:
     from hybridforce.synthesis.design import Check
     from hybridforce.synthesis.robust import RobustCheck
 
-    assert report.check_value(Check("c", True, -8.9e-16, "", scale=0.5)) == 0.0
-    assert report.check_value(Check("c", True, -8.9e-16, "", scale=1e-6)) == -8.9e-16
-    assert report.check_value(Check("c", True, 2e-17, "")) == 2e-17  # no scale: shown as is
-    assert report.check_value(Check("c", False, None, "")) is None
+    assert tables.check_value(Check("c", True, -8.9e-16, "", scale=0.5)) == 0.0
+    assert tables.check_value(Check("c", True, -8.9e-16, "", scale=1e-6)) == -8.9e-16
+    assert tables.check_value(Check("c", True, 2e-17, "")) == 2e-17  # no scale: shown as is
+    assert tables.check_value(Check("c", False, None, "")) is None
     worst = {"k_c": 5.0, "b_c": 0.3, "value": 8.5e-18}
-    assert report._worst_value(RobustCheck("c", True, "grid:25", worst, scale=1.0)) == 0.0
+    assert tables._worst_value(RobustCheck("c", True, "grid:25", worst, scale=1.0)) == 0.0
     assert "scale" not in RobustCheck("c", True, "grid:25", worst, scale=1.0).to_dict()

@@ -31,7 +31,7 @@ if TYPE_CHECKING:
 class _OnFirstUse:
     """A module imported on first attribute access: ``hforce --version`` needs none of it.
 
-    :mod:`hybridforce.output.tables` (its tables, json, csv) and :mod:`hybridforce.config.load`
+    :mod:`hybridforce.output`'s tables, formats (json, csv), terminal and html, and :mod:`hybridforce.config.load`
     are for the commands' bodies; importing them with this module would add to
     every start-up (tests/test_startup.py, ``benchmarks/run.py --startup``).
     """
@@ -44,6 +44,9 @@ class _OnFirstUse:
 
 
 report = _OnFirstUse("hybridforce.output.tables")
+formats = _OnFirstUse("hybridforce.output.formats")
+terminal = _OnFirstUse("hybridforce.output.terminal")
+html = _OnFirstUse("hybridforce.output.html")
 _config = _OnFirstUse("hybridforce.config.load")
 
 
@@ -261,7 +264,7 @@ def _plainly_not_a_terminal() -> bool:
 class _PlainStdout:
     """stdout off a terminal: the tables of :mod:`hybridforce.output.tables` as plain ASCII.
 
-    ``print(table)`` writes :meth:`report.FitTable.plain_text` at 200 columns,
+    ``print(table)`` writes :meth:`terminal.FitTable.plain_text` at 200 columns,
     the very characters rich's console (:func:`_plain_console`) would write;
     where that method declines (a table that needs wrapping or splitting, a rich
     cell, anything unusual), and for anything else, rich's console prints it.
@@ -275,7 +278,7 @@ class _PlainStdout:
 
     def print(self, *objects, **kwargs) -> None:
         """Print one table as rich would; hand anything else to rich's console."""
-        if len(objects) == 1 and not kwargs and isinstance(objects[0], report.FitTable):
+        if len(objects) == 1 and not kwargs and isinstance(objects[0], terminal.FitTable):
             text = objects[0].plain_text(self.width)
             if text is not None:
                 sys.stdout.write(text)
@@ -289,7 +292,7 @@ class _PlainStdout:
 def _emit(json_: bool, doc, tables) -> None:
     """A result on stdout: ``doc()``'s JSON with ``--json``, else ``tables(plain)``, plain off a terminal."""
     if json_:
-        sys.stdout.write(report.to_json(doc()) + "\n")
+        sys.stdout.write(formats.to_json(doc()) + "\n")
         return
     out = _stdout()
     for t in tables(not out.is_terminal):
@@ -768,7 +771,7 @@ def design_cmd(
         out_doc = d.to_dict()
         if rmin is not None:
             out_doc["rate_min"] = rmin.to_dict()
-        sys.stdout.write(report.to_json(out_doc) + "\n")
+        sys.stdout.write(formats.to_json(out_doc) + "\n")
     else:
         out = _stdout()
         for t in report.design_tables(d, plain=not out.is_terminal):
@@ -965,7 +968,7 @@ def simulate_cmd(
         if sigma is None:
             clean = None
     if csv_file is not None:
-        _write(csv_file, report.simulation_csv(r), "samples")
+        _write(csv_file, formats.simulation_csv(r), "samples")
     if plot_file is not None:
         # the noise-free run is drawn beside a noisy one only (without noise r is that run)
         ref = clean if clean is not r else None
@@ -1235,9 +1238,9 @@ def sweep_cmd(
         finally:
             close()
     if csv_file is not None:
-        _write(csv_file, report.sweep_csv(rows), "table")
+        _write(csv_file, formats.sweep_csv(rows), "table")
     if md_file is not None:
-        _write(md_file, report.sweep_markdown(rows), "table")
+        _write(md_file, formats.sweep_markdown(rows), "table")
     if plot_file is not None:
         from hybridforce.output import plots
 
@@ -1245,7 +1248,7 @@ def sweep_cmd(
         _plot(plot_file, lambda p: plots.plot_sweep(rows, trajectories, path=p))
     if json_:
         doc = {"options": opts.__dict__, "rows": [r.to_dict() for r in rows]}
-        sys.stdout.write(report.to_json(doc) + "\n")
+        sys.stdout.write(formats.to_json(doc) + "\n")
     else:
         out = _stdout()
         for t in report.sweep_tables(rows, plain=not out.is_terminal):
@@ -1400,7 +1403,7 @@ def noise_cmd(
     if csv_file is not None:
         keys = list(res[0].to_dict())
         _write(
-            csv_file, report.csv_text(keys, [list(r.to_dict().values()) for r in res]), "results"
+            csv_file, formats.csv_text(keys, [list(r.to_dict().values()) for r in res]), "results"
         )
     if plot_file is not None:
         from hybridforce.output import plots
@@ -1422,12 +1425,12 @@ def noise_cmd(
             "x2_star": d.x2_star if math.isfinite(d.x2_star) else None,
             "results": [r.to_dict() for r in res],
         }
-        sys.stdout.write(report.to_json(doc) + "\n")
+        sys.stdout.write(formats.to_json(doc) + "\n")
     else:
         out = _stdout()
         title = f"hforce noise: {rate:g} Hz, sigma_x {sigma_x:g} mm, seed {seed}"
         if math.isfinite(d.x2_star):
-            title += f", x2* = {report.fmt(d.x2_star)} mm/s"
+            title += f", x2* = {formats.fmt(d.x2_star)} mm/s"
         out.print(report.noise_table(res, title, plain=not out.is_terminal))
     bad = any(r.law == "hybrid" and (r.bounce_rate > 0 or r.diverged_rate > 0) for r in res)
     raise typer.Exit(1 if bad else 0)
@@ -1595,7 +1598,7 @@ def report_cmd(
     finally:
         close()
     command = "hforce " + " ".join(sys.argv[1:]) if sys.argv[1:] else "hforce report"
-    _write(output, report.html_report(doc, command, __version__), "report")
+    _write(output, html.html_report(doc, command, __version__), "report")
     raise typer.Exit(0 if doc.design.ok and doc.verify.ok else 1)
 
 
@@ -1752,7 +1755,7 @@ def basin_cmd(
     if csv_file is not None:
         _write(
             csv_file,
-            report.csv_text(bs.CSV_COLUMNS, (row for r in results for row in r.csv_rows())),
+            formats.csv_text(bs.CSV_COLUMNS, (row for r in results for row in r.csv_rows())),
             "grid",
         )
     if plot_file is not None:
@@ -1767,7 +1770,7 @@ def basin_cmd(
                 f"{r.certified_not_converged} did not converge, e.g. {pts}\n"
             )
     if json_:
-        sys.stdout.write(report.to_json(doc) + "\n")
+        sys.stdout.write(formats.to_json(doc) + "\n")
     else:
         out = _stdout()
         out.print(report.basin_table(results, d, g, q0, plain=not out.is_terminal))

@@ -1,296 +1,37 @@
-"""Results -> tables (rich on a terminal, else plain ASCII), JSON, CSV, Markdown. No numerics here."""
+"""Results -> the tables of each command (design, simulate, sweep, noise, verify, basin). No numerics here.
+
+Each function returns :class:`~hybridforce.output.terminal.FitTable` values,
+plain ASCII when ``plain`` (off a terminal), for the command line to print.
+"""
 
 from __future__ import annotations
 
-import io
 import math
-import re
-import sys
-from collections.abc import Iterable, Sequence
 from typing import Any
 
-import numpy as np
-
 from hybridforce import paper
+from hybridforce.output.formats import SWEEP_COLUMNS, fmt, sweep_cells
+from hybridforce.output.terminal import FitTable, table, verdict
 
-
-def jsonable(obj: Any) -> Any:
-    """Plain JSON values: numpy to Python, non-finite floats to null, tuples to lists."""
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        x = float(obj)
-        return x if math.isfinite(x) else None
-    return obj
-
-
-def to_json(obj: Any) -> str:
-    """One JSON document (strict: no NaN), for stdout."""
-    import json  # here, not at the top: the text tables need neither json nor csv
-
-    return json.dumps(jsonable(obj), indent=2, allow_nan=False)
-
-
-def fmt(x: Any, digits: int = 4) -> str:
-    """A number for a table: 4 significant digits, '-' for None/NaN."""
-    if x is None:
-        return "-"
-    if isinstance(x, bool):
-        return "yes" if x else "no"
-    if isinstance(x, (int, np.integer)):
-        return str(int(x))
-    if isinstance(x, (float, np.floating)):
-        if not math.isfinite(x):
-            return "-"
-        return f"{x:.{digits}g}"
-    return str(x)
+__all__ = [
+    "basin_table",
+    "check_value",
+    "checks_table",
+    "design_tables",
+    "matrix_text",
+    "noise_table",
+    "robot_table",
+    "robust_tables",
+    "simulation_tables",
+    "sweep_fixed_table",
+    "sweep_table",
+    "sweep_tables",
+    "verify_tables",
+]
 
 
 def _interval(lo, hi, digits=4) -> str:
     return f"[{fmt(lo, digits)}, {fmt(hi, digits)}]"
-
-
-def _cell(v: Any) -> Any:
-    """A table cell: a string as it is shown, or a rich renderable given by the caller (kept)."""
-    if isinstance(v, str):
-        return v
-    text = sys.modules.get("rich.text")  # a rich Text can exist only once rich.text is imported
-    if text is not None and isinstance(v, text.Text):
-        return v
-    return fmt(v)
-
-
-def _plain(c: Any) -> str:
-    return c if isinstance(c, str) else c.plain
-
-
-_WRAP_AT = 20  # a column with a cell longer than this wraps at spaces; the others never wrap
-
-# rich's markup tags (rich.markup.RE_TAGS): a table title is a str, which rich reads as markup
-_MARKUP_TAG = re.compile(r"((\\*)\[([a-z#/@][^[]*?)])")
-
-
-class FitTable:
-    """A rich table that fits the console without breaking a number, verdict or word.
-
-    Columns whose cells are all short never wrap; longer (text) columns wrap only at
-    spaces. When the columns cannot all fit at those widths, the table is split into
-    several tables, each repeating the first column. ``notes`` are printed below the
-    table as a numbered list.
-
-    The table holds plain strings (rich objects are made only when rich renders it),
-    and :meth:`plain_text` writes the ASCII table itself, character for character as
-    rich would, where it can be sure of that.
-    """
-
-    def __init__(self, title, columns, rows, plain=False, header=True, notes=(), nowrap=()):
-        self.title = title
-        self.nowrap = set(nowrap)
-        self.columns = list(columns)
-        self.rows = [[_cell(v) for v in r] for r in rows]
-        self.plain = plain
-        self.header = header
-        self.notes = [n for n in notes if n]
-
-    def _widths(self):
-        """(natural, minimum, wraps) per column, in characters."""
-        out = []
-        for i, c in enumerate(self.columns):
-            cells = [_plain(r[i]) for r in self.rows]
-            heads = [c] if self.header else []
-            natural = max([len(x) for x in cells + heads] or [1])
-            wraps = i not in self.nowrap and any(len(x) > _WRAP_AT for x in cells)
-            words = [w for x in cells + heads for w in x.split()]
-            longest_word = max([len(w) for w in words] or [1])
-            if wraps:
-                minimum = longest_word
-            else:
-                minimum = max([len(x) for x in cells] + [longest_word] + [1])
-            out.append((natural, minimum, wraps))
-        return out
-
-    def _layout(self, max_width):
-        """[(title, column indices, widths)] per table printed: the split and the column widths.
-
-        ``widths`` is ``(natural, minimum, wraps)`` per column, with a fourth entry, the
-        width given to rich, for the columns of a table that does not fit at natural width.
-        """
-        w = self._widths()
-        cost = lambda i, key=1: w[i][key] + 3  # noqa: E731  (padding 2, separator 1)
-        n = len(self.columns)
-        groups: list[list[int]] = []
-        cur = [0]
-        used = 1 + cost(0)
-        for i in range(1, n):
-            if used + cost(i) > max_width and len(cur) > 1:
-                groups.append(cur)
-                cur = [0]
-                used = 1 + cost(0)
-            cur.append(i)
-            used += cost(i)
-        groups.append(cur)
-        out = []
-        for g, idx in enumerate(groups):
-            natural = 1 + sum(cost(i, 0) for i in idx)
-            widths = list(w)
-            if natural > max_width:  # text columns at their minimum, then widened in turn
-                fixed = {i: w[i][1] for i in idx}
-                spare = max_width - 1 - sum(fixed[i] + 3 for i in idx)
-                grow = [i for i in idx if w[i][2]]
-                while spare > 0 and grow:
-                    for i in list(grow):
-                        if spare <= 0:
-                            break
-                        if fixed[i] < w[i][0]:
-                            fixed[i] += 1
-                            spare -= 1
-                        else:
-                            grow.remove(i)
-                for i in idx:
-                    widths[i] = (*w[i][:3], fixed[i])
-            title = self.title if g == 0 else f"{self.title.split(':')[0]} (continued)"
-            out.append((title, idx, widths))
-        return out
-
-    def _make(self, title, idx, widths):
-        from rich import box
-        from rich.table import Table
-        from rich.text import Text
-
-        t = Table(
-            title=title,
-            box=box.ASCII2 if self.plain else box.SIMPLE_HEAVY,
-            title_justify="left",
-            show_header=self.header,
-        )
-        for i in idx:
-            natural, minimum, wraps = widths[i][:3]
-            t.add_column(
-                Text(self.columns[i], no_wrap=False),  # a header wraps at its spaces
-                no_wrap=not wraps,
-                overflow="fold",
-                min_width=minimum,
-                width=widths[i][3] if len(widths[i]) > 3 else None,
-            )
-
-        def cell(c, wraps):
-            if isinstance(c, str):
-                return Text(c) if wraps else Text(c, no_wrap=True)
-            if wraps:
-                return c
-            c = c.copy()
-            c.no_wrap = True
-            return c
-
-        for r in self.rows:
-            t.add_row(*[cell(r[i], widths[i][2]) for i in idx])
-        return t
-
-    def __rich_console__(self, console, options):
-        from rich.text import Text
-
-        for title, idx, widths in self._layout(options.max_width):
-            yield self._make(title, idx, widths)
-        for k, note in enumerate(self.notes, 1):
-            yield Text(f"[{k}] {note}")
-        if self.notes:
-            yield Text("")
-
-    def plain_text(self, max_width: int = 200) -> str | None:
-        """The table as rich prints it on a plain console ``max_width`` wide, without rich.
-
-        Parameters
-        ----------
-        max_width : int
-            The console's width (``hforce`` off a terminal: 200).
-
-        Returns
-        -------
-        str or None
-            The text, each line ending in a newline, identical to what a rich
-            ``Console(width=max_width, no_color=True, emoji=False, highlight=False)``
-            writes for this table; None where that identity is not certain (print
-            with rich then): not ``plain``, a cell that is a rich object, text other
-            than printable ASCII, a table that does not fit at its natural width, a
-            title or note that would wrap, markup in a title, ragged rows, no columns,
-            no header and no rows.
-        """
-        n = len(self.columns)
-        if not self.plain or n == 0 or (not self.header and not self.rows):
-            return None
-        texts = [self.title, *self.columns, *self.notes]
-        for r in self.rows:
-            if len(r) != n or not all(isinstance(c, str) for c in r):
-                return None
-            texts += r
-        if not all(isinstance(s, str) and s.isascii() and s.isprintable() for s in texts):
-            return None
-        out = []
-        for title, idx, widths in self._layout(max_width):
-            if any(len(widths[i]) > 3 for i in idx):  # columns narrowed: rich wraps them
-                return None
-            cw = [max(widths[i][0], widths[i][1]) for i in idx]  # rich: natural, at least min_width
-            table_width = 1 + sum(c + 3 for c in cw)
-            if table_width > max_width:
-                return None
-            if title:
-                if len(title) > table_width:  # it would wrap
-                    return None
-                if "[" in title and ("\\" in title or _MARKUP_TAG.search(title)):
-                    return None
-                out.append(title.ljust(table_width))
-            rule = "+" + "+".join("-" * (c + 2) for c in cw) + "+"
-            out.append(rule)
-            lines = ([[self.columns[i] for i in idx]] if self.header else []) + [
-                [r[i] for i in idx] for r in self.rows
-            ]
-            for k, cells in enumerate(lines):
-                out.append("|" + "|".join(f" {s.ljust(c)} " for s, c in zip(cells, cw)) + "|")
-                if k == 0 and self.header:
-                    out.append(rule)
-            out.append(rule)
-        for k, note in enumerate(self.notes, 1):
-            line = f"[{k}] {note}"
-            if len(line) > max_width:
-                return None
-            out.append(line)
-        if self.notes:
-            out.append("")
-        return "".join(line + "\n" for line in out)
-
-
-def table(
-    title: str,
-    columns: Sequence[str],
-    rows: Iterable[Sequence[Any]],
-    plain: bool = False,
-    header: bool = True,
-    notes: Sequence[str] = (),
-    nowrap: Iterable[int] = (),
-) -> FitTable:
-    """A table that fits the console; ``plain`` for output that is not a terminal (ASCII).
-
-    Columns in ``nowrap`` (and any column of short cells) never wrap; ``notes`` go below.
-    """
-    return FitTable(title, columns, rows, plain, header, notes, nowrap)
-
-
-def verdict(ok: bool, plain: bool) -> Any:
-    """PASS or FAIL: a plain string when ``plain``, else a rich Text coloured green or bold red."""
-    word = "PASS" if ok else "FAIL"
-    if plain:
-        return word
-    from rich.text import Text
-
-    return Text(word, style="green" if ok else "bold red")
 
 
 # ---------------------------------------------------------------------------
@@ -412,6 +153,7 @@ def _worst_value(c) -> Any:
 
 
 def checks_table(checks, plain: bool = False, title: str = "checks") -> FitTable:
+    """Checks with their verdict, value and bound; each detail as a numbered note below."""
     notes = [c.detail for c in checks if c.detail]
     rows, k = [], 0
     for c in checks:
@@ -502,101 +244,8 @@ def simulation_tables(r, plain: bool = False, x2_star: float | None = None) -> l
     return [t1, t2]
 
 
-def csv_text(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
-    """CSV text with a header row; floats with repr precision, None as empty."""
-    import csv
-
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(header)
-    for r in rows:
-        w.writerow(
-            [
-                "" if v is None else (repr(float(v)) if isinstance(v, (float, np.floating)) else v)
-                for v in r
-            ]
-        )
-    return buf.getvalue()
-
-
-def simulation_csv(r) -> str:
-    """Dense samples of a run: t, j, x1, x2, q, f_c."""
-    a = r.arc
-    rows = zip(a.dense_t, a.dense_j, a.dense_x[:, 0], a.dense_x[:, 1], a.dense_q, a.dense_f_c)
-    return csv_text(
-        ["t", "j", "x1", "x2", "q", "f_c"],
-        ((t, int(j), x1, x2, int(q), f) for t, j, x1, x2, q, f in rows),
-    )
-
-
-def markdown_table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
-    """A GitHub-flavoured Markdown table."""
-    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    for r in rows:
-        out.append("| " + " | ".join(v if isinstance(v, str) else fmt(v) for v in r) + " |")
-    return "\n".join(out) + "\n"
-
-
 # ---------------------------------------------------------------------------
 # sweep (Table I)
-
-SWEEP_COLUMNS = (
-    "k_c", "k_f", "x1_d", "x1_d paper", "x2*", "x2* paper", "gamma1", "gamma2",
-    "H_cl certified", "H_cl simulated", "H_cl first bounce", "H_cl paper",
-    "disc simulated", "disc first bounce", "disc paper",
-)  # fmt: skip
-
-
-def _with_dev(value, dev, digits=4) -> str:
-    if value is None:
-        return "none"
-    s = fmt(value, digits)
-    if dev is not None:
-        s += f" ({100 * dev:+.0f}%)" + ("*" if abs(dev) > 0.05 else "")
-    return s
-
-
-def _ratio_to_printed(value, dev) -> str:
-    """A negative frontier against the printed one as a ratio of distances (signed % mislead).
-
-    With value and printed both < 0, ``dev = (value - printed)/|printed|`` gives
-    ``value/printed = 1 - dev``: above 1 the start is farther from the surface than printed.
-    """
-    if value is None:
-        return "none"
-    s = fmt(value)
-    if dev is None:
-        return s
-    r = 1 - dev
-    if not value < 0 or not r > 0:
-        return _with_dev(value, dev)
-    star = "*" if abs(dev) > 0.05 else ""
-    if r >= 1:
-        return f"{s} ({r:.3g}x farther){star}"
-    return f"{s} ({1 / r:.3g}x closer){star}"
-
-
-def _frontier_cell(value, first_bounce, dev) -> str:
-    """A simulated frontier; with no bounce in the search range it is only a bound (no deviation)."""
-    if first_bounce is None:
-        return f"<= {fmt(value)} (no bounce in range)"
-    return _ratio_to_printed(value, dev)
-
-
-def sweep_cells(r) -> list[str]:
-    """One Table I row as strings, deviations from the paper in parentheses, '*' over 5 %."""
-    p = r.paper or {}
-    dv = r.deviation or {}
-    return [
-        fmt(r.k_c), fmt(r.k_f) + ("" if p.get("k_f") in (None, r.k_f) else f" (printed {fmt(p['k_f'])})"),
-        _with_dev(r.x1_d, dv.get("x1_d"), 5), fmt(p.get("x1_d"), 5) if p else "-",
-        _with_dev(r.x2_star, dv.get("x2_star"), 5), fmt(p.get("x2_star"), 5) if p else "-",
-        fmt(r.gamma1), fmt(r.gamma2),
-        _ratio_to_printed(r.hcl_certified, dv.get("hcl_certified")), _frontier_cell(r.hcl_simulated, r.hcl_first_bounce, dv.get("hcl_simulated")),
-        fmt(r.hcl_first_bounce) if r.hcl_first_bounce is not None else "none", fmt(p.get("hcl")) if p else "-",
-        _frontier_cell(r.disc_simulated, r.disc_first_bounce, dv.get("disc_simulated")),
-        fmt(r.disc_first_bounce) if r.disc_first_bounce is not None else "none", fmt(p.get("disc")) if p else "-",
-    ]  # fmt: skip
 
 
 def sweep_table(rows, plain: bool = False, title: str = "Table I, regenerated") -> FitTable:
@@ -660,33 +309,8 @@ def sweep_fixed_table(rows, plain: bool = False) -> FitTable:
     )
 
 
-def sweep_markdown(rows) -> str:
-    return markdown_table(SWEEP_COLUMNS, [sweep_cells(r) for r in rows])
-
-
-SWEEP_CSV_KEYS = (
-    "k_c", "b_c", "f_c_d", "k_f", "k_p", "k_d", "x1_d", "x2_star", "gamma1", "gamma2",
-    "hcl_certified", "hcl_simulated", "hcl_first_bounce", "disc_simulated", "disc_first_bounce",
-)  # fmt: skip
-
-
-def sweep_csv(rows) -> str:
-    hdr = list(SWEEP_CSV_KEYS) + [
-        "paper_x1_d",
-        "paper_x2_star",
-        "paper_k_f",
-        "paper_hcl",
-        "paper_disc",
-    ]
-    out = []
-    for r in rows:
-        d = r.to_dict()
-        p = r.paper or {}
-        out.append(
-            [d[k] for k in SWEEP_CSV_KEYS]
-            + [p.get(k) for k in ("x1_d", "x2_star", "k_f", "hcl", "disc")]
-        )
-    return csv_text(hdr, out)
+# ---------------------------------------------------------------------------
+# noise, verify, robot, robust, basin
 
 
 def noise_table(res, title: str, plain: bool = False) -> FitTable:
@@ -930,133 +554,3 @@ def basin_table(results, design, grid, q0: int, plain: bool = False) -> FitTable
         f"x1 in [{grid.x1[0]:.4g}, {grid.x1[1]:.4g}] mm, x2 in [{grid.x2[0]:.4g}, {grid.x2[1]:.4g}] mm/s"
     )
     return table(title, cols, rows, plain=plain)
-
-
-# ---------------------------------------------------------------------------
-# HTML: one self-contained page (inline CSS, images as data URIs, no fetches)
-
-_CSS = """
-body{font:15px/1.45 system-ui,-apple-system,'Segoe UI',sans-serif;margin:2em auto;max-width:72em;color:#1d1d1f;padding:0 1em}
-h1{font-size:1.6em;margin-bottom:.2em}h2{font-size:1.25em;border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}
-table{border-collapse:collapse;margin:.6em 0 1em;font-size:.92em}td,th{border:1px solid #d0d0d0;padding:.25em .55em;vertical-align:top;text-align:left}
-th{background:#f3f3f3}td.num{text-align:right;white-space:nowrap;font-variant-numeric:tabular-nums}
-.pass{color:#11703a;font-weight:600}.fail{color:#b3261e;font-weight:600}
-.meta{color:#555;font-size:.9em}.meta code{font-size:.95em}img{max-width:100%;height:auto;border:1px solid #e4e4e4}
-@media print{body{max-width:none}h2{page-break-after:avoid}img{page-break-inside:avoid}}
-"""
-
-# Marks, for a browser test, how many images decoded (inline: nothing is fetched).
-_SCRIPT = (
-    "window.addEventListener('load',function(){var im=document.images,ok=0;"
-    "for(var i=0;i<im.length;i++){if(im[i].complete&&im[i].naturalWidth>0)ok++;}"
-    "document.body.setAttribute('data-images',ok+'/'+im.length);});"
-)
-
-
-def _esc(x: Any) -> str:
-    import html
-
-    return html.escape(str(x), quote=True)
-
-
-def _html_table(headers: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
-    """An HTML table; numbers right-aligned and never wrapped, verdicts coloured."""
-    out = ["<table><tr>" + "".join(f"<th>{_esc(h)}</th>" for h in headers) + "</tr>"]
-    for row in rows:
-        cells = []
-        for v in row:
-            if v in ("PASS", "FAIL"):
-                cells.append(f'<td class="{v.lower()}">{v}</td>')
-            elif isinstance(v, (int, float)) and not isinstance(v, bool):
-                cells.append(f'<td class="num">{_esc(fmt(v, 6))}</td>')
-            else:
-                cells.append(f"<td>{_esc(v)}</td>")
-        out.append("<tr>" + "".join(cells) + "</tr>")
-    return "".join(out) + "</table>"
-
-
-def _img(png: bytes, alt: str) -> str:
-    import base64
-
-    return f'<p><img alt="{_esc(alt)}" src="data:image/png;base64,{base64.b64encode(png).decode()}"></p>'
-
-
-def _checks_html(checks) -> str:
-    return _html_table(
-        ["check", "result", "value", "bound", "detail"],
-        [(c.name, "PASS" if c.passed else "FAIL", "-" if c.value is None else check_value(c), c.bound, c.detail) for c in checks],
-    )  # fmt: skip
-
-
-def html_report(dossier, command: str, version: str) -> str:
-    """The design report as one self-contained HTML page.
-
-    Parameters
-    ----------
-    dossier : Dossier
-        What :func:`hybridforce.studies.dossier.build` computed.
-    command : str
-        The exact command that made it (for the header).
-    version : str
-        The tool's version.
-
-    Returns
-    -------
-    str
-        The page: inline CSS, images as data URIs, no external reference.
-    """
-    import json
-
-    d, run, rep = dossier.design, dossier.run, dossier.verify
-    parts = [
-        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
-        f"<title>hforce design report: {_esc(dossier.source)}</title><style>{_CSS}</style></head><body>",
-        f"<h1>Hybrid force control: design report</h1><p class='meta'>hybridforce {_esc(version)} · input "
-        f"<code>{_esc(dossier.source)}</code> ({_esc(dossier.digest)}) · made by <code>{_esc(command)}</code></p>",
-        f"<p><b>Verdict:</b> the design {'passes' if d.ok else 'fails'} its checks "
-        f"(<span class='{'pass' if d.ok else 'fail'}'>{'PASS' if d.ok else 'FAIL'}</span>); verification "
-        f"<span class='{'pass' if rep.ok else 'fail'}'>{'PASS' if rep.ok else 'FAIL'}</span>.</p>",
-        "<h2>Environment and robot</h2>",
-        _html_table(["key", "value"], [("k_c (N/mm)", d.k_c), ("b_c (N s/mm)", d.b_c), ("f_c^d (N)", d.f_c_d),
-                                       ("f_c_max (N)", "-" if d.f_c_max is None else d.f_c_max)]
-                    + [(k, "-" if v is None else (json.dumps(v) if isinstance(v, dict) else v)) for k, v in d.robot.to_dict().items()]),
-        "<h2>Design (Section V)</h2>",
-        _html_table(["key", "value", "source"], [(k, v, "given" if k in d.given else "synthesised") for k, v in d.controller_dict().items()]
-                    + [("x2* (mm/s)", d.x2_star, "item d)"), ("r_max", d.r_max, "Lemma 5.1"), ("rho", d.rho, d.rho_rule)]),
-        _checks_html(d.checks),
-        "<h2>The Fig. 7 run</h2>",
-        _html_table(["quantity", "value"], [
-            ("start (mm, mm/s)", f"({fmt(run.x0[0], 6)}, {fmt(run.x0[1], 6)})"), ("bounced", "yes" if run.metrics.bounced else "no"),
-            ("jumps", run.metrics.jumps), ("impact velocity (mm/s)", run.metrics.impact_velocity if run.metrics.impact_velocity is not None else "-"),
-            ("peak force (N)", run.metrics.peak_force), ("settling time (s)", run.metrics.settling_time if run.metrics.settling_time is not None else "-"),
-        ]),
-        _img(dossier.figures["run"], "Fig. 7: phase plane and time plots"),
-    ]  # fmt: skip
-    if dossier.basin:
-        parts.append("<h2>Basin of the set-point, with the certified sets</h2>")
-        parts.append(_html_table(
-            ["law", "no bounce", "no bounce & converged", "certified", "certified bounced", "certified set"],
-            [(r.law, r.no_bounce_fraction, r.success_fraction, r.certified_fraction, r.certified_bounced, r.certificate) for r in dossier.basin],
-        ))  # fmt: skip
-        parts.append(_img(dossier.figures["basin"], "basin map"))
-    if dossier.noise:
-        parts.append("<h2>Measurement noise (sampled at 1 kHz)</h2>")
-        parts.append(_html_table(
-            ["law", "sigma (N)", "runs", "bounce rate", "switches (mean)", "force error sd (N)", "peak force (N)", "impact velocity max (mm/s)",
-             "runs with a false detection (q = 1 at x1 < 0)", "runs with impact > x2*"],
-            [(r.law, r.sigma, r.runs, r.bounce_rate, r.switches_mean, r.force_error_sd, r.peak_force_max,
-              "-" if r.impact_velocity_max is None else r.impact_velocity_max, r.false_detection_runs,
-              "-" if r.impacts_above_x2_star is None else r.impacts_above_x2_star) for r in dossier.noise],
-        ))  # fmt: skip
-        parts.append(_img(dossier.figures["noise"], "noise study"))
-    parts.append("<h2>Verification</h2>")
-    parts.append(_checks_html(rep.checks))
-    if rep.rate_min is not None:
-        rm = rep.rate_min
-        parts.append(f"<p>rate_min: {'none up to ' + fmt(rm.high, 6) if rm.rate is None else fmt(rm.rate, 6)} Hz "
-                     f"(bisection, tolerance {rm.tol:g} relative).</p>")  # fmt: skip
-    if dossier.sweep:
-        parts.append("<h2>Table I, regenerated beside the printed numbers</h2>")
-        parts.append(_html_table(SWEEP_COLUMNS, [sweep_cells(r) for r in dossier.sweep]))
-    parts.append(f"<script>{_SCRIPT}</script></body></html>")
-    return "\n".join(parts)

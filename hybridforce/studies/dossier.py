@@ -3,7 +3,7 @@
 :func:`build` runs the studies a reviewer needs (the Fig. 7 run, and on
 request the basin map, a noise summary and the Table I comparison) and the
 verification, and renders each figure to PNG bytes. The HTML itself is
-:func:`hybridforce.output.tables.html_report`'s; this module never formats text.
+:func:`hybridforce.output.html.html_report`'s; this module never formats text.
 """
 
 from __future__ import annotations

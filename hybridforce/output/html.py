@@ -1,0 +1,142 @@
+"""The design report as one self-contained HTML page (inline CSS, images as data URIs, no fetches).
+
+:func:`html_report` writes what :func:`hybridforce.studies.dossier.build`
+computed; it formats, it never computes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+from hybridforce.output.formats import SWEEP_COLUMNS, fmt, sweep_cells
+from hybridforce.output.tables import check_value
+
+__all__ = ["html_report"]
+
+
+_CSS = """
+body{font:15px/1.45 system-ui,-apple-system,'Segoe UI',sans-serif;margin:2em auto;max-width:72em;color:#1d1d1f;padding:0 1em}
+h1{font-size:1.6em;margin-bottom:.2em}h2{font-size:1.25em;border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}
+table{border-collapse:collapse;margin:.6em 0 1em;font-size:.92em}td,th{border:1px solid #d0d0d0;padding:.25em .55em;vertical-align:top;text-align:left}
+th{background:#f3f3f3}td.num{text-align:right;white-space:nowrap;font-variant-numeric:tabular-nums}
+.pass{color:#11703a;font-weight:600}.fail{color:#b3261e;font-weight:600}
+.meta{color:#555;font-size:.9em}.meta code{font-size:.95em}img{max-width:100%;height:auto;border:1px solid #e4e4e4}
+@media print{body{max-width:none}h2{page-break-after:avoid}img{page-break-inside:avoid}}
+"""
+
+# Marks, for a browser test, how many images decoded (inline: nothing is fetched).
+_SCRIPT = (
+    "window.addEventListener('load',function(){var im=document.images,ok=0;"
+    "for(var i=0;i<im.length;i++){if(im[i].complete&&im[i].naturalWidth>0)ok++;}"
+    "document.body.setAttribute('data-images',ok+'/'+im.length);});"
+)
+
+
+def _esc(x: Any) -> str:
+    import html
+
+    return html.escape(str(x), quote=True)
+
+
+def _html_table(headers: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
+    """An HTML table; numbers right-aligned and never wrapped, verdicts coloured."""
+    out = ["<table><tr>" + "".join(f"<th>{_esc(h)}</th>" for h in headers) + "</tr>"]
+    for row in rows:
+        cells = []
+        for v in row:
+            if v in ("PASS", "FAIL"):
+                cells.append(f'<td class="{v.lower()}">{v}</td>')
+            elif isinstance(v, (int, float)) and not isinstance(v, bool):
+                cells.append(f'<td class="num">{_esc(fmt(v, 6))}</td>')
+            else:
+                cells.append(f"<td>{_esc(v)}</td>")
+        out.append("<tr>" + "".join(cells) + "</tr>")
+    return "".join(out) + "</table>"
+
+
+def _img(png: bytes, alt: str) -> str:
+    import base64
+
+    return f'<p><img alt="{_esc(alt)}" src="data:image/png;base64,{base64.b64encode(png).decode()}"></p>'
+
+
+def _checks_html(checks) -> str:
+    return _html_table(
+        ["check", "result", "value", "bound", "detail"],
+        [(c.name, "PASS" if c.passed else "FAIL", "-" if c.value is None else check_value(c), c.bound, c.detail) for c in checks],
+    )  # fmt: skip
+
+
+def html_report(dossier, command: str, version: str) -> str:
+    """The design report as one self-contained HTML page.
+
+    Parameters
+    ----------
+    dossier : Dossier
+        What :func:`hybridforce.studies.dossier.build` computed.
+    command : str
+        The exact command that made it (for the header).
+    version : str
+        The tool's version.
+
+    Returns
+    -------
+    str
+        The page: inline CSS, images as data URIs, no external reference.
+    """
+    import json
+
+    d, run, rep = dossier.design, dossier.run, dossier.verify
+    parts = [
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+        f"<title>hforce design report: {_esc(dossier.source)}</title><style>{_CSS}</style></head><body>",
+        f"<h1>Hybrid force control: design report</h1><p class='meta'>hybridforce {_esc(version)} · input "
+        f"<code>{_esc(dossier.source)}</code> ({_esc(dossier.digest)}) · made by <code>{_esc(command)}</code></p>",
+        f"<p><b>Verdict:</b> the design {'passes' if d.ok else 'fails'} its checks "
+        f"(<span class='{'pass' if d.ok else 'fail'}'>{'PASS' if d.ok else 'FAIL'}</span>); verification "
+        f"<span class='{'pass' if rep.ok else 'fail'}'>{'PASS' if rep.ok else 'FAIL'}</span>.</p>",
+        "<h2>Environment and robot</h2>",
+        _html_table(["key", "value"], [("k_c (N/mm)", d.k_c), ("b_c (N s/mm)", d.b_c), ("f_c^d (N)", d.f_c_d),
+                                       ("f_c_max (N)", "-" if d.f_c_max is None else d.f_c_max)]
+                    + [(k, "-" if v is None else (json.dumps(v) if isinstance(v, dict) else v)) for k, v in d.robot.to_dict().items()]),
+        "<h2>Design (Section V)</h2>",
+        _html_table(["key", "value", "source"], [(k, v, "given" if k in d.given else "synthesised") for k, v in d.controller_dict().items()]
+                    + [("x2* (mm/s)", d.x2_star, "item d)"), ("r_max", d.r_max, "Lemma 5.1"), ("rho", d.rho, d.rho_rule)]),
+        _checks_html(d.checks),
+        "<h2>The Fig. 7 run</h2>",
+        _html_table(["quantity", "value"], [
+            ("start (mm, mm/s)", f"({fmt(run.x0[0], 6)}, {fmt(run.x0[1], 6)})"), ("bounced", "yes" if run.metrics.bounced else "no"),
+            ("jumps", run.metrics.jumps), ("impact velocity (mm/s)", run.metrics.impact_velocity if run.metrics.impact_velocity is not None else "-"),
+            ("peak force (N)", run.metrics.peak_force), ("settling time (s)", run.metrics.settling_time if run.metrics.settling_time is not None else "-"),
+        ]),
+        _img(dossier.figures["run"], "Fig. 7: phase plane and time plots"),
+    ]  # fmt: skip
+    if dossier.basin:
+        parts.append("<h2>Basin of the set-point, with the certified sets</h2>")
+        parts.append(_html_table(
+            ["law", "no bounce", "no bounce & converged", "certified", "certified bounced", "certified set"],
+            [(r.law, r.no_bounce_fraction, r.success_fraction, r.certified_fraction, r.certified_bounced, r.certificate) for r in dossier.basin],
+        ))  # fmt: skip
+        parts.append(_img(dossier.figures["basin"], "basin map"))
+    if dossier.noise:
+        parts.append("<h2>Measurement noise (sampled at 1 kHz)</h2>")
+        parts.append(_html_table(
+            ["law", "sigma (N)", "runs", "bounce rate", "switches (mean)", "force error sd (N)", "peak force (N)", "impact velocity max (mm/s)",
+             "runs with a false detection (q = 1 at x1 < 0)", "runs with impact > x2*"],
+            [(r.law, r.sigma, r.runs, r.bounce_rate, r.switches_mean, r.force_error_sd, r.peak_force_max,
+              "-" if r.impact_velocity_max is None else r.impact_velocity_max, r.false_detection_runs,
+              "-" if r.impacts_above_x2_star is None else r.impacts_above_x2_star) for r in dossier.noise],
+        ))  # fmt: skip
+        parts.append(_img(dossier.figures["noise"], "noise study"))
+    parts.append("<h2>Verification</h2>")
+    parts.append(_checks_html(rep.checks))
+    if rep.rate_min is not None:
+        rm = rep.rate_min
+        parts.append(f"<p>rate_min: {'none up to ' + fmt(rm.high, 6) if rm.rate is None else fmt(rm.rate, 6)} Hz "
+                     f"(bisection, tolerance {rm.tol:g} relative).</p>")  # fmt: skip
+    if dossier.sweep:
+        parts.append("<h2>Table I, regenerated beside the printed numbers</h2>")
+        parts.append(_html_table(SWEEP_COLUMNS, [sweep_cells(r) for r in dossier.sweep]))
+    parts.append(f"<script>{_SCRIPT}</script></body></html>")
+    return "\n".join(parts)
