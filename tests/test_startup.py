@@ -187,7 +187,8 @@ def test_design_off_a_terminal_loads_no_rich_console(fast: bool) -> None:
     """Off a terminal ``hforce design`` writes its tables itself (``cli._PlainStdout``).
 
     Neither ``-X importtime`` nor ``sys.modules`` at exit shows rich's console,
-    table or text (``report``, imported through ``importlib``, is only in the latter). With ``TTY_COMPATIBLE=0`` rich decides "not a terminal" and
+    table or text (``output.tables``, imported through ``importlib``, is only in the
+    latter). With ``TTY_COMPATIBLE=0`` rich decides "not a terminal" and
     prints, as before: then they are loaded (so this check can tell).
     """
     env = {k: v for k, v in ENV.items() if k not in ("FORCE_COLOR", "TTY_COMPATIBLE")}
@@ -208,6 +209,7 @@ def test_design_off_a_terminal_loads_no_rich_console(fast: bool) -> None:
     imported = _imported(proc.stderr)
     loaded = set(proc.stderr.rsplit("MODULES ", 1)[1].split())
     assert "hybridforce.synthesis.design" in imported and "hybridforce.output.tables" in loaded
+    assert "hybridforce.output.terminal" in loaded  # FitTable: the tables' rendering
     for name in RICH_RENDERING:
         assert (name in imported) is (not fast), name
         assert (name in loaded) is (not fast), name
