@@ -1,6 +1,6 @@
 """Off a terminal the tables are written without rich, and the bytes are rich's.
 
-:meth:`hybridforce.output.tables.FitTable.plain_text` renders a plain table itself and
+:meth:`hybridforce.output.terminal.FitTable.plain_text` renders a plain table itself and
 :class:`hybridforce.cli.console.PlainStdout` prints it, so that ``hforce design`` need
 not import rich's console. The promise: wherever ``plain_text`` answers, its text
 is exactly what rich writes on the console ``hforce`` uses off a terminal
@@ -29,6 +29,7 @@ from typer.testing import CliRunner
 from hybridforce.cli import console
 from hybridforce.cli.app import app
 from hybridforce.output import tables as report
+from hybridforce.output import terminal
 
 REPO = Path(__file__).resolve().parents[1]
 WIDTH = 200
@@ -43,7 +44,7 @@ def _rich(*tables) -> str:
     return buf.getvalue()
 
 
-def _table_width(t: report.FitTable) -> int:
+def _table_width(t: terminal.FitTable) -> int:
     """The width a table that fits takes, from its strings: each column as wide as its longest."""
     cols = []
     for i, c in enumerate(t.columns):
@@ -82,7 +83,9 @@ def ascii_tables(draw, max_cols=6):
         )
     )
     nowrap = draw(st.sets(st.integers(0, n - 1)))
-    return report.table(title, columns, rows, plain=True, header=header, notes=notes, nowrap=nowrap)
+    return terminal.table(
+        title, columns, rows, plain=True, header=header, notes=notes, nowrap=nowrap
+    )
 
 
 @given(ascii_tables())
@@ -113,7 +116,7 @@ def any_tables(draw):
     rows = draw(st.lists(st.lists(unusual | numbers, min_size=n, max_size=n), max_size=4))
     title = draw(unusual)
     notes = draw(st.lists(unusual, max_size=2))
-    return report.table(title, columns, rows, plain=True, header=header, notes=notes)
+    return terminal.table(title, columns, rows, plain=True, header=header, notes=notes)
 
 
 @given(any_tables())
@@ -127,7 +130,7 @@ def test_a_split_table_in_the_fast_path() -> None:
     """Twenty columns that need two tables, each at its natural width."""
     cols = [f"c {i}" for i in range(20)]
     rows = [[f"{1000 + i * j:g}.5 mm" for j in range(20)] for i in range(4)]
-    t = report.table("study: twenty columns", cols, rows, plain=True, notes=["one note"])
+    t = terminal.table("study: twenty columns", cols, rows, plain=True, notes=["one note"])
     out = t.plain_text(WIDTH)
     assert out is not None and "study (continued)" in out
     assert out == _rich(t)
@@ -137,7 +140,7 @@ def test_a_split_table_in_the_fast_path() -> None:
     "title", ["x in [-1.5, 2] mm", "[1] and [2]", "a ] b [", "TITLE [A]"], ids=repr
 )
 def test_brackets_that_are_not_markup_stay_on_the_fast_path(title: str) -> None:
-    t = report.table(title, ["a", "b"], [["a cell", "another cell"]], plain=True)
+    t = terminal.table(title, ["a", "b"], [["a cell", "another cell"]], plain=True)
     out = t.plain_text(WIDTH)
     assert out is not None and out.startswith(title)
     assert out == _rich(t)
@@ -145,24 +148,24 @@ def test_brackets_that_are_not_markup_stay_on_the_fast_path(title: str) -> None:
 
 # Each reason to decline, with a table that has it; rich prints these.
 DECLINED = {
-    "wider than 200": report.table("wide", ["a", "b"], [["x" * 120, "y" * 120]], plain=True),
-    "wraps a long text column": report.table(
+    "wider than 200": terminal.table("wide", ["a", "b"], [["x" * 120, "y" * 120]], plain=True),
+    "wraps a long text column": terminal.table(
         "wrap", ["k", "v"], [["k", " ".join(["word"] * 60)]], plain=True
     ),
-    "a rich cell": report.table("styled", ["a"], [[Text("red", style="red")]], plain=True),
-    "a verdict with colour": report.table(
-        "verdict", ["a"], [[report.verdict(True, plain=False)]], plain=True
+    "a rich cell": terminal.table("styled", ["a"], [[Text("red", style="red")]], plain=True),
+    "a verdict with colour": terminal.table(
+        "verdict", ["a"], [[terminal.verdict(True, plain=False)]], plain=True
     ),
-    "markup in the title": report.table("a [bold]b[/bold]", ["a"], [["1"]], plain=True),
-    "an escaped bracket in the title": report.table("a \\[b] c", ["a"], [["1"]], plain=True),
-    "a title longer than the table": report.table("t" * 30, ["a"], [["1"]], plain=True),
-    "a note longer than the console": report.table("n", ["a"], [["1"]], True, notes=["x" * 200]),
-    "not ASCII": report.table("mu", ["a"], [["5 µm"]], plain=True),
-    "a newline in a cell": report.table("nl", ["a"], [["1\n2"]], plain=True),
-    "a tab in a header": report.table("tab", ["a\tb"], [["1"]], plain=True),
-    "not plain (a terminal's box)": report.table("box", ["a"], [["1"]], plain=False),
-    "no header and no rows": report.table("empty", ["a"], [], plain=True, header=False),
-    "no columns": report.table("none", [], [], plain=True),
+    "markup in the title": terminal.table("a [bold]b[/bold]", ["a"], [["1"]], plain=True),
+    "an escaped bracket in the title": terminal.table("a \\[b] c", ["a"], [["1"]], plain=True),
+    "a title longer than the table": terminal.table("t" * 30, ["a"], [["1"]], plain=True),
+    "a note longer than the console": terminal.table("n", ["a"], [["1"]], True, notes=["x" * 200]),
+    "not ASCII": terminal.table("mu", ["a"], [["5 µm"]], plain=True),
+    "a newline in a cell": terminal.table("nl", ["a"], [["1\n2"]], plain=True),
+    "a tab in a header": terminal.table("tab", ["a\tb"], [["1"]], plain=True),
+    "not plain (a terminal's box)": terminal.table("box", ["a"], [["1"]], plain=False),
+    "no header and no rows": terminal.table("empty", ["a"], [], plain=True, header=False),
+    "no columns": terminal.table("none", [], [], plain=True),
 }
 
 
@@ -182,7 +185,7 @@ def test_the_fallback_is_taken_for_a_table_wider_than_200(capsys, monkeypatch) -
     real = console.plain_console
     monkeypatch.setattr(console, "plain_console", lambda: made.append(1) or real())
     out = console.PlainStdout()
-    narrow = report.table("narrow", ["a"], [["a cell"]], plain=True)
+    narrow = terminal.table("narrow", ["a"], [["a cell"]], plain=True)
     out.print(narrow)
     assert made == []  # the fast path: no rich console
     wide = DECLINED["wider than 200"]
@@ -273,14 +276,14 @@ ALL_FAST = {"design", "design printed", "design stiff", "design robot", "design 
 def _invoke(monkeypatch, argv, fast: bool) -> tuple[str, int, list[bool]]:
     """stdout, exit code and, per table printed, whether plain_text answered."""
     answered = []
-    real = report.FitTable.plain_text
+    real = terminal.FitTable.plain_text
 
     def spy(self, max_width=200):
         out = real(self, max_width)
         answered.append(out is not None)
         return out
 
-    monkeypatch.setattr(report.FitTable, "plain_text", spy)
+    monkeypatch.setattr(terminal.FitTable, "plain_text", spy)
     monkeypatch.delenv("FORCE_COLOR", raising=False)
     if fast:
         monkeypatch.delenv("TTY_COMPATIBLE", raising=False)

@@ -96,7 +96,7 @@ def basin_cmd(
       hforce basin --x1 -5..1 --x2 -10..10 --q0 1 --csv basin.csv
       hforce basin robot.yaml --method sampled --rate 200 --plot basin200.png
     """
-    from hybridforce.output import tables
+    from hybridforce.output import formats, tables
     from hybridforce.studies import basin as bs
 
     if grid < 2:
@@ -169,7 +169,7 @@ def basin_cmd(
     if csv_file is not None:
         write(
             csv_file,
-            tables.csv_text(bs.CSV_COLUMNS, (row for r in results for row in r.csv_rows())),
+            formats.csv_text(bs.CSV_COLUMNS, (row for r in results for row in r.csv_rows())),
             "grid",
         )
     if plot_file is not None:

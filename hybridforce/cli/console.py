@@ -76,7 +76,7 @@ def _plainly_not_a_terminal() -> bool:
 class PlainStdout:
     """stdout off a terminal: the tables of :mod:`hybridforce.output.tables` as plain ASCII.
 
-    ``print(table)`` writes :meth:`~hybridforce.output.tables.FitTable.plain_text`
+    ``print(table)`` writes :meth:`~hybridforce.output.terminal.FitTable.plain_text`
     at 200 columns, the very characters rich's console (:func:`plain_console`)
     would write; where that method declines (a table that needs wrapping or
     splitting, a rich cell, anything unusual), and for anything else, rich's
@@ -91,7 +91,7 @@ class PlainStdout:
 
     def print(self, *objects, **kwargs) -> None:
         """Print one table as rich would; hand anything else to rich's console."""
-        from hybridforce.output.tables import FitTable
+        from hybridforce.output.terminal import FitTable
 
         if len(objects) == 1 and not kwargs and isinstance(objects[0], FitTable):
             text = objects[0].plain_text(self.width)
@@ -107,7 +107,7 @@ class PlainStdout:
 def emit(json_: bool, doc, tables) -> None:
     """A result on stdout: ``doc()``'s JSON with ``--json``, else ``tables(plain)``, plain off a terminal."""
     if json_:
-        from hybridforce.output.tables import to_json
+        from hybridforce.output.formats import to_json
 
         sys.stdout.write(to_json(doc()) + "\n")
         return

@@ -83,7 +83,7 @@ def noise_cmd(
       hforce noise configs/stiff.yaml --sigma-x 0.001 --plot noise.png
     """
     from hybridforce.core.laws import LAWS
-    from hybridforce.output import tables
+    from hybridforce.output import formats, tables
     from hybridforce.studies import noise as nz
 
     sigmas = _float_list(sigma, "--sigma")
@@ -136,7 +136,9 @@ def noise_cmd(
         )
     if csv_file is not None:
         keys = list(res[0].to_dict())
-        write(csv_file, tables.csv_text(keys, [list(r.to_dict().values()) for r in res]), "results")
+        write(
+            csv_file, formats.csv_text(keys, [list(r.to_dict().values()) for r in res]), "results"
+        )
     if plot_file is not None:
         from hybridforce.output import plots
 
@@ -162,7 +164,7 @@ def noise_cmd(
     def render(plain: bool):
         title = f"hforce noise: {rate:g} Hz, sigma_x {sigma_x:g} mm, seed {seed}"
         if math.isfinite(d.x2_star):
-            title += f", x2* = {tables.fmt(d.x2_star)} mm/s"
+            title += f", x2* = {formats.fmt(d.x2_star)} mm/s"
         return [tables.noise_table(res, title, plain=plain)]
 
     emit(json_, doc, render)

@@ -39,7 +39,7 @@ def report_cmd(
       hforce report -o table1.html --sweep configs/table1.yaml
     """
     from hybridforce import __version__
-    from hybridforce.output import figures, tables
+    from hybridforce.output import figures, html
     from hybridforce.studies import dossier
 
     if not have_matplotlib():
@@ -75,5 +75,5 @@ def report_cmd(
     finally:
         close()
     command = "hforce " + " ".join(sys.argv[1:]) if sys.argv[1:] else "hforce report"
-    write(output, tables.html_report(doc, command, __version__), "report")
+    write(output, html.html_report(doc, command, __version__), "report")
     raise typer.Exit(0 if doc.design.ok and doc.verify.ok else 1)

@@ -150,10 +150,10 @@ def simulate_cmd(
         )  # fmt: skip
         if sigma is None:
             clean = None
-    from hybridforce.output import tables
+    from hybridforce.output import formats, tables
 
     if csv_file is not None:
-        write(csv_file, tables.simulation_csv(r), "samples")
+        write(csv_file, formats.simulation_csv(r), "samples")
     if plot_file is not None:
         # the noise-free run is drawn beside a noisy one only (without noise r is that run)
         ref = clean if clean is not r else None

@@ -134,7 +134,7 @@ def sweep_cmd(
     """
     from hybridforce.config.schema import SUPPORTED_RANGES
     from hybridforce.config.sweep_file import SweepFile, load_sweep_config
-    from hybridforce.output import tables
+    from hybridforce.output import formats, tables
     from hybridforce.studies import sweep as sw
 
     check_outputs(("--csv", csv_file), ("--markdown", md_file), ("--plot", plot_file))
@@ -209,9 +209,9 @@ def sweep_cmd(
         finally:
             close()
     if csv_file is not None:
-        write(csv_file, tables.sweep_csv(rows), "table")
+        write(csv_file, formats.sweep_csv(rows), "table")
     if md_file is not None:
-        write(md_file, tables.sweep_markdown(rows), "table")
+        write(md_file, formats.sweep_markdown(rows), "table")
     if plot_file is not None:
         from hybridforce.output import plots
 

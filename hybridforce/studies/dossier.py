@@ -4,7 +4,7 @@
 request the basin map, a noise summary and the Table I comparison) and the
 verification. It computes and never draws: the figures are
 :func:`hybridforce.output.figures.with_figures`'s, the HTML
-:func:`hybridforce.output.tables.html_report`'s.
+:func:`hybridforce.output.html.html_report`'s.
 """
 
 from __future__ import annotations
