@@ -26,6 +26,8 @@ import typer.core
 from hybridforce.cli import basin, design, noise, report, simulate, sweep, verify
 from hybridforce.errors import ClusterError, ConfigError, UsageError
 
+__all__ = ["COMMANDS", "EXIT_BROKEN_PIPE", "DeferredCoercion", "app", "main"]
+
 
 class _Commands(typer.core.TyperGroup):
     """The command group, with a last-resort handler: no exception escapes as a traceback.

@@ -21,6 +21,8 @@ from hybridforce.cli.budget import (
 from hybridforce.cli.console import closing, emit, fail, progress
 from hybridforce.cli.files import check_outputs, load_design, write, write_plot
 
+__all__ = ["BasinMethod", "basin_cmd"]
+
 
 class BasinMethod(str, Enum):
     exact = "exact"

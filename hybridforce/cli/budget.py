@@ -8,6 +8,34 @@ from __future__ import annotations
 
 from hybridforce.cli.console import fail, num
 
+__all__ = [
+    "BASIN_PER_POINT",
+    "CSV_PER_SAMPLE",
+    "JOBS_LIMIT",
+    "J_MAX_LIMIT",
+    "NOISE_PER_CELL",
+    "NOISE_PER_KEPT_RUN",
+    "NOISE_PER_RUN",
+    "PER_WORKER",
+    "PLOT_PER_SAMPLE",
+    "RATE_LIMIT",
+    "SAMPLED_PER_SAMPLE",
+    "SAMPLES_LIMIT",
+    "SWEEP_PER_ROW",
+    "SWEEP_PLOT_PER_ROW",
+    "SWEEP_SAMPLES_LIMIT",
+    "T_MAX_IVP_LIMIT",
+    "T_MAX_LIMIT",
+    "VERIFY_PER_RUN",
+    "X_LIMIT",
+    "Budget",
+    "bytes_text",
+    "check_jobs",
+    "executor",
+    "samples",
+    "workers",
+]
+
 # ---------------------------------------------------------------------------
 # supported ranges of the options, and resource limits (README, "Reliability")
 

@@ -17,6 +17,20 @@ import typer
 
 from hybridforce.errors import ConfigError, UsageError
 
+__all__ = [
+    "PlainStdout",
+    "StageProgress",
+    "closing",
+    "emit",
+    "fail",
+    "input_errors",
+    "num",
+    "plain_console",
+    "progress",
+    "stderr",
+    "stdout",
+]
+
 if TYPE_CHECKING:
     from rich.console import Console
 

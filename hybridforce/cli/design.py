@@ -15,6 +15,8 @@ from hybridforce.cli import options as opt
 from hybridforce.cli.console import StageProgress, emit, fail, progress
 from hybridforce.cli.files import check_outputs, load_config, write
 
+__all__ = ["design_cmd"]
+
 
 def design_cmd(
     config: opt.Config = None,

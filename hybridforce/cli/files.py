@@ -13,6 +13,8 @@ from pathlib import Path
 
 from hybridforce.cli.console import fail, input_errors, num, stderr
 
+__all__ = ["check_outputs", "have_matplotlib", "load_config", "load_design", "write", "write_plot"]
+
 
 def load_config(path: Path | None):
     """The command's configuration (:func:`hybridforce.config.load.load_config`); bad input: exit 2."""

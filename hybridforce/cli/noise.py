@@ -23,6 +23,8 @@ from hybridforce.cli.budget import (
 from hybridforce.cli.console import closing, emit, fail, progress
 from hybridforce.cli.files import check_outputs, load_config, load_design, write, write_plot
 
+__all__ = ["noise_cmd"]
+
 
 def _float_list(text: str, what: str) -> list[float]:
     try:

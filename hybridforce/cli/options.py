@@ -24,6 +24,44 @@ from hybridforce.cli.console import fail, num
 from hybridforce.core.contact import CONTACT_MODELS
 from hybridforce.core.laws import LAWS
 
+__all__ = [
+    "CONTACT_HELP",
+    "DEFAULT_MAX_MEMORY",
+    "LAW_HELP",
+    "BasinLaw",
+    "Config",
+    "Contact",
+    "Json",
+    "Law",
+    "MaxMemory",
+    "Scheduler",
+    "check_noise",
+    "check_rate",
+    "check_t_max",
+    "contact",
+    "csv",
+    "in_path",
+    "in_range",
+    "input_file",
+    "jobs",
+    "law",
+    "markdown",
+    "method",
+    "non_negative",
+    "out_path",
+    "output",
+    "parse_memory",
+    "parse_x0",
+    "plot",
+    "q0",
+    "rate",
+    "seed",
+    "sigma_x",
+    "t_max",
+    "whole",
+    "x0",
+]
+
 # Choices come from the registries: a law or a contact model added there appears here.
 Law = Enum("Law", {name: name for name in LAWS}, type=str)
 Contact = Enum("Contact", {name: name for name in CONTACT_MODELS}, type=str)

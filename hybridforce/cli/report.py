@@ -11,6 +11,8 @@ from hybridforce.cli import options as opt
 from hybridforce.cli.console import fail, input_errors, progress
 from hybridforce.cli.files import check_outputs, have_matplotlib, load_config, write
 
+__all__ = ["report_cmd"]
+
 
 def report_cmd(
     config: opt.Config = None,

@@ -21,6 +21,8 @@ from hybridforce.cli.budget import (
 from hybridforce.cli.console import emit, fail, num
 from hybridforce.cli.files import check_outputs, load_config, write, write_plot
 
+__all__ = ["Method", "simulate_cmd"]
+
 
 class Method(str, Enum):
     exact = "exact"

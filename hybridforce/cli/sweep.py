@@ -21,6 +21,8 @@ from hybridforce.cli.budget import (
 from hybridforce.cli.console import emit, fail, input_errors, num, progress
 from hybridforce.cli.files import check_outputs, load_config, write, write_plot
 
+__all__ = ["Bounce", "Integrator", "sweep_cmd"]
+
 
 class Integrator(str, Enum):
     exact = "exact"

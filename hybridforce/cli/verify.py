@@ -9,6 +9,8 @@ from hybridforce.cli.budget import VERIFY_PER_RUN, Budget, executor
 from hybridforce.cli.console import StageProgress, closing, emit, fail, progress
 from hybridforce.cli.files import load_config
 
+__all__ = ["verify_cmd"]
+
 
 def _count(value: int, what: str) -> int:
     if value < 2:
