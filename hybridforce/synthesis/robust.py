@@ -4,7 +4,7 @@ The controller (k_p, k_d, k_f, x1_d, gamma1, gamma2) is shared; each surface
 keeps a certificate of its own, P_f(k_c, b_c) of eq. (10). The objective is
 the worst-case certified impact velocity: one x2* = v that every surface
 certifies, each with the P_f of eq. (10) whose x2* is v (the ``margin``
-rule, :func:`hybridforce.synthesis.design.rho_for_x2_star`). For a given v the shared
+rule, :func:`hybridforce.synthesis.lyapunov.rho_for_x2_star`). For a given v the shared
 values follow from the per-surface bounds of items a)-e) and Remark 5.2:
 
 * k_f: given, or m omega^2 / k_c at the nominal (geometric-mean) surface;
@@ -30,9 +30,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from hybridforce.config.model import Config
-from hybridforce.synthesis.design import (
-    Design,
-    design,
+from hybridforce.synthesis.design import Design, design
+from hybridforce.synthesis.lyapunov import (
     impact_velocity_bound,
     lyapunov_matrix,
     rho_for_x2_star,
