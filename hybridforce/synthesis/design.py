@@ -53,7 +53,10 @@ __all__ = [
     "CHECK_PEAK",
     "CHECK_SWITCH",
     "Check",
+    "Bounds",
     "Design",
+    "Gains",
+    "Lyapunov",
     "design",
 ]
 
@@ -96,30 +99,126 @@ class Check:
         }
 
 
-@dataclass(frozen=True, eq=False)
-class Design:
-    """A complete hybrid controller H_c for one environment (Section V).
+class _In:
+    """A read-only alias of a field of one of the design's parts (``d.x2_star`` is ``d.bounds.x2_star``)."""
 
-    Attributes hold the paper's symbols; :meth:`to_dict` gives the JSON
-    interface. ``given`` lists the controller keys taken from the input,
-    ``synthesised`` those computed here.
+    def __init__(self, part: str):
+        self.part = part
+
+    def __set_name__(self, owner, name: str) -> None:
+        self.name = name
+
+    def __get__(self, obj, objtype=None):
+        if obj is None:
+            return self
+        return getattr(getattr(obj, self.part), self.name)
+
+
+@dataclass(frozen=True)
+class Gains:
+    """The controller's numbers, the JSON's ``controller``: kappa_P, kappa_F and the thresholds.
+
+    Attributes
+    ----------
+    k_p : float
+        Position gain (N/mm), eq. (6).
+    k_d : float
+        Velocity gain (N s/mm), eq. (6).
+    k_f : float
+        Force gain, eq. (7).
+    x1_d : float
+        Position set-point (mm), eq. (6).
+    gamma1, gamma2 : float
+        The hysteresis thresholds (N), gamma1 < gamma2.
+    law_params : tuple of (str, float)
+        The switching law's own parameters given in the file (e.g. phi1, phi2).
     """
 
-    k_c: float
-    b_c: float
-    f_c_d: float
-    f_c_max: float | None
     k_p: float
     k_d: float
     k_f: float
     x1_d: float
     gamma1: float
     gamma2: float
+    law_params: tuple[tuple[str, float], ...] = ()
+
+    def to_dict(self) -> dict:
+        """The six numbers k_p, k_d, k_f, x1_d, gamma1, gamma2."""
+        return {
+            "k_p": self.k_p,
+            "k_d": self.k_d,
+            "k_f": self.k_f,
+            "x1_d": self.x1_d,
+            "gamma1": self.gamma1,
+            "gamma2": self.gamma2,
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class Lyapunov:
+    """Lemma 5.1's Lyapunov function of the force loop, the JSON's ``lyapunov``.
+
+    Attributes
+    ----------
+    P_f, Q_f : ndarray, shape (2, 2)
+        eq. (10) and eq. (11).
+    rho : float
+        p2/p1 of P_f.
+    rho_interval : (float, float) or None
+        The rho with Q_f > 0 (None: empty).
+    rho_rule : str
+        How rho was chosen.
+    beta : float
+        arctan(-k_c/b_c) (rad).
+    decay_rate : float
+        lambda_min(Q_f)/lambda_max(P_f) (1/s).
+    """
+
     P_f: np.ndarray
     Q_f: np.ndarray
     rho: float
     rho_interval: tuple[float, float] | None
+    rho_rule: str
     beta: float
+    decay_rate: float
+
+    def to_dict(self) -> dict:
+        """The JSON form."""
+        return {
+            "P_f": self.P_f.tolist(),
+            "Q_f": self.Q_f.tolist(),
+            "rho": self.rho,
+            "rho_interval": _interval(self.rho_interval),
+            "rho_rule": self.rho_rule,
+            "beta": self.beta,
+            "decay_rate": self.decay_rate,
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class Bounds:
+    """Items a)-e) and the certificate, the JSON's ``bounds``.
+
+    Attributes
+    ----------
+    x1_F : float
+        f_c_d/k_c (mm), the force loop's equilibrium.
+    x2_star, x2_star_sup : float
+        The admissible impact velocity (mm/s), and its supremum over the admissible P_f.
+    r_max : float
+        The largest level of V_F inside x1 >= 0.
+    gamma1_min, gamma1_max, x1_d_min, gamma2_min, gamma2_max : float
+        Items a)-e).
+    k_f_interval : (float, float) or None
+        The k_f with Q_f > 0 for this P_f; ``k_f_eq12`` the printed eq. (12).
+    gamma2_max_switch : float
+        The largest gamma2 whose fastest certified impact switches inside L_VF(r_max).
+    impacts : ImpactScan or None
+        Remark 5.2 on every impact 0 <= v <= x2*.
+    certified : CertifiedDistance or None
+        K0 along the x1 axis.
+    """
+
     x1_F: float
     x2_star: float
     x2_star_sup: float | None
@@ -131,20 +230,91 @@ class Design:
     gamma2_max: float
     k_f_interval: tuple[float, float] | None
     k_f_eq12: float
-    decay_rate: float
+    gamma2_max_switch: float = math.nan
+    impacts: ImpactScan | None = None
+    certified: CertifiedDistance | None = None
+
+    def to_dict(self) -> dict:
+        """The JSON form."""
+        return {
+            "x1_F": self.x1_F,
+            "x2_star": self.x2_star,
+            "x2_star_sup": self.x2_star_sup,
+            "r_max": self.r_max,
+            "gamma1_min": self.gamma1_min,
+            "gamma1_max": self.gamma1_max,
+            "x1_d_min": self.x1_d_min,
+            "gamma2_min": self.gamma2_min,
+            "gamma2_max": self.gamma2_max,
+            "k_f_interval": _interval(self.k_f_interval),
+            "k_f_eq12": self.k_f_eq12,
+            "gamma2_max_switch": self.gamma2_max_switch,
+            "switch_ratio_worst": None if self.impacts is None else self.impacts.worst_ratio,
+            "peak_force_certified": None if self.impacts is None else self.impacts.peak_force,
+            "certified_start": None if self.certified is None else self.certified.to_dict(),
+        }
+
+
+def _interval(s):
+    return None if s is None else [s[0], s[1]]
+
+
+@dataclass(frozen=True, eq=False)
+class Design:
+    """A complete hybrid controller H_c for one environment (Section V).
+
+    Its parts mirror its JSON (:meth:`to_dict`): :attr:`controller`
+    (:class:`Gains`), :attr:`lyapunov` (:class:`Lyapunov`) and :attr:`bounds`
+    (:class:`Bounds`). Each part's fields are also attributes of the design
+    under the paper's symbols (``d.x2_star`` is ``d.bounds.x2_star``).
+    ``given`` lists the controller keys taken from the input, ``synthesised``
+    those computed here.
+    """
+
+    k_c: float
+    b_c: float
+    f_c_d: float
+    f_c_max: float | None
+    controller: Gains
+    lyapunov: Lyapunov
+    bounds: Bounds
     checks: tuple[Check, ...]
-    rho_rule: str
     source: str = "<defaults>"
     given: tuple[str, ...] = ()
     synthesised: tuple[str, ...] = ()
     extra: dict = field(default_factory=dict)
-    law_params: tuple[tuple[str, float], ...] = ()
-    gamma2_max_switch: float = math.nan
-    impacts: ImpactScan | None = None
-    certified: CertifiedDistance | None = None
     mass: float = 1.0
     robot: Robot = field(default_factory=Robot)
     robot_keys: dict = field(default_factory=dict)
+
+    k_p = _In("controller")
+    k_d = _In("controller")
+    k_f = _In("controller")
+    x1_d = _In("controller")
+    gamma1 = _In("controller")
+    gamma2 = _In("controller")
+    law_params = _In("controller")
+    P_f = _In("lyapunov")
+    Q_f = _In("lyapunov")
+    rho = _In("lyapunov")
+    rho_interval = _In("lyapunov")
+    rho_rule = _In("lyapunov")
+    beta = _In("lyapunov")
+    decay_rate = _In("lyapunov")
+    x1_F = _In("bounds")
+    x2_star = _In("bounds")
+    x2_star_sup = _In("bounds")
+    r_max = _In("bounds")
+    gamma1_min = _In("bounds")
+    gamma1_max = _In("bounds")
+    x1_d_min = _In("bounds")
+    gamma2_min = _In("bounds")
+    gamma2_max = _In("bounds")
+    k_f_interval = _In("bounds")
+    k_f_eq12 = _In("bounds")
+    gamma2_max_switch = _In("bounds")
+    impacts = _In("bounds")
+    certified = _In("bounds")
 
     @property
     def ok(self) -> bool:
@@ -175,49 +345,17 @@ class Design:
 
     def controller_dict(self) -> dict:
         """The six controller numbers k_p, k_d, k_f, x1_d, gamma1, gamma2."""
-        return {
-            "k_p": self.k_p,
-            "k_d": self.k_d,
-            "k_f": self.k_f,
-            "x1_d": self.x1_d,
-            "gamma1": self.gamma1,
-            "gamma2": self.gamma2,
-        }
+        return self.controller.to_dict()
 
     def to_dict(self) -> dict:
-        """The JSON form printed by ``hforce design --json`` (README, JSON output reference)."""
-        iv = lambda s: None if s is None else [s[0], s[1]]  # noqa: E731
+        """The JSON form printed by ``hforce design --json`` (docs/json.md)."""
         return {
             "source": self.source,
             "environment": {"k_c": self.k_c, "b_c": self.b_c},
             "setpoint": {"f_c_d": self.f_c_d, "f_c_max": self.f_c_max},
-            "controller": self.controller_dict(),
-            "lyapunov": {
-                "P_f": self.P_f.tolist(),
-                "Q_f": self.Q_f.tolist(),
-                "rho": self.rho,
-                "rho_interval": iv(self.rho_interval),
-                "rho_rule": self.rho_rule,
-                "beta": self.beta,
-                "decay_rate": self.decay_rate,
-            },
-            "bounds": {
-                "x1_F": self.x1_F,
-                "x2_star": self.x2_star,
-                "x2_star_sup": self.x2_star_sup,
-                "r_max": self.r_max,
-                "gamma1_min": self.gamma1_min,
-                "gamma1_max": self.gamma1_max,
-                "x1_d_min": self.x1_d_min,
-                "gamma2_min": self.gamma2_min,
-                "gamma2_max": self.gamma2_max,
-                "k_f_interval": iv(self.k_f_interval),
-                "k_f_eq12": self.k_f_eq12,
-                "gamma2_max_switch": self.gamma2_max_switch,
-                "switch_ratio_worst": None if self.impacts is None else self.impacts.worst_ratio,
-                "peak_force_certified": None if self.impacts is None else self.impacts.peak_force,
-                "certified_start": None if self.certified is None else self.certified.to_dict(),
-            },
+            "controller": self.controller.to_dict(),
+            "lyapunov": self.lyapunov.to_dict(),
+            "bounds": self.bounds.to_dict(),
             "robot": self.robot.to_dict(),
             "given": list(self.given),
             "synthesised": list(self.synthesised),
@@ -346,38 +484,22 @@ def design(cfg: Config) -> Design:
     if certifiable and _positive_finite(x1_d):
         certified = certified_distance(replace(base, x1_d=x1_d, gamma2=gamma2), x2_star)
 
-    checks = _checks(
-        cfg,
-        ctl,
-        k_f,
-        P,
-        Q,
-        rho,
-        span,
-        x1_F,
-        r_max,
-        gamma1,
-        gamma2,
-        g1_min,
-        g1_max,
-        x1_d,
-        x1d_min,
-        g2_min,
-        g2_max,
-    )
+    gains = Gains(ctl.k_p, ctl.k_d, k_f, x1_d, gamma1, gamma2, ctl.law_params)
+    lyap = Lyapunov(P, Q, rho, span, rule, beta, decay_rate(P, Q) if P_pd else math.nan)
+    bounds = Bounds(
+        x1_F, x2_star, x2_sup, r_max, g1_min, g1_max, x1d_min, g2_min, g2_max,
+        _scaled(k_f_interval(P, k_c, b_c), m), m * k_f_eq12(P, k_c, b_c), g2_switch, scan, certified,
+    )  # fmt: skip
+    checks = _checks(cfg, ctl, gains, lyap, bounds)
     checks += _certificate_checks(sp.f_c_max, certifiable, scan, g2_switch, gamma2, x2_star)
     checks.append(_finite_check(P, Q, x2_star, r_max, g1_max, x1_d, gamma2, scan))
     checks += _law_checks(ctl, replace(base, x1_d=x1_d, gamma2=gamma2, extra=ctl.law_params))
     given = [k for k in ("k_p", "k_d") if f"controller.{k}" in cfg.given] + given
     synth = [k for k in ("k_p", "k_d") if f"controller.{k}" not in cfg.given] + synth
     return Design(
-        k_c=k_c, b_c=b_c, f_c_d=f_c_d, f_c_max=sp.f_c_max, k_p=ctl.k_p, k_d=ctl.k_d, k_f=k_f,
-        x1_d=x1_d, gamma1=gamma1, gamma2=gamma2, P_f=P, Q_f=Q, rho=rho, rho_interval=span, beta=beta,
-        x1_F=x1_F, x2_star=x2_star, x2_star_sup=x2_sup, r_max=r_max, gamma1_min=g1_min, gamma1_max=g1_max,
-        x1_d_min=x1d_min, gamma2_min=g2_min, gamma2_max=g2_max, k_f_interval=_scaled(k_f_interval(P, k_c, b_c), m),
-        k_f_eq12=m * k_f_eq12(P, k_c, b_c), mass=m, robot=cfg.robot, robot_keys=_robot_keys(cfg), decay_rate=decay_rate(P, Q) if P_pd else math.nan,
-        checks=tuple(checks), rho_rule=rule, source=cfg.source, given=tuple(given), synthesised=tuple(synth),
-        gamma2_max_switch=g2_switch, impacts=scan, certified=certified, law_params=ctl.law_params,
+        k_c=k_c, b_c=b_c, f_c_d=f_c_d, f_c_max=sp.f_c_max, controller=gains, lyapunov=lyap,
+        bounds=bounds, checks=tuple(checks), source=cfg.source, given=tuple(given),
+        synthesised=tuple(synth), mass=m, robot=cfg.robot, robot_keys=_robot_keys(cfg),
     )  # fmt: skip
 
 
@@ -503,26 +625,17 @@ def _choose_x1d_gamma2(ctl, base, P, r_max, x2_star, x1d_min, g2_min, certifiabl
     return first
 
 
-def _checks(
-    cfg,
-    ctl: ControllerSpec,
-    k_f,
-    P,
-    Q,
-    rho,
-    span,
-    x1_F,
-    r_max,
-    g1,
-    g2,
-    g1_min,
-    g1_max,
-    x1_d,
-    x1d_min,
-    g2_min,
-    g2_max,
-):
+def _checks(cfg, ctl: ControllerSpec, gains: Gains, lyap: Lyapunov, bounds: Bounds):
     """Every condition of Section V, each with its value and bound."""
+    k_f, x1_d, g1, g2 = gains.k_f, gains.x1_d, gains.gamma1, gains.gamma2
+    P, Q, rho, span = lyap.P_f, lyap.Q_f, lyap.rho, lyap.rho_interval
+    x1_F, r_max, x1d_min = bounds.x1_F, bounds.r_max, bounds.x1_d_min
+    g1_min, g1_max, g2_min, g2_max = (
+        bounds.gamma1_min,
+        bounds.gamma1_max,
+        bounds.gamma2_min,
+        bounds.gamma2_max,
+    )
     k_c, b_c, f_c_d = cfg.environment.k_c, cfg.environment.b_c, cfg.setpoint.f_c_d
     out: list[Check] = []
     evP = np.linalg.eigvalsh(P)
