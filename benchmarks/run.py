@@ -503,7 +503,7 @@ def bench_sampled(ref: float, quick: bool) -> dict:
     cleared before every call). The exact and sampled calls take turns.
     """
     from hybridforce.core.robot import Robot, SensorFilter
-    from hybridforce.simulation import robot_loop as sampled
+    from hybridforce.simulation import robot_block as sampled
     from hybridforce.simulation.robot_loop import run_robot
 
     p = make_design(10.0, 40.0).loop_params()
