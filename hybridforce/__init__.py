@@ -24,7 +24,9 @@ __all__ = [
     "Design",
     "DesignError",
     "Environment",
+    "FileRun",
     "LoopParams",
+    "RunOptions",
     "Setpoint",
     "SimulationError",
     "SimulationResult",
@@ -33,6 +35,7 @@ __all__ = [
     "design",
     "load_config",
     "simulate",
+    "simulate_file",
 ]  # fmt: skip
 __version__ = "0.1.0"
 
@@ -45,6 +48,7 @@ _LAZY = {
     "UsageError": "errors",
     "LoopParams": "core.model",
     "SimulationResult": "simulation.results", "simulate": "simulation.driver",
+    "RunOptions": "simulation.options", "FileRun": "studies.run", "simulate_file": "studies.run",
 }  # fmt: skip
 
 

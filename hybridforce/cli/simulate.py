@@ -85,11 +85,11 @@ def simulate_cmd(
       hforce simulate --sigma 0.5 --seed 1 --plot fig9.png   # noisy, sampled at 1 kHz
       hforce simulate robot.yaml --method sampled --rate 200   # the robot's loop at 200 Hz
     """
-    from hybridforce.simulation.driver import simulate
+    from hybridforce.studies.run import sampled_for, simulate_file
 
     cfg = load_config(config)
     robot = cfg.robot  # the file's robot decides the defaults below
-    sampled = method is Method.sampled or sigma is not None or (method is None and robot.sampled)
+    sampled = sampled_for(cfg, None if method is None else method.value, sigma)
     rate_used = rate if rate is not None else (robot.rate or 1000.0)
     opt.check_noise([sigma] if sigma is not None else [], sigma_x, rate_used, 1)
     if method is Method.ivp and t_max > T_MAX_IVP_LIMIT:
@@ -111,71 +111,33 @@ def simulate_cmd(
         budget.add(n * per, f"--t-max {num(t_max)} at --rate {num(rate_used)} ({n} samples)")
         budget.check()
     check_outputs(("--csv", csv_file), ("--plot", plot_file))
-    from hybridforce.synthesis.design import design
 
-    d = design(cfg)
-    if not d.ok:
-        failed = ", ".join(c.name for c in d.checks if not c.passed)
-        sys.stderr.write(f"warning: the design fails its checks ({failed}); simulating it anyway\n")
-    if contact is not None and contact.value != robot.contact:
-        robot = robot.with_contact(contact.value, d.k_c, d.f_c_d)
-    start = x0 if x0 is not None else (-1.0, 0.0)
-    from hybridforce.synthesis.certify import start_outside
-
-    outside = None if sigma is not None else start_outside(d, start, q0, law.value)
-    if outside is not None:
-        sys.stderr.write(
-            f"note: the start ({num(start[0])}, {num(start[1])}), q0 = {q0}, is outside the certified "
-            f"set: {outside}; the design promises nothing for it\n"
-        )
-    if not sampled and robot.rate is not None:
-        sys.stderr.write(
-            "note: --method continuous: the controller's rate, delay and sensor are not modelled\n"
-        )
-    p = d.loop_params()
-    model = robot.contact_model(d.k_c, d.b_c)
-    cont = Method.ivp.value if method is Method.ivp else Method.exact.value
-    clean = None
-    if not sampled or sigma is not None:
-        # dense samples only for the CSV and the figure (the tables and the JSON use the arc)
-        clean = simulate(
-            p, start, q0, law=law.value, contact=model, t_max=t_max, j_max=j_max, method=cont,
-            f_c_max=d.f_c_max, dense=csv_file is not None or plot_file is not None,
-        )  # fmt: skip
-    r = clean
-    if sampled:
-        from hybridforce.simulation.robot_loop import simulate_robot
-
-        r = simulate_robot(
-            p, robot.at_rate(rate_used), start, q0, law=law.value, t_max=t_max, j_max=j_max,
-            f_c_max=d.f_c_max, sigma=sigma or 0.0, sigma_x=sigma_x, seed=seed,
-        )  # fmt: skip
-        if sigma is None:
-            clean = None
+    run = simulate_file(
+        cfg, x0, q0, law=law.value, contact=None if contact is None else contact.value,
+        t_max=t_max, j_max=j_max, method=None if method is None else method.value, rate=rate,
+        sigma=sigma, sigma_x=sigma_x, seed=seed, dense=csv_file is not None or plot_file is not None,
+    )  # fmt: skip
+    for note in run.notes:
+        sys.stderr.write(note + "\n")
+    d, r = run.design, run.result
     from hybridforce.output import formats, tables
 
     if csv_file is not None:
         write(csv_file, formats.simulation_csv(r), "samples")
     if plot_file is not None:
-        # the noise-free run is drawn beside a noisy one only (without noise r is that run)
-        ref = clean if clean is not r else None
+        # the noise-free run is drawn beside a noisy one only
         from hybridforce.output import plots
 
         write_plot(
-            plot_file, lambda path: plots.plot_simulation(r, path=path, design=d, noise_free=ref)
+            plot_file,
+            lambda path: plots.plot_simulation(r, path=path, design=d, noise_free=run.noise_free),
         )
     emit(
         json_, r.to_dict, lambda plain: tables.simulation_tables(r, plain=plain, x2_star=d.x2_star)
     )
-    m = r.metrics
-    bad = (
-        m.bounced
-        or m.termination in ("j_max", "non_finite", "event_limit")
-        or bool(m.exceeds_f_c_max)
-    )
-    if bad and outside is not None:
+    if run.failed and run.outside is not None:
         sys.stderr.write(
             "note: exit 1 because the run failed (bounced, chattered, diverged or exceeded "
             "f_c_max) from a start the design does not certify\n"
         )
-    raise typer.Exit(1 if bad else 0)
+    raise typer.Exit(1 if run.failed else 0)

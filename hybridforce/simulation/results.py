@@ -138,7 +138,23 @@ class Metrics:
     termination: str
     min_contact_force: float | None = None
 
+    #: Terminations that are a failure of the run: Zeno or chattering, divergence, grazing.
+    FAILED_TERMINATIONS = ("j_max", "non_finite", "event_limit")
+
+    @property
+    def failed(self) -> bool:
+        """The run failed: it bounced, chattered (j_max), diverged, grazed, or exceeded f_c_max.
+
+        Every command that runs one start exits 1 on this, and only on this.
+        """
+        return (
+            self.bounced
+            or self.termination in self.FAILED_TERMINATIONS
+            or bool(self.exceeds_f_c_max)
+        )
+
     def to_dict(self) -> dict:
+        """The JSON form (docs/json.md)."""
         return {
             "bounced": self.bounced,
             "bounces": self.bounces,

@@ -1,0 +1,189 @@
+"""What ``hforce simulate FILE`` runs, as one library call: the file's design on the file's loop.
+
+:func:`simulate_file` reads a configuration (a path, a :class:`Config`, or
+None for the worked example), designs it, decides which loop the file asks
+for (:func:`sampled_for`: the robot's sampled loop when the file sets
+``controller.rate`` or noise is asked for, else the exact continuous loop),
+and runs it from the start, on the file's robot and contact model. The CLI
+only parses, calls this and renders: the same numbers come out of
+``hforce simulate FILE --json`` and of ``simulate_file(FILE).result.to_dict()``.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from hybridforce.config.load import load_config
+from hybridforce.config.model import Config
+from hybridforce.simulation.driver import simulate
+from hybridforce.simulation.results import SimulationResult
+from hybridforce.simulation.robot_loop import simulate_robot
+from hybridforce.synthesis.certify import start_outside
+from hybridforce.synthesis.design import Design, design
+
+__all__ = ["DEFAULT_START", "FileRun", "sampled_for", "simulate_file"]
+
+#: The start of ``hforce simulate`` without ``--x0``: Fig. 7's (mm, mm/s).
+DEFAULT_START = (-1.0, 0.0)
+
+
+@dataclass(frozen=True, eq=False)
+class FileRun:
+    """One run of a file's design, as ``hforce simulate`` makes it.
+
+    Attributes
+    ----------
+    design : Design
+        The file's design (Section V; a box file: its nominal surface).
+    result : SimulationResult
+        The run.
+    noise_free : SimulationResult or None
+        The noise-free run beside a noisy one (None without noise).
+    method : str
+        ``exact``, ``ivp`` or ``sampled``: the loop that ran.
+    outside : str or None
+        Why the start lies outside the certified set, or None when it is inside
+        (or noise makes the question moot).
+    notes : tuple of str
+        What the user should know about the run (a failing design, a box's
+        nominal surface, a start the design does not certify, a robot whose
+        sampling the continuous method does not model).
+    """
+
+    design: Design
+    result: SimulationResult
+    noise_free: SimulationResult | None
+    method: str
+    outside: str | None
+    notes: tuple[str, ...]
+
+    @property
+    def failed(self) -> bool:
+        """The run failed (:attr:`hybridforce.simulation.results.Metrics.failed`): exit code 1."""
+        return self.result.metrics.failed
+
+
+def sampled_for(cfg: Config, method: str | None, sigma: float | None) -> bool:
+    """Whether a file's run is the sampled loop: asked for, noisy, or a robot with a rate.
+
+    Parameters
+    ----------
+    cfg : Config
+        The configuration.
+    method : str or None
+        The method asked for (None: the file decides).
+    sigma : float or None
+        Force noise asked for (N); any noise runs the sampled loop.
+
+    Returns
+    -------
+    bool
+    """
+    return method == "sampled" or sigma is not None or (method is None and cfg.robot.sampled)
+
+
+def _g(x: float) -> str:
+    return f"{x:.6g}"
+
+
+def simulate_file(
+    config: str | os.PathLike[str] | Config | None = None,
+    x0: tuple[float, float] | None = None,
+    q0: int = 0,
+    *,
+    law: str = "hybrid",
+    contact: str | None = None,
+    t_max: float = 10.0,
+    j_max: int = 1000,
+    method: str | None = None,
+    rate: float | None = None,
+    sigma: float | None = None,
+    sigma_x: float = 0.0,
+    seed: int = 0,
+    dense: bool = True,
+) -> FileRun:
+    """Design a file and run it as ``hforce simulate FILE`` does.
+
+    Parameters
+    ----------
+    config : path, Config or None
+        The file (None: the paper's worked example).
+    x0 : (float, float), optional
+        Start (mm, mm/s); default :data:`DEFAULT_START`.
+    q0 : int
+        Initial mode (0 position control, 1 force control).
+    law : str
+        A registered switching law.
+    contact : str, optional
+        A contact model by name, instead of the file's ``environment.model``.
+    t_max : float
+        Final time (s).
+    j_max : int
+        Jump limit.
+    method : str, optional
+        ``exact``, ``ivp`` or ``sampled``; default :func:`sampled_for`'s choice.
+    rate : float, optional
+        The sampled loop's rate (Hz); default the file's ``controller.rate``, else 1000.
+    sigma, sigma_x : float
+        Force (N) and position (mm) noise; ``sigma`` runs the sampled loop.
+    seed : int
+        Noise seed.
+    dense : bool
+        Keep the continuous run's dense samples (for a CSV or a figure).
+
+    Returns
+    -------
+    FileRun
+
+    Examples
+    --------
+    >>> from hybridforce import simulate_file
+    >>> run = simulate_file("configs/robot_foam.yaml")
+    >>> run.method, run.result.metrics.bounced
+    ('sampled', False)
+    """
+    cfg = config if isinstance(config, Config) else load_config(config)
+    robot = cfg.robot
+    sampled = sampled_for(cfg, method, sigma)
+    d = design(cfg)
+    notes = []
+    if cfg.box is not None:
+        env = cfg.environment
+        notes.append(
+            f"note: the file gives a box of surfaces; this command uses its nominal surface "
+            f"k_c = {_g(env.k_c)} N/mm, b_c = {_g(env.b_c)} N s/mm ('hforce design' covers the box)"
+        )
+    if not d.ok:
+        failed = ", ".join(c.name for c in d.checks if not c.passed)
+        notes.append(f"warning: the design fails its checks ({failed}); simulating it anyway")
+    if contact is not None and contact != robot.contact:
+        robot = robot.with_contact(contact, d.k_c, d.f_c_d)
+    start = tuple(x0) if x0 is not None else DEFAULT_START
+    outside = None if sigma is not None else start_outside(d, start, q0, law)
+    if outside is not None:
+        notes.append(
+            f"note: the start ({_g(start[0])}, {_g(start[1])}), q0 = {q0}, is outside the certified "
+            f"set: {outside}; the design promises nothing for it"
+        )
+    cont = "ivp" if method == "ivp" else "exact"
+    if not sampled and robot.rate is not None:
+        notes.append(
+            f"note: --method {cont}: the controller's rate, delay and sensor are not modelled"
+        )
+    p = d.loop_params()
+    clean = None
+    if not sampled or sigma is not None:
+        clean = simulate(
+            p, start, q0, method=cont, law=law, contact=robot.contact_model(d.k_c, d.b_c),
+            t_max=t_max, j_max=j_max, f_c_max=d.f_c_max, dense=dense,
+        )  # fmt: skip
+    r = clean
+    if sampled:
+        rate_used = rate if rate is not None else (robot.rate or 1000.0)
+        r = simulate_robot(
+            p, robot.at_rate(rate_used), start, q0, law=law, t_max=t_max, j_max=j_max,
+            f_c_max=d.f_c_max, sigma=sigma or 0.0, sigma_x=sigma_x, seed=seed,
+        )  # fmt: skip
+    ran = "sampled" if sampled else cont
+    return FileRun(d, r, clean if sampled else None, ran, outside, tuple(notes))
