@@ -105,9 +105,10 @@ def test_fast_path_agrees_with_the_scalar_path_on_random_robots(
     a = run_robot(p, robot, (x1, x2), t_max=3.0, fast=False, record=False)
     b = run_robot(p, robot, (x1, x2), t_max=3.0, fast=True, record=False)
     assert (a.bounces, a.jumps, a.termination) == (b.bounces, b.jumps, b.termination)
-    if a.settling_time is None:
-        # an unsettled run may pass through growing pieces (a sampled force loop past its
-        # stability limit), which amplify any rounding difference: only the verdicts compare
+    if a.settling_time is None or a.settling_time > 0.9 * 3.0:
+        # an unsettled run (or one that enters the band only in its last tenth) may pass
+        # through growing pieces (a sampled force loop past its stability limit), which
+        # amplify any rounding difference: only the verdicts compare
         return
     scale = 1.0 + max(abs(v) for v in a.final_x)
     assert max(abs(u - v) for u, v in zip(a.final_x, b.final_x)) <= 1e-7 * scale

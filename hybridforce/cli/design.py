@@ -60,23 +60,14 @@ def design_cmd(
             "Units: mm, s, N. Re-run: hforce design THIS_FILE",
         )
         write(output, dump_config_yaml(d.to_config_mapping(), header=header), "design")
-    rmin = None
-    robot_ev = None
-    if (rate_min if rate_min is not None else not d.robot.ideal) and d.certified is not None:
-        from dataclasses import replace
+    from hybridforce.studies.robotcheck import design_on_robot
 
-        from hybridforce.studies.robotcheck import rate_min as find_rate_min
-        from hybridforce.studies.robotcheck import robot_evidence
-
-        stages = StageProgress()
-        try:
-            rmin = find_rate_min(d, progress=lambda i, n: stages("rate_min", i, n))
-            if not d.robot.ideal:
-                # a design that passes must work on the robot it names: the same checks as verify
-                extra, robot_ev = robot_evidence(d, progress=lambda i, n: stages("robot", i, n))
-                d = replace(d, checks=d.checks + tuple(extra))
-        finally:
-            stages.close()
+    stages = StageProgress()
+    try:
+        rd = design_on_robot(d, find_rate_min=rate_min, progress=stages)
+    finally:
+        stages.close()
+    d, rmin, robot_ev = rd.design, rd.rate_min, rd.evidence
 
     def doc():
         out_doc = d.to_dict()
@@ -92,7 +83,7 @@ def design_cmd(
             yield tables.robot_table(d.robot, rmin, robot_ev, plain=plain)
 
     emit(json_, doc, render)
-    raise typer.Exit(0 if d.ok else 1)
+    raise typer.Exit(0 if rd.ok else 1)
 
 
 def _robust_design(cfg, json_: bool, output) -> None:

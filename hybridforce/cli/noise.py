@@ -170,5 +170,4 @@ def noise_cmd(
         return [tables.noise_table(res, title, plain=plain)]
 
     emit(json_, doc, render)
-    bad = any(r.law == "hybrid" and (r.bounce_rate > 0 or r.diverged_rate > 0) for r in res)
-    raise typer.Exit(1 if bad else 0)
+    raise typer.Exit(1 if any(r.failed for r in res) else 0)

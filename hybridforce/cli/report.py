@@ -78,4 +78,4 @@ def report_cmd(
         close()
     command = "hforce " + " ".join(sys.argv[1:]) if sys.argv[1:] else "hforce report"
     write(output, html.html_report(doc, command, __version__), "report")
-    raise typer.Exit(0 if doc.design.ok and doc.verify.ok else 1)
+    raise typer.Exit(0 if doc.ok else 1)

@@ -226,4 +226,4 @@ def sweep_cmd(
             yield tables.sweep_fixed_table(rows, plain=plain)
 
     emit(json_, lambda: {"options": opts.__dict__, "rows": [r.to_dict() for r in rows]}, render)
-    raise typer.Exit(0 if all(r.design_ok for r in rows) else 1)
+    raise typer.Exit(1 if any(r.failed for r in rows) else 0)

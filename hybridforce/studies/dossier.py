@@ -54,6 +54,11 @@ class Dossier:
     noise_sigmas: tuple = ()
     figures: dict = field(default_factory=dict)
 
+    @property
+    def ok(self) -> bool:
+        """The design passes every check and its verification: ``hforce report`` exits 0."""
+        return self.design.ok and self.verify.ok
+
 
 def _digest(path: Path | None) -> str:
     if path is None:

@@ -63,6 +63,11 @@ class NoiseResult:
     false_detections_mean: float = 0.0
     impacts_above_x2_star: int | None = None
 
+    @property
+    def failed(self) -> bool:
+        """The hybrid law bounced or diverged in this cell (the other laws are the comparison)."""
+        return self.law == "hybrid" and (self.bounce_rate > 0 or self.diverged_rate > 0)
+
     def to_dict(self) -> dict:
         return dict(self.__dict__)
 

@@ -37,6 +37,8 @@ __all__ = [
     "RATE_TOL",
     "RateMin",
     "RobotCase",
+    "RobotDesign",
+    "design_on_robot",
     "rate_min",
     "robot_cases",
     "robot_evidence",
@@ -407,3 +409,56 @@ def _at(r: RobotCase) -> str:
 
 def _g(x: float) -> str:
     return f"{x:.4g}"
+
+
+@dataclass(frozen=True, eq=False)
+class RobotDesign:
+    """A design checked on the robot it names: what ``hforce design`` reports.
+
+    Attributes
+    ----------
+    design : Design
+        The design, with the robot's checks appended to its own (a design that
+        passes must work on the robot it names: the same checks as ``verify``).
+    rate_min : RateMin or None
+        The lowest controller rate that works, when it was searched.
+    evidence : dict or None
+        The robot checks' runs, when the robot is not ideal.
+    """
+
+    design: Design
+    rate_min: RateMin | None = None
+    evidence: dict | None = None
+
+    @property
+    def ok(self) -> bool:
+        """Every check passes, the robot's included: ``hforce design`` exits 0."""
+        return self.design.ok
+
+
+def design_on_robot(d: Design, *, find_rate_min: bool | None = None, progress=None) -> RobotDesign:
+    """Check a design on its robot: the robot evidence and rate_min, as ``hforce design`` does.
+
+    Parameters
+    ----------
+    d : Design
+        The Section V design.
+    find_rate_min : bool, optional
+        Search rate_min; default: when the robot is not ideal. Nothing is run
+        for a design with no certified start.
+    progress : callable, optional
+        ``progress(stage, done, total)``, stage ``"rate_min"`` or ``"robot"``.
+
+    Returns
+    -------
+    RobotDesign
+    """
+    want = find_rate_min if find_rate_min is not None else not d.robot.ideal
+    if not want or d.certified is None:
+        return RobotDesign(d)
+    step = progress or (lambda stage, i, n: None)
+    rmin = rate_min(d, progress=lambda i, n: step("rate_min", i, n))
+    if d.robot.ideal:
+        return RobotDesign(d, rmin)
+    extra, evidence = robot_evidence(d, progress=lambda i, n: step("robot", i, n))
+    return RobotDesign(replace(d, checks=d.checks + tuple(extra)), rmin, evidence)

@@ -104,6 +104,11 @@ class Row:
     deviation: dict = field(default_factory=dict)
     fixed: dict | None = None
 
+    @property
+    def failed(self) -> bool:
+        """The row's design fails a check: ``hforce sweep`` exits 1."""
+        return not self.design_ok
+
     def to_dict(self) -> dict:
         return {
             "k_c": self.k_c, "b_c": self.b_c, "f_c_d": self.f_c_d, "k_f": self.k_f, "k_f_source": self.k_f_source,
