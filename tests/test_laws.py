@@ -9,6 +9,8 @@ sampled decisions match its continuous jump map.
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -169,3 +171,35 @@ def test_settle_many_is_settle_lane_by_lane(d, name, q, x1, x2):
         expect = sw.settle(int(qa[i]), float(x1a[i]), float(x2a[i]), float(fc[i]), bool(side[i]))
         assert int(new[i]) == expect
     assert margin.shape == scale.shape == (n,) and np.all(scale >= 0.0)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["simulate", "--law", "position-hysteresis", "--t-max", "2"],
+        ["noise", "--law", "hybrid,position-hysteresis", "--runs", "3", "--t-max", "1"],
+        ["basin", "--law", "position-hysteresis", "--grid", "4", "--t-max", "2"],
+        ["verify", "--law", "position-hysteresis", "--impacts", "3", "--starts", "3"],
+    ],
+    ids=lambda a: a[0],
+)
+def test_the_json_reports_the_law_parameters_it_ran_with(argv):
+    """phi1, phi2 of position-hysteresis are in ``controller``, defaults resolved (x1_F/2, 3 x1_F)."""
+    r = CliRunner().invoke(app, [*argv, "--json"])
+    assert r.exit_code in (0, 1), r.output
+    doc = json.loads(r.stdout)
+    x1_F = 5.0 / 10.0
+    assert doc["controller"]["phi1"] == pytest.approx(0.5 * x1_F)
+    assert doc["controller"]["phi2"] == pytest.approx(3.0 * x1_F)
+
+
+def test_a_law_without_parameters_adds_none():
+    r = CliRunner().invoke(app, ["simulate", "--json", "--t-max", "1"])
+    assert set(json.loads(r.stdout)["controller"]) == {
+        "k_p",
+        "k_d",
+        "k_f",
+        "x1_d",
+        "gamma1",
+        "gamma2",
+    }

@@ -84,7 +84,7 @@ def noise_cmd(
       hforce noise --sigma 0,0.5,1 --law hybrid,threshold --runs 1000 --jobs 2 --json
       hforce noise configs/stiff.yaml --sigma-x 0.001 --plot noise.png
     """
-    from hybridforce.core.laws import LAWS
+    from hybridforce.core.laws import LAWS, law_parameters
     from hybridforce.output import formats, tables
     from hybridforce.studies import noise as nz
 
@@ -154,7 +154,7 @@ def noise_cmd(
 
     def doc():
         return {
-            "controller": d.controller_dict(),
+            "controller": {**d.controller_dict(), **law_parameters(d.loop_params(), laws)},
             "rate": rate,
             "seed": seed,
             "x0": list(start),

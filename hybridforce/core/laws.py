@@ -44,6 +44,7 @@ __all__ = [
     "SwitchingLaw",
     "Threshold",
     "law_names",
+    "law_parameters",
     "switching_law",
 ]
 
@@ -186,6 +187,16 @@ class SwitchingLaw:
         tuple of (str, float), or None
         """
         return None
+
+    def param_values(self) -> dict[str, float]:
+        """The law's own parameters as it runs with them, defaults resolved (e.g. phi1, phi2).
+
+        Returns
+        -------
+        dict of str to float
+            Empty for a law with no parameters of its own.
+        """
+        return {lp.name: float(getattr(self, lp.name)) for lp in self.params}
 
     def levels(self) -> tuple[float, float]:
         """The two levels of the jump map that :meth:`settle_many` compares against.
@@ -468,6 +479,27 @@ def law_names() -> tuple[str, ...]:
     tuple of str
     """
     return tuple(LAWS)
+
+
+def law_parameters(p: LoopParams, laws) -> dict[str, float]:
+    """Every parameter the laws ``laws`` (names) run with on the loop ``p``, merged.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop.
+    laws : iterable of str
+        Registered law names.
+
+    Returns
+    -------
+    dict of str to float
+        What a study's JSON reports under ``controller`` beside the gains.
+    """
+    out: dict[str, float] = {}
+    for name in laws:
+        out.update(switching_law(name, p).param_values())
+    return out
 
 
 def switching_law(name: str, p: LoopParams) -> SwitchingLaw:

@@ -12,6 +12,7 @@ from enum import StrEnum
 
 import numpy as np
 
+from hybridforce.core.laws import law_parameters
 from hybridforce.core.model import Flow, LoopParams
 
 __all__ = [
@@ -276,6 +277,7 @@ class SimulationResult:
                 "x1_d": p.x1_d,
                 "gamma1": p.gamma1,
                 "gamma2": p.gamma2,
+                **law_parameters(p, [self.law]),
             },
             **self.metrics.to_dict(),
             "message": self.message,

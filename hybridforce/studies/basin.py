@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hybridforce.core.laws import switching_law
+from hybridforce.core.laws import law_parameters, switching_law
 from hybridforce.simulation.batch import run_batch
 from hybridforce.simulation.driver import verdict
 from hybridforce.simulation.results import Termination
@@ -596,7 +596,10 @@ def basin_doc(design, results: Sequence[BasinResult]) -> dict:
         certified_set = "; ".join(f"{s['law']}: {s['certified_set']}" for s in summaries)
     return {
         "source": design.source,
-        "controller": design.controller_dict(),
+        "controller": {
+            **design.controller_dict(),
+            **law_parameters(design.loop_params(), [r.law for r in results]),
+        },
         "grid": first.grid.to_dict(),
         "q0": first.q0,
         "t_max": first.t_max,

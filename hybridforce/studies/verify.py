@@ -53,6 +53,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hybridforce.config.model import Config
+from hybridforce.core.laws import law_parameters
 from hybridforce.studies.evidence import CHECK_IMPACT, CHECK_K0, blocked, impact_checks, k0_check
 from hybridforce.synthesis.design import CHECK_SWITCH, Check, Design, design
 
@@ -95,7 +96,11 @@ class VerifyReport:
             "law": self.law,
             "environment": {"k_c": d.k_c, "b_c": d.b_c},
             "setpoint": {"f_c_d": d.f_c_d, "f_c_max": d.f_c_max},
-            "controller": {**d.controller_dict(), "P_f": d.P_f.tolist()},
+            "controller": {
+                **d.controller_dict(),
+                "P_f": d.P_f.tolist(),
+                **law_parameters(d.loop_params(), [self.law]),
+            },
             "given": list(d.given),
             "synthesised": list(d.synthesised),
             "bounds": {"x1_F": d.x1_F, "x2_star": d.x2_star, "r_max": d.r_max},
