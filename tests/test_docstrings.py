@@ -1,15 +1,15 @@
-"""Docstrings of the public API: numpydoc sections where they are due.
+"""Docstrings of the public API: numpydoc sections where they are due, every parameter by name.
 
-For every module of ``hybridforce`` that defines ``__all__``, each name listed
-there that is a function or class defined in ``hybridforce`` must have a
-docstring. A function must also have a numpydoc ``Parameters`` section when it
-takes parameters (other than ``self``/``cls``), and a ``Returns`` section (or
-``Yields`` for a generator) unless its return annotation is ``None``. A class
-needs a non-empty docstring (a dataclass may describe its fields in prose or
-in an ``Attributes`` section).
-
-A second test asks every module (except ``__main__`` and ``cli``) to define
-``__all__``; it is expected to fail until the refactor in progress is done.
+For every module of ``hybridforce`` (sub-packages included), each name listed
+in its ``__all__`` that is a function or class defined in ``hybridforce`` must
+have a docstring. A function must also have a numpydoc ``Parameters`` section
+when it takes parameters (other than ``self``/``cls``) that documents each of
+them by name (``x1, x2 : float`` documents both; ``**changes`` as
+``**changes`` or ``changes``), and a ``Returns`` section (or ``Yields`` for a
+generator) unless its return annotation is ``None``. A class needs a
+non-empty docstring (a dataclass may describe its fields in prose or in an
+``Attributes`` section). The CLI's commands are documented by ``--help``
+(tests/test_cli.py), not here.
 """
 
 from __future__ import annotations
@@ -26,10 +26,12 @@ PACKAGE = "hybridforce"
 PACKAGE_DIR = Path(__file__).resolve().parents[1] / PACKAGE
 # "__init__" stands for the package itself (its __all__ re-exports the API).
 ALL_MODULES = ["__init__"] + sorted(
-    info.name for info in pkgutil.iter_modules([str(PACKAGE_DIR)]) if info.name != "__main__"
+    info.name[len(PACKAGE) + 1 :]
+    for info in pkgutil.walk_packages([str(PACKAGE_DIR)], prefix=f"{PACKAGE}.")
+    if not info.name.endswith("__main__") and not info.name.startswith(f"{PACKAGE}.cli")
 )
-# Modules that need not define __all__: the typer app is not an importable API.
-NO_ALL_REQUIRED = {"cli"}
+# Modules that need not define __all__ (tests/test_layers.py asks every module for one).
+NO_ALL_REQUIRED: set[str] = set()
 
 # Known gaps (December 2026): names whose docstrings lack a section, left for
 # the modules' owners. A new gap fails the test; so does a gap that has been
@@ -51,6 +53,29 @@ def _returns_none(fn) -> bool:
 def _takes_parameters(fn) -> bool:
     params = list(inspect.signature(fn).parameters)
     return any(name not in ("self", "cls") for name in params)
+
+
+def _parameters(fn) -> list[str]:
+    return [p for p in inspect.signature(fn).parameters if p not in ("self", "cls")]
+
+
+def _documented(doc: str) -> set[str]:
+    """The names a numpydoc ``Parameters`` section documents."""
+    m = re.search(
+        r"^[ \t]*Parameters[ \t]*\n[ \t]*-{3,}[ \t]*\n(.*?)(?=^[ \t]*\w[\w ]*\n[ \t]*-{3,}|\Z)",
+        doc,
+        flags=re.MULTILINE | re.DOTALL,
+    )
+    if m is None:
+        return set()
+    names: set[str] = set()
+    for line in m.group(1).splitlines():
+        if not line or line[0].isspace():
+            continue  # a description line
+        head = line.split(" : ")[0] if " : " in line else line
+        for part in head.split(","):
+            names.add(part.strip().lstrip("*"))
+    return names
 
 
 def _import(module_name: str):
@@ -77,6 +102,10 @@ def problems(module_name: str) -> list[str]:
             continue
         if _takes_parameters(obj) and not _section(doc, "Parameters"):
             found.append(f"{name}: no Parameters section")
+        elif _takes_parameters(obj):
+            missing = [p for p in _parameters(obj) if p not in _documented(doc)]
+            if missing:
+                found.append(f"{name}: Parameters does not name {', '.join(missing)}")
         if inspect.isgeneratorfunction(obj):
             if not _section(doc, "Yields"):
                 found.append(f"{name}: no Yields section")
@@ -107,7 +136,6 @@ def test_known_gaps_name_modules_that_exist():
     assert set(KNOWN_GAPS) <= set(ALL_MODULES)
 
 
-@pytest.mark.xfail(strict=False, reason="issue 10 refactor in progress")
 def test_every_module_defines_all():
     missing = [
         name for name in ALL_MODULES if name not in NO_ALL_REQUIRED and not _defines_all(name)
@@ -120,3 +148,13 @@ def test_section_detection():
     assert _section(doc, "Parameters") and _section(doc, "Returns")
     assert not _section("Summary mentioning Parameters and Returns.", "Parameters", "Returns")
     assert not _section(doc, "Yields")
+
+
+def test_parameter_names_are_read_from_the_section():
+    doc = "S.\n\nParameters\n----------\nx1, x2 : float\n    The state.\n**changes\n    More.\n\nReturns\n-------\nfloat\n"
+    assert _documented(doc) == {"x1", "x2", "changes"}
+
+    def f(x1, x2, y, **changes):
+        pass
+
+    assert [p for p in _parameters(f) if p not in _documented(doc)] == ["y"]
