@@ -855,8 +855,16 @@ def _searches(specs, opts: SweepOptions, pkg=None) -> list:
     """(design, law, scale) of every frontier search of the rows ``specs``, by the package ``pkg`` (today's)."""
     from importlib import import_module
 
-    name = "hybridforce" if pkg is None else pkg.__name__
-    A, C, D = (import_module(f"{name}.{m}") for m in ("analysis", "config", "design"))
+    if pkg is None:  # today's layout
+        C = import_module("hybridforce.config.model")
+        D = import_module("hybridforce.synthesis.design")
+        cert = import_module("hybridforce.synthesis.certify")
+
+        def distance(p, x2):
+            return cert.certified_distance(p, x2).distance
+    else:  # the flat layout of CALLS_BEFORE
+        A, C, D = (import_module(f"{pkg.__name__}.{m}") for m in ("analysis", "config", "design"))
+        distance = A.certified_distance
     out = []
     for spec in specs:
         dd = D.design(
@@ -865,7 +873,7 @@ def _searches(specs, opts: SweepOptions, pkg=None) -> list:
                 C.ControllerSpec(k_p=2.0, k_d=0.5, k_f=spec.k_f),
             )
         )  # fmt: skip
-        dc = A.certified_distance(dd.loop_params(), dd.x2_star)
+        dc = distance(dd.loop_params(), dd.x2_star)
         scale = dc if math.isfinite(dc) else opts.search_range
         out += [(dd, law, scale) for law in ("hybrid", "disc")]
     return out
@@ -1008,17 +1016,19 @@ def bench_batch(ref: float, quick: bool) -> dict:
     # pieces and closed-form evaluations per piece (counted on one untimed run)
     X = np.column_stack([np.tile(xs, n), np.repeat(ys, n)])
     counted = {"elements": 0}
-    orig = BT._cs
+    from hybridforce.core import closed_form_arrays as CFA
+
+    orig = CFA._cs
 
     def counting(f, t):
         counted["elements"] += np.size(t)
         return orig(f, t)
 
-    BT._cs = counting
+    CFA._cs = counting
     try:
         r = BT.run_batch(d.loop_params(), X, 0, law="hybrid", t_max=20.0, stop=stop)
     finally:
-        BT._cs = orig
+        CFA._cs = orig
     tr, _ = best_of(
         k, lambda: BT.run_batch(d.loop_params(), X, 0, law="hybrid", t_max=20.0, stop=stop)
     )

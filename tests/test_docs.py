@@ -25,7 +25,6 @@ README = (REPO / "README.md").read_text(encoding="utf-8")
 PAGES = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
 # Pages that other branches of the documentation work add (the generated key table, the
 # architecture and API pages); a link to one of them may point nowhere until they land.
-PENDING = {"docs/configuration.md", "docs/architecture.md", "docs/api.md"}
 
 
 def _runner() -> CliRunner:
@@ -135,9 +134,6 @@ def test_relative_links_reach_a_file_and_heading(page: Path) -> None:
             continue  # https:, mailto:
         path, _, fragment = target.partition("#")
         resolved = (page.parent / path).resolve() if path else page
-        relative = resolved.relative_to(REPO).as_posix()
-        if relative in PENDING and not resolved.exists():
-            continue
         assert resolved.is_file(), f"{page.name}: {target}"
         if fragment:
             assert fragment in _anchors(resolved), f"{page.name}: {target}"

@@ -52,7 +52,7 @@ class _Commands(typer.core.TyperGroup):
         except (ArithmeticError, ValueError, RecursionError) as e:
             _last_resort(
                 f"hforce: error: numerically out of range ({type(e).__name__}: {e}); "
-                "keep the inputs inside their supported ranges (README)"
+                "keep the inputs inside their supported ranges (docs/configuration.md)"
             )
         except ClusterError as e:
             _last_resort(f"hforce: error: --scheduler: {e}")

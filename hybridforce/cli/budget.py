@@ -1,6 +1,6 @@
 """What a request may cost: supported ranges, sample and memory budgets, the executor of --jobs.
 
-Every limit is checked up front, before any work starts (README, "Reliability"):
+Every limit is checked up front, before any work starts (docs/reliability.md):
 a request past one exits 2 with a message naming the option to change.
 """
 
@@ -37,7 +37,7 @@ __all__ = [
 ]
 
 # ---------------------------------------------------------------------------
-# supported ranges of the options, and resource limits (README, "Reliability")
+# supported ranges of the options, and resource limits (docs/reliability.md)
 
 X_LIMIT = 1e6  # mm and mm/s: |x1|, |x2| of a start or a basin range
 T_MAX_LIMIT = 1e4  # s: any --t-max
