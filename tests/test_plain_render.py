@@ -154,7 +154,7 @@ DECLINED = {
     ),
     "a rich cell": terminal.table("styled", ["a"], [[Text("red", style="red")]], plain=True),
     "a verdict with colour": terminal.table(
-        "verdict", ["a"], [[terminal.verdict(True, plain=False)]], plain=True
+        "verdict", ["a"], [[terminal.verdict_cell(True, plain=False)]], plain=True
     ),
     "markup in the title": terminal.table("a [bold]b[/bold]", ["a"], [["1"]], plain=True),
     "an escaped bracket in the title": terminal.table("a \\[b] c", ["a"], [["1"]], plain=True),

@@ -13,7 +13,7 @@ import typer
 
 from hybridforce.cli import options as opt
 from hybridforce.cli.console import StageProgress, emit, fail, progress
-from hybridforce.cli.files import check_outputs, load_config, write
+from hybridforce.cli.files import check_outputs, read_config, write
 
 __all__ = ["design_cmd"]
 
@@ -46,7 +46,7 @@ def design_cmd(
       hforce design configs/robot_foam.yaml  # a 2 kg arm at 500 Hz: robot table, rate_min
     """
     check_outputs(("-o", output))
-    cfg = load_config(config)
+    cfg = read_config(config)
     if cfg.box is not None:
         _robust_design(cfg, json_, output)
     from hybridforce.synthesis.design import design

@@ -13,10 +13,10 @@ from pathlib import Path
 
 from hybridforce.cli.console import fail, input_errors, num, stderr
 
-__all__ = ["check_outputs", "have_matplotlib", "load_config", "load_design", "write", "write_plot"]
+__all__ = ["check_outputs", "have_matplotlib", "load_design", "read_config", "write", "write_plot"]
 
 
-def load_config(path: Path | None):
+def read_config(path: Path | None):
     """The command's configuration (:func:`hybridforce.config.load.load_config`); bad input: exit 2."""
     from hybridforce.config.load import load_config
 
@@ -28,7 +28,7 @@ def load_design(config: Path | None):
     """The Section V design of a file of one surface (a box: its nominal surface, with a note)."""
     from hybridforce.synthesis.design import design
 
-    cfg = load_config(config)
+    cfg = read_config(config)
     if cfg.box is not None:
         env = cfg.environment
         sys.stderr.write(

@@ -21,7 +21,7 @@ from hybridforce.cli.budget import (
     workers,
 )
 from hybridforce.cli.console import closing, emit, fail, progress
-from hybridforce.cli.files import check_outputs, load_config, load_design, write, write_plot
+from hybridforce.cli.files import check_outputs, load_design, read_config, write, write_plot
 
 __all__ = ["noise_cmd"]
 
@@ -96,7 +96,7 @@ def noise_cmd(
     if not sigmas or not laws:
         raise fail("hforce: error: --sigma and --law need at least one value each")
     if rate is None:  # the file's controller rate, else 1 kHz
-        rate = load_config(config).robot.rate or 1000.0
+        rate = read_config(config).robot.rate or 1000.0
     opt.check_noise(sigmas, sigma_x, rate, runs)
     n = samples(t_max, rate)
     cells = len(laws) * len(sigmas)

@@ -9,7 +9,7 @@ import typer
 
 from hybridforce.cli import options as opt
 from hybridforce.cli.console import fail, input_errors, progress
-from hybridforce.cli.files import check_outputs, have_matplotlib, load_config, write
+from hybridforce.cli.files import check_outputs, have_matplotlib, read_config, write
 
 __all__ = ["report_cmd"]
 
@@ -49,7 +49,7 @@ def report_cmd(
             "hforce: error: report needs matplotlib for its figures: pip install 'hybridforce[plot]'"
         )
     check_outputs(("-o", output))
-    load_config(config)
+    read_config(config)
     if sweep_file is not None:
         from hybridforce.config.sweep_file import load_sweep_config
 

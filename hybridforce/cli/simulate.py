@@ -19,7 +19,7 @@ from hybridforce.cli.budget import (
     samples,
 )
 from hybridforce.cli.console import emit, fail, num
-from hybridforce.cli.files import check_outputs, load_config, write, write_plot
+from hybridforce.cli.files import check_outputs, read_config, write, write_plot
 
 __all__ = ["Method", "simulate_cmd"]
 
@@ -87,7 +87,7 @@ def simulate_cmd(
     """
     from hybridforce.studies.run import sampled_for, simulate_file
 
-    cfg = load_config(config)
+    cfg = read_config(config)
     robot = cfg.robot  # the file's robot decides the defaults below
     sampled = sampled_for(cfg, None if method is None else method.value, sigma)
     rate_used = rate if rate is not None else (robot.rate or 1000.0)

@@ -19,7 +19,7 @@ from hybridforce.cli.budget import (
     workers,
 )
 from hybridforce.cli.console import emit, fail, input_errors, num, progress
-from hybridforce.cli.files import check_outputs, load_config, write, write_plot
+from hybridforce.cli.files import check_outputs, read_config, write, write_plot
 
 __all__ = ["Bounce", "Integrator", "sweep_cmd"]
 
@@ -170,7 +170,7 @@ def sweep_cmd(
     if design_file is not None:
         from hybridforce.synthesis.design import design
 
-        fd = design(load_config(design_file))
+        fd = design(read_config(design_file))
         opts_kw["fixed"] = (fd.k_p, fd.k_d, fd.k_f, fd.x1_d, fd.gamma1, fd.gamma2)
     opts = sw.SweepOptions(printed_k_f=printed_kf, **opts_kw)
     spec = kc if kc is not None else base.k_c

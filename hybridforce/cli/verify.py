@@ -7,7 +7,7 @@ import typer
 from hybridforce.cli import options as opt
 from hybridforce.cli.budget import VERIFY_PER_RUN, Budget, executor
 from hybridforce.cli.console import StageProgress, closing, emit, fail, progress
-from hybridforce.cli.files import load_config
+from hybridforce.cli.files import read_config
 
 __all__ = ["verify_cmd"]
 
@@ -63,7 +63,7 @@ def verify_cmd(
     budget = Budget(max_memory)
     budget.add((impacts + starts) * VERIFY_PER_RUN, f"--impacts {impacts} and --starts {starts}")
     budget.check()
-    cfg = load_config(config)
+    cfg = read_config(config)
     if cfg.box is not None:
         from hybridforce.studies.verify_box import verify_box
         from hybridforce.synthesis.robust import GRID, grid_surfaces

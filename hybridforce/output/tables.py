@@ -11,7 +11,7 @@ from typing import Any
 
 from hybridforce import paper
 from hybridforce.output.formats import SWEEP_COLUMNS, fmt, sweep_cells
-from hybridforce.output.terminal import FitTable, table, verdict
+from hybridforce.output.terminal import FitTable, table, verdict_cell
 
 __all__ = [
     "basin_table",
@@ -159,7 +159,7 @@ def checks_table(checks, plain: bool = False, title: str = "checks") -> FitTable
     for c in checks:
         k += bool(c.detail)
         ref = f"[{k}]" if c.detail else ""
-        rows.append((c.name, verdict(c.passed, plain), fmt(check_value(c), 6), c.bound, ref))
+        rows.append((c.name, verdict_cell(c.passed, plain), fmt(check_value(c), 6), c.bound, ref))
     return table(title, ["check", "result", "value", "bound", "note"], rows, plain, notes=notes)
 
 
@@ -289,7 +289,7 @@ def sweep_fixed_table(rows, plain: bool = False) -> FitTable:
         f = r.fixed
         cert = "-" if f["hcl_certified"] is None else fmt(f["hcl_certified"])
         out.append([
-            fmt(r.k_c), verdict(f["design_ok"], plain), fmt(f["x2_star"]) if f["x2_star"] is not None else "-",
+            fmt(r.k_c), verdict_cell(f["design_ok"], plain), fmt(f["x2_star"]) if f["x2_star"] is not None else "-",
             cert, fmt(f["hcl_simulated"]), fmt(r.hcl_simulated), ", ".join(f["failed_checks"]) or "-",
         ])  # fmt: skip
     cols = [
@@ -499,7 +499,7 @@ def robust_tables(r, plain: bool = False, command: str = "design") -> list[FitTa
     out = [table(f"hforce {command} over a box: {r.source}", ["key", "value"], rows, plain)]
     if r.checks:
         crow = [
-            (c.name, verdict(c.passed, plain), c.coverage, f"k_c {fmt(c.worst['k_c'], 4)}, b_c {fmt(c.worst['b_c'], 4)}: {fmt(_worst_value(c), 4)}", c.detail)
+            (c.name, verdict_cell(c.passed, plain), c.coverage, f"k_c {fmt(c.worst['k_c'], 4)}, b_c {fmt(c.worst['b_c'], 4)}: {fmt(_worst_value(c), 4)}", c.detail)
             for c in r.checks
         ]  # fmt: skip
         out.append(

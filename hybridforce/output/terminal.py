@@ -15,7 +15,7 @@ from typing import Any
 
 from hybridforce.output.formats import fmt
 
-__all__ = ["FitTable", "table", "verdict"]
+__all__ = ["FitTable", "table", "verdict_cell"]
 
 
 def _cell(v: Any) -> Any:
@@ -243,7 +243,7 @@ def table(
     return FitTable(title, columns, rows, plain, header, notes, nowrap)
 
 
-def verdict(ok: bool, plain: bool) -> Any:
+def verdict_cell(ok: bool, plain: bool) -> Any:
     """PASS or FAIL: a plain string when ``plain``, else a rich Text coloured green or bold red."""
     word = "PASS" if ok else "FAIL"
     if plain:
