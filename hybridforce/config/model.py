@@ -105,6 +105,7 @@ class ControllerSpec:
     k_p: float = 2.0
     k_d: float = 0.5
     k_f: float | None = None
+    k_v: float = 0.0
     force_bandwidth: float = 20.0
     rho: float | None = None
     margin: float | None = None

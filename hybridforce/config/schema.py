@@ -119,6 +119,7 @@ _DAMPING = _span(1e-6, 1e4)  # N s/mm: b_c
 _FORCE = _span(1e-6, 1e6)  # N: f_c_d, f_c_max
 _GAIN_P = _span(1e-6, 1e8)  # N/mm: k_p
 _GAIN_D = _span(1e-6, 1e6)  # N s/mm: k_d
+_KV = _span(0.0, 1e6)  # N s/mm: k_v, 0 allowed (the paper's kappa_F)
 _GAIN_F = _span(1e-9, 1e9)  # k_f
 _BANDWIDTH = _span(1e-3, 1e5)  # rad/s
 _POSITION = _span(1e-9, 1e4)  # mm: x1_d
@@ -334,6 +335,15 @@ SECTIONS: tuple[Section, ...] = (
                 "force-loop gain, eq. (7)",
                 default="m ω²/k_c (m = plant.mass)",
                 meaning="force gain, eq. (7)",
+            ),
+            Key(
+                "k_v",
+                _KV,
+                "N s/mm, velocity damping injected into kappa_F",
+                unit="N s/mm",
+                default="0 (the paper's kappa_F)",
+                meaning="damping injection: κ_F = f_c + k_f (f_c_d − f_c) − k_v x2, so that "
+                "ζ_F = (k_f b_c + k_v)/(2 √(k_f k_c m)); the set-point is unchanged",
             ),
             Key(
                 "force_bandwidth",

@@ -75,6 +75,9 @@ class LoopParams:
         The paper's plant (4) is m = 1.
     u_max : float
         Actuator limit (N): u is saturated to [-u_max, u_max]; ``inf`` for none.
+    k_v : float
+        Velocity damping injected into kappa_F (N s/mm): u = f_c + k_f (f_c^d - f_c) - k_v x2.
+        0, the default, is the paper's kappa_F exactly.
     """
 
     k_c: float
@@ -89,6 +92,7 @@ class LoopParams:
     extra: tuple[tuple[str, float], ...] = ()
     mass: float = 1.0
     u_max: float = math.inf
+    k_v: float = 0.0
 
     def param(self, name: str, default: float) -> float:
         """A switching law's own parameter from ``extra`` (e.g. ``phi1``), or ``default``."""
@@ -210,13 +214,20 @@ class PositionControl(AffineControl):
 
 @dataclass(frozen=True)
 class ForceControl(AffineControl):
-    """kappa_F, eq. (7), evaluated as printed: f_c + k_f (f_c_d - f_c) (numpy-broadcast)."""
+    """kappa_F, eq. (7), evaluated as printed: f_c + k_f (f_c_d - f_c), less k_v x2 (numpy-broadcast).
+
+    With damping injection k_v > 0 (N s/mm) the loop in contact is
+    m x1'' + (k_f b_c + k_v) x1' + k_f k_c x1 = k_f f_c^d: the same set-point,
+    more damping (docs/method.md §10). k_v = 0 is the paper's kappa_F, to the bit.
+    """
 
     k_f: float = 0.0
     f_c_d: float = 0.0
+    k_v: float = 0.0
 
     def __call__(self, x1, x2, f_c):
-        return f_c + self.k_f * (self.f_c_d - f_c)
+        u = f_c + self.k_f * (self.f_c_d - f_c)
+        return u - self.k_v * x2 if self.k_v else u
 
 
 def kappa_P(p: LoopParams) -> AffineControl:
@@ -225,8 +236,8 @@ def kappa_P(p: LoopParams) -> AffineControl:
 
 
 def kappa_F(p: LoopParams) -> AffineControl:
-    """Force controller, eq. (7): f_c + k_f (f_c_d - f_c)."""
-    return ForceControl(0.0, 0.0, 1.0 - p.k_f, p.k_f * p.f_c_d, p.k_f, p.f_c_d)
+    """Force controller, eq. (7): f_c + k_f (f_c_d - f_c), with the damping k_v x2 subtracted."""
+    return ForceControl(0.0, p.k_v, 1.0 - p.k_f, p.k_f * p.f_c_d, p.k_f, p.f_c_d, p.k_v)
 
 
 # ---------------------------------------------------------------------------

@@ -277,6 +277,7 @@ class SimulationResult:
                 "x1_d": p.x1_d,
                 "gamma1": p.gamma1,
                 "gamma2": p.gamma2,
+                **({"k_v": p.k_v} if p.k_v else {}),
                 **law_parameters(p, [self.law]),
             },
             **self.metrics.to_dict(),

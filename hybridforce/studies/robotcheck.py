@@ -99,7 +99,7 @@ def robot_cases(
         switch, then long enough for the force loop to settle.
     """
     p = replace(d.loop_params(), u_max=math.inf)
-    loop = slowest_rate(p.k_f * p.k_c / p.mass, p.k_f * p.b_c / p.mass)
+    loop = slowest_rate(p.k_f * p.k_c / p.mass, (p.k_f * p.b_c + p.k_v) / p.mass)
     settle = min(20.0, max(2.0, 8.0 / loop)) + 2.0
     out = []
     cert = d.certified

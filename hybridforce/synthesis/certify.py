@@ -129,7 +129,11 @@ def _horizon(p: LoopParams) -> float:
     contact, kappa_F in contact): a start 10^12 times farther than x1_d arrives
     within 28 of them.
     """
-    pieces = [(p.k_p, p.k_d), (p.k_p + p.k_c, p.k_d + p.b_c), (p.k_f * p.k_c, p.k_f * p.b_c)]
+    pieces = [
+        (p.k_p, p.k_d),
+        (p.k_p + p.k_c, p.k_d + p.b_c),
+        (p.k_f * p.k_c, p.k_f * p.b_c + p.k_v),
+    ]
     return 1e3 / min(slowest_rate(k / p.mass, d / p.mass) for k, d in pieces)
 
 

@@ -132,6 +132,8 @@ class Gains:
         The hysteresis thresholds (N), gamma1 < gamma2.
     law_params : tuple of (str, float)
         The switching law's own parameters given in the file (e.g. phi1, phi2).
+    k_v : float
+        Velocity damping injected into kappa_F (N s/mm); 0 is the paper's kappa_F.
     """
 
     k_p: float
@@ -141,10 +143,11 @@ class Gains:
     gamma1: float
     gamma2: float
     law_params: tuple[tuple[str, float], ...] = ()
+    k_v: float = 0.0
 
     def to_dict(self) -> dict:
-        """The six numbers k_p, k_d, k_f, x1_d, gamma1, gamma2."""
-        return {
+        """The numbers k_p, k_d, k_f, x1_d, gamma1, gamma2, and k_v when it is not 0."""
+        out = {
             "k_p": self.k_p,
             "k_d": self.k_d,
             "k_f": self.k_f,
@@ -152,6 +155,9 @@ class Gains:
             "gamma1": self.gamma1,
             "gamma2": self.gamma2,
         }
+        if self.k_v:
+            out["k_v"] = self.k_v
+        return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -294,6 +300,7 @@ class Design:
     gamma1 = _In("controller")
     gamma2 = _In("controller")
     law_params = _In("controller")
+    k_v = _In("controller")
     P_f = _In("lyapunov")
     Q_f = _In("lyapunov")
     rho = _In("lyapunov")
@@ -341,6 +348,7 @@ class Design:
             self.law_params,
             mass=self.mass,
             u_max=self.robot.u_max,
+            k_v=self.k_v,
         )
 
     def controller_dict(self) -> dict:
@@ -369,7 +377,7 @@ class Design:
         sp = {"f_c_d": self.f_c_d}
         if self.f_c_max is not None:
             sp["f_c_max"] = self.f_c_max
-        ctl = {**self.controller_dict(), "P_f": self.P_f.tolist()}
+        ctl = {**self.controller_dict(), "P_f": self.P_f.tolist()}  # k_v when not 0
         out = {"environment": env, "setpoint": sp, "controller": ctl}
         for section, keys in self.robot_keys.items():  # the robot, as the file gave it
             out.setdefault(section, {}).update(keys)
@@ -418,7 +426,8 @@ def design(cfg: Config) -> Design:
         synth.append("k_f")
     # A_F, hence Q_f and Lemma 5.1, depend on k_f and m only through g = k_f / m
     g = k_f / m if m != 1.0 else k_f
-    span = rho_interval(k_c, b_c, g)
+    h = ctl.k_v / m if m != 1.0 else ctl.k_v  # the injected damping, per unit mass
+    span = rho_interval(k_c, b_c, g, h)
     x2_sup = impact_velocity_bound(lyapunov_matrix(span[0], k_c, b_c), x1_F) if span else None
 
     # P_f -------------------------------------------------------------------
@@ -446,20 +455,20 @@ def design(cfg: Config) -> Design:
             given.append("margin")
         elif span is not None:
             rho, rule = (
-                best_rho(k_c, b_c, g, span),
+                best_rho(k_c, b_c, g, span, h),
                 "max decay rate lambda_min(Q_f)/lambda_max(P_f)",
             )
             synth.append("rho")
         else:
             # no admissible rho: report the best over (0, 1); the Q_f check fails
             rho, rule = (
-                best_rho(k_c, b_c, g, (1e-9, 1.0 - 1e-9)),
+                best_rho(k_c, b_c, g, (1e-9, 1.0 - 1e-9), h),
                 "no admissible rho (best over (0, 1))",
             )
             synth.append("rho")
         P = lyapunov_matrix(rho, k_c, b_c)
 
-    Q = q_matrix(P, k_c, b_c, g)
+    Q = q_matrix(P, k_c, b_c, g, h)
     b = float(P[1, 1])
     P_pd = bool(np.all(np.linalg.eigvalsh(P) > 0.0))
     r_max = r_max_of(P, x1_F) if b > 0 else math.nan
@@ -474,8 +483,12 @@ def design(cfg: Config) -> Design:
     else:
         gamma1 = g1_min + ctl.gamma1_position * (g1_max - g1_min)
     given += [k for k in ("x1_d", "gamma1", "gamma2") if getattr(ctl, k) is not None]
+    if "controller.k_v" in cfg.given:
+        given.append("k_v")
     synth += [k for k in ("x1_d", "gamma1", "gamma2") if getattr(ctl, k) is None]
-    base = LoopParams(k_c, b_c, ctl.k_p, ctl.k_d, k_f, math.nan, f_c_d, gamma1, math.nan, mass=m)
+    base = LoopParams(
+        k_c, b_c, ctl.k_p, ctl.k_d, k_f, math.nan, f_c_d, gamma1, math.nan, mass=m, k_v=ctl.k_v
+    )
     certifiable = P_pd and _positive_finite(r_max) and _positive_finite(x2_star)
     x1_d, gamma2, g2_max, g2_switch, scan = _choose_x1d_gamma2(
         ctl, base, P, r_max, x2_star, x1d_min, g2_min, certifiable
@@ -484,11 +497,12 @@ def design(cfg: Config) -> Design:
     if certifiable and _positive_finite(x1_d):
         certified = certified_distance(replace(base, x1_d=x1_d, gamma2=gamma2), x2_star)
 
-    gains = Gains(ctl.k_p, ctl.k_d, k_f, x1_d, gamma1, gamma2, ctl.law_params)
+    gains = Gains(ctl.k_p, ctl.k_d, k_f, x1_d, gamma1, gamma2, ctl.law_params, ctl.k_v)
     lyap = Lyapunov(P, Q, rho, span, rule, beta, decay_rate(P, Q) if P_pd else math.nan)
     bounds = Bounds(
         x1_F, x2_star, x2_sup, r_max, g1_min, g1_max, x1d_min, g2_min, g2_max,
-        _scaled(k_f_interval(P, k_c, b_c), m), m * k_f_eq12(P, k_c, b_c), g2_switch, scan, certified,
+        _scaled(k_f_interval(P, k_c, b_c, h), m), m * k_f_eq12(P, k_c, b_c), g2_switch, scan,
+        certified,
     )  # fmt: skip
     checks = _checks(cfg, ctl, gains, lyap, bounds)
     checks += _certificate_checks(sp.f_c_max, certifiable, scan, g2_switch, gamma2, x2_star)

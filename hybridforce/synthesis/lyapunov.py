@@ -85,8 +85,8 @@ def lyapunov_matrix(rho: float, k_c: float, b_c: float) -> np.ndarray:
     return R @ np.diag([1.0, rho]) @ R.T
 
 
-def force_loop_matrix(k_c: float, b_c: float, k_f: float) -> np.ndarray:
-    """A_F of the force-controlled loop in contact, z' = A_F z (docs/method.md §2).
+def force_loop_matrix(k_c: float, b_c: float, k_f: float, k_v: float = 0.0) -> np.ndarray:
+    """A_F of the force-controlled loop in contact, z' = A_F z (docs/method.md §2, §10).
 
     Parameters
     ----------
@@ -94,17 +94,19 @@ def force_loop_matrix(k_c: float, b_c: float, k_f: float) -> np.ndarray:
         Contact stiffness (N/mm) and damping (N s/mm).
     k_f : float
         Force gain, eq. (7).
+    k_v : float
+        Velocity damping injected into kappa_F (N s/mm per unit mass); 0 is the paper's loop.
 
     Returns
     -------
     ndarray, shape (2, 2)
-        [[0, 1], [-k_f k_c, -k_f b_c]].
+        [[0, 1], [-k_f k_c, -(k_f b_c + k_v)]].
     """
-    return np.array([[0.0, 1.0], [-k_f * k_c, -k_f * b_c]])
+    return np.array([[0.0, 1.0], [-k_f * k_c, -(k_f * b_c + k_v)]])
 
 
-def q_matrix(P: np.ndarray, k_c: float, b_c: float, k_f: float) -> np.ndarray:
-    """Q_f = -(A_F^T P_f + P_f A_F), which is eq. (11) written out.
+def q_matrix(P: np.ndarray, k_c: float, b_c: float, k_f: float, k_v: float = 0.0) -> np.ndarray:
+    """Q_f = -(A_F^T P_f + P_f A_F), which is eq. (11) written out (with k_v: §10).
 
     Parameters
     ----------
@@ -114,13 +116,15 @@ def q_matrix(P: np.ndarray, k_c: float, b_c: float, k_f: float) -> np.ndarray:
         Contact stiffness (N/mm) and damping (N s/mm).
     k_f : float
         Force gain.
+    k_v : float
+        Velocity damping injected into kappa_F (N s/mm per unit mass); 0 is the paper's loop.
 
     Returns
     -------
     ndarray, shape (2, 2)
         Q_f, symmetrised.
     """
-    A = force_loop_matrix(k_c, b_c, k_f)
+    A = force_loop_matrix(k_c, b_c, k_f, k_v)
     Q = -(A.T @ P + P @ A)
     return 0.5 * (Q + Q.T)
 
@@ -170,7 +174,9 @@ def _polish(f, r: float, lo: float, hi: float) -> float:
     return r
 
 
-def rho_interval(k_c: float, b_c: float, k_f: float) -> tuple[float, float] | None:
+def rho_interval(
+    k_c: float, b_c: float, k_f: float, k_v: float = 0.0
+) -> tuple[float, float] | None:
     """The admissible interval of rho = p2/p1 in (0, 1) for which Q_f > 0.
 
     Q_f(rho) is affine in rho, so Q_f > 0 (Q11 > 0, Q22 > 0, det > 0) is one
@@ -184,6 +190,8 @@ def rho_interval(k_c: float, b_c: float, k_f: float) -> tuple[float, float] | No
         Contact stiffness (N/mm) and damping (N s/mm).
     k_f : float
         Force gain.
+    k_v : float
+        Velocity damping injected into kappa_F (N s/mm per unit mass); 0 is the paper's loop.
 
     Returns
     -------
@@ -191,8 +199,8 @@ def rho_interval(k_c: float, b_c: float, k_f: float) -> tuple[float, float] | No
         The widest admissible open interval (rho_lo, rho_hi), or None if there
         is none.
     """
-    Q0 = q_matrix(lyapunov_matrix(0.0, k_c, b_c), k_c, b_c, k_f)
-    D = q_matrix(lyapunov_matrix(1.0, k_c, b_c), k_c, b_c, k_f) - Q0
+    Q0 = q_matrix(lyapunov_matrix(0.0, k_c, b_c), k_c, b_c, k_f, k_v)
+    D = q_matrix(lyapunov_matrix(1.0, k_c, b_c), k_c, b_c, k_f, k_v) - Q0
 
     def det(r: float) -> float:
         Q = Q0 + r * D
@@ -216,11 +224,14 @@ def rho_interval(k_c: float, b_c: float, k_f: float) -> tuple[float, float] | No
     return max(spans, key=lambda s: s[1] - s[0])
 
 
-def k_f_interval(P: np.ndarray, k_c: float, b_c: float) -> tuple[float, float] | None:
-    """The exact k_f interval with Q_f > 0 for a given P_f (docs/method.md §2).
+def k_f_interval(
+    P: np.ndarray, k_c: float, b_c: float, k_v: float = 0.0
+) -> tuple[float, float] | None:
+    """The exact k_f interval with Q_f > 0 for a given P_f (docs/method.md §2, §10).
 
-    Q_f > 0 exactly when c k_f > 0, k_f > c/(b b_c) and
-    -(b k_c - c b_c)^2 k_f^2 + 2 [a (b k_c + c b_c) - 2 c^2 k_c] k_f - a^2 > 0.
+    Q_f > 0 exactly when c k_f > 0, k_f > (c - b k_v)/(b b_c) and
+    -(b k_c - c b_c)^2 k_f^2 + [4 c k_c (b k_v - c) - 2 (b k_c + c b_c)(c k_v - a)] k_f
+    - (c k_v - a)^2 > 0 (with k_v = 0: 2 [a (b k_c + c b_c) - 2 c^2 k_c] and -a^2).
 
     Parameters
     ----------
@@ -228,6 +239,8 @@ def k_f_interval(P: np.ndarray, k_c: float, b_c: float) -> tuple[float, float] |
         P_f = [[a, c], [c, b]].
     k_c, b_c : float
         Contact stiffness (N/mm) and damping (N s/mm).
+    k_v : float
+        Velocity damping injected into kappa_F (N s/mm per unit mass); 0 is the paper's loop.
 
     Returns
     -------
@@ -237,14 +250,18 @@ def k_f_interval(P: np.ndarray, k_c: float, b_c: float) -> tuple[float, float] |
     """
     a, b, c = float(P[0, 0]), float(P[1, 1]), float(P[0, 1])
     a2 = -((b * k_c - c * b_c) ** 2)
-    a1 = 2.0 * (a * (b * k_c + c * b_c) - 2.0 * c * c * k_c)
-    a0 = -(a * a)
+    if k_v == 0.0:
+        a1 = 2.0 * (a * (b * k_c + c * b_c) - 2.0 * c * c * k_c)
+        a0 = -(a * a)
+    else:
+        a1 = 4.0 * c * k_c * (b * k_v - c) - 2.0 * (b * k_c + c * b_c) * (c * k_v - a)
+        a0 = -((c * k_v - a) ** 2)
     breaks = list(_quadratic_roots(a2, a1, a0))
     if b != 0.0:
-        breaks.append(c / (b * b_c))
+        breaks.append((c - b * k_v) / (b * b_c))
 
     def ok(kf: float) -> bool:
-        return bool(np.all(np.linalg.eigvalsh(q_matrix(P, k_c, b_c, kf)) > 0.0))
+        return bool(np.all(np.linalg.eigvalsh(q_matrix(P, k_c, b_c, kf, k_v)) > 0.0))
 
     hi = max([1.0, *[abs(x) for x in breaks]]) * 4.0
     spans = _admissible_intervals([x for x in breaks if x > 0], ok, 0.0, hi)
@@ -354,7 +371,9 @@ def gamma1_max_of(P: np.ndarray, k_c: float, b_c: float, f_c_d: float, r_max: fl
     return float(f_c_d - math.sqrt(max(r_max, 0.0) * float(w @ np.linalg.solve(P, w))))
 
 
-def best_rho(k_c: float, b_c: float, k_f: float, span: tuple[float, float]) -> float:
+def best_rho(
+    k_c: float, b_c: float, k_f: float, span: tuple[float, float], k_v: float = 0.0
+) -> float:
     """The rho in ``span`` that maximises lambda_min(Q_f)/lambda_max(P_f) (docs/method.md §4).
 
     Parameters
@@ -365,6 +384,8 @@ def best_rho(k_c: float, b_c: float, k_f: float, span: tuple[float, float]) -> f
         Force gain.
     span : (float, float)
         The interval searched, normally :func:`rho_interval`.
+    k_v : float
+        Velocity damping injected into kappa_F (N s/mm per unit mass); 0 is the paper's loop.
 
     Returns
     -------
@@ -375,7 +396,7 @@ def best_rho(k_c: float, b_c: float, k_f: float, span: tuple[float, float]) -> f
 
     def neg(r: float) -> float:
         P = lyapunov_matrix(r, k_c, b_c)
-        return -decay_rate(P, q_matrix(P, k_c, b_c, k_f))
+        return -decay_rate(P, q_matrix(P, k_c, b_c, k_f, k_v))
 
     return float(minimize_bounded(neg, (lo, hi), xatol=(hi - lo) * 1e-10).x)
 
