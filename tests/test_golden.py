@@ -49,6 +49,14 @@ ADDED = {
     "false_detection_runs",
     "false_detections_mean",
     "impacts_above_x2_star",
+    # issue 22: the law's own parameters under controller; issue 23: the loops' dynamics,
+    # the rule of the position gains, the practical warnings, k_v when it is not 0
+    "phi1",
+    "phi2",
+    "$.dynamics",
+    "$.position_gains",
+    "$.warnings",
+    "k_v",
 }
 
 

@@ -78,9 +78,11 @@ def design_cmd(
     def render(plain: bool):
         from hybridforce.output import tables
 
-        yield from tables.design_tables(d, plain=plain)
+        *parts, nxt = tables.design_tables(d, plain=plain)
+        yield from parts
         if not d.robot.ideal or rmin is not None:
             yield tables.robot_table(d.robot, rmin, robot_ev, plain=plain)
+        yield nxt
 
     emit(json_, doc, render)
     raise typer.Exit(0 if rd.ok else 1)

@@ -23,6 +23,7 @@ from hybridforce.config.model import (
     ControllerSpec,
     Environment,
     Plant,
+    Practical,
     Sensor,
     Setpoint,
 )
@@ -184,6 +185,7 @@ def check_config(
         plant=Plant(**values["plant"]),
         sensor=Sensor(**values["sensor"]),
         actuator=Actuator(**values["actuator"]),
+        practical=Practical(**values["practical"]),
         controller=ControllerSpec(
             **{k: v for k, v in values["controller"].items() if k not in LAW_KEYS},
             law_params=tuple(

@@ -21,6 +21,7 @@ __all__ = [
     "ControllerSpec",
     "Environment",
     "Plant",
+    "Practical",
     "Sensor",
     "Setpoint",
     "default_config",
@@ -85,11 +86,34 @@ class Actuator:
 
 
 @dataclass(frozen=True)
+class Practical:
+    """When a design that passes is still impractical: the thresholds of its warnings.
+
+    Attributes
+    ----------
+    zeta_F_min : float
+        Warn below this damping ratio of the force loop.
+    settling_time_max : float
+        Warn when the force loop's predicted 2 % settling time exceeds this (s).
+    d_cert_min : float
+        Warn when the certified start distance is shorter (mm).
+    x2_star_min : float
+        Warn when the admissible impact velocity is slower (mm/s).
+    """
+
+    zeta_F_min: float = 0.1
+    settling_time_max: float = 5.0
+    d_cert_min: float = 1e-3
+    x2_star_min: float = 0.01
+
+
+@dataclass(frozen=True)
 class Setpoint:
     """Force set-point f_c^d (N, > 0) and optional maximum force f̂_c (N, > f_c_d)."""
 
     f_c_d: float
     f_c_max: float | None = None
+    settling_time: float | None = None
 
 
 @dataclass(frozen=True)
@@ -106,6 +130,7 @@ class ControllerSpec:
     k_d: float = 0.5
     k_f: float | None = None
     k_v: float = 0.0
+    damping_min: float | None = None
     force_bandwidth: float = 20.0
     rho: float | None = None
     margin: float | None = None
@@ -138,6 +163,7 @@ class Config:
     plant: Plant = field(default_factory=Plant)
     sensor: Sensor = field(default_factory=Sensor)
     actuator: Actuator = field(default_factory=Actuator)
+    practical: Practical = field(default_factory=Practical)
 
     @property
     def box(self) -> tuple[tuple[float, float], tuple[float, float]] | None:

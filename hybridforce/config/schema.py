@@ -120,6 +120,9 @@ _FORCE = _span(1e-6, 1e6)  # N: f_c_d, f_c_max
 _GAIN_P = _span(1e-6, 1e8)  # N/mm: k_p
 _GAIN_D = _span(1e-6, 1e6)  # N s/mm: k_d
 _KV = _span(0.0, 1e6)  # N s/mm: k_v, 0 allowed (the paper's kappa_F)
+_SETTLING = _span(1e-6, 1e6)  # s: settling-time limits
+_CLOSED_UNIT_DAMPING = _span(0.0, 10.0)  # damping ratios
+_POSITION_SMALL = _span(0.0, 1e6)  # mm or mm/s: warning floors
 _GAIN_F = _span(1e-9, 1e9)  # k_f
 _BANDWIDTH = _span(1e-3, 1e5)  # rad/s
 _POSITION = _span(1e-9, 1e4)  # mm: x1_d
@@ -308,6 +311,15 @@ SECTIONS: tuple[Section, ...] = (
                 meaning="maximum allowed force f̂_c, greater than f_c_d: the design fails when "
                 "the peak force over the certified impacts exceeds it; reported by simulate",
             ),
+            Key(
+                "settling_time",
+                _SETTLING,
+                "s, the force loop must settle (2 %) within this, a hard check",
+                unit="s",
+                default="unset (a warning past practical.settling_time_max)",
+                meaning="a hard check: the force loop's predicted 2 % settling time must not "
+                "exceed it, or the design fails (exit 1)",
+            ),
         ),
         required=True,
         doc="The force to regulate.",
@@ -344,6 +356,14 @@ SECTIONS: tuple[Section, ...] = (
                 default="0 (the paper's kappa_F)",
                 meaning="damping injection: κ_F = f_c + k_f (f_c_d − f_c) − k_v x2, so that "
                 "ζ_F = (k_f b_c + k_v)/(2 √(k_f k_c m)); the set-point is unchanged",
+            ),
+            Key(
+                "damping_min",
+                _CLOSED_UNIT_DAMPING,
+                "the force loop's damping ratio zeta_F must be at least this, a hard check",
+                default="unset (a warning below practical.zeta_F_min)",
+                meaning="a hard check: ζ_F = (k_f b_c + k_v)/(2 √(k_f k_c m)) must be at least "
+                "this, or the design fails (exit 1)",
             ),
             Key(
                 "force_bandwidth",
@@ -532,6 +552,47 @@ SECTIONS: tuple[Section, ...] = (
         ),
         False,
         doc="The actuator.",
+    ),
+    Section(
+        "practical",
+        (
+            Key(
+                "zeta_F_min",
+                _CLOSED_UNIT_DAMPING,
+                "warn when the force loop's damping ratio is below this",
+                default="0.1",
+                meaning="a design that passes but whose force loop is damped less than this is "
+                "reported with a warning (exit 0)",
+            ),
+            Key(
+                "settling_time_max",
+                _SETTLING,
+                "s, warn when the force loop's predicted settling time exceeds this",
+                unit="s",
+                default="5",
+                meaning="warn when the force loop's predicted 2 % settling time is longer",
+            ),
+            Key(
+                "d_cert_min",
+                _POSITION_SMALL,
+                "mm, warn when the certified start distance is below this",
+                unit="mm",
+                default="0.001 (1 µm)",
+                meaning="warn when d_cert, how far from the surface the arm may start from rest "
+                "and still land, is shorter",
+            ),
+            Key(
+                "x2_star_min",
+                _POSITION_SMALL,
+                "mm/s, warn when the admissible impact velocity is below this",
+                unit="mm/s",
+                default="0.01",
+                meaning="warn when x2*, the fastest certified impact, is slower",
+            ),
+        ),
+        False,
+        doc="When a design that passes is still impractical: each threshold raises a warning "
+        "(WARN rows in the table, `warnings` in the JSON), never a failure.",
     ),
 )
 #: Controller keys that belong to a switching law; they go to ControllerSpec.law_params.

@@ -19,6 +19,8 @@ __all__ = [
     "checks_table",
     "design_tables",
     "matrix_text",
+    "next_step_command",
+    "next_step_table",
     "noise_table",
     "robot_table",
     "robust_tables",
@@ -125,6 +127,8 @@ def design_tables(d, plain: bool = False) -> list[FitTable]:
         ),
         ("  gamma2_min", "N", fmt(d.gamma2_min), "", "item d)", pv("gamma2_min")),
         ("  gamma2_max", "N", fmt(d.gamma2_max), "", "item e)", pv("gamma2_max")),
+        *_certified_rows(d),
+        *_dynamics_rows(d),
     ]
     cols = ["quantity", "unit", "value", "admissible", "source"]
     if worked:
@@ -132,8 +136,60 @@ def design_tables(d, plain: bool = False) -> list[FitTable]:
     else:
         rows = [r[:5] for r in rows]
     t1 = table(f"hforce design: {d.source}", cols, rows, plain, nowrap=(2,))
-    t2 = checks_table(d.checks, plain, title=f"checks: {'all pass' if d.ok else 'FAILED'}")
-    return [t1, t2]
+    warned = " (with warnings)" if d.ok and d.warnings else ""
+    title = f"checks: {'all pass' + warned if d.ok else 'FAILED'}"
+    t2 = checks_table(d.checks, plain, title=title, warnings=d.warnings)
+    return [t1, t2, next_step_table(d, plain)]
+
+
+def _certified_rows(d) -> list[tuple]:
+    """d_cert and the peak force of the certified impacts: what an engineer acts on."""
+    rows = []
+    if d.k_v:
+        rows.append(("k_v", "N s/mm", fmt(d.k_v), ">= 0", "given", ""))
+    c = d.certified
+    if c is not None:
+        value = "unbounded" if c.unbounded else fmt(c.distance)
+        rows.append(("d_cert (start from rest)", "mm", value, "", "K0 on the x1 axis", ""))
+    if d.impacts is not None:
+        bound = f"<= f_c_max = {fmt(d.f_c_max)}" if d.f_c_max else ""
+        rows.append(
+            ("peak f_c, certified impacts", "N", fmt(d.impacts.peak_force), bound, "Remark 5.2", "")
+        )
+    return rows
+
+
+def _dynamics_rows(d) -> list[tuple]:
+    """omega, zeta and the predicted settling time of kappa_P (free air) and kappa_F (contact)."""
+    if d.dynamics is None:
+        return []
+
+    def cell(loop) -> str:
+        t = "never" if loop.settling_time is None else f"{fmt(loop.settling_time)} s"
+        return f"omega {fmt(loop.omega)} rad/s, zeta {fmt(loop.zeta)}, settles {t}"
+
+    return [
+        ("kappa_P in free air", "", cell(d.dynamics.position), "", d.gain_rule, ""),
+        ("kappa_F in contact", "", cell(d.dynamics.force), "", "k_f, k_v, k_c, b_c, m", ""),
+    ]
+
+
+def next_step_command(d) -> str:
+    """The command to run next: simulate from just inside d_cert, or verify a failing design."""
+    src = "" if d.source in ("<defaults>", "<mapping>") else f" {d.source}"
+    if not d.ok:
+        return f"hforce verify{src}"
+    c = d.certified
+    if c is None or c.unbounded or not c.distance > 0:
+        x0 = -10.0 * d.x1_d
+    else:
+        x0 = -0.9 * c.distance
+    return f"hforce simulate{src} --x0 {x0:.4g},0 --plot run.png"
+
+
+def next_step_table(d, plain: bool = False) -> FitTable:
+    """One line: the command to run next (:func:`next_step_command`)."""
+    return table("next", ["command"], [[next_step_command(d)]], plain, header=False)
 
 
 def check_value(c) -> Any:
@@ -152,14 +208,17 @@ def _worst_value(c) -> Any:
     return _clean(v, abs(scale))
 
 
-def checks_table(checks, plain: bool = False, title: str = "checks") -> FitTable:
-    """Checks with their verdict, value and bound; each detail as a numbered note below."""
-    notes = [c.detail for c in checks if c.detail]
+def checks_table(checks, plain: bool = False, title: str = "checks", warnings=()) -> FitTable:
+    """Checks with their verdict, value and bound, then WARN rows; each detail a numbered note."""
+    notes = [c.detail for c in checks if c.detail] + [w.detail for w in warnings]
     rows, k = [], 0
     for c in checks:
         k += bool(c.detail)
         ref = f"[{k}]" if c.detail else ""
         rows.append((c.name, verdict_cell(c.passed, plain), fmt(check_value(c), 6), c.bound, ref))
+    for w in warnings:
+        k += 1
+        rows.append((w.name, verdict_cell(None, plain), fmt(w.value, 6), w.limit, f"[{k}]"))
     return table(title, ["check", "result", "value", "bound", "note"], rows, plain, notes=notes)
 
 
@@ -381,21 +440,27 @@ def verify_tables(rep, plain: bool = False) -> list[FitTable]:
     d = rep.design
     values = {**d.controller_dict(), "P_f": d.P_f}
 
+    position = ("k_p", "k_d")
+
     def source(k: str) -> str:
         if k in d.given:
             return "given"
-        return "default (Sec. VII)" if k in ("k_p", "k_d") else "synthesised (Sec. V)"
+        return f"default: {d.gain_rule}" if k in position else "synthesised (Sec. V)"
 
     rows = [(k, matrix_text(v) if k == "P_f" else fmt(v, 6), source(k)) for k, v in values.items()]
+    defaults = [k for k in position if k not in d.given]
     rows.append(("given", ", ".join(d.given) or "-", ""))
-    rows.append(("synthesised", ", ".join(d.synthesised) or "-", ""))
+    rows.append(("defaults", ", ".join(defaults) or "-", ""))
+    rows.append(
+        ("synthesised", ", ".join(k for k in d.synthesised if k not in position) or "-", "")
+    )
     title = f"hforce verify: {d.source}" + ("" if rep.law == "hybrid" else f", law {rep.law}")
     out = [table(title, ["key", "value", "source"], rows, plain)]
     if not d.robot.ideal or rep.rate_min is not None:
         out.append(robot_table(d.robot, rep.rate_min, rep.evidence.get("robot"), plain))
-    out.append(
-        checks_table(rep.checks, plain, title=f"checks: {'all pass' if rep.ok else 'FAILED'}")
-    )
+    warned = " (with warnings)" if rep.ok and d.warnings else ""
+    title = f"checks: {'all pass' + warned if rep.ok else 'FAILED'}"
+    out.append(checks_table(rep.checks, plain, title=title, warnings=d.warnings))
     return out
 
 

@@ -243,11 +243,11 @@ def table(
     return FitTable(title, columns, rows, plain, header, notes, nowrap)
 
 
-def verdict_cell(ok: bool, plain: bool) -> Any:
-    """PASS or FAIL: a plain string when ``plain``, else a rich Text coloured green or bold red."""
-    word = "PASS" if ok else "FAIL"
+def verdict_cell(ok: bool | None, plain: bool) -> Any:
+    """PASS, FAIL or WARN (``ok`` None): a plain string when ``plain``, else a coloured rich Text."""
+    word = "WARN" if ok is None else "PASS" if ok else "FAIL"
     if plain:
         return word
     from rich.text import Text
 
-    return Text(word, style="green" if ok else "bold red")
+    return Text(word, style="yellow" if ok is None else "green" if ok else "bold red")

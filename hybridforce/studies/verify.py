@@ -107,6 +107,8 @@ class VerifyReport:
             "robot": d.robot.to_dict(),
             "rate_min": None if self.rate_min is None else self.rate_min.to_dict(),
             "checks": [c.to_dict() for c in self.checks],
+            "dynamics": None if d.dynamics is None else d.dynamics.to_dict(),
+            "warnings": [w.to_dict() for w in d.warnings],
             "ok": self.ok,
             "evidence": self.evidence,
         }

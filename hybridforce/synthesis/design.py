@@ -32,6 +32,12 @@ from hybridforce.synthesis.certify import (
     impact,
     impact_scan,
 )
+from hybridforce.synthesis.dynamics import (
+    Dynamics,
+    PracticalWarning,
+    dynamics_of,
+    practical_warnings,
+)
 from hybridforce.synthesis.lyapunov import (
     best_rho,
     beta_angle,
@@ -49,9 +55,12 @@ from hybridforce.synthesis.lyapunov import (
 )
 
 __all__ = [
+    "CHECK_DAMPING",
     "CHECK_FINITE",
     "CHECK_PEAK",
+    "CHECK_SETTLING",
     "CHECK_SWITCH",
+    "MASS_RULE",
     "Check",
     "Bounds",
     "Design",
@@ -292,6 +301,9 @@ class Design:
     mass: float = 1.0
     robot: Robot = field(default_factory=Robot)
     robot_keys: dict = field(default_factory=dict)
+    dynamics: Dynamics | None = None
+    warnings: tuple[PracticalWarning, ...] = ()
+    gain_rule: str = "given"
 
     k_p = _In("controller")
     k_d = _In("controller")
@@ -364,10 +376,13 @@ class Design:
             "controller": self.controller.to_dict(),
             "lyapunov": self.lyapunov.to_dict(),
             "bounds": self.bounds.to_dict(),
+            "dynamics": None if self.dynamics is None else self.dynamics.to_dict(),
+            "position_gains": self.gain_rule,
             "robot": self.robot.to_dict(),
             "given": list(self.given),
             "synthesised": list(self.synthesised),
             "checks": [c.to_dict() for c in self.checks],
+            "warnings": [w.to_dict() for w in self.warnings],
             "ok": self.ok,
         }
 
@@ -412,6 +427,7 @@ def design(cfg: Config) -> Design:
     env, sp, ctl = cfg.environment, cfg.setpoint, cfg.controller
     k_c, b_c, f_c_d = env.k_c, env.b_c, sp.f_c_d
     m = cfg.robot.mass  # the plant m x1'' = u - f_c; m = 1 is the paper's
+    ctl, gain_rule = _position_gains(cfg, ctl, m)
     given: list[str] = []
     synth: list[str] = []
     x1_F = f_c_d / k_c
@@ -505,15 +521,20 @@ def design(cfg: Config) -> Design:
         certified,
     )  # fmt: skip
     checks = _checks(cfg, ctl, gains, lyap, bounds)
+    dyn = dynamics_of(ctl.k_p, ctl.k_d, k_f, ctl.k_v, k_c, b_c, m)
+    checks += _dynamics_checks(sp, ctl, dyn)
     checks += _certificate_checks(sp.f_c_max, certifiable, scan, g2_switch, gamma2, x2_star)
     checks.append(_finite_check(P, Q, x2_star, r_max, g1_max, x1_d, gamma2, scan))
     checks += _law_checks(ctl, replace(base, x1_d=x1_d, gamma2=gamma2, extra=ctl.law_params))
     given = [k for k in ("k_p", "k_d") if f"controller.{k}" in cfg.given] + given
     synth = [k for k in ("k_p", "k_d") if f"controller.{k}" not in cfg.given] + synth
+    d_cert = certified.distance if certified is not None else math.nan
+    warnings = practical_warnings(dyn, d_cert, x2_star, ctl.k_p, ctl.k_d, m, cfg.practical)
     return Design(
         k_c=k_c, b_c=b_c, f_c_d=f_c_d, f_c_max=sp.f_c_max, controller=gains, lyapunov=lyap,
         bounds=bounds, checks=tuple(checks), source=cfg.source, given=tuple(given),
         synthesised=tuple(synth), mass=m, robot=cfg.robot, robot_keys=_robot_keys(cfg),
+        dynamics=dyn, warnings=tuple(warnings), gain_rule=gain_rule,
     )  # fmt: skip
 
 
@@ -816,6 +837,57 @@ def _certificate_checks(f_c_max, certifiable, scan, g2_switch, gamma2, x2_star) 
             "(starts outside K0 and noisy runs can push harder)"
         )
         out.append(Check(CHECK_PEAK, ok, scan.peak_force, f"<= {_fmt(f_c_max)}", detail))
+    return out
+
+
+#: The rule of the default position gains on a mass m != 1 (docs/method.md §13).
+MASS_RULE = (
+    "the paper's kappa_P (omega_P = sqrt(2) rad/s, zeta_P = 0.177) on m = {m:g}: "
+    "k_p = 2 m, k_d = 0.5 m"
+)
+
+
+def _position_gains(cfg: Config, ctl: ControllerSpec, m: float) -> tuple[ControllerSpec, str]:
+    """k_p and k_d: as given; the paper's on its unit mass; else the paper's loop on mass m.
+
+    The paper's k_p = 2, k_d = 0.5 are for its unit mass of 1 N s^2/mm (1000 kg).
+    On another mass, with neither gain given, the defaults keep kappa_P's natural
+    frequency sqrt(k_p/m) and damping ratio k_d/(2 sqrt(k_p m)): k_p = 2 m and
+    k_d = 0.5 m, so that m = 1 is the paper's design to the bit.
+    """
+    given = {k for k in ("k_p", "k_d") if f"controller.{k}" in cfg.given}
+    if given:
+        return ctl, "given" if given == {"k_p", "k_d"} else f"{', '.join(sorted(given))} given"
+    if m == 1.0:
+        return ctl, "the paper's (Section VII), for its unit mass"
+    return replace(ctl, k_p=ctl.k_p * m, k_d=ctl.k_d * m), MASS_RULE.format(m=m)
+
+
+#: The hard checks on the loops' dynamics, by name.
+CHECK_SETTLING = "force settles within setpoint.settling_time"
+CHECK_DAMPING = "force loop damped: zeta_F >= controller.damping_min"
+
+
+def _dynamics_checks(sp, ctl: ControllerSpec, dyn: Dynamics) -> list[Check]:
+    """``setpoint.settling_time`` and ``controller.damping_min``, when given: hard checks."""
+    out = []
+    f = dyn.force
+    if sp.settling_time is not None:
+        t = math.inf if f.settling_time is None else f.settling_time
+        out.append(
+            Check(
+                CHECK_SETTLING, bool(t <= sp.settling_time), t, f"<= {_fmt(sp.settling_time)} s",
+                f"predicted 2 % settling of the force loop (omega_F = {_fmt(f.omega)} rad/s, "
+                f"zeta_F = {_fmt(f.zeta)})",
+            )
+        )  # fmt: skip
+    if ctl.damping_min is not None:
+        out.append(
+            Check(
+                CHECK_DAMPING, bool(f.zeta >= ctl.damping_min), f.zeta,
+                f">= {_fmt(ctl.damping_min)}", "zeta_F = (k_f b_c + k_v)/(2 sqrt(k_f k_c m))",
+            )
+        )  # fmt: skip
     return out
 
 
