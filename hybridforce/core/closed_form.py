@@ -318,6 +318,20 @@ def root_start(a: float, b: float, ga: float, gb: float | None) -> float:
     0, or T), where g is close to such a half wave; Newton from there takes
     about half the steps it takes from the midpoint (and the same root, to
     its convergence test).
+
+    Parameters
+    ----------
+    a, b : float
+        The bracket (s), a < b.
+    ga : float
+        g(a).
+    gb : float or None
+        g(b), or None when it is not known (then the midpoint).
+
+    Returns
+    -------
+    float
+        The starting point (s), in [a, b].
     """
     if gb is None:
         return 0.5 * (a + b)

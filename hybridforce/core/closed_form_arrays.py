@@ -65,7 +65,19 @@ class LaneFlow:
 
 
 def regime(f) -> int:
-    """The closed form of a piece (:data:`QUAD` ... :data:`CRIT`)."""
+    """The closed form of a piece (:data:`QUAD` ... :data:`CRIT`).
+
+    Parameters
+    ----------
+    f : Flow or LaneFlow
+        The piece; a :class:`LaneFlow` carries its regime (all its lanes share it).
+
+    Returns
+    -------
+    int
+        :data:`QUAD` when k <= 0, else :data:`UNDER`, :data:`OVER` or
+        :data:`CRIT` as s = d^2/4 - k is < 0, > 0 or 0.
+    """
     if isinstance(f, LaneFlow):
         return f.regime
     if f.k <= 0.0:

@@ -442,6 +442,22 @@ def piece_flow(
     (0 out of it), m x2' = -k' x1 - d' x2 + u0 with k' = a1 + (1 - af) k_c,
     d' = a2 + (1 - af) b_c; the flow is the unit-mass one with k = k'/m,
     d = d'/m, u = u0/m (m = 1 is the paper's plant (4), and dividing by 1 is exact).
+
+    Parameters
+    ----------
+    control : AffineControl
+        The controller on the piece (its a1, a2, af, u0).
+    model : ContactModel
+        The contact model (its k_c, b_c; nominal for a model that is not affine).
+    contact : bool
+        The contact region: True adds f_c = k_c x1 + b_c x2, False takes f_c = 0.
+    mass : float
+        The plant's mass m (N s^2/mm).
+
+    Returns
+    -------
+    Flow
+        The piece's flow, Flow(k, d, u) as above.
     """
     if contact:
         g = 1.0 - control.af

@@ -158,7 +158,22 @@ class Flow:
 
 
 def cs(flow: Flow, t: float) -> tuple[float, float]:
-    """Return (e^{-dt/2} C(t), e^{-dt/2} S(t)) for ``flow``, overflow-safe."""
+    """Return (e^{-dt/2} C(t), e^{-dt/2} S(t)) for ``flow``, overflow-safe.
+
+    Parameters
+    ----------
+    flow : Flow
+        The piece; its ``s``, ``h``, ``r`` choose and scale C and S.
+    t : float
+        Time along the piece (s), >= 0.
+
+    Returns
+    -------
+    (float, float)
+        e^{-dt/2} C(t) and e^{-dt/2} S(t) (the latter in s), with C, S of
+        :class:`Flow`; for s > 0 and mu t >= 1 each is formed from
+        e^{(+-mu - d/2) t} so that e^{-dt/2} cosh(mu t) cannot overflow.
+    """
     s = flow.s
     h = flow.h
     if s < 0.0:
@@ -220,12 +235,36 @@ class ForceControl(AffineControl):
 
 
 def kappa_P(p: LoopParams) -> AffineControl:
-    """Position controller, eq. (6): -k_p (x1 - x1_d) - k_d x2."""
+    """Position controller, eq. (6): -k_p (x1 - x1_d) - k_d x2.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop (its k_p, k_d, x1_d are used).
+
+    Returns
+    -------
+    AffineControl
+        A :class:`PositionControl` with a1 = k_p, a2 = k_d, af = 0,
+        u0 = k_p x1_d.
+    """
     return PositionControl(p.k_p, p.k_d, 0.0, p.k_p * p.x1_d, p.k_p, p.k_d, p.x1_d)
 
 
 def kappa_F(p: LoopParams) -> AffineControl:
-    """Force controller, eq. (7): f_c + k_f (f_c_d - f_c)."""
+    """Force controller, eq. (7): f_c + k_f (f_c_d - f_c).
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop (its k_f, f_c_d are used).
+
+    Returns
+    -------
+    AffineControl
+        A :class:`ForceControl` with a1 = a2 = 0, af = 1 - k_f,
+        u0 = k_f f_c_d.
+    """
     return ForceControl(0.0, 0.0, 1.0 - p.k_f, p.k_f * p.f_c_d, p.k_f, p.f_c_d)
 
 
