@@ -29,7 +29,20 @@ __all__ = [
 
 
 def jsonable(obj: Any) -> Any:
-    """Plain JSON values: numpy to Python, non-finite floats to null, tuples to lists."""
+    """Plain JSON values: numpy to Python, non-finite floats to null, tuples to lists.
+
+    Parameters
+    ----------
+    obj : Any
+        A value, recursing through dicts, lists, tuples and ndarrays; values of
+        other types (str, None, ...) are returned as they are.
+
+    Returns
+    -------
+    Any
+        The same structure with dict keys as str, numpy scalars and arrays as
+        Python numbers and lists, and NaN/inf as None.
+    """
     if isinstance(obj, dict):
         return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -47,14 +60,40 @@ def jsonable(obj: Any) -> Any:
 
 
 def to_json(obj: Any) -> str:
-    """One JSON document (strict: no NaN), for stdout."""
+    """One JSON document (strict: no NaN), for stdout.
+
+    Parameters
+    ----------
+    obj : Any
+        The value, made plain by :func:`jsonable`.
+
+    Returns
+    -------
+    str
+        The JSON text, indented by 2, without a trailing newline.
+    """
     import json  # here, not at the top: the text tables need neither json nor csv
 
     return json.dumps(jsonable(obj), indent=2, allow_nan=False)
 
 
 def fmt(x: Any, digits: int = 4) -> str:
-    """A number for a table: 4 significant digits, '-' for None/NaN."""
+    """A number for a table: 4 significant digits, '-' for None/NaN.
+
+    Parameters
+    ----------
+    x : Any
+        The value: None, a bool, an int, a float (Python or numpy), or anything
+        else (written with ``str``).
+    digits : int
+        Significant digits of a float.
+
+    Returns
+    -------
+    str
+        '-' for None and non-finite floats, 'yes'/'no' for a bool, the integer
+        for an int, ``{x:.{digits}g}`` for a float, else ``str(x)``.
+    """
     if x is None:
         return "-"
     if isinstance(x, bool):
@@ -69,7 +108,20 @@ def fmt(x: Any, digits: int = 4) -> str:
 
 
 def csv_text(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
-    """CSV text with a header row; floats with repr precision, None as empty."""
+    """CSV text with a header row; floats with repr precision, None as empty.
+
+    Parameters
+    ----------
+    header : sequence of str
+        The column names.
+    rows : iterable of sequence
+        The rows, one value per column.
+
+    Returns
+    -------
+    str
+        The CSV text, lines ending in ``\\n``.
+    """
     import csv
 
     buf = io.StringIO()
@@ -86,7 +138,20 @@ def csv_text(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
 
 
 def simulation_csv(r) -> str:
-    """Dense samples of a run: t, j, x1, x2, q, f_c."""
+    """Dense samples of a run: t, j, x1, x2, q, f_c.
+
+    Parameters
+    ----------
+    r : SimulationResult
+        The run; its arc's ``dense_*`` samples are written (no rows when it
+        was run without dense output).
+
+    Returns
+    -------
+    str
+        CSV text (:func:`csv_text`): one row per sample, t (s), j, x1 (mm),
+        x2 (mm/s), q, f_c (N).
+    """
     a = r.arc
     rows = zip(a.dense_t, a.dense_j, a.dense_x[:, 0], a.dense_x[:, 1], a.dense_q, a.dense_f_c)
     return csv_text(
@@ -96,7 +161,20 @@ def simulation_csv(r) -> str:
 
 
 def markdown_table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
-    """A GitHub-flavoured Markdown table."""
+    """A GitHub-flavoured Markdown table.
+
+    Parameters
+    ----------
+    header : sequence of str
+        The column names.
+    rows : iterable of sequence
+        The rows; a str cell is written as it is, any other through :func:`fmt`.
+
+    Returns
+    -------
+    str
+        The table, one line per row, ending in a newline.
+    """
     out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     for r in rows:
         out.append("| " + " | ".join(v if isinstance(v, str) else fmt(v) for v in r) + " |")
@@ -151,7 +229,22 @@ def _frontier_cell(value, first_bounce, dev) -> str:
 
 
 def sweep_cells(r) -> list[str]:
-    """One Table I row as strings, deviations from the paper in parentheses, '*' over 5 %."""
+    """One Table I row as strings, deviations from the paper in parentheses, '*' over 5 %.
+
+    Parameters
+    ----------
+    r : Row
+        A row of :func:`hybridforce.studies.sweep.sweep`; its ``paper`` and
+        ``deviation`` give the printed values and the relative deviations.
+
+    Returns
+    -------
+    list of str
+        One cell per column of :data:`SWEEP_COLUMNS`. Negative frontiers are
+        set against the printed ones as ratios ("1.2x farther"), a frontier
+        with no bounce in the search range as a bound, a missing value as
+        "none" (or "-" where the row is not the paper's).
+    """
     p = r.paper or {}
     dv = r.deviation or {}
     return [
@@ -167,7 +260,18 @@ def sweep_cells(r) -> list[str]:
 
 
 def sweep_markdown(rows) -> str:
-    """Table I (:data:`SWEEP_COLUMNS`, :func:`sweep_cells`) as a Markdown table."""
+    """Table I (:data:`SWEEP_COLUMNS`, :func:`sweep_cells`) as a Markdown table.
+
+    Parameters
+    ----------
+    rows : iterable of Row
+        The rows of :func:`hybridforce.studies.sweep.sweep`.
+
+    Returns
+    -------
+    str
+        The Markdown table (:func:`markdown_table`).
+    """
     return markdown_table(SWEEP_COLUMNS, [sweep_cells(r) for r in rows])
 
 
@@ -178,7 +282,20 @@ SWEEP_CSV_KEYS = (
 
 
 def sweep_csv(rows) -> str:
-    """Table I as CSV: the row values (:data:`SWEEP_CSV_KEYS`), then the paper's printed ones."""
+    """Table I as CSV: the row values (:data:`SWEEP_CSV_KEYS`), then the paper's printed ones.
+
+    Parameters
+    ----------
+    rows : iterable of Row
+        The rows of :func:`hybridforce.studies.sweep.sweep`.
+
+    Returns
+    -------
+    str
+        CSV text (:func:`csv_text`) with the columns of :data:`SWEEP_CSV_KEYS`
+        and ``paper_x1_d``, ``paper_x2_star``, ``paper_k_f``, ``paper_hcl``,
+        ``paper_disc`` (empty where the row is not the paper's).
+    """
     hdr = list(SWEEP_CSV_KEYS) + [
         "paper_x1_d",
         "paper_x2_star",

@@ -72,6 +72,8 @@ class SweepOptions:
 
 @dataclass(frozen=True)
 class RowSpec:
+    """What a row is before its design: k_c (N/mm), k_f, where k_f came from, and the paper's row."""
+
     k_c: float
     k_f: float
     k_f_source: str
@@ -122,7 +124,19 @@ class Row:
 
 
 def series_125(lo: float, hi: float) -> list[float]:
-    """The 1-2-5 series inside [lo, hi]: 1..500 -> 1, 2, 5, 10, ..., 500."""
+    """The 1-2-5 series inside [lo, hi]: 1..500 -> 1, 2, 5, 10, ..., 500.
+
+    Parameters
+    ----------
+    lo, hi : float
+        The bounds, 0 < lo <= hi (each widened by a relative 1e-12).
+
+    Returns
+    -------
+    list of float
+        The values m 10^e (m = 1, 2, 5) in [lo, hi], ascending; empty when
+        there is none.
+    """
     out = []
     e = math.floor(math.log10(lo)) - 1
     while True:
@@ -140,6 +154,25 @@ def parse_kc(text: str, points: int | None = None) -> list[float]:
 
     Raises ValueError with a one-line reason for a reversed or empty range,
     or a non-positive or non-numeric value.
+
+    Parameters
+    ----------
+    text : str
+        The option's text: ``A,B,...`` or ``A..B`` (N/mm).
+    points : int or None
+        ``--points``: N log-spaced values over a range A..B (N >= 1; A alone
+        for N = 1); None for the 1-2-5 series. Only with a range.
+
+    Returns
+    -------
+    list of float
+        The stiffnesses (N/mm), positive and finite, in the order given
+        (ascending for a range).
+
+    Raises
+    ------
+    ValueError
+        As above, or ``points`` given with a list, or ``points`` < 1.
     """
     text = text.strip()
     if ".." in text:
@@ -180,7 +213,25 @@ def parse_kc(text: str, points: int | None = None) -> list[float]:
 
 
 def row_specs(k_cs: Sequence[float], opts: SweepOptions) -> list[RowSpec]:
-    """k_f for each row: Table I's column where the row is the paper's, else omega^2/k_c."""
+    """k_f for each row: Table I's column where the row is the paper's, else omega^2/k_c.
+
+    Parameters
+    ----------
+    k_cs : sequence of float
+        The stiffnesses (N/mm).
+    opts : SweepOptions
+        Its b_c, f_c_d, k_p, k_d decide whether the rows are Table I's (the
+        paper's constants, k_p = 2, k_d = 0.5); ``paper_k_f`` whether a paper
+        row takes Table I's k_f, ``printed_k_f`` whether the printed value
+        (with its misprint) rather than the text's; ``force_bandwidth`` is
+        omega (rad/s) of omega^2/k_c.
+
+    Returns
+    -------
+    list of RowSpec
+        One per stiffness, in order; ``paper`` is the paper's row when the
+        constants are Table I's and k_c is one of its rows, else None.
+    """
     same_table = (
         opts.b_c == paper.TABLE_I_CONSTANTS["b_c"]
         and opts.f_c_d == paper.TABLE_I_CONSTANTS["f_c_d"]
@@ -221,7 +272,20 @@ LAWS = ("hybrid", "disc")
 
 
 def compute_row(spec: RowSpec, opts: SweepOptions) -> Row:
-    """Design one row and search its frontiers: :func:`compute_rows` of one row."""
+    """Design one row and search its frontiers: :func:`compute_rows` of one row.
+
+    Parameters
+    ----------
+    spec : RowSpec
+        The row (k_c, k_f, the paper's row).
+    opts : SweepOptions
+        Everything else the row needs.
+
+    Returns
+    -------
+    Row
+        The row of Table I.
+    """
     return compute_rows([spec], opts)[0]
 
 
@@ -235,6 +299,19 @@ def compute_rows(specs: Sequence[RowSpec], opts: SweepOptions) -> list[Row]:
     :func:`~hybridforce.studies.frontier.frontier` with
     :func:`~hybridforce.studies.frontier.bounce_runs` bit for bit); otherwise row by
     row, by bisection.
+
+    Parameters
+    ----------
+    specs : sequence of RowSpec
+        The rows (:func:`row_specs`).
+    opts : SweepOptions
+        Everything else the rows need (integrator, bounce definition, contact,
+        t_max, search range, ...).
+
+    Returns
+    -------
+    list of Row
+        The rows of Table I, in the order of ``specs``.
     """
     designed = [_designed(spec, opts) for spec in specs]
     if opts.integrator == "exact" and opts.bounce == "x1":
