@@ -66,6 +66,18 @@ def q_mask(q: np.ndarray, qq: int) -> np.ndarray:
     The extra sample joins a segment to the next one, so sampled runs (one
     sample per switch) draw without gaps; exact arcs repeat the jump point, so
     for them it adds nothing visible.
+
+    Parameters
+    ----------
+    q : ndarray of int, shape (n,)
+        The mode of each sample (``arc.dense_q``).
+    qq : int
+        The mode drawn, 0 or 1.
+
+    Returns
+    -------
+    ndarray of bool, shape (n,)
+        The samples to draw in the colour of ``qq`` (a new array; ``q`` is not changed).
     """
     m = q == qq
     m[1:] |= m[:-1]
@@ -73,7 +85,19 @@ def q_mask(q: np.ndarray, qq: int) -> np.ndarray:
 
 
 def unused_gammas(law: str) -> set[int]:
-    """Which thresholds a law ignores: the disc. law switches on x1 = 0, the threshold law on gamma2 only."""
+    """Which thresholds a law ignores: the disc. law switches on x1 = 0, the threshold law on gamma2 only.
+
+    Parameters
+    ----------
+    law : str
+        A switching law's registry name (:data:`hybridforce.core.laws.LAWS`).
+
+    Returns
+    -------
+    set of int
+        The indices (1 for gamma1, 2 for gamma2) the law does not use; empty
+        for a name that is not registered.
+    """
     return {1, 2} - set(LAWS[law].thresholds) if law in LAWS else set()
 
 
@@ -82,12 +106,38 @@ def unused_gammas(law: str) -> set[int]:
 
 
 def num(x: float, digits: int = 3) -> str:
-    """A number with ``digits`` significant figures, without trailing noise."""
+    """A number with ``digits`` significant figures, without trailing noise.
+
+    Parameters
+    ----------
+    x : float
+        The number.
+    digits : int
+        Significant figures.
+
+    Returns
+    -------
+    str
+        ``x`` in the ``g`` format (trailing zeros dropped).
+    """
     return f"{x:.{digits}g}"
 
 
 def plural(n: int, word: str) -> str:
-    """``n`` and ``word``, in the plural unless n is 1 ("1 jump", "2 switches")."""
+    """``n`` and ``word``, in the plural unless n is 1 ("1 jump", "2 switches").
+
+    Parameters
+    ----------
+    n : int
+        The count.
+    word : str
+        The noun in the singular; its plural adds "es" after ch, sh, s, x, else "s".
+
+    Returns
+    -------
+    str
+        "n word" or "n words".
+    """
     if n == 1:
         return f"{n} {word}"
     return f"{n} {word}{'es' if word.endswith(('ch', 'sh', 's', 'x')) else 's'}"
@@ -149,7 +199,18 @@ class Box:
 
 
 def union(boxes) -> Box | None:
-    """The smallest box holding every box of ``boxes`` that is not None (None when none is)."""
+    """The smallest box holding every box of ``boxes`` that is not None (None when none is).
+
+    Parameters
+    ----------
+    boxes : iterable of Box or None
+        The boxes (mm, mm/s); None entries are skipped.
+
+    Returns
+    -------
+    Box or None
+        Their union, or None when every entry is None (or there is none).
+    """
     out = None
     for b in boxes:
         if b is not None:
@@ -209,7 +270,27 @@ def _needs_inset(main: Box, detail: Box | None) -> bool:
 
 
 def path_points(runs, main: Box, per_run: int = 600, curves=()) -> np.ndarray:
-    """Points spread evenly along every trajectory and curve, in axes fraction of ``main`` (geometry only)."""
+    """Points spread evenly along every trajectory and curve, in axes fraction of ``main`` (geometry only).
+
+    Parameters
+    ----------
+    runs : sequence of SimulationResult
+        The runs; their dense samples, their start x0 and event states are used.
+    main : Box
+        The view (mm, mm/s) the fractions are taken of.
+    per_run : int
+        Points per trajectory or curve, evenly spaced in arc length (in axes fraction).
+    curves : sequence of array_like, shape (m, 2)
+        Further curves (mm, mm/s): ellipses, switching lines, ...
+
+    Returns
+    -------
+    ndarray, shape (k, 2)
+        The points in axes fraction of ``main``: ``per_run`` per trajectory and
+        curve (a curve of one point, or of zero length, as it is; non-finite
+        samples dropped), then each run's start and event states repeated 20
+        times (so that a marker weighs like a stretch of path).
+    """
     out = []
     for x in [r.arc.dense_x for r in runs] + [np.asarray(c, dtype=float) for c in curves]:
         x = x[np.all(np.isfinite(x), axis=1)]
@@ -280,7 +361,30 @@ class Plan:
 
 
 def plan_views(runs, params_list, geoms, *, per_run: bool = False) -> Plan:
-    """Choose the views; with ``per_run`` (several designs) the zoom covers the runs that are small in the main view."""
+    """Choose the views; with ``per_run`` (several designs) the zoom covers the runs that are small in the main view.
+
+    The detail view is shown when it would be squeezed below about 35 % of
+    the main view: in an inset where one hides (almost) no data, else in a
+    side panel.
+
+    Parameters
+    ----------
+    runs : sequence of SimulationResult
+        The runs drawn, with dense samples.
+    params_list : sequence of LoopParams
+        Their loops (for the equilibria x1_F, x1_P); one per geometry.
+    geoms : sequence of dict
+        Their designs' geometry (:func:`~hybridforce.output.plots.phase.design_geometry`).
+    per_run : bool
+        One design per run (``params_list`` and ``geoms`` parallel to ``runs``):
+        the zoom is the union of the runs' own detail boxes that need it.
+
+    Returns
+    -------
+    Plan
+        The main view, the detail box, and the inset rectangle (axes fraction)
+        or ``panel`` True for a side panel.
+    """
     main, detail = _view_boxes(runs, params_list, geoms)
     if per_run and len(runs) > 1:
         own = [_view_boxes([r], [p], [g])[1] for r, p, g in zip(runs, params_list, geoms)]
@@ -292,7 +396,23 @@ def plan_views(runs, params_list, geoms, *, per_run: bool = False) -> Plan:
 
 
 def phase_axes(fig, spec, plan: Plan):
-    """The main phase axes in ``spec`` and, when zooming, the inset or a side panel."""
+    """The main phase axes in ``spec`` and, when zooming, the inset or a side panel.
+
+    Parameters
+    ----------
+    fig : Figure
+        The figure the axes are added to.
+    spec : SubplotSpec
+        The grid cell of the phase plane (split in two for a side panel).
+    plan : Plan
+        The views (:func:`plan_views`).
+
+    Returns
+    -------
+    (Axes, Axes or None)
+        The main axes (label ``"phase"``) and the zoom axes (label ``"zoom"``:
+        an inset or a side panel), None when there is no zoom.
+    """
     if plan.panel:
         sub = spec.subgridspec(1, 2, width_ratios=[1.2, 0.85], wspace=0.17)
         ax, axz = fig.add_subplot(sub[0], label="phase"), fig.add_subplot(sub[1], label="zoom")
@@ -310,7 +430,20 @@ def phase_axes(fig, spec, plan: Plan):
 
 
 def fill_phase(ax, axz, plan: Plan, draw) -> None:
-    """Call ``draw(axes, view, main)`` for the main view and the zoom, then outline the zoomed region."""
+    """Call ``draw(axes, view, main)`` for the main view and the zoom, then outline the zoomed region.
+
+    Parameters
+    ----------
+    ax : Axes
+        The main phase axes.
+    axz : Axes or None
+        The zoom axes (:func:`phase_axes`), or None for no zoom.
+    plan : Plan
+        The views: ``plan.main`` for ``ax``, ``plan.detail`` for ``axz``.
+    draw : callable
+        ``draw(axes, view, main)`` with ``view`` a :class:`Box` and ``main``
+        True for the main axes, False for the zoom.
+    """
     draw(ax, plan.main, True)
     if axz is not None:
         draw(axz, plan.detail, False)
@@ -346,7 +479,19 @@ class Legend:
 
 
 def phase_legend(lax, leg: Legend, ncol: int, fontsize: float = 9) -> None:
-    """The entries of ``leg`` in ``ncol`` columns, filling the axes ``lax`` (its own, frameless)."""
+    """The entries of ``leg`` in ``ncol`` columns, filling the axes ``lax`` (its own, frameless).
+
+    Parameters
+    ----------
+    lax : Axes
+        Axes of its own for the legend; its axis is turned off and its label set to ``"legend"``.
+    leg : Legend
+        The entries, in their rank order.
+    ncol : int
+        Columns of the legend.
+    fontsize : float
+        Font size (pt).
+    """
     lax.set_label("legend")
     lax.axis("off")
     lax.legend(
@@ -363,7 +508,18 @@ def phase_legend(lax, leg: Legend, ncol: int, fontsize: float = 9) -> None:
 
 
 def axes_size_pt(ax) -> tuple[float, float]:
-    """Width and height of ``ax`` in points, before drawing (an inset's from its locator)."""
+    """Width and height of ``ax`` in points, before drawing (an inset's from its locator).
+
+    Parameters
+    ----------
+    ax : Axes
+        The axes.
+
+    Returns
+    -------
+    (float, float)
+        Width and height (pt), each at least 1.
+    """
     fig = ax.get_figure()
     loc = ax.get_axes_locator()
     bb = loc(ax, None) if loc is not None else ax.get_position()
@@ -373,12 +529,23 @@ def axes_size_pt(ax) -> tuple[float, float]:
     )
 
 
-def right_labels(ax, items: list[tuple[float, str, str]], fontsize: float = 9.5):
+def right_labels(ax, items: list[tuple[float, str, str]], fontsize: float = 9.5) -> None:
     """Labels of horizontal reference lines in the right margin, each beside its line.
 
     Lines closer than a label's height share one label (their names joined,
     top first), so no label is pushed away from its line; labels stay within
     the axes' height. Call after the limits are final.
+
+    Parameters
+    ----------
+    ax : Axes
+        The axes (linear or log y scale).
+    items : list of (float, str, str)
+        One (y, text, colour) per line, y in the data units of ``ax``; a
+        shared label takes the colour of its lines when they agree, else dark grey.
+        Nothing is written when the list is empty.
+    fontsize : float
+        Font size (pt).
     """
     if not items:
         return

@@ -71,6 +71,8 @@ def level_set_ellipse(
         Centre c, (x1_F, 0) for L_VF (mm, mm/s).
     r : float
         Level, r_max for the largest level set inside x1 >= 0.
+    n : int
+        Number of points (the first and last coincide).
 
     Returns
     -------
@@ -102,6 +104,8 @@ def position_level_arc(p, x2_star: float, n: int = 241) -> tuple[float, np.ndarr
         The loop (k_p, k_d, x1_d, mass, u_max).
     x2_star : float
         The largest certified impact velocity (mm/s).
+    n : int
+        Number of points on the arc.
 
     Returns
     -------
@@ -126,6 +130,24 @@ def design_geometry(d, p, *, position_level: bool = False) -> dict:
 
     With ``position_level`` also the certified level set of V_P (key ``vp``:
     c_P and its arc in x1 <= 0), drawn by the Fig. 7 phase plane.
+
+    Parameters
+    ----------
+    d : Design or None
+        The design (its P_f, x1_F, r_max, x2_star); None gives {}.
+    p : LoopParams
+        The loop of the run drawn (for the level set of V_P).
+    position_level : bool
+        Add the certified level set of V_P (:func:`position_level_arc`).
+
+    Returns
+    -------
+    dict
+        Any of: ``ellipse`` (ndarray, shape (361, 2): L_VF(r_max), mm and mm/s;
+        absent when P_f is not positive definite or r_max is not a positive
+        number), ``x2_star`` (float, mm/s, when finite), ``vp`` ((c_P, arc) of
+        :func:`position_level_arc`) and ``vp_note`` (the legend's reason, when
+        the level set of V_P is missing because of an actuator limit).
     """
     if d is None:
         return {}
@@ -149,7 +171,21 @@ def design_geometry(d, p, *, position_level: bool = False) -> dict:
 
 
 def events_of(r, kind: str) -> np.ndarray:
-    """The states of a run's events of ``kind`` (jump, contact, release), shape (n, 2)."""
+    """The states of a run's events of ``kind`` (jump, contact, release), shape (n, 2).
+
+    Parameters
+    ----------
+    r : SimulationResult
+        The run.
+    kind : str
+        The event kind: ``"jump"``, ``"contact"``, ``"release"`` (or any other
+        :class:`~hybridforce.core.model.Guard` kind).
+
+    Returns
+    -------
+    ndarray, shape (n, 2)
+        The states (mm, mm/s) at those events, in time order; (0, 2) when there is none.
+    """
     pts = [e.x for e in r.events if e.kind == kind]
     return np.array(pts, dtype=float).reshape(-1, 2)
 
@@ -161,7 +197,26 @@ def events_of(r, kind: str) -> np.ndarray:
 def draw_trajectory(
     ax, r, *, ls="-", lw=1.8, alpha=1.0, leg: Legend | None = None, colour=None, zorder=3
 ):
-    """One trajectory in the phase plane, coloured by q unless ``colour`` is given."""
+    """One trajectory in the phase plane, coloured by q unless ``colour`` is given.
+
+    Parameters
+    ----------
+    ax : Axes
+        The phase axes.
+    r : SimulationResult
+        The run, with dense samples.
+    ls, lw, alpha, zorder
+        Line style, width (pt), opacity and z-order of the line.
+    leg : Legend or None
+        Gets the entries of the colours of q (only when ``colour`` is None).
+    colour : colour or None
+        One colour for the whole trajectory instead of one per mode q.
+
+    Returns
+    -------
+    Line2D or None
+        The line when ``colour`` is given (for a legend entry), else None.
+    """
     x, q = r.arc.dense_x, r.arc.dense_q
     if colour is not None:
         (h,) = ax.plot(x[:, 0], x[:, 1], color=colour, ls=ls, lw=lw, alpha=alpha, zorder=zorder)
@@ -193,8 +248,27 @@ def draw_events(
     colour=None,
     alpha=1.0,
     start_label: str | None = None,
-):
-    """Jump, contact and release markers, and the start x0."""
+) -> None:
+    """Jump, contact and release markers, and the start x0.
+
+    Parameters
+    ----------
+    ax : Axes
+        The phase axes.
+    r : SimulationResult
+        The run.
+    leg : Legend or None
+        Gets an entry per kind of marker drawn.
+    small : bool
+        Smaller markers, and no jump markers on a run with more than 25 jumps
+        (one of several runs).
+    colour : colour or None
+        Face colour of the jump and start markers (default yellow and black).
+    alpha : float
+        Opacity of the markers.
+    start_label : str or None
+        The legend entry of the start; default its state x0 and mode q0.
+    """
     s = 0.7 if small else 1.0
     c = events_of(r, "contact")
     if len(c):
@@ -269,8 +343,18 @@ def draw_events(
         )
 
 
-def draw_environment(ax, view: Box, leg: Legend | None):
-    """Shade x1 >= 0 and draw the surface x1 = 0."""
+def draw_environment(ax, view: Box, leg: Legend | None) -> None:
+    """Shade x1 >= 0 and draw the surface x1 = 0.
+
+    Parameters
+    ----------
+    ax : Axes
+        The phase axes.
+    view : Box
+        The view drawn (mm, mm/s): the shading reaches past its right edge.
+    leg : Legend or None
+        Gets the entry of the work environment.
+    """
     ax.axvspan(0.0, max(view.x1, 0.0) + abs(view.w), color=ENV_COLOUR, zorder=0, lw=0)
     ax.axvline(0.0, color="black", lw=1.1, zorder=1)
     ax.axhline(0.0, color="0.6", lw=0.6, zorder=1)
@@ -302,11 +386,40 @@ def draw_gammas(
     law: str = "hybrid",
     avoid=None,
     taken=None,
-):
+) -> None:
     """The switching lines ell_gamma1 and ell_gamma2, drawn for x1 >= 0 only.
 
     With ``label_lines`` each line gets its name beside it, placed away from
     the points ``avoid`` and the label boxes ``taken`` (:func:`_label_line`).
+
+    Parameters
+    ----------
+    ax : Axes
+        The phase axes.
+    p : LoopParams
+        The loop: k_c, b_c and gamma1, gamma2 (N) give ell_gamma:
+        k_c x1 + b_c x2 = gamma.
+    view : Box
+        The view drawn (mm, mm/s): the lines reach past its right edge.
+    leg : Legend or None
+        Gets an entry per line (only when ``colour`` is None).
+    label_lines : bool
+        Write each line's name beside it.
+    which : tuple of int
+        The lines drawn: 1 for gamma1, 2 for gamma2.
+    colour : colour or None
+        One colour for the lines instead of their own styles.
+    lw : float or None
+        Line width (pt) instead of the style's.
+    zorder : float
+        z-order of the lines.
+    law : str
+        The switching law: a threshold it does not use is drawn faint (and
+        the legend says so).
+    avoid : ndarray, shape (k, 2), or None
+        Points in axes fraction of ``view`` a label should not cover (:func:`path_points`).
+    taken : list of tuple or None
+        Label boxes (x0, x1, y0, y1) in axes fraction already placed; each new label's box is appended.
     """
     unused = unused_gammas(law)
     for i in which:
@@ -394,8 +507,29 @@ def _label_line(ax, p, gamma, view: Box, text: str, colour, *, avoid=None, taken
 
 def draw_design(
     ax, geom: dict, d, leg: Legend | None, *, colour=None, label_x2: bool = False, lw=1.8
-):
-    """L_VF(r_max) and the impact-velocity bound x2* on x1 = 0."""
+) -> None:
+    """L_VF(r_max) and the impact-velocity bound x2* on x1 = 0.
+
+    Also the certified level set of V_P and its note, when ``geom`` has them.
+
+    Parameters
+    ----------
+    ax : Axes
+        The phase axes.
+    geom : dict
+        The design's geometry (:func:`design_geometry`); what it lacks is not drawn.
+    d : Design or None
+        The design (its r_max and mass, for the legend).
+    leg : Legend or None
+        Gets the entries (only when ``colour`` is None).
+    colour : colour or None
+        Draw only the ellipse's outline, dotted, in this colour (one of
+        several runs); the level set of V_P and x2* are then left out.
+    label_x2 : bool
+        Write x2* beside its mark.
+    lw : float
+        Line width (pt) of the ellipse.
+    """
     if "ellipse" in geom:
         e = geom["ellipse"]
         c = colour or ELLIPSE_COLOUR
@@ -461,8 +595,24 @@ def _rgb(c) -> tuple[float, float, float]:
     return to_rgb(c)
 
 
-def draw_equilibria(ax, p, leg: Legend | None, *, colour=None, only_F: bool = False, s=1.0):
-    """(x1_P, 0): position-loop equilibrium in contact; (x1_F, 0): force set-point (Fig. 6)."""
+def draw_equilibria(ax, p, leg: Legend | None, *, colour=None, only_F: bool = False, s=1.0) -> None:
+    """(x1_P, 0): position-loop equilibrium in contact; (x1_F, 0): force set-point (Fig. 6).
+
+    Parameters
+    ----------
+    ax : Axes
+        The phase axes.
+    p : LoopParams
+        The loop (its x1_P and x1_F, mm).
+    leg : Legend or None
+        Gets the entries (that of (x1_F, 0) only when ``colour`` is None).
+    colour : colour or None
+        Face colour of the (x1_F, 0) marker instead of that of q = 1.
+    only_F : bool
+        Draw (x1_F, 0) only.
+    s : float
+        Scale of the marker areas.
+    """
     if not only_F:
         h = ax.scatter(
             [p.x1_P],
@@ -547,7 +697,30 @@ def fig7_phase(
     geom,
     runs_label: str | None = None,
 ) -> None:
-    """The Fig. 7 phase plane (with zoom) in ``spec`` and its legend in ``legend_spec``."""
+    """The Fig. 7 phase plane (with zoom) in ``spec`` and its legend in ``legend_spec``.
+
+    Parameters
+    ----------
+    fig : Figure
+        The figure.
+    spec, legend_spec : SubplotSpec
+        The grid cells of the phase plane (with its zoom) and of the legend.
+    plan : Plan
+        The views (:func:`~hybridforce.output.plots.layout.plan_views`).
+    runs : list of SimulationResult
+        The runs drawn, with dense samples; several are drawn thinner and transparent.
+    noise_free : SimulationResult or None
+        A noise-free run drawn dashed behind them (Fig. 9).
+    p : LoopParams
+        The loop whose switching lines and equilibria are drawn.
+    design : Design or None
+        The design (for the legend of its level set).
+    geom : dict
+        Its geometry (:func:`design_geometry`).
+    runs_label : str or None
+        The legend entry of the runs when there are several (default "N runs
+        (solid, transparent)").
+    """
     ax, axz = phase_axes(fig, spec, plan)
     leg = Legend()
 

@@ -66,7 +66,21 @@ def _as_runs(result) -> list:
 
 
 def check_dense(r, what: str) -> None:
-    """Raise a clear ValueError when a result has no dense samples to draw."""
+    """Raise a clear ValueError when a result has no dense samples to draw.
+
+    Parameters
+    ----------
+    r : SimulationResult
+        The result (anything without an ``arc`` is refused too).
+    what : str
+        How the messages name it (e.g. ``"result[2]"``).
+
+    Raises
+    ------
+    ValueError
+        When ``r`` has no arc, no dense samples, or dense arrays (t, x, q,
+        f_c) of different lengths.
+    """
     arc = getattr(r, "arc", None)
     if arc is None:
         raise ValueError(f"{what}: expected a SimulationResult, got {type(r).__name__}")
@@ -94,7 +108,20 @@ def _check_runs(runs, noise_free) -> None:
 
 
 def run_header(r) -> str:
-    """The first title line of a run: its law, contact model and parameters."""
+    """The first title line of a run: its law, contact model and parameters.
+
+    Parameters
+    ----------
+    r : SimulationResult
+        The run (its law, contact, method, message and params).
+
+    Returns
+    -------
+    str
+        The line (matplotlib mathtext): the law's name, the contact model (with
+        the sampled loop's rate, and the mass in kg unless m = 1), then k_c,
+        b_c, f_c^d, k_f, gamma1, gamma2 and x1_d with units.
+    """
     p = r.params
     law = LAW_NAMES.get(r.law, r.law)
     contact = _CONTACT_NAMES.get(r.contact, r.contact)
@@ -111,7 +138,22 @@ def run_header(r) -> str:
 
 
 def run_verdict(r, d=None, short: bool = False) -> str:
-    """What happened, in words: bounces, jumps, impact velocity, settling."""
+    """What happened, in words: bounces, jumps, impact velocity, settling.
+
+    Parameters
+    ----------
+    r : SimulationResult
+        The run (its metrics, and its message when it did not end at t_max or settled).
+    d : Design, optional
+        Compares the impact velocity with its x2*.
+    short : bool
+        Bounces, jumps and impact only (no settling, peak force or termination).
+
+    Returns
+    -------
+    str
+        The comma-separated verdict (matplotlib mathtext).
+    """
     m = r.metrics
     parts = [
         "no bounce" if not m.bounced else f"bounced {plural(m.bounces, 'time')}",

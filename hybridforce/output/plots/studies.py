@@ -79,6 +79,17 @@ def plot_frontiers(rows) -> Figure:
 
     H_cl certified and simulated, disc. simulated, with the paper's printed
     (H_cl) and (disc.) columns as open markers where the row has them.
+
+    Parameters
+    ----------
+    rows : sequence of Row
+        The rows of :func:`hybridforce.studies.sweep.sweep`; a row with no
+        bounce in the search range is marked as a lower bound.
+
+    Returns
+    -------
+    Figure
+        The figure (not saved).
     """
     fig = Figure(figsize=(17.0, 5.2))
     ax = fig.add_subplot(1, 1, 1)

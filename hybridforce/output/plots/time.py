@@ -94,6 +94,19 @@ def time_window(runs, noise_free=None) -> tuple[float, float, str]:
     time after which f_c stays within 2 % of f_c^d (of the noise-free run when
     there is one: a noisy force leaves the band again and again); it is the
     whole run when that force never settles.
+
+    Parameters
+    ----------
+    runs : list of SimulationResult
+        The runs drawn, with dense samples.
+    noise_free : SimulationResult, optional
+        A noise-free run; its settling decides the window instead of the runs'.
+
+    Returns
+    -------
+    (float, float, str)
+        The start and end of the window (s), and a note for the t axis's
+        label (empty when the whole run is shown).
     """
     every = runs + ([noise_free] if noise_free is not None else [])
     t0 = min(float(r.arc.dense_t[0]) for r in every)
@@ -129,6 +142,19 @@ def switch_burst(every, t_lo: float, t_hi: float) -> tuple[float, float] | None:
 
     Three or more switches (all runs together) within 8 % of the window get a
     zoom of their own; None otherwise.
+
+    Parameters
+    ----------
+    every : sequence of SimulationResult
+        All the runs drawn (the noise-free one included).
+    t_lo, t_hi : float
+        The window shown (s).
+
+    Returns
+    -------
+    (float, float) or None
+        The interval (s), the switches' span padded on both sides; None when
+        fewer than three switches fall in the window or they are not close.
     """
     ts = sorted(e.t for r in every for e in r.events if e.kind == "jump" and t_lo <= e.t <= t_hi)
     if len(ts) < 3:
@@ -141,13 +167,48 @@ def switch_burst(every, t_lo: float, t_hi: float) -> tuple[float, float] | None:
 
 
 def time_panels(design, geom) -> list[str]:
-    """The time plots of Fig. 7, top to bottom (V_F / r_max only with a design's level set)."""
+    """The time plots of Fig. 7, top to bottom (V_F / r_max only with a design's level set).
+
+    Parameters
+    ----------
+    design : Design or None
+        The design drawn.
+    geom : dict
+        Its geometry (:func:`~hybridforce.output.plots.phase.design_geometry`):
+        V_F / r_max is plotted when it has an ``ellipse``.
+
+    Returns
+    -------
+    list of str
+        The panels' keys: ``x1``, ``x2``, ``f_c``, ``u``, [``V_F``,] ``q``.
+    """
     vf = design is not None and "ellipse" in geom
     return ["x1", "x2", "f_c", "u"] + (["V_F"] if vf else []) + ["q"]
 
 
-def draw_time(axes: dict, runs, noise_free, p, d, f_c_max, zoom_ax=None, burst=None):
-    """x1, x2, f_c, u, V_F / r_max and q against t (s), sharing the t axis, and the switch zoom."""
+def draw_time(axes: dict, runs, noise_free, p, d, f_c_max, zoom_ax=None, burst=None) -> None:
+    """x1, x2, f_c, u, V_F / r_max and q against t (s), sharing the t axis, and the switch zoom.
+
+    Parameters
+    ----------
+    axes : dict of str to Axes
+        The panels, keyed as :func:`time_panels` names them, top to bottom
+        (the last gets the t axis's label; ``V_F`` is optional).
+    runs : list of SimulationResult
+        The runs, with dense samples.
+    noise_free : SimulationResult or None
+        A noise-free run drawn dashed and lighter behind them.
+    p : LoopParams
+        The loop: the reference lines x1_F, f_c^d, gamma1, gamma2, +-u_max.
+    d : Design or None
+        The design: x2* on the x2 panel, P_f and r_max for V_F / r_max.
+    f_c_max : float or None
+        The force limit f_c hat (N) drawn on the f_c panel, or None.
+    zoom_ax : Axes, optional
+        The axes of the switch zoom (q against t), below the panels.
+    burst : (float, float), optional
+        The interval (s) of the switch zoom (:func:`switch_burst`).
+    """
     ax1, ax2, axf, axu, axq = (axes[k] for k in ("x1", "x2", "f_c", "u", "q"))
     axv = axes.get("V_F")
     many = len(runs) > 1 or noise_free is not None
