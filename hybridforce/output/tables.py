@@ -39,7 +39,22 @@ def _interval(lo, hi, digits=4) -> str:
 
 
 def design_tables(d, plain: bool = False) -> list[FitTable]:
-    """The design as two tables: values with their admissible ranges, then the checks."""
+    """The design as two tables: values with their admissible ranges, then the checks.
+
+    Parameters
+    ----------
+    d : Design
+        The design (:func:`hybridforce.synthesis.design.design`).
+    plain : bool
+        Plain ASCII (not a terminal).
+
+    Returns
+    -------
+    list of FitTable
+        The values (quantity, unit, value, admissible range, source; and the
+        paper's Section VII values when ``d`` is its worked example), then
+        :func:`checks_table` of ``d.checks``.
+    """
     worked = paper.is_worked_example(d.k_c, d.b_c, d.f_c_d, d.k_f, d.k_p, d.k_d)
     pp = paper.WORKED_EXAMPLE if worked else {}
 
@@ -137,7 +152,19 @@ def design_tables(d, plain: bool = False) -> list[FitTable]:
 
 
 def check_value(c) -> Any:
-    """A check's value as a table shows it: rounding noise (within 1e-12 of its ``scale``) as 0."""
+    """A check's value as a table shows it: rounding noise (within 1e-12 of its ``scale``) as 0.
+
+    Parameters
+    ----------
+    c : Check
+        The check; its ``value`` and, when it has one, its ``scale``.
+
+    Returns
+    -------
+    float or None
+        0.0 when |value| < 1e-12 |scale|, else the value as it is (also when
+        there is no scale, or the value is None or not finite).
+    """
     scale = getattr(c, "scale", None)
     if scale is None or c.value is None or not math.isfinite(c.value):
         return c.value
@@ -153,7 +180,23 @@ def _worst_value(c) -> Any:
 
 
 def checks_table(checks, plain: bool = False, title: str = "checks") -> FitTable:
-    """Checks with their verdict, value and bound; each detail as a numbered note below."""
+    """Checks with their verdict, value and bound; each detail as a numbered note below.
+
+    Parameters
+    ----------
+    checks : sequence of Check
+        The checks, in the order shown.
+    plain : bool
+        Plain ASCII (not a terminal): the verdicts as plain PASS/FAIL.
+    title : str
+        The table's title.
+
+    Returns
+    -------
+    FitTable
+        Columns check, result, value (:func:`check_value`, 6 digits), bound,
+        note (``[k]``, the k-th note below, for a check with a detail).
+    """
     notes = [c.detail for c in checks if c.detail]
     rows, k = [], 0
     for c in checks:
@@ -164,7 +207,18 @@ def checks_table(checks, plain: bool = False, title: str = "checks") -> FitTable
 
 
 def matrix_text(M) -> str:
-    """A 2x2 matrix on one line: [a c; c b]."""
+    """A 2x2 matrix on one line: [a c; c b].
+
+    Parameters
+    ----------
+    M : ndarray, shape (2, 2)
+        The matrix (P_f, Q_f).
+
+    Returns
+    -------
+    str
+        ``[M00 M01; M10 M11]``, each entry through :func:`~hybridforce.output.formats.fmt`.
+    """
     return f"[{fmt(M[0, 0])} {fmt(M[0, 1])}; {fmt(M[1, 0])} {fmt(M[1, 1])}]"
 
 
@@ -178,7 +232,24 @@ def _clean(x: float, scale: float) -> float:
 
 
 def simulation_tables(r, plain: bool = False, x2_star: float | None = None) -> list[FitTable]:
-    """A run as a summary table and its event list; ``x2_star`` (the design's) beside the impact."""
+    """A run as a summary table and its event list; ``x2_star`` (the design's) beside the impact.
+
+    Parameters
+    ----------
+    r : SimulationResult
+        The run (its metrics, events, params and message).
+    plain : bool
+        Plain ASCII (not a terminal).
+    x2_star : float, optional
+        The design's impact-velocity bound (mm/s), shown beside the impact velocity.
+
+    Returns
+    -------
+    list of FitTable
+        The summary (law, start, bounces, jumps, impact, peaks, settling,
+        final state and force, termination), then the first 50 events (t, j,
+        kind, x1, x2, q after).
+    """
     m = r.metrics
     p = r.params
     x1s = [abs(e.x[0]) for e in r.events] + [abs(r.x0[0]), abs(m.final_state[0])]
@@ -249,12 +320,41 @@ def simulation_tables(r, plain: bool = False, x2_star: float | None = None) -> l
 
 
 def sweep_table(rows, plain: bool = False, title: str = "Table I, regenerated") -> FitTable:
-    """The whole of Table I in one table (wide: for files and wide terminals)."""
+    """The whole of Table I in one table (wide: for files and wide terminals).
+
+    Parameters
+    ----------
+    rows : sequence of Row
+        The rows of :func:`hybridforce.studies.sweep.sweep`.
+    plain : bool
+        Plain ASCII (not a terminal).
+    title : str
+        The table's title.
+
+    Returns
+    -------
+    FitTable
+        The columns of :data:`~hybridforce.output.formats.SWEEP_COLUMNS`,
+        cells by :func:`~hybridforce.output.formats.sweep_cells`.
+    """
     return table(title, SWEEP_COLUMNS, [sweep_cells(r) for r in rows], plain)
 
 
 def sweep_tables(rows, plain: bool = False) -> list[FitTable]:
-    """Table I as two narrower tables: the design columns, then the frontier columns (mm)."""
+    """Table I as two narrower tables: the design columns, then the frontier columns (mm).
+
+    Parameters
+    ----------
+    rows : sequence of Row
+        The rows of :func:`hybridforce.studies.sweep.sweep`.
+    plain : bool
+        Plain ASCII (not a terminal).
+
+    Returns
+    -------
+    list of FitTable
+        The design columns (k_c to gamma2), then k_c and the frontier columns.
+    """
     cells = [sweep_cells(r) for r in rows]
     design_cols = [0, 1, 2, 3, 4, 5, 6, 7]
     frontier_cols = [0, 8, 9, 10, 11, 12, 13, 14]

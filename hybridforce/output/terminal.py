@@ -239,12 +239,48 @@ def table(
     """A table that fits the console; ``plain`` for output that is not a terminal (ASCII).
 
     Columns in ``nowrap`` (and any column of short cells) never wrap; ``notes`` go below.
+
+    Parameters
+    ----------
+    title : str
+        The title, above the table.
+    columns : sequence of str
+        The column headings.
+    rows : iterable of sequence
+        The rows; a cell is a str, a rich Text (kept), or a value written by
+        :func:`~hybridforce.output.formats.fmt`.
+    plain : bool
+        Plain ASCII (not a terminal).
+    header : bool
+        Show the column headings.
+    notes : sequence of str
+        Printed below the table as a numbered list (empty ones dropped).
+    nowrap : iterable of int
+        Indices of columns that never wrap.
+
+    Returns
+    -------
+    FitTable
+        The table, rendered when printed.
     """
     return FitTable(title, columns, rows, plain, header, notes, nowrap)
 
 
 def verdict(ok: bool, plain: bool) -> Any:
-    """PASS or FAIL: a plain string when ``plain``, else a rich Text coloured green or bold red."""
+    """PASS or FAIL: a plain string when ``plain``, else a rich Text coloured green or bold red.
+
+    Parameters
+    ----------
+    ok : bool
+        The verdict: PASS when True.
+    plain : bool
+        Return a str (for output that is not a terminal).
+
+    Returns
+    -------
+    str or rich.text.Text
+        ``"PASS"`` or ``"FAIL"``.
+    """
     word = "PASS" if ok else "FAIL"
     if plain:
         return word
