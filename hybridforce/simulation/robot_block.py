@@ -427,7 +427,27 @@ class Block:
 
 
 def block_state(x1, x2, sensor, sent, blk: Block) -> np.ndarray:
-    """The augmented state z of :class:`Block` from the scalar path's state."""
+    """The augmented state z of :class:`Block` from the scalar path's state.
+
+    Parameters
+    ----------
+    x1, x2 : float
+        Position (mm) and velocity (mm/s).
+    sensor : Sensor
+        The force sensor's filter (:class:`hybridforce.simulation.robot_plant.Sensor`).
+    sent : list of float
+        The commands sent so far (N), oldest first; the last ``blk.L`` are still
+        in the delay line.
+    blk : Block
+        The block (its filter kind, ``nf`` and ``L``).
+
+    Returns
+    -------
+    ndarray, shape (blk.n,)
+        z = (x1, x2, filter state, delayed commands): the low-pass output, or
+        the moving average's last ``nf`` readings newest first (nothing for no
+        filter), then the last ``L`` commands newest first.
+    """
     z = [x1, x2]
     if blk.kind == "lowpass":
         z.append(sensor.y)
@@ -439,7 +459,21 @@ def block_state(x1, x2, sensor, sent, blk: Block) -> np.ndarray:
 
 
 def block_restore(z: np.ndarray, sensor, blk: Block) -> None:
-    """Put the filter state of z back into the scalar path's sensor."""
+    """Put the filter state of z back into the scalar path's sensor.
+
+    The delay line is not restored here: the caller appends the block's
+    commands to its own list.
+
+    Parameters
+    ----------
+    z : ndarray, shape (blk.n,)
+        An augmented state (:func:`block_state`'s layout).
+    sensor : Sensor
+        The sensor, changed in place: its low-pass output, or its moving
+        average's buffer and running total.
+    blk : Block
+        The block (its filter kind and ``nf``).
+    """
     if blk.kind == "lowpass":
         sensor.y = float(z[2])
     elif blk.kind == "moving-average":

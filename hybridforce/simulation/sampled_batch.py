@@ -131,9 +131,13 @@ def run_sampled(
 ) -> SampledRuns:
     """Simulate ``runs`` sampled closed loops at once (Kelvin-Voigt contact, eq. (5)).
 
+    A run whose state becomes non-finite is marked ``diverged``; the loop
+    stops early once every run has diverged (or reached ``j_max``).
+
     Parameters
     ----------
     p : LoopParams
+        The loop: gains, thresholds, k_c, b_c, mass, and u_max (without ``robot``).
     x0 : (2,) or (runs, 2) array
         Initial states (mm, mm/s); one per run, or one for all.
     q0 : int
@@ -141,6 +145,10 @@ def run_sampled(
     law : str
         A law of :data:`hybridforce.core.laws.LAWS`; it decides on the measured
         values (:meth:`~hybridforce.core.laws.SwitchingLaw.decide`).
+    runs : int
+        Number of runs, each with its own noise.
+    t_max : float
+        Length of each run (s); it has round(t_max * rate) samples.
     rate : float
         Controller rate (Hz), zero-order hold.
     sigma, sigma_x : float
@@ -148,6 +156,9 @@ def run_sampled(
     seed : int or numpy.random.SeedSequence
         Seed; with ``key`` it fixes every noise sample (a SeedSequence is
         used as it is, and ``key`` is ignored).
+    key : tuple of int
+        Appended to ``seed`` in the SeedSequence (e.g. a study's cell and
+        chunk indices), so that each gets noise of its own.
     integrator : {"exact", "euler"}
         "exact": closed-form flow between samples; "euler": one explicit
         Euler step per sample (the naive simulation, for comparison only).
@@ -162,8 +173,16 @@ def run_sampled(
         (:mod:`hybridforce.core.robot`), with the semantics of
         :mod:`hybridforce.simulation.robot_loop`; its rate is ``rate`` (Kelvin-Voigt contact).
 
-    A run whose state becomes non-finite is marked ``diverged``; the loop
-    stops early once every run has diverged (or reached ``j_max``).
+    Returns
+    -------
+    SampledRuns
+        Per-run outcomes (arrays of shape (runs,)) and the samples of the
+        first ``trace`` runs.
+
+    Raises
+    ------
+    ValueError
+        When ``j_max`` is given with ``runs`` != 1.
     """
     sw = switching_law(law, p)
     if j_max is not None and runs != 1:
@@ -443,6 +462,35 @@ def sampled_result(
     a contact/release a change of side. Times are sample times. The run ends
     at t_max, at its ``j_max``-th switch (termination ``j_max``) or at the first
     sample whose state is not finite (termination ``non_finite``).
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop.
+    x0 : (float, float)
+        Initial state (mm, mm/s).
+    q0 : int
+        Initial mode.
+    law : str
+        A law of :data:`hybridforce.core.laws.LAWS`.
+    t_max : float
+        Length of the run (s).
+    rate : float
+        Controller rate (Hz).
+    sigma, sigma_x : float
+        Standard deviations of the force (N) and position (mm) noise.
+    seed : int
+        Seed of the noise (:func:`run_sampled`).
+    f_c_max : float, optional
+        Force limit (N): the metrics say whether the peak force exceeds it.
+    j_max : int, optional
+        Switch limit; None for none.
+
+    Returns
+    -------
+    SimulationResult
+        The run (contact ``kelvin-voigt``, method ``sampled``), its samples as
+        the dense output, its message saying rate, noise and seed.
     """
 
     r = run_sampled(
