@@ -157,8 +157,8 @@ def run_sampled(
         Seed; with ``key`` it fixes every noise sample (a SeedSequence is
         used as it is, and ``key`` is ignored).
     key : tuple of int
-        Appended to ``seed`` in the SeedSequence (e.g. a study's cell and
-        chunk indices), so that each gets noise of its own.
+        Appended to ``seed`` in the SeedSequence (e.g. the indices of a
+        noise cell's law and sigma), so that each key gets noise of its own.
     integrator : {"exact", "euler"}
         "exact": closed-form flow between samples; "euler": one explicit
         Euler step per sample (the naive simulation, for comparison only).
