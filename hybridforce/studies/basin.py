@@ -146,7 +146,28 @@ RANGE_LIMIT = 1e6
 
 
 def parse_range(text: str, what: str, limit: float = RANGE_LIMIT) -> tuple[float, float]:
-    """'A..B' -> (A, B) with finite A < B inside [-limit, limit]; ValueError naming ``what`` otherwise."""
+    """'A..B' -> (A, B) with finite A < B inside [-limit, limit]; ValueError naming ``what`` otherwise.
+
+    Parameters
+    ----------
+    text : str
+        The range, ``A..B`` (e.g. ``-5..1``).
+    what : str
+        The option's name, to begin each error message (e.g. ``--x1``).
+    limit : float
+        Largest |A| and |B| accepted (mm or mm/s).
+
+    Returns
+    -------
+    (float, float)
+        A and B.
+
+    Raises
+    ------
+    ValueError
+        When ``text`` is not two numbers joined by ``..``, a bound is not
+        finite, A >= B, or the range leaves [-limit, limit].
+    """
     parts = text.split("..")
     try:
         if len(parts) != 2:
@@ -165,7 +186,18 @@ def parse_range(text: str, what: str, limit: float = RANGE_LIMIT) -> tuple[float
 
 
 def certificate_valid(design) -> bool:
-    """True when the design's certified sets can be trusted: every check passes."""
+    """True when the design's certified sets can be trusted: every check passes.
+
+    Parameters
+    ----------
+    design : Design
+        The design.
+
+    Returns
+    -------
+    bool
+        True when ``design.ok`` and r_max and x2* are both finite and positive.
+    """
     return (
         bool(design.ok)
         and math.isfinite(design.r_max)
@@ -180,6 +212,25 @@ def default_grid(design, q0: int = 0, n: int = 50, n_contact: int = 0) -> Grid:
 
     ``n`` points per axis; ``n_contact`` > 0 gives the contact side x1 >= 0
     columns of its own (:class:`Grid`).
+
+    Parameters
+    ----------
+    design : Design
+        The design: d_cert is the certified distance of its free flight at
+        x2*. Where x2* is not a positive number 5 mm/s stands in for it, and
+        where d_cert is not a positive number, max(1, x1_d) mm.
+    q0 : int
+        The initial mode of the grid's runs; for 1 the x2 range is widened
+        to 1.2 times the half-height of L_VF(r_max) when that is larger.
+    n : int
+        Points per axis (N), >= 2.
+    n_contact : int
+        Columns on the contact side (M): 0, or >= 2.
+
+    Returns
+    -------
+    Grid
+        The grid.
     """
     x2s = design.x2_star if math.isfinite(design.x2_star) and design.x2_star > 0 else 5.0
     try:
@@ -570,7 +621,27 @@ def basin(
 
 
 def basins(design, grid: Grid, laws: Sequence[str], q0: int = 0, **kw) -> list[BasinResult]:
-    """:func:`basin` for each law in ``laws``."""
+    """:func:`basin` for each law in ``laws``.
+
+    Parameters
+    ----------
+    design : Design
+        The controller.
+    grid : Grid
+        Initial states x1 (mm), x2 (mm/s).
+    laws : sequence of str
+        The switching laws, one basin each.
+    q0 : int
+        Initial logic state of every run, 0 or 1.
+    **kw
+        Keyword arguments of :func:`basin` (t_max, j_max, tol, jobs,
+        progress, robot, executor).
+
+    Returns
+    -------
+    list of BasinResult
+        One per law, in the order of ``laws``.
+    """
     return [basin(design, grid, law, q0, **kw) for law in laws]
 
 
@@ -581,6 +652,23 @@ def basin_doc(design, results: Sequence[BasinResult]) -> dict:
     with both (``law`` is then ``"both"``), fractions over every run of every
     law, counts summed over the laws and ``certified_set`` naming each law's
     set. ``by_law`` has each law's own numbers.
+
+    Parameters
+    ----------
+    design : Design
+        The design the basins were computed for (its source, controller and
+        law parameters go into the document).
+    results : sequence of BasinResult
+        The basins, one per law, on the same grid, q0, t_max and tol (the
+        first one's are reported); at least one.
+
+    Returns
+    -------
+    dict
+        The document: source, controller, grid, q0, t_max, converged_tol,
+        law (one law's name, ``"both"`` for hybrid and disc, else the names
+        joined by commas), the no-bounce, success and certified fractions,
+        certified_set, certified_bounced, certified_not_converged, defect, by_law.
     """
     first = results[0]
     summaries = [r.summary() for r in results]

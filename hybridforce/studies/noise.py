@@ -80,7 +80,30 @@ def summarise(
     f_c_max: float | None,
     x2_star: float | None = None,
 ) -> NoiseResult:
-    """Reduce the runs of one cell to its reported statistics (``x2_star``: the design's, mm/s)."""
+    """Reduce the runs of one cell to its reported statistics (``x2_star``: the design's, mm/s).
+
+    Parameters
+    ----------
+    law : str
+        The cell's switching law.
+    sigma, sigma_x : float
+        The cell's force (N) and position (mm) noise levels.
+    r : SampledRuns
+        The cell's runs (all its chunks joined).
+    f_c_max : float or None
+        Force limit (N): ``exceed_rate`` is the share of runs whose peak force
+        exceeds it; None leaves it None.
+    x2_star : float, optional
+        The design's certified impact velocity (mm/s): ``impacts_above_x2_star``
+        counts the runs whose impact was faster; None (or not finite) leaves it None.
+
+    Returns
+    -------
+    NoiseResult
+        Rates and means over the cell's runs; ``force_error_mean`` and
+        ``force_error_sd`` are the means over the runs of each run's error
+        mean and sd over its last second (N).
+    """
     n = len(r.bounces)
     fast = None
     if x2_star is not None and math.isfinite(x2_star):
@@ -115,7 +138,20 @@ CHUNK_RUNS = 1000
 
 
 def cell_chunks(runs: int) -> list[tuple[int, int]]:
-    """The (start, stop) runs of each chunk of one cell of ``runs`` runs (see :data:`CHUNK_RUNS`)."""
+    """The (start, stop) runs of each chunk of one cell of ``runs`` runs (see :data:`CHUNK_RUNS`).
+
+    Parameters
+    ----------
+    runs : int
+        The cell's runs.
+
+    Returns
+    -------
+    list of (int, int)
+        Contiguous ranges covering ``range(runs)`` in order, each of at most
+        :data:`CHUNK_RUNS` runs (the sizes differ by at most one); one range
+        when ``runs`` <= :data:`CHUNK_RUNS`, none when ``runs`` is 0.
+    """
     return chunk_ranges(runs, 1.0, target=float(CHUNK_RUNS))
 
 
@@ -170,6 +206,46 @@ def noise_study(
     runs; ``executor`` (:mod:`hybridforce.studies.executors`) wins over ``jobs``.
     ``x2_star`` (the design's certified impact velocity, mm/s) makes each cell
     count its impacts above it.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop (a design's :meth:`~hybridforce.synthesis.design.Design.loop_params`).
+    sigmas : sequence of float
+        Force noise levels (N), one cell per law and level.
+    laws : sequence of str
+        Switching laws of :data:`~hybridforce.simulation.sampled_batch.SAMPLED_LAWS`.
+    runs : int
+        Runs per cell.
+    x0 : (float, float)
+        Initial state of every run (mm, mm/s).
+    q0 : int
+        Initial mode.
+    sigma_x : float
+        Position noise (mm), the same in every cell.
+    seed : int
+        Base seed of every cell's noise.
+    t_max : float
+        Run length (s).
+    rate : float
+        Controller rate (Hz).
+    f_c_max : float or None
+        Force limit (N) for each cell's ``exceed_rate``.
+    jobs : int
+        Local worker processes, when no ``executor`` is given.
+    progress : callable, optional
+        Called as ``progress(done, total)``, in runs, as chunks complete.
+    robot : Robot, optional
+        The robot's sensor, filter, actuator limit and delay (:func:`run_sampled`).
+    executor : Executor, optional
+        Where the chunks run (:mod:`hybridforce.studies.executors`); wins over ``jobs``.
+    x2_star : float, optional
+        The design's certified impact velocity (mm/s).
+
+    Returns
+    -------
+    list of NoiseResult
+        One per cell, laws outermost, each law's sigmas in the order given.
     """
     chunks, owner, sizes = [], [], []
     parts = cell_chunks(runs)
