@@ -153,7 +153,20 @@ def _safe_level(d: Design) -> float | None:
 
 
 def blocked(d: Design) -> str | None:
-    """Why the simulation evidence cannot be computed for ``d``, or None."""
+    """Why the simulation evidence cannot be computed for ``d``, or None.
+
+    Parameters
+    ----------
+    d : Design
+        The design.
+
+    Returns
+    -------
+    str or None
+        A "not computed: ..." reason when P_f is not finite and positive
+        definite, r_max is not a positive number, or x2* is not a positive
+        number (mm/s); None when the evidence can run.
+    """
     ev = np.linalg.eigvalsh(d.P_f)
     if not np.all(np.isfinite(d.P_f)) or not ev[0] > 0:
         return f"not computed: P_f is not positive definite (lambda_min = {_g(float(ev[0]))}), so V_F and L_VF(r_max) are undefined"
@@ -311,7 +324,23 @@ def _spec(d: Design, tol: float, law: str) -> _Spec:
 
 
 def runs_reference(args) -> list[_Run]:
-    """One chunk of evidence runs by ``simulate`` (exact, no dense output): the reference path."""
+    """One chunk of evidence runs by ``simulate`` (exact, no dense output): the reference path.
+
+    Parameters
+    ----------
+    args : tuple
+        ``(p, law, runs, ...)``, an executor task: the loop (LoopParams), the
+        switching law's name, and a list of (x0, t_max) pairs, x0 = (x1, x2)
+        in mm, mm/s and t_max in s; every run starts in q0 = 0. Further
+        items (the batched path's spec) are ignored.
+
+    Returns
+    -------
+    list of _Run
+        What the evidence reads of each run (termination, final state and
+        force, first switch, impact velocity, the law's limit metrics), in
+        the order of ``runs``.
+    """
     p, law, runs = args[:3]
     metrics = tuple(m for _, m, _ in switching_law(law, p).limits())
     return [
@@ -343,6 +372,26 @@ def final_uncertainty(p, sw, b, T: np.ndarray):
     when b_c (|x2| + u2) is below an eighth of an ulp of k_c x1. Otherwise a
     bound is :data:`_ROUNDING` of M plus a few ulps. A lane on a k = 0 piece
     (free flight) has infinite bounds; a lane the scalar engine ran has 0.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop the batch ran (Kelvin-Voigt contact).
+    sw : SwitchingLaw
+        Its switching law (the controllers of its modes).
+    b : BatchResult
+        The batch (:func:`~hybridforce.simulation.batch.run_batch`): final
+        state, mode and contact, and the start (last_t0, last_x0) of each
+        lane's last piece.
+    T : ndarray, shape (n,)
+        Each lane's final time (s).
+
+    Returns
+    -------
+    (ndarray, ndarray, ndarray)
+        u1 (mm), u2 (mm/s) and uf (N), each of shape (n,): 0 where the lane
+        is certainly the scalar run's (and uf 0 out of contact), inf on a
+        piece with no decay.
     """
 
     model = KelvinVoigt(p.k_c, p.b_c)
@@ -503,6 +552,33 @@ def impact_checks(
     The runs are batched (:func:`_runs`); ``reference`` runs them one by one
     through ``simulate`` instead (:func:`runs_reference`), for the tests and
     the benchmark: the checks and evidence are the same.
+
+    Parameters
+    ----------
+    d : Design
+        The design; its certified loop (:func:`certified_loop`) is run.
+    n : int
+        Number of impact velocities, evenly spaced over [0, x2*] (both ends included).
+    t_max : float
+        Run length (s) after the switch to kappa_F: each run lasts t_max
+        plus its switch time.
+    tol : float
+        Force tolerance at the end, relative to f_c_d.
+    law : str
+        The switching law run (only ``"hybrid"`` is held to a switch inside L_VF(r_max)).
+    executor : Executor, optional
+        Where the chunks of runs go (:mod:`hybridforce.studies.executors`).
+    progress : callable, optional
+        Called as ``progress(done, total)``, in runs.
+    reference : bool
+        Run one by one through ``simulate`` instead of batched.
+
+    Returns
+    -------
+    (list of Check, dict)
+        The check :data:`CHECK_IMPACT` and one per limit of the law, and the
+        evidence under the key ``impacts`` (n, the v range, t_max, tol, the
+        failing velocities and the worst cases).
     """
     p = certified_loop(d)
     tally = _Tally(d, tol, "v", "mm/s", law, switching_law(law, p).limits())
@@ -520,7 +596,18 @@ def impact_checks(
 
 
 def certified_loop(d: Design):
-    """The loop the design certifies: its mass, Kelvin-Voigt contact, no actuator limit."""
+    """The loop the design certifies: its mass, Kelvin-Voigt contact, no actuator limit.
+
+    Parameters
+    ----------
+    d : Design
+        The design.
+
+    Returns
+    -------
+    LoopParams
+        ``d.loop_params()`` with u_max = inf (the contact model is the caller's choice).
+    """
     return replace(d.loop_params(), u_max=math.inf)
 
 
@@ -543,6 +630,36 @@ def k0_check(
     When every start from rest is certified (d_cert = inf), the starts are
     spread geometrically over (0, UNBOUNDED_REACH] mm instead. Batched, or
     one by one with ``reference``, as :func:`impact_checks`.
+
+    Parameters
+    ----------
+    d : Design
+        The design; its certified loop (:func:`certified_loop`) is run, and
+        ``d.certified`` gives d_cert.
+    n : int
+        Number of starts: d = d_cert k / n, k = 1..n (or n geometric
+        distances over [1e-6, 1] UNBOUNDED_REACH when d_cert is unbounded).
+    t_max : float
+        Run length (s) after the switch to kappa_F: each run also gets its
+        free flight's arrival time and its switch time.
+    tol : float
+        Force tolerance at the end, relative to f_c_d.
+    law : str
+        The switching law run.
+    executor : Executor, optional
+        Where the chunks of runs go (:mod:`hybridforce.studies.executors`).
+    progress : callable, optional
+        Called as ``progress(done, total)``, in runs.
+    reference : bool
+        Run one by one through ``simulate`` instead of batched.
+
+    Returns
+    -------
+    (list of Check, dict)
+        The check :data:`CHECK_K0` and one per limit of the law, and the
+        evidence under the key ``k0`` (n, the certified distance and its
+        reason, t_max, tol, the failing distances and the worst cases); a
+        failed check and {} when the design has no certified set.
     """
     p = certified_loop(d)
     cert = d.certified
