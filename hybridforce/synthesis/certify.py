@@ -671,13 +671,43 @@ def start_outside(design, x0: tuple[float, float], q0: int, law: str) -> str | N
 
 
 def impact_velocity(p, x1: float, x2: float) -> float | None:
-    """Velocity (mm/s) at which the kappa_P free flight from (x1 < 0, x2) first reaches x1 = 0, or None."""
+    """Velocity (mm/s) at which the kappa_P free flight from (x1 < 0, x2) first reaches x1 = 0, or None.
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop (k_p, k_d, x1_d, mass; the flight is unsaturated).
+    x1, x2 : float
+        The start (mm, mm/s), x1 < 0.
+
+    Returns
+    -------
+    float or None
+        The impact velocity x2 (mm/s) at the first arrival (:func:`free_flight_from`),
+        or None when the flight never reaches the surface.
+    """
     hit = free_flight_from(p, x1, x2)
     return None if hit is None else hit[1]
 
 
 def in_K0(p, x2_star: float, x1: float, x2: float) -> bool:
-    """The start (x1, x2), q0 = 0, is in K0: its free flight hits x1 = 0 at a velocity in [0, x2*]."""
+    """The start (x1, x2), q0 = 0, is in K0: its free flight hits x1 = 0 at a velocity in [0, x2*].
+
+    Parameters
+    ----------
+    p : LoopParams
+        The loop (its kappa_P free flight).
+    x2_star : float
+        The admissible impact velocity x2* (mm/s).
+    x1, x2 : float
+        The start (mm, mm/s).
+
+    Returns
+    -------
+    bool
+        False for x1 > 0; for x1 = 0, whether 0 <= x2 <= x2*; for x1 < 0,
+        whether the flight arrives with 0 <= v <= x2* (:func:`impact_velocity`).
+    """
     if x1 > 0.0:
         return False
     if x1 == 0.0:
@@ -687,7 +717,24 @@ def in_K0(p, x2_star: float, x1: float, x2: float) -> bool:
 
 
 def in_level_set(P: np.ndarray, x1_F: float, r: float, x1: float, x2: float) -> bool:
-    """V_F(x) = (x - (x1_F, 0))^T P_f (x - (x1_F, 0)) <= r."""
+    """V_F(x) = (x - (x1_F, 0))^T P_f (x - (x1_F, 0)) <= r.
+
+    Parameters
+    ----------
+    P : ndarray, shape (2, 2)
+        P_f of Lemma 5.1.
+    x1_F : float
+        The force-loop equilibrium f_c^d / k_c (mm).
+    r : float
+        The level (r_max for L_VF(r_max)).
+    x1, x2 : float
+        The state (mm, mm/s).
+
+    Returns
+    -------
+    bool
+        Whether x lies in the level set {V_F <= r}.
+    """
     return lyapunov_value(P, x1_F, x1, x2) <= r
 
 

@@ -164,7 +164,23 @@ _OBJECTIVE = (
 
 
 def config_at(cfg: Config, k: float, b: float, **controller) -> Config:
-    """The configuration of one surface of the box, with controller keys fixed."""
+    """The configuration of one surface of the box, with controller keys fixed.
+
+    Parameters
+    ----------
+    cfg : Config
+        The file's configuration (its environment may hold ranges).
+    k, b : float
+        The surface: contact stiffness k_c (N/mm) and damping b_c (N s/mm).
+    **controller
+        Fields of the :class:`~hybridforce.config.model.ControllerSpec` to set
+        (e.g. ``k_f``, ``rho``, ``x1_d``, ``gamma1``, ``P_f=None``).
+
+    Returns
+    -------
+    Config
+        ``cfg`` with k_c = k, b_c = b, no k_c or b_c range, and the controller changed.
+    """
     env = replace(cfg.environment, k_c=k, b_c=b, k_c_range=None, b_c_range=None)
     return replace(cfg, environment=env, controller=replace(cfg.controller, **controller))
 
@@ -300,6 +316,23 @@ def coverage(name: str, checks_by_surface: dict, cover: str | None = None) -> Ro
     ``checks_by_surface`` maps (k_c, b_c) to that surface's checks; the worst
     is a failing one, else the one with the smallest value. A surface that
     lacks the check (its simulation was not run) counts against it.
+
+    Parameters
+    ----------
+    name : str
+        The check's name (at least one surface must have it).
+    checks_by_surface : dict
+        ``{(k_c, b_c): [Check, ...]}``, every surface of the cover.
+    cover : str, optional
+        How the box was covered, for the result's ``coverage``; default ``grid:N``
+        with N the surfaces that have the check.
+
+    Returns
+    -------
+    RobustCheck
+        Passed when no surface fails and none lacks the check; ``worst`` holds
+        the worst surface's k_c, b_c and value (the first failing surface,
+        else the smallest finite value).
     """
     rows = [(s, c) for s, cs in checks_by_surface.items() for c in cs if c.name == name]
     failing = [(s, c) for s, c in rows if not c.passed]
@@ -439,5 +472,17 @@ def _g(x: float) -> str:
 
 
 def nominal_design(cfg: Config) -> Design:
-    """The design at the nominal surface (for the commands that take one surface)."""
+    """The design at the nominal surface (for the commands that take one surface).
+
+    Parameters
+    ----------
+    cfg : Config
+        The configuration; its environment's nominal k_c and b_c are used,
+        its ranges dropped.
+
+    Returns
+    -------
+    Design
+        :func:`~hybridforce.synthesis.design.design` of that one surface.
+    """
     return design(config_at(cfg, cfg.environment.k_c, cfg.environment.b_c))
