@@ -190,7 +190,18 @@ def _dynamics_rows(d) -> list[tuple]:
 
 
 def next_step_command(d) -> str:
-    """The command to run next: simulate from just inside d_cert, or verify a failing design."""
+    """The command to run next: simulate from just inside d_cert, or verify a failing design.
+
+    Parameters
+    ----------
+    d : Design
+        The design.
+
+    Returns
+    -------
+    str
+        A command line to copy (the start at 0.9 d_cert, or 10 x1_d where K0 is unbounded).
+    """
     src = "" if d.source in ("<defaults>", "<mapping>") else f" {d.source}"
     if not d.ok:
         return f"hforce verify{src}"
@@ -203,7 +214,19 @@ def next_step_command(d) -> str:
 
 
 def next_step_table(d, plain: bool = False) -> FitTable:
-    """One line: the command to run next (:func:`next_step_command`)."""
+    """One line: the command to run next (:func:`next_step_command`).
+
+    Parameters
+    ----------
+    d : Design
+        The design.
+    plain : bool
+        Plain ASCII (not a terminal).
+
+    Returns
+    -------
+    FitTable
+    """
     return table("next", ["command"], [[next_step_command(d)]], plain, header=False)
 
 
