@@ -512,6 +512,7 @@ def test_schema_covers_every_dataclass_field() -> None:
         "plant": [f.name for f in dataclasses.fields(model.Plant)],
         "sensor": [f.name for f in dataclasses.fields(model.Sensor)],
         "actuator": [f.name for f in dataclasses.fields(model.Actuator)],
+        "practical": [f.name for f in dataclasses.fields(model.Practical)],
     }
 
 

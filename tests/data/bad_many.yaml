@@ -7,7 +7,7 @@
 # expect: 22: controller.x1_d_factor: expected only one of controller.x1_d, controller.x1_d_factor, found controller.x1_d (line 21) and controller.x1_d_factor (line 22) (both set x1_d)
 # expect: 24: controller.P_f[0][1]: expected a number in [-1e+12, 1e+12], found 'x' (a string)
 # expect: 26: controller.rho: expected only one of controller.rho, controller.margin, controller.P_f, found controller.P_f (line 23) and controller.rho (line 26) (each one chooses P_f)
-# expect: 27: colour: expected a section name, found 'colour' (the sections are environment, setpoint, controller, plant, sensor, actuator)
+# expect: 27: colour: expected a section name, found 'colour' (the sections are environment, setpoint, controller, plant, sensor, actuator, practical)
 environment:
   k_c: "10"
   b_c: -0.3
