@@ -14,8 +14,9 @@ setpoint:
 
 controller:
   k_f: 40.0     # force-loop gain, Section VII (k_f k_c = 400, i.e. 20 rad/s)
-  # Section VII also picks the values below, which are the defaults:
-  # k_p: 2.0    # N/mm, position-loop gain
-  # k_d: 0.5    # N s/mm, position-loop damping
+  # Section VII's position gains, for the paper's unit mass of 1 N s^2/mm (1000 kg);
+  # pinned here so that the reproduced numbers never depend on the defaults:
+  k_p: 2.0      # N/mm, position-loop gain
+  k_d: 0.5      # N s/mm, position-loop damping
   # The thresholds and set-point are synthesised by Section V, items a)-e):
   # gamma1 = 0.61 N, gamma2 = 1.98 N and x1_d = 1.58 mm in the paper.

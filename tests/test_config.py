@@ -489,7 +489,11 @@ def test_paper_example_matches_the_defaults() -> None:
     assert (paper.environment, paper.setpoint) == (default.environment, default.setpoint)
     expected_k_f = default.controller.force_bandwidth**2 / default.environment.k_c
     assert paper.controller.k_f == pytest.approx(expected_k_f)
-    assert paper.given == {"environment.k_c", "environment.b_c", "setpoint.f_c_d", "controller.k_f"}
+    assert (paper.controller.k_p, paper.controller.k_d) == (2.0, 0.5)  # pinned: Section VII
+    assert paper.given == {
+        "environment.k_c", "environment.b_c", "setpoint.f_c_d",
+        "controller.k_f", "controller.k_p", "controller.k_d",
+    }  # fmt: skip
 
 
 def test_schema_covers_every_dataclass_field() -> None:
