@@ -3,20 +3,20 @@
 One frozen value, :class:`RunOptions`, documents them once. Every method of
 :data:`hybridforce.simulation.driver.METHODS` and the robot loop take
 ``(params, x0, q0, options, **changes)``: ``changes`` are fields of
-:class:`RunOptions` to change (``dataclasses.replace``, so a misspelt field
-is a ``TypeError``), and each method reads the fields that apply to it.
+:class:`RunOptions` to change (a misspelt field is a ``TypeError``), and each
+method reads the fields that apply to it. It is a named tuple, not a frozen
+dataclass: a study makes one per run, and a frozen dataclass's ``__init__``
+costs a call per field (17 here) on the scalar engine's hottest path.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, NamedTuple
 
 __all__ = ["RunOptions", "run_options"]
 
 
-@dataclass(frozen=True)
-class RunOptions:
+class RunOptions(NamedTuple):
     """The options of one run (units: mm, s, N).
 
     Attributes
@@ -98,5 +98,6 @@ def run_options(options: RunOptions | None, changes: dict[str, Any]) -> RunOptio
     TypeError
         A change that names no field.
     """
-    base = RunOptions() if options is None else options
-    return replace(base, **changes) if changes else base
+    if options is None:
+        return RunOptions(**changes)
+    return options._replace(**changes) if changes else options

@@ -33,7 +33,7 @@ Units are the paper's: mm, s, N; mass in N s^2/mm.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -401,7 +401,7 @@ def simulate_robot(
     o = run_options(options, changes)
     law, t_max, j_max, f_c_max = o.law, o.t_max, o.j_max, o.f_c_max
     sigma, sigma_x, seed = o.sigma, o.sigma_x, o.seed
-    r = run_robot(params, robot, x0, q0, replace(o, record=True, record_from=0.0))
+    r = run_robot(params, robot, x0, q0, o._replace(record=True, record_from=0.0))
     # dense output: the samples, and the exact crossings between them
     t, X, Q, F = r.t, r.x, r.q, r.f_true
     cross = [e for e in r.events if e.kind != "jump"]

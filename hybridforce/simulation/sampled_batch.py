@@ -20,7 +20,7 @@ of many such runs is :mod:`hybridforce.studies.noise`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -440,7 +440,7 @@ def simulate_sampled(
         robot = Robot(mass=params.mass, rate=float(o.rate), u_max=params.u_max, contact=name)
     elif robot.rate is None:
         robot = robot.at_rate(o.rate)
-    return simulate_robot(params, robot, x0, q0, replace(o, contact="kelvin-voigt"))
+    return simulate_robot(params, robot, x0, q0, o._replace(contact="kelvin-voigt"))
 
 
 def sampled_result(
