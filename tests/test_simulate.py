@@ -537,3 +537,20 @@ def test_a_contact_model_without_closed_form_routes_to_ivp(monkeypatch):
     assert r.method == "ivp" and r.contact == Curved.name
     ref = simulate(p, (-1.0, 0.0), 0, t_max=2.0, dense=False)
     assert [e.kind for e in r.events] == [e.kind for e in ref.events]
+
+
+def test_a_settling_time_needs_a_tenth_of_the_run_after_it():
+    """Hunt-Crossley contact, 60 s: the force enters the band at ~60 s, so it has not settled."""
+    from hybridforce.simulation.results import credible_settling
+
+    assert credible_settling(None, 10.0) == (None, None)
+    assert credible_settling(5.0, 10.0) == (5.0, None)
+    assert credible_settling(9.5, 10.0) == (None, 9.5)
+    assert credible_settling(9.0, 10.0) == (9.0, None)  # exactly a tenth left counts
+    d = design(default_config())
+    r = simulate(d.loop_params(), (-1.0, 0.0), t_max=60.0, contact="hunt-crossley", dense=False)
+    m = r.metrics
+    assert m.settling_time is None and m.settled_late is not None and m.settled_late > 54.0
+    assert r.to_dict()["settling_time"] is None
+    ok = simulate(d.loop_params(), (-1.0, 0.0), t_max=10.0, dense=False).metrics
+    assert ok.settling_time is not None and ok.settled_late is None

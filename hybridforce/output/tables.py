@@ -372,7 +372,12 @@ def simulation_tables(r, plain: bool = False, x2_star: float | None = None) -> l
         ),
         (
             "settling time (2 %)",
-            f"{fmt(m.settling_time)} s" if m.settling_time is not None else "not settled",
+            f"{fmt(m.settling_time)} s"
+            if m.settling_time is not None
+            else "not settled"
+            if m.settled_late is None
+            else f"not settled: entered the band at {fmt(m.settled_late)} s, with under 10 % "
+            "of the run left (run longer: --t-max)",
         ),
         (
             "final state",

@@ -54,6 +54,7 @@ from hybridforce.simulation.results import (
     Piece,
     SimulationResult,
     Termination,
+    credible_settling,
     empty_dense,
     termination_message,
 )
@@ -593,6 +594,7 @@ def build_metrics(loop: EventLoop, f_c_max: float | None) -> Metrics:
     pen, peak, low = loop.extent()
     final_force = loop.model.force(loop.x1, loop.x2, loop.contact)
     touched_any = any(pc.contact for pc in loop.pieces) or loop.contact
+    settle, late = credible_settling(loop.settling(final_force), loop.t)
     return Metrics(
         bounced=loop.bounces > 0,
         bounces=loop.bounces,
@@ -602,10 +604,11 @@ def build_metrics(loop: EventLoop, f_c_max: float | None) -> Metrics:
         peak_force=peak,
         exceeds_f_c_max=None if f_c_max is None else bool(peak > f_c_max),
         force_overshoot=max(0.0, peak - fd) / fd if touched_any else None,
-        settling_time=loop.settling(final_force),
+        settling_time=settle,
         final_state=(loop.x1, loop.x2),
         final_q=loop.q,
         final_force=final_force,
         termination=loop.termination,
         min_contact_force=low if math.isfinite(low) else None,
+        settled_late=late,
     )

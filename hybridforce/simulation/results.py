@@ -22,7 +22,9 @@ __all__ = [
     "PendingMetrics",
     "Piece",
     "SimulationResult",
+    "SETTLE_MARGIN",
     "Termination",
+    "credible_settling",
     "Verdict",
     "empty_dense",
     "termination_message",
@@ -138,6 +140,9 @@ class Metrics:
     final_force: float
     termination: str
     min_contact_force: float | None = None
+    #: The time the force entered the band for good, when it did in the run's last tenth:
+    #: too late to call it settled (:func:`credible_settling`); None otherwise.
+    settled_late: float | None = None
 
     #: Terminations that are a failure of the run: Zeno or chattering, divergence, grazing.
     FAILED_TERMINATIONS = ("j_max", "non_finite", "event_limit")
@@ -305,6 +310,36 @@ class Verdict:
     final_state: tuple[float, float]
     final_q: int
     termination: str
+
+
+#: A settling time counts only when at least this share of the run is left after it.
+SETTLE_MARGIN = 0.1
+
+
+def credible_settling(t_settle: float | None, t_end: float) -> tuple[float | None, float | None]:
+    """A run's settling time, or None when the force entered the band in the run's last tenth.
+
+    The force "settles" at the last time it enters the ±2 % band and stays to
+    the end; that says little when the run ends right after. So a settling
+    time counts only when at least :data:`SETTLE_MARGIN` of the run remains.
+
+    Parameters
+    ----------
+    t_settle : float or None
+        The last entry into the band (s), or None when the run ends outside it.
+    t_end : float
+        The run's end (s).
+
+    Returns
+    -------
+    (float or None, float or None)
+        The settling time to report, and the late entry when it was rejected.
+    """
+    if t_settle is None or t_end <= 0.0:
+        return t_settle, None
+    if t_end - t_settle < SETTLE_MARGIN * t_end:
+        return None, t_settle
+    return t_settle, None
 
 
 def termination_message(term: str, t: float, j: int) -> str:

@@ -48,6 +48,7 @@ from hybridforce.simulation.results import (
     Metrics,
     SimulationResult,
     Termination,
+    credible_settling,
     termination_message,
 )
 from hybridforce.simulation.robot_block import Block, block_restore, block_state
@@ -436,13 +437,15 @@ def simulate_robot(
         dense_t=t, dense_j=J, dense_x=X, dense_q=Q, dense_f_c=F, dense_u=U, dense_f_meas=Fm,
     )  # fmt: skip
     touched = any(e.kind == "contact" for e in r.events) or (len(F) and F[0] > 0)
+    settle, late = credible_settling(r.settling_time, end_t)
     m = Metrics(
         bounced=r.bounced, bounces=r.bounces, jumps=r.jumps, impact_velocity=r.impact_velocity,
         peak_penetration=r.peak_penetration, peak_force=r.peak_force,
         exceeds_f_c_max=None if f_c_max is None else bool(r.peak_force > f_c_max),
         force_overshoot=max(0.0, r.peak_force - params.f_c_d) / params.f_c_d if touched else None,
-        settling_time=r.settling_time, final_state=r.final_x, final_q=r.final_q,
+        settling_time=settle, final_state=r.final_x, final_q=r.final_q,
         final_force=r.final_force, termination=r.termination, min_contact_force=r.min_contact_force,
+        settled_late=late,
     )  # fmt: skip
     how = (
         f"reached t_max = {t_max:g} s after {r.jumps} switches"

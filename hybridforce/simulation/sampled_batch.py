@@ -35,6 +35,7 @@ from hybridforce.simulation.results import (
     Metrics,
     SimulationResult,
     Termination,
+    credible_settling,
     termination_message,
 )
 from hybridforce.simulation.robot_loop import simulate_robot
@@ -540,6 +541,7 @@ def sampled_result(
         if (outside.size and outside[-1] == len(F) - 1)
         else (float(t[outside[-1] + 1]) if outside.size else 0.0)
     )
+    settle, late = credible_settling(settle, float(t[-1]))
     iv = float(r.impact_velocity[0])
     contact_f = F[side & finite]
     if r.diverged[0]:
@@ -557,6 +559,7 @@ def sampled_result(
         settling_time=settle, final_state=(float(X[-1, 0]), float(X[-1, 1])), final_q=int(Q[-1]),
         final_force=float(F[-1]), termination=termination,
         min_contact_force=float(contact_f.min()) if contact_f.size else None,
+        settled_late=late,
     )  # fmt: skip
     how = (
         f"reached t_max = {t_max:g} s after {m.jumps} switches"
