@@ -202,3 +202,33 @@ def test_sigkill_can_leave_only_a_hidden_temporary_file(tmp_path: Path) -> None:
     left = leftovers(tmp_path)
     assert len(left) == 1 and left[0].startswith(".out.txt.") and left[0].endswith(".tmp")
     assert target.read_text() == "old\n"  # never a half-written target
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["report", "{in}", "-o", "{in}"],
+        ["simulate", "{in}", "--csv", "{in}"],
+        ["simulate", "{in}", "--csv", "{link}"],
+        ["design", "{in}", "-o", "{in}"],
+        ["sweep", "--kc", "5", "--design", "{in}", "--csv", "{in}"],
+        ["basin", "{in}", "--grid", "4", "--csv", "{in}"],
+        ["noise", "{in}", "--runs", "2", "--csv", "{in}"],
+    ],
+    ids=lambda a: "-".join(x for x in a if not x.startswith("{"))[:40],
+)
+def test_no_output_may_name_an_input(tmp_path, argv):
+    """An output named as an input (by path or through a symlink) is exit 2; the input is intact."""
+    from typer.testing import CliRunner
+
+    from hybridforce.cli.app import app
+
+    src = Path(__file__).resolve().parents[1] / "configs" / "stiff.yaml"
+    inp = tmp_path / "in.yaml"
+    inp.write_bytes(src.read_bytes())
+    (tmp_path / "link.yaml").symlink_to(inp)
+    args = [a.format(**{"in": str(inp), "link": str(tmp_path / "link.yaml")}) for a in argv]
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 2, r.output
+    assert "expected a file other than an input" in r.output
+    assert inp.read_bytes() == src.read_bytes()

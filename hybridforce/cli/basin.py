@@ -123,7 +123,7 @@ def basin_cmd(
     budget.add(grid * cols * len(laws) * per, f"{flags} ({grid * cols * len(laws)} runs)")
     budget.add(PER_WORKER * jobs * (jobs > 1), f"--jobs {jobs}")
     budget.check()
-    check_outputs(("--csv", csv_file), ("--plot", plot_file))
+    check_outputs(("--csv", csv_file), ("--plot", plot_file), inputs=[("CONFIG", config)])
     d = load_design(config)
     robot = None
     if method is BasinMethod.sampled or (method is None and d.robot.sampled):

@@ -45,7 +45,7 @@ def design_cmd(
       hforce design env.yaml -o design.yaml  # then: hforce simulate design.yaml
       hforce design configs/robot_foam.yaml  # a 2 kg arm at 500 Hz: robot table, rate_min
     """
-    check_outputs(("-o", output))
+    check_outputs(("-o", output), inputs=[("CONFIG", config)])
     cfg = read_config(config)
     if cfg.box is not None:
         _robust_design(cfg, json_, output)

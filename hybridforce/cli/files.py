@@ -58,15 +58,27 @@ def write_plot(path: Path, draw) -> None:
     stderr().print(f"wrote plot to {path}")
 
 
-def check_outputs(*outputs: tuple[str, Path | None]) -> None:
+def check_outputs(*outputs: tuple[str, Path | None], inputs=()) -> None:
     """Check every output file of a command before any work starts.
 
     Each (option, path): --plot must end in .png (and matplotlib be
     installed), the path must not be a directory and its directory must exist
-    and be writable; no two options may name the same file, and none may be
+    and be writable; no two options may name the same file, none may name an
+    input file (by path or by inode: nothing is ever lost), and none may be
     stdout when stdout is a file or a pipe (the report goes there).
+
+    Parameters
+    ----------
+    *outputs : (str, Path or None)
+        Each output option and its path (None: not given).
+    inputs : iterable of (str, Path or None)
+        The files the command reads, as (what, path).
     """
     seen: dict[tuple, str] = {}
+    read = {}
+    for what, path in inputs:
+        if path is not None and str(path) != "-" and path.exists():
+            read[_file_key(path)] = f"{what} {path}"
     stdout = _stdout_key()
     for option, path in outputs:
         if path is None:
@@ -84,6 +96,8 @@ def check_outputs(*outputs: tuple[str, Path | None]) -> None:
         if problem:
             raise fail(f"{where}: {problem}")
         key = _file_key(path)
+        if key in read:
+            raise fail(f"{where}: expected a file other than an input, found the input {read[key]}")
         if key in seen:
             raise fail(f"{where}: expected a file no other option writes, found {seen[key]} too")
         seen[key] = f"{option} {path}"

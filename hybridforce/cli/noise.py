@@ -114,7 +114,7 @@ def noise_cmd(
         per = SAMPLED_PER_SAMPLE + PLOT_PER_SAMPLE
         budget.add(traces * n * per, f"--plot ({traces} traces of {n} samples)")
     budget.check()
-    check_outputs(("--csv", csv_file), ("--plot", plot_file))
+    check_outputs(("--csv", csv_file), ("--plot", plot_file), inputs=[("CONFIG", config)])
     d = load_design(config)
     p = d.loop_params()
     start = x0 if x0 is not None else (-1.0, 0.0)

@@ -48,7 +48,7 @@ def report_cmd(
         raise fail(
             "hforce: error: report needs matplotlib for its figures: pip install 'hybridforce[plot]'"
         )
-    check_outputs(("-o", output))
+    check_outputs(("-o", output), inputs=[("CONFIG", config), ("--sweep", sweep_file)])
     read_config(config)
     if sweep_file is not None:
         from hybridforce.config.sweep_file import load_sweep_config

@@ -110,7 +110,7 @@ def simulate_cmd(
         per += PLOT_PER_SAMPLE * (plot_file is not None)
         budget.add(n * per, f"--t-max {num(t_max)} at --rate {num(rate_used)} ({n} samples)")
         budget.check()
-    check_outputs(("--csv", csv_file), ("--plot", plot_file))
+    check_outputs(("--csv", csv_file), ("--plot", plot_file), inputs=[("CONFIG", config)])
 
     run = simulate_file(
         cfg, x0, q0, law=law.value, contact=None if contact is None else contact.value,

@@ -139,7 +139,10 @@ def sweep_cmd(
     from hybridforce.output import formats, tables
     from hybridforce.studies import sweep as sw
 
-    check_outputs(("--csv", csv_file), ("--markdown", md_file), ("--plot", plot_file))
+    check_outputs(
+        ("--csv", csv_file), ("--markdown", md_file), ("--plot", plot_file),
+        inputs=[("SWEEP", config), ("--design", design_file)],
+    )  # fmt: skip
     with input_errors():
         base = load_sweep_config(config) if config is not None else SweepFile()
     flags = {"b_c": "--bc", "f_c_d": "--fd", "force_bandwidth": "--force-bandwidth"}
