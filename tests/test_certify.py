@@ -223,7 +223,7 @@ def test_start_outside_names_why_and_agrees_with_k0():
     d = design(_cfg())
     dc = d.certified.distance
     assert start_outside(d, (-0.5 * dc, 0.0), 0, "hybrid") is None
-    assert "times the certified distance" in start_outside(d, (-2.0 * dc, 0.0), 0, "hybrid")
+    assert "x the certified distance" in start_outside(d, (-2.0 * dc, 0.0), 0, "hybrid")
     assert start_outside(d, (0.0, 0.5 * d.x2_star), 0, "hybrid") is None
     assert "x2*" in start_outside(d, (0.0, 2.0 * d.x2_star), 0, "hybrid")
     assert start_outside(d, (d.x1_F, 0.0), 1, "hybrid") is None

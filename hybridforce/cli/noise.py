@@ -46,7 +46,7 @@ def noise_cmd(
     law: str = typer.Option(
         "hybrid,threshold,disc",
         "--law",
-        help="Laws, comma-separated: hybrid, threshold (no hysteresis), disc.",
+        help="Laws, comma-separated: hybrid, threshold (no hysteresis), disc, position-hysteresis.",
     ),
     sigma_x: float = opt.sigma_x("Position-noise sd (mm)."),
     seed: int = opt.seed(

@@ -197,7 +197,8 @@ def _with_dev(value, dev, digits=4) -> str:
         return "none"
     s = fmt(value, digits)
     if dev is not None:
-        s += f" ({100 * dev:+.0f}%)" + ("*" if abs(dev) > 0.05 else "")
+        pct = round(100 * dev)
+        s += (f" ({pct:+d}%)" if pct else " (0%)") + ("*" if abs(dev) > 0.05 else "")
     return s
 
 

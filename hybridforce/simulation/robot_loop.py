@@ -448,7 +448,7 @@ def simulate_robot(
         settled_late=late,
     )  # fmt: skip
     how = (
-        f"reached t_max = {t_max:g} s after {r.jumps} switches"
+        f"reached t_max = {t_max:g} s after {r.jumps} switch{'' if r.jumps == 1 else 'es'}"
         if r.termination == "t_max"
         else termination_message(r.termination, end_t, r.jumps)
     )

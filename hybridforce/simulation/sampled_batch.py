@@ -562,7 +562,7 @@ def sampled_result(
         settled_late=late,
     )  # fmt: skip
     how = (
-        f"reached t_max = {t_max:g} s after {m.jumps} switches"
+        f"reached t_max = {t_max:g} s after {m.jumps} switch{'' if m.jumps == 1 else 'es'}"
         if termination == "t_max"
         else termination_message(termination, float(t[-1]), m.jumps)
     )

@@ -276,7 +276,7 @@ def robot_evidence(
     if d.f_c_max is not None:
         over = peak - d.f_c_max
         checks.append(Check(CHECK_ROBOT_PEAK, over <= 0.0, peak, f"<= {_g(d.f_c_max)}",
-                            f"{tried}: peak {_g(peak)} N, {_g(over)} N {'above' if over > 0 else 'below'} f_c_max"))  # fmt: skip
+                            f"{tried}: peak {_g(peak)} N, {_g(abs(over))} N {'above' if over > 0 else 'below'} f_c_max"))  # fmt: skip
     evidence = {
         "robot": robot.to_dict(),
         "runs": len(runs),

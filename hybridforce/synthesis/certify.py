@@ -664,7 +664,7 @@ def start_outside(design, x0: tuple[float, float], q0: int, law: str) -> str | N
         if d <= cert.distance:
             return None
         return (
-            f"x1 = {x1:.4g} mm is {d / cert.distance:.3g} times the certified distance "
+            f"x1 = {x1:.4g} mm is {d / cert.distance:.3g} x the certified distance "
             f"d_cert = {cert.distance:.4g} mm (K0 along the x1 axis)"
         )
     hit = (0.0, x2) if x1 == 0.0 else free_flight_from(design.loop_params(), x1, x2)

@@ -197,7 +197,7 @@ def practical_warnings(
     """
     out = []
     f = dyn.force
-    if f.zeta < limits.zeta_F_min:
+    if f.zeta < limits.zeta_F_min * (1.0 - 1e-9):  # a design made for the limit meets it
         out.append(
             PracticalWarning(
                 "force loop lightly damped", f.zeta, f"zeta_F >= {_g(limits.zeta_F_min)} "
