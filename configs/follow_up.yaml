@@ -3,9 +3,11 @@
 # Detection and Force Regulation". Units: mm, s, N (unit mass).
 #
 # Their committed code sets the hysteresis band to 0 (gamma1 = gamma2); this
-# file uses the values below instead, a band of 0.6 N around f_c_d. It fails
-# two checks of 'hforce verify'; 'hforce verify configs/follow_up.yaml
-# --suggest' finds the nearest design that passes (docs/suggest.md).
+# file uses the values below instead, a band of 0.6 N around f_c_d. With the
+# synthesised k_f, P_f and x1_d it fails three of verify's checks (gamma1 above
+# gamma1_max, so ell_gamma1 meets L_VF(r_max); gamma2 above gamma2_max = f_c_d);
+# 'hforce verify configs/follow_up.yaml --suggest' finds the nearest design that
+# passes (docs/suggest.md).
 
 environment:
   k_c: 10.0     # N/mm, contact stiffness

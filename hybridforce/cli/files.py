@@ -13,7 +13,15 @@ from pathlib import Path
 
 from hybridforce.cli.console import fail, input_errors, num, stderr
 
-__all__ = ["check_outputs", "have_matplotlib", "load_design", "read_config", "write", "write_plot"]
+__all__ = [
+    "check_outputs",
+    "have_matplotlib",
+    "load_design",
+    "read_config",
+    "same_file",
+    "write",
+    "write_plot",
+]
 
 
 def read_config(path: Path | None):
@@ -91,6 +99,23 @@ def check_outputs(*outputs: tuple[str, Path | None]) -> None:
             raise fail(
                 f"{where}: expected a file other than stdout, where the report goes, found stdout"
             )
+
+
+def same_file(a: Path, b: Path) -> bool:
+    """Whether two paths name the same file (the same inode, or the same real path).
+
+    Parameters
+    ----------
+    a : Path
+        One path.
+    b : Path
+        The other.
+
+    Returns
+    -------
+    bool
+    """
+    return _file_key(a) == _file_key(b)
 
 
 def _output_problem(path: Path) -> str:

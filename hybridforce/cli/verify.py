@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import typer
 
 from hybridforce.cli import options as opt
 from hybridforce.cli.budget import VERIFY_PER_RUN, Budget, executor
 from hybridforce.cli.console import StageProgress, closing, emit, fail, progress
-from hybridforce.cli.files import read_config
+from hybridforce.cli.files import check_outputs, read_config, same_file, write
 
 __all__ = ["verify_cmd"]
 
@@ -32,6 +34,17 @@ def verify_cmd(
     scheduler: opt.Scheduler = None,
     json_: opt.Json = False,
     max_memory: opt.MaxMemory = opt.DEFAULT_MAX_MEMORY,
+    suggest: bool = typer.Option(
+        False,
+        "--suggest",
+        help="For a design that fails, find the nearest design that passes: the smallest relative "
+        "change to the controller keys CONFIG gave (thresholds and x1_d before P_f, k_v, then "
+        "k_f, k_p, k_d), confirmed by verify. The exit code stays verify's own.",
+    ),
+    output: Path | None = opt.output(
+        "With --suggest: write the suggested design as YAML (every controller key explicit, "
+        "as 'hforce design -o'); not CONFIG itself."
+    ),
 ) -> None:
     """Verify any design: every check of 'hforce design', plus simulation evidence for Remark 5.2.
 
@@ -45,8 +58,11 @@ def verify_cmd(
     that works, is always reported. With a box of surfaces (environment.k_c
     or b_c a range), the controller is checked on a 5 x 5 grid of surfaces
     and 10 random ones (seed 0), each with its own P_f, and each check
-    reports its coverage and worst surface. Exit code 0 when every check
-    passes, 1 when one fails, 2 for bad input.
+    reports its coverage and worst surface. With --suggest, a design that
+    fails also gets the nearest design that passes (what changed, from what to
+    what, and which failing check each change repairs), written by -o. Exit
+    code 0 when every check passes, 1 when one fails (with --suggest too: the
+    code is the input's verdict, not the suggestion's), 2 for bad input.
 
     \b
     Examples:
@@ -54,17 +70,30 @@ def verify_cmd(
       hforce design -o d.yaml && hforce verify d.yaml
       hforce verify configs/stiff.yaml --json
       hforce verify configs/robot_steel.yaml     # the certified starts on the robot's loop
+      hforce verify configs/follow_up.yaml --suggest -o fixed.yaml   # then: hforce verify fixed.yaml
     """
     from hybridforce.output import tables
     from hybridforce.studies.verify import verify
 
     _count(impacts, "--impacts")
     _count(starts, "--starts")
+    if output is not None and not suggest:
+        raise fail(f"hforce: error: -o {output}: expected --suggest with it, found none")
+    check_outputs(("-o", output))
+    if output is not None and config is not None and same_file(output, config):
+        raise fail(
+            f"hforce: error: -o {output}: expected a file other than CONFIG, found CONFIG itself"
+        )
     budget = Budget(max_memory)
     budget.add((impacts + starts) * VERIFY_PER_RUN, f"--impacts {impacts} and --starts {starts}")
     budget.check()
     cfg = read_config(config)
     if cfg.box is not None:
+        if suggest:
+            raise fail(
+                "hforce: error: --suggest: expected one surface, found a box "
+                "(environment.k_c or b_c a range)"
+            )
         from hybridforce.studies.verify_box import verify_box
         from hybridforce.synthesis.robust import GRID, grid_surfaces
 
@@ -75,7 +104,9 @@ def verify_cmd(
                 executor=ex,
             )  # fmt: skip
         emit(
-            json_, rb.to_dict, lambda plain: tables.robust_tables(rb, plain=plain, command="verify")
+            json_,
+            lambda: {**rb.to_dict(), "suggestion": None},
+            lambda plain: tables.robust_tables(rb, plain=plain, command="verify"),
         )
         raise typer.Exit(0 if rb.ok else 1)
     stages = StageProgress()
@@ -87,5 +118,56 @@ def verify_cmd(
             )  # fmt: skip
     finally:
         stages.close()
-    emit(json_, rep.to_dict, lambda plain: tables.verify_tables(rep, plain=plain))
+    sug = None
+    if suggest and not rep.ok:
+        from hybridforce.studies.suggest import suggest as find
+
+        with executor(jobs, scheduler) as ex:
+            sug = find(
+                cfg, rep, impacts=impacts, starts=starts, t_max=t_max, law=law.value, executor=ex
+            )
+    if output is not None:
+        _write_suggestion(output, rep, sug)
+
+    def render(plain: bool):
+        yield from tables.verify_tables(rep, plain=plain)
+        if suggest:
+            from hybridforce.output.suggest import suggestion_table
+
+            wrote = output if output is not None and (sug is None or sug.ok) else None
+            yield suggestion_table(sug, plain=plain, output=wrote)
+
+    def doc() -> dict:
+        return {**rep.to_dict(), "suggestion": None if sug is None else sug.to_dict()}
+
+    emit(json_, doc, render)
     raise typer.Exit(0 if rep.ok else 1)
+
+
+def _write_suggestion(output: Path, rep, sug) -> None:
+    """-o: the suggested design (or the input's own, when it passes); nothing when none passes."""
+    from hybridforce.cli.console import stderr
+    from hybridforce.config.load import dump_config_yaml
+
+    d = rep.design
+    if sug is None:
+        from hybridforce.studies.suggest import controller_mapping
+
+        mapping = {**d.to_config_mapping(), "controller": controller_mapping(d)}
+        what = "it passes verify unchanged"
+    elif sug.ok:
+        mapping = sug.to_config_mapping()
+        what = "changed: " + ", ".join(
+            f"{c.key}" if c.key == "P_f" else f"{c.key} {c.was:.6g} -> {c.now:.6g}"
+            for c in sug.changes
+        )
+    else:
+        stderr().print(f"no design that passes verify was found: {output} not written")
+        return
+    header = (
+        f"hforce verify --suggest of {d.source}: the nearest design found that passes verify,",
+        "every controller key explicit.",
+        what,
+        "Units: mm, s, N. Re-run: hforce verify THIS_FILE",
+    )
+    write(output, dump_config_yaml(mapping, header=header), "suggested design")
