@@ -465,11 +465,12 @@ def test_load_config_none_is_the_worked_example() -> None:
     assert (cfg.source, cfg.given) == ("<defaults>", frozenset())
 
 
-# the paper's environments (the robot examples, docs/robot.md, have numbers of their own)
+# the paper's environments (the robot examples, docs/robot.md, and the follow-up paper's
+# hand-tuned design, docs/suggest.md, have numbers of their own)
 ENV_CONFIGS = [
     p
     for p in sorted(CONFIGS.glob("*.yaml"))
-    if p.stem != "table1" and not p.stem.startswith("robot_")
+    if p.stem not in ("table1", "follow_up") and not p.stem.startswith("robot_")
 ]
 ROBOT_CONFIGS = sorted(CONFIGS.glob("robot_*.yaml"))
 

@@ -57,6 +57,8 @@ ADDED = {
     "$.position_gains",
     "$.warnings",
     "k_v",
+    # issue 23 §5: verify's suggestion (null without --suggest)
+    "$.suggestion",
 }
 
 
