@@ -244,7 +244,7 @@ class _Tally:
             if self.outside
             else ""
         )
-        sep = ": " if bad else "; "
+        sep = "" if not tried else ": " if bad else "; "
         return f"{tried}{sep}{bad}worst V_F/r_max at the switch {_g(self.worst_ratio)} at {self._at(self.worst_ratio_at)}"
 
     def landing_check(self, name: str, n: int, t_max: float, tried: str, extra: str = "") -> Check:
@@ -588,7 +588,7 @@ def impact_checks(
     for v, r in zip(vs, _simulated(p, law, runs, executor, progress, spec)):
         tally.add(v, r)
     tried = f"{n} impact velocities v in [0, {_g(d.x2_star)}] mm/s from (0, v), q0 = 0"
-    switch = "; " + tally.switch_detail("switch") if tally.switch_inside else ""
+    switch = "; " + tally.switch_detail("") if tally.switch_inside else ""
     check = tally.landing_check(CHECK_IMPACT, n, t_max, tried, switch)
     return [check, *tally.limit_checks(tried)], {
         "impacts": {"n": n, "v": [0.0, d.x2_star], "t_max": t_max, "tol": tol, **tally.evidence()}
