@@ -71,15 +71,15 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from hybridforce import paper  # noqa: E402
-from hybridforce.config.model import Config, ControllerSpec, Environment, Setpoint  # noqa: E402
-from hybridforce.simulation.driver import simulate  # noqa: E402
+from hybridforce import paper
+from hybridforce.config.model import Config, ControllerSpec, Environment, Setpoint
+from hybridforce.simulation.driver import simulate
 from hybridforce.studies.frontier import bounce_runs, bounced, frontier, stop_for
-from hybridforce.studies.sweep import SweepOptions, row_specs, sweep  # noqa: E402
+from hybridforce.studies.sweep import SweepOptions, row_specs, sweep
 from hybridforce.synthesis.certify import certified_distance
-from hybridforce.synthesis.design import design  # noqa: E402
+from hybridforce.synthesis.design import design
 
 T_MAX = 10.0
 REPO = Path(__file__).resolve().parents[1]

@@ -17,21 +17,21 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
-from layout_check import assert_clean_layout, layout_problems  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+from layout_check import assert_clean_layout, layout_problems
+from matplotlib.figure import Figure
 
-from hybridforce.config.load import load_config  # noqa: E402
-from hybridforce.config.model import default_config  # noqa: E402
-from hybridforce.output.plots import (  # noqa: E402
+from hybridforce.config.load import load_config
+from hybridforce.config.model import default_config
+from hybridforce.output.plots import (
     plot_basin,
     plot_frontiers,
     plot_noise,
     plot_phase_portraits,
     plot_simulation,
 )
-from hybridforce.simulation.driver import simulate  # noqa: E402
-from hybridforce.simulation.robot_loop import simulate_robot  # noqa: E402
-from hybridforce.synthesis.design import design  # noqa: E402
+from hybridforce.simulation.driver import simulate
+from hybridforce.simulation.robot_loop import simulate_robot
+from hybridforce.synthesis.design import design
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 

@@ -10,10 +10,10 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
-from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.figure import Figure
 
-from hybridforce.config.model import Config, ControllerSpec, Environment, Setpoint, default_config  # noqa: E402
-from hybridforce.output.plots import (  # noqa: E402
+from hybridforce.config.model import Config, ControllerSpec, Environment, Setpoint, default_config
+from hybridforce.output.plots import (
     level_set_ellipse,
     plot_noise,
     plot_phase_portraits,
@@ -21,8 +21,8 @@ from hybridforce.output.plots import (  # noqa: E402
     plot_sweep,
     save_figure,
 )
-from hybridforce.simulation.driver import simulate  # noqa: E402
-from hybridforce.synthesis.design import design  # noqa: E402
+from hybridforce.simulation.driver import simulate
+from hybridforce.synthesis.design import design
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -23,16 +23,16 @@ from typer.testing import CliRunner
 
 pytest.importorskip("matplotlib")
 
-from layout_check import assert_clean_layout  # noqa: E402  (tests/ is on the path)
-from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
+from layout_check import assert_clean_layout
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from hybridforce import design, load_config
-from hybridforce.cli.app import app  # noqa: E402
-from hybridforce.output import plots  # noqa: E402
-from hybridforce.studies import basin as bs  # noqa: E402
-from hybridforce.studies import noise as nz  # noqa: E402
-from hybridforce.synthesis import certify  # noqa: E402
-from hybridforce.synthesis.certify import certified_distance, k0_boundary, lyapunov_value  # noqa: E402
+from hybridforce.cli.app import app
+from hybridforce.output import plots
+from hybridforce.studies import basin as bs
+from hybridforce.studies import noise as nz
+from hybridforce.synthesis import certify
+from hybridforce.synthesis.certify import certified_distance, k0_boundary, lyapunov_value
 
 runner = CliRunner()
 SIGMAS = (0.0, 0.01, 0.5, 1.0, 2.0)

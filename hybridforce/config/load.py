@@ -319,7 +319,7 @@ class _BoundedLoader(yaml.SafeLoader):
         super().__init__(stream)
         self.composed = 0
 
-    def compose_node(self, parent, index):  # noqa: D102 (PyYAML's hook)
+    def compose_node(self, parent, index):
         self.composed += 1
         if self.composed > MAX_YAML_NODES:
             raise _NodeLimit(
@@ -327,7 +327,7 @@ class _BoundedLoader(yaml.SafeLoader):
             )
         return super().compose_node(parent, index)
 
-    def construct_object(self, node, deep=False):  # noqa: D102 (PyYAML's hook)
+    def construct_object(self, node, deep=False):
         try:
             return super().construct_object(node, deep=deep)
         except (ValueError, TypeError, OverflowError) as exc:

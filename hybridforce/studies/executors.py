@@ -315,7 +315,7 @@ class Dask(Executor):
         try:
             theirs = {"the scheduler": self.client.run_on_scheduler(code_identity)}
             theirs.update(self.client.run(code_identity))
-        except Exception as e:  # noqa: BLE001 - whatever the remote side raised
+        except Exception as e:
             self.close()
             raise ClusterError(
                 f"the Dask cluster at {self.address} cannot run this hybridforce "
@@ -388,13 +388,13 @@ class Dask(Executor):
         if client is not None:
             try:
                 client.close(timeout=5)
-            except Exception:  # noqa: BLE001 - closing a client whose scheduler is gone
+            except Exception:
                 pass
             self.client = None
         if cluster is not None:
             try:
                 cluster.close(timeout=10)
-            except Exception:  # noqa: BLE001
+            except Exception:
                 pass
 
 
