@@ -104,3 +104,39 @@ def test_the_page_renders_in_chromium_without_console_errors(page, tmp_path):
 
     dark = int((np.asarray(im) < 128).sum())
     assert dark > 0.002 * im.size[0] * im.size[1], "almost nothing drawn"
+
+
+@pytest.mark.skipif(
+    CHROMIUM is None, reason="Debian's chromium is not installed (.ci/run installs it)"
+)
+@pytest.mark.parametrize("width", [420, 1280])
+def test_nothing_overflows_the_page(page, width, tmp_path):
+    """At a phone's 420 px and a laptop's 1280 px, tables scroll in their own box: the page does not."""
+    path, _ = page
+    dom = subprocess.run(
+        [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
+         f"--user-data-dir={tmp_path / 'profile'}", f"--window-size={width},2000",
+         "--virtual-time-budget=5000", "--dump-dom", path.as_uri()],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert dom.returncode == 0, dom.stderr[-2000:]
+    m = re.search(r'data-overflow="(\w+)"', dom.stdout)
+    assert m, "the page's script did not run"
+    assert m.group(1) == "no", f"the page overflows {width} px"
+
+
+def test_the_report_is_the_cli(page):
+    """The Fig. 7 run is the run 'hforce simulate FILE' makes: the robot's sampled loop, same numbers."""
+    _, html = page
+    r = CliRunner().invoke(app, ["simulate", str(REPO / "configs/robot_foam.yaml"), "--json"])
+    sim = json.loads(r.stdout)
+    assert sim["method"] == "sampled"
+    assert "sampled loop at 500 Hz" in html
+    from hybridforce.output.formats import fmt
+
+    assert fmt(sim["impact_velocity"], 6) in html and fmt(sim["peak_force"], 6) in html
+    assert "outside the certified set" in html  # (-1, 0) is beyond d_cert = 0.9 mm: said so
+    # one check table (the verification's, which holds the design's checks)
+    assert html.count("<th>check</th>") == 1
+    assert "<meta name='viewport'" in html and "display:table-header-group" in html
+    assert '{"kind"' not in html  # the robot with units, not raw JSON

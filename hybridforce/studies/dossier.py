@@ -32,7 +32,13 @@ class Dossier:
         SHA-256 of the input file's bytes (``built-in defaults`` without one).
     design : Design
     run : SimulationResult
-        The Fig. 7 run.
+        The Fig. 7 run: the run ``hforce simulate FILE`` makes (the robot's
+        sampled loop when the file has one), from the same start.
+    run_method : str
+        ``exact`` or ``sampled``: the loop that ran.
+    run_notes : tuple of str
+        What ``hforce simulate`` says about that run (a start outside the
+        certified set, a box's nominal surface, a failing design).
     verify : VerifyReport
     basin, noise, sweep : list
         The studies asked for (empty when not).
@@ -50,6 +56,8 @@ class Dossier:
     basin: list = field(default_factory=list)
     noise: list = field(default_factory=list)
     sweep: list = field(default_factory=list)
+    run_method: str = "exact"
+    run_notes: tuple = ()
     noise_traces: tuple | None = None
     noise_sigmas: tuple = ()
     figures: dict = field(default_factory=dict)
@@ -97,8 +105,8 @@ def build(
     -------
     Dossier
     """
-    from hybridforce.simulation.driver import simulate
     from hybridforce.studies.basin import basins, default_grid
+    from hybridforce.studies.run import simulate_file
     from hybridforce.studies.verify import verify
     from hybridforce.synthesis.design import design
 
@@ -106,7 +114,8 @@ def build(
     cfg: Config = load_config(config)
     d = design(cfg)
     step("simulate")
-    run = simulate(d.loop_params(), x0, 0, t_max=10.0, f_c_max=d.f_c_max)
+    fig7 = simulate_file(cfg, x0, 0, t_max=10.0)  # what 'hforce simulate FILE' runs
+    run = fig7.result
     step("verify")
     rep = verify(cfg, impacts=51, starts=51, with_rate_min=True)
     basin_results: list = []
@@ -145,5 +154,6 @@ def build(
     return Dossier(
         source=cfg.source, digest=_digest(config), design=d, run=run, verify=rep,
         basin=basin_results, noise=noise_results, sweep=sweep_rows,
+        run_method=fig7.method, run_notes=fig7.notes,
         noise_traces=traces, noise_sigmas=tuple(s for s in sigmas if s > 0),
     )  # fmt: skip
