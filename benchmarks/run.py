@@ -385,8 +385,12 @@ def bench_calls(ref: float, quick: bool) -> dict:
         old = importlib.import_module(old_pkg.__name__ + ".simulate")
         lp = importlib.import_module(old_pkg.__name__ + ".model").LoopParams
 
+        known = {f.name for f in dataclasses.fields(lp)}  # CALLS_BEFORE has no k_v
+
         def convert(p):
-            return lp(**{f.name: getattr(p, f.name) for f in dataclasses.fields(p)})
+            return lp(
+                **{f.name: getattr(p, f.name) for f in dataclasses.fields(p) if f.name in known}
+            )
 
         versions["before"] = (old, convert)
 
