@@ -133,7 +133,9 @@ def run_header(r) -> str:
         contact += f", m = {num(p.mass * 1e3, 4)} kg"
     return (
         f"{law}, {contact}:  $k_c$ = {num(p.k_c, 4)} N/mm, $b_c$ = {num(p.b_c, 4)} N s/mm, $f_c^d$ = {num(p.f_c_d, 4)} N,  "
-        f"$k_f$ = {num(p.k_f, 4)}, $\\gamma_1$ = {num(p.gamma1)} N, $\\gamma_2$ = {num(p.gamma2)} N, $x_1^d$ = {num(p.x1_d)} mm"
+        f"$k_f$ = {num(p.k_f, 4)}"
+        + (f", $k_v$ = {num(p.k_v, 4)} N s/mm" if getattr(p, "k_v", 0.0) else "")
+        + f", $\\gamma_1$ = {num(p.gamma1)} N, $\\gamma_2$ = {num(p.gamma2)} N, $x_1^d$ = {num(p.x1_d)} mm"
     )
 
 
