@@ -23,7 +23,7 @@ from typing import NoReturn, get_origin
 import typer
 import typer.core
 
-from hybridforce.cli import basin, design, noise, report, simulate, sweep, verify
+from hybridforce.cli import basin, design, noise, report, simulate, sweep, tune, verify
 from hybridforce.errors import ClusterError, ConfigError, UsageError
 
 __all__ = ["COMMANDS", "EXIT_BROKEN_PIPE", "DeferredCoercion", "app", "main"]
@@ -184,6 +184,7 @@ COMMANDS = (
      "Monte Carlo study of measurement noise: what hysteresis buys.", None),
     ("verify", verify.verify_cmd,
      "Check any design: design checks plus simulation evidence (Remark 5.2).", None),
+    ("tune", tune.tune_cmd, "Choose the gains for a file's environment and robot (seeded search).", None),
     ("report", report.report_cmd,
      "One self-contained HTML design report for a reviewer.", None),
     ("basin", basin.basin_cmd,

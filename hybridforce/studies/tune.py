@@ -623,14 +623,28 @@ def tune(
             step("finalists", min(k, total), total)
             pts.append(replace(c, rate_min=rmin(c), rate_min_done=True))
         shown = pts
-    if not base_d.robot.ideal and base_d.certified is not None:
-        baseline = replace(baseline, rate_min=rate_min(base_d).rate, rate_min_done=True)
+    baseline = _finish_baseline(baseline, base_d, limits)
     if tuned is not None:
         best = tuned
     binding = None if tuned is not None else _binding(best, evaluated, limits, objective)
     return TuneResult(
         objective, baseline, tuned, best, limits, done, shown, binding, int(seed), budget
     )
+
+
+def _finish_baseline(c: Candidate, d: Design, limits: dict) -> Candidate:
+    """The baseline through rate_min (with a robot) and verify, when it gets that far."""
+    if not d.robot.ideal and d.certified is not None:
+        c = replace(c, rate_min=rate_min(d).rate, rate_min_done=True)
+    if c.stage == 4:
+        r, top = c.rate_min, limits["rate_max"]
+        if r is None or r > top:
+            return replace(c, detail=_rate_text(r))
+        c = replace(c, stage=5, failed=CONSTRAINTS[5])
+    if c.stage == 5:
+        ok = _verifies(d)
+        c = replace(c, stage=6 if ok else 5, failed=None if ok else CONSTRAINTS[5])
+    return c
 
 
 def _rate_text(r: float | None) -> str:

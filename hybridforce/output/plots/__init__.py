@@ -20,7 +20,8 @@ Modules, each importing only those above it:
 - :mod:`~hybridforce.output.plots.simulation`: :func:`plot_simulation` (Fig. 7) and
   :func:`plot_phase_portraits` (Fig. 8);
 - :mod:`~hybridforce.output.plots.studies`: :func:`plot_sweep`, :func:`plot_frontiers`,
-  :func:`plot_noise`, :func:`plot_basin`.
+  :func:`plot_noise`, :func:`plot_basin`;
+- :mod:`~hybridforce.output.plots.tune`: :func:`plot_tune` (``hforce tune --plot``).
 
 References
 ----------
@@ -37,6 +38,7 @@ from hybridforce.output.plots.phase import level_set_ellipse, position_level_arc
 from hybridforce.output.plots.simulation import plot_phase_portraits, plot_simulation
 from hybridforce.output.plots.studies import plot_basin, plot_frontiers, plot_noise, plot_sweep
 from hybridforce.output.plots.time import lyapunov_ratio
+from hybridforce.output.plots.tune import plot_tune
 
 __all__ = [
     "plot_simulation",
@@ -46,6 +48,7 @@ __all__ = [
     "plot_frontiers",
     "plot_noise",
     "plot_basin",
+    "plot_tune",
     "level_set_ellipse",
     "lyapunov_ratio",
     "save_figure",
