@@ -17,16 +17,6 @@ __all__ = ["Objective", "tune_cmd"]
 Objective = Enum("Objective", {k: k for k in ("distance", "impact", "settling")}, type=str)
 
 
-def _positive(flag: str):
-    def check(value: float | None) -> float | None:
-        if value is not None and not (value == value and 0 < value < float("inf")):
-            raise typer.BadParameter(f"expected a positive finite number, found {value:g}")
-        return value
-
-    check.__name__ = f"check_{flag}"
-    return check
-
-
 def tune_cmd(
     config: opt.Config = None,
     output: Path | None = opt.output(
@@ -43,7 +33,6 @@ def tune_cmd(
         "--settling-time",
         help="Longest force settling time (s, +-2 %), simulated from rest at the certified "
         "start.  [default: setpoint.settling_time of the file, else 1]",
-        callback=_positive("settling_time"),
         show_default=False,
         metavar="S",
     ),
@@ -52,7 +41,6 @@ def tune_cmd(
         "--damping-min",
         help="Least damping ratio zeta_F of the force loop.  [default: controller.damping_min "
         "of the file, else 0.5]",
-        callback=_positive("damping_min"),
         show_default=False,
         metavar="Z",
     ),
@@ -60,7 +48,6 @@ def tune_cmd(
     budget: int = typer.Option(
         800,
         "--budget",
-        callback=opt.whole(10, 100000),
         help="Designs the search evaluates (each about 3 ms, plus a simulation for those that "
         "pass the design's checks).",
     ),
@@ -87,6 +74,16 @@ def tune_cmd(
       hforce tune configs/very_stiff.yaml --objective impact --json
       hforce tune env.yaml --settling-time 0.5 --damping-min 0.7 --plot pareto.png
     """
+    if not 10 <= budget <= 100000:
+        raise fail(
+            f"hforce: error: --budget: expected a whole number in [10, 100000], found {budget}"
+        )
+    for flag, value, bounds in (
+        ("--settling-time", settling_time, (1e-3, 100.0)),
+        ("--damping-min", damping_min, (1e-3, 10.0)),
+    ):
+        if value is not None:
+            opt.in_range(value, bounds, flag)
     check_outputs(("-o", output), ("--plot", plot_file))
     if output is not None and config is not None and _same_file(output, config):
         raise fail(
@@ -104,8 +101,6 @@ def tune_cmd(
         settling_time = cfg.setpoint.settling_time or DEFAULT_SETTLING_TIME
     if damping_min is None:
         damping_min = cfg.controller.damping_min or DEFAULT_DAMPING_MIN
-    opt.in_range(settling_time, (1e-3, 100.0), "--settling-time", " s")
-    opt.in_range(damping_min, (1e-3, 10.0), "--damping-min")
     stages = StageProgress()
     try:
         r = tune(
