@@ -45,6 +45,7 @@ FAST = {
     "verify": ["--impacts", "2", "--starts", "2", "--t-max", "1"],
     "basin": ["--grid", "2", "--t-max", "1"],
     "noise": ["--runs", "1", "--sigma", "0", "--law", "hybrid", "--t-max", "0.01"],
+    "tune": ["--budget", "10"],
 }
 CONFIG_COMMANDS = list(FAST)
 ALL_COMMANDS = [*CONFIG_COMMANDS, "sweep"]
@@ -343,13 +344,18 @@ def bad_arguments(root: Path) -> dict[str, list[tuple[str, ...]]]:
         *_bad_outputs(root, ["--csv", "--plot"]),
     ]  # fmt: skip
     design = [*_bad_outputs(root, ["-o"])]
+    tune = [
+        *opts("--budget", ["3", "x", "1000000"]), *opts("--settling-time", ["-1", "nan", "x"]),
+        *opts("--damping-min", ["0", "x"]), *opts("--objective", ["speed", ""]),
+        *opts("--seed", ["-1", "x"]), *_bad_outputs(root, ["-o", "--plot"]),
+    ]  # fmt: skip
     configs = [
         ("",), (str(root / "a_directory"),), (str(root / "missing.yaml"),), ("/dev/zero",),
         (str(root / "bomb.yaml"),), ("--no-such-option",), ("a.yaml", "b.yaml"),
     ]  # fmt: skip
     table = {
         "simulate": simulate, "sweep": sweep, "noise": noise, "verify": verify, "basin": basin,
-        "design": design,
+        "design": design, "tune": tune,
     }  # fmt: skip
     for name in ALL_COMMANDS:
         table[name] = table[name] + configs
@@ -899,8 +905,9 @@ def _json_section(command: str) -> set[str]:
         ("noise", ["--runs", "2", "--t-max", "1", "--sigma", "1", "--law", "hybrid"], ["results"]),
         ("verify", ["--impacts", "2", "--starts", "2", "--t-max", "2"], []),
         ("basin", ["--grid", "3", "--t-max", "1", "--law", "both"], ["by_law"]),
+        ("tune", ["--budget", "10"], []),
     ],
-    ids=["design", "simulate", "sampled", "sweep", "noise", "verify", "basin"],
+    ids=["design", "simulate", "sampled", "sweep", "noise", "verify", "basin", "tune"],
 )
 def test_json_page_documents_every_json_key(
     command: str, args: list[str], nested: list[str]

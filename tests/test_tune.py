@@ -144,3 +144,16 @@ def test_help_has_an_example() -> None:
     r = run("tune", "--help")
     assert r.exit_code == 0
     assert "Examples:" in r.stdout and "hforce tune configs/" in r.stdout
+
+
+def test_json_page_documents_every_tune_key(tuned_foam) -> None:
+    import re
+
+    doc = json.loads(tuned_foam[0].stdout)
+    text = (Path(__file__).resolve().parents[1] / "docs" / "json.md").read_text(encoding="utf-8")
+    [section] = [p for p in text.split("\n## ")[1:] if p.startswith("`hforce tune --json`")]
+    words = {w for span in re.findall(r"`([^`]*)`", section) for w in re.findall(r"\w+", span)}
+    keys = list(doc) + list(doc["tune"]) + list(doc["tune"]["pareto"][0])
+    keys += list(doc["tune"]["constraints"]) + list(doc["tune"]["tuned"]["gains"])
+    keys += list(doc["tune"]["baseline"]["gains"])
+    assert not [k for k in keys if k not in words]

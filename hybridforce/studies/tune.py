@@ -376,7 +376,7 @@ def settling_run(d: Design, t_max: float) -> tuple[float | None, bool]:
     return res.metrics.settling_time, res.metrics.bounced
 
 
-def _evaluate(cfg, point, gains, limits, d: Design | None = None) -> Candidate:
+def _evaluate(cfg, point, gains, limits, d: Design | None = None, full: bool = False) -> Candidate:
     """Design, damping and the settling run of one candidate (rate_min and verify: later)."""
     settling, damping_min = limits["settling_time"], limits["damping_min"]
     if d is None:
@@ -390,7 +390,14 @@ def _evaluate(cfg, point, gains, limits, d: Design | None = None) -> Candidate:
         bad = [ch.name for ch in d.checks if not ch.passed] or ["no certified start"]
         return replace(c, detail=f"fails: {bad[0]}" + (f" (+{len(bad) - 1})" if bad[1:] else ""))
     if not zeta >= damping_min:
-        return replace(c, stage=1, failed=CONSTRAINTS[1], detail=f"zeta_F = {zeta:.3g}")
+        c = replace(c, stage=1, failed=CONSTRAINTS[1], detail=f"zeta_F = {zeta:.3g}")
+        if not full:
+            return c
+        try:  # the baseline: its settling is shown all the same
+            t, bounced = settling_run(d, settling + 1.5)
+        except (ArithmeticError, ValueError):
+            return c
+        return replace(c, settling_time=None if bounced else t, bounced=bounced)
     try:
         t, bounced = settling_run(d, settling + 1.5)
     except (ArithmeticError, ValueError) as e:
@@ -524,7 +531,7 @@ def tune(
 
     base_d = design(cfg)
     base_point = _robot_point(base_d)
-    baseline = _evaluate(cfg, base_point, _file_gains(base_d), limits, d=base_d)
+    baseline = _evaluate(cfg, base_point, _file_gains(base_d), limits, d=base_d, full=True)
 
     cache: dict[tuple, Candidate] = {}
     done = 0
