@@ -845,7 +845,8 @@ def test_an_empty_config_name_is_named_as_such_not_as_a_directory(command: str) 
     lines = assert_exit_2(run(command, ""), "empty string")
     assert not any("directory" in line for line in lines)
     if command != "verify":  # verify writes no file
-        lines = assert_exit_2(run(command, "-o" if command == "design" else "--csv", ""), "empty")
+        flag = "-o" if command in ("design", "tune") else "--csv"
+        lines = assert_exit_2(run(command, flag, ""), "empty")
         assert not any("directory" in line for line in lines)
 
 

@@ -157,3 +157,13 @@ def test_json_page_documents_every_tune_key(tuned_foam) -> None:
     keys += list(doc["tune"]["constraints"]) + list(doc["tune"]["tuned"]["gains"])
     keys += list(doc["tune"]["baseline"]["gains"])
     assert not [k for k in keys if k not in words]
+
+
+def test_plot_draws_the_front(tmp_path) -> None:
+    pytest.importorskip("matplotlib")
+    from hybridforce.output.plots import plot_tune
+
+    r = tune(load_config(None), budget=30, seed=2)
+    path = tmp_path / "front.png"
+    plot_tune(r, path=path)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
