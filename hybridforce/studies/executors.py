@@ -79,7 +79,8 @@ def chunk_ranges(
     """
     if n <= 0:
         return []
-    per = max(1, math.ceil(target / seconds_each)) if seconds_each > 0 else n
+    ratio = target / seconds_each if seconds_each > 0 else math.inf
+    per = max(1, math.ceil(ratio)) if math.isfinite(ratio) else n  # a cost of ~0: one chunk
     count = max(1, min(n, max_tasks, math.ceil(n / per)))
     base, extra = divmod(n, count)
     out, start = [], 0
