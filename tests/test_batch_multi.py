@@ -190,7 +190,7 @@ def test_a_search_that_found_its_first_bounce_runs_no_further_stage(monkeypatch)
         lanes.append(len(args[1]))
         return real(*args, **kw)
 
-    monkeypatch.setattr(batch, "run_batch", counting)
+    monkeypatch.setattr(analysis, "run_batch", counting)  # frontier imports it at the top
     search = _search(_design(200.0), "hybrid")
     pts = scan_points(search[2], 100.0)
     (f,) = frontiers([search])

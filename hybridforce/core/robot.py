@@ -25,6 +25,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+from hybridforce.core.contact import contact_model
+
 __all__ = ["FILTERS", "HC_ALPHA", "HC_N", "Robot", "SensorFilter", "contact_params"]
 
 #: Hunt-Crossley defaults: n = 3/2 and alpha = 0.2 s/m = 2e-4 s/mm (RigidBodyDynamics.jl).
@@ -284,7 +286,6 @@ class Robot:
         -------
         ContactModel
         """
-        from hybridforce.core.contact import contact_model
 
         return contact_model(self.contact, k_c, b_c, **dict(self.contact_params))
 

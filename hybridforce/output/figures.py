@@ -9,6 +9,8 @@ from __future__ import annotations
 import io
 from dataclasses import replace
 
+from hybridforce.output import plots
+
 __all__ = ["png", "with_figures"]
 
 
@@ -44,7 +46,6 @@ def with_figures(dossier):
     Dossier
         The same, with ``figures`` filled (section name -> PNG bytes).
     """
-    from hybridforce.output import plots
 
     d = dossier.design
     figures = {"run": png(plots.plot_simulation(dossier.run, design=d))}

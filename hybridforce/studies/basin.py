@@ -44,8 +44,10 @@ from hybridforce.core.laws import law_parameters, switching_law
 from hybridforce.simulation.batch import run_batch
 from hybridforce.simulation.driver import verdict
 from hybridforce.simulation.results import Termination
+from hybridforce.simulation.sampled_batch import run_sampled
 from hybridforce.studies.executors import chunk_ranges, using
 from hybridforce.studies.frontier import stop_for
+from hybridforce.studies.robotcheck import steady_force
 from hybridforce.synthesis.certify import (
     certified_distance,
     in_K0,
@@ -377,7 +379,6 @@ def _rows(jobs: list[_Job]) -> list:
 
 def _row_sampled(job: _Job) -> tuple[list[bool], list[int], list[bool], list[bool], list[bool]]:
     """One grid row on the robot's sampled loop, every start of the row advancing together."""
-    from hybridforce.simulation.sampled_batch import run_sampled
 
     p = job.params
     x0 = np.column_stack([np.asarray(job.x1, dtype=float), np.full(len(job.x1), job.x2)])
@@ -580,7 +581,6 @@ def basin(
             raise ValueError(
                 f"the sampled basin supports kelvin-voigt contact only, not {robot.contact!r}"
             )
-        from hybridforce.studies.robotcheck import steady_force
 
         x1_target = steady_force(design, robot) / design.k_c
     else:

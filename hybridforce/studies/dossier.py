@@ -16,6 +16,12 @@ from pathlib import Path
 from hybridforce.config.load import load_config
 from hybridforce.config.model import Config
 from hybridforce.config.sweep_file import load_sweep_config
+from hybridforce.studies import sweep as sw
+from hybridforce.studies.basin import basins, default_grid
+from hybridforce.studies.noise import noise_study, noise_traces
+from hybridforce.studies.run import simulate_file
+from hybridforce.studies.verify import verify
+from hybridforce.synthesis.design import design
 
 __all__ = ["Dossier", "build"]
 
@@ -105,10 +111,6 @@ def build(
     -------
     Dossier
     """
-    from hybridforce.studies.basin import basins, default_grid
-    from hybridforce.studies.run import simulate_file
-    from hybridforce.studies.verify import verify
-    from hybridforce.synthesis.design import design
 
     step = progress or (lambda stage: None)
     cfg: Config = load_config(config)
@@ -127,8 +129,6 @@ def build(
     traces = None
     sigmas = ()
     if noise_runs:
-        from hybridforce.studies.noise import noise_study, noise_traces
-
         step("noise")
         sigmas = (0.0, 0.5, 1.0)
         laws = ("hybrid", "threshold", "position-hysteresis")
@@ -139,8 +139,6 @@ def build(
         traces = noise_traces(p, sigmas, x0, 0, 10.0, 1000.0, 0.0, 0)
     sweep_rows: list = []
     if sweep_file is not None:
-        from hybridforce.studies import sweep as sw
-
         step("sweep")
         spec = load_sweep_config(sweep_file)
         opts = sw.SweepOptions(**spec.options())

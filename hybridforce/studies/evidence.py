@@ -38,6 +38,7 @@ from hybridforce.core.contact import KelvinVoigt, piece_flow
 from hybridforce.core.laws import switching_law
 from hybridforce.simulation.batch import run_batch
 from hybridforce.simulation.driver import simulate
+from hybridforce.simulation.engine import build_metrics
 from hybridforce.simulation.exact import ExactLoop
 from hybridforce.simulation.results import Termination
 from hybridforce.studies.executors import chunk_ranges, using
@@ -121,8 +122,6 @@ def _from_loop(run, metrics: tuple[str, ...]) -> _Run:
         values = {"peak_penetration": pen, "peak_force": peak}
         values["min_contact_force"] = low if math.isfinite(low) else None
         if not set(metrics) <= set(values):
-            from hybridforce.simulation.engine import build_metrics
-
             full = build_metrics(run, None)
             values = {k: getattr(full, k) for k in metrics}
     return _Run(

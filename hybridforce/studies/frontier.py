@@ -20,9 +20,11 @@ import numpy as np
 
 from hybridforce.core.closed_form import guard_critical
 from hybridforce.core.laws import switching_law
+from hybridforce.simulation.batch import run_batch
 from hybridforce.simulation.driver import simulate, verdict
 from hybridforce.simulation.engine import EventLoop, StopInside, as_contact_model
 from hybridforce.simulation.exact import ExactLoop
+from hybridforce.simulation.sampled_batch import run_sampled
 from hybridforce.synthesis.certify import free_flight_impact, safe_level
 
 __all__ = [
@@ -442,7 +444,6 @@ def frontiers(
     -------
     list of Frontier, in the order of ``searches``.
     """
-    from hybridforce.simulation.batch import run_batch
 
     searches = list(searches)
     out: list[Frontier] = [None] * len(searches)  # type: ignore[list-item]
@@ -595,7 +596,6 @@ def sampled_bounce_test(
     callable
         d (array, mm) -> bool array.
     """
-    from hybridforce.simulation.sampled_batch import run_sampled
 
     p = design.loop_params()
 

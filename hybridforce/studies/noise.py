@@ -16,6 +16,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from hybridforce.core.model import LoopParams
+from hybridforce.simulation.exact import run_exact
+from hybridforce.simulation.robot_loop import simulate_robot
 from hybridforce.simulation.sampled_batch import (
     SAMPLED_LAWS,
     SampledRuns,
@@ -305,11 +307,8 @@ def noise_traces(
     (list of SimulationResult, SimulationResult)
         The noisy traces and the noise-free run.
     """
-    from hybridforce.simulation.exact import run_exact
 
     if robot is not None:
-        from hybridforce.simulation.robot_loop import simulate_robot
-
         rb = robot.at_rate(rate)
         run = lambda s: simulate_robot(  # noqa: E731
             p, rb, x0, q0, law="hybrid", t_max=t_max, sigma=s, sigma_x=sigma_x if s else 0.0,

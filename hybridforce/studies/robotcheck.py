@@ -25,6 +25,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from hybridforce.core.robot import Robot
+from hybridforce.simulation.driver import simulate
 from hybridforce.simulation.robot_loop import run_robot
 from hybridforce.studies.executors import chunk_ranges, using
 from hybridforce.synthesis.certify import free_flight, impact, slowest_rate
@@ -180,8 +181,6 @@ def _run(d: Design, robot: Robot, law: str, case, quick: bool = False) -> RobotC
             r.bounced, r.bounces, r.jumps, r.final_force, r.peak_force, r.impact_velocity,
         )  # fmt: skip
     else:
-        from hybridforce.simulation.driver import simulate
-
         res = simulate(p, x0, 0, law=law, contact=robot.contact_model(d.k_c, d.b_c), t_max=t_max,
                        f_c_max=d.f_c_max)  # fmt: skip
         m, a = res.metrics, res.arc

@@ -18,6 +18,7 @@ import numpy as np
 
 from hybridforce import paper
 from hybridforce.config.model import Config, ControllerSpec, Environment, Setpoint
+from hybridforce.simulation.driver import simulate
 from hybridforce.studies.executors import chunk_ranges, using
 from hybridforce.studies.frontier import (
     bounce_runs,
@@ -501,7 +502,6 @@ def run_sweep_trajectories(
     dict
         {label: (SimulationResult, Design)}.
     """
-    from hybridforce.simulation.driver import simulate
 
     out = {}
     for spec in row_specs(list(k_cs), opts):

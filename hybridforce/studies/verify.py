@@ -59,6 +59,7 @@ from hybridforce.synthesis.design import CHECK_SWITCH, Check, Design, design
 
 __all__ = ["CHECK_IMPACT", "CHECK_K0", "CHECK_SWITCH", "VerifyReport", "verify"]
 from hybridforce.core.laws import switching_law
+from hybridforce.studies.robotcheck import rate_min, robot_evidence
 
 CONTROLLER_KEYS = ("k_p", "k_d", "k_f", "P_f", "x1_d", "gamma1", "gamma2")
 
@@ -202,16 +203,12 @@ def verify(
                 )
             )
     if why is None and not d.robot.ideal:
-        from hybridforce.studies.robotcheck import robot_evidence
-
         tick = (lambda i, n: progress("robot", i, n)) if progress else None
         c, ev = robot_evidence(d, law=law, n=robot_runs, progress=tick, executor=executor)
         checks += c
         evidence["robot"] = ev
     rmin = None
     if why is None and with_rate_min:
-        from hybridforce.studies.robotcheck import rate_min
-
         tick = (lambda i, n: progress("rate_min", i, n)) if progress else None
         rmin = rate_min(d, law=law, progress=tick)
     return VerifyReport(d, tuple(checks), evidence, law, rmin)

@@ -16,6 +16,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from hybridforce.core.laws import LAWS
+from hybridforce.io import write_bytes_atomic
 
 __all__ = [
     "ELLIPSE_COLOUR",
@@ -611,8 +612,6 @@ def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 110) ->
         Resolution.
     """
     import io
-
-    from hybridforce.io import write_bytes_atomic
 
     ext = os.path.splitext(os.fspath(path))[1].lstrip(".").lower() or "png"
     buf = io.BytesIO()

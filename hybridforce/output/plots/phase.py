@@ -35,6 +35,7 @@ from hybridforce.output.plots.layout import (
     q_mask,
     unused_gammas,
 )
+from hybridforce.synthesis.certify import position_level
 
 __all__ = [
     "design_geometry",
@@ -112,7 +113,6 @@ def position_level_arc(p, x2_star: float, n: int = 241) -> tuple[float, np.ndarr
     (float, ndarray) or None
         c_P (N mm) and the arc's points (mm, mm/s); None when no level is certified.
     """
-    from hybridforce.synthesis.certify import position_level
 
     c = position_level(p, x2_star)
     if c is None:

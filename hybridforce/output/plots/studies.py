@@ -33,6 +33,7 @@ from hybridforce.output.plots.simulation import (
     run_header,
     run_verdict,
 )
+from hybridforce.synthesis.certify import k0_boundary
 
 __all__ = ["plot_basin", "plot_frontiers", "plot_noise", "plot_sweep"]
 
@@ -452,7 +453,6 @@ def _edges(xs: np.ndarray, lo: float | None = None, hi: float | None = None) -> 
 
 def _k0_curve(design, x1_min: float) -> np.ndarray | None:
     """The exact boundary of K0 (closed along the surface), or None when it cannot be drawn."""
-    from hybridforce.synthesis.certify import k0_boundary
 
     x2s = getattr(design, "x2_star", math.nan)
     if not (math.isfinite(x2s) and x2s > 0):

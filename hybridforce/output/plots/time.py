@@ -12,6 +12,8 @@ import math
 import numpy as np
 from matplotlib.lines import Line2D
 
+from hybridforce.core.laws import switching_law
+from hybridforce.core.model import kappa_F, kappa_P
 from hybridforce.output.plots.layout import (
     ELLIPSE_COLOUR,
     GAMMA_STYLE,
@@ -23,6 +25,8 @@ from hybridforce.output.plots.layout import (
     right_labels,
     unused_gammas,
 )
+from hybridforce.simulation.engine import control_input
+from hybridforce.synthesis.certify import lyapunov_value
 
 __all__ = ["draw_time", "lyapunov_ratio", "switch_burst", "time_panels", "time_window"]
 
@@ -58,15 +62,11 @@ def _input_trace(r) -> np.ndarray:
     a = r.arc
     if a.dense_u is not None and len(a.dense_u) == len(a.dense_t):
         return np.asarray(a.dense_u, dtype=float)
-    from hybridforce.core.laws import switching_law
-    from hybridforce.simulation.engine import control_input
 
     p = r.params
     try:
         ctrl = switching_law(r.law, p).controllers()
     except (KeyError, ValueError):
-        from hybridforce.core.model import kappa_F, kappa_P
-
         ctrl = {0: kappa_P(p), 1: kappa_F(p)}
     x, q, f = a.dense_x, a.dense_q, a.dense_f_c
     return np.array(
@@ -357,7 +357,6 @@ def lyapunov_ratio(d, x: np.ndarray) -> np.ndarray:
     -------
     ndarray, shape (n,)
     """
-    from hybridforce.synthesis.certify import lyapunov_value
 
     x = np.asarray(x, dtype=float).reshape(-1, 2)
     return np.asarray(lyapunov_value(d.P_f, d.x1_F, x[:, 0], x[:, 1]), dtype=float) / d.r_max
