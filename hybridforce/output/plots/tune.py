@@ -64,7 +64,10 @@ def plot_tune(r, path=None) -> Figure:
     if top is not None:
         ax.axhline(top, color="0.6", lw=0.8, ls=":")
         ax.annotate("unbounded", (0.02, top), xycoords=("axes fraction", "data"), va="bottom")
-    ax.set_xlabel(_UNITS[second])
+    finite = [x for x in xs if math.isfinite(x)]
+    if second == "settling" and finite and min(finite) > 0.0:
+        ax.set_xscale("log")  # settling times of a tuned loop sit decades below the limit
+    ax.set_xlabel(_UNITS[second] + (" (log scale)" if ax.get_xscale() == "log" else ""))
     ax.set_ylabel(_UNITS[r.objective])
     ax.set_title(f"objective '{r.objective}' against {_UNITS[second]}")
     ax.grid(alpha=0.3)
