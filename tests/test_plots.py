@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -405,3 +406,34 @@ def test_gamma_labels_are_not_on_the_trajectory(worked):
             (pts[:, 0] > bb.x0) & (pts[:, 0] < bb.x1) & (pts[:, 1] > bb.y0) & (pts[:, 1] < bb.y1)
         )
         assert not inside.any(), t.get_text()
+
+
+def test_a_failing_design_is_drawn_as_not_certified():
+    """configs/paper_printed.yaml fails its checks: the figure says so, and its sets are 'not certified'."""
+    from hybridforce import design, load_config, simulate
+    from hybridforce.output import plots
+
+    repo = Path(__file__).resolve().parents[1]
+    d = design(load_config(repo / "configs" / "paper_printed.yaml"))
+    assert not d.ok
+    fig = plots.plot_simulation(simulate(d.loop_params(), (-1.0, 0.0)), design=d)
+    titles = [ax.get_title() for ax in fig.axes]
+    assert any("FAILS its checks" in t for t in titles)
+    texts = [
+        t.get_text() for ax in fig.axes for leg in [ax.get_legend()] if leg for t in leg.get_texts()
+    ]
+    texts += [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+    assert any("not certified" in t for t in texts)
+    ok = design(load_config(None))
+    fig = plots.plot_simulation(simulate(ok.loop_params(), (-1.0, 0.0)), design=ok)
+    assert not any("FAILS" in ax.get_title() for ax in fig.axes)
+
+
+def test_a_sampled_run_says_so_in_its_title():
+    from hybridforce import simulate_file
+    from hybridforce.output import plots
+
+    repo = Path(__file__).resolve().parents[1]
+    run = simulate_file(repo / "configs" / "robot_foam.yaml")
+    fig = plots.plot_simulation(run.result, design=run.design)
+    assert "sampled at 500 Hz" in fig._suptitle.get_text()

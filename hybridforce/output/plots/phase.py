@@ -530,16 +530,19 @@ def draw_design(
     lw : float
         Line width (pt) of the ellipse.
     """
+    failing = d is not None and not d.ok  # drawn, but as what the design does not certify
+    note = ": not certified" if failing else ""
     if "ellipse" in geom:
         e = geom["ellipse"]
-        c = colour or ELLIPSE_COLOUR
+        c = colour or ("0.45" if failing else ELLIPSE_COLOUR)
         if colour is None:
-            ax.fill(e[:, 0], e[:, 1], color=c, alpha=0.13, zorder=1, lw=0)
-        ax.plot(e[:, 0], e[:, 1], color=c, lw=lw, zorder=2, ls="-" if colour is None else ":")
+            ax.fill(e[:, 0], e[:, 1], color=c, alpha=0.08 if failing else 0.13, zorder=1, lw=0)
+        ls = (0, (5, 3)) if failing else "-" if colour is None else ":"
+        ax.plot(e[:, 0], e[:, 1], color=c, lw=lw, zorder=2, ls=ls)
         if leg is not None and colour is None:
             leg.add(
-                rf"level set $L_{{V_F}}(r_{{\max}})$, $r_{{\max}}$ = {num(d.r_max)}",
-                Patch(facecolor=(*_rgb(c), 0.13), edgecolor=c, lw=1.8),
+                rf"level set $L_{{V_F}}(r_{{\max}})$, $r_{{\max}}$ = {num(d.r_max)}" + note,
+                Patch(facecolor=(*_rgb(c), 0.13), edgecolor=c, lw=1.8, ls="--" if failing else "-"),
                 rank=23,
             )
     if "vp" in geom and colour is None:
@@ -550,7 +553,8 @@ def draw_design(
             m = "" if d is None or d.mass == 1.0 else "m "
             leg.add(
                 rf"level set $V_P \leq c_P$ = {num(c_P)} in $x_1 < 0$: inside $K_0$, impact $\leq x_2^*$"
-                "\n"
+                + note
+                + "\n"
                 rf"($V_P = {m}x_2^2/2 + k_p (x_1 - x_1^d)^2/2$, the free flight's energy)",
                 Patch(facecolor=(*_rgb(_VP_COLOUR), 0.09), edgecolor=_VP_COLOUR, lw=1.4, ls="--"),
                 rank=25,
@@ -571,7 +575,7 @@ def draw_design(
         ax.scatter([0.0], [xs], marker="_", s=260, color=X2STAR_COLOUR, lw=2.5, zorder=5)
         if leg is not None:
             leg.add(
-                rf"impact velocities $0 \leq x_2 \leq x_2^*$ = {num(xs)} mm/s on $x_1 = 0$",
+                rf"impact velocities $0 \leq x_2 \leq x_2^*$ = {num(xs)} mm/s on $x_1 = 0$" + note,
                 Line2D([], [], color=X2STAR_COLOUR, lw=4.0, alpha=0.7),
                 rank=24,
             )
@@ -738,7 +742,11 @@ def fig7_phase(
         )
 
     fill_phase(ax, axz, plan, draw)
-    ax.set_title("phase plane", fontsize=11)
+    if design is not None and not design.ok:
+        ax.set_title("phase plane: the design FAILS its checks, nothing drawn is certified",
+                     fontsize=11, color="#b3261e")  # fmt: skip
+    else:
+        ax.set_title("phase plane", fontsize=11)
     if noise_free is not None:
         leg.add(
             "noise-free run (dashed)", Line2D([], [], color="0.2", ls=(0, (5, 2.5)), lw=2.0), rank=3

@@ -311,6 +311,8 @@ def plot_simulation(
         verdict = _many_verdict(runs)
     else:
         verdict = run_verdict(runs[0], design)
+        if runs[0].method == "sampled":  # say how it was sampled (the message before the "; ")
+            verdict += f"; {runs[0].message.split(';')[0]}"
     fig.suptitle(f"{head}\n{verdict}", fontsize=11.5, y=1.0 - 0.12 / height)
     if path is not None:
         save_figure(fig, path)
