@@ -380,3 +380,25 @@ def test_basin_plot_draws_L_VF_as_its_ellipse():
 def test_basin_figure_layout_is_clean(q0, n_contact, laws):
     fig = plots.plot_basin(basin_runs(q0, n_contact)[:laws], design=worked())
     assert_clean_layout(fig)
+
+
+def test_fig8_follows_the_sweep_and_draws_the_fixed_controller():
+    """Fig. 8's stiffnesses come from the sweep's range; --design runs the fixed controller there."""
+    from hybridforce.studies import sweep as sw
+
+    rows_k = [1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0]
+
+    class _R:
+        def __init__(self, k):
+            self.k_c = k
+
+    picks = sw.fig8_stiffnesses([_R(k) for k in rows_k])
+    assert picks[0] == 1.0 and picks[-1] == 1000.0 and len(picks) == 4
+    assert sw.fig8_stiffnesses([]) == list(sw.FIG8_K_C)
+    assert sw.fig8_stiffnesses([_R(7.0), _R(70.0)]) == [7.0, 70.0]
+    fixed = (2.0, 0.5, 2.0, 0.1, 0.05, 0.2)
+    opts = sw.SweepOptions(fixed=fixed, t_max=2.0)
+    traj = sw.run_sweep_trajectories([_R(20.0), _R(200.0)], opts=opts)
+    for _label, (r, d) in traj.items():
+        assert (d.k_p, d.k_d, d.k_f, d.x1_d, d.gamma1, d.gamma2) == fixed
+        assert r.params.gamma2 == 0.2

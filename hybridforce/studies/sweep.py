@@ -34,6 +34,7 @@ from hybridforce.synthesis.design import design
 __all__ = [
     "DEVIATION_MARK",
     "FIG8_K_C",
+    "fig8_stiffnesses",
     "LAWS",
     "Row",
     "RowSpec",
@@ -475,47 +476,80 @@ def sweep(
 FIG8_K_C = (5.0, 10.0, 25.0, 50.0)
 
 
-def run_sweep_trajectories(
-    rows: Sequence[Row] = (), x0: tuple[float, float] | None = None, opts: SweepOptions = SweepOptions(),
-    k_cs: Sequence[float] = FIG8_K_C,
-):  # fmt: skip
-    """Fig. 8: one H_cl trajectory per stiffness, from a start its design certifies.
-
-    By default the paper's stiffnesses k_c = 5, 10, 25, 50 (the rows are not
-    needed: each gets its Section V design with k_f = omega^2 / k_c, as the
-    sweep's rows do). The start is (-0.9 d_cert, 0), inside K0, unless
-    ``x0`` is given. Returns {label: (result, design)}.
+def fig8_stiffnesses(rows: Sequence[Row]) -> list[float]:
+    """The stiffnesses Fig. 8 draws for a sweep: up to four, spread over the sweep's own range.
 
     Parameters
     ----------
     rows : sequence of Row
-        Unused; kept for callers that pass the sweep's rows.
+        The sweep's rows (in the order run).
+
+    Returns
+    -------
+    list of float
+        Every row's k_c when there are at most four; else the first, the last
+        and the two rows nearest the geometric thirds between them. Without
+        rows, the paper's 5, 10, 25, 50 N/mm.
+    """
+    k = sorted({r.k_c for r in rows})
+    if not k:
+        return list(FIG8_K_C)
+    if len(k) <= 4:
+        return k
+    lo, hi = math.log(k[0]), math.log(k[-1])
+    picks = []
+    for f in (0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0):
+        target = lo + f * (hi - lo)
+        best = min(k, key=lambda v: abs(math.log(v) - target))
+        if best not in picks:
+            picks.append(best)
+    return picks
+
+
+def run_sweep_trajectories(
+    rows: Sequence[Row] = (), x0: tuple[float, float] | None = None, opts: SweepOptions = SweepOptions(),
+    k_cs: Sequence[float] | None = None,
+):  # fmt: skip
+    """Fig. 8: one H_cl trajectory per stiffness, from a start its design certifies.
+
+    The stiffnesses are :func:`fig8_stiffnesses` of the rows (the paper's
+    5, 10, 25, 50 N/mm without rows). Each gets its Section V design with
+    k_f = omega^2 / k_c, as the sweep's rows do; with ``opts.fixed`` (``sweep
+    --design``) every stiffness runs that one fixed controller instead. The
+    start is (-0.9 d_cert, 0), inside K0, unless ``x0`` is given (or the
+    design certifies no start: then (-1, 0)).
+
+    Parameters
+    ----------
+    rows : sequence of Row
+        The sweep's rows; they choose the stiffnesses drawn.
     x0 : (float, float), optional
         One start for every run instead of the certified ones.
     opts : SweepOptions
-        b_c, f_c_d, gains, contact and run length.
-    k_cs : sequence of float
-        The stiffnesses drawn.
+        b_c, f_c_d, gains, the fixed controller, contact and run length.
+    k_cs : sequence of float, optional
+        The stiffnesses drawn, instead of the rows' choice.
 
     Returns
     -------
     dict
         {label: (SimulationResult, Design)}.
     """
-
+    k_cs = list(k_cs) if k_cs is not None else fig8_stiffnesses(rows)
     out = {}
-    for spec in row_specs(list(k_cs), opts):
-        cfg = Config(
-            Environment(spec.k_c, opts.b_c),
-            Setpoint(opts.f_c_d),
-            ControllerSpec(k_p=opts.k_p, k_d=opts.k_d, k_f=spec.k_f),
-        )
-        d = design(cfg)
+    for spec in row_specs(k_cs, opts):
+        if opts.fixed is not None:
+            k_p, k_d, k_f, x1_d, g1, g2 = opts.fixed
+            controller = ControllerSpec(k_p=k_p, k_d=k_d, k_f=k_f, x1_d=x1_d, gamma1=g1, gamma2=g2)
+        else:
+            controller = ControllerSpec(k_p=opts.k_p, k_d=opts.k_d, k_f=spec.k_f)
+        d = design(Config(Environment(spec.k_c, opts.b_c), Setpoint(opts.f_c_d), controller))
         start = x0
         if start is None:
             dc = certified_distance(d.loop_params(), d.x2_star).distance if d.ok else 1.0
             start = (-0.9 * (dc if math.isfinite(dc) else 1.0), 0.0)
-        out[f"k_c = {spec.k_c:g} N/mm, from x1 = {start[0]:.3g} mm"] = (
+        tag = "" if d.ok else ", design fails"
+        out[f"k_c = {spec.k_c:g} N/mm, from x1 = {start[0]:.3g} mm{tag}"] = (
             simulate(d.loop_params(), start, 0, contact=opts.contact, t_max=opts.t_max),
             d,
         )

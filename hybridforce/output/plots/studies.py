@@ -67,7 +67,17 @@ def plot_sweep(
     designs = {k: v[1] for k, v in trajectories.items() if v[1] is not None}
     if title is None:
         n = len(results)
-        title = rf"Fig. 8: $\mathcal{{H}}_{{cl}}$ for {n} {'stiffness' if n == 1 else 'stiffnesses'}, each from a start its design certifies"
+        ks = sorted(r.k_c for r in rows)
+        span = f"k_c {num(ks[0])} to {num(ks[-1])} N/mm" if ks else "k_c"
+        if rows and all(getattr(r, "fixed", None) for r in rows):
+            what = "one fixed controller (sweep --design)"
+        else:
+            what = "each stiffness's own design"
+        title = (
+            rf"sweep of {span} ({len(rows)} rows): $\mathcal{{H}}_{{cl}}$ at {n} "
+            f"{'stiffness' if n == 1 else 'stiffnesses'} with {what}, from a start it certifies "
+            "(-0.9 mm where it certifies none)"
+        )
     top = plot_phase_portraits(results, designs, title=title)
     bottom = plot_frontiers(rows)
     if path is not None:
@@ -115,6 +125,17 @@ def plot_frontiers(rows) -> Figure:
     for label, vals, c, ls, m in series:
         v = np.abs(np.array(vals, dtype=float))
         ax.plot(kc, v, color=c, ls=ls, marker=m, label=label)
+    fixed = [r for r in rows if getattr(r, "fixed", None)]
+    if fixed:  # sweep --design: the one fixed controller on every surface
+        fk = np.array([r.k_c for r in fixed])
+        cert = [
+            np.nan if r.fixed["hcl_certified"] is None else abs(r.fixed["hcl_certified"])
+            for r in fixed
+        ]
+        ax.plot(fk, cert, color="C1", ls="-", marker="D", lw=2.2,
+                label="fixed controller (--design): certified")  # fmt: skip
+        ax.plot(fk, [abs(r.fixed["hcl_simulated"]) for r in fixed], color="C1", ls=":",
+                marker="d", lw=2.2, label="fixed controller (--design): simulated")  # fmt: skip
     none = [r.k_c for r in rows if r.hcl_first_bounce is None]
     if none:
         ax.plot(
@@ -168,7 +189,7 @@ def plot_frontiers(rows) -> Figure:
     ax.set_xlabel(r"contact stiffness $k_c$ (N/mm)")
     ax.set_ylabel(r"farthest no-bounce start $|x_1^0|$ (mm)")
     ax.set_title(
-        "Table I, last columns: no-bounce frontiers against stiffness (starts from rest, q0 = 0)"
+        "no-bounce frontiers against stiffness (Table I's last columns; starts from rest, q0 = 0)"
     )
     ax.grid(True, which="both", alpha=0.3)
     # beside the axes: inside, it would hide the markers of the paper's columns
