@@ -265,6 +265,17 @@ def _noise_verdict(traces, sigmas, design) -> str:
     return "; ".join(parts)
 
 
+def _swept_noise(results) -> str:
+    """The noise a study varies: ``sigma`` (force, N) or ``sigma_x`` (position, mm)."""
+    sig = {float(r.sigma) for r in results}
+    sig_x = {float(getattr(r, "sigma_x", 0.0)) for r in results}
+    if len(sig) > 1:
+        return "sigma"
+    if len(sig_x) > 1 or (sig == {0.0} and sig_x - {0.0}):
+        return "sigma_x"
+    return "sigma"
+
+
 def plot_noise(
     results, traces, clean, design=None, path=None, title: str | None = None, sigmas=None
 ) -> Figure:
@@ -345,9 +356,10 @@ def plot_noise(
     law_colours = {name: cls.colour for name, cls in LAWS.items()}
     law_handles = []
     fast_drawn = False
+    swept = _swept_noise(results)  # "sigma" (N) or "sigma_x" (mm): the quantity the study varies
     for law in dict.fromkeys(r.law for r in results):
-        cells = sorted((r for r in results if r.law == law), key=lambda r: r.sigma)
-        xs = [float(r.sigma) for r in cells]  # sigma on a real axis, in N
+        cells = sorted((r for r in results if r.law == law), key=lambda r: getattr(r, swept))
+        xs = [float(getattr(r, swept)) for r in cells]  # on a real axis
         c = law_colours.get(law, None)
         name = LAW_NAMES.get(law, law)
         axb.plot(xs, [100.0 * r.bounce_rate for r in cells], marker="o", color=c, lw=1.8)
@@ -428,7 +440,9 @@ def plot_noise(
     axf.legend(handles=style, fontsize=8.5, loc="best", framealpha=0.9)
     axs.set_yscale("log")
     axs.set_ylabel("switches of $q$ per run")
-    axs.set_xlabel(r"force-noise sd $\sigma$ (N)")
+    axs.set_xlabel(
+        r"force-noise sd $\sigma$ (N)" if swept == "sigma" else r"position-noise sd $\sigma_x$ (mm)"
+    )
     axs.legend(
         handles=[
             Line2D([], [], color="0.3", marker="o", lw=1.8, label="mean"),
@@ -439,8 +453,9 @@ def plot_noise(
         framealpha=0.9,
     )
     if results:
-        lo, hi = min(r.sigma for r in results), max(r.sigma for r in results)
-        pad = 0.05 * (hi - lo) if hi > lo else 0.5
+        vals = [float(getattr(r, swept)) for r in results]
+        lo, hi = min(vals), max(vals)
+        pad = 0.05 * (hi - lo) if hi > lo else (0.5 * abs(hi) if hi else 0.5)
         axb.set_xlim(lo - pad, hi + pad)
     for a in (axb, axf):
         a.tick_params(labelbottom=False)
