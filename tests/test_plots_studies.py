@@ -402,3 +402,16 @@ def test_fig8_follows_the_sweep_and_draws_the_fixed_controller():
     for _label, (r, d) in traj.items():
         assert (d.k_p, d.k_d, d.k_f, d.x1_d, d.gamma1, d.gamma2) == fixed
         assert r.params.gamma2 == 0.2
+
+
+def test_a_basin_on_a_robot_file_says_it_ran_the_sampled_loop():
+    from pathlib import Path
+
+    from hybridforce import design, load_config
+    from hybridforce.studies.basin import basin, default_grid
+
+    d = design(load_config(Path(__file__).resolve().parents[1] / "configs" / "robot_foam.yaml"))
+    r = basin(d, default_grid(d, 0, 4, 4), "hybrid", 0, t_max=2.0, robot=d.robot)
+    assert r.method == "sampled at 500 Hz"
+    fig = plots.plot_basin([r], design=d)
+    assert any("sampled at 500 Hz" in ax.get_title(loc="left") for ax in fig.axes)

@@ -422,6 +422,8 @@ class BasinResult:
     reference_mask: np.ndarray
     t_max: float
     tol: float
+    #: How the starts ran: "exact" (the continuous loop) or "sampled at R Hz" (the robot's loop).
+    method: str = "exact"
 
     @property
     def no_bounce_fraction(self) -> float:
@@ -617,6 +619,7 @@ def basin(
     return BasinResult(
         law=law, q0=q0, grid=grid, x1=xs, x2=ys, bounced=arr(0, bool), jumps=arr(1, int), converged=arr(2, bool),
         certified=arr(3, bool), certificate=certificate, reference=reference, reference_mask=arr(4, bool), t_max=t_max, tol=tol,
+        method="exact" if robot is None or robot.rate is None else f"sampled at {robot.rate:g} Hz",
     )  # fmt: skip
 
 

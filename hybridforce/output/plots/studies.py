@@ -628,8 +628,11 @@ def plot_basin(results: Sequence, design=None, path=None, title: str | None = No
             ax.set_xlabel("$x_1^0$ (mm)")
         ax.set_ylabel("$x_2^0$ (mm/s)")
         law = LAW_NAMES.get(r.law, r.law)
+        how = getattr(r, "method", "exact")
         head = (
-            f"{law}, $q_0 = {r.q0}$\nno bounce {100 * r.no_bounce_fraction:.1f} %, "
+            f"{law}, $q_0 = {r.q0}$"
+            + ("" if how == "exact" else f", the robot's loop {how}")
+            + f"\nno bounce {100 * r.no_bounce_fraction:.1f} %, "
             f"certified {100 * r.certified_fraction:.1f} %"
             + (f", {r.certified_bounced} certified bounced" if r.certified_bounced else "")
         )
