@@ -177,3 +177,25 @@ def test_rounding_noise_rule_is_relative_to_the_check_scale() -> None:
     worst = {"k_c": 5.0, "b_c": 0.3, "value": 8.5e-18}
     assert report._worst_value(RobustCheck("c", True, "grid:25", worst, scale=1.0)) == 0.0
     assert "scale" not in RobustCheck("c", True, "grid:25", worst, scale=1.0).to_dict()
+
+
+def test_a_noise_tables_continuations_repeat_law_and_sigma():
+    """At 80 columns the noise table splits; every part keeps the columns that identify a row."""
+    import io
+
+    from rich.console import Console
+
+    from hybridforce import design, load_config
+    from hybridforce.output import tables
+    from hybridforce.studies.noise import noise_study
+
+    d = design(load_config(None))
+    res = noise_study(d.loop_params(), (0.0, 1.0), ("hybrid", "disc"), runs=2, t_max=0.5)
+    buf = io.StringIO()
+    Console(file=buf, width=80, no_color=True, highlight=False).print(
+        tables.noise_table(res, "noise", plain=True)
+    )
+    parts = buf.getvalue().split("(continued)")
+    assert len(parts) >= 2
+    for part in parts:
+        assert "law" in part and "sigma" in part

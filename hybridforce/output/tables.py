@@ -550,7 +550,7 @@ def noise_table(res, title: str, plain: bool = False) -> FitTable:
     if any(r.diverged_rate > 0 for r in res):  # the loop blew up: say how often
         cols.append("diverged")
         rows = [(*row, r.diverged_rate) for row, r in zip(rows, res)]
-    return table(title, cols, rows, plain=plain)
+    return table(title, cols, rows, plain=plain, keys=2)  # a continuation repeats law and sigma
 
 
 def verify_tables(rep, plain: bool = False) -> list[FitTable]:

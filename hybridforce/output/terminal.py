@@ -43,7 +43,8 @@ class FitTable:
 
     Columns whose cells are all short never wrap; longer (text) columns wrap only at
     spaces. When the columns cannot all fit at those widths, the table is split into
-    several tables, each repeating the first column. ``notes`` are printed below the
+    several tables, each repeating the first ``keys`` columns (the ones that identify
+    a row: 1 by default; the noise table repeats law and sigma). ``notes`` are printed below the
     table as a numbered list.
 
     The table holds plain strings (rich objects are made only when rich renders it),
@@ -51,8 +52,9 @@ class FitTable:
     rich would, where it can be sure of that.
     """
 
-    def __init__(self, title, columns, rows, plain=False, header=True, notes=(), nowrap=()):
+    def __init__(self, title, columns, rows, plain=False, header=True, notes=(), nowrap=(), keys=1):
         self.title = title
+        self.keys = max(1, min(int(keys), len(columns) - 1)) if len(columns) > 1 else 1
         self.nowrap = set(nowrap)
         self.columns = list(columns)
         self.rows = [[_cell(v) for v in r] for r in rows]
@@ -87,13 +89,14 @@ class FitTable:
         cost = lambda i, key=1: w[i][key] + 3  # noqa: E731  (padding 2, separator 1)
         n = len(self.columns)
         groups: list[list[int]] = []
-        cur = [0]
-        used = 1 + cost(0)
-        for i in range(1, n):
-            if used + cost(i) > max_width and len(cur) > 1:
+        head = list(range(self.keys))
+        cur = list(head)
+        used = 1 + sum(cost(i) for i in head)
+        for i in range(self.keys, n):
+            if used + cost(i) > max_width and len(cur) > len(head):
                 groups.append(cur)
-                cur = [0]
-                used = 1 + cost(0)
+                cur = list(head)
+                used = 1 + sum(cost(j) for j in head)
             cur.append(i)
             used += cost(i)
         groups.append(cur)
@@ -235,6 +238,7 @@ def table(
     header: bool = True,
     notes: Sequence[str] = (),
     nowrap: Iterable[int] = (),
+    keys: int = 1,
 ) -> FitTable:
     """A table that fits the console; ``plain`` for output that is not a terminal (ASCII).
 
@@ -257,13 +261,15 @@ def table(
         Printed below the table as a numbered list (empty ones dropped).
     nowrap : iterable of int
         Indices of columns that never wrap.
+    keys : int
+        Leading columns that identify a row, repeated in every part of a split table.
 
     Returns
     -------
     FitTable
         The table, rendered when printed.
     """
-    return FitTable(title, columns, rows, plain, header, notes, nowrap)
+    return FitTable(title, columns, rows, plain, header, notes, nowrap, keys)
 
 
 def verdict_cell(ok: bool | None, plain: bool) -> Any:
