@@ -694,3 +694,29 @@ def test_certified_start_does_not_bounce_at_high_rates(rate, fraction):
     assert run.termination == "t_max"
     assert run.settling_time is not None
     assert abs(run.final_force - p.f_c_d) <= 0.02 * p.f_c_d
+
+
+@pytest.mark.parametrize("rate_file", [{"rate": 1000.0}, {"rate": 500.0, "delay_samples": 1}])
+def test_a_run_that_needs_no_samples_keeps_none(rate_file):
+    """simulate's JSON needs no samples: the sampled run's memory does not grow with t_max."""
+    import tracemalloc
+
+    from hybridforce import simulate_file
+    from hybridforce.config import config_from_mapping
+
+    cfg = config_from_mapping(
+        {
+            "environment": {"k_c": 10.0, "b_c": 0.3},
+            "setpoint": {"f_c_d": 5.0},
+            "controller": rate_file,
+        }
+    )
+    peaks = []
+    for t_max in (100.0, 10000.0):
+        tracemalloc.start()
+        run = simulate_file(cfg, t_max=t_max, dense=False)
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+        assert run.method == "sampled" and len(run.result.arc.dense_t) < 10  # the crossings only
+        assert run.result.arc.t[-1] == pytest.approx(t_max)
+    assert peaks[1] < 2.0 * peaks[0] + 1e6, peaks

@@ -33,6 +33,7 @@ Units are the paper's: mm, s, N; mass in N s^2/mm.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -112,6 +113,8 @@ class RobotRun:
     u: np.ndarray
     events: tuple[Event, ...]
     skipped: int = 0
+    #: The time the run ended (s): t_max, or the sample where it stopped early.
+    t_end: float = 0.0
 
     @property
     def bounced(self) -> bool:
@@ -203,7 +206,10 @@ def run_robot(
     pen = max(0.0, x1) if side else 0.0
     low = f0 if contact else math.inf
     last_out = 0.0  # time of the last sample outside the band
-    sent: list[float] = []
+    # the commands sent, the last d_whole + 3 only (a run's memory must not grow with t_max);
+    # the first one is kept apart: it acts until the first command's delay has passed
+    sent: deque[float] = deque(maxlen=d_whole + 3)
+    first_u: list[float] = []
     events: list[Event] = []
     tape = Tape()
     termination = Termination.T_MAX
@@ -273,6 +279,8 @@ def run_robot(
                     tape.add_block(
                         tj[keep], Z[0, :J][keep], Z[1, :J][keep], q, fj[keep], fmj[keep], uj[keep]
                     )
+                if not first_u:
+                    first_u.append(float(uj[0]))
                 sent.extend(uj.tolist())
                 block_restore(Z[:, J], sensor, blk)
                 x1, x2 = float(Z[0, J]), float(Z[1, J])
@@ -325,9 +333,12 @@ def run_robot(
         # the command sent at sample i acts from t_i + delay: in [t_k, t_k + d_frac) the
         # one of sample k - d_whole - 1, then that of k - d_whole (the first before any)
         sent.append(u)
-        u_now = sent[max(0, k - d_whole)]
+        if not first_u:
+            first_u.append(u)
+        u_now = sent[-(d_whole + 1)] if k >= d_whole else first_u[0]
         if d_frac > 0.0:
-            parts = ((d_frac, sent[max(0, k - d_whole - 1)]), (h - d_frac, u_now))
+            u_before = sent[-(d_whole + 2)] if k >= d_whole + 1 else first_u[0]
+            parts = ((d_frac, u_before), (h - d_frac, u_now))
         else:
             parts = ((h, u_now),)
         t_in = t
@@ -363,7 +374,7 @@ def run_robot(
         min_contact_force=low if math.isfinite(low) else None, settling_time=settle,
         final_x=(x1, x2), final_q=q, final_force=final_force, termination=termination,
         t=rt, x=rx, q=rq, f_true=rft, f_meas=rfm, u=ru,
-        events=tuple(events), skipped=skipped,
+        events=tuple(events), skipped=skipped, t_end=min(max(k, 0), n) * h,
     )  # fmt: skip
 
 
@@ -402,7 +413,9 @@ def simulate_robot(
     o = run_options(options, changes)
     law, t_max, j_max, f_c_max = o.law, o.t_max, o.j_max, o.f_c_max
     sigma, sigma_x, seed = o.sigma, o.sigma_x, o.seed
-    r = run_robot(params, robot, x0, q0, o._replace(record=True, record_from=0.0))
+    # the samples are the dense output: kept only when asked for (o.record), so a run whose
+    # output needs none (a verdict, the JSON) does not grow with t_max
+    r = run_robot(params, robot, x0, q0, o._replace(record_from=0.0))
     # dense output: the samples, and the exact crossings between them
     t, X, Q, F = r.t, r.x, r.q, r.f_true
     cross = [e for e in r.events if e.kind != "jump"]
@@ -429,7 +442,7 @@ def simulate_robot(
     pts = [(0.0, 0, (float(x0[0]), float(x0[1])), int(q0))]
     for e in jumps:
         pts += [(e.t, e.j - 1, e.x, 1 - e.q), (e.t, e.j, e.x, e.q)]
-    end_t = float(r.t[-1]) if len(r.t) else 0.0
+    end_t = float(r.t[-1]) if len(r.t) else r.t_end
     pts.append((end_t, r.jumps, r.final_x, r.final_q))
     arc = HybridArc(
         t=np.array([a[0] for a in pts]), j=np.array([a[1] for a in pts]),

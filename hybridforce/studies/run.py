@@ -130,7 +130,8 @@ def simulate_file(
     seed : int
         Noise seed.
     dense : bool
-        Keep the continuous run's dense samples (for a CSV or a figure).
+        Keep the dense samples (for a CSV or a figure); without them a sampled run
+        keeps no samples, so its memory does not grow with t_max.
 
     Returns
     -------
@@ -183,7 +184,7 @@ def simulate_file(
         rate_used = rate if rate is not None else (robot.rate or 1000.0)
         r = simulate_robot(
             p, robot.at_rate(rate_used), start, q0, law=law, t_max=t_max, j_max=j_max,
-            f_c_max=d.f_c_max, sigma=sigma or 0.0, sigma_x=sigma_x, seed=seed,
+            f_c_max=d.f_c_max, sigma=sigma or 0.0, sigma_x=sigma_x, seed=seed, record=dense,
         )  # fmt: skip
     ran = "sampled" if sampled else cont
     return FileRun(d, r, clean if sampled else None, ran, outside, tuple(notes))
