@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import pytest
+import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
@@ -212,3 +214,28 @@ def test_random_boxes_hold_at_random_surfaces_inside(k_lo, k_ratio, b_lo, b_rati
     for x0 in [(0.0, d.x2_star), (-d.certified.distance, 0.0)]:  # an impact at x2*, a K0 start
         m = simulate(d.loop_params(), x0, t_max=20.0, dense=False).metrics
         assert not m.bounced and m.final_q == 1
+
+
+def test_a_box_design_is_first_class(tmp_path):
+    """design BOX -o FILE writes the box's one controller; simulate and basin on the box or on FILE run it."""
+    from typer.testing import CliRunner
+
+    from hybridforce.cli.app import app
+
+    box = Path(__file__).parent / "data" / "box.yaml"
+    out = tmp_path / "box_design.yaml"
+    runner = CliRunner()
+    r = runner.invoke(app, ["design", str(box), "-o", str(out), "--json"])
+    assert r.exit_code == 0, r.output
+    robust = json.loads(r.stdout)["robust"]["controller"]
+    written = yaml.safe_load(out.read_text())
+    assert written["environment"]["k_c"] == [5.0, 50.0]
+    for key, value in robust.items():
+        assert written["controller"][key] == pytest.approx(value, rel=1e-12)
+    for path in (box, out):
+        sim = runner.invoke(app, ["simulate", str(path), "--json", "--t-max", "2"])
+        ctl = json.loads(sim.stdout)["controller"]
+        assert ctl["gamma1"] == pytest.approx(robust["gamma1"], rel=1e-12), path
+        assert "box's robust controller" in sim.stderr or "box's robust controller" in sim.output
+    v = runner.invoke(app, ["verify", str(out), "--impacts", "5", "--starts", "5", "--json"])
+    assert v.exit_code == 0, v.output

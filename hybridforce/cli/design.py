@@ -7,6 +7,7 @@ matplotlib.
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import typer
@@ -93,10 +94,6 @@ def _robust_design(cfg, json_: bool, output) -> None:
     from hybridforce.output import tables
     from hybridforce.synthesis.robust import robust_design
 
-    if output is not None:
-        raise fail(
-            "hforce: error: -o: expected one surface, found a box (write -o from a design of one surface)"
-        )
     if cfg.controller.rho is not None or cfg.controller.P_f is not None:
         raise fail(
             "hforce: error: controller.rho / controller.P_f: expected neither with a box "
@@ -107,5 +104,17 @@ def _robust_design(cfg, json_: bool, output) -> None:
         r = robust_design(cfg, progress=advance)
     finally:
         close()
+    if output is not None:
+        if r.controller is None:
+            sys.stderr.write(f"note: -o {output}: the box admits no controller; nothing written\n")
+        else:
+            from hybridforce.config.load import dump_config_yaml
+            from hybridforce.synthesis.robust import box_config_mapping
+
+            header = (
+                f"hforce design of {cfg.source}: one controller for the box of surfaces.",
+                "Units: mm, s, N. simulate/verify/basin/noise/report run this controller.",
+            )
+            write(output, dump_config_yaml(box_config_mapping(cfg, r), header=header), "design")
     emit(json_, r.to_dict, lambda plain: tables.robust_tables(r, plain=plain))
     raise typer.Exit(0 if r.ok else 1)

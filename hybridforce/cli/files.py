@@ -11,7 +11,7 @@ import os
 import sys
 from pathlib import Path
 
-from hybridforce.cli.console import fail, input_errors, num, stderr
+from hybridforce.cli.console import fail, input_errors, stderr
 
 __all__ = [
     "check_outputs",
@@ -33,17 +33,13 @@ def read_config(path: Path | None):
 
 
 def load_design(config: Path | None):
-    """The Section V design of a file of one surface (a box: its nominal surface, with a note)."""
-    from hybridforce.synthesis.design import design
+    """The design a command of one surface runs (a box: its robust controller, with a note)."""
+    from hybridforce.studies.run import file_design
 
-    cfg = read_config(config)
-    if cfg.box is not None:
-        env = cfg.environment
-        sys.stderr.write(
-            f"note: the file gives a box of surfaces; this command uses its nominal surface "
-            f"k_c = {num(env.k_c)} N/mm, b_c = {num(env.b_c)} N s/mm ('hforce design' covers the box)\n"
-        )
-    return design(cfg)
+    d, note = file_design(read_config(config))
+    if note is not None:
+        sys.stderr.write(note + "\n")
+    return d
 
 
 def write(path: Path, text: str, what: str) -> None:

@@ -118,6 +118,7 @@ def build(
     step("simulate")
     fig7 = simulate_file(cfg, x0, 0, t_max=10.0)  # what 'hforce simulate FILE' runs
     run = fig7.result
+    d = fig7.design  # on a box: the box's controller, as simulate runs it
     step("verify")
     rep = verify(cfg, impacts=51, starts=51, with_rate_min=True)
     basin_results: list = []

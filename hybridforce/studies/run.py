@@ -21,8 +21,9 @@ from hybridforce.simulation.results import SimulationResult
 from hybridforce.simulation.robot_loop import simulate_robot
 from hybridforce.synthesis.certify import start_outside
 from hybridforce.synthesis.design import Design, design
+from hybridforce.synthesis.robust import design_at, robust_design
 
-__all__ = ["DEFAULT_START", "FileRun", "sampled_for", "simulate_file"]
+__all__ = ["DEFAULT_START", "FileRun", "file_design", "sampled_for", "simulate_file"]
 
 #: The start of ``hforce simulate`` without ``--x0``: Fig. 7's (mm, mm/s).
 DEFAULT_START = (-1.0, 0.0)
@@ -35,7 +36,8 @@ class FileRun:
     Attributes
     ----------
     design : Design
-        The file's design (Section V; a box file: its nominal surface).
+        The file's design (Section V; a box file: the box's robust controller on
+        its nominal surface).
     result : SimulationResult
         The run.
     noise_free : SimulationResult or None
@@ -85,6 +87,40 @@ def sampled_for(cfg: Config, method: str | None, sigma: float | None) -> bool:
 
 def _g(x: float) -> str:
     return f"{x:.6g}"
+
+
+def file_design(cfg: Config) -> tuple[Design, str | None]:
+    """The design a file's one-surface commands run, and what to say about a box.
+
+    One surface: its Section V design. A box of surfaces (``k_c`` or ``b_c`` a
+    range): the box's one robust controller (:func:`hybridforce.synthesis.robust.robust_design`)
+    on the nominal surface, so that simulate, basin, noise and report run the
+    controller ``hforce design`` certifies for the box (a file written by
+    ``hforce design BOX -o`` fixes that controller and gives the same design).
+
+    Parameters
+    ----------
+    cfg : Config
+        The configuration.
+
+    Returns
+    -------
+    (Design, str or None)
+        The design, and a note for the user when the file is a box.
+    """
+    if cfg.box is None:
+        return design(cfg), None
+    env = cfg.environment
+    box = robust_design(cfg)
+    if box.controller is not None:  # the box's one controller, on the nominal surface
+        d, what = design_at(cfg, box, env.k_c, env.b_c), "the box's robust controller"
+    else:
+        d, what = design(cfg), "the nominal surface's own design (the box admits no controller)"
+    note = (
+        f"note: the file gives a box of surfaces; this runs {what} on its nominal surface "
+        f"k_c = {_g(env.k_c)} N/mm, b_c = {_g(env.b_c)} N s/mm"
+    )
+    return d, note
 
 
 def simulate_file(
@@ -147,14 +183,8 @@ def simulate_file(
     cfg = config if isinstance(config, Config) else load_config(config)
     robot = cfg.robot
     sampled = sampled_for(cfg, method, sigma)
-    d = design(cfg)
-    notes = []
-    if cfg.box is not None:
-        env = cfg.environment
-        notes.append(
-            f"note: the file gives a box of surfaces; this command uses its nominal surface "
-            f"k_c = {_g(env.k_c)} N/mm, b_c = {_g(env.b_c)} N s/mm ('hforce design' covers the box)"
-        )
+    d, box_note = file_design(cfg)
+    notes = [] if box_note is None else [box_note]
     if not d.ok:
         failed = ", ".join(c.name for c in d.checks if not c.passed)
         notes.append(f"warning: the design fails its checks ({failed}); simulating it anyway")

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from hybridforce.config.load import config_to_mapping
 from hybridforce.config.model import Config
 from hybridforce.synthesis.design import Design, design
 from hybridforce.synthesis.lyapunov import (
@@ -42,6 +43,7 @@ __all__ = [
     "GRID",
     "RobustCheck",
     "RobustDesign",
+    "box_config_mapping",
     "config_at",
     "coverage",
     "design_at",
@@ -486,3 +488,48 @@ def nominal_design(cfg: Config) -> Design:
         :func:`~hybridforce.synthesis.design.design` of that one surface.
     """
     return design(config_at(cfg, cfg.environment.k_c, cfg.environment.b_c))
+
+
+def box_config_mapping(cfg: Config, r: RobustDesign) -> dict:
+    """The box's robust design in the input format: the box, the set-point, its one controller.
+
+    What ``hforce design BOX -o FILE`` writes. The controller keys are explicit
+    (k_p, k_d, k_f, x1_d, gamma1, gamma2, and the file's own law and robot keys);
+    P_f is not written, since each surface of the box gets its own (Lemma 5.1).
+    ``hforce simulate``, ``verify``, ``basin``, ``noise`` and ``report`` on that
+    file run this controller.
+
+    Parameters
+    ----------
+    cfg : Config
+        The box file's configuration.
+    r : RobustDesign
+        Its robust design, with a controller.
+
+    Returns
+    -------
+    dict
+        ``{section: {key: value}}``, ready for :func:`hybridforce.config.load.dump_config_yaml`.
+
+    Raises
+    ------
+    ValueError
+        When the robust design found no controller.
+    """
+    if r.controller is None:
+        raise ValueError("the box admits no controller: nothing to write")
+    (k_lo, k_hi), (b_lo, b_hi) = cfg.box
+    given = config_to_mapping(cfg, only_given=True)
+    env = {**given.get("environment", {})}
+    env["k_c"] = [k_lo, k_hi] if k_hi > k_lo else k_lo
+    env["b_c"] = [b_lo, b_hi] if b_hi > b_lo else b_lo
+    out = {**given, "environment": env}
+    out["setpoint"] = {**given.get("setpoint", {}), "f_c_d": cfg.setpoint.f_c_d}
+    ctl = {
+        k: v for k, v in given.get("controller", {}).items() if k not in ("rho", "P_f", "margin")
+    }
+    for key in ("force_bandwidth", "x1_d_factor", "gamma1_position", "gamma2_position"):
+        ctl.pop(key, None)
+    ctl.update({k: float(v) for k, v in r.controller.items()})
+    out["controller"] = ctl
+    return out
