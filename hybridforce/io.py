@@ -198,8 +198,11 @@ def _create_temp(directory: str, name: str) -> tuple[str, int]:
     signal arriving at any point finds it.
     """
     flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0)
+    # the hidden name must be legal wherever ``name`` is: a name near the file system's
+    # limit (255 bytes) keeps only its head, so the 14 added characters still fit
+    stem = name if len(name.encode("utf-8", "surrogateescape")) <= 200 else name[:100]
     while True:
-        tmp = os.path.join(directory, f".{name}.{secrets.token_hex(4)}.tmp")
+        tmp = os.path.join(directory, f".{stem}.{secrets.token_hex(4)}.tmp")
         _IN_FLIGHT.add(tmp)
         try:
             return tmp, os.open(tmp, flags, 0o666)

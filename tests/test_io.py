@@ -232,3 +232,49 @@ def test_no_output_may_name_an_input(tmp_path, argv):
     assert r.exit_code == 2, r.output
     assert "expected a file other than an input" in r.output
     assert inp.read_bytes() == src.read_bytes()
+
+
+def _design_to(tmp_path, name: str):
+    from typer.testing import CliRunner
+
+    from hybridforce.cli.app import app
+
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        return CliRunner().invoke(app, ["design", "-o", name])
+    finally:
+        os.chdir(cwd)
+
+
+def test_a_read_only_output_is_refused_not_replaced(tmp_path):
+    ro = tmp_path / "ro.yaml"
+    ro.write_text("keep me\n")
+    ro.chmod(0o444)
+    r = _design_to(tmp_path, "ro.yaml")
+    assert r.exit_code == 2 and "read-only" in r.output
+    assert ro.read_text() == "keep me\n"
+
+
+def test_a_symlink_loop_and_a_name_too_long_are_one_line_not_a_traceback(tmp_path):
+    (tmp_path / "a").symlink_to(tmp_path / "b")
+    (tmp_path / "b").symlink_to(tmp_path / "a")
+    for name in ("a", "x" * 300 + ".yaml"):
+        r = _design_to(tmp_path, name)
+        assert r.exit_code == 2, r.output
+        assert r.output.count("hforce: error:") == 1 and "Traceback" not in r.output
+
+
+def test_a_legal_long_name_is_written(tmp_path):
+    """250 characters is a legal name: the hidden temporary name must not push it over 255."""
+    name = "d" * 250
+    r = _design_to(tmp_path, name)
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / name).is_file()
+    assert [p.name for p in tmp_path.iterdir()] == [name]  # no temporary file left
+
+
+def test_a_trailing_slash_means_a_directory_and_is_refused(tmp_path):
+    r = _design_to(tmp_path, "nodir/")
+    assert r.exit_code == 2 and "directory" in r.output
+    assert not (tmp_path / "nodir").exists()

@@ -129,20 +129,34 @@ def same_file(a: Path, b: Path) -> bool:
 
 
 def _output_problem(path: Path) -> str:
-    """Why ``path`` cannot be an output file, or ""."""
+    """Why ``path`` cannot be an output file, or "" (an unreadable path is a problem, never a traceback)."""
+    try:
+        return _output_problem_of(path)
+    except OSError as e:
+        return f"expected a path that can be checked, found {e.strerror or e}"
+
+
+def _output_problem_of(path: Path) -> str:
+    """:func:`_output_problem`, letting the file system's errors through."""
     from hybridforce.io import writes_in_place
 
+    if str(path).endswith(os.sep) or str(path).endswith("/"):
+        return "expected a file name, found a name ending in '/' (a directory)"
     if path.is_dir():
         return "expected a file, found a directory"
     if writes_in_place(path):  # a device, FIFO or /dev/stdout: written in place
         if path.exists() and not os.access(path, os.W_OK):
             return "expected a writable file, found one that cannot be written (permission denied)"
         return ""
+    if path.exists() and not (path.stat().st_mode & 0o222):
+        return "expected a writable file, found a read-only one (it is not replaced)"
     parent = Path(os.path.realpath(path)).parent
     if not parent.is_dir():
         return f"expected a file in an existing directory, found no directory {parent}"
     if not os.access(parent, os.W_OK):
         return f"expected a file in a writable directory, found {parent} not writable"
+    if len(path.name.encode("utf-8", "surrogateescape")) > 255:
+        return "expected a file name of at most 255 bytes, found a longer one"
     return ""
 
 

@@ -12,6 +12,7 @@ values the body reads, with the same message style.
 from __future__ import annotations
 
 import math
+import os
 import re
 from enum import Enum
 from pathlib import Path
@@ -167,7 +168,13 @@ def in_path(value: str) -> Path:
 
 def out_path(value: str) -> Path:
     """An output file name; ``-`` is stdout, with stdout's rules (:func:`files.check_outputs`)."""
-    return Path("/dev/stdout") if value == "-" else _path(value)
+    if value == "-":
+        return Path("/dev/stdout")
+    if value.endswith("/") or value.endswith(os.sep):  # a directory was meant: say so
+        raise typer.BadParameter(
+            f"expected a file name, found {value!r}, a directory (ends in '/')"
+        )
+    return _path(value)
 
 
 # checks of values the body reads (exit 2, one line naming the option)
