@@ -381,3 +381,26 @@ def test_version() -> None:
     result = run("--version")
     assert result.exit_code == 0
     assert result.stdout.strip() == f"hforce {__version__}"
+
+
+@pytest.mark.parametrize("args", [["design"], ["design", "--json"], ["simulate", "--json"]])
+def test_a_closed_or_full_stdout_is_one_line_and_exit_2(args) -> None:
+    """``hforce design >&-`` and ``> /dev/full``: one line on stderr, exit 2, no traceback."""
+    base = [sys.executable, "-m", "hybridforce", *args]
+    closed = subprocess.run(
+        base, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+        timeout=120, close_fds=True, preexec_fn=lambda: os.close(1),
+    )  # fmt: skip
+    assert closed.returncode == 2, closed.stderr
+    assert closed.stderr.count("\n") == 1 and "closed" in closed.stderr
+    if os.path.exists("/dev/full"):
+        with open("/dev/full", "w") as full:
+            r = subprocess.run(
+                base, cwd=REPO, stdout=full, stderr=subprocess.PIPE, text=True, timeout=120
+            )
+        assert r.returncode == 2, r.stderr
+        assert (
+            r.stderr.count("\n") == 1
+            and "No space left" in r.stderr
+            and "Traceback" not in r.stderr
+        )

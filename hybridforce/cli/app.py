@@ -203,8 +203,15 @@ def main() -> None:
     import gc
 
     gc.freeze()
+    if sys.stdout is None:  # started with stdout closed (``hforce design >&-``)
+        sys.stderr.write("hforce: error: stdout: expected an open stream, found it closed\n")
+        raise SystemExit(2)
     try:
         app(prog_name="hforce")
+    except OSError as e:  # stdout full (/dev/full) or broken while writing the result
+        if not _is_stream_error(e):
+            raise
+        _stdout_failed(e)
     except SystemExit:
         # click and typer turn a closed stdout (``hforce design | head -1``) into exit code 1,
         # which here means "a check failed": a reader that stopped reading is not a verdict
@@ -230,6 +237,30 @@ def _flush_or_exit() -> None:
         sys.stdout.flush()
     except BrokenPipeError:
         _exit_broken_pipe()
+    except OSError as e:
+        _stdout_failed(e)
+
+
+def _is_stream_error(e: OSError) -> bool:
+    """An error of writing a stream (full, broken, gone), not of a file the command opened."""
+    import errno
+
+    codes = {errno.ENOSPC, errno.EPIPE, errno.EIO, errno.EBADF, errno.EFBIG}
+    return e.errno in codes and getattr(e, "filename", None) is None
+
+
+def _stdout_failed(e: OSError) -> NoReturn:
+    """A write to stdout failed: 141 for a reader gone away, else one line and exit 2."""
+    import errno
+
+    if e.errno == errno.EPIPE:
+        _exit_broken_pipe()
+    try:  # nothing more into the failed stream at interpreter exit
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.__stdout__.fileno())
+    except (OSError, AttributeError, ValueError):
+        pass
+    sys.stderr.write(f"hforce: error: stdout: cannot write the output ({e.strerror or e})\n")
+    raise SystemExit(2)
 
 
 def _exit_broken_pipe() -> NoReturn:
