@@ -23,7 +23,7 @@ from typing import NoReturn, get_origin
 import typer
 import typer.core
 
-from hybridforce.cli import basin, design, noise, report, simulate, sweep, tune, verify
+from hybridforce.cli import basin, design, export, noise, report, simulate, sweep, tune, verify
 from hybridforce.errors import ClusterError, ConfigError, UsageError
 
 __all__ = ["COMMANDS", "EXIT_BROKEN_PIPE", "DeferredCoercion", "app", "main"]
@@ -189,6 +189,7 @@ COMMANDS = (
      "One self-contained HTML design report for a reviewer.", None),
     ("basin", basin.basin_cmd,
      "Grid of initial states: which reach f_c^d without bouncing.", None),
+    ("export", export.export_cmd, "The design's controller as Python, C or ROS 2 parameters.", None),
 )  # fmt: skip
 for _name, _function, _short_help, _cls in COMMANDS:
     app.command(_name, cls=_cls, short_help=_short_help)(_function)

@@ -325,13 +325,23 @@ def _c_runner(source: str):
     return (run, tmp), None
 
 
-def _python_runner(source: str, units: str):
+def _python_runner(source: str, parameters: str | None):
+    """The Python export in-process; with ``parameters``, loaded by ``from_parameters``."""
     ns: dict = {"__name__": "hforce_controller"}
     exec(compile(source, "hforce_controller.py", "exec"), ns)
     cls = ns["HybridForceController"]
+    made = cls
+    if parameters is not None:
+        with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as f:
+            f.write(parameters)
+        try:
+            loaded = cls.from_parameters(f.name)
+        finally:
+            os.unlink(f.name)
+        made = lambda: cls(**loaded.parameters)  # noqa: E731
 
     def run(q0, rows):
-        c = cls()
+        c = made()
         c.reset(q0)
         return [c.step(fm, a, b) for fm, a, b in rows]
 
@@ -339,7 +349,13 @@ def _python_runner(source: str, units: str):
 
 
 def check_export(
-    d: Design, source: str, lang: str, units: str = "mm", law: str = "hybrid", cases=None
+    d: Design,
+    source: str,
+    lang: str,
+    units: str = "mm",
+    law: str = "hybrid",
+    cases=None,
+    parameters: str | None = None,
 ) -> ExportCheck:
     """Replay the sampled loop's runs through an exported controller and compare its u.
 
@@ -350,8 +366,9 @@ def check_export(
     source : str
         The exported controller (Python source, or the C header).
     lang : str
-        ``python`` or ``c`` (a ROS 2 parameters file is checked through the
-        Python export loaded with ``from_parameters``: pass that Python).
+        ``python``, ``c`` or ``ros2`` (a ROS 2 parameters file is checked
+        through the Python export loaded by ``from_parameters``: ``source``
+        is that Python, ``parameters`` the file's text).
     units : str
         The units of the export: with ``si`` the positions and velocities are
         fed in m and m/s.
@@ -359,6 +376,8 @@ def check_export(
         The switching law the export runs.
     cases : list, optional
         (name, x0, q0, t_max) runs; default :func:`replay_cases`.
+    parameters : str, optional
+        With ``lang="ros2"``: the parameters file.
 
     Returns
     -------
@@ -377,7 +396,7 @@ def check_export(
             return ExportCheck(lang, method, tol, (), skipped=why)
         run, tmp = got
     else:
-        run = _python_runner(source, units)
+        run = _python_runner(source, parameters if lang == "ros2" else None)
     p = d.loop_params()
     robot = d.robot if d.robot.rate is not None else d.robot.at_rate(DEFAULT_RATE)
     scale = 1e-3 if units == "si" else 1.0
