@@ -16,7 +16,17 @@ import pytest
 
 CLI = Path(__file__).resolve().parents[1] / "hybridforce" / "cli"
 MODULES = sorted(p.stem for p in CLI.glob("*.py") if p.stem != "__init__")
-COMMAND_MODULES = {"design", "simulate", "sweep", "noise", "verify", "report", "basin", "tune"}
+COMMAND_MODULES = {
+    "design",
+    "simulate",
+    "sweep",
+    "noise",
+    "verify",
+    "report",
+    "basin",
+    "tune",
+    "identify",
+}
 MAX_LINES = 800
 
 

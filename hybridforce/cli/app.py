@@ -23,7 +23,7 @@ from typing import NoReturn, get_origin
 import typer
 import typer.core
 
-from hybridforce.cli import basin, design, noise, report, simulate, sweep, tune, verify
+from hybridforce.cli import basin, design, identify, noise, report, simulate, sweep, tune, verify
 from hybridforce.errors import ClusterError, ConfigError, UsageError
 
 __all__ = ["COMMANDS", "EXIT_BROKEN_PIPE", "DeferredCoercion", "app", "main"]
@@ -187,6 +187,7 @@ COMMANDS = (
     ("tune", tune.tune_cmd, "Choose the gains for a file's environment and robot (seeded search).", None),
     ("report", report.report_cmd,
      "One self-contained HTML design report for a reviewer.", None),
+    ("identify", identify.identify_cmd, "Fit the contact (k_c, b_c or Hunt-Crossley) of a force log.", None),
     ("basin", basin.basin_cmd,
      "Grid of initial states: which reach f_c^d without bouncing.", None),
 )  # fmt: skip

@@ -21,7 +21,8 @@ Modules, each importing only those above it:
   :func:`plot_phase_portraits` (Fig. 8);
 - :mod:`~hybridforce.output.plots.studies`: :func:`plot_sweep`, :func:`plot_frontiers`,
   :func:`plot_noise`, :func:`plot_basin`;
-- :mod:`~hybridforce.output.plots.tune`: :func:`plot_tune` (``hforce tune --plot``).
+- :mod:`~hybridforce.output.plots.tune`: :func:`plot_tune` (``hforce tune --plot``);
+- :mod:`~hybridforce.output.plots.identify`: :func:`plot_identify` (``hforce identify --plot``).
 
 References
 ----------
@@ -33,6 +34,7 @@ Section VII (Figs. 7-9).
 
 from __future__ import annotations
 
+from hybridforce.output.plots.identify import plot_identify
 from hybridforce.output.plots.layout import save_figure
 from hybridforce.output.plots.phase import level_set_ellipse, position_level_arc
 from hybridforce.output.plots.simulation import plot_phase_portraits, plot_simulation
@@ -49,6 +51,7 @@ __all__ = [
     "plot_noise",
     "plot_basin",
     "plot_tune",
+    "plot_identify",
     "level_set_ellipse",
     "lyapunov_ratio",
     "save_figure",
