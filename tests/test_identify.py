@@ -194,7 +194,9 @@ def test_output_is_read_by_design(tmp_path: Path, model: str) -> None:
 
 def test_box_gives_one_robust_design(tmp_path: Path) -> None:
     env = tmp_path / "box.yaml"
-    result = run("identify", make_log(tmp_path / "l.csv"), "--box", "0.95", "-o", env, "--boot", "30")
+    result = run(
+        "identify", make_log(tmp_path / "l.csv"), "--box", "0.95", "-o", env, "--boot", "30"
+    )
     assert result.exit_code == 0, result.stderr
     assert re.search(r"k_c: \[[\d.e-]+, [\d.e-]+\]", env.read_text())
     design = run("design", env)

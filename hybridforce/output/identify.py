@@ -32,7 +32,7 @@ def fit_quality_lines(r) -> list[str]:
     lines = [
         f"log {r.source}: {r.n_samples} samples, {r.n_contact_samples} in contact, "
         f"{r.n_segments} contact segment(s), {fmt(r.rate)} Hz",
-        f"chosen model {r.model} (lower BIC); residual rms {fmt(r.residual_rms)} N, "
+        f"model {r.model}; residual rms {fmt(r.residual_rms)} N, "
         f"free-air noise sigma {fmt(r.noise_sigma)} N",
         f"surface at x = {fmt(r.surfaces_log[r.model])} (log units), bias {fmt(fit.bias)} N",
         f"velocity: {'the log' if r.velocity == 'log' else 'Savitzky-Golay derivative of x'}; "
