@@ -23,7 +23,18 @@ from typing import NoReturn, get_origin
 import typer
 import typer.core
 
-from hybridforce.cli import basin, design, export, noise, report, simulate, sweep, tune, verify
+from hybridforce.cli import (
+    basin,
+    design,
+    export,
+    identify,
+    noise,
+    report,
+    simulate,
+    sweep,
+    tune,
+    verify,
+)
 from hybridforce.errors import ClusterError, ConfigError, UsageError
 
 __all__ = ["COMMANDS", "EXIT_BROKEN_PIPE", "DeferredCoercion", "app", "main"]
@@ -187,6 +198,7 @@ COMMANDS = (
     ("tune", tune.tune_cmd, "Choose the gains for a file's environment and robot (seeded search).", None),
     ("report", report.report_cmd,
      "One self-contained HTML design report for a reviewer.", None),
+    ("identify", identify.identify_cmd, "Fit the contact (k_c, b_c or Hunt-Crossley) of a force log.", None),
     ("basin", basin.basin_cmd,
      "Grid of initial states: which reach f_c^d without bouncing.", None),
     ("export", export.export_cmd, "The design's controller as Python, C or ROS 2 parameters.", None),
