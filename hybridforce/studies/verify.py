@@ -10,34 +10,13 @@ the same verdict and the same numbers for it. To those checks it adds two by
 exact simulation (kappa_P/kappa_F, Kelvin-Voigt contact, no early stop, to
 t_max):
 
-* ``Remark 5.2: impacts v <= x2* do not bounce, f_c -> f_c_d``: from (0, v),
-  q0 = 0, for v sampled in [0, x2*], the first jump to q = 1 happens inside
-  L_VF(r_max) (V_F <= r_max (1 + 1e-9)), the run never leaves the surface and
-  it ends, at t_max, in q = 1 with |f_c - f_c_d| <= tol f_c_d.
-* ``K0: certified starts (-d, 0), 0 < d <= d_cert, do not bounce, f_c -> f_c_d``:
-  K0 along the x1 axis (d_cert from
-  :func:`~hybridforce.synthesis.certify.certified_distance`; when every start from rest
-  is certified, starts spread over (0, 1000] mm).
-
-A design too broken for the evidence to mean anything (P_f not positive
-definite, r_max or x2* not positive and finite) gets these checks failed with
-a detail saying why; :func:`verify` never raises on a bad design.
-
-**The evidence runs on the batched engine** (:func:`~hybridforce.simulation.batch.run_batch`,
-one batch per chunk of the executor, each run to its own t_max), and is the
-same, byte for byte, as running ``simulate`` run by run (kept as the reference,
-:func:`runs_reference`). A batched lane equals its scalar run only to
-rounding (numpy's exp is not ``math``'s), so a lane whose numbers could reach
-the output is rerun on the scalar loop: one that could hold a family's worst
-force error, switch ratio or impact velocity, one within rounding of a
-decision (``tol``, 1 + SWITCH_TOL, x1 = 0 or r_safe for the certified set),
-one that did not end at t_max. What "could" means is a per-lane bound
-(:func:`final_uncertainty`): a run that has settled onto its last piece's
-equilibrium ends there in both engines, bit for bit, and needs no rerun. A law
-with limits (position hysteresis: its peak penetration) runs on the scalar
-loop, with the peaks from ``extent``: the batch does not compute peaks. Either
-way the settling time, most of what ``simulate`` costs per run, is not
-computed. ``robust.verify_box`` calls the same functions per surface.
+the impacts (0, v), 0 <= v <= x2*, and the certified starts (-d, 0) of K0, as
+:mod:`hybridforce.studies.evidence` runs them (on the batched engine, the same
+byte for byte as running ``simulate`` run by run). A design too broken for the
+evidence to mean anything (P_f not positive definite, r_max or x2* not
+positive and finite) gets these checks failed with a detail saying why;
+:func:`verify` never raises on a bad design. A box of surfaces is
+:func:`hybridforce.studies.verify_box.verify_box`'s.
 
 References
 ----------
