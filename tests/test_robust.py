@@ -239,3 +239,37 @@ def test_a_box_design_is_first_class(tmp_path):
         assert "box's robust controller" in sim.stderr or "box's robust controller" in sim.output
     v = runner.invoke(app, ["verify", str(out), "--impacts", "5", "--starts", "5", "--json"])
     assert v.exit_code == 0, v.output
+
+
+def test_a_box_on_a_light_arm_reports_the_gains_it_checks(tmp_path):
+    """On m != 1 the box's controller has the mass-following k_p, k_d its surfaces were checked with,
+    and the file 'design -o' writes re-certifies (design and verify pass it)."""
+    from typer.testing import CliRunner
+
+    from hybridforce.cli.app import app
+
+    cfg = config_from_mapping(
+        {
+            "environment": {"k_c": [4.99, 5.01], "b_c": [0.0495, 0.0502]},
+            "setpoint": {"f_c_d": 5.0},
+            "plant": {"mass": 0.002},
+        }
+    )
+    r = robust_design(cfg)
+    assert r.ok
+    assert r.controller["k_p"] == pytest.approx(0.004) and r.controller["k_d"] == pytest.approx(
+        0.001
+    )
+    assert all(d.k_p == r.controller["k_p"] for d in r.designs.values())
+    src = tmp_path / "box.yaml"
+    src.write_text(yaml.safe_dump(
+        {"environment": {"k_c": [4.99, 5.01], "b_c": [0.0495, 0.0502]},
+         "setpoint": {"f_c_d": 5.0}, "plant": {"mass": 0.002}}
+    ))  # fmt: skip
+    out = tmp_path / "design.yaml"
+    runner = CliRunner()
+    assert runner.invoke(app, ["design", str(src), "-o", str(out)]).exit_code == 0
+    assert runner.invoke(app, ["design", str(out)]).exit_code == 0
+    assert (
+        runner.invoke(app, ["verify", str(out), "--impacts", "5", "--starts", "5"]).exit_code == 0
+    )

@@ -427,7 +427,7 @@ def design(cfg: Config) -> Design:
     env, sp, ctl = cfg.environment, cfg.setpoint, cfg.controller
     k_c, b_c, f_c_d = env.k_c, env.b_c, sp.f_c_d
     m = cfg.robot.mass  # the plant m x1'' = u - f_c; m = 1 is the paper's
-    ctl, gain_rule = _position_gains(cfg, ctl, m)
+    ctl, gain_rule = position_gains(cfg, ctl, m)
     given: list[str] = []
     synth: list[str] = []
     x1_F = f_c_d / k_c
@@ -847,8 +847,22 @@ MASS_RULE = (
 )
 
 
-def _position_gains(cfg: Config, ctl: ControllerSpec, m: float) -> tuple[ControllerSpec, str]:
+def position_gains(cfg: Config, ctl: ControllerSpec, m: float) -> tuple[ControllerSpec, str]:
     """k_p and k_d: as given; the paper's on its unit mass; else the paper's loop on mass m.
+
+    Parameters
+    ----------
+    cfg : Config
+        The configuration (which keys it gave).
+    ctl : ControllerSpec
+        Its controller keys.
+    m : float
+        The mass (N s^2/mm).
+
+    Returns
+    -------
+    (ControllerSpec, str)
+        The controller keys with k_p and k_d chosen, and the rule that chose them.
 
     The paper's k_p = 2, k_d = 0.5 are for its unit mass of 1 N s^2/mm (1000 kg).
     On another mass, with neither gain given, the defaults keep kappa_P's natural

@@ -31,7 +31,7 @@ import numpy as np
 
 from hybridforce.config.load import config_to_mapping
 from hybridforce.config.model import Config
-from hybridforce.synthesis.design import Design, design
+from hybridforce.synthesis.design import Design, design, position_gains
 from hybridforce.synthesis.lyapunov import (
     impact_velocity_bound,
     lyapunov_matrix,
@@ -388,7 +388,11 @@ def robust_design(cfg: Config, n: int = GRID, progress=None) -> RobustDesign:
     nominal = (cfg.environment.k_c, cfg.environment.b_c)
     surfaces = grid_surfaces(box, n)
     m = cfg.robot.mass
-    ctl = cfg.controller
+    # the position gains as design() chooses them (the paper's loop on a mass != 1), fixed for
+    # every surface, so that the controller reported and the designs checked are one
+    ctl, _rule = position_gains(cfg, cfg.controller, m)
+    if (ctl.k_p, ctl.k_d) != (cfg.controller.k_p, cfg.controller.k_d):
+        cfg = replace(cfg, controller=ctl, given=cfg.given | {"controller.k_p", "controller.k_d"})
     k_f = ctl.k_f if ctl.k_f is not None else m * ctl.force_bandwidth**2 / nominal[0]
     if len(surfaces) == 1:  # a box of zero width: the nominal design, exactly
         d = design(config_at(cfg, *surfaces[0]))
