@@ -260,7 +260,8 @@ def test_a_box_on_a_light_arm_reports_the_gains_it_checks(tmp_path):
     assert r.controller["k_p"] == pytest.approx(0.004) and r.controller["k_d"] == pytest.approx(
         0.001
     )
-    assert all(d.k_p == r.controller["k_p"] for d in r.designs.values())
+    designs = [item[-1] if isinstance(item, tuple) else item for item in r.designs]
+    assert designs and all(d.k_p == r.controller["k_p"] for d in designs)
     src = tmp_path / "box.yaml"
     src.write_text(yaml.safe_dump(
         {"environment": {"k_c": [4.99, 5.01], "b_c": [0.0495, 0.0502]},
