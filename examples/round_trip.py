@@ -6,8 +6,8 @@
    3.7 mm.
 2. ``hforce identify log.csv --box 0.95 -o env.yaml``: the surface, the bias,
    k_c and b_c with their 95 % intervals, written as a box.
-3. ``hforce design env.yaml -o design.yaml``: one controller for the box (the
-   arm's mass added to the file, as identify asks).
+3. ``hforce design env_box.yaml -o design.yaml``: one controller for the box
+   (the arm's mass added to the file, as identify asks).
 4. ``hforce export design.yaml --lang c --check`` (and ``--lang python``).
 5. The exported Python controller, sample by sample at the design's rate,
    against the independent simulation of the surface that made the log:
@@ -107,19 +107,21 @@ def main(work: Path) -> int:
     box = yaml.safe_load((work / "env_box.yaml").read_text())
     box.setdefault("plant", {})["mass"] = MASS
     (work / "env_box.yaml").write_text(yaml.safe_dump(box, sort_keys=False))
-    r = hforce("design", "env_box.yaml", "--json", cwd=work)
+    r = hforce("design", "env_box.yaml", "-o", "design.yaml", "--json", cwd=work)
     rb = json.loads(r.stdout)
-    print("  the box's robust design ok:", rb["ok"], "x2* worst:", rb["robust"]["x2_star_worst"])
-    # the point estimate, for the controller that goes on the arm
-    hforce("identify", "log.csv", "-o", "env.yaml", cwd=work)
-    env = yaml.safe_load((work / "env.yaml").read_text())
-    env.setdefault("plant", {})["mass"] = MASS  # the arm's mass, as identify's comment asks
-    (work / "env.yaml").write_text(yaml.safe_dump(env, sort_keys=False))
-    r = hforce("design", "env.yaml", "-o", "design.yaml", "--json", cwd=work)
-    doc = json.loads(r.stdout)
+    print("  the box's robust design ok:", rb["ok"], "x2* worst:", rb["robust"]["x2_star_worst"],
+          "controller:", rb["robust"]["controller"])  # fmt: skip
+    from hybridforce.config.load import load_config
+    from hybridforce.studies.run import file_design
+
+    d_nom, _ = file_design(
+        load_config(work / "design.yaml")
+    )  # the box's controller, nominal surface
+    doc = d_nom.to_dict()
     f = doc["dynamics"]["force"]
-    print("  design ok:", doc["ok"], "controller:", doc["controller"], f"zeta_F {f['zeta']:.3g},",
-          "d_cert", doc["bounds"]["certified_start"]["distance"], "warnings:", [w["name"] for w in doc["warnings"]])  # fmt: skip
+    print(f"  on the nominal surface: zeta_F {f['zeta']:.3g}, d_cert",
+          doc["bounds"]["certified_start"]["distance"], "warnings:", [w["name"] for w in doc["warnings"]])  # fmt: skip
+    env = yaml.safe_load((work / "design.yaml").read_text())
     r = hforce("export", "design.yaml", "--lang", "c", "--check", "-o", "controller.h", cwd=work)
     print("  " + r.stderr.strip().splitlines()[-1])
     hforce("export", "design.yaml", "--lang", "python", "-o", "controller.py", cwd=work)
