@@ -31,7 +31,8 @@ from hybridforce.synthesis.certify import (
     impact_velocity_sup,
     lyapunov_value,
 )
-from hybridforce.synthesis.design import CHECK_PEAK, CHECK_SWITCH, design
+from hybridforce.synthesis.checks import CHECK_PEAK, CHECK_SWITCH
+from hybridforce.synthesis.design import design
 
 BASE = {"environment": {"k_c": 10.0, "b_c": 0.3}, "setpoint": {"f_c_d": 5.0}}
 

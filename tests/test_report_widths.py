@@ -167,7 +167,7 @@ def test_check_tables_show_rounding_noise_as_zero(monkeypatch, argv) -> None:
 
 
 def test_rounding_noise_rule_is_relative_to_the_check_scale() -> None:
-    from hybridforce.synthesis.design import Check
+    from hybridforce.synthesis.checks import Check
     from hybridforce.synthesis.robust import RobustCheck
 
     assert report.check_value(Check("c", True, -8.9e-16, "", scale=0.5)) == 0.0

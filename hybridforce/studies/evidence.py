@@ -49,7 +49,8 @@ from hybridforce.synthesis.certify import (
     safe_level,
     switch_time,
 )
-from hybridforce.synthesis.design import Check, Design
+from hybridforce.synthesis.checks import Check
+from hybridforce.synthesis.design import Design
 
 __all__ = [
     "CHECK_IMPACT",

@@ -29,7 +29,8 @@ from hybridforce.simulation.driver import simulate
 from hybridforce.simulation.robot_loop import run_robot
 from hybridforce.studies.executors import chunk_ranges, using
 from hybridforce.synthesis.certify import free_flight, impact, slowest_rate
-from hybridforce.synthesis.design import Check, Design
+from hybridforce.synthesis.checks import Check
+from hybridforce.synthesis.design import Design
 
 __all__ = [
     "CHECK_ROBOT_BOUNCE",

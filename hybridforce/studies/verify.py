@@ -34,7 +34,8 @@ import numpy as np
 from hybridforce.config.model import Config
 from hybridforce.core.laws import law_parameters
 from hybridforce.studies.evidence import CHECK_IMPACT, CHECK_K0, blocked, impact_checks, k0_check
-from hybridforce.synthesis.design import CHECK_SWITCH, Check, Design, design
+from hybridforce.synthesis.checks import CHECK_SWITCH, Check
+from hybridforce.synthesis.design import Design, design
 
 __all__ = ["CHECK_IMPACT", "CHECK_K0", "CHECK_SWITCH", "VerifyReport", "verify"]
 from hybridforce.core.laws import switching_law

@@ -19,7 +19,8 @@ from hybridforce.config.model import Config
 from hybridforce.studies.evidence import impact_checks, k0_check
 from hybridforce.studies.executors import chunk_ranges, using
 from hybridforce.studies.robotcheck import robot_evidence
-from hybridforce.synthesis.design import Check, design
+from hybridforce.synthesis.checks import Check
+from hybridforce.synthesis.design import design
 from hybridforce.synthesis.robust import (
     GRID,
     RobustDesign,

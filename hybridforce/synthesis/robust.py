@@ -82,7 +82,7 @@ def grid_surfaces(box, n: int = GRID) -> list[tuple[float, float]]:
 class RobustCheck:
     """One condition over the box: passed everywhere checked, how it was covered, the worst surface.
 
-    ``scale`` is the worst surface's check's :attr:`~hybridforce.synthesis.design.Check.scale`
+    ``scale`` is the worst surface's check's :attr:`~hybridforce.synthesis.checks.Check.scale`
     (for the tables' rounding noise; not in the JSON).
     """
 
