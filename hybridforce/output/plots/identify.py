@@ -35,13 +35,18 @@ def plot_identify(r, path=None) -> Figure:
     chosen = r.fit
     d = r.x - chosen.surface
     top.plot(d, r.f - chosen.bias, ".", ms=2, color="0.55", label="log (bias removed)")
-    order = np.argsort(d)
+    # a fit's force depends on the velocity too: its value at every logged state as points,
+    # and its curve at rest (v = 0) as a line, which a quasi-static press would follow
+    grid = np.linspace(float(d.min()), float(d.max()), 400)
     for name, fit in r.fits.items():
         colour, line = _STYLE.get(name, ("k", ":"))
+        chosen_one = name == r.model
         pred = fit.predict(r.x, r.v) - fit.bias
-        width = 1.8 if name == r.model else 1.0
-        top.plot(d[order], pred[order], line, color=colour, lw=width, alpha=0.8,
-                 label=f"{name} fit" + (" (chosen)" if name == r.model else ""))  # fmt: skip
+        top.plot(d, pred, ".", ms=2.5 if chosen_one else 1.5, color=colour, alpha=0.7,
+                 label=f"{name} fit at the logged states" + (" (chosen)" if chosen_one else ""))  # fmt: skip
+        rest = fit.predict(grid + fit.surface, np.zeros_like(grid)) - fit.bias
+        top.plot(grid, rest, line, color=colour, lw=1.8 if chosen_one else 1.0,
+                 label=f"{name} at rest (v = 0)")  # fmt: skip
     top.axvline(0.0, color="k", lw=0.6)
     top.set_xlabel("penetration x - surface (mm)")
     top.set_ylabel("force - bias (N)")
