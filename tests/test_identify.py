@@ -126,16 +126,19 @@ def test_savitzky_golay_velocity_when_the_log_has_none(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("model, keys", [("kelvin-voigt", KV), ("hunt-crossley", HC)])
 def test_95_percent_intervals_cover_the_truth(tmp_path: Path, model: str, keys: dict) -> None:
-    seeds = range(30)
+    # 50 seeds, as the issue asks. Measured with n_boot 100: Kelvin-Voigt 98 % and 98 %,
+    # Hunt-Crossley k 90 %, n 88 %, alpha 94 %: its percentile intervals run a little narrow on
+    # a nonlinear fit. The bound below is the 1 % binomial tail of 50 draws at 0.95 (0.86).
+    seeds = range(50)
     hits = {k: 0 for k in keys}
     for seed in seeds:
         log = make_log(tmp_path / "c.csv", model=model, seed=seed, duration=1.0)
-        r = identify(read_log(str(log)), model=model, seed=seed, n_boot=60)
+        r = identify(read_log(str(log)), model=model, seed=seed, n_boot=100)
         for k, truth in keys.items():
             lo, hi = r.ci[model][k]
             hits[k] += lo <= truth <= hi
     coverage = {k: h / len(seeds) for k, h in hits.items()}
-    assert all(c >= 0.8 for c in coverage.values()), coverage
+    assert all(c >= 0.86 for c in coverage.values()), coverage
 
 
 # ---------------------------------------------------------------------------
