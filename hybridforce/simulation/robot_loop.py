@@ -55,7 +55,7 @@ from hybridforce.simulation.results import (
 from hybridforce.simulation.robot_block import Block, block_restore, block_state
 from hybridforce.simulation.robot_plant import Plant, Sensor, Tape
 
-__all__ = ["RobotRun", "run_robot", "simulate_robot"]
+__all__ = ["RobotRun", "robot_result", "run_robot", "simulate_robot"]
 
 _SETTLE_BAND = 0.02  # as the continuous methods' settling time
 
@@ -411,11 +411,58 @@ def simulate_robot(
     SimulationResult
     """
     o = run_options(options, changes)
-    law, t_max, j_max, f_c_max = o.law, o.t_max, o.j_max, o.f_c_max
-    sigma, sigma_x, seed = o.sigma, o.sigma_x, o.seed
     # the samples are the dense output: kept only when asked for (o.record), so a run whose
     # output needs none (a verdict, the JSON) does not grow with t_max
-    r = run_robot(params, robot, x0, q0, o._replace(record_from=0.0))
+    o = o._replace(record_from=0.0)
+    return robot_result(params, robot, x0, q0, o, run_robot(params, robot, x0, q0, o))
+
+
+def robot_result(
+    params: LoopParams,
+    robot: Robot,
+    x0: tuple[float, float],
+    q0: int,
+    options: RunOptions,
+    r: RobotRun,
+    *,
+    method: str = "sampled",
+    contact: str | None = None,
+    note: str = "",
+) -> SimulationResult:
+    """A sampled run (:class:`RobotRun`) as a :class:`~hybridforce.simulation.results.SimulationResult`.
+
+    The shared tail of every sampled loop (hforce's own, and the MuJoCo
+    loops): the dense output is the samples with the contact and release
+    points merged in, and the metrics are the run's.
+
+    Parameters
+    ----------
+    params : LoopParams
+        The controller and nominal surface.
+    robot : Robot
+        The robot that ran (its rate and delay place the samples and commands).
+    x0 : (float, float)
+        Initial state (mm, mm/s).
+    q0 : int
+        Initial mode.
+    options : RunOptions
+        The run's options.
+    r : RobotRun
+        The run.
+    method : str
+        The method's name in the result (``sampled``, ``mujoco``).
+    contact : str, optional
+        The contact model's name in the result; default the robot's.
+    note : str
+        Said after the rate in the message (how the run was made).
+
+    Returns
+    -------
+    SimulationResult
+    """
+    o = options
+    law, t_max, j_max, f_c_max = o.law, o.t_max, o.j_max, o.f_c_max
+    sigma, sigma_x, seed = o.sigma, o.sigma_x, o.seed
     # dense output: the samples, and the exact crossings between them
     t, X, Q, F = r.t, r.x, r.q, r.f_true
     cross = [e for e in r.events if e.kind != "jump"]
@@ -468,10 +515,10 @@ def simulate_robot(
     noise = (
         f", sigma = {sigma:g} N, sigma_x = {sigma_x:g} mm, seed {seed}" if sigma or sigma_x else ""
     )
-    msg = f"sampled at {robot.rate:g} Hz{noise}; {how}"
+    msg = f"sampled at {robot.rate:g} Hz{noise}{note}; {how}"
     return SimulationResult(
-        params=params, x0=(float(x0[0]), float(x0[1])), q0=int(q0), law=law, contact=robot.contact,
-        method="sampled", t_max=t_max, j_max=int(j_max), arc=arc, events=r.events, metrics=m,
+        params=params, x0=(float(x0[0]), float(x0[1])), q0=int(q0), law=law,
+        contact=contact or robot.contact, method=method, t_max=t_max, j_max=int(j_max), arc=arc, events=r.events, metrics=m,
         message=msg, f_c_max=f_c_max,
     )  # fmt: skip
 
