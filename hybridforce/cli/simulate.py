@@ -18,7 +18,7 @@ from hybridforce.cli.budget import (
     Budget,
     samples,
 )
-from hybridforce.cli.console import emit, fail, num
+from hybridforce.cli.console import closing, emit, fail, num, progress
 from hybridforce.cli.files import check_outputs, read_config, write, write_plot
 
 __all__ = ["Method", "simulate_cmd"]
@@ -28,6 +28,7 @@ class Method(str, Enum):
     exact = "exact"
     ivp = "ivp"
     sampled = "sampled"
+    mujoco = "mujoco"
 
 
 def simulate_cmd(
@@ -47,8 +48,9 @@ def simulate_cmd(
     ),
     method: Method | None = opt.method(
         "exact: closed form; ivp: scipy's DOP853 (cross-check, and non-affine contact); "
-        "sampled: the robot's sampled loop at --rate.  [default: sampled when the file sets "
-        "controller.rate or --sigma is given, else exact]"
+        "sampled: the robot's sampled loop at --rate; mujoco: the exported controller at --rate "
+        "on MuJoCo's own contact (extra [mujoco]; docs/mujoco.md).  [default: sampled when the "
+        "file sets controller.rate or --sigma is given, else exact]"
     ),
     json_: opt.Json = False,
     csv_file: Path | None = opt.csv("Write dense samples t, j, x1, x2, q, f_c."),
@@ -84,6 +86,7 @@ def simulate_cmd(
       hforce simulate design.yaml --csv run.csv
       hforce simulate --sigma 0.5 --seed 1 --plot fig9.png   # noisy, sampled at 1 kHz
       hforce simulate robot.yaml --method sampled --rate 200   # the robot's loop at 200 Hz
+      hforce simulate configs/robot_foam.yaml --method mujoco --json   # in MuJoCo
     """
     from hybridforce.studies.run import sampled_for, simulate_file
 
@@ -98,11 +101,15 @@ def simulate_cmd(
             "--method ivp (solve_ivp takes about 7 ms per simulated second), "
             f"found {num(t_max)}"
         )
-    if sigma is not None and method is not None and method is not Method.sampled:
+    if sigma is not None and method is not None and method not in (Method.sampled, Method.mujoco):
         raise fail(
-            f"hforce: error: --sigma: expected --method sampled (the noisy loop is sampled), "
-            f"found --method {method.value}"
+            f"hforce: error: --sigma: expected --method sampled or mujoco (the noisy loop is "
+            f"sampled), found --method {method.value}"
         )
+    factory = None
+    if method is Method.mujoco:
+        factory = _mujoco_factory(cfg, contact)
+        sampled = True  # the same per-sample budget
     if sampled:
         n = samples(t_max, rate_used)
         budget = Budget(max_memory)
@@ -112,11 +119,15 @@ def simulate_cmd(
         budget.check()
     check_outputs(("--csv", csv_file), ("--plot", plot_file), inputs=[("CONFIG", config)])
 
-    run = simulate_file(
-        cfg, x0, q0, law=law.value, contact=None if contact is None else contact.value,
-        t_max=t_max, j_max=j_max, method=None if method is None else method.value, rate=rate,
-        sigma=sigma, sigma_x=sigma_x, seed=seed, dense=csv_file is not None or plot_file is not None,
-    )  # fmt: skip
+    bar = progress("MuJoCo", samples(t_max, rate_used)) if factory else None
+    with closing(bar or ((lambda done, total: None), (lambda: None))) as advance:
+        run = simulate_file(
+            cfg, x0, q0, law=law.value, contact=None if contact is None else contact.value,
+            t_max=t_max, j_max=j_max, method=None if method is None else method.value, rate=rate,
+            sigma=sigma, sigma_x=sigma_x, seed=seed,
+            dense=csv_file is not None or plot_file is not None, controller=factory,
+            progress=advance if factory else None,
+        )  # fmt: skip
     for note in run.notes:
         sys.stderr.write(note + "\n")
     d, r = run.design, run.result
@@ -132,12 +143,31 @@ def simulate_cmd(
             plot_file,
             lambda path: plots.plot_simulation(r, path=path, design=d, noise_free=run.noise_free),
         )
-    emit(
-        json_, r.to_dict, lambda plain: tables.simulation_tables(r, plain=plain, x2_star=d.x2_star)
-    )
+    doc = r.to_dict if run.engine is None else (lambda: {**r.to_dict(), "mujoco": run.engine})
+    emit(json_, doc, lambda plain: tables.simulation_tables(r, plain=plain, x2_star=d.x2_star))
     if run.failed and run.outside is not None:
         sys.stderr.write(
             "note: exit 1 because the run failed (bounced, chattered, diverged or exceeded "
             "f_c_max) from a start the design does not certify\n"
         )
     raise typer.Exit(1 if run.failed else 0)
+
+
+def _mujoco_factory(cfg, contact):
+    """The exported controller's factory for --method mujoco; one line and exit 2 without it."""
+    from hybridforce.simulation.mujoco_loop import CONTACTS, mujoco_available
+
+    if not mujoco_available():
+        raise fail(
+            "hforce: error: --method mujoco: expected the optional package mujoco, found it not "
+            "installed: pip install 'hybridforce[mujoco]'"
+        )
+    name = contact.value if contact is not None else cfg.robot.contact
+    if name not in CONTACTS:
+        raise fail(
+            f"hforce: error: --method mujoco: expected contact {' or '.join(CONTACTS)} (MuJoCo's "
+            f"contact is a linear spring-damper), found {name}"
+        )
+    from hybridforce.output.export import exported_python
+
+    return exported_python

@@ -15,9 +15,18 @@ from __future__ import annotations
 
 import math
 
-from hybridforce.studies.export_check import Exported
+from hybridforce.studies.export_check import Exported, exported_controller
+from hybridforce.synthesis.design import Design
 
-__all__ = ["LAW_CODES", "FILTER_CODES", "c_source", "python_source", "render", "ros2_parameters"]
+__all__ = [
+    "LAW_CODES",
+    "FILTER_CODES",
+    "c_source",
+    "exported_python",
+    "python_source",
+    "render",
+    "ros2_parameters",
+]
 
 #: The laws the templates implement, with their code in the C export.
 LAW_CODES = {"hybrid": 0, "disc": 1, "threshold": 2, "position-hysteresis": 3}
@@ -639,3 +648,36 @@ def render(e: Exported, lang: str) -> str:
     if lang not in forms:
         raise ValueError(f"unknown language {lang!r}; expected one of {list(forms)}")
     return forms[lang](e)
+
+
+_LOADED: dict[str, type] = {}
+
+
+def exported_python(d: Design, law: str = "hybrid", rate: float | None = None):
+    """A fresh instance of the Python export of design ``d``: what ``hforce export --lang python`` writes.
+
+    The source :func:`python_source` renders is compiled and its
+    ``HybridForceController`` instantiated (one compile per distinct source),
+    so the MuJoCo method runs the very file a user deploys.
+
+    Parameters
+    ----------
+    d : Design
+        The design.
+    law : str
+        The switching law.
+    rate : float, optional
+        The controller's rate (Hz); default the design's.
+
+    Returns
+    -------
+    HybridForceController
+        ``reset(q0)``, ``step(f_measured, x1, x2) -> u``, ``mode``.
+    """
+    source = python_source(exported_controller(d, law, "mm", rate=rate))
+    cls = _LOADED.get(source)
+    if cls is None:
+        ns: dict = {"__name__": "hforce_controller"}
+        exec(compile(source, "hforce_controller.py", "exec"), ns)
+        cls = _LOADED[source] = ns["HybridForceController"]
+    return cls()

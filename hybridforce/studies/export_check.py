@@ -122,7 +122,9 @@ def _sha256(path) -> str:
     return h.hexdigest()
 
 
-def exported_controller(d: Design, law: str = "hybrid", units: str = "mm", path=None) -> Exported:
+def exported_controller(
+    d: Design, law: str = "hybrid", units: str = "mm", path=None, rate: float | None = None
+) -> Exported:
     """The numbers of design ``d`` a controller on the robot runs with.
 
     Parameters
@@ -135,6 +137,9 @@ def exported_controller(d: Design, law: str = "hybrid", units: str = "mm", path=
         ``mm`` or ``si``.
     path : path-like, optional
         The design file, for its SHA-256.
+    rate : float, optional
+        The controller's rate (Hz); default the design's ``controller.rate``,
+        else :data:`DEFAULT_RATE`. The filter's coefficient is taken at it.
 
     Returns
     -------
@@ -150,7 +155,9 @@ def exported_controller(d: Design, law: str = "hybrid", units: str = "mm", path=
     if units not in UNITS:
         raise ValueError(f"unknown units {units!r}; expected one of {list(UNITS)}")
     robot = d.robot
-    rate = float(robot.rate) if robot.rate is not None else DEFAULT_RATE
+    if rate is None:
+        rate = robot.rate if robot.rate is not None else DEFAULT_RATE
+    rate = float(rate)
     p = d.loop_params()
     f = robot.filter
     kind = "none" if f.ideal else f.kind

@@ -17,8 +17,10 @@ from dataclasses import dataclass
 from hybridforce.config.load import load_config
 from hybridforce.config.model import Config
 from hybridforce.simulation.driver import simulate
+from hybridforce.simulation.mujoco_loop import CONTACTS, run_mujoco
+from hybridforce.simulation.options import RunOptions
 from hybridforce.simulation.results import SimulationResult
-from hybridforce.simulation.robot_loop import simulate_robot
+from hybridforce.simulation.robot_loop import robot_result, simulate_robot
 from hybridforce.synthesis.certify import start_outside
 from hybridforce.synthesis.design import Design, design
 from hybridforce.synthesis.robust import design_at, robust_design
@@ -43,7 +45,7 @@ class FileRun:
     noise_free : SimulationResult or None
         The noise-free run beside a noisy one (None without noise).
     method : str
-        ``exact``, ``ivp`` or ``sampled``: the loop that ran.
+        ``exact``, ``ivp``, ``sampled`` or ``mujoco``: the loop that ran.
     outside : str or None
         Why the start lies outside the certified set, or None when it is inside
         (or noise makes the question moot).
@@ -51,6 +53,9 @@ class FileRun:
         What the user should know about the run (a failing design, a box's
         nominal surface, a start the design does not certify, a robot whose
         sampling the continuous method does not model).
+    engine : dict or None
+        With ``mujoco``: the calibration and time step
+        (:meth:`hybridforce.simulation.mujoco_loop.Calibration.to_dict`), the JSON's ``mujoco``.
     """
 
     design: Design
@@ -59,6 +64,7 @@ class FileRun:
     method: str
     outside: str | None
     notes: tuple[str, ...]
+    engine: dict | None = None
 
     @property
     def failed(self) -> bool:
@@ -138,6 +144,9 @@ def simulate_file(
     sigma_x: float = 0.0,
     seed: int = 0,
     dense: bool = True,
+    controller=None,
+    timestep: float | None = None,
+    progress=None,
 ) -> FileRun:
     """Design a file and run it as ``hforce simulate FILE`` does.
 
@@ -158,7 +167,7 @@ def simulate_file(
     j_max : int
         Jump limit.
     method : str, optional
-        ``exact``, ``ivp`` or ``sampled``; default :func:`sampled_for`'s choice.
+        ``exact``, ``ivp``, ``sampled`` or ``mujoco``; default :func:`sampled_for`'s choice.
     rate : float, optional
         The sampled loop's rate (Hz); default the file's ``controller.rate``, else 1000.
     sigma, sigma_x : float
@@ -168,6 +177,15 @@ def simulate_file(
     dense : bool
         Keep the dense samples (for a CSV or a figure); without them a sampled run
         keeps no samples, so its memory does not grow with t_max.
+    controller : callable, optional
+        With ``method="mujoco"`` (required there): ``controller(design, law, rate)``
+        returns a fresh controller (``reset``, ``step``, ``mode``), for example
+        :func:`hybridforce.output.export.exported_python`, the Python export.
+    timestep : float, optional
+        With ``method="mujoco"``: MuJoCo's step (s); default
+        :func:`hybridforce.simulation.mujoco_loop.calibrate`'s choice.
+    progress : callable, optional
+        With ``method="mujoco"``: ``progress(done, total)`` in samples.
 
     Returns
     -------
@@ -179,6 +197,12 @@ def simulate_file(
     >>> run = simulate_file("configs/robot_foam.yaml")
     >>> run.method, run.result.metrics.bounced
     ('sampled', False)
+
+    Raises
+    ------
+    ValueError
+        With ``method="mujoco"``: no ``controller``, or a contact model MuJoCo's
+        linear contact does not represent.
     """
     cfg = config if isinstance(config, Config) else load_config(config)
     robot = cfg.robot
@@ -198,11 +222,14 @@ def simulate_file(
             f"set: {outside}; the design promises nothing for it"
         )
     cont = "ivp" if method == "ivp" else "exact"
-    if not sampled and robot.rate is not None:
+    if not sampled and robot.rate is not None and method != "mujoco":
         notes.append(
             f"note: --method {cont}: the controller's rate, delay and sensor are not modelled"
         )
     p = d.loop_params()
+    if method == "mujoco":
+        return _mujoco_file(d, robot, start, q0, law, t_max, j_max, rate, sigma, sigma_x, seed,
+                            dense, controller, timestep, outside, notes, progress)  # fmt: skip
     clean = None
     if not sampled or sigma is not None:
         clean = simulate(
@@ -218,3 +245,37 @@ def simulate_file(
         )  # fmt: skip
     ran = "sampled" if sampled else cont
     return FileRun(d, r, clean if sampled else None, ran, outside, tuple(notes))
+
+
+def _mujoco_file(
+    d, robot, start, q0, law, t_max, j_max, rate, sigma, sigma_x, seed, dense, controller,
+    timestep, outside, notes, progress,
+) -> FileRun:  # fmt: skip
+    """simulate_file's MuJoCo run: the controller at the rate on MuJoCo's contact."""
+    if controller is None:
+        raise ValueError(
+            "method mujoco: expected controller, a factory (design, law, rate) -> controller, "
+            "for example hybridforce.output.export.exported_python; found none"
+        )
+    if robot.contact not in CONTACTS:
+        raise ValueError(
+            f"--method mujoco: expected contact {' or '.join(CONTACTS)} (MuJoCo's contact is a "
+            f"linear spring-damper), found {robot.contact}"
+        )
+    if robot.contact != "unilateral":
+        notes.append(
+            "note: --method mujoco: MuJoCo's contact cannot pull; compare with --method sampled "
+            "--contact unilateral"
+        )
+    rate_used = float(rate if rate is not None else (robot.rate or 1000.0))
+    rb = robot.at_rate(rate_used).with_contact("unilateral", d.k_c, d.f_c_d)
+    p = d.loop_params()
+    o = RunOptions(
+        law=law, t_max=t_max, j_max=j_max, f_c_max=d.f_c_max, sigma=sigma or 0.0,
+        sigma_x=sigma_x, seed=seed, record=dense,
+    )  # fmt: skip
+    run, cal = run_mujoco(p, rb, start, q0, controller(d, law, rate_used), o, timestep=timestep,
+                          progress=progress)  # fmt: skip
+    note = f" in MuJoCo (step {cal.timestep:.3g} s, {cal.steps_per_sample} per sample)"
+    r = robot_result(p, rb, start, q0, o, run, method="mujoco", contact="unilateral", note=note)
+    return FileRun(d, r, None, "mujoco", outside, tuple(notes), engine=cal.to_dict())
