@@ -31,7 +31,8 @@ time m / b_c and 1/100 of the surface's time constant b_c / k_c (at an
 impact the spring's force k_c v dt of the first step in contact then stays
 under 1 % of the damper's b_c v), with a whole number of steps per sample.
 Surface crossings are located inside a step by linear interpolation
-(positions are linear in a semi-implicit Euler step); the peak force is
+(positions are linear in a semi-implicit Euler step), and the velocity there
+is interpolated between the step's two velocities; the peak force is
 MuJoCo's force at every step.
 
 Units are the paper's at the interface (mm, s, N; mass in N s^2/mm = 1000 kg)
@@ -415,7 +416,7 @@ def run_mujoco(
             while pending and pending[0][0] <= step_index:
                 applied = pending.popleft()[1]
             push[0] = applied
-            y_old = x1
+            y_old, v_old = x1, x2
             mujoco.mj_step(m, d)
             step_index += 1
             fs = force()  # the force MuJoCo applied in this step (at its start state)
@@ -430,12 +431,15 @@ def run_mujoco(
                 # the crossing of x1 = 0 inside the step (x1 is linear in a semi-implicit
                 # Euler step); a change of the contact force's sign, at the step's end
                 cross = (y_old < 0.0) != (x1 < 0.0)
-                tc = (step_index - 1 + (-y_old / (x1 - y_old) if cross else 1.0)) * dt
-                at = (0.0 if cross else x1, x2)
+                a = -y_old / (x1 - y_old) if cross else 1.0
+                tc = (step_index - 1 + a) * dt
+                # the velocity at the crossing: a semi-implicit Euler step moves x1 with the
+                # velocity of its middle, so the new velocity is that of t + dt / 2
+                at = (0.0, x2 + (a - 0.5) * (x2 - v_old)) if cross else (x1, x2)
                 if c_new and not c_old:
                     events.append(Event(tc, jumps, "contact", at, q))
                     if impact is None and cross:
-                        impact = x2
+                        impact = at[1]
                     touched = True
                 elif c_old and not c_new:
                     events.append(Event(tc, jumps, "release", at, q))

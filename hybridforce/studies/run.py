@@ -12,7 +12,7 @@ only parses, calls this and renders: the same numbers come out of
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from hybridforce.config.load import load_config
 from hybridforce.config.model import Config
@@ -276,6 +276,8 @@ def _mujoco_file(
     )  # fmt: skip
     run, cal = run_mujoco(p, rb, start, q0, controller(d, law, rate_used), o, timestep=timestep,
                           progress=progress)  # fmt: skip
-    note = f" in MuJoCo (step {cal.timestep:.3g} s, {cal.steps_per_sample} per sample)"
-    r = robot_result(p, rb, start, q0, o, run, method="mujoco", contact="unilateral", note=note)
+    r = robot_result(p, rb, start, q0, o, run, method="mujoco", contact="unilateral",
+                     note=" in MuJoCo")  # fmt: skip
+    step = f"MuJoCo step {cal.timestep:.3g} s ({cal.steps_per_sample} per sample)"
+    r = replace(r, message=f"{r.message}; {step}")
     return FileRun(d, r, None, "mujoco", outside, tuple(notes), engine=cal.to_dict())

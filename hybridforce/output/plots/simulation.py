@@ -125,7 +125,10 @@ def run_header(r) -> str:
     p = r.params
     law = LAW_NAMES.get(r.law, r.law)
     contact = _CONTACT_NAMES.get(r.contact, r.contact)
-    if r.method == "sampled":  # the robot's loop: its rate (and mass) belong in the title
+    if r.method in (
+        "sampled",
+        "mujoco",
+    ):  # the robot's loop: its rate (and mass) belong in the title
         contact += ", " + r.message.split(";")[0]
         if p.mass != 1.0:
             contact += f", m = {num(p.mass * 1e3, 4)} kg"
@@ -270,7 +273,7 @@ def plot_simulation(
     height = 11.6 + (1.25 if burst else 0.0)
     width = 20.5 if plan.panel else 15.5
     fig = Figure(figsize=(width, height))
-    sampled_noisy = noise_free is not None and any(r.method == "sampled" for r in runs)
+    sampled_noisy = noise_free is not None and any(r.method in ("sampled", "mujoco") for r in runs)
     top = 1.0 - (1.17 if sampled_noisy else 0.95) / height
     bottom = (0.8 if burst else 0.62) / height
     outer = fig.add_gridspec(
@@ -302,8 +305,12 @@ def plot_simulation(
     head = title if title is not None else run_header(r0)
     if noise_free is not None:
         # a sampled run says how it was sampled and its noise (its message, before the "; ")
-        notes = {r.message.split(";")[0] for r in runs if r.method == "sampled"}
-        note = notes.pop() if len(notes) == 1 and all(r.method == "sampled" for r in runs) else None
+        notes = {r.message.split(";")[0] for r in runs if r.method in ("sampled", "mujoco")}
+        note = (
+            notes.pop()
+            if len(notes) == 1 and all(r.method in ("sampled", "mujoco") for r in runs)
+            else None
+        )
         verdict = f"noise-free: {run_verdict(noise_free, design)}  |  {_many_verdict(runs)}"
         if note:
             verdict += f"\n{'the noisy run' if len(runs) == 1 else 'the noisy runs'}: {note}"
@@ -311,7 +318,10 @@ def plot_simulation(
         verdict = _many_verdict(runs)
     else:
         verdict = run_verdict(runs[0], design)
-        if runs[0].method == "sampled":  # say how it was sampled (the message before the "; ")
+        if runs[0].method in (
+            "sampled",
+            "mujoco",
+        ):  # say how it was sampled (the message before the "; ")
             verdict += f"; {runs[0].message.split(';')[0]}"
     fig.suptitle(f"{head}\n{verdict}", fontsize=11.5, y=1.0 - 0.12 / height)
     if path is not None:

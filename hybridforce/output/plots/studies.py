@@ -322,7 +322,10 @@ def plot_noise(
     head = title
     if head is None:
         head = run_header(clean)
-        if clean.method == "sampled":  # the robot's loop: its rate and mass make the line too long
+        if clean.method in (
+            "sampled",
+            "mujoco",
+        ):  # the robot's loop: its rate and mass make the line too long
             head = head.replace(":  ", " — measurement noise (Fig. 9)\n", 1)
         else:
             head += " — measurement noise (Fig. 9)"
