@@ -29,7 +29,8 @@ from the contact and the rate (:func:`calibrate`): at most 1/100 of the
 contact period 2 pi / sqrt(k_c / m), 1/20 of a sample, 1/20 of the damping
 time m / b_c and 1/100 of the surface's time constant b_c / k_c (at an
 impact the spring's force k_c v dt of the first step in contact then stays
-under 1 % of the damper's b_c v), with a whole number of steps per sample.
+under 1 % of the damper's b_c v; never finer than 1/1000 of the period),
+with a whole number of steps per sample.
 Surface crossings are located inside a step by linear interpolation
 (positions are linear in a semi-implicit Euler step), and the velocity there
 is interpolated between the step's two velocities; the peak force is
@@ -179,7 +180,8 @@ def calibrate(
             # explicit damping: stable and accurate well inside m / b_c; and the spring's
             # share of the force at an impact, k_c v dt, small beside the damper's b_c v
             bounds.append((mass / b_c / 20.0, "damping time"))
-            bounds.append((b_c / k_c / 100.0, "surface time constant"))
+            # (but no finer than 1/1000 of the period: a damper too weak to matter)
+            bounds.append((max(b_c / k_c / 100.0, period / 1000.0), "surface time constant"))
         bound, limit = min(bounds)
     n = max(1, int(math.ceil(h / bound * (1 - 1e-12))))
     d = MIN_IMPEDANCE
