@@ -245,3 +245,34 @@ def test_without_the_extra_the_option_says_how_to_install(tmp_path):
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert "pip install 'hybridforce[mujoco]'" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_verify_engine_mujoco_reports_the_agreement():
+    r = _hforce("verify", "configs/robot_foam.yaml", "--engine", "mujoco", "--json",
+                "--impacts", "5", "--starts", "5")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    eng = json.loads(r.stdout)["engine"]
+    assert eng["name"] == "mujoco" and eng["ok"] and eng["agree"]
+    assert len(eng["cases"]) == 7 and not eng["certified_bounce"]
+
+
+def test_verify_engine_bad_value_is_one_line_exit_2():
+    r = _hforce("verify", "--engine", "drake")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "--engine" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_export_mjcf_loads_and_reproduces_the_surface(tmp_path):
+    out = tmp_path / "foam.xml"
+    r = _hforce("export", "configs/robot_foam.yaml", "--lang", "mjcf", "-o", str(out), "--check",
+                "--json")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["ok"] and len(doc["probes"]) == 4
+    text = out.read_text()
+    assert "PER UNIT MASS" in text and "minimum" in text  # both traps explained
+    d = _design("configs/robot_foam.yaml")
+    m, _ = load_model(text)
+    cal = calibrate(d.robot.mass, d.k_c, d.b_c, d.robot.rate)
+    assert m.opt.timestep == pytest.approx(cal.timestep, rel=1e-12)
+    assert tuple(m.geom_solref[0]) == pytest.approx(cal.solref, rel=1e-12)

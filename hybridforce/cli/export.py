@@ -13,7 +13,7 @@ from hybridforce.cli.files import check_outputs, load_design, write
 
 __all__ = ["export_cmd"]
 
-LANGS = ("python", "c", "ros2")
+LANGS = ("python", "c", "ros2", "mjcf")
 UNITS = ("mm", "si")
 
 
@@ -38,10 +38,11 @@ def export_cmd(
         None,
         "--lang",
         callback=_choice("--lang", LANGS),
-        metavar="python|c|ros2",
+        metavar="python|c|ros2|mjcf",
         help="python: one standard-library file (class HybridForceController); c: one "
         "header-only C99 file, no allocation; ros2: a parameters file "
-        "(hybrid_force_controller: ros__parameters:).",
+        "(hybrid_force_controller: ros__parameters:); mjcf: the 1-DOF loop as a MuJoCo model, "
+        "its contact calibrated to the surface (the calibration explained in comments).",
         show_default=False,
     ),
     output: Path | None = opt.output("Write the export to FILE.  [default: stdout]"),
@@ -84,6 +85,7 @@ def export_cmd(
       hforce export configs/robot_foam.yaml --lang c -o hforce_controller.h --check
       hforce export design.yaml --lang ros2 --units si -o params.yaml
       hforce export configs/robot_foam.yaml --lang python --check --json
+      hforce export configs/robot_foam.yaml --lang mjcf -o foam.xml --check
     """
     from hybridforce.output.export import python_source, render
     from hybridforce.studies.export_check import check_export, exported_controller
@@ -94,6 +96,8 @@ def export_cmd(
     d = load_design(config)
     path = config if config is not None and str(config) != "-" else None
     e = exported_controller(d, law.value, units, path)
+    if lang == "mjcf":
+        _mjcf(d, output, json_, check)
     text = render(e, lang)
     if output is not None and str(output) != "-":
         write(output, text, f"{lang} export")
@@ -127,3 +131,44 @@ def export_cmd(
     else:
         sys.stderr.write("".join(s + "\n" for s in lines(True)))
     raise typer.Exit(0 if res.ok or res.skipped is not None else 1)
+
+
+def _mjcf(d, output, json_: bool, check: bool) -> None:
+    """--lang mjcf: write the model; with --check, probe its contact against k_c x1 + b_c x2."""
+    from hybridforce.output.export import mjcf_source
+    from hybridforce.simulation.mujoco_loop import mujoco_available, probe_contact
+
+    text = mjcf_source(d)
+    if output is not None and str(output) != "-":
+        write(output, text, "mjcf export")
+    elif not json_:
+        sys.stdout.write(text)
+    if not check:
+        raise typer.Exit(0)
+    if not mujoco_available():
+        raise fail(
+            "hforce: error: --check with --lang mjcf: expected the optional package mujoco, found "
+            "it not installed: pip install 'hybridforce[mujoco]'"
+        )
+    probes = probe_contact(text, d.k_c, d.b_c)
+    tol = 1e-9
+    worst = max(abs(got - exp) / max(abs(exp), 1e-300) for _, exp, got in probes)
+    ok = worst <= tol
+
+    def doc() -> dict:
+        return {
+            "lang": "mjcf", "tolerance": tol, "ok": ok, "max_rel_diff": worst,
+            "probes": [{"probe": n, "expected": e, "mujoco": g} for n, e, g in probes],
+        }  # fmt: skip
+
+    def lines(plain: bool):
+        yield "export --check (mjcf): MuJoCo's contact force in the model against k_c x1 + b_c x2"
+        for n, exp, got in probes:
+            yield f"  {n:<28} expected {exp:.10g} N  MuJoCo {got:.10g} N"
+        yield f"largest relative difference {worst:.3g} (tolerance {tol:g}): {'ok' if ok else 'FAILED'}"
+
+    if json_:
+        emit(True, doc, lines)
+    else:
+        sys.stderr.write("".join(s + "\n" for s in lines(True)))
+    raise typer.Exit(0 if ok else 1)

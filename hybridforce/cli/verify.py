@@ -45,6 +45,16 @@ def verify_cmd(
         "With --suggest: write the suggested design as YAML (every controller key explicit, "
         "as 'hforce design -o'); not CONFIG itself."
     ),
+    engine: str | None = typer.Option(
+        None,
+        "--engine",
+        metavar="mujoco",
+        help="Also run the certified starts and impacts (and two starts in force control) in "
+        "MuJoCo: the exported controller on MuJoCo's own contact, beside hforce's sampled loop "
+        "with the unilateral contact; exit 1 when they disagree (verdicts, switches, 1 % on "
+        "impact, peak and final force) or a certified start bounces there. Extra [mujoco].",
+        show_default=False,
+    ),
 ) -> None:
     """Verify any design: every check of 'hforce design', plus simulation evidence for Remark 5.2.
 
@@ -71,6 +81,7 @@ def verify_cmd(
       hforce verify configs/stiff.yaml --json
       hforce verify configs/robot_steel.yaml     # the certified starts on the robot's loop
       hforce verify configs/follow_up.yaml --suggest -o fixed.yaml   # then: hforce verify fixed.yaml
+      hforce verify configs/robot_foam.yaml --engine mujoco   # the certified starts in MuJoCo too
     """
     from hybridforce.output import tables
     from hybridforce.studies.verify import verify
@@ -84,6 +95,8 @@ def verify_cmd(
         raise fail(
             f"hforce: error: -o {output}: expected a file other than CONFIG, found CONFIG itself"
         )
+    if engine is not None:
+        _check_engine(engine)
     budget = Budget(max_memory)
     budget.add((impacts + starts) * VERIFY_PER_RUN, f"--impacts {impacts} and --starts {starts}")
     budget.check()
@@ -103,12 +116,22 @@ def verify_cmd(
                 cfg, impacts=impacts, starts=starts, t_max=t_max, law=law.value, progress=advance,
                 executor=ex,
             )  # fmt: skip
+        eng = _engine(cfg, engine, law.value)
+
+        def render_box(plain: bool):
+            yield from tables.robust_tables(rb, plain=plain, command="verify")
+            if eng is not None:
+                yield tables.engine_table(eng, plain=plain)
+
         emit(
             json_,
-            lambda: {**rb.to_dict(), "suggestion": None},
-            lambda plain: tables.robust_tables(rb, plain=plain, command="verify"),
+            lambda: (
+                {**rb.to_dict(), "suggestion": None}
+                | ({} if eng is None else {"engine": eng.to_dict()})
+            ),
+            render_box,
         )
-        raise typer.Exit(0 if rb.ok else 1)
+        raise typer.Exit(0 if rb.ok and (eng is None or eng.ok) else 1)
     stages = StageProgress()
     try:
         with executor(jobs, scheduler) as ex:
@@ -128,9 +151,12 @@ def verify_cmd(
             )
     if output is not None:
         _write_suggestion(output, rep, sug)
+    eng = _engine(cfg, engine, law.value)
 
     def render(plain: bool):
         yield from tables.verify_tables(rep, plain=plain)
+        if eng is not None:
+            yield tables.engine_table(eng, plain=plain)
         if suggest:
             from hybridforce.output.suggest import suggestion_table
 
@@ -138,10 +164,40 @@ def verify_cmd(
             yield suggestion_table(sug, plain=plain, output=wrote)
 
     def doc() -> dict:
-        return {**rep.to_dict(), "suggestion": None if sug is None else sug.to_dict()}
+        out = {**rep.to_dict(), "suggestion": None if sug is None else sug.to_dict()}
+        return out if eng is None else {**out, "engine": eng.to_dict()}
 
     emit(json_, doc, render)
-    raise typer.Exit(0 if rep.ok else 1)
+    raise typer.Exit(0 if rep.ok and (eng is None or eng.ok) else 1)
+
+
+def _check_engine(engine: str) -> None:
+    """--engine: mujoco, installed; else one line and exit 2."""
+    if engine != "mujoco":
+        raise fail(f"hforce: error: --engine: expected mujoco, found {engine!r}")
+    from hybridforce.simulation.mujoco_loop import mujoco_available
+
+    if not mujoco_available():
+        raise fail(
+            "hforce: error: --engine mujoco: expected the optional package mujoco, found it not "
+            "installed: pip install 'hybridforce[mujoco]'"
+        )
+
+
+def _engine(cfg, engine: str | None, law: str):
+    """--engine mujoco: the file's design (a box: its controller on the nominal surface) in MuJoCo."""
+    if engine is None:
+        return None
+    from hybridforce.output.export import exported_python
+    from hybridforce.studies.engines import compare_engines
+    from hybridforce.studies.run import file_design
+
+    d = file_design(cfg)[0]
+    with closing(progress("MuJoCo", 7)) as advance:
+        try:
+            return compare_engines(d, exported_python, law=law, progress=advance)
+        except ValueError as e:
+            raise fail(f"hforce: error: {e}") from None
 
 
 def _write_suggestion(output: Path, rep, sug) -> None:

@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import math
 
-from hybridforce.studies.export_check import Exported, exported_controller
+from hybridforce import __version__
+from hybridforce.simulation.mujoco_loop import calibrate, point_mass_mjcf
+from hybridforce.studies.export_check import DEFAULT_RATE, Exported, exported_controller
 from hybridforce.synthesis.design import Design
 
 __all__ = [
@@ -23,6 +25,7 @@ __all__ = [
     "FILTER_CODES",
     "c_source",
     "exported_python",
+    "mjcf_source",
     "python_source",
     "render",
     "ros2_parameters",
@@ -681,3 +684,29 @@ def exported_python(d: Design, law: str = "hybrid", rate: float | None = None):
         exec(compile(source, "hforce_controller.py", "exec"), ns)
         cls = _LOADED[source] = ns["HybridForceController"]
     return cls()
+
+
+def mjcf_source(d: Design, rate: float | None = None) -> str:
+    """The MJCF export: the 1-DOF loop in MuJoCo, its contact calibrated to the design's surface.
+
+    Parameters
+    ----------
+    d : Design
+        The design (its surface, its robot's mass and rate).
+    rate : float, optional
+        The control rate (Hz) the time step is chosen for; default the design's, else 1000.
+
+    Returns
+    -------
+    str
+    """
+    rate = float(rate if rate is not None else (d.robot.rate or DEFAULT_RATE))
+    cal = calibrate(d.robot.mass, d.k_c, d.b_c, rate)
+    head = (
+        f"<!-- hforce {__version__} export --lang mjcf of {d.source}.\n"
+        "     Run the exported controller (hforce export --lang python) at the rate on it,\n"
+        "     giving it this model's contact force (efc_force of the tip's contact) as the\n"
+        "     measured force; or give your scene's surface and tool geoms the class\n"
+        "     hforce_surface (recalibrate solref for your tool's effective mass, trap 1). -->\n"
+    )
+    return head + point_mass_mjcf(cal)

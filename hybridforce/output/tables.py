@@ -18,6 +18,7 @@ __all__ = [
     "check_value",
     "checks_table",
     "design_tables",
+    "engine_table",
     "matrix_text",
     "next_step_command",
     "next_step_table",
@@ -749,3 +750,57 @@ def basin_table(results, design, grid, q0: int, plain: bool = False) -> FitTable
         f"x1 in [{grid.x1[0]:.4g}, {grid.x1[1]:.4g}] mm, x2 in [{grid.x2[0]:.4g}, {grid.x2[1]:.4g}] mm/s"
     )
     return table(title, cols, rows, plain=plain)
+
+
+def engine_table(check, plain: bool = False) -> FitTable:
+    """``verify --engine mujoco``: each case in MuJoCo beside the sampled loop.
+
+    Parameters
+    ----------
+    check : EngineCheck
+        The comparison (:func:`hybridforce.studies.engines.compare_engines`).
+    plain : bool
+        Plain ASCII (not a terminal).
+
+    Returns
+    -------
+    Table
+    """
+    cols = [
+        "case", "bounced (mujoco / sampled)", "switches", "impact (mm/s)", "peak f_c (N)",
+        "final f_c (N)", "largest difference", "agree",
+    ]  # fmt: skip
+
+    def pair(a, b):
+        return "-" if a is None and b is None else f"{_g(a)} / {_g(b)}"
+
+    rows = []
+    for c in check.cases:
+        m, s = c.mujoco, c.sampled
+        rows.append((
+            c.name,
+            f"{'yes' if m['bounced'] else 'no'} / {'yes' if s['bounced'] else 'no'}",
+            f"{m['jumps']} / {s['jumps']}",
+            pair(m["impact_velocity"], s["impact_velocity"]),
+            pair(m["peak_force"], s["peak_force"]),
+            pair(m["final_force"], s["final_force"]),
+            f"{100 * max(c.differences.values()):.3g} %",
+            "yes" if c.agree else "NO",
+        ))  # fmt: skip
+    cal = check.calibration
+    notes = (
+        f"MuJoCo: the exported controller at {_g(check.rate)} Hz, step {_g(cal.get('timestep'))} s "
+        f"({cal.get('steps_per_sample')} per sample), solref {cal.get('solref')}, minimum "
+        "impedance; against hforce's sampled loop with the unilateral contact (MuJoCo's cannot "
+        f"pull). Agreement: the same verdicts and switches, and {100 * check.tolerance:g} % on "
+        "impact, peak and final force (the final force relative to f_c^d at least).",
+        "verdict: "
+        + ("ok" if check.ok else "FAILED")
+        + ("" if check.agree else ": the engines disagree")
+        + (": a certified start bounced in MuJoCo" if check.certified_bounce else ""),
+    )
+    return table("MuJoCo against the sampled loop", cols, rows, plain=plain, notes=notes)
+
+
+def _g(x) -> str:
+    return "-" if x is None else f"{x:.4g}"

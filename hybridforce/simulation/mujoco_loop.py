@@ -62,6 +62,7 @@ __all__ = [
     "load_model",
     "mujoco_available",
     "point_mass_mjcf",
+    "probe_contact",
     "run_mujoco",
 ]
 
@@ -270,6 +271,40 @@ def load_model(xml: str):
 
     m = mujoco.MjModel.from_xml_string(xml)
     return m, mujoco.MjData(m)
+
+
+def probe_contact(xml: str, k_c: float, b_c: float) -> list[tuple[str, float, float]]:
+    """MuJoCo's contact force in an MJCF model at a few states, beside k_c x1 + b_c x2 (+ the leak).
+
+    The model is :func:`point_mass_mjcf`'s (a slider ``x1`` along -z). The
+    probes: at rest at 0.1 and 1 mm, moving at 1 mm and 10 mm/s, and pushed
+    by 10 N at 1 mm (where the expected force adds :data:`MIN_IMPEDANCE` x 10 N).
+
+    Parameters
+    ----------
+    xml : str
+        The MJCF.
+    k_c, b_c : float
+        The surface it should reproduce (N/mm, N s/mm).
+
+    Returns
+    -------
+    list of (str, float, float)
+        (probe, expected force, MuJoCo's force), in N.
+    """
+    import mujoco
+
+    m, d = load_model(xml)
+    out = []
+    for name, x1, x2, u in (
+        ("rest at 0.1 mm", 0.1, 0.0, 0.0), ("rest at 1 mm", 1.0, 0.0, 0.0),
+        ("1 mm moving in at 10 mm/s", 1.0, 10.0, 0.0), ("1 mm pushed by 10 N", 1.0, 0.0, 10.0),
+    ):  # fmt: skip
+        d.qpos[0], d.qvel[0], d.qfrc_applied[0] = x1 * 1e-3, x2 * 1e-3, u
+        mujoco.mj_forward(m, d)
+        got = float(d.efc_force[0]) if d.nefc else 0.0
+        out.append((name, max(0.0, k_c * x1 + b_c * x2) + MIN_IMPEDANCE * u, got))
+    return out
 
 
 def run_mujoco(
