@@ -231,8 +231,9 @@ def compare_engines(
         (name, x0, q0, t_max); default the export check's cases
         (:func:`~hybridforce.studies.export_check.replay_cases`: the certified
         starts 0.1, 0.5, 0.9 d_cert, impacts at 0.5 and 0.9 x2*, two starts in
-        force control), each at most 5 s; an impact starts v h / 2 before
-        the surface (MuJoCo's contact is open at x1 = 0, hforce's closed).
+        force control), each at most 5 s. An impact on the surface, (0, v),
+        starts v h / 2 before it, in both engines (MuJoCo's contact is open at
+        x1 = 0, hforce's closed).
     law : str
         The switching law.
     rate : float, optional
@@ -256,7 +257,8 @@ def compare_engines(
         )
     rate_used = float(rate if rate is not None else (d.robot.rate or DEFAULT_RATE))
     if cases is None:
-        cases = [(n, _before(x0, rate_used), q0, min(t, 5.0)) for n, x0, q0, t in replay_cases(d)]
+        cases = [(n, x0, q0, min(t, 5.0)) for n, x0, q0, t in replay_cases(d)]
+    cases = [(n, _before(x0, rate_used), q0, t) for n, x0, q0, t in cases]
     out = []
     cal = None
     for i, (name, x0, q0, t_max) in enumerate(cases):
