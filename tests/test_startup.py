@@ -182,16 +182,20 @@ def test_deferred_coercion_is_typers_coercion(given) -> None:
 RICH_RENDERING = ("rich.console", "rich.table", "rich.text")
 
 
+@pytest.mark.parametrize("columns", [None, "80", "200"], ids=["100 columns", "80", "200"])
 @pytest.mark.parametrize("fast", [True, False], ids=["plain", "through-rich"])
-def test_design_off_a_terminal_loads_no_rich_console(fast: bool) -> None:
+def test_design_off_a_terminal_loads_no_rich_console(fast: bool, columns: str | None) -> None:
     """Off a terminal ``hforce design`` writes its tables itself (``cli.console.PlainStdout``).
 
     Neither ``-X importtime`` nor ``sys.modules`` at exit shows rich's console,
     table or text (``output.tables``, imported through ``importlib``, is only in the
-    latter). With ``TTY_COMPATIBLE=0`` rich decides "not a terminal" and
-    prints, as before: then they are loaded (so this check can tell).
+    latter), at the default width (100) and at ``COLUMNS`` 80 and 200, where the
+    tables are split and wrapped. With ``TTY_COMPATIBLE=0`` rich decides "not a
+    terminal" and prints, as before: then they are loaded (so this check can tell).
     """
-    env = {k: v for k, v in ENV.items() if k not in ("FORCE_COLOR", "TTY_COMPATIBLE")}
+    env = {k: v for k, v in ENV.items() if k not in ("FORCE_COLOR", "TTY_COMPATIBLE", "COLUMNS")}
+    if columns is not None:
+        env["COLUMNS"] = columns
     if not fast:
         env["TTY_COMPATIBLE"] = "0"
     code = (
@@ -206,6 +210,10 @@ def test_design_off_a_terminal_loads_no_rich_console(fast: bool) -> None:
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert "| r_max " in proc.stdout and "checks: all pass" in proc.stdout
+    width = int(columns or 100)
+    # the worked example's table, 186 wide, is split at 80 and 100
+    assert ("hforce design (continued)" in proc.stdout) is (width < 186)
+    assert max(len(line) for line in proc.stdout.splitlines()) <= width
     imported = _imported(proc.stderr)
     loaded = set(proc.stderr.rsplit("MODULES ", 1)[1].split())
     assert "hybridforce.synthesis.design" in imported and "hybridforce.output.tables" in loaded

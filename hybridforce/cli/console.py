@@ -26,6 +26,7 @@ __all__ = [
     "input_errors",
     "num",
     "plain_console",
+    "plain_width",
     "progress",
     "stderr",
     "stdout",
@@ -45,11 +46,29 @@ def num(x: float) -> str:
 # stdout
 
 
+_DEFAULT_WIDTH = 100  # off a terminal, without COLUMNS
+
+
+def plain_width() -> int:
+    """The width of stdout off a terminal: ``COLUMNS`` if it is a positive integer, else 100.
+
+    Returns
+    -------
+    int
+        ``int(COLUMNS)`` when the variable holds a positive integer (spaces around
+        it allowed); anything else (unset, empty, ``abc``, ``0``, ``-5``) gives 100.
+    """
+    text = os.environ.get("COLUMNS", "").strip()
+    if text.isascii() and text.isdigit() and int(text) > 0:
+        return int(text)
+    return _DEFAULT_WIDTH
+
+
 def plain_console() -> Console:
-    """The console of stdout off a terminal: plain text 200 columns wide, no colour, no emoji."""
+    """The console of stdout off a terminal: plain text :func:`plain_width` wide, no colour, no emoji."""
     from rich.console import Console
 
-    return Console(highlight=False, width=200, no_color=True, emoji=False)
+    return Console(highlight=False, width=plain_width(), no_color=True, emoji=False)
 
 
 def stdout() -> Console | PlainStdout:
@@ -91,17 +110,19 @@ class PlainStdout:
     """stdout off a terminal: the tables of :mod:`hybridforce.output.tables` as plain ASCII.
 
     ``print(table)`` writes :meth:`~hybridforce.output.terminal.FitTable.plain_text`
-    at 200 columns, the very characters rich's console (:func:`plain_console`)
-    would write; where that method declines (a table that needs wrapping or
-    splitting, a rich cell, anything unusual), and for anything else, rich's
-    console prints it.
+    at :func:`plain_width` columns (``COLUMNS``, else 100): the very characters
+    rich's console (:func:`plain_console`) would write, split into continuation
+    tables and wrapped as rich does; a part too wide for the console even at its
+    columns' minimum widths is written whole, where rich would crop it. Where
+    that method declines (a rich cell, text that is not printable ASCII, markup
+    in a title), and for anything else, rich's console prints it.
     """
 
     is_terminal = False
-    width = 200
 
     def __init__(self) -> None:
         self._rich: Console | None = None
+        self.width = plain_width()
 
     def print(self, *objects, **kwargs) -> None:
         """Print one table as rich would; hand anything else to rich's console."""

@@ -150,7 +150,8 @@ def design_tables(d, plain: bool = False) -> list[FitTable]:
         cols.append("paper (Sec. VII)")
     else:
         rows = [r[:5] for r in rows]
-    t1 = table(f"hforce design: {d.source}", cols, rows, plain, nowrap=(2,))
+    # a split keeps each value beside its admissible range
+    t1 = table(f"hforce design: {d.source}", cols, rows, plain, nowrap=(2,), together=[(2, 3)])
     warned = " (with warnings)" if d.ok and d.warnings else ""
     title = f"checks: {'all pass' + warned if d.ok else 'FAILED'}"
     t2 = checks_table(d.checks, plain, title=title, warnings=d.warnings)
@@ -287,7 +288,8 @@ def checks_table(checks, plain: bool = False, title: str = "checks", warnings=()
     for w in warnings:
         k += 1
         rows.append((w.name, verdict_cell(None, plain), fmt(w.value, 6), w.limit, f"[{k}]"))
-    return table(title, ["check", "result", "value", "bound", "note"], rows, plain, notes=notes)
+    cols = ["check", "result", "value", "bound", "note"]
+    return table(title, cols, rows, plain, notes=notes, together=[(2, 3)])  # value beside bound
 
 
 def matrix_text(M) -> str:

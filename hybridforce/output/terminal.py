@@ -44,19 +44,35 @@ class FitTable:
     Columns whose cells are all short never wrap; longer (text) columns wrap only at
     spaces. When the columns cannot all fit at those widths, the table is split into
     several tables, each repeating the first ``keys`` columns (the ones that identify
-    a row: 1 by default; the noise table repeats law and sigma). ``notes`` are printed below the
-    table as a numbered list.
+    a row: 1 by default; the noise table repeats law and sigma) and never separating
+    the columns of a ``together`` run (a value and its admissible range). ``notes``
+    are printed below the table as a numbered list.
 
     The table holds plain strings (rich objects are made only when rich renders it),
     and :meth:`plain_text` writes the ASCII table itself, character for character as
     rich would, where it can be sure of that.
     """
 
-    def __init__(self, title, columns, rows, plain=False, header=True, notes=(), nowrap=(), keys=1):
+    def __init__(
+        self,
+        title,
+        columns,
+        rows,
+        plain=False,
+        header=True,
+        notes=(),
+        nowrap=(),
+        keys=1,
+        together=(),
+    ):
         self.title = title
         self.keys = max(1, min(int(keys), len(columns) - 1)) if len(columns) > 1 else 1
         self.nowrap = set(nowrap)
         self.columns = list(columns)
+        self.together = [sorted(set(g)) for g in together]
+        for g in self.together:
+            if g and (g != list(range(g[0], g[-1] + 1)) or g[0] < self.keys):
+                raise ValueError(f"together: {g} is not a run of columns after the keys")
         self.rows = [[_cell(v) for v in r] for r in rows]
         self.plain = plain
         self.header = header
@@ -79,26 +95,40 @@ class FitTable:
             out.append((natural, minimum, wraps))
         return out
 
+    def _units(self) -> list[list[int]]:
+        """The columns after the keys in runs that one part of a split table keeps together."""
+        group = {i: k for k, g in enumerate(self.together) for i in g}
+        units: list[list[int]] = []
+        for i in range(self.keys, len(self.columns)):
+            if units and i in group and group.get(units[-1][-1]) == group[i]:
+                units[-1].append(i)
+            else:
+                units.append([i])
+        return units
+
     def _layout(self, max_width):
         """[(title, column indices, widths)] per table printed: the split and the column widths.
 
         ``widths`` is ``(natural, minimum, wraps)`` per column, with a fourth entry, the
         width given to rich, for the columns of a table that does not fit at natural width.
+        A part is filled with whole units (:meth:`_units`: a column, or columns kept
+        together) while their minimum widths fit; a unit that cannot fit beside the keys
+        even alone makes a part of its own, wider than ``max_width``.
         """
         w = self._widths()
         cost = lambda i, key=1: w[i][key] + 3  # noqa: E731  (padding 2, separator 1)
-        n = len(self.columns)
         groups: list[list[int]] = []
         head = list(range(self.keys))
         cur = list(head)
         used = 1 + sum(cost(i) for i in head)
-        for i in range(self.keys, n):
-            if used + cost(i) > max_width and len(cur) > len(head):
+        for unit in self._units():
+            extra = sum(cost(i) for i in unit)
+            if used + extra > max_width and len(cur) > len(head):
                 groups.append(cur)
                 cur = list(head)
                 used = 1 + sum(cost(j) for j in head)
-            cur.append(i)
-            used += cost(i)
+            cur += unit
+            used += extra
         groups.append(cur)
         out = []
         for g, idx in enumerate(groups):
@@ -167,24 +197,28 @@ class FitTable:
         if self.notes:
             yield Text("")
 
-    def plain_text(self, max_width: int = 200) -> str | None:
+    def plain_text(self, max_width: int = 100) -> str | None:
         """The table as rich prints it on a plain console ``max_width`` wide, without rich.
 
         Parameters
         ----------
         max_width : int
-            The console's width (``hforce`` off a terminal: 200).
+            The console's width (``hforce`` off a terminal: ``COLUMNS``, else 100).
 
         Returns
         -------
         str or None
-            The text, each line ending in a newline, identical to what a rich
+            The text, each line ending in a newline: the parts of :meth:`_layout`
+            (continuation tables repeating the ``keys`` columns), text columns
+            wrapped at spaces, titles and notes wrapped, identical to what a rich
             ``Console(width=max_width, no_color=True, emoji=False, highlight=False)``
-            writes for this table; None where that identity is not certain (print
-            with rich then): not ``plain``, a cell that is a rich object, text other
-            than printable ASCII, a table that does not fit at its natural width, a
-            title or note that would wrap, markup in a title, ragged rows, no columns,
-            no header and no rows.
+            writes for this table wherever every part fits at its columns' minimum
+            widths. A part that does not (a cell or a word wider than the console
+            beside the keys) is written at those minimum widths, wider than the
+            console, where rich would crop its cells: nothing is cut. None where
+            rich must print it (rich cannot be matched with certainty): not
+            ``plain``, a cell that is a rich object, text other than printable
+            ASCII, markup in a title, ragged rows, no columns, no header and no rows.
         """
         n = len(self.columns)
         if not self.plain or n == 0 or (not self.header and not self.rows):
@@ -196,38 +230,87 @@ class FitTable:
             texts += r
         if not all(isinstance(s, str) and s.isascii() and s.isprintable() for s in texts):
             return None
-        out = []
+        title = self.title
+        if "[" in title and ("\\" in title or _MARKUP_TAG.search(title)):
+            return None
+        out: list[str] = []
         for title, idx, widths in self._layout(max_width):
-            if any(len(widths[i]) > 3 for i in idx):  # columns narrowed: rich wraps them
-                return None
-            cw = [max(widths[i][0], widths[i][1]) for i in idx]  # rich: natural, at least min_width
+            # rich: the natural width, at least min_width; or the width the layout gives
+            cw = [widths[i][3] if len(widths[i]) > 3 else max(widths[i][:2]) for i in idx]
             table_width = 1 + sum(c + 3 for c in cw)
-            if table_width > max_width:
-                return None
             if title:
-                if len(title) > table_width:  # it would wrap
-                    return None
-                if "[" in title and ("\\" in title or _MARKUP_TAG.search(title)):
-                    return None
-                out.append(title.ljust(table_width))
+                out += _wrap(title, table_width, pad=True)
             rule = "+" + "+".join("-" * (c + 2) for c in cw) + "+"
             out.append(rule)
-            lines = ([[self.columns[i] for i in idx]] if self.header else []) + [
-                [r[i] for i in idx] for r in self.rows
-            ]
-            for k, cells in enumerate(lines):
-                out.append("|" + "|".join(f" {s.ljust(c)} " for s, c in zip(cells, cw)) + "|")
-                if k == 0 and self.header:
-                    out.append(rule)
+            if self.header:  # a heading wraps at its spaces, in every column
+                heads = [_wrap(self.columns[i], c, pad=True) for i, c in zip(idx, cw)]
+                out += _row(heads, bottom=True)  # rich aligns a header row at the bottom
+                out.append(rule)
+            for r in self.rows:
+                out += _row(
+                    [
+                        _wrap(r[i], c, pad=True) if widths[i][2] else [r[i].ljust(c)]
+                        for i, c in zip(idx, cw)
+                    ]
+                )
             out.append(rule)
         for k, note in enumerate(self.notes, 1):
-            line = f"[{k}] {note}"
-            if len(line) > max_width:
-                return None
-            out.append(line)
+            out += _wrap(f"[{k}] {note}", max_width, pad=False)
         if self.notes:
             out.append("")
         return "".join(line + "\n" for line in out)
+
+
+_WORD = re.compile(r"\s*\S+\s*")  # rich._wrap.re_word: a word and the spaces after it
+
+
+def _wrap(text: str, width: int, pad: bool) -> list[str]:
+    """One line of printable ASCII wrapped as rich's ``Text.wrap`` (overflow fold) does.
+
+    Lines break before a word that does not fit (a word wider than ``width`` is folded),
+    keep their trailing spaces up to ``width``, and are padded to ``width`` when ``pad``
+    (justify left) or left as they are (justify default, a note).
+    """
+    width = max(width, 1)
+    breaks: list[int] = []
+    offset = 0
+    for m in _WORD.finditer(text):
+        start, word = m.start(), m.group(0)
+        length = len(word.rstrip())
+        if width - offset >= length:
+            offset += len(word)
+        elif length > width:  # folded across lines
+            pieces = [word[k : k + width] for k in range(0, len(word), width)]
+            for last, piece in ((j == len(pieces) - 1, p) for j, p in enumerate(pieces)):
+                if start:
+                    breaks.append(start)
+                if last:
+                    offset = len(piece)
+                else:
+                    start += len(piece)
+        elif offset and start:
+            breaks.append(start)
+            offset = len(word)
+    cuts = [0, *breaks, len(text)]
+    lines = []
+    for a, b in zip(cuts, cuts[1:]):
+        line = text[a:b]
+        if len(line) > width:  # rich's rstrip_end: spaces beyond the width go
+            excess = len(line) - width
+            spaces = len(line) - len(line.rstrip())
+            line = line[: len(line) - min(spaces, excess)]
+        line = line[:width]
+        lines.append(line.ljust(width) if pad else line)
+    return lines
+
+
+def _row(cells: list[list[str]], bottom: bool = False) -> list[str]:
+    """The lines of one table row: each cell's lines, padded below (the header: above) with blanks."""
+    height = max(len(c) for c in cells)
+    widths = [len(c[0]) for c in cells]
+    blank = lambda c, w: [" " * w] * (height - len(c))  # noqa: E731
+    cells = [blank(c, w) + c if bottom else c + blank(c, w) for c, w in zip(cells, widths)]
+    return ["|" + "|".join(f" {c[k]} " for c in cells) + "|" for k in range(height)]
 
 
 def table(
@@ -239,6 +322,7 @@ def table(
     notes: Sequence[str] = (),
     nowrap: Iterable[int] = (),
     keys: int = 1,
+    together: Iterable[Sequence[int]] = (),
 ) -> FitTable:
     """A table that fits the console; ``plain`` for output that is not a terminal (ASCII).
 
@@ -263,13 +347,16 @@ def table(
         Indices of columns that never wrap.
     keys : int
         Leading columns that identify a row, repeated in every part of a split table.
+    together : iterable of sequence of int
+        Runs of adjacent columns after the keys that a split never separates (a
+        value and its admissible range).
 
     Returns
     -------
     FitTable
         The table, rendered when printed.
     """
-    return FitTable(title, columns, rows, plain, header, notes, nowrap, keys)
+    return FitTable(title, columns, rows, plain, header, notes, nowrap, keys, together)
 
 
 def verdict_cell(ok: bool | None, plain: bool) -> Any:
