@@ -565,6 +565,32 @@ def test_command_output_is_riches(monkeypatch, name: str, width: int, contact_lo
     assert max(len(line) for line in fast.splitlines()) <= width
 
 
+@pytest.mark.parametrize("width", [80, 100, 200])
+def test_export_check_report_fits_on_stderr(monkeypatch, width: int, tmp_path) -> None:
+    """``export --check``'s runs, a table on stderr (the export may be on stdout), within COLUMNS."""
+    argv = ["export", "configs/robot_foam.yaml", "--lang", "python", "--check"]
+    argv += ["-o", str(tmp_path / "c.py")]
+    texts = []
+    for fast in (True, False):
+        monkeypatch.delenv("FORCE_COLOR", raising=False)
+        monkeypatch.setenv("COLUMNS", str(width))
+        if fast:
+            monkeypatch.delenv("TTY_COMPATIBLE", raising=False)
+        else:
+            monkeypatch.setenv("TTY_COMPATIBLE", "0")
+        r = CliRunner().invoke(app, argv)
+        monkeypatch.undo()
+        assert r.exit_code == 0, r.output
+        texts.append(r.stderr.split("\n", 1)[1])  # after "wrote python export to ..."
+    fast, slow = texts
+    assert fast == slow  # rich's bytes
+    lines = fast.splitlines()
+    assert max(len(line) for line in lines) <= width
+    assert lines[-1] == "largest relative difference 0 (tolerance 1e-12): ok"
+    assert sum(line.endswith("| ok     |") for line in lines) == 7  # every run, one row each
+    assert "| free air at -x1_F in force control |" in fast
+
+
 @functools.cache
 def _range_tables() -> list[terminal.FitTable]:
     """design's tables (the worked example: six columns) and verify's, with a value and its range."""

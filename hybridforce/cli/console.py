@@ -22,6 +22,7 @@ __all__ = [
     "StageProgress",
     "closing",
     "emit",
+    "emit_stderr",
     "fail",
     "input_errors",
     "num",
@@ -64,40 +65,59 @@ def plain_width() -> int:
     return _DEFAULT_WIDTH
 
 
-def plain_console() -> Console:
-    """The console of stdout off a terminal: plain text :func:`plain_width` wide, no colour, no emoji."""
+def plain_console(stderr: bool = False) -> Console:
+    """The console of stdout off a terminal: plain text :func:`plain_width` wide, no colour, no emoji.
+
+    Parameters
+    ----------
+    stderr : bool
+        The console of stderr instead (a report beside data on stdout).
+
+    Returns
+    -------
+    rich.console.Console
+    """
     from rich.console import Console
 
-    return Console(highlight=False, width=plain_width(), no_color=True, emoji=False)
+    return Console(highlight=False, width=plain_width(), no_color=True, emoji=False, stderr=stderr)
 
 
-def stdout() -> Console | PlainStdout:
+def stdout(stderr: bool = False) -> Console | PlainStdout:
     """The console for a command's tables: rich's, or off a terminal a plain writer of them.
 
     Off a terminal (as rich decides it: stdout's ``isatty()`` False, neither
     ``FORCE_COLOR`` nor ``TTY_COMPATIBLE`` set, not Jupyter), :class:`PlainStdout`
     writes the report's tables without importing rich's console (about 25 ms of
     ``hforce design``); anything it cannot write as rich would goes to rich.
+
+    Parameters
+    ----------
+    stderr : bool
+        The same for stderr (``hforce export --check``'s report).
+
+    Returns
+    -------
+    rich.console.Console or PlainStdout
     """
-    if _plainly_not_a_terminal():
-        return PlainStdout()
+    if _plainly_not_a_terminal(sys.stderr if stderr else sys.stdout):
+        return PlainStdout(stderr)
     from rich.console import Console
 
-    c = Console(highlight=False)
+    c = Console(highlight=False, stderr=stderr)
     if not c.is_terminal:
-        c = plain_console()
+        c = plain_console(stderr)
     return c
 
 
-def _plainly_not_a_terminal() -> bool:
-    """True when rich's ``Console().is_terminal`` is certainly False for stdout (else ask rich)."""
+def _plainly_not_a_terminal(stream) -> bool:
+    """True when rich's ``Console().is_terminal`` is certainly False for ``stream`` (else ask rich)."""
     import builtins
 
     if "FORCE_COLOR" in os.environ or "TTY_COMPATIBLE" in os.environ:
         return False
     if hasattr(builtins, "get_ipython"):  # IPython or Jupyter: rich has its own rules
         return False
-    isatty = getattr(sys.stdout, "isatty", None)
+    isatty = getattr(stream, "isatty", None)
     if isatty is None:
         return False
     try:
@@ -116,12 +136,18 @@ class PlainStdout:
     columns' minimum widths is written whole, where rich would crop it. Where
     that method declines (a rich cell, text that is not printable ASCII, markup
     in a title), and for anything else, rich's console prints it.
+
+    Parameters
+    ----------
+    stderr : bool
+        Write to stderr instead of stdout.
     """
 
     is_terminal = False
 
-    def __init__(self) -> None:
+    def __init__(self, stderr: bool = False) -> None:
         self._rich: Console | None = None
+        self._stderr = stderr
         self.width = plain_width()
 
     def print(self, *objects, **kwargs) -> None:
@@ -131,11 +157,12 @@ class PlainStdout:
         if len(objects) == 1 and not kwargs and isinstance(objects[0], FitTable):
             text = objects[0].plain_text(self.width)
             if text is not None:
-                sys.stdout.write(text)
-                sys.stdout.flush()
+                stream = sys.stderr if self._stderr else sys.stdout
+                stream.write(text)
+                stream.flush()
                 return
         if self._rich is None:
-            self._rich = plain_console()
+            self._rich = plain_console(self._stderr)
         self._rich.print(*objects, **kwargs)
 
 
@@ -147,6 +174,20 @@ def emit(json_: bool, doc, tables) -> None:
         sys.stdout.write(to_json(doc()) + "\n")
         return
     out = stdout()
+    for t in tables(not out.is_terminal):
+        out.print(t)
+
+
+def emit_stderr(tables) -> None:
+    """A report on stderr, beside data on stdout: ``tables(plain)``, plain off a terminal.
+
+    Parameters
+    ----------
+    tables : callable
+        ``tables(plain)`` returns the tables (or strings) to print, ``plain`` True
+        when stderr is not a terminal; plain ones are :func:`plain_width` wide.
+    """
+    out = stdout(stderr=True)
     for t in tables(not out.is_terminal):
         out.print(t)
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import typer
 
 from hybridforce.cli import options as opt
-from hybridforce.cli.console import emit, fail
+from hybridforce.cli.console import emit, emit_stderr, fail
 from hybridforce.cli.files import check_outputs, load_design, write
 
 __all__ = ["export_cmd"]
@@ -85,7 +85,7 @@ def export_cmd(
       hforce export design.yaml --lang ros2 --units si -o params.yaml
       hforce export configs/robot_foam.yaml --lang python --check --json
     """
-    from hybridforce.output.export import python_source, render
+    from hybridforce.output.export import check_table, python_source, render
     from hybridforce.studies.export_check import check_export, exported_controller
 
     if json_ and not check:
@@ -106,24 +106,14 @@ def export_cmd(
     else:
         res = check_export(d, text, lang, units, law.value)
 
-    def lines(plain: bool):
-        if res.skipped is not None:
-            yield f"export --check ({res.lang}): skipped: {res.skipped}"
-            return
-        yield f"export --check ({res.lang}): {res.method}"
-        for r in res.runs:
-            verdict = "ok" if r.ok else "DIFFERS"
-            yield (
-                f"  {r.name:<40} {r.samples:>7} samples  {r.switches:>3} switches  "
-                f"max rel diff {r.max_rel_diff:.3g}  {verdict}"
-            )
-        yield (
-            f"largest relative difference {res.max_rel_diff:.3g} "
-            f"(tolerance {res.tolerance:g}): {'ok' if res.ok else 'FAILED'}"
-        )
-
     if json_:
-        emit(True, res.to_dict, lines)
-    else:
-        sys.stderr.write("".join(s + "\n" for s in lines(True)))
+        emit(True, res.to_dict, lambda plain: [])
+    elif res.skipped is not None:
+        sys.stderr.write(f"export --check ({res.lang}): skipped: {res.skipped}\n")
+    else:  # on stderr, the export may be on stdout; the last line is the verdict
+        emit_stderr(lambda plain: [check_table(res, plain)])
+        sys.stderr.write(
+            f"largest relative difference {res.max_rel_diff:.3g} "
+            f"(tolerance {res.tolerance:g}): {'ok' if res.ok else 'FAILED'}\n"
+        )
     raise typer.Exit(0 if res.ok or res.skipped is not None else 1)

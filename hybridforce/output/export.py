@@ -7,6 +7,8 @@ numbers (``repr`` of each float, so every number is baked in to the bit):
 * :func:`c_source`: one header-only C99 file, no allocation;
 * :func:`ros2_parameters`: ``hybrid_force_controller: ros__parameters:``.
 
+and :func:`check_table`, ``--check``'s report as a table.
+
 This module formats; it computes nothing (the numbers come from
 :func:`~hybridforce.studies.export_check.exported_controller`).
 """
@@ -15,9 +17,18 @@ from __future__ import annotations
 
 import math
 
-from hybridforce.studies.export_check import Exported
+from hybridforce.output.terminal import FitTable, table
+from hybridforce.studies.export_check import ExportCheck, Exported
 
-__all__ = ["LAW_CODES", "FILTER_CODES", "c_source", "python_source", "render", "ros2_parameters"]
+__all__ = [
+    "LAW_CODES",
+    "FILTER_CODES",
+    "c_source",
+    "check_table",
+    "python_source",
+    "render",
+    "ros2_parameters",
+]
 
 #: The laws the templates implement, with their code in the C export.
 LAW_CODES = {"hybrid": 0, "disc": 1, "threshold": 2, "position-hysteresis": 3}
@@ -639,3 +650,28 @@ def render(e: Exported, lang: str) -> str:
     if lang not in forms:
         raise ValueError(f"unknown language {lang!r}; expected one of {list(forms)}")
     return forms[lang](e)
+
+
+def check_table(res: ExportCheck, plain: bool = False) -> FitTable:
+    """``hforce export --check``'s runs as a table: samples, switches, difference, verdict.
+
+    Parameters
+    ----------
+    res : ExportCheck
+        The check (:func:`~hybridforce.studies.export_check.check_export`), not skipped.
+    plain : bool
+        Plain ASCII (not a terminal).
+
+    Returns
+    -------
+    FitTable
+        Titled with the language and the method; one row per run (its name, the
+        samples replayed, the switches, the largest relative difference of u, ok
+        or DIFFERS).
+    """
+    rows = [
+        (r.name, str(r.samples), str(r.switches), f"{r.max_rel_diff:.3g}", "ok" if r.ok else "DIFFERS")
+        for r in res.runs
+    ]  # fmt: skip
+    cols = ["run", "samples", "switches", "max rel diff", "result"]
+    return table(f"export --check ({res.lang}): {res.method}", cols, rows, plain)
