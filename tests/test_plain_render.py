@@ -388,7 +388,9 @@ def test_the_fallback_is_taken_for_a_rich_cell(capsys, monkeypatch) -> None:
     monkeypatch.delenv("COLUMNS", raising=False)
     made = []
     real = console.plain_console
-    monkeypatch.setattr(console, "plain_console", lambda: made.append(1) or real())
+    monkeypatch.setattr(
+        console, "plain_console", lambda stderr=False: made.append(1) or real(stderr)
+    )
     out = console.PlainStdout()
     narrow = terminal.table("narrow", ["a"], [["a cell"]], plain=True)
     out.print(narrow)
