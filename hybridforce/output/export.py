@@ -7,6 +7,8 @@ numbers (``repr`` of each float, so every number is baked in to the bit):
 * :func:`c_source`: one header-only C99 file, no allocation;
 * :func:`ros2_parameters`: ``hybrid_force_controller: ros__parameters:``.
 
+and :func:`check_table`, ``--check``'s report as a table.
+
 This module formats; it computes nothing (the numbers come from
 :func:`~hybridforce.studies.export_check.exported_controller`).
 """
@@ -16,14 +18,21 @@ from __future__ import annotations
 import math
 
 from hybridforce import __version__
+from hybridforce.output.terminal import FitTable, table
 from hybridforce.simulation.mujoco_loop import calibrate, point_mass_mjcf
-from hybridforce.studies.export_check import DEFAULT_RATE, Exported, exported_controller
+from hybridforce.studies.export_check import (
+    DEFAULT_RATE,
+    ExportCheck,
+    Exported,
+    exported_controller,
+)
 from hybridforce.synthesis.design import Design
 
 __all__ = [
     "LAW_CODES",
     "FILTER_CODES",
     "c_source",
+    "check_table",
     "exported_python",
     "mjcf_source",
     "python_source",
@@ -710,3 +719,28 @@ def mjcf_source(d: Design, rate: float | None = None) -> str:
         "     hforce_surface (recalibrate solref for your tool's effective mass, trap 1). -->\n"
     )
     return head + point_mass_mjcf(cal)
+
+
+def check_table(res: ExportCheck, plain: bool = False) -> FitTable:
+    """``hforce export --check``'s runs as a table: samples, switches, difference, verdict.
+
+    Parameters
+    ----------
+    res : ExportCheck
+        The check (:func:`~hybridforce.studies.export_check.check_export`), not skipped.
+    plain : bool
+        Plain ASCII (not a terminal).
+
+    Returns
+    -------
+    FitTable
+        Titled with the language and the method; one row per run (its name, the
+        samples replayed, the switches, the largest relative difference of u, ok
+        or DIFFERS).
+    """
+    rows = [
+        (r.name, str(r.samples), str(r.switches), f"{r.max_rel_diff:.3g}", "ok" if r.ok else "DIFFERS")
+        for r in res.runs
+    ]  # fmt: skip
+    cols = ["run", "samples", "switches", "max rel diff", "result"]
+    return table(f"export --check ({res.lang}): {res.method}", cols, rows, plain)
