@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -22,6 +23,7 @@ from hybridforce.config.model import (
     Config,
     ControllerSpec,
     Environment,
+    MassFrom,
     Plant,
     Practical,
     Sensor,
@@ -36,8 +38,10 @@ from hybridforce.config.schema import (
     SECTIONS,
     Choice,
     Key,
+    ModelRef,
     Range,
 )
+from hybridforce.core import arm
 from hybridforce.errors import ConfigError, Problem
 
 __all__ = [
@@ -156,6 +160,8 @@ def check_config(
                 value = _check_matrix(raw[path], path, report)
             elif isinstance(spec.kind, Choice):
                 value = _check_choice(raw[path], spec.kind, path, report)
+            elif isinstance(spec.kind, ModelRef):
+                value = _check_model_ref(raw[path], spec.kind, path, report)
             elif path in RANGE_KEYS and isinstance(raw[path], (list, tuple)):
                 value = _check_range(raw[path], spec.kind, path, report)
                 if value is not None:
@@ -177,6 +183,7 @@ def check_config(
         )
 
     _check_robot(values, given, raw, report)
+    _resolve_mass(values, given, report)
     if report.items:
         raise ConfigError(in_file_order(report.items))
     return Config(
@@ -323,6 +330,96 @@ def _check_robot(
                     "environment.model: hunt-crossley with it",
                     f"model {model or 'kelvin-voigt'}",
                 )
+
+
+def _resolve_mass(values: dict[str, dict[str, Any]], given: set[str], report: Problems) -> None:
+    """``plant.mass_from`` and ``plant.mass`` exclude each other; the model's Lambda_n sets the mass."""
+    ref = values["plant"].get("mass_from")
+    if "plant.mass" in given and "plant.mass_from" in given:
+        lines = report.lines
+        found = " and ".join(
+            f"{p} (line {lines[p]})" if p in lines else p for p in ("plant.mass", "plant.mass_from")
+        )
+        report.add(
+            "plant.mass_from",
+            "only one of plant.mass, plant.mass_from",
+            found,
+            "both set the mass",
+        )
+        values["plant"].pop("mass_from", None)
+        return
+    if ref is not None:
+        values["plant"]["mass"] = ref.effective_mass / 1000.0
+
+
+def _check_model_ref(value: Any, kind: ModelRef, path: str, report: Problems) -> MassFrom | None:
+    """``plant.mass_from``: the model read, the site found, Lambda_n at the pose; else report it."""
+    if not isinstance(value, Mapping):
+        report.add(path, kind.text, describe(value))
+        return None
+    n_before = len(report.items)
+    check_unknown(value, path, list(kind.keys), report)
+    for key in kind.required:
+        if key not in value:
+            report.add(f"{path}.{key}", f"{path}.{key}", "nothing", "the key is required", at=path)
+    if len(report.items) > n_before:
+        return None
+    model, site, pose = value["model"], value.get("site", "tool"), value["pose"]
+    if not isinstance(model, str) or not model:
+        report.add(f"{path}.model", "an MJCF file name", describe(model))
+        return None
+    if not isinstance(site, str) or not site:
+        report.add(f"{path}.site", "a site's name", describe(site))
+        return None
+    if not isinstance(pose, (list, tuple)) or not pose:
+        report.add(f"{path}.pose", "a list of joint angles (rad)", describe(pose))
+        return None
+    angles = [check_number(x, _ANGLE, f"{path}.pose[{i}]", report) for i, x in enumerate(pose)]
+    if any(a is None for a in angles):
+        return None
+    base = os.path.dirname(os.path.abspath(report.source)) if report.source[:1] != "<" else ""
+    full = os.path.abspath(os.path.join(base, model) if base else model)
+    try:
+        arm.require_mujoco()
+    except arm.MujocoMissing:
+        report.add(path, "MuJoCo installed (it reads the model)", "no module mujoco", arm.INSTALL_HINT)
+        return None
+    if not os.path.isfile(full):
+        report.add(f"{path}.model", "an existing MJCF file", f"{model!r} (no such file: {full})")
+        return None
+    try:
+        m = arm.load_model(full)
+    except (ValueError, OSError) as exc:
+        report.add(f"{path}.model", "an MJCF model MuJoCo reads", f"{model!r}: {exc}")
+        return None
+    if len(angles) != m.nq:
+        report.add(
+            f"{path}.pose",
+            f"a list of {m.nq} joint angles (rad), one per coordinate of {model}",
+            describe(pose),
+        )
+        return None
+    try:
+        arm.site_id(m, site)
+    except KeyError as exc:
+        report.add(f"{path}.site", f"a site of {model} ({exc.args[0]})", describe(site))
+        return None
+    lam = arm.effective_mass(m, angles, site)
+    if not (math.isfinite(lam) and lam > 0.0) or not _MASS_KG.contains(lam):
+        report.add(
+            f"{path}.pose",
+            "a pose where the site moves along the normal (finite effective mass in "
+            f"[{_MASS_KG.low:g}, {_MASS_KG.high:g}] kg)",
+            f"Lambda_n = {lam!r} kg",
+        )
+        return None
+    return MassFrom(model, full, site, tuple(float(a) for a in angles), float(lam))
+
+
+#: An angle of a pose (rad).
+_ANGLE = Range("a number in [-1e3, 1e3] (rad)", -1e3, 1e3, low_open=False, high_open=False)
+#: plant.mass's supported range, in kg.
+_MASS_KG = Range("", 1e-6, 1e9, low_open=False, high_open=False)
 
 
 def _check_range(

@@ -146,6 +146,8 @@ def config_to_mapping(cfg: Config, *, only_given: bool = False) -> dict[str, dic
     overridden = {
         fallback for key, fallback, _ in OVERRIDES if getattr(cfg.controller, key) is not None
     }
+    if cfg.plant.mass_from is not None:  # the mass is the model's: write where it comes from
+        overridden.add("mass")
     out: dict[str, dict[str, Any]] = {}
     for section in SECTIONS:
         values = getattr(cfg, section.name)
@@ -161,8 +163,12 @@ def config_to_mapping(cfg: Config, *, only_given: bool = False) -> dict[str, dic
                 value = list(
                     getattr(values, f"{spec.name}_range")
                 )  # a box: the range, not its mean
-            if value is None or (section.name == "controller" and spec.name in overridden):
+            if value is None or (
+                section.name in ("controller", "plant") and spec.name in overridden
+            ):
                 continue
+            if hasattr(value, "to_mapping"):
+                value = value.to_mapping()
             if only_given and not spec.required and path not in cfg.given:
                 continue
             body[spec.name] = [list(row) for row in value] if spec.kind is None else value

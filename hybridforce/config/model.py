@@ -20,6 +20,7 @@ __all__ = [
     "Config",
     "ControllerSpec",
     "Environment",
+    "MassFrom",
     "Plant",
     "Practical",
     "Sensor",
@@ -61,10 +62,49 @@ class Environment:
 
 
 @dataclass(frozen=True)
+class MassFrom:
+    """Where ``plant.mass`` came from: an arm's model at its contact pose (``plant.mass_from``).
+
+    Attributes
+    ----------
+    model : str
+        The MJCF file as the input file gives it.
+    path : str
+        The same file, absolute (a relative ``model`` is relative to the input file).
+    site : str
+        The tool site.
+    pose : tuple of float
+        The contact pose (rad).
+    effective_mass : float
+        Lambda_n = 1/(n^T J M^-1 J^T n) there (kg); ``plant.mass`` is it / 1000.
+    """
+
+    model: str
+    path: str
+    site: str
+    pose: tuple[float, ...]
+    effective_mass: float
+
+    def to_mapping(self) -> dict:
+        """The ``plant.mass_from`` mapping that loads back to it (the model's absolute path).
+
+        Returns
+        -------
+        dict
+        """
+        return {"model": self.path, "site": self.site, "pose": list(self.pose)}
+
+
+@dataclass(frozen=True)
 class Plant:
-    """The arm: its effective mass (N s^2/mm; 1 kg = 0.001). ``None``: the paper's unit mass."""
+    """The arm: its effective mass (N s^2/mm; 1 kg = 0.001). ``None``: the paper's unit mass.
+
+    ``mass_from``, when the file gives ``plant.mass_from``, says which model and
+    pose ``mass`` was read from (:class:`MassFrom`).
+    """
 
     mass: float | None = None
+    mass_from: MassFrom | None = None
 
 
 @dataclass(frozen=True)

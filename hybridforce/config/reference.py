@@ -33,6 +33,7 @@ from hybridforce.config.schema import (
     SWEEP_SECTION,
     Choice,
     Key,
+    ModelRef,
     Range,
     Section,
 )
@@ -137,12 +138,14 @@ def _number(x: float) -> str:
     return f"{x:g}"
 
 
-def _admissible(kind: Range | Choice | None) -> str:
+def _admissible(kind: Range | Choice | ModelRef | None) -> str:
     """A key's admissible values, for the reference."""
     if kind is None:
         return "symmetric 2×2 `[[a, c], [c, b]]`, entries in " + _admissible(MATRIX_ENTRY)
     if isinstance(kind, Choice):
         return ", ".join(f"`{option}`" for option in kind.options)
+    if isinstance(kind, ModelRef):
+        return "mapping with " + ", ".join(f"`{k}`" for k in kind.keys)
     if not (math.isfinite(kind.low) and math.isfinite(kind.high)):
         return kind.text
     interval = (

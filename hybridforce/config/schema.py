@@ -36,6 +36,7 @@ __all__ = [
     "SWEEP_SECTION",
     "Choice",
     "Key",
+    "ModelRef",
     "Range",
     "Section",
 ]
@@ -101,6 +102,27 @@ class Choice:
         return "one of " + ", ".join(self.options)
 
 
+@dataclass(frozen=True)
+class ModelRef:
+    """A mapping naming an arm's model, a site and a pose: ``plant.mass_from``.
+
+    Attributes
+    ----------
+    keys : tuple of str
+        Its keys, in the order messages list them.
+    required : tuple of str
+        The keys it must give.
+    """
+
+    keys: tuple[str, ...] = ("model", "site", "pose")
+    required: tuple[str, ...] = ("model", "pose")
+
+    @property
+    def text(self) -> str:
+        """How messages name it."""
+        return "a mapping {model: MJCF file, site: name, pose: [angles in rad]}"
+
+
 _OPEN_UNIT = Range("a number in (0, 1)", low=0.0, high=1.0)
 _HALF_OPEN_UNIT = Range("a number in [0, 1)", low=0.0, high=1.0, low_open=False)
 _CLOSED_UNIT = Range("a number in [0, 1]", low=0.0, high=1.0, low_open=False, high_open=False)
@@ -161,7 +183,7 @@ class Key:
     ----------
     name : str
         The key as written in the file.
-    kind : Range, Choice or None
+    kind : Range, Choice, ModelRef or None
         Its admissible values; ``None`` is the 2x2 matrix P_f.
     doc : str
         The comment :func:`~hybridforce.config.load.dump_config_yaml` writes after it.
@@ -177,7 +199,7 @@ class Key:
     """
 
     name: str
-    kind: Range | Choice | None
+    kind: Range | Choice | ModelRef | None
     doc: str
     required: bool = False
     unit: str = ""
@@ -479,7 +501,19 @@ SECTIONS: tuple[Section, ...] = (
                 unit="N s²/mm",
                 default="1 (the paper's)",
                 meaning="effective mass m along the contact normal: m ẍ1 = u − f_c; "
-                "2 kg = 0.002 (docs/method.md §10)",
+                "2 kg = 0.002 (docs/method.md §10); not with `mass_from`",
+            ),
+            Key(
+                "mass_from",
+                ModelRef(),
+                "the mass from an arm's model: {model, site, pose}",
+                default="unset",
+                meaning="`{model: arm.xml, site: tool, pose: [q1, q2, ...]}`: `mass` becomes "
+                "Λ_n/1000, the effective mass Λ_n = 1/(nᵀ J M⁻¹ Jᵀ n) of the site along the "
+                "table normal n = (0, 0, −1) at the pose (rad), read from the MuJoCo model "
+                "(`model`: an MJCF file, relative to the input file; `site` default `tool`). "
+                "Needs MuJoCo (`pip install 'hybridforce[mujoco]'`); not with `mass` "
+                "(docs/mujoco.md)",
             ),
         ),
         False,
