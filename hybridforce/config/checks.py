@@ -382,7 +382,9 @@ def _check_model_ref(value: Any, kind: ModelRef, path: str, report: Problems) ->
     try:
         arm.require_mujoco()
     except arm.MujocoMissing:
-        report.add(path, "MuJoCo installed (it reads the model)", "no module mujoco", arm.INSTALL_HINT)
+        report.add(
+            path, "MuJoCo installed (it reads the model)", "no module mujoco", arm.INSTALL_HINT
+        )
         return None
     if not os.path.isfile(full):
         report.add(f"{path}.model", "an existing MJCF file", f"{model!r} (no such file: {full})")

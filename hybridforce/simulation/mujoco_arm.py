@@ -20,8 +20,8 @@ the normal maps to torques through J^T), F_x = K_x (x_d - x) - D_x x' the
 tangential PD, M_a = K_a (a_d - a) - D_a a' the tool's orientation PD, and
 qfrc_bias MuJoCo's gravity and Coriolis forces (compensated; the joint
 damping is not: it is the arm's). The PD's gains are critically damped at
-:data:`PD_OMEGA` rad/s on the task-space inertias (Lambda = (J M^-1 J^T)^-1,
-diagonal) at the contact pose. The torques of sample k act from
+:data:`PD_OMEGA` rad/s on each direction's inertia at the contact pose with
+the other directions free, 1/(J M^-1 J^T)_ii. The torques of sample k act from
 t_k + delay (the delay rounded to a physics step) and are held until the
 next command arrives (before the first, the first is held); MuJoCo clamps
 them to the actuators' ctrlrange (the torque limits).
@@ -85,7 +85,7 @@ from hybridforce.simulation.options import RunOptions, run_options
 from hybridforce.simulation.results import Event, Termination
 from hybridforce.simulation.robot_loop import RobotRun
 
-__all__ = ["IMPEDANCE", "PD_OMEGA", "SOLIMP", "ArmInfo", "arm_model", "run_arm"]
+__all__ = ["IMPEDANCE", "PD_OMEGA", "SOLIMP", "ArmInfo", "arm_model", "arm_task_inertia", "run_arm"]
 
 #: The tangential and orientation PD's natural frequency (rad/s), critically damped.
 PD_OMEGA = 40.0
@@ -180,6 +180,36 @@ def arm_model(model: Any = None) -> Any:
     return copy.deepcopy(model)
 
 
+def arm_task_inertia(model: Any, pose: Any, site: str = "tool") -> np.ndarray:
+    """The task-space inertia (J M^-1 J^T)^-1 (SI) of the rows (normal, x, angle about y) at a pose.
+
+    Its normal entry is the mass the normal sees when the tangential position
+    and the angle are held rigidly; 1/(its inverse's normal entry) is Lambda_n.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The arm.
+    pose : array_like
+        The pose (rad).
+    site : str
+        The tool site.
+
+    Returns
+    -------
+    numpy.ndarray
+        3 x 3 (kg, kg m, kg m^2).
+    """
+    mujoco = require_mujoco()
+    data = mujoco.MjData(model)
+    data.qpos[:] = np.asarray(pose, dtype=float)
+    mujoco.mj_forward(model, data)
+    jacp = np.zeros((3, model.nv))
+    jacr = np.zeros((3, model.nv))
+    sid = site_id(model, site)
+    return _task_inertia(mujoco, model, data, _rows(mujoco, model, data, sid, jacp, jacr))
+
+
 def _rows(mujoco, m, data, sid, jacp, jacr) -> np.ndarray:
     """The site's Jacobian rows: normal (along NORMAL), tangential x, angle about y."""
     mujoco.mj_jacSite(m, data, jacp, jacr, sid)
@@ -208,6 +238,7 @@ def run_arm(
     timestep: float | None = None,
     friction: float | None = None,
     joint_damping: float | None = None,
+    pd_on: str = "free",
     **changes,
 ) -> tuple[RobotRun, ArmInfo]:
     """Run a controller on the arm from (x0, q0); the loop of the module's docstring.
@@ -247,6 +278,12 @@ def run_arm(
         (condim 1, a frictionless normal).
     joint_damping : float, optional
         Replaces every joint's damping (N m s/rad); default the model's.
+    pd_on : {"free", "held"}
+        The inertia the PD's gains are scaled on: ``free``, each direction's with
+        the others free, 1/(J M^-1 J^T)_ii (the default: the lightest, so the
+        sampled, delayed derivative gain stays stable); ``held``, the diagonal of
+        (J M^-1 J^T)^-1 (each direction's with the others held: 7 times heavier
+        for the angle on the shipped arm, docs/mujoco.md).
     **changes
         Fields of ``options`` to change.
 
@@ -281,6 +318,10 @@ def run_arm(
     m.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
     if joint_damping is not None:
         m.dof_damping[:] = float(joint_damping)
+    if friction:
+        # elliptic: the normal is its own constraint row, calibrated as without friction (a
+        # pyramid's edges mix normal and friction and make the normal stiffer than k_c)
+        m.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
 
     # the contact: tip x table, calibrated at the contact pose
     data = mujoco.MjData(m)
@@ -314,12 +355,14 @@ def run_arm(
     mujoco.mj_forward(m, data)
 
     # the PD's gains, on the task-space inertia at the contact pose
-    d_pose = mujoco.MjData(m)
-    d_pose.qpos[:] = pose
-    mujoco.mj_forward(m, d_pose)
-    lam_task = _task_inertia(mujoco, m, d_pose, _rows(mujoco, m, d_pose, sid, jacp, jacr))
-    kx, ka = lam_task[1, 1] * PD_OMEGA**2, lam_task[2, 2] * PD_OMEGA**2
-    dx, da = 2.0 * lam_task[1, 1] * PD_OMEGA, 2.0 * lam_task[2, 2] * PD_OMEGA
+    # each direction's inertia with the others free, 1/(J M^-1 J^T)_ii: the lightest it can
+    # be, so a sampled, delayed derivative gain on it stays well inside D h / I < 2
+    lam_task = arm_task_inertia(m, pose, site)
+    if pd_on not in ("free", "held"):
+        raise ValueError(f"pd_on must be 'free' or 'held', not {pd_on!r}")
+    free = 1.0 / np.diag(np.linalg.inv(lam_task)) if pd_on == "free" else np.diag(lam_task)
+    kx, ka = free[1] * PD_OMEGA**2, free[2] * PD_OMEGA**2
+    dx, da = 2.0 * free[1] * PD_OMEGA, 2.0 * free[2] * PD_OMEGA
     lo, hi = m.actuator_ctrlrange[:, 0].copy(), m.actuator_ctrlrange[:, 1].copy()
     gear = m.actuator_gear[:, 0].copy()
     act_dof = m.jnt_dofadr[m.actuator_trnid[:, 0]]
