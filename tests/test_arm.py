@@ -9,6 +9,7 @@ by its own test.
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import subprocess
 import sys
@@ -157,10 +158,15 @@ def test_the_contact_is_calibrated_away_from_the_contact_pose(example):
     assert r.final_x[0] == pytest.approx(2.0, rel=2e-3)
 
 
-def test_example_design_certified_starts_do_not_bounce_on_the_arm(example):
+def test_example_design_certified_starts_do_not_bounce_on_the_arm(example, tmp_path):
     """What the study found (docs/mujoco.md): the 1-DOF certificate holds on the shipped arm."""
     cfg, d = example
     rows = arm_rows(d, factory, pose=cfg.plant.mass_from.pose, n_starts=1, n_impacts=1)
+    if importlib.util.find_spec("matplotlib") is not None:
+        from hybridforce.output.plots.arm import plot_arm_rows
+
+        plot_arm_rows(rows, tmp_path / "arm.png")
+        assert (tmp_path / "arm.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert [r.kind for r in rows] == ["start", "impact"]
     for r in rows:
         assert not r.arm.bounced and not r.one_dof.bounced
