@@ -342,7 +342,9 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="fewer extreme and random cases")
     ap.add_argument("--json", action="store_true", help="print the counts as JSON")
     ap.add_argument("--timeout", type=float, default=120.0, help="seconds per case")
-    ap.add_argument("--only", help="one class: outputs, values, extremes, random, paths, streams, dask")
+    ap.add_argument(
+        "--only", help="one class: outputs, values, extremes, random, paths, streams, dask"
+    )
     a = ap.parse_args(argv)
     d = Path(tempfile.mkdtemp(prefix="hforce-adversarial-"))
     try:

@@ -716,7 +716,8 @@ def mjcf_source(d: Design, rate: float | None = None) -> str:
         "     Run the exported controller (hforce export --lang python) at the rate on it,\n"
         "     giving it this model's contact force (efc_force of the tip's contact) as the\n"
         "     measured force; or give your scene's surface and tool geoms the class\n"
-        "     hforce_surface (recalibrate solref for your tool's effective mass, trap 1). -->\n"
+        "     hforce_surface and recalibrate solref for your scene: MuJoCo scales it by its\n"
+        "     efc_diagA, the contact's inverse mass as MuJoCo estimates it (docs/mujoco.md). -->\n"
     )
     return head + point_mass_mjcf(cal)
 
