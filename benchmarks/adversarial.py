@@ -306,7 +306,7 @@ def stream_cases(d: Path) -> list[Case]:
 
 
 class _Http(BaseHTTPRequestHandler):
-    def do_GET(self):  # noqa: N802
+    def do_GET(self):
         self.send_response(200)
         self.end_headers()
         self.wfile.write(b"hello")
