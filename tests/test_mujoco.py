@@ -276,3 +276,31 @@ def test_export_mjcf_loads_and_reproduces_the_surface(tmp_path):
     cal = calibrate(d.robot.mass, d.k_c, d.b_c, d.robot.rate)
     assert m.opt.timestep == pytest.approx(cal.timestep, rel=1e-12)
     assert tuple(m.geom_solref[0]) == pytest.approx(cal.solref, rel=1e-12)
+
+
+ARM = os.path.join(ROOT, "hybridforce", "models", "planar_arm.xml")
+
+
+def test_simulate_on_the_arm_reports_lambda_n_along_the_run():
+    r = _hforce("simulate", "--method", "mujoco", "--model", ARM, "--json", "--t-max", "1",
+                "--x0", "-0.2,0")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    em = doc["arm"]["effective_mass"]
+    assert em["min"] <= em["at_contact"] <= em["max"]
+    assert doc["method"] == "mujoco" and not doc["bounced"]
+    assert "outside the certified set" not in r.stderr  # 0.2 mm < d_cert = 0.303 mm
+
+
+@pytest.mark.parametrize(
+    "args,fragment",
+    [
+        (["--model", ARM], "--method mujoco"),
+        (["--method", "sampled", "--model", ARM], "--method mujoco"),
+        (["--method", "mujoco", "--model", "nowhere.xml"], "nowhere.xml"),
+    ],
+)
+def test_bad_model_is_one_line_exit_2(args, fragment):
+    r = _hforce("simulate", *args)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert fragment in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -71,6 +71,16 @@ def simulate_cmd(
         "[default: the file's controller.rate, else 1000]"
     ),
     max_memory: opt.MaxMemory = opt.DEFAULT_MAX_MEMORY,
+    model: Path | None = typer.Option(
+        None,
+        "--model",
+        metavar="ARM.xml",
+        help="With --method mujoco: run the design on this MuJoCo arm (MJCF with a 'tool' site "
+        "over a table; hybridforce/models/planar_arm.xml is shipped): the force along the "
+        "normal through J^T, a PD holding the tangential position and the tool's angle. "
+        "Without CONFIG: the shipped arm's example design.",
+        show_default=False,
+    ),
 ) -> None:
     """Simulate the closed loop H_cl on hybrid time (t, j) and say what happened.
 
@@ -87,9 +97,17 @@ def simulate_cmd(
       hforce simulate --sigma 0.5 --seed 1 --plot fig9.png   # noisy, sampled at 1 kHz
       hforce simulate robot.yaml --method sampled --rate 200   # the robot's loop at 200 Hz
       hforce simulate configs/robot_foam.yaml --method mujoco --json   # in MuJoCo
+      hforce simulate --method mujoco --model hybridforce/models/planar_arm.xml   # on the arm
     """
     from hybridforce.studies.run import sampled_for, simulate_file
 
+    if model is not None and method is not Method.mujoco:
+        found = "none" if method is None else f"--method {method.value}"
+        raise fail(f"hforce: error: --model: expected --method mujoco with it, found {found}")
+    if model is not None and config is None:
+        from hybridforce.studies.arm_check import shipped_design
+
+        config = Path(shipped_design())
     cfg = read_config(config)
     robot = cfg.robot  # the file's robot decides the defaults below
     sampled = sampled_for(cfg, None if method is None else method.value, sigma)
@@ -109,6 +127,9 @@ def simulate_cmd(
     factory = None
     if method is Method.mujoco:
         factory = _mujoco_factory(cfg, contact)
+        if model is not None:
+            _arm(cfg, config, model, x0, q0, law, t_max, j_max, rate, json_, csv_file, plot_file,
+                 factory)  # fmt: skip
         sampled = True  # the same per-sample budget
     if sampled:
         n = samples(t_max, rate_used)
@@ -171,3 +192,49 @@ def _mujoco_factory(cfg, contact):
     from hybridforce.output.export import exported_python
 
     return exported_python
+
+
+def _arm(cfg, config, model, x0, q0, law, t_max, j_max, rate, json_, csv_file, plot_file, factory):
+    """--method mujoco --model ARM.xml: the file's design on the MuJoCo arm; exits."""
+    from hybridforce.studies.arm_check import simulate_arm_file
+
+    check_outputs(("--csv", csv_file), ("--plot", plot_file), inputs=[("CONFIG", config),
+                                                                      ("--model", model)])  # fmt: skip
+    if not model.is_file():
+        raise fail(f"hforce: error: --model {model}: expected an MJCF file, found none there")
+    try:
+        run = simulate_arm_file(
+            cfg, x0, q0, factory, model=str(model), law=law.value, t_max=t_max, j_max=j_max,
+            dense=csv_file is not None or plot_file is not None, rate=rate,
+        )  # fmt: skip
+    except ValueError as e:
+        raise fail(f"hforce: error: --model {model}: {e}") from None
+    from hybridforce.studies.run import DEFAULT_START
+    from hybridforce.synthesis.certify import start_outside
+
+    d, r = run.design, run.result
+    start = tuple(x0) if x0 is not None else DEFAULT_START
+    outside = start_outside(d, start, q0, law.value)
+    notes = list(run.notes)
+    if outside is not None:
+        notes.append(
+            f"note: the start ({start[0]:.6g}, {start[1]:.6g}), q0 = {q0}, is outside the "
+            f"certified set: {outside}; the design promises nothing for it"
+        )
+    for note in notes:
+        sys.stderr.write(note + "\n")
+    from hybridforce.output import formats, tables
+
+    if csv_file is not None:
+        write(csv_file, formats.simulation_csv(r), "samples")
+    if plot_file is not None:
+        from hybridforce.output import plots
+
+        write_plot(plot_file, lambda path: plots.plot_simulation(r, path=path, design=d))
+
+    def render(plain: bool):
+        yield from tables.simulation_tables(r, plain=plain, x2_star=d.x2_star)
+        yield tables.arm_table(run.arm, plain=plain)
+
+    emit(json_, lambda: {**r.to_dict(), "arm": run.arm}, render)
+    raise typer.Exit(1 if run.failed else 0)

@@ -14,6 +14,7 @@ from hybridforce.output.formats import SWEEP_COLUMNS, fmt, sweep_cells
 from hybridforce.output.terminal import FitTable, table, verdict_cell
 
 __all__ = [
+    "arm_table",
     "basin_table",
     "check_value",
     "checks_table",
@@ -806,3 +807,30 @@ def engine_table(check, plain: bool = False) -> FitTable:
 
 def _g(x) -> str:
     return "-" if x is None else f"{x:.4g}"
+
+
+def arm_table(arm: dict, plain: bool = False) -> FitTable:
+    """``simulate --method mujoco --model``: the arm's effective mass along the run, and its tool.
+
+    Parameters
+    ----------
+    arm : dict
+        The run's ``arm`` (:meth:`hybridforce.simulation.mujoco_arm.ArmInfo.to_dict`).
+    plain : bool
+        Plain ASCII (not a terminal).
+
+    Returns
+    -------
+    Table
+    """
+    em = arm["effective_mass"]
+    rows = [
+        ("effective mass Lambda_n at the first contact", f"{_g(em['at_contact'])} kg"),
+        ("Lambda_n along the run (min..max)", f"{_g(em['min'])}..{_g(em['max'])} kg"),
+        ("Lambda_n at the design's contact pose", f"{_g(em['design_pose'])} kg"),
+        ("tangential drift of the tool (max)", f"{_g(arm['tangential_drift_mm'])} mm"),
+        ("tool's tilt (max)", f"{_g(arm['orientation_error_rad'])} rad"),
+        ("torque limits reached", "yes" if arm["torque_saturated"] else "no"),
+        ("MuJoCo step", f"{_g(arm['timestep'])} s ({arm['substeps']} per sample)"),
+    ]
+    return table("the arm", ["quantity", "value"], rows, plain=plain)
