@@ -415,6 +415,28 @@ def run_arm(
     q = int(q0)
     k = 0
     x2 = 0.0
+
+    def step_done(x1_new: float, x1_prev: float, f: float, t_now: float) -> None:
+        """After a physics step: the peak, the penetration, contacts, releases and bounces."""
+        nonlocal peak, pen, impact, touched, lam_touch, bounces, side, contact
+        peak = max(peak, f)
+        if x1_new >= 0.0:
+            pen = max(pen, x1_new)
+        nside, ncontact = x1_new >= 0.0, f > 0.0
+        v = (x1_new - x1_prev) / dt
+        if nside and not side and impact is None:
+            impact = v
+        if ncontact and not contact:
+            events.append(Event(t_now, jumps, "contact", (x1_new, v), q))
+            touched = True
+            if lam_touch is None:
+                lam_touch = lam
+        elif contact and not ncontact:
+            events.append(Event(t_now, jumps, "release", (x1_new, v), q))
+        if side and not nside and touched:
+            bounces += 1
+        side, contact = nside, ncontact
+
     for k in range(n + 1):
         t = k * h
         # the sample: state and force at t_k (kinematics current)
@@ -477,44 +499,11 @@ def run_arm(
                 continue
             z = float(data.site_xpos[sid, 2])
             x1 = (table - z) * 1000.0
-            f = normal_force()
-            peak = max(peak, f)
-            pen = max(pen, x1) if x1 >= 0.0 else pen
-            tj = t + j * dt
-            nside, ncontact = x1 >= 0.0, f > 0.0
-            if nside and not side and impact is None:
-                impact = (x1 - x1_old) / dt
-            if ncontact and not contact:
-                events.append(Event(tj, jumps, "contact", (x1, (x1 - x1_old) / dt), q))
-                touched = True
-                if lam_touch is None:
-                    lam_touch = lam
-            elif contact and not ncontact:
-                events.append(Event(tj, jumps, "release", (x1, (x1 - x1_old) / dt), q))
-            if side and not nside and touched:
-                bounces += 1
-            side, contact = nside, ncontact
+            step_done(x1, x1_old, normal_force(), t + j * dt)
         mujoco.mj_forward(m, data)  # the end state's kinematics and force, for the next sample
         z = float(data.site_xpos[sid, 2])
         x1e = (table - z) * 1000.0
-        fe = normal_force()
-        peak = max(peak, fe)
-        if x1e >= 0.0:
-            pen = max(pen, x1e)
-        nside, ncontact = x1e >= 0.0, fe > 0.0
-        te = t + h
-        if nside and not side and impact is None:
-            impact = (x1e - x1) / dt
-        if ncontact and not contact:
-            events.append(Event(te, jumps, "contact", (x1e, (x1e - x1) / dt), q))
-            touched = True
-            if lam_touch is None:
-                lam_touch = lam
-        elif contact and not ncontact:
-            events.append(Event(te, jumps, "release", (x1e, (x1e - x1) / dt), q))
-        if side and not nside and touched:
-            bounces += 1
-        side, contact = nside, ncontact
+        step_done(x1e, x1, normal_force(), t + h)
         if o.stop_on_bounce and bounces:
             termination = "bounced"
             break
