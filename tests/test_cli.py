@@ -404,3 +404,32 @@ def test_a_closed_or_full_stdout_is_one_line_and_exit_2(args) -> None:
             and "No space left" in r.stderr
             and "Traceback" not in r.stderr
         )
+
+
+@pytest.mark.parametrize(
+    "args,fragment",
+    [
+        (["simulate", "--t-max", "abc"], "--t-max"),
+        (["simulate", "--bogus"], "--bogus"),
+        (["design", "--rate-min", "--output"], "--output"),
+        (["simulate", "--law", "nope"], "--law"),
+        (["design", "-o", "nodir/"], "a directory"),
+        (["nocommand"], "nocommand"),
+    ],
+    ids=[
+        "not a number",
+        "unknown option",
+        "missing value",
+        "bad choice",
+        "trailing slash",
+        "unknown command",
+    ],
+)
+def test_a_usage_error_is_one_line(args: list[str], fragment: str) -> None:
+    """click prints three lines (usage, hint, error); hforce one, as for every bad input."""
+    r = subprocess.run([sys.executable, "-m", "hybridforce", *args], capture_output=True,
+                       text=True, timeout=60)  # fmt: skip
+    assert r.returncode == 2 and r.stdout == ""
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("hforce: error: "), lines
+    assert fragment in lines[0] and "--help" in lines[0]

@@ -74,6 +74,36 @@ class _Commands(typer.core.TyperGroup):
         _defer_coercion(self.get_params(ctx))
         return super().parse_args(ctx, args)
 
+    def main(self, *args, standalone_mode: bool = True, **kwargs):
+        """click's main, with a usage error as one line: ``hforce: error: ...``, exit code 2.
+
+        click prints a usage error on three lines (usage, a hint, the error) and
+        typer, on a terminal, in a box; a bad option is bad input like any other,
+        so it is one line, naming the option, as every other error of hforce.
+        """
+        # typer carries its own copy of click: its exception classes, by name
+        bases = {c.__name__: c for c in typer.BadParameter.__mro__}
+        usage_error, click_error = bases["UsageError"], bases["ClickException"]
+        if not standalone_mode:
+            return super().main(*args, standalone_mode=False, **kwargs)
+        try:
+            rv = super().main(*args, standalone_mode=False, **kwargs)
+        except usage_error as e:
+            if type(e).__name__ == "NoArgsIsHelpError":  # bare ``hforce``: the help, exit 2
+                e.show()
+                sys.exit(e.exit_code)
+            where = e.ctx.command_path if e.ctx is not None else "hforce"
+            message = " ".join(e.format_message().split())
+            sys.stderr.write(f"hforce: error: {message} (see '{where} --help')\n")
+            sys.exit(2)
+        except click_error as e:
+            sys.stderr.write(f"hforce: error: {' '.join(e.format_message().split())}\n")
+            sys.exit(e.exit_code)
+        except typer.Abort:
+            sys.stderr.write("hforce: aborted\n")
+            sys.exit(1)
+        sys.exit(rv if isinstance(rv, int) else 0)
+
 
 class _Command(typer.core.TyperCommand):
     """A command whose options build typer's coercion only when needed (:class:`DeferredCoercion`).
