@@ -8,8 +8,9 @@ with a time limit (default 120 s) and a 4 GiB address-space limit. A case is
 
 * it ends within the limit, with exit code 0, 1, 2 or 141;
 * no traceback is printed;
-* with exit code 2, stderr is exactly one line (notes of "note:" or
-  "warning:" before it are allowed);
+* with exit code 2, every stderr line is one problem, ``hforce: error: ...``
+  (a file with two problems names both; lines of "note:" or "warning:" are
+  allowed);
 * no input file changed (bytes and inode).
 
 The classes (``--only``):
@@ -106,9 +107,10 @@ def run_case(c: Case, cwd: Path, timeout: float) -> tuple[bool, str, float]:
     if r.returncode not in (0, 1, 2, 141):
         problems.append(f"exit {r.returncode}")
     if r.returncode == 2:
+        # one line per problem: a file with two problems names both, each on its own line
         errors = [s for s in lines if not s.startswith(("note:", "warning:"))]
-        if len(errors) != 1:
-            problems.append(f"exit 2 with {len(errors)} error lines")
+        if not errors or not all(s.startswith("hforce: error: ") for s in errors):
+            problems.append(f"exit 2 without one 'hforce: error:' line per problem: {errors[:3]}")
     if _snapshot(c.inputs) != before:
         problems.append("an input changed")
     return not problems, "; ".join(problems) or f"exit {r.returncode}", dt
@@ -181,8 +183,22 @@ def _base() -> dict:
     return {"environment": {"k_c": 10.0, "b_c": 0.3}, "setpoint": {"f_c_d": 5.0}}
 
 
+#: Keys that need another key to mean anything.
+_NEEDS = {
+    ("environment", "k"): ("environment", "model", "hunt-crossley"),
+    ("environment", "n"): ("environment", "model", "hunt-crossley"),
+    ("environment", "alpha"): ("environment", "model", "hunt-crossley"),
+    ("sensor", "cutoff"): ("sensor", "filter", "lowpass"),
+    ("sensor", "coefficient"): ("sensor", "filter", "lowpass"),
+    ("sensor", "samples"): ("sensor", "filter", "moving-average"),
+}
+
+
 def _with(section, key, value) -> dict:
     m = _base()
+    need = _NEEDS.get((section, key))
+    if need is not None:
+        m.setdefault(need[0], {})[need[1]] = need[2]
     m.setdefault(section, {})[key] = value
     return m
 
