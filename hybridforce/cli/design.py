@@ -82,7 +82,7 @@ def design_cmd(
         *parts, nxt = tables.design_tables(d, plain=plain)
         yield from parts
         if not d.robot.ideal or rmin is not None:
-            yield tables.robot_table(d.robot, rmin, robot_ev, plain=plain)
+            yield tables.robot_table(d.robot, rmin, robot_ev, plain=plain, mass_from=d.mass_from)
         yield nxt
 
     emit(json_, doc, render)

@@ -591,14 +591,17 @@ def verify_tables(rep, plain: bool = False) -> list[FitTable]:
     title = f"hforce verify: {d.source}" + ("" if rep.law == "hybrid" else f", law {rep.law}")
     out = [table(title, ["key", "value", "source"], rows, plain)]
     if not d.robot.ideal or rep.rate_min is not None:
-        out.append(robot_table(d.robot, rep.rate_min, rep.evidence.get("robot"), plain))
+        out.append(robot_table(d.robot, rep.rate_min, rep.evidence.get("robot"), plain,
+                               mass_from=d.mass_from))  # fmt: skip
     warned = " (with warnings)" if rep.ok and d.warnings else ""
     title = f"checks: {'all pass' + warned if rep.ok else 'FAILED'}"
     out.append(checks_table(rep.checks, plain, title=title, warnings=d.warnings))
     return out
 
 
-def robot_table(robot, rate_min=None, evidence=None, plain: bool = False) -> FitTable:
+def robot_table(
+    robot, rate_min=None, evidence=None, plain: bool = False, mass_from=None
+) -> FitTable:
     """The robot model, rate_min and the worst robot run, as one key/value table.
 
     Parameters
@@ -611,6 +614,8 @@ def robot_table(robot, rate_min=None, evidence=None, plain: bool = False) -> Fit
         ``robot_evidence``'s JSON evidence (for the worst case).
     plain : bool
         Plain ASCII (not a terminal).
+    mass_from : dict, optional
+        The design's ``mass_from`` (``plant.mass_from``: the arm's model, site and pose).
 
     Returns
     -------
@@ -619,6 +624,15 @@ def robot_table(robot, rate_min=None, evidence=None, plain: bool = False) -> Fit
     r = robot.to_dict()
     rows = [
         ("mass", f"{fmt(robot.mass, 6)} N s^2/mm" + (" (the paper's unit mass)" if robot.mass == 1.0 else f" = {fmt(robot.mass * 1e3, 6)} kg")),
+        *(
+            []
+            if mass_from is None
+            else [(
+                "mass from",
+                f"Lambda_n of {mass_from['model']} at site {mass_from['site']}, pose "
+                f"[{', '.join(fmt(a, 6) for a in mass_from['pose'])}] rad (plant.mass_from)",
+            )]
+        ),  # fmt: skip
         ("rate", "continuous" if robot.rate is None else f"{fmt(robot.rate, 6)} Hz"),
         ("delay", f"{fmt(r['delay'], 6)} s" + ("" if r["delay_samples"] is None else f" ({fmt(r['delay_samples'], 6)} samples)")),
         ("filter", robot.filter.describe(robot.rate)),

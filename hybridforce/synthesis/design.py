@@ -276,6 +276,7 @@ class Design:
     dynamics: Dynamics | None = None
     warnings: tuple[PracticalWarning, ...] = ()
     gain_rule: str = "given"
+    mass_from: dict | None = None
 
     k_p = _In("controller")
     k_d = _In("controller")
@@ -350,7 +351,8 @@ class Design:
             "bounds": self.bounds.to_dict(),
             "dynamics": None if self.dynamics is None else self.dynamics.to_dict(),
             "position_gains": self.gain_rule,
-            "robot": self.robot.to_dict(),
+            "robot": self.robot.to_dict()
+            | ({} if self.mass_from is None else {"mass_from": self.mass_from}),
             "given": list(self.given),
             "synthesised": list(self.synthesised),
             "checks": [c.to_dict() for c in self.checks],
@@ -498,6 +500,7 @@ def design(cfg: Config) -> Design:
         k_c=k_c, b_c=b_c, f_c_d=f_c_d, f_c_max=sp.f_c_max, controller=gains, lyapunov=lyap,
         bounds=bounds, checks=tuple(checks), source=cfg.source, given=tuple(given),
         synthesised=tuple(synth), mass=m, robot=cfg.robot, robot_keys=_robot_keys(cfg),
+        mass_from=_mass_from(cfg),
         dynamics=dyn, warnings=tuple(warnings), gain_rule=gain_rule,
     )  # fmt: skip
 
@@ -510,6 +513,15 @@ _ROBOT_KEYS = {
     "sensor": ("filter", "cutoff", "coefficient", "samples", "bias"),
     "actuator": ("u_max",),
 }
+
+
+def _mass_from(cfg: Config) -> dict | None:
+    """Where the mass came from (``plant.mass_from``), for the JSON and the robot table."""
+    ref = cfg.plant.mass_from
+    if ref is None:
+        return None
+    return {"model": ref.model, "site": ref.site, "pose": list(ref.pose),
+            "effective_mass_kg": ref.effective_mass}  # fmt: skip
 
 
 def _robot_keys(cfg: Config) -> dict:
