@@ -49,7 +49,7 @@ from hybridforce.synthesis.certify import (
     safe_level,
     switch_time,
 )
-from hybridforce.synthesis.checks import Check
+from hybridforce.synthesis.checks import Check, slack_below
 from hybridforce.synthesis.design import Design
 
 __all__ = [
@@ -277,7 +277,8 @@ class _Tally:
         if self.slow:
             detail += f"; {self.slow} of {n} end outside the tolerance but inside the certified invariant set V_F <= {_g(self.r_safe)} (slow decay, convergence by Lemma 5.1)"
         bound = f"0 of {n} bounce, switch outside L_VF(r_max) or miss f_c_d (|f_c - f_c_d| <= {self.tol:g} f_c_d at t_max, or inside the certified set)"
-        return Check(name, not fails, float(len(fails)), bound, detail)
+        margin = -len(fails) / n if fails and n else None  # minus the fraction that fail
+        return Check(name, not fails, float(len(fails)), bound, detail, margin=margin)
 
     def limit_checks(self, tried: str) -> list[Check]:
         """One check per limit of the law (e.g. peak penetration below phi2), with its worst case."""
@@ -285,7 +286,10 @@ class _Tally:
         for name, metric, bound in self.limits:
             worst = self.limit_max[metric]
             detail = f"{tried}: largest {metric} {_g(worst)} at {self._at(self.limit_at[metric])}"
-            out.append(Check(name, bool(worst < bound), worst, f"< {_g(bound)}", detail))
+            margin = slack_below(worst, bound) if math.isfinite(worst) else None
+            out.append(
+                Check(name, bool(worst < bound), worst, f"< {_g(bound)}", detail, margin=margin)
+            )
         return out
 
     def evidence(self) -> dict:

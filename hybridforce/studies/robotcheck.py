@@ -29,7 +29,7 @@ from hybridforce.simulation.driver import simulate
 from hybridforce.simulation.robot_loop import run_robot
 from hybridforce.studies.executors import chunk_ranges, using
 from hybridforce.synthesis.certify import free_flight, impact, slowest_rate
-from hybridforce.synthesis.checks import Check
+from hybridforce.synthesis.checks import Check, slack_below
 from hybridforce.synthesis.design import Design
 
 __all__ = [
@@ -267,16 +267,19 @@ def robot_evidence(
     worst = max(runs, key=lambda r: (r.bounces, not r.settled, r.peak_force), default=None)
     checks = [
         Check(CHECK_ROBOT_BOUNCE, not bounced, float(len(bounced)), f"0 of {len(runs)} bounce",
-              f"{tried}: " + (f"{len(bounced)} bounce (first from {_at(bounced[0])})" if bounced else "none bounces")),
+              f"{tried}: " + (f"{len(bounced)} bounce (first from {_at(bounced[0])})" if bounced else "none bounces"),
+              margin=-len(bounced) / len(runs) if bounced else None),
         Check(CHECK_ROBOT_SETTLE, not unsettled, float(len(unsettled)), f"0 of {len(runs)} unsettled",
               f"{tried}: " + (f"{len(unsettled)} do not settle (first from {_at(unsettled[0])})" if unsettled
-                              else f"all settle; final force {_g(min(r.final_force for r in runs))}..{_g(max(r.final_force for r in runs))} N for f_c_d = {_g(d.f_c_d)} N")),
+                              else f"all settle; final force {_g(min(r.final_force for r in runs))}..{_g(max(r.final_force for r in runs))} N for f_c_d = {_g(d.f_c_d)} N"),
+              margin=-len(unsettled) / len(runs) if unsettled else None),
     ]  # fmt: skip
     peak = max((r.peak_force for r in runs), default=0.0)
     if d.f_c_max is not None:
         over = peak - d.f_c_max
         checks.append(Check(CHECK_ROBOT_PEAK, over <= 0.0, peak, f"<= {_g(d.f_c_max)}",
-                            f"{tried}: peak {_g(peak)} N, {_g(abs(over))} N {'above' if over > 0 else 'below'} f_c_max"))  # fmt: skip
+                            f"{tried}: peak {_g(peak)} N, {_g(abs(over))} N {'above' if over > 0 else 'below'} f_c_max",
+                            margin=slack_below(peak, d.f_c_max) if math.isfinite(peak) else None))  # fmt: skip
     evidence = {
         "robot": robot.to_dict(),
         "runs": len(runs),

@@ -143,4 +143,5 @@ def verify_box(
     return replace(
         r, checks=tuple(out), objective=r.objective + f"; verified on {len(surfaces)} surfaces",
         x2_star_worst=r.x2_star_worst if r.x2_star_worst is not None else min(x2s, default=None),
+        surfaces=tuple((k, b, tuple(cs)) for (k, b), cs in rows.items()),
     )  # fmt: skip

@@ -35,6 +35,9 @@ __all__ = [
     "law_checks",
     "rel_tol",
     "section_checks",
+    "slack_above",
+    "slack_below",
+    "slack_in",
 ]
 
 
@@ -66,6 +69,53 @@ def rel_tol(scale: float) -> float:
     return 1e-9 * max(abs(scale), 1e-300)
 
 
+def slack_below(value: float, bound: float) -> float:
+    """The margin of ``value < bound``: (bound - value) / |bound|, positive when it holds.
+
+    Parameters
+    ----------
+    value, bound : float
+
+    Returns
+    -------
+    float
+    """
+    return (bound - value) / max(abs(bound), 1e-300)
+
+
+def slack_above(value: float, bound: float) -> float:
+    """The margin of ``value > bound``: (value - bound) / |bound|, positive when it holds.
+
+    Parameters
+    ----------
+    value, bound : float
+
+    Returns
+    -------
+    float
+    """
+    return (value - bound) / max(abs(bound), 1e-300)
+
+
+def slack_in(value: float, low: float, high: float) -> float:
+    """The margin of ``low <= value <= high``: the distance to the nearer end over the width.
+
+    At most 0.5 (the middle), negative outside.
+
+    Parameters
+    ----------
+    value, low, high : float
+
+    Returns
+    -------
+    float
+    """
+    width = high - low
+    if not width > 0:
+        return -1.0 if not low <= value <= high else 0.0
+    return min(value - low, high - value) / width
+
+
 @dataclass(frozen=True)
 class Check:
     """One condition the design relies on: name, verdict, value and its bound.
@@ -73,6 +123,19 @@ class Check:
     ``scale`` (optional, not in the JSON) is the size the value is measured
     against, in its unit: a value within 1e-12 of it is rounding noise, which
     the tables show as 0 (the JSON keeps the raw value).
+
+    ``margin`` (optional, not in the JSON) is the check's signed relative
+    slack, dimensionless: positive when it passes, negative when it fails,
+    0 on the bound (:func:`slack_below`, :func:`slack_above`, :func:`slack_in`;
+    a check counting failing runs: minus the fraction that fail). None when
+    the check has no such number: an identity checked to rounding (eq. (9)),
+    a bound met by construction (L_VF(r_max) touches x1 = 0: r_max is its
+    largest level inside), positive definiteness and rho inside its interval
+    (rho is P_f's free parameter, chosen per surface: where it sits trades x2*
+    against the decay rate, it is not a distance to failure), a count that
+    is 0. The
+    worst margin of a surface of a box is the smallest of its checks'
+    (:func:`hybridforce.synthesis.robust.surface_margin`).
     """
 
     name: str
@@ -81,6 +144,7 @@ class Check:
     bound: str
     detail: str = ""
     scale: float | None = None
+    margin: float | None = None
 
     def to_dict(self) -> dict:
         """The JSON form: ``{name, passed, value, bound, detail}``."""
@@ -182,6 +246,7 @@ def section_checks(cfg, ctl: ControllerSpec, gains, lyap, bounds) -> list[Check]
             lam / other if other else math.inf,
             "p2/p1 < 1",
             "p2: eigenvalue along (1/k_c, -1/b_c)",
+            margin=slack_below(lam / other, 1.0) if other else None,
         )
     )
     ratio = a / c if c > 0 else math.inf
@@ -191,6 +256,7 @@ def section_checks(cfg, ctl: ControllerSpec, gains, lyap, bounds) -> list[Check]
             bool(ratio < 2 * k_c / b_c),
             ratio,
             f"< {fmt6(2 * k_c / b_c)}",
+            margin=slack_below(ratio, 2 * k_c / b_c),
         )
     )
     out.append(
@@ -199,6 +265,7 @@ def section_checks(cfg, ctl: ControllerSpec, gains, lyap, bounds) -> list[Check]
             bool(g1_min <= g1 <= g1_max),
             g1,
             f"[{fmt6(g1_min)}, {fmt6(g1_max)}]",
+            margin=slack_in(g1, g1_min, g1_max),
         )
     )
     out.append(
@@ -207,11 +274,20 @@ def section_checks(cfg, ctl: ControllerSpec, gains, lyap, bounds) -> list[Check]
             bool(g2_min <= g2 <= g2_max),
             g2,
             f"[{fmt6(g2_min)}, {fmt6(g2_max)}]",
+            margin=slack_in(g2, g2_min, g2_max),
         )
     )
-    out.append(Check("gamma1 < gamma2", bool(g1 < g2), g1, f"< {fmt6(g2)}"))
     out.append(
-        Check("x1_d >= x1_d_min", bool(x1_d >= x1d_min * (1 - 1e-12)), x1_d, f">= {fmt6(x1d_min)}")
+        Check("gamma1 < gamma2", bool(g1 < g2), g1, f"< {fmt6(g2)}", margin=slack_below(g1, g2))
+    )
+    out.append(
+        Check(
+            "x1_d >= x1_d_min",
+            bool(x1_d >= x1d_min * (1 - 1e-12)),
+            x1_d,
+            f">= {fmt6(x1d_min)}",
+            margin=slack_above(x1_d, x1d_min),
+        )  # fmt: skip
     )
     if evP[0] > 0 and r_max > 0:
         x1_low = x1_F + min_over_level_set(P, r_max, np.array([1.0, 0.0]))
@@ -231,6 +307,7 @@ def section_checks(cfg, ctl: ControllerSpec, gains, lyap, bounds) -> list[Check]
                 bool(f_low > g1),
                 f_low,
                 f"> gamma1 = {fmt6(g1)} (min f_c over the level set, numerical)",
+                margin=slack_above(f_low, g1),
             )
         )
     else:
@@ -240,7 +317,15 @@ def section_checks(cfg, ctl: ControllerSpec, gains, lyap, bounds) -> list[Check]
         )
     if cfg.setpoint.f_c_max is not None:
         fm = cfg.setpoint.f_c_max
-        out.append(Check("0 < f_c_d < f_c_max", bool(0 < f_c_d < fm), f_c_d, f"(0, {fmt6(fm)})"))
+        out.append(
+            Check(
+                "0 < f_c_d < f_c_max",
+                bool(0 < f_c_d < fm),
+                f_c_d,
+                f"(0, {fmt6(fm)})",
+                margin=slack_below(f_c_d, fm),
+            )  # fmt: skip
+        )
     return out
 
 
@@ -303,6 +388,7 @@ def certificate_checks(f_c_max, certifiable, scan, g2_switch, gamma2, x2_star) -
             value,
             f"V_F/r_max <= 1 (+{SWITCH_TOL:g}) at the switch",
             detail,
+            margin=None if value is None else slack_below(value, 1.0 + SWITCH_TOL),
         )
     )
     if f_c_max is not None:
@@ -311,7 +397,9 @@ def certificate_checks(f_c_max, certifiable, scan, g2_switch, gamma2, x2_star) -
             f"{where}: peak f_c {fmt6(scan.peak_force)} N at v = {fmt6(scan.peak_v)} mm/s "
             "(starts outside K0 and noisy runs can push harder)"
         )
-        out.append(Check(CHECK_PEAK, ok, scan.peak_force, f"<= {fmt6(f_c_max)}", detail))
+        peak = scan.peak_force
+        margin = slack_below(peak, f_c_max) if math.isfinite(peak) else None
+        out.append(Check(CHECK_PEAK, ok, peak, f"<= {fmt6(f_c_max)}", detail, margin=margin))
     return out
 
 
@@ -346,7 +434,7 @@ def dynamics_checks(sp, ctl: ControllerSpec, dyn) -> list[Check]:
             Check(
                 CHECK_SETTLING, bool(t <= sp.settling_time), t, f"<= {fmt6(sp.settling_time)} s",
                 f"predicted 2 % settling of the force loop (omega_F = {fmt6(f.omega)} rad/s, "
-                f"zeta_F = {fmt6(f.zeta)})",
+                f"zeta_F = {fmt6(f.zeta)})", margin=slack_below(t, sp.settling_time) if math.isfinite(t) else None,
             )
         )  # fmt: skip
     if ctl.damping_min is not None:
@@ -354,6 +442,7 @@ def dynamics_checks(sp, ctl: ControllerSpec, dyn) -> list[Check]:
             Check(
                 CHECK_DAMPING, bool(f.zeta >= ctl.damping_min), f.zeta,
                 f">= {fmt6(ctl.damping_min)}", "zeta_F = (k_f b_c + k_v)/(2 sqrt(k_f k_c m))",
+                margin=slack_above(f.zeta, ctl.damping_min),
             )
         )  # fmt: skip
     return out

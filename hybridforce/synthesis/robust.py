@@ -41,15 +41,21 @@ from hybridforce.synthesis.lyapunov import (
 
 __all__ = [
     "GRID",
+    "CheckCoverage",
     "RobustCheck",
     "RobustDesign",
     "box_config_mapping",
+    "check_coverage",
     "config_at",
     "coverage",
     "design_at",
     "grid_surfaces",
+    "in_box",
     "nominal_design",
     "robust_design",
+    "surface_config",
+    "surface_margin",
+    "worst_surface",
 ]
 
 #: Surfaces per axis of the box checked (N x N).
@@ -122,6 +128,11 @@ class RobustDesign:
         the box does not).
     designs : list of (float, float, Design)
         The per-surface designs with the shared controller.
+    surfaces : tuple of (float, float, tuple of Check)
+        Every surface checked and its checks, the rows behind ``checks``
+        (:func:`robust_design`: the grid's design checks; ``verify_box``: the
+        grid's and the random surfaces', with the simulation evidence). Not in
+        the JSON; the report's coverage map draws it.
     """
 
     box: tuple
@@ -134,6 +145,7 @@ class RobustDesign:
     subrange: tuple | None = None
     designs: list = field(default_factory=list, repr=False)
     source: str = "<defaults>"
+    surfaces: tuple = field(default=(), repr=False)
 
     @property
     def ok(self) -> bool:
@@ -403,6 +415,7 @@ def robust_design(cfg: Config, n: int = GRID, progress=None) -> RobustDesign:
         return RobustDesign(
             box, 1, "the nominal design (a box of zero width)", d.controller_dict(), d.x2_star, checks,
             None if d.ok else "the nominal design fails its checks", None, [(*surfaces[0], d)], cfg.source,
+            ((*surfaces[0], tuple(d.checks)),),
         )  # fmt: skip
     best, conflict = _search(cfg, surfaces, k_f, progress)
     subrange = None
@@ -424,8 +437,9 @@ def robust_design(cfg: Config, n: int = GRID, progress=None) -> RobustDesign:
     by_surface = {s: d.checks for s, d in best.designs.items()}
     checks = tuple(coverage(name, by_surface) for name in names)
     designs = [(k, b, d) for (k, b), d in best.designs.items()]
+    rows = tuple((k, b, tuple(d.checks)) for k, b, d in designs)
     return RobustDesign(
-        box, n, _OBJECTIVE, best.controller, best.v, checks, None, None, designs, cfg.source
+        box, n, _OBJECTIVE, best.controller, best.v, checks, None, None, designs, cfg.source, rows
     )
 
 
@@ -455,6 +469,34 @@ def design_at(cfg: Config, r: RobustDesign, k_c: float, b_c: float) -> Design:
     ValueError
         When ``r`` has no controller.
     """
+    return design(surface_config(cfg, r, k_c, b_c))
+
+
+def surface_config(cfg: Config, r: RobustDesign, k_c: float, b_c: float) -> Config:
+    """The one-surface configuration whose design is :func:`design_at`'s.
+
+    So that a one-surface study (``verify``) can run the box's controller on
+    that surface from a configuration, as it runs any file.
+
+    Parameters
+    ----------
+    cfg : Config
+        The box's configuration.
+    r : RobustDesign
+        A design over the box that found a controller.
+    k_c, b_c : float
+        The surface (N/mm, N s/mm).
+
+    Returns
+    -------
+    Config
+        ``cfg`` at (k_c, b_c), its controller fixed to the box's and its rho chosen.
+
+    Raises
+    ------
+    ValueError
+        When ``r`` has no controller.
+    """
     if r.controller is None:
         raise ValueError("the robust design found no controller")
     ctl = r.controller
@@ -468,9 +510,149 @@ def design_at(cfg: Config, r: RobustDesign, k_c: float, b_c: float) -> Design:
         P_f=None,
     )
     if span is None:  # no certificate: the design reports the failing Q_f check
-        return design(config_at(cfg, k_c, b_c, rho=None, **keys))
+        return config_at(cfg, k_c, b_c, rho=None, **keys)
     rho = _rho_for((k_c, b_c), span, cfg.setpoint.f_c_d, r.x2_star_worst)
-    return design(config_at(cfg, k_c, b_c, rho=rho, **keys))
+    return config_at(cfg, k_c, b_c, rho=rho, **keys)
+
+
+def surface_margin(checks) -> float:
+    """A surface's worst margin: the smallest :attr:`~hybridforce.synthesis.checks.Check.margin` of its checks.
+
+    Dimensionless: >= 0 when every check passes (positive: with room), <= 0
+    when one fails (each check's verdict decides the sign of its margin,
+    whatever its own tolerance). A failing check without a margin of its own (not computed)
+    counts as -1; a surface none of whose checks has a margin counts as 0
+    (passing) or -1 (failing).
+
+    Parameters
+    ----------
+    checks : iterable of Check
+        One surface's checks.
+
+    Returns
+    -------
+    float
+    """
+    margins = []
+    for c in checks:
+        if c.margin is not None and math.isfinite(c.margin):
+            # the verdict decides the sign (a check's own tolerance can leave a passing one at -1e-12)
+            margins.append(max(c.margin, 0.0) if c.passed else min(c.margin, 0.0))
+        elif not c.passed:
+            margins.append(-1.0)
+    return min(margins, default=0.0)
+
+
+def worst_surface(r: RobustDesign) -> tuple[float, float, float]:
+    """The box's worst surface: the one checked with the smallest :func:`surface_margin`.
+
+    Over :attr:`RobustDesign.surfaces` (for :func:`robust_design`, the grid
+    and its design checks; for ``verify_box``, every surface it checked);
+    the first of equals, in grid order.
+
+    Parameters
+    ----------
+    r : RobustDesign
+        A design over the box with its surfaces.
+
+    Returns
+    -------
+    (float, float, float)
+        k_c (N/mm), b_c (N s/mm) and its worst margin.
+
+    Raises
+    ------
+    ValueError
+        When ``r`` checked no surface (the box admits no controller).
+    """
+    if not r.surfaces:
+        raise ValueError("the box admits no controller: no surface was checked")
+    k, b, checks = min(r.surfaces, key=lambda row: surface_margin(row[2]))
+    return k, b, surface_margin(checks)
+
+
+@dataclass(frozen=True)
+class CheckCoverage:
+    """One check over the surfaces of a box: how many pass, its worst margin and where.
+
+    Attributes
+    ----------
+    name : str
+        The check.
+    passing, checked : int
+        Surfaces where it passes, and surfaces checked (a surface that lacks the
+        check, its simulation not run, counts as checked and not passing).
+    margin : float or None
+        Its smallest :attr:`~hybridforce.synthesis.checks.Check.margin` over the
+        surfaces where it fails (when it fails somewhere), else over all; None
+        when those have none.
+    k_c, b_c : float
+        Where it is worst: that smallest margin's surface, else the first
+        failing surface, else :func:`coverage`'s worst.
+    """
+
+    name: str
+    passing: int
+    checked: int
+    margin: float | None
+    k_c: float
+    b_c: float
+
+
+def check_coverage(r: RobustDesign) -> tuple[CheckCoverage, ...]:
+    """Every check's coverage over the surfaces a box's design or verification checked.
+
+    Read from :attr:`RobustDesign.surfaces` and :attr:`RobustDesign.checks`;
+    nothing is recomputed.
+
+    Parameters
+    ----------
+    r : RobustDesign
+        A design over the box with its surfaces (``robust_design`` or ``verify_box``).
+
+    Returns
+    -------
+    tuple of CheckCoverage
+        In the order of ``r.checks``.
+    """
+    out = []
+    for rc in r.checks:
+        rows = [(k, b, c) for k, b, cs in r.surfaces for c in cs if c.name == rc.name]
+        passing = sum(1 for _, _, c in rows if c.passed)
+        pool = [row for row in rows if not row[2].passed] or rows  # a failing surface first
+        scored = [row for row in pool if row[2].margin is not None]
+        margin = None
+        if scored:
+            k, b, c = min(scored, key=lambda row: row[2].margin)
+            margin = c.margin
+        elif pool:
+            k, b, _ = pool[0]
+        else:
+            k, b = rc.worst["k_c"], rc.worst["b_c"]
+        out.append(CheckCoverage(rc.name, passing, len(r.surfaces), margin, k, b))
+    return tuple(out)
+
+
+def in_box(box, k_c: float, b_c: float, rtol: float = 1e-9) -> bool:
+    """Whether a surface lies in the box (ends included, to ``rtol`` relative).
+
+    Parameters
+    ----------
+    box : ((float, float), (float, float))
+        (k_lo, k_hi), (b_lo, b_hi).
+    k_c, b_c : float
+        The surface (N/mm, N s/mm).
+    rtol : float
+        Relative slack at the ends.
+
+    Returns
+    -------
+    bool
+    """
+    (k_lo, k_hi), (b_lo, b_hi) = box
+    return k_lo * (1 - rtol) <= k_c <= k_hi * (1 + rtol) and b_lo * (1 - rtol) <= b_c <= b_hi * (
+        1 + rtol
+    )
 
 
 def _g(x: float) -> str:
