@@ -59,6 +59,8 @@ ADDED = {
     "k_v",
     # issue 23 §5: verify's suggestion (null without --suggest)
     "$.suggestion",
+    # issue 24: the surface that ran ({k_c, b_c, which, covered}; --surface)
+    "$.surface",
 }
 
 

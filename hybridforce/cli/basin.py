@@ -79,6 +79,7 @@ def basin_cmd(
         "Draw the grid coloured by outcome, with the certified sets, as PNG."
     ),
     max_memory: opt.MaxMemory = opt.DEFAULT_MAX_MEMORY,
+    surface: str | None = opt.surface(),
 ) -> None:
     """Which initial states reach the force set-point without bouncing, against the certified sets.
 
@@ -97,10 +98,12 @@ def basin_cmd(
       hforce basin configs/stiff.yaml --law both --json
       hforce basin --x1 -5..1 --x2 -10..10 --q0 1 --csv basin.csv
       hforce basin robot.yaml --method sampled --rate 200 --plot basin200.png
+      hforce basin box.yaml --surface 40,0.3   # a box's controller on one surface of it
     """
     from hybridforce.output import formats, tables
     from hybridforce.studies import basin as bs
 
+    where = opt.parse_surface(surface)
     if grid < 2:
         raise fail(f"hforce: error: --grid: expected a whole number >= 2, found {grid}")
     n_contact = grid if contact_grid is None else contact_grid
@@ -124,7 +127,8 @@ def basin_cmd(
     budget.add(PER_WORKER * jobs * (jobs > 1), f"--jobs {jobs}")
     budget.check()
     check_outputs(("--csv", csv_file), ("--plot", plot_file), inputs=[("CONFIG", config)])
-    d = load_design(config)
+    chosen = load_design(config, where)
+    d = chosen.design
     robot = None
     if method is BasinMethod.sampled or (method is None and d.robot.sampled):
         robot = d.robot.at_rate(rate if rate is not None else (d.robot.rate or 1000.0))
@@ -167,7 +171,7 @@ def basin_cmd(
                     executor=ex,
                 )
             )
-    doc = bs.basin_doc(d, results)
+    doc = {**bs.basin_doc(d, results), "surface": chosen.surface}
     if csv_file is not None:
         write(
             csv_file,
@@ -185,5 +189,9 @@ def basin_cmd(
                 f"hforce: DEFECT: {r.law} law, q0 = {r.q0}: {r.certified_bounced} certified starts bounced and "
                 f"{r.certified_not_converged} did not converge, e.g. {pts}\n"
             )
-    emit(json_, lambda: doc, lambda plain: [tables.basin_table(results, d, g, q0, plain=plain)])
+    emit(
+        json_,
+        lambda: doc,
+        lambda plain: [tables.basin_table(results, d, g, q0, plain=plain, surface=chosen.surface)],
+    )
     raise typer.Exit(1 if doc["defect"] else 0)

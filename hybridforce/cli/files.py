@@ -32,14 +32,20 @@ def read_config(path: Path | None):
         return load_config(path)
 
 
-def load_design(config: Path | None):
-    """The design a command of one surface runs (a box: its robust controller, with a note)."""
+def load_design(config: Path | None, surface=None):
+    """What a command of one surface runs (:class:`hybridforce.studies.run.FileDesign`).
+
+    A box: its robust controller, on the nominal surface or on ``surface``
+    (``--surface``), with a note on stderr saying which; bad input: exit 2.
+    """
     from hybridforce.studies.run import file_design
 
-    d, note = file_design(read_config(config))
-    if note is not None:
+    cfg = read_config(config)
+    with input_errors():
+        chosen = file_design(cfg, surface)
+    for note in chosen.notes:
         sys.stderr.write(note + "\n")
-    return d
+    return chosen
 
 
 def write(path: Path, text: str, what: str) -> None:

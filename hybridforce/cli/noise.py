@@ -68,6 +68,7 @@ def noise_cmd(
         "and a Fig. 9 phase portrait, as PNG.",
     ),
     max_memory: opt.MaxMemory = opt.DEFAULT_MAX_MEMORY,
+    surface: str | None = opt.surface(),
 ) -> None:
     """Monte Carlo study of measurement noise (Theorem 6.4, Fig. 9): what hysteresis buys.
 
@@ -83,11 +84,13 @@ def noise_cmd(
       hforce noise --runs 200
       hforce noise --sigma 0,0.5,1 --law hybrid,threshold --runs 1000 --jobs 2 --json
       hforce noise configs/stiff.yaml --sigma-x 0.001 --plot noise.png
+      hforce noise box.yaml --surface 40,0.3   # a box's controller on one surface of it
     """
     from hybridforce.core.laws import LAWS, law_parameters
     from hybridforce.output import formats, tables
     from hybridforce.studies import noise as nz
 
+    where = opt.parse_surface(surface)
     sigmas = _float_list(sigma, "--sigma")
     laws = [v.strip() for v in law.split(",") if v.strip()]
     for v in laws:
@@ -110,12 +113,13 @@ def noise_cmd(
     budget.add(cells * NOISE_PER_CELL, f"{len(laws)} laws x {len(sigmas)} sigmas")
     budget.add(PER_WORKER * jobs * (jobs > 1), f"--jobs {jobs}")
     if plot_file is not None:
-        traces = sum(1 for s in sigmas if s > 0) + 1
+        traces = len(nz.traced_sigmas(sigmas, sigma_x)) + 1
         per = SAMPLED_PER_SAMPLE + PLOT_PER_SAMPLE
         budget.add(traces * n * per, f"--plot ({traces} traces of {n} samples)")
     budget.check()
     check_outputs(("--csv", csv_file), ("--plot", plot_file), inputs=[("CONFIG", config)])
-    d = load_design(config)
+    chosen = load_design(config, where)
+    d = chosen.design
     p = d.loop_params()
     start = x0 if x0 is not None else (-1.0, 0.0)
     with executor(jobs, scheduler) as ex, closing(progress("noise", cells * runs)) as advance:
@@ -146,7 +150,7 @@ def noise_cmd(
 
         robot = None if d.robot.ideal else d.robot
         traces, clean = nz.noise_traces(p, sigmas, start, q0, t_max, rate, sigma_x, seed, robot)
-        shown = [s for s in sigmas if s > 0]  # the traces drawn, one per sigma > 0
+        shown = nz.traced_sigmas(sigmas, sigma_x)  # the traces drawn, one per noisy sigma
         write_plot(
             plot_file,
             lambda path: plots.plot_noise(res, traces, clean, design=d, path=path, sigmas=shown),
@@ -161,12 +165,15 @@ def noise_cmd(
             "t_max": t_max,
             "x2_star": d.x2_star if math.isfinite(d.x2_star) else None,
             "results": [r.to_dict() for r in res],
+            "surface": chosen.surface,
         }
 
     def render(plain: bool):
         title = f"hforce noise: {rate:g} Hz, sigma_x {sigma_x:g} mm, seed {seed}"
         if math.isfinite(d.x2_star):
             title += f", x2* = {formats.fmt(d.x2_star)} mm/s"
+        if chosen.surface["which"] != "nominal":
+            title += f"; surface {tables.surface_words(chosen.surface)}"
         return [tables.noise_table(res, title, plain=plain)]
 
     emit(json_, doc, render)

@@ -29,6 +29,7 @@ __all__ = [
     "CONTACT_HELP",
     "DEFAULT_MAX_MEMORY",
     "LAW_HELP",
+    "SURFACE_HELP",
     "BasinLaw",
     "Config",
     "Contact",
@@ -57,7 +58,9 @@ __all__ = [
     "q0",
     "rate",
     "seed",
+    "parse_surface",
     "sigma_x",
+    "surface",
     "t_max",
     "whole",
     "x0",
@@ -152,6 +155,31 @@ def parse_x0(value: str | None) -> tuple[float, float] | None:
             f"expected |X1| and |X2| of at most {num(X_LIMIT)} (mm, mm/s), found {value!r}"
         )
     return x
+
+
+def parse_surface(value: str | None) -> str | tuple[float, float] | None:
+    """--surface K_C,B_C or worst: two positive finite numbers (N/mm, N s/mm), or ``worst``.
+
+    A bad value is exit 2 and one line naming the option (the body calls this
+    first, as :func:`in_range`).
+    """
+    if value is None or value == "worst":
+        return value
+    parts = value.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        s = (float(parts[0]), float(parts[1]))
+    except ValueError:
+        raise fail(
+            "hforce: error: --surface: expected 'worst' or two numbers K_C,B_C (N/mm, N s/mm), "
+            f"found {value!r}"
+        ) from None
+    if not all(map(_finite, s)):
+        raise fail(f"hforce: error: --surface: expected finite numbers K_C,B_C, found {value!r}")
+    if not all(v > 0 for v in s):
+        raise fail(f"hforce: error: --surface: expected positive numbers K_C,B_C, found {value!r}")
+    return s
 
 
 def _path(value: str) -> Path:
@@ -332,6 +360,20 @@ def law(help: str = LAW_HELP + ".", default: Enum | None = None):
 def contact(help: str):
     """--contact, one of :data:`Contact`, None when not given."""
     return typer.Option(None, "--contact", help=help, show_default=False)
+
+
+#: The help of --surface, the same in every command that takes it.
+SURFACE_HELP = (
+    "Run the file's controller on another surface: K_C,B_C (N/mm, N s/mm), or 'worst', a box's "
+    "worst surface (the smallest margin over its grid's design checks). A surface outside the "
+    "box (or, for a one-surface file, not the file's) runs with a warning that the certificate "
+    "does not cover it; 'worst' needs a box.  [default: the file's (nominal) surface]"
+)
+
+
+def surface(help: str = SURFACE_HELP):
+    """--surface K_C,B_C or worst, None when not given; the body checks it (:func:`parse_surface`)."""
+    return typer.Option(None, "--surface", help=help, show_default=False, metavar="K_C,B_C|worst")
 
 
 def method(help: str):

@@ -18,7 +18,7 @@ from hybridforce.cli.budget import (
     Budget,
     samples,
 )
-from hybridforce.cli.console import emit, fail, num
+from hybridforce.cli.console import emit, fail, input_errors, num
 from hybridforce.cli.files import check_outputs, read_config, write, write_plot
 
 __all__ = ["Method", "simulate_cmd"]
@@ -69,6 +69,7 @@ def simulate_cmd(
         "[default: the file's controller.rate, else 1000]"
     ),
     max_memory: opt.MaxMemory = opt.DEFAULT_MAX_MEMORY,
+    surface: str | None = opt.surface(),
 ) -> None:
     """Simulate the closed loop H_cl on hybrid time (t, j) and say what happened.
 
@@ -84,9 +85,11 @@ def simulate_cmd(
       hforce simulate design.yaml --csv run.csv
       hforce simulate --sigma 0.5 --seed 1 --plot fig9.png   # noisy, sampled at 1 kHz
       hforce simulate robot.yaml --method sampled --rate 200   # the robot's loop at 200 Hz
+      hforce simulate box.yaml --surface worst   # a box's controller on its worst surface
     """
     from hybridforce.studies.run import sampled_for, simulate_file
 
+    where = opt.parse_surface(surface)
     cfg = read_config(config)
     robot = cfg.robot  # the file's robot decides the defaults below
     sampled = sampled_for(cfg, None if method is None else method.value, sigma)
@@ -112,11 +115,13 @@ def simulate_cmd(
         budget.check()
     check_outputs(("--csv", csv_file), ("--plot", plot_file), inputs=[("CONFIG", config)])
 
-    run = simulate_file(
-        cfg, x0, q0, law=law.value, contact=None if contact is None else contact.value,
-        t_max=t_max, j_max=j_max, method=None if method is None else method.value, rate=rate,
-        sigma=sigma, sigma_x=sigma_x, seed=seed, dense=csv_file is not None or plot_file is not None,
-    )  # fmt: skip
+    with input_errors():
+        run = simulate_file(
+            cfg, x0, q0, law=law.value, contact=None if contact is None else contact.value,
+            t_max=t_max, j_max=j_max, method=None if method is None else method.value, rate=rate,
+            sigma=sigma, sigma_x=sigma_x, seed=seed, surface=where,
+            dense=csv_file is not None or plot_file is not None,
+        )  # fmt: skip
     for note in run.notes:
         sys.stderr.write(note + "\n")
     d, r = run.design, run.result
@@ -133,7 +138,11 @@ def simulate_cmd(
             lambda path: plots.plot_simulation(r, path=path, design=d, noise_free=run.noise_free),
         )
     emit(
-        json_, r.to_dict, lambda plain: tables.simulation_tables(r, plain=plain, x2_star=d.x2_star)
+        json_,
+        lambda: {**r.to_dict(), "surface": run.surface},
+        lambda plain: tables.simulation_tables(
+            r, plain=plain, x2_star=d.x2_star, surface=run.surface
+        ),
     )
     if run.failed and run.outside is not None:
         sys.stderr.write(

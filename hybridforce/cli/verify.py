@@ -9,7 +9,7 @@ import typer
 from hybridforce.cli import options as opt
 from hybridforce.cli.budget import VERIFY_PER_RUN, Budget, executor
 from hybridforce.cli.console import StageProgress, closing, emit, fail, progress
-from hybridforce.cli.files import check_outputs, read_config, same_file, write
+from hybridforce.cli.files import check_outputs, load_design, read_config, same_file, write
 
 __all__ = ["verify_cmd"]
 
@@ -45,6 +45,11 @@ def verify_cmd(
         "With --suggest: write the suggested design as YAML (every controller key explicit, "
         "as 'hforce design -o'); not CONFIG itself."
     ),
+    surface: str | None = opt.surface(
+        opt.SURFACE_HELP.replace(
+            "[default:", "Without it, a box is checked on its grid and random surfaces.  [default:"
+        )
+    ),
 ) -> None:
     """Verify any design: every check of 'hforce design', plus simulation evidence for Remark 5.2.
 
@@ -71,12 +76,19 @@ def verify_cmd(
       hforce verify configs/stiff.yaml --json
       hforce verify configs/robot_steel.yaml     # the certified starts on the robot's loop
       hforce verify configs/follow_up.yaml --suggest -o fixed.yaml   # then: hforce verify fixed.yaml
+      hforce verify box.yaml --surface worst   # the box's controller on its worst surface only
     """
     from hybridforce.output import tables
     from hybridforce.studies.verify import verify
 
+    where = opt.parse_surface(surface)
     _count(impacts, "--impacts")
     _count(starts, "--starts")
+    if suggest and where is not None:
+        raise fail(
+            "hforce: error: --suggest: expected the file's own surface, found --surface "
+            f"{surface} (a suggestion is a design for the file, not for another surface)"
+        )
     if output is not None and not suggest:
         raise fail(f"hforce: error: -o {output}: expected --suggest with it, found none")
     check_outputs(("-o", output))
@@ -88,6 +100,10 @@ def verify_cmd(
     budget.add((impacts + starts) * VERIFY_PER_RUN, f"--impacts {impacts} and --starts {starts}")
     budget.check()
     cfg = read_config(config)
+    chosen = None
+    if where is not None:  # the file's controller on one other surface: verify that surface
+        chosen = load_design(config, where)
+        cfg = chosen.config
     if cfg.box is not None:
         if suggest:
             raise fail(
@@ -130,15 +146,24 @@ def verify_cmd(
         _write_suggestion(output, rep, sug)
 
     def render(plain: bool):
-        yield from tables.verify_tables(rep, plain=plain)
+        yield from tables.verify_tables(rep, plain=plain, surface=ran)
         if suggest:
             from hybridforce.output.suggest import suggestion_table
 
             wrote = output if output is not None and (sug is None or sug.ok) else None
             yield suggestion_table(sug, plain=plain, output=wrote)
 
+    d = rep.design
+    ran = chosen.surface if chosen is not None else {
+        "k_c": d.k_c, "b_c": d.b_c, "which": "nominal", "covered": True,
+    }  # fmt: skip
+
     def doc() -> dict:
-        return {**rep.to_dict(), "suggestion": None if sug is None else sug.to_dict()}
+        return {
+            **rep.to_dict(),
+            "suggestion": None if sug is None else sug.to_dict(),
+            "surface": ran,
+        }
 
     emit(json_, doc, render)
     raise typer.Exit(0 if rep.ok else 1)

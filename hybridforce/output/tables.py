@@ -25,6 +25,7 @@ __all__ = [
     "robot_table",
     "robust_tables",
     "simulation_tables",
+    "surface_words",
     "sweep_fixed_table",
     "sweep_table",
     "sweep_tables",
@@ -315,7 +316,28 @@ def _clean(x: float, scale: float) -> float:
     return 0.0 if abs(x) < 1e-12 * scale else x
 
 
-def simulation_tables(r, plain: bool = False, x2_star: float | None = None) -> list[FitTable]:
+def surface_words(surface: dict) -> str:
+    """The surface a run used, in words: ``k_c = 5 N/mm, b_c = 0.3 N s/mm (the box's worst)``.
+
+    Parameters
+    ----------
+    surface : dict
+        ``{k_c, b_c, which, covered}`` (:class:`hybridforce.studies.run.FileDesign`).
+
+    Returns
+    -------
+    str
+    """
+    which = {"nominal": "nominal", "worst": "the box's worst", "given": "--surface"}.get(
+        surface["which"], surface["which"]
+    )
+    cover = "" if surface.get("covered", True) else "; NOT covered by the certificate"
+    return f"k_c = {fmt(surface['k_c'])} N/mm, b_c = {fmt(surface['b_c'])} N s/mm ({which}{cover})"
+
+
+def simulation_tables(
+    r, plain: bool = False, x2_star: float | None = None, surface: dict | None = None
+) -> list[FitTable]:
     """A run as a summary table and its event list; ``x2_star`` (the design's) beside the impact.
 
     Parameters
@@ -326,6 +348,9 @@ def simulation_tables(r, plain: bool = False, x2_star: float | None = None) -> l
         Plain ASCII (not a terminal).
     x2_star : float, optional
         The design's impact-velocity bound (mm/s), shown beside the impact velocity.
+    surface : dict, optional
+        The surface that ran (:func:`surface_words`): a row of its own unless
+        it is the file's nominal one.
 
     Returns
     -------
@@ -387,6 +412,8 @@ def simulation_tables(r, plain: bool = False, x2_star: float | None = None) -> l
         ("final force", f"{fmt(m.final_force, 6)} N (set-point {fmt(p.f_c_d)} N)"),
         ("termination", f"{m.termination}: {message}"),
     ]
+    if surface is not None and surface["which"] != "nominal":
+        rows.insert(1, ("surface", surface_words(surface)))
     t1 = table("hforce simulate", ["", ""], rows, plain, header=False)
     ev = [
         (
@@ -553,7 +580,7 @@ def noise_table(res, title: str, plain: bool = False) -> FitTable:
     return table(title, cols, rows, plain=plain, keys=2)  # a continuation repeats law and sigma
 
 
-def verify_tables(rep, plain: bool = False) -> list[FitTable]:
+def verify_tables(rep, plain: bool = False, surface: dict | None = None) -> list[FitTable]:
     """The verification as two tables: the controller with where each key came from, then the checks.
 
     Parameters
@@ -562,6 +589,9 @@ def verify_tables(rep, plain: bool = False) -> list[FitTable]:
         The verification.
     plain : bool
         Plain ASCII (not a terminal).
+    surface : dict, optional
+        The surface verified (:func:`surface_words`): a row of its own unless
+        it is the file's nominal one.
 
     Returns
     -------
@@ -584,6 +614,8 @@ def verify_tables(rep, plain: bool = False) -> list[FitTable]:
     rows.append(
         ("synthesised", ", ".join(k for k in d.synthesised if k not in position) or "-", "")
     )
+    if surface is not None and surface["which"] != "nominal":
+        rows.insert(0, ("surface", surface_words(surface), "--surface"))
     title = f"hforce verify: {d.source}" + ("" if rep.law == "hybrid" else f", law {rep.law}")
     out = [table(title, ["key", "value", "source"], rows, plain)]
     if not d.robot.ideal or rep.rate_min is not None:
@@ -708,7 +740,9 @@ def robust_tables(r, plain: bool = False, command: str = "design") -> list[FitTa
     return out
 
 
-def basin_table(results, design, grid, q0: int, plain: bool = False) -> FitTable:
+def basin_table(
+    results, design, grid, q0: int, plain: bool = False, surface: dict | None = None
+) -> FitTable:
     """The basin study as one table: a row per law.
 
     Parameters
@@ -723,6 +757,9 @@ def basin_table(results, design, grid, q0: int, plain: bool = False) -> FitTable
         The initial mode of every run.
     plain : bool
         Plain ASCII (not a terminal).
+    surface : dict, optional
+        The surface the runs used (:func:`surface_words`), named in the title
+        unless it is the file's nominal one.
 
     Returns
     -------
@@ -748,4 +785,6 @@ def basin_table(results, design, grid, q0: int, plain: bool = False) -> FitTable
         f"hforce basin: {design.source}, q0 = {q0}, {grid.describe()}, "
         f"x1 in [{grid.x1[0]:.4g}, {grid.x1[1]:.4g}] mm, x2 in [{grid.x2[0]:.4g}, {grid.x2[1]:.4g}] mm/s"
     )
+    if surface is not None and surface["which"] != "nominal":
+        title += f"; surface {surface_words(surface)}"
     return table(title, cols, rows, plain=plain)

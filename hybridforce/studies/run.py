@@ -11,19 +11,35 @@ only parses, calls this and renders: the same numbers come out of
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 
 from hybridforce.config.load import load_config
 from hybridforce.config.model import Config
+from hybridforce.errors import UsageError
 from hybridforce.simulation.driver import simulate
 from hybridforce.simulation.results import SimulationResult
 from hybridforce.simulation.robot_loop import simulate_robot
 from hybridforce.synthesis.certify import start_outside
 from hybridforce.synthesis.design import Design, design
-from hybridforce.synthesis.robust import design_at, robust_design
+from hybridforce.synthesis.robust import (
+    RobustDesign,
+    config_at,
+    in_box,
+    robust_design,
+    surface_config,
+    worst_surface,
+)
 
-__all__ = ["DEFAULT_START", "FileRun", "file_design", "sampled_for", "simulate_file"]
+__all__ = [
+    "DEFAULT_START",
+    "FileDesign",
+    "FileRun",
+    "file_design",
+    "sampled_for",
+    "simulate_file",
+]
 
 #: The start of ``hforce simulate`` without ``--x0``: Fig. 7's (mm, mm/s).
 DEFAULT_START = (-1.0, 0.0)
@@ -51,6 +67,11 @@ class FileRun:
         What the user should know about the run (a failing design, a box's
         nominal surface, a start the design does not certify, a robot whose
         sampling the continuous method does not model).
+    surface : dict
+        The surface that ran, :attr:`FileDesign.surface`.
+    chosen : FileDesign or None
+        The design's provenance (:func:`file_design`), for a study that goes on
+        with the same surface (the report's verify).
     """
 
     design: Design
@@ -59,6 +80,8 @@ class FileRun:
     method: str
     outside: str | None
     notes: tuple[str, ...]
+    surface: dict | None = None
+    chosen: FileDesign | None = None
 
     @property
     def failed(self) -> bool:
@@ -89,38 +112,160 @@ def _g(x: float) -> str:
     return f"{x:.6g}"
 
 
-def file_design(cfg: Config) -> tuple[Design, str | None]:
-    """The design a file's one-surface commands run, and what to say about a box.
+@dataclass(frozen=True, eq=False)
+class FileDesign:
+    """The design a file's one-surface commands run, on which surface, and why.
+
+    Attributes
+    ----------
+    config : Config
+        A one-surface configuration whose :func:`~hybridforce.synthesis.design.design`
+        is ``design`` (so a study such as verify can start from it).
+    design : Design
+        The design that runs.
+    surface : dict
+        ``{k_c, b_c, which, covered}``: the surface (N/mm, N s/mm); ``which`` is
+        ``nominal`` (the file's surface, or a box's nominal one), ``worst`` (the
+        box's worst, :func:`hybridforce.synthesis.robust.worst_surface`) or
+        ``given`` (``--surface K_C,B_C``); ``covered`` says whether the file's
+        certificate covers it (the box, or the file's one surface).
+    notes : tuple of str
+        What to tell the user: a box's surface, a surface the certificate does
+        not cover.
+    box : RobustDesign or None
+        The box's robust design (None for a one-surface file).
+    """
+
+    config: Config
+    design: Design
+    surface: dict
+    notes: tuple[str, ...]
+    box: RobustDesign | None = None
+
+
+def _surface_spec(surface) -> str | tuple[float, float] | None:
+    """Check ``surface``: None, ``"nominal"``, ``"worst"`` or two positive finite numbers."""
+    if surface is None or surface == "nominal":
+        return None
+    if surface == "worst":
+        return "worst"
+    try:
+        k, b = (float(v) for v in surface)
+    except (TypeError, ValueError):
+        raise UsageError(
+            f"--surface: expected 'worst' or two numbers K_C,B_C (N/mm, N s/mm), found {surface!r}"
+        ) from None
+    if not all(math.isfinite(v) and v > 0 for v in (k, b)):
+        raise UsageError(
+            f"--surface: expected two positive finite numbers K_C,B_C (N/mm, N s/mm), found {_g(k)},{_g(b)}"
+        )
+    return k, b
+
+
+def _box_words(box) -> str:
+    (k_lo, k_hi), (b_lo, b_hi) = box
+    return f"k_c in [{_g(k_lo)}, {_g(k_hi)}] N/mm, b_c in [{_g(b_lo)}, {_g(b_hi)}] N s/mm"
+
+
+def file_design(cfg: Config, surface=None) -> FileDesign:
+    """The design a file's one-surface commands run, on which surface, and what to say about it.
 
     One surface: its Section V design. A box of surfaces (``k_c`` or ``b_c`` a
     range): the box's one robust controller (:func:`hybridforce.synthesis.robust.robust_design`)
-    on the nominal surface, so that simulate, basin, noise and report run the
+    on the nominal surface, so that simulate, verify, basin, noise and report run the
     controller ``hforce design`` certifies for the box (a file written by
     ``hforce design BOX -o`` fixes that controller and gives the same design).
+
+    ``surface`` runs that controller on another surface instead: ``"worst"``,
+    the box's worst surface (:func:`hybridforce.synthesis.robust.worst_surface`
+    over the robust design's grid and its design checks), or ``(k_c, b_c)``
+    with a P_f of that surface's own (:func:`hybridforce.synthesis.robust.design_at`).
+    A surface outside the box is run with a warning that the box's
+    certificate does not cover it. On a one-surface file, ``(k_c, b_c)`` runs
+    the file's controller (k_p, k_d, k_f, x1_d, gamma1, gamma2 fixed; P_f by
+    the file's own rule at the new surface), with the same warning; ``"worst"``
+    needs a box.
 
     Parameters
     ----------
     cfg : Config
         The configuration.
+    surface : None, ``"nominal"``, ``"worst"`` or (float, float)
+        Which surface runs (None: the nominal one).
 
     Returns
     -------
-    (Design, str or None)
-        The design, and a note for the user when the file is a box.
+    FileDesign
+
+    Raises
+    ------
+    UsageError
+        ``surface`` not ``"worst"`` nor two positive finite numbers; ``"worst"``
+        on a one-surface file or on a box that admits no controller.
     """
-    if cfg.box is None:
-        return design(cfg), None
+    spec = _surface_spec(surface)
     env = cfg.environment
+    nominal = (env.k_c, env.b_c)
+    if cfg.box is None:
+        if spec == "worst":
+            raise UsageError(
+                f"{cfg.source}: --surface worst: expected a box of surfaces (environment.k_c or b_c "
+                f"a range [lo, hi]), found one surface k_c = {_g(env.k_c)} N/mm, b_c = {_g(env.b_c)} N s/mm"
+            )
+        d0 = design(cfg)
+        if spec is None or spec == nominal:
+            which = "nominal" if spec is None else "given"
+            where = {"k_c": d0.k_c, "b_c": d0.b_c, "which": which, "covered": True}
+            return FileDesign(cfg, d0, where, ())
+        k, b = spec
+        one = config_at(cfg, k, b, **d0.controller_dict())
+        note = (
+            f"warning: the surface k_c = {_g(k)} N/mm, b_c = {_g(b)} N s/mm is not the file's "
+            f"(k_c = {_g(env.k_c)}, b_c = {_g(env.b_c)}): the file's certificate does not cover it; "
+            "this runs the file's controller there, and the checks of that surface's own design "
+            "say whether Section V holds"
+        )
+        where = {"k_c": k, "b_c": b, "which": "given", "covered": False}
+        return FileDesign(one, design(one), where, (note,))
     box = robust_design(cfg)
-    if box.controller is not None:  # the box's one controller, on the nominal surface
-        d, what = design_at(cfg, box, env.k_c, env.b_c), "the box's robust controller"
+    if box.controller is None:  # no controller for the box: the nominal surface's own design
+        if spec == "worst":
+            raise UsageError(
+                f"{cfg.source}: --surface worst: expected a box that admits a controller, found "
+                f"none ({box.conflict})"
+            )
+        one = config_at(cfg, *nominal)
+        d0 = design(one)
+        what = "the nominal surface's own design (the box admits no controller)"
+        if spec is not None:
+            one = config_at(cfg, *spec, **d0.controller_dict())
     else:
-        d, what = design(cfg), "the nominal surface's own design (the box admits no controller)"
-    note = (
-        f"note: the file gives a box of surfaces; this runs {what} on its nominal surface "
-        f"k_c = {_g(env.k_c)} N/mm, b_c = {_g(env.b_c)} N s/mm"
-    )
-    return d, note
+        one = None
+        what = "the box's robust controller"
+    if spec is None:
+        k, b, which, words = *nominal, "nominal", "its nominal surface"
+    elif spec == "worst":
+        k, b, m = worst_surface(box)
+        which, words = (
+            "worst",
+            f"its worst surface (worst margin {m:.3g} over the design checks of its grid)",
+        )
+    else:
+        (k, b), which, words = spec, "given", "the surface given"
+    covered = in_box(cfg.box, k, b)
+    one = one if one is not None else surface_config(cfg, box, k, b)
+    notes = [
+        f"note: the file gives a box of surfaces; this runs {what} on {words} "
+        f"k_c = {_g(k)} N/mm, b_c = {_g(b)} N s/mm"
+    ]
+    if not covered:
+        notes.append(
+            f"warning: the surface k_c = {_g(k)} N/mm, b_c = {_g(b)} N s/mm lies outside the box "
+            f"({_box_words(cfg.box)}): the box's certificate does not cover it; the checks of that "
+            "surface's own design say whether Section V holds there"
+        )
+    where = {"k_c": k, "b_c": b, "which": which, "covered": covered}
+    return FileDesign(one, design(one), where, tuple(notes), box)
 
 
 def simulate_file(
@@ -138,6 +283,7 @@ def simulate_file(
     sigma_x: float = 0.0,
     seed: int = 0,
     dense: bool = True,
+    surface=None,
 ) -> FileRun:
     """Design a file and run it as ``hforce simulate FILE`` does.
 
@@ -168,6 +314,9 @@ def simulate_file(
     dense : bool
         Keep the dense samples (for a CSV or a figure); without them a sampled run
         keeps no samples, so its memory does not grow with t_max.
+    surface : None, ``"worst"`` or (float, float)
+        The surface the file's controller runs on (:func:`file_design`; None:
+        the file's nominal surface).
 
     Returns
     -------
@@ -183,8 +332,9 @@ def simulate_file(
     cfg = config if isinstance(config, Config) else load_config(config)
     robot = cfg.robot
     sampled = sampled_for(cfg, method, sigma)
-    d, box_note = file_design(cfg)
-    notes = [] if box_note is None else [box_note]
+    chosen = file_design(cfg, surface)
+    d = chosen.design
+    notes = list(chosen.notes)
     if not d.ok:
         failed = ", ".join(c.name for c in d.checks if not c.passed)
         notes.append(f"warning: the design fails its checks ({failed}); simulating it anyway")
@@ -217,4 +367,6 @@ def simulate_file(
             f_c_max=d.f_c_max, sigma=sigma or 0.0, sigma_x=sigma_x, seed=seed, record=dense,
         )  # fmt: skip
     ran = "sampled" if sampled else cont
-    return FileRun(d, r, clean if sampled else None, ran, outside, tuple(notes))
+    return FileRun(
+        d, r, clean if sampled else None, ran, outside, tuple(notes), chosen.surface, chosen
+    )
