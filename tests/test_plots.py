@@ -217,7 +217,9 @@ def test_plot_noise(worked):
         for s, m in ((0.0, 1.0), (0.5, 4.0), (2.0, 40.0))
     ]
     fig = plot_noise(cells, traces, clean, design=d, sigmas=[0.5, 2.0])
-    assert any("0.5, 2 N" in t for t in _legend_texts(fig))
+    # each noisy run named by its own sigma, in the phase plane (issue 24: one colour each)
+    texts = [t.get_text() for t in _axes(fig, "phase").get_legend().get_texts()]
+    assert r"$\sigma$ = 0.5 N" in texts and r"$\sigma$ = 2 N" in texts
     plot_noise(cells, [], clean)  # no traces: just the noise-free run
 
 

@@ -26,7 +26,15 @@ from hybridforce.simulation.sampled_batch import (
 )
 from hybridforce.studies.executors import chunk_ranges, using
 
-__all__ = ["CHUNK_RUNS", "NoiseResult", "cell_chunks", "noise_study", "noise_traces", "summarise"]
+__all__ = [
+    "CHUNK_RUNS",
+    "NoiseResult",
+    "cell_chunks",
+    "noise_study",
+    "noise_traces",
+    "summarise",
+    "traced_sigmas",
+]
 
 
 @dataclass(frozen=True)
@@ -268,6 +276,26 @@ def noise_study(
     return out
 
 
+def traced_sigmas(sigmas, sigma_x: float) -> list[float]:
+    """The force-noise sds a noise figure draws a run of: every noisy one.
+
+    Each sigma > 0, and sigma = 0 too when there is position noise (sigma_x > 0:
+    that run is noisy as well); the noise-free run is drawn besides.
+
+    Parameters
+    ----------
+    sigmas : sequence of float
+        The study's force-noise sds (N).
+    sigma_x : float
+        Its position-noise sd (mm).
+
+    Returns
+    -------
+    list of float
+    """
+    return [float(s) for s in sigmas if s > 0 or sigma_x > 0]
+
+
 def noise_traces(
     p: LoopParams,
     sigmas,
@@ -279,7 +307,7 @@ def noise_traces(
     seed: int,
     robot=None,
 ):
-    """The runs a noise figure draws: one hybrid run per sigma > 0, and the noise-free run.
+    """The runs a noise figure draws: one hybrid run per noisy sigma (:func:`traced_sigmas`), and the noise-free run.
 
     The loop is the study's: the paper's loop sampled at ``rate`` and the
     exact noise-free run, or with ``robot`` the robot's loop (its mass,
@@ -290,7 +318,7 @@ def noise_traces(
     p : LoopParams
         The loop.
     sigmas : sequence of float
-        Force noise levels (N); zero is left out of the traces.
+        Force noise levels (N); zero is left out of the traces unless sigma_x > 0.
     x0 : (float, float)
         Initial state.
     q0 : int
@@ -310,13 +338,13 @@ def noise_traces(
 
     if robot is not None:
         rb = robot.at_rate(rate)
-        run = lambda s: simulate_robot(  # noqa: E731
-            p, rb, x0, q0, law="hybrid", t_max=t_max, sigma=s, sigma_x=sigma_x if s else 0.0,
-            seed=seed,
+        run = lambda s, sx: simulate_robot(  # noqa: E731
+            p, rb, x0, q0, law="hybrid", t_max=t_max, sigma=s, sigma_x=sx, seed=seed,
         )  # fmt: skip
-        return [run(s) for s in sigmas if s > 0], run(0.0)
+        return [run(s, sigma_x) for s in traced_sigmas(sigmas, sigma_x)], run(0.0, 0.0)
 
     traces = [
-        sampled_result(p, x0, q0, "hybrid", t_max, rate, s, sigma_x, seed) for s in sigmas if s > 0
+        sampled_result(p, x0, q0, "hybrid", t_max, rate, s, sigma_x, seed)
+        for s in traced_sigmas(sigmas, sigma_x)
     ]
     return traces, run_exact(p, x0, q0, t_max=t_max)

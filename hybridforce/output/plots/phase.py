@@ -648,8 +648,13 @@ def draw_equilibria(ax, p, leg: Legend | None, *, colour=None, only_F: bool = Fa
 # The phase plane of Fig. 7
 
 
-def _phase_layers(ax, view: Box, runs, noise_free, p, d, geom, leg: Legend | None, *, detail: bool):
-    """Everything of the Fig. 7 phase plane, drawn into ``ax`` for the given view."""
+def _phase_layers(
+    ax, view: Box, runs, noise_free, p, d, geom, leg: Legend | None, *, detail: bool, colours=None
+):
+    """Everything of the Fig. 7 phase plane, drawn into ``ax`` for the given view.
+
+    ``colours``: one colour per run (the noisy runs of a noise study), instead of one per mode q.
+    """
     many = len(runs) > 1 or noise_free is not None
     every = runs + ([noise_free] if noise_free is not None else [])
     same = len({(tuple(r.x0), r.q0) for r in every}) == 1
@@ -678,8 +683,12 @@ def _phase_layers(ax, view: Box, runs, noise_free, p, d, geom, leg: Legend | Non
         taken=taken,
     )  # fmt: skip
     draw_design(ax, geom, d, leg, label_x2=detail)
-    for r in runs:
-        draw_trajectory(ax, r, lw=1.3 if many else 1.9, alpha=0.6 if many else 1.0, leg=leg)
+    for i, r in enumerate(runs):
+        c = None if colours is None else colours[i]
+        draw_trajectory(
+            ax, r, lw=1.3 if many else 1.9, alpha=(0.75 if c is not None else 0.6) if many else 1.0,
+            leg=leg, colour=c,
+        )  # fmt: skip
         draw_events(ax, r, leg, small=many, alpha=0.8 if many else 1.0, start_label=start)
     if noise_free is not None:  # behind the noisy runs, thinner: their switches stay visible
         draw_trajectory(ax, noise_free, ls=(0, (5, 2.5)), lw=1.5, alpha=0.9, leg=leg, zorder=2.5)
@@ -700,6 +709,8 @@ def fig7_phase(
     design,
     geom,
     runs_label: str | None = None,
+    run_colours=None,
+    run_labels=None,
 ) -> None:
     """The Fig. 7 phase plane (with zoom) in ``spec`` and its legend in ``legend_spec``.
 
@@ -724,6 +735,12 @@ def fig7_phase(
     runs_label : str or None
         The legend entry of the runs when there are several (default "N runs
         (solid, transparent)").
+    run_colours : sequence of colours, optional
+        One colour per run (each noisy run of a noise study its own), instead
+        of the colours of q; the switches stay marked by their events.
+    run_labels : sequence of str, optional
+        With ``run_colours``: each run's legend entry (e.g. its sigma), instead
+        of ``runs_label``.
     """
     ax, axz = phase_axes(fig, spec, plan)
     leg = Legend()
@@ -739,6 +756,7 @@ def fig7_phase(
             geom,
             leg if main else None,
             detail=not (main and plan.zoom),
+            colours=run_colours,
         )
 
     fill_phase(ax, axz, plan, draw)
@@ -751,7 +769,20 @@ def fig7_phase(
         leg.add(
             "noise-free run (dashed)", Line2D([], [], color="0.2", ls=(0, (5, 2.5)), lw=2.0), rank=3
         )
-    if len(runs) > 1 or noise_free is not None:
+    if run_colours is not None and run_labels is not None:
+        # each run's colour named in a legend of its own, inside the phase plane where it is emptiest
+        handles = [Line2D([], [], color=c, lw=2.2) for c in run_colours]
+        inner = ax.legend(
+            handles, list(run_labels), loc="best", fontsize=8.5, framealpha=0.92,
+            title=runs_label or "noisy runs", title_fontsize=8.5,
+        )  # fmt: skip
+        inner.set_zorder(20)
+        leg.add(
+            f"{plural(len(runs), 'noisy run')}: one colour each, named in the phase plane",
+            Line2D([], [], color=run_colours[-1], lw=1.3, alpha=0.75),
+            rank=4,
+        )
+    elif len(runs) > 1 or noise_free is not None:
         leg.add(
             runs_label or f"{plural(len(runs), 'run')} (solid, transparent)",
             Line2D([], [], color="0.2", lw=1.3, alpha=0.6),

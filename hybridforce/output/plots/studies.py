@@ -276,13 +276,46 @@ def _swept_noise(results) -> str:
     return "sigma"
 
 
+#: The sequential colormap of the noisy runs, and the part of it used (its lightest end is too pale).
+_NOISE_CMAP, _NOISE_CMAP_RANGE = "viridis", (0.0, 0.82)
+
+
+def _noise_run_colours(traces, sigmas, results) -> tuple[list | None, list | None]:
+    """One colour per noisy run, by its noise level on a sequential colormap, and its legend entry.
+
+    Runs are ordered by sigma (their colour darkest for the least noise); with
+    position noise the entry names sigma_x too. Without ``sigmas`` (one per
+    trace) the runs are numbered.
+    """
+    if not traces:
+        return None, None
+    from matplotlib import colormaps
+
+    cmap = colormaps[_NOISE_CMAP]
+    lo, hi = _NOISE_CMAP_RANGE
+    n = len(traces)
+    named = sigmas is not None and len(sigmas) == n
+    order = sorted(range(n), key=lambda i: float(sigmas[i])) if named else list(range(n))
+    rank = {i: k for k, i in enumerate(order)}
+    colours = [cmap(lo + (hi - lo) * (rank[i] / (n - 1) if n > 1 else 0.5)) for i in range(n)]
+    sig_x = sorted({float(getattr(r, "sigma_x", 0.0)) for r in results} - {0.0})
+    sx = rf", $\sigma_x$ = {num(sig_x[0])} mm" if len(sig_x) == 1 else ""
+    if named:
+        labels = [rf"$\sigma$ = {num(float(s))} N{sx}" for s in sigmas]
+    else:
+        labels = [f"run {i + 1}" for i in range(n)]
+    return colours, labels
+
+
 def plot_noise(
     results, traces, clean, design=None, path=None, title: str | None = None, sigmas=None
 ) -> Figure:
     """Fig. 9 and the Monte Carlo summary: noisy runs (solid) over the noise-free one (dashed).
 
     Left: the phase plane of :func:`~hybridforce.output.plots.simulation.plot_simulation`
-    with the noisy ``traces`` drawn solid and transparent and ``clean`` dashed. Right, against the
+    with the noisy ``traces`` drawn solid, each in its own colour of a sequential
+    colormap (viridis, ordered by sigma and named in the legend), and
+    ``clean`` dashed, coloured by q. Right, against the
     force-noise sd sigma on a numeric axis, one colour per switching law, from
     the study ``results``: the share of runs that bounced (a panel that says
     so when none did); the share of runs with a false detection (a switch to
@@ -343,12 +376,13 @@ def plot_noise(
     )
     left = outer[0].subgridspec(2, 1, height_ratios=[4.6, 1.0], hspace=0.16)
     right = outer[1].subgridspec(3, 1, height_ratios=[0.62, 1.0, 1.15], hspace=0.12)
-    label = None
-    if sigmas is not None and traces:
-        label = rf"noisy runs, $\sigma$ = {', '.join(num(float(v)) for v in sigmas)} N (solid, transparent)"
-    fig7_phase(fig, left[0], left[1], plan, runs, noise_free, p, design, geom, runs_label=label)
-
     results = list(results)
+    colours, labels = _noise_run_colours(traces, sigmas, results)
+    fig7_phase(
+        fig, left[0], left[1], plan, runs, noise_free, p, design, geom,
+        run_colours=colours, run_labels=labels,
+    )  # fmt: skip
+
     axb = fig.add_subplot(right[0], label="bounce rate")
     axf = fig.add_subplot(right[1], sharex=axb, label="false detections")
     axs = fig.add_subplot(right[2], sharex=axb, label="switches")
