@@ -221,3 +221,78 @@ def test_noise_figure_of_a_robot():
     traces, clean = noise_traces(p, sigmas, (-1.0, 0.0), 0, 10.0, rate, 0.0, 0, d.robot)
     assert clean.method == "sampled"
     assert_clean_layout(plot_noise(res, traces, clean, design=d, sigmas=[1.0]))
+
+
+# ---------------------------------------------------------------------------
+# hforce report on a box: the coverage map (issue 24)
+
+
+def _box_file(tmp_path, env, controller=None) -> Path:
+    import yaml
+
+    doc = {"environment": env, "setpoint": {"f_c_d": 5.0}}
+    if controller:
+        doc["controller"] = controller
+    path = tmp_path / "box.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def _coverage_figure(path, surface=None):
+    from hybridforce.output.plots import plot_box_coverage
+    from hybridforce.studies.dossier import build
+
+    doc = build(path, surface=surface)
+    fig = plot_box_coverage(
+        doc.box_map, doc.box.box, worst=doc.box_worst, nominal=doc.nominal, ran=doc.surface
+    )
+    return doc, fig
+
+
+def _assert_marked(fig, doc) -> None:
+    """The worst surface is circled and labelled with its numbers; the nominal one is labelled."""
+    import numpy as np
+
+    from hybridforce.output.plots.layout import num
+
+    ax = next(a for a in fig.axes if a.get_label() == "coverage map")
+    k, b, m = doc.box_worst
+    texts = [t.get_text() for t in ax.texts]
+    assert any(t.startswith("worst:") and num(k) in t and num(m) in t for t in texts), texts
+    assert "nominal" in texts
+    at = [c for c in ax.collections if np.allclose(c.get_offsets(), [[k, b]])]
+    assert at, "a marker on the worst surface"
+    bar = next(a for a in fig.axes if a.get_label() == "colourbar")
+    assert "margin" in bar.get_ylabel()
+    lo, hi = ax.collections[0].norm.vmin, ax.collections[0].norm.vmax
+    assert lo == -hi  # diverging, centred at 0
+
+
+def test_box_coverage_figure_over_both_axes(tmp_path):
+    doc, fig = _coverage_figure(_box_file(tmp_path, {"k_c": [5.0, 50.0], "b_c": [0.2, 0.4]}))
+    assert len(doc.box_map) == 35 and doc.box.ok
+    assert_clean_layout(fig)
+    _assert_marked(fig, doc)
+
+
+def test_box_coverage_figure_of_a_stiffness_range_run_elsewhere(tmp_path):
+    """A box in k_c only, the report run on a surface outside it: that surface is marked too."""
+    doc, fig = _coverage_figure(
+        _box_file(tmp_path, {"k_c": [5.0, 50.0], "b_c": 0.3}), surface=(80.0, 0.3)
+    )
+    assert doc.surface["covered"] is False
+    assert_clean_layout(fig)
+    _assert_marked(fig, doc)
+    ax = next(a for a in fig.axes if a.get_label() == "coverage map")
+    assert ax.get_xlim()[1] > 80.0  # the surface that ran is inside the view
+
+
+def test_box_coverage_figure_where_the_controller_fails(tmp_path, worked):
+    """The worked example's controller on stiffer surfaces: failing surfaces, a red title."""
+    doc, fig = _coverage_figure(
+        _box_file(tmp_path, {"k_c": [10.0, 200.0], "b_c": 0.3}, worked.controller_dict())
+    )
+    assert not doc.box.ok and doc.box_worst[2] < 0
+    assert fig._suptitle.get_color() == "#b3261e" and "FAIL" in fig._suptitle.get_text()
+    assert_clean_layout(fig)
+    _assert_marked(fig, doc)

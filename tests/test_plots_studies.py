@@ -415,3 +415,67 @@ def test_a_basin_on_a_robot_file_says_it_ran_the_sampled_loop():
     assert r.method == "sampled at 500 Hz"
     fig = plots.plot_basin([r], design=d)
     assert any("sampled at 500 Hz" in ax.get_title(loc="left") for ax in fig.axes)
+
+
+# ---------------------------------------------------------------------------
+# issue 24: each noisy run its own colour, named by its sigma
+
+
+def _run_lines(fig):
+    """The noisy runs' lines of the phase plane (one colour each) and the legend naming them."""
+    ax = _axes(fig, "phase")
+    inner = ax.get_legend()
+    assert inner is not None, "the phase plane names each noisy run in a legend of its own"
+    return ax, inner
+
+
+def test_each_noisy_run_has_its_own_colour_named_by_its_sigma():
+    from matplotlib.colors import to_hex
+
+    fig = _noise_figure()
+    ax, inner = _run_lines(fig)
+    shown = [s for s in SIGMAS if s > 0]
+    labels = [t.get_text() for t in inner.get_texts()]
+    assert labels == [rf"$\sigma$ = {plots_num(s)} N" for s in shown]
+    colours = [to_hex(h.get_color()) for h in inner.legend_handles]
+    assert len(set(colours)) == len(shown)  # one colour per run
+    drawn = {to_hex(line.get_color()) for line in ax.get_lines()}
+    assert set(colours) <= drawn  # each named colour is a line of the phase plane
+
+
+def test_noisy_run_colours_follow_sigma_on_a_sequential_map():
+    """Darkest for the least noise: the colours' lightness grows with sigma, whatever their order."""
+    from matplotlib.colors import to_rgb
+
+    res, traces, clean = study()
+    shown = [s for s in SIGMAS if s > 0]
+    order = list(reversed(range(len(shown))))
+    fig = plots.plot_noise(
+        res, [traces[i] for i in order], clean, design=worked(), sigmas=[shown[i] for i in order]
+    )
+    _, inner = _run_lines(fig)
+    by_sigma = {}
+    for text, h in zip(inner.get_texts(), inner.legend_handles):
+        r, g, b = to_rgb(h.get_color())
+        by_sigma[text.get_text()] = 0.2126 * r + 0.7152 * g + 0.0722 * b
+    light = [by_sigma[rf"$\sigma$ = {plots_num(s)} N"] for s in shown]
+    assert light == sorted(light)
+
+
+def test_a_position_noise_study_draws_and_names_its_noisy_run():
+    """--sigma 0 --sigma-x 0.002: the one noisy run is drawn, and named by sigma_x."""
+    d = worked()
+    p = d.loop_params()
+    res = nz.noise_study(p, [0.0], ("hybrid",), runs=2, t_max=2.0, sigma_x=0.002)
+    traces, clean = nz.noise_traces(p, [0.0], (-1.0, 0.0), 0, 3.0, 1000.0, 0.002, 0)
+    assert len(traces) == 1 and nz.traced_sigmas([0.0], 0.002) == [0.0]
+    fig = plots.plot_noise(res, traces, clean, design=d, sigmas=nz.traced_sigmas([0.0], 0.002))
+    _, inner = _run_lines(fig)
+    assert [t.get_text() for t in inner.get_texts()] == [r"$\sigma$ = 0 N, $\sigma_x$ = 0.002 mm"]
+    assert_clean_layout(fig)
+
+
+def plots_num(x: float) -> str:
+    from hybridforce.output.plots.layout import num
+
+    return num(x)

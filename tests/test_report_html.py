@@ -140,3 +140,84 @@ def test_the_report_is_the_cli(page):
     assert html.count("<th>check</th>") == 1
     assert "<meta name='viewport'" in html and "display:table-header-group" in html
     assert '{"kind"' not in html  # the robot with units, not raw JSON
+
+
+# ---------------------------------------------------------------------------
+# a box of surfaces: its own section (issue 24)
+
+
+@pytest.fixture(scope="module")
+def box_page(tmp_path_factory) -> tuple[Path, str, Path]:
+    import yaml
+
+    tmp = tmp_path_factory.mktemp("box_report")
+    src = tmp / "box.yaml"
+    src.write_text(
+        yaml.safe_dump(
+            {"environment": {"k_c": [5.0, 50.0], "b_c": [0.2, 0.4]}, "setpoint": {"f_c_d": 5.0}}
+        )
+    )
+    out = tmp / "box.html"
+    r = CliRunner().invoke(app, ["report", str(src), "-o", str(out), "--surface", "worst"])
+    assert r.exit_code == 0, r.output
+    return out, out.read_text(encoding="utf-8"), src
+
+
+def _plain(text: str) -> str:
+    import html
+
+    return html.unescape(re.sub(r"<[^>]+>", " ", text))
+
+
+def test_a_box_report_has_its_coverage_map_and_every_checks_coverage(box_page):
+    from hybridforce.config.load import load_config
+    from hybridforce.studies.verify_box import verify_box
+
+    _, text, src = box_page
+    assert "<h2>The box of surfaces</h2>" in text
+    assert 'alt="coverage map of the box: worst margin per surface"' in text
+    rb = verify_box(load_config(src), impacts=51, starts=51, random=10)
+    plain = _plain(text)
+    section = plain[plain.index("The box of surfaces") : plain.index("Checks and verification")]
+    for c in rb.checks:  # one row per check of the box's verification, with its count
+        assert re.search(re.escape(c.name) + r"\s+PASS\s+35 / 35", section), c.name
+    assert "worst margin" in section and "where it is worst" in section
+
+
+def test_a_box_report_runs_and_verifies_the_box_controller_on_the_surface_asked_for(box_page):
+    from hybridforce.config.load import load_config
+    from hybridforce.output.formats import fmt
+    from hybridforce.synthesis.robust import robust_design, worst_surface
+
+    _, text, src = box_page
+    r = robust_design(load_config(src))
+    k, b, _ = worst_surface(r)
+    plain = _plain(text)
+    assert re.search(r"surface run\s+the box's worst surface", plain)
+    design_part = plain[plain.index("Design (Section V)") : plain.index("The Fig. 7 run")]
+    for key in ("gamma1", "gamma2", "x1_d"):  # the box's controller, not the surface's own design
+        assert fmt(r.controller[key], 6) in design_part, key
+    env = plain[plain.index("Environment and robot") : plain.index("Design (Section V)")]
+    assert f"{fmt(k, 6)} N/mm" in env and f"{fmt(b, 6)} N s/mm" in env
+
+
+def test_a_one_surface_report_has_no_box_section(page):
+    _, text = page
+    assert "The box of surfaces" not in text and "coverage map" not in text
+
+
+@pytest.mark.skipif(
+    CHROMIUM is None, reason="Debian's chromium is not installed (.ci/run installs it)"
+)
+def test_the_box_report_does_not_overflow_a_phone(box_page, tmp_path):
+    path, _, _ = box_page
+    dom = subprocess.run(
+        [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
+         f"--user-data-dir={tmp_path / 'profile'}", "--window-size=420,2000",
+         "--virtual-time-budget=5000", "--dump-dom", path.as_uri()],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert dom.returncode == 0, dom.stderr[-2000:]
+    assert 'data-overflow="no"' in dom.stdout
+    m = re.search(r'data-images="(\d+)/(\d+)"', dom.stdout)
+    assert m and m.group(1) == m.group(2) and int(m.group(2)) >= 2

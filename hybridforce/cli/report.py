@@ -26,6 +26,13 @@ def report_cmd(
         "--basin",
         help="Add the basin map (both laws; 60 rows, 60 columns on x1 < 0 and 60 on x1 >= 0).",
     ),
+    surface: str | None = opt.surface(
+        opt.SURFACE_HELP.replace(
+            "  [default:",
+            " A box file's report adds its box section "
+            "(coverage map, every check's coverage) whatever the surface.  [default:",
+        )
+    ),
 ) -> None:
     """Write one self-contained HTML report: design, checks, the Fig. 7 run, verification.
 
@@ -39,6 +46,7 @@ def report_cmd(
       hforce report -o report.html
       hforce report configs/robot_foam.yaml -o foam.html --basin --noise
       hforce report -o table1.html --sweep configs/table1.yaml
+      hforce report box.yaml -o box.html --surface worst   # a box: its coverage, runs on its worst surface
     """
     from hybridforce import __version__
     from hybridforce.output import figures, html
@@ -48,8 +56,9 @@ def report_cmd(
         raise fail(
             "hforce: error: report needs matplotlib for its figures: pip install 'hybridforce[plot]'"
         )
+    where = opt.parse_surface(surface)
     check_outputs(("-o", output), inputs=[("CONFIG", config), ("--sweep", sweep_file)])
-    read_config(config)
+    cfg = read_config(config)
     if sweep_file is not None:
         from hybridforce.config.sweep_file import load_sweep_config
 
@@ -57,6 +66,7 @@ def report_cmd(
             load_sweep_config(sweep_file)
     stages = (
         ["simulate", "verify"]
+        + ["box"] * (cfg.box is not None)
         + ["basin"] * basin
         + ["noise"] * noise
         + ["sweep"] * (sweep_file is not None)
@@ -69,10 +79,11 @@ def report_cmd(
         advance(len(done) - 1, len(stages))
 
     try:
-        doc = dossier.build(
-            config, basin_grid=60 if basin else 0, noise_runs=100 if noise else 0,
-            sweep_file=sweep_file, progress=step,
-        )  # fmt: skip
+        with input_errors():
+            doc = dossier.build(
+                config, basin_grid=60 if basin else 0, noise_runs=100 if noise else 0,
+                sweep_file=sweep_file, progress=step, surface=where,
+            )  # fmt: skip
         doc = figures.with_figures(doc)
     finally:
         close()

@@ -34,7 +34,7 @@ def png(fig) -> bytes:
 
 
 def with_figures(dossier):
-    """The dossier with its figures drawn: the Fig. 7 run, and the basin and noise studies when present.
+    """The dossier with its figures drawn: the Fig. 7 run, a box's coverage map, and the basin and noise studies when present.
 
     Parameters
     ----------
@@ -49,6 +49,13 @@ def with_figures(dossier):
 
     d = dossier.design
     figures = {"run": png(plots.plot_simulation(dossier.run, design=d))}
+    if dossier.box_map:
+        figures["box"] = png(
+            plots.plot_box_coverage(
+                dossier.box_map, dossier.box.box, worst=dossier.box_worst,
+                nominal=dossier.nominal, ran=dossier.surface,
+            )
+        )  # fmt: skip
     if dossier.basin:
         figures["basin"] = png(plots.plot_basin(dossier.basin, design=d))
     if dossier.noise and dossier.noise_traces is not None:

@@ -113,6 +113,27 @@ def _robot_rows(robot) -> list[tuple]:
     ]  # fmt: skip
 
 
+def _surface_rows(dossier) -> list[tuple]:
+    """Which surface the report's runs used, when it is not a one-surface file's own."""
+    where = dossier.surface
+    rows = []
+    if dossier.box is not None:
+        (k_lo, k_hi), (b_lo, b_hi) = dossier.box.box
+        rows.append(
+            (
+                "box",
+                f"k_c in [{fmt(k_lo, 6)}, {fmt(k_hi, 6)}] N/mm, b_c in [{fmt(b_lo, 6)}, {fmt(b_hi, 6)}] N s/mm",
+            )
+        )
+    if where is not None and (dossier.box is not None or where["which"] != "nominal"):
+        words = {"nominal": "the nominal surface", "worst": "the box's worst surface",
+                 "given": "the surface given by --surface"}[where["which"]]  # fmt: skip
+        if not where.get("covered", True):
+            words += " (NOT covered by the certificate)"
+        rows.append(("surface run", words))
+    return rows
+
+
 def _design_rows(d) -> list[tuple]:
     """The controller with units and where each number came from."""
     units = {
@@ -163,6 +184,50 @@ def _design_rows(d) -> list[tuple]:
     return rows  # fmt: skip
 
 
+def _box_html(dossier) -> list[str]:
+    """A box's section: what was checked, the coverage map, every check's coverage over the box."""
+    rb = dossier.box
+    (k_lo, k_hi), (b_lo, b_hi) = rb.box
+    ok = rb.ok
+    parts = [
+        "<h2>The box of surfaces</h2>",
+        f"<p>One controller for every surface of the box k_c in [{fmt(k_lo, 6)}, {fmt(k_hi, 6)}] N/mm, "
+        f"b_c in [{fmt(b_lo, 6)}, {fmt(b_hi, 6)}] N s/mm, each surface with a P_f of its own; "
+        f"verified on {len(dossier.box_map)} surfaces ({_esc(rb.checks[0].coverage if rb.checks else '-')}): "
+        f"<span class='{'pass' if ok else 'fail'}'>{'PASS' if ok else 'FAIL'}</span>.</p>",
+    ]
+    if rb.x2_star_worst is not None:
+        parts.append(f"<p class='meta'>The certified impact velocity common to the box: x2* = "
+                     f"{fmt(rb.x2_star_worst, 6)} mm/s.</p>")  # fmt: skip
+    if rb.conflict:
+        parts.append(f"<p class='note'>{_esc(rb.conflict)}</p>")
+    if dossier.box_worst is not None:
+        k, b, m = dossier.box_worst
+        parts.append(
+            f"<p class='meta'>Worst surface (the smallest margin of any check): k_c = {fmt(k, 6)} N/mm, "
+            f"b_c = {fmt(b, 6)} N s/mm, margin {fmt(m, 4)}. A margin is a check's relative slack, "
+            "dimensionless: above 0 it passes with room, below 0 it fails.</p>"
+        )
+    if "box" in dossier.figures:
+        parts.append(
+            _img(dossier.figures["box"], "coverage map of the box: worst margin per surface")
+        )
+    rows = []
+    for c in dossier.box_coverage:
+        where = (
+            "-" if c.margin is None and c.passing == c.checked
+            else f"k_c = {fmt(c.k_c, 6)}, b_c = {fmt(c.b_c, 6)}"
+        )  # fmt: skip
+        rows.append((
+            c.name, "PASS" if c.passing == c.checked else "FAIL", f"{c.passing} / {c.checked}",
+            "-" if c.margin is None else c.margin, where,
+        ))  # fmt: skip
+    parts.append(_html_table(
+        ["check", "result", "surfaces passing / checked", "worst margin", "where it is worst"], rows
+    ))  # fmt: skip
+    return parts
+
+
 def html_report(dossier, command: str, version: str) -> str:
     """The design report as one self-contained HTML page.
 
@@ -192,7 +257,7 @@ def html_report(dossier, command: str, version: str) -> str:
         f"(<span class='{'pass' if d.ok else 'fail'}'>{'PASS' if d.ok else 'FAIL'}</span>); verification "
         f"<span class='{'pass' if rep.ok else 'fail'}'>{'PASS' if rep.ok else 'FAIL'}</span>.</p>",
         "<h2>Environment and robot</h2>",
-        _html_table(["key", "value"], [("k_c", f"{fmt(d.k_c, 6)} N/mm"), ("b_c", f"{fmt(d.b_c, 6)} N s/mm"),
+        _html_table(["key", "value"], _surface_rows(dossier) + [("k_c", f"{fmt(d.k_c, 6)} N/mm"), ("b_c", f"{fmt(d.b_c, 6)} N s/mm"),
                                        ("f_c^d", f"{fmt(d.f_c_d, 6)} N"), ("f_c_max", "none" if d.f_c_max is None else f"{fmt(d.f_c_max, 6)} N")]
                     + _robot_rows(d.robot)),
         "<h2>Design (Section V)</h2>",
@@ -210,6 +275,8 @@ def html_report(dossier, command: str, version: str) -> str:
         ]),
         _img(dossier.figures["run"], "Fig. 7: phase plane and time plots"),
     ]  # fmt: skip
+    if dossier.box is not None:
+        parts += _box_html(dossier)
     if dossier.basin:
         parts.append("<h2>Basin of the set-point, with the certified sets</h2>")
         parts.append(_html_table(

@@ -18,10 +18,16 @@ from hybridforce.config.model import Config
 from hybridforce.config.sweep_file import load_sweep_config
 from hybridforce.studies import sweep as sw
 from hybridforce.studies.basin import basins, default_grid
-from hybridforce.studies.noise import noise_study, noise_traces
+from hybridforce.studies.noise import noise_study, noise_traces, traced_sigmas
 from hybridforce.studies.run import simulate_file
 from hybridforce.studies.verify import verify
-from hybridforce.synthesis.design import design
+from hybridforce.studies.verify_box import verify_box
+from hybridforce.synthesis.robust import (
+    check_coverage,
+    grid_surfaces,
+    surface_margin,
+    worst_surface,
+)
 
 __all__ = ["Dossier", "build"]
 
@@ -50,6 +56,22 @@ class Dossier:
         The studies asked for (empty when not).
     noise_traces : tuple
         (traces, noise-free run) for the noise figure, or None.
+    surface : dict or None
+        The surface the Fig. 7 run, verify, basin and noise ran on
+        (:attr:`hybridforce.studies.run.FileDesign.surface`).
+    box : RobustDesign or None
+        A box file's verification over the box
+        (:func:`hybridforce.studies.verify_box.verify_box`); None for one surface.
+    box_coverage : tuple of CheckCoverage
+        Every check's coverage over the box (:func:`hybridforce.synthesis.robust.check_coverage`).
+    box_map : tuple of (float, float, float, bool, bool)
+        Each surface checked: k_c, b_c, its worst margin
+        (:func:`hybridforce.synthesis.robust.surface_margin`), whether every
+        check passes there, and whether it is a grid surface (else a random one).
+    box_worst : (float, float, float) or None
+        The worst surface of the box's verification and its margin.
+    nominal : (float, float)
+        The file's nominal surface (k_c, b_c).
     figures : dict of str to bytes
         PNG images by section name, once drawn (:func:`hybridforce.output.figures.with_figures`).
     """
@@ -66,12 +88,18 @@ class Dossier:
     run_notes: tuple = ()
     noise_traces: tuple | None = None
     noise_sigmas: tuple = ()
+    surface: dict | None = None
+    box: object = None
+    box_coverage: tuple = ()
+    box_map: tuple = ()
+    box_worst: tuple | None = None
+    nominal: tuple = ()
     figures: dict = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
-        """The design passes every check and its verification: ``hforce report`` exits 0."""
-        return self.design.ok and self.verify.ok
+        """The design passes every check and its verification (a box: over the box too): exit 0."""
+        return self.design.ok and self.verify.ok and (self.box is None or self.box.ok)
 
 
 def _digest(path: Path | None) -> str:
@@ -88,6 +116,7 @@ def build(
     noise_runs: int = 0,
     sweep_file: Path | None = None,
     progress=None,
+    surface=None,
 ) -> Dossier:
     """Compute every section of a design report.
 
@@ -106,6 +135,10 @@ def build(
         A sweep file for the Table I section.
     progress : callable, optional
         ``progress(stage)`` before each stage.
+    surface : None, ``"worst"`` or (float, float)
+        The surface the file's controller runs on
+        (:func:`hybridforce.studies.run.file_design`; None: its nominal one).
+        A box file also gets its verification over the box, whatever the surface.
 
     Returns
     -------
@@ -114,13 +147,29 @@ def build(
 
     step = progress or (lambda stage: None)
     cfg: Config = load_config(config)
-    d = design(cfg)
     step("simulate")
-    fig7 = simulate_file(cfg, x0, 0, t_max=10.0)  # what 'hforce simulate FILE' runs
+    # what 'hforce simulate FILE [--surface S]' runs
+    fig7 = simulate_file(cfg, x0, 0, t_max=10.0, surface=surface)
     run = fig7.result
     d = fig7.design  # on a box: the box's controller, as simulate runs it
     step("verify")
-    rep = verify(cfg, impacts=51, starts=51, with_rate_min=True)
+    # the surface that ran (a box: its controller there, not the nominal surface's own design)
+    rep = verify(fig7.chosen.config, impacts=51, starts=51, with_rate_min=True)
+    box = None
+    box_map: tuple = ()
+    box_worst = None
+    box_cover: tuple = ()
+    if cfg.box is not None:
+        step("box")
+        box = verify_box(cfg, impacts=51, starts=51, random=10)
+        if box.surfaces:
+            grid = len(grid_surfaces(box.box, box.grid))  # the grid first, then the random ones
+            box_map = tuple(
+                (k, b, surface_margin(cs), all(c.passed for c in cs), i < grid)
+                for i, (k, b, cs) in enumerate(box.surfaces)
+            )
+            box_worst = worst_surface(box)
+            box_cover = check_coverage(box)
     basin_results: list = []
     if basin_grid:
         step("basin")
@@ -154,5 +203,7 @@ def build(
         source=cfg.source, digest=_digest(config), design=d, run=run, verify=rep,
         basin=basin_results, noise=noise_results, sweep=sweep_rows,
         run_method=fig7.method, run_notes=fig7.notes,
-        noise_traces=traces, noise_sigmas=tuple(s for s in sigmas if s > 0),
+        noise_traces=traces, noise_sigmas=tuple(traced_sigmas(sigmas, 0.0)),
+        surface=fig7.surface, box=box, box_coverage=box_cover, box_map=box_map,
+        box_worst=box_worst, nominal=(cfg.environment.k_c, cfg.environment.b_c),
     )  # fmt: skip

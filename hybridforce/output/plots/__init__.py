@@ -21,6 +21,7 @@ Modules, each importing only those above it:
   :func:`plot_phase_portraits` (Fig. 8);
 - :mod:`~hybridforce.output.plots.studies`: :func:`plot_sweep`, :func:`plot_frontiers`,
   :func:`plot_noise`, :func:`plot_basin`;
+- :mod:`~hybridforce.output.plots.box`: :func:`plot_box_coverage` (the report's box section);
 - :mod:`~hybridforce.output.plots.tune`: :func:`plot_tune` (``hforce tune --plot``);
 - :mod:`~hybridforce.output.plots.identify`: :func:`plot_identify` (``hforce identify --plot``).
 
@@ -34,6 +35,7 @@ Section VII (Figs. 7-9).
 
 from __future__ import annotations
 
+from hybridforce.output.plots.box import plot_box_coverage
 from hybridforce.output.plots.identify import plot_identify
 from hybridforce.output.plots.layout import save_figure
 from hybridforce.output.plots.phase import level_set_ellipse, position_level_arc
@@ -50,6 +52,7 @@ __all__ = [
     "plot_frontiers",
     "plot_noise",
     "plot_basin",
+    "plot_box_coverage",
     "plot_tune",
     "plot_identify",
     "level_set_ellipse",
