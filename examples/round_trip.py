@@ -114,9 +114,7 @@ def main(work: Path) -> int:
     from hybridforce.config.load import load_config
     from hybridforce.studies.run import file_design
 
-    d_nom, _ = file_design(
-        load_config(work / "design.yaml")
-    )  # the box's controller, nominal surface
+    d_nom = file_design(load_config(work / "design.yaml")).design  # the box's controller, nominal
     doc = d_nom.to_dict()
     f = doc["dynamics"]["force"]
     print(f"  on the nominal surface: zeta_F {f['zeta']:.3g}, d_cert",

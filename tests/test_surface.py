@@ -240,3 +240,34 @@ def test_the_library_refuses_bad_surfaces_too():
     for bad in ((0.0, 1.0), (math.nan, 1.0), "sideways", (1.0,)):
         with pytest.raises(UsageError, match="--surface"):
             file_design(load_config(None), bad)
+
+
+def test_a_given_hunt_crossley_k_is_kept_and_said_so(tmp_path):
+    path = tmp_path / "hc.yaml"
+    path.write_text(
+        yaml.safe_dump(
+            {"environment": {"k_c": 10.0, "b_c": 0.3, "model": "hunt-crossley", "k": 12.0},
+             "setpoint": {"f_c_d": 5.0}}
+        )
+    )  # fmt: skip
+    chosen = file_design(load_config(path), (20.0, 0.3))
+    assert dict(chosen.design.robot.contact_params)["k"] == 12.0
+    assert any("environment.k = 12 is given" in n for n in chosen.notes)
+    default_k = file_design(load_config(None), (20.0, 0.3))  # Kelvin-Voigt: no such note
+    assert not any("environment.k" in n for n in default_k.notes)
+
+
+def test_where_each_key_came_from_is_the_files_on_any_surface(tmp_path):
+    """A box's raw file: the controller was synthesised (by the robust design), not given;
+    the file 'design BOX -o' wrote gives it."""
+    raw = run("verify", BOX, "--surface", "20,0.3", "--impacts", "3", "--starts", "3", "--json")
+    doc = doc_of(raw)
+    assert {"k_f", "x1_d", "gamma1", "gamma2", "rho"} <= set(doc["synthesised"])
+    assert not {"k_f", "x1_d", "gamma1", "gamma2", "rho"} & set(doc["given"])
+    written = tmp_path / "design.yaml"
+    assert run("design", BOX, "-o", written).exit_code == 0
+    out = doc_of(
+        run("verify", written, "--surface", "20,0.3", "--impacts", "3", "--starts", "3", "--json")
+    )
+    assert {"k_f", "x1_d", "gamma1", "gamma2"} <= set(out["given"])
+    assert out["controller"]["gamma2"] == pytest.approx(doc["controller"]["gamma2"], rel=1e-12)

@@ -91,7 +91,7 @@ def export_cmd(
     if json_ and not check:
         raise fail("hforce: error: --json: expected --check with it, found none")
     check_outputs(("-o", output), inputs=[("CONFIG", config)])
-    d = load_design(config)
+    d = load_design(config).design
     path = config if config is not None and str(config) != "-" else None
     e = exported_controller(d, law.value, units, path)
     text = render(e, lang)

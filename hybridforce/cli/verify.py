@@ -134,6 +134,10 @@ def verify_cmd(
             )  # fmt: skip
     finally:
         stages.close()
+    if chosen is not None:  # the same numbers; where each key came from is the file's
+        from dataclasses import replace
+
+        rep = replace(rep, design=chosen.design)
     sug = None
     if suggest and not rep.ok:
         from hybridforce.studies.suggest import suggest as find

@@ -10,7 +10,7 @@ verification. It computes and never draws: the figures are
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from hybridforce.config.load import load_config
@@ -155,6 +155,7 @@ def build(
     step("verify")
     # the surface that ran (a box: its controller there, not the nominal surface's own design)
     rep = verify(fig7.chosen.config, impacts=51, starts=51, with_rate_min=True)
+    rep = replace(rep, design=d)  # the same numbers; where each key came from is the file's
     box = None
     box_map: tuple = ()
     box_worst = None

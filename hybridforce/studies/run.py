@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from hybridforce.config.load import load_config
 from hybridforce.config.model import Config
@@ -162,6 +162,26 @@ def _surface_spec(surface) -> str | tuple[float, float] | None:
     return k, b
 
 
+def _provenance(d: Design, cfg: Config, rho_rule: str | None = None) -> Design:
+    """``d`` with the keys the file did not give listed as synthesised, not given.
+
+    Run on another surface (or a box's), the controller's keys are fixed in
+    the configuration, so the design sees them as given; the file gave only
+    those in ``cfg.given``. ``rho_rule`` replaces the rule of a rho so fixed.
+    """
+    keys = [
+        k for k in d.given if k not in ("k_p", "k_d", "k_v") and f"controller.{k}" not in cfg.given
+    ]
+    if not keys:
+        return d
+    given = tuple(k for k in d.given if k not in keys)
+    synth = d.synthesised + tuple(k for k in keys if k not in d.synthesised)
+    lyap = d.lyapunov
+    if "rho" in keys and rho_rule is not None:
+        lyap = replace(lyap, rho_rule=rho_rule)
+    return replace(d, given=given, synthesised=synth, lyapunov=lyap)
+
+
 def _box_words(box) -> str:
     (k_lo, k_hi), (b_lo, b_hi) = box
     return f"k_c in [{_g(k_lo)}, {_g(k_hi)}] N/mm, b_c in [{_g(b_lo)}, {_g(b_hi)}] N s/mm"
@@ -204,6 +224,19 @@ def file_design(cfg: Config, surface=None) -> FileDesign:
         on a one-surface file or on a box that admits no controller.
     """
     spec = _surface_spec(surface)
+    chosen = _file_design(cfg, spec)
+    env = cfg.environment
+    if spec is not None and env.model == "hunt-crossley" and env.k is not None:
+        note = (
+            f"warning: environment.k = {_g(env.k)} is given: the Hunt-Crossley surface keeps it; "
+            "--surface moves only the Kelvin-Voigt k_c, b_c the controller is designed and checked on"
+        )
+        chosen = replace(chosen, notes=(*chosen.notes, note))
+    return chosen
+
+
+def _file_design(cfg: Config, spec) -> FileDesign:
+    """:func:`file_design` for a checked ``spec`` (None, ``"worst"`` or (k_c, b_c))."""
     env = cfg.environment
     nominal = (env.k_c, env.b_c)
     if cfg.box is None:
@@ -226,7 +259,7 @@ def file_design(cfg: Config, surface=None) -> FileDesign:
             "say whether Section V holds"
         )
         where = {"k_c": k, "b_c": b, "which": "given", "covered": False}
-        return FileDesign(one, design(one), where, (note,))
+        return FileDesign(one, _provenance(design(one), cfg), where, (note,))
     box = robust_design(cfg)
     if box.controller is None:  # no controller for the box: the nominal surface's own design
         if spec == "worst":
@@ -265,7 +298,10 @@ def file_design(cfg: Config, surface=None) -> FileDesign:
             "surface's own design say whether Section V holds there"
         )
     where = {"k_c": k, "b_c": b, "which": which, "covered": covered}
-    return FileDesign(one, design(one), where, tuple(notes), box)
+    why = None
+    if box.x2_star_worst is not None and box.controller is not None:
+        why = f"the box's common x2* = {_g(box.x2_star_worst)} mm/s (each surface its own P_f)"
+    return FileDesign(one, _provenance(design(one), cfg, why), where, tuple(notes), box)
 
 
 def simulate_file(
