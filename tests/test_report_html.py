@@ -221,3 +221,17 @@ def test_the_box_report_does_not_overflow_a_phone(box_page, tmp_path):
     assert 'data-overflow="no"' in dom.stdout
     m = re.search(r'data-images="(\d+)/(\d+)"', dom.stdout)
     assert m and m.group(1) == m.group(2) and int(m.group(2)) >= 2
+
+
+def test_a_box_report_on_a_surface_outside_it_says_so_and_fails(tmp_path):
+    """k_c = 80 lies outside [5, 50]: the report says the certificate does not cover it, and the
+    box's controller fails its checks there (exit 1); its warnings do not claim the design passes."""
+    out = tmp_path / "out.html"
+    r = CliRunner().invoke(
+        app, ["report", str(REPO / "tests/data/box.yaml"), "-o", str(out), "--surface", "80,0.3"]
+    )
+    assert r.exit_code == 1, r.output
+    plain = _plain(out.read_text(encoding="utf-8"))
+    assert re.search(r"surface run\s+the surface given by --surface \(NOT covered", plain)
+    assert "the box's certificate does not cover it" in plain
+    assert "the design passes, but" not in plain

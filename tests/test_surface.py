@@ -271,3 +271,19 @@ def test_where_each_key_came_from_is_the_files_on_any_surface(tmp_path):
     )
     assert {"k_f", "x1_d", "gamma1", "gamma2"} <= set(out["given"])
     assert out["controller"]["gamma2"] == pytest.approx(doc["controller"]["gamma2"], rel=1e-12)
+
+
+def test_worst_on_a_box_that_admits_no_controller_is_exit_2(tmp_path):
+    path = tmp_path / "wide.yaml"
+    path.write_text(
+        yaml.safe_dump(
+            {"environment": {"k_c": [1.0, 500.0], "b_c": [0.01, 3.0]}, "setpoint": {"f_c_d": 5.0}}
+        )
+    )
+    r = run("simulate", path, "--surface", "worst")
+    lines = r.stderr.strip().splitlines()
+    assert r.exit_code == 2 and r.stdout == ""
+    assert len(lines) == 1 and "expected a box that admits a controller" in lines[0]
+    # a given surface still runs: the nominal surface's own design, its controller moved there
+    chosen = file_design(load_config(path), (20.0, 0.5))
+    assert (chosen.design.k_c, chosen.design.b_c) == (20.0, 0.5) and chosen.surface["covered"]

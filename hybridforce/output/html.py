@@ -262,7 +262,7 @@ def html_report(dossier, command: str, version: str) -> str:
                     + _robot_rows(d.robot)),
         "<h2>Design (Section V)</h2>",
         _html_table(["key", "value", "source"], _design_rows(d)),
-        *(["<p class='note'><b>Warnings</b> (the design passes, but):</p>",
+        *([f"<p class='note'><b>Warnings</b> ({'the design passes, but' if d.ok else 'besides its failing checks'}):</p>",
            _html_table(["warning", "value", "limit", "detail"], [(w.name, w.value, w.limit, w.detail) for w in d.warnings])]
           if d.warnings else []),
         "<h2>The Fig. 7 run</h2>",
