@@ -29,7 +29,7 @@ FILES = [None, "configs/stiff.yaml", "configs/very_stiff.yaml", "configs/robot_f
 
 
 def _design(path):
-    return file_design(load_config(None if path is None else os.path.join(ROOT, path)))[0]
+    return file_design(load_config(None if path is None else os.path.join(ROOT, path))).design
 
 
 def _g(x):

@@ -137,7 +137,7 @@ def test_the_step_follows_the_contact_and_the_rate():
 
 
 def _design(path):
-    return file_design(load_config(None if path is None else os.path.join(ROOT, path)))[0]
+    return file_design(load_config(None if path is None else os.path.join(ROOT, path))).design
 
 
 #: (file, cases): certified starts and impacts of the export check, and starts outside the

@@ -18,7 +18,7 @@ from hybridforce.cli.budget import (
     Budget,
     samples,
 )
-from hybridforce.cli.console import closing, emit, fail, num, progress
+from hybridforce.cli.console import closing, emit, fail, input_errors, num, progress
 from hybridforce.cli.files import check_outputs, read_config, write, write_plot
 
 __all__ = ["Method", "simulate_cmd"]
@@ -81,6 +81,7 @@ def simulate_cmd(
         "Without CONFIG: the shipped arm's example design.",
         show_default=False,
     ),
+    surface: str | None = opt.surface(),
 ) -> None:
     """Simulate the closed loop H_cl on hybrid time (t, j) and say what happened.
 
@@ -98,8 +99,11 @@ def simulate_cmd(
       hforce simulate robot.yaml --method sampled --rate 200   # the robot's loop at 200 Hz
       hforce simulate configs/robot_foam.yaml --method mujoco --json   # in MuJoCo
       hforce simulate --method mujoco --model hybridforce/models/planar_arm.xml   # on the arm
+      hforce simulate box.yaml --surface worst   # a box's controller on its worst surface
     """
     from hybridforce.studies.run import sampled_for, simulate_file
+
+    where = opt.parse_surface(surface)
 
     if model is not None and method is not Method.mujoco:
         found = "none" if method is None else f"--method {method.value}"
@@ -141,11 +145,11 @@ def simulate_cmd(
     check_outputs(("--csv", csv_file), ("--plot", plot_file), inputs=[("CONFIG", config)])
 
     bar = progress("MuJoCo", samples(t_max, rate_used)) if factory else None
-    with closing(bar or ((lambda done, total: None), (lambda: None))) as advance:
+    with closing(bar or ((lambda done, total: None), (lambda: None))) as advance, input_errors():
         run = simulate_file(
             cfg, x0, q0, law=law.value, contact=None if contact is None else contact.value,
             t_max=t_max, j_max=j_max, method=None if method is None else method.value, rate=rate,
-            sigma=sigma, sigma_x=sigma_x, seed=seed,
+            sigma=sigma, sigma_x=sigma_x, seed=seed, surface=where,
             dense=csv_file is not None or plot_file is not None, controller=factory,
             progress=advance if factory else None,
         )  # fmt: skip
@@ -164,8 +168,14 @@ def simulate_cmd(
             plot_file,
             lambda path: plots.plot_simulation(r, path=path, design=d, noise_free=run.noise_free),
         )
-    doc = r.to_dict if run.engine is None else (lambda: {**r.to_dict(), "mujoco": run.engine})
-    emit(json_, doc, lambda plain: tables.simulation_tables(r, plain=plain, x2_star=d.x2_star))
+    extra = {"surface": run.surface} | ({} if run.engine is None else {"mujoco": run.engine})
+    emit(
+        json_,
+        lambda: {**r.to_dict(), **extra},
+        lambda plain: tables.simulation_tables(
+            r, plain=plain, x2_star=d.x2_star, surface=run.surface
+        ),
+    )
     if run.failed and run.outside is not None:
         sys.stderr.write(
             "note: exit 1 because the run failed (bounced, chattered, diverged or exceeded "
@@ -232,9 +242,11 @@ def _arm(cfg, config, model, x0, q0, law, t_max, j_max, rate, json_, csv_file, p
 
         write_plot(plot_file, lambda path: plots.plot_simulation(r, path=path, design=d))
 
+    from hybridforce.output import mujoco as mujoco_tables
+
     def render(plain: bool):
         yield from tables.simulation_tables(r, plain=plain, x2_star=d.x2_star)
-        yield tables.arm_table(run.arm, plain=plain)
+        yield mujoco_tables.arm_table(run.arm, plain=plain)
 
     emit(json_, lambda: {**r.to_dict(), "arm": run.arm}, render)
     raise typer.Exit(1 if run.failed else 0)

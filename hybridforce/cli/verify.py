@@ -9,7 +9,7 @@ import typer
 from hybridforce.cli import options as opt
 from hybridforce.cli.budget import VERIFY_PER_RUN, Budget, executor
 from hybridforce.cli.console import StageProgress, closing, emit, fail, progress
-from hybridforce.cli.files import check_outputs, read_config, same_file, write
+from hybridforce.cli.files import check_outputs, load_design, read_config, same_file, write
 
 __all__ = ["verify_cmd"]
 
@@ -55,6 +55,11 @@ def verify_cmd(
         "impact, peak and final force) or a certified start bounces there. Extra [mujoco].",
         show_default=False,
     ),
+    surface: str | None = opt.surface(
+        opt.SURFACE_HELP.replace(
+            "[default:", "Without it, a box is checked on its grid and random surfaces.  [default:"
+        )
+    ),
 ) -> None:
     """Verify any design: every check of 'hforce design', plus simulation evidence for Remark 5.2.
 
@@ -82,12 +87,20 @@ def verify_cmd(
       hforce verify configs/robot_steel.yaml     # the certified starts on the robot's loop
       hforce verify configs/follow_up.yaml --suggest -o fixed.yaml   # then: hforce verify fixed.yaml
       hforce verify configs/robot_foam.yaml --engine mujoco   # the certified starts in MuJoCo too
+      hforce verify box.yaml --surface worst   # the box's controller on its worst surface only
     """
+    from hybridforce.output import mujoco as mujoco_tables
     from hybridforce.output import tables
     from hybridforce.studies.verify import verify
 
+    where = opt.parse_surface(surface)
     _count(impacts, "--impacts")
     _count(starts, "--starts")
+    if suggest and where is not None:
+        raise fail(
+            "hforce: error: --suggest: expected the file's own surface, found --surface "
+            f"{surface} (a suggestion is a design for the file, not for another surface)"
+        )
     if output is not None and not suggest:
         raise fail(f"hforce: error: -o {output}: expected --suggest with it, found none")
     check_outputs(("-o", output))
@@ -101,6 +114,10 @@ def verify_cmd(
     budget.add((impacts + starts) * VERIFY_PER_RUN, f"--impacts {impacts} and --starts {starts}")
     budget.check()
     cfg = read_config(config)
+    chosen = None
+    if where is not None:  # the file's controller on one other surface: verify that surface
+        chosen = load_design(config, where)
+        cfg = chosen.config
     if cfg.box is not None:
         if suggest:
             raise fail(
@@ -121,7 +138,7 @@ def verify_cmd(
         def render_box(plain: bool):
             yield from tables.robust_tables(rb, plain=plain, command="verify")
             if eng is not None:
-                yield tables.engine_table(eng, plain=plain)
+                yield mujoco_tables.engine_table(eng, plain=plain)
 
         emit(
             json_,
@@ -141,6 +158,10 @@ def verify_cmd(
             )  # fmt: skip
     finally:
         stages.close()
+    if chosen is not None:  # the same numbers; where each key came from is the file's
+        from dataclasses import replace
+
+        rep = replace(rep, design=chosen.design)
     sug = None
     if suggest and not rep.ok:
         from hybridforce.studies.suggest import suggest as find
@@ -154,17 +175,26 @@ def verify_cmd(
     eng = _engine(cfg, engine, law.value)
 
     def render(plain: bool):
-        yield from tables.verify_tables(rep, plain=plain)
+        yield from tables.verify_tables(rep, plain=plain, surface=ran)
         if eng is not None:
-            yield tables.engine_table(eng, plain=plain)
+            yield mujoco_tables.engine_table(eng, plain=plain)
         if suggest:
             from hybridforce.output.suggest import suggestion_table
 
             wrote = output if output is not None and (sug is None or sug.ok) else None
             yield suggestion_table(sug, plain=plain, output=wrote)
 
+    d = rep.design
+    ran = chosen.surface if chosen is not None else {
+        "k_c": d.k_c, "b_c": d.b_c, "which": "nominal", "covered": True,
+    }  # fmt: skip
+
     def doc() -> dict:
-        out = {**rep.to_dict(), "suggestion": None if sug is None else sug.to_dict()}
+        out = {
+            **rep.to_dict(),
+            "suggestion": None if sug is None else sug.to_dict(),
+            "surface": ran,
+        }
         return out if eng is None else {**out, "engine": eng.to_dict()}
 
     emit(json_, doc, render)
@@ -192,7 +222,7 @@ def _engine(cfg, engine: str | None, law: str):
     from hybridforce.studies.engines import compare_engines
     from hybridforce.studies.run import file_design
 
-    d = file_design(cfg)[0]
+    d = file_design(cfg).design
     with closing(progress("MuJoCo", 7)) as advance:
         try:
             return compare_engines(d, exported_python, law=law, progress=advance)

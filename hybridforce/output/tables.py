@@ -14,12 +14,10 @@ from hybridforce.output.formats import SWEEP_COLUMNS, fmt, sweep_cells
 from hybridforce.output.terminal import FitTable, table, verdict_cell
 
 __all__ = [
-    "arm_table",
     "basin_table",
     "check_value",
     "checks_table",
     "design_tables",
-    "engine_table",
     "matrix_text",
     "next_step_command",
     "next_step_table",
@@ -27,6 +25,7 @@ __all__ = [
     "robot_table",
     "robust_tables",
     "simulation_tables",
+    "surface_words",
     "sweep_fixed_table",
     "sweep_table",
     "sweep_tables",
@@ -319,7 +318,28 @@ def _clean(x: float, scale: float) -> float:
     return 0.0 if abs(x) < 1e-12 * scale else x
 
 
-def simulation_tables(r, plain: bool = False, x2_star: float | None = None) -> list[FitTable]:
+def surface_words(surface: dict) -> str:
+    """The surface a run used, in words: ``k_c = 5 N/mm, b_c = 0.3 N s/mm (the box's worst)``.
+
+    Parameters
+    ----------
+    surface : dict
+        ``{k_c, b_c, which, covered}`` (:class:`hybridforce.studies.run.FileDesign`).
+
+    Returns
+    -------
+    str
+    """
+    which = {"nominal": "nominal", "worst": "the box's worst", "given": "--surface"}.get(
+        surface["which"], surface["which"]
+    )
+    cover = "" if surface.get("covered", True) else "; NOT covered by the certificate"
+    return f"k_c = {fmt(surface['k_c'])} N/mm, b_c = {fmt(surface['b_c'])} N s/mm ({which}{cover})"
+
+
+def simulation_tables(
+    r, plain: bool = False, x2_star: float | None = None, surface: dict | None = None
+) -> list[FitTable]:
     """A run as a summary table and its event list; ``x2_star`` (the design's) beside the impact.
 
     Parameters
@@ -330,6 +350,9 @@ def simulation_tables(r, plain: bool = False, x2_star: float | None = None) -> l
         Plain ASCII (not a terminal).
     x2_star : float, optional
         The design's impact-velocity bound (mm/s), shown beside the impact velocity.
+    surface : dict, optional
+        The surface that ran (:func:`surface_words`): a row of its own unless
+        it is the file's nominal one.
 
     Returns
     -------
@@ -391,6 +414,8 @@ def simulation_tables(r, plain: bool = False, x2_star: float | None = None) -> l
         ("final force", f"{fmt(m.final_force, 6)} N (set-point {fmt(p.f_c_d)} N)"),
         ("termination", f"{m.termination}: {message}"),
     ]
+    if surface is not None and surface["which"] != "nominal":
+        rows.insert(1, ("surface", surface_words(surface)))
     t1 = table("hforce simulate", ["", ""], rows, plain, header=False)
     ev = [
         (
@@ -557,7 +582,7 @@ def noise_table(res, title: str, plain: bool = False) -> FitTable:
     return table(title, cols, rows, plain=plain, keys=2)  # a continuation repeats law and sigma
 
 
-def verify_tables(rep, plain: bool = False) -> list[FitTable]:
+def verify_tables(rep, plain: bool = False, surface: dict | None = None) -> list[FitTable]:
     """The verification as two tables: the controller with where each key came from, then the checks.
 
     Parameters
@@ -566,6 +591,9 @@ def verify_tables(rep, plain: bool = False) -> list[FitTable]:
         The verification.
     plain : bool
         Plain ASCII (not a terminal).
+    surface : dict, optional
+        The surface verified (:func:`surface_words`): a row of its own unless
+        it is the file's nominal one.
 
     Returns
     -------
@@ -588,6 +616,8 @@ def verify_tables(rep, plain: bool = False) -> list[FitTable]:
     rows.append(
         ("synthesised", ", ".join(k for k in d.synthesised if k not in position) or "-", "")
     )
+    if surface is not None and surface["which"] != "nominal":
+        rows.insert(0, ("surface", surface_words(surface), "--surface"))
     title = f"hforce verify: {d.source}" + ("" if rep.law == "hybrid" else f", law {rep.law}")
     out = [table(title, ["key", "value", "source"], rows, plain)]
     if not d.robot.ideal or rep.rate_min is not None:
@@ -726,7 +756,9 @@ def robust_tables(r, plain: bool = False, command: str = "design") -> list[FitTa
     return out
 
 
-def basin_table(results, design, grid, q0: int, plain: bool = False) -> FitTable:
+def basin_table(
+    results, design, grid, q0: int, plain: bool = False, surface: dict | None = None
+) -> FitTable:
     """The basin study as one table: a row per law.
 
     Parameters
@@ -741,6 +773,9 @@ def basin_table(results, design, grid, q0: int, plain: bool = False) -> FitTable
         The initial mode of every run.
     plain : bool
         Plain ASCII (not a terminal).
+    surface : dict, optional
+        The surface the runs used (:func:`surface_words`), named in the title
+        unless it is the file's nominal one.
 
     Returns
     -------
@@ -766,85 +801,6 @@ def basin_table(results, design, grid, q0: int, plain: bool = False) -> FitTable
         f"hforce basin: {design.source}, q0 = {q0}, {grid.describe()}, "
         f"x1 in [{grid.x1[0]:.4g}, {grid.x1[1]:.4g}] mm, x2 in [{grid.x2[0]:.4g}, {grid.x2[1]:.4g}] mm/s"
     )
+    if surface is not None and surface["which"] != "nominal":
+        title += f"; surface {surface_words(surface)}"
     return table(title, cols, rows, plain=plain)
-
-
-def engine_table(check, plain: bool = False) -> FitTable:
-    """``verify --engine mujoco``: each case in MuJoCo beside the sampled loop.
-
-    Parameters
-    ----------
-    check : EngineCheck
-        The comparison (:func:`hybridforce.studies.engines.compare_engines`).
-    plain : bool
-        Plain ASCII (not a terminal).
-
-    Returns
-    -------
-    Table
-    """
-    cols = [
-        "case", "bounced (mujoco / sampled)", "switches", "impact (mm/s)", "peak f_c (N)",
-        "final f_c (N)", "largest difference", "agree",
-    ]  # fmt: skip
-
-    def pair(a, b):
-        return "-" if a is None and b is None else f"{_g(a)} / {_g(b)}"
-
-    rows = []
-    for c in check.cases:
-        m, s = c.mujoco, c.sampled
-        rows.append((
-            c.name,
-            f"{'yes' if m['bounced'] else 'no'} / {'yes' if s['bounced'] else 'no'}",
-            f"{m['jumps']} / {s['jumps']}",
-            pair(m["impact_velocity"], s["impact_velocity"]),
-            pair(m["peak_force"], s["peak_force"]),
-            pair(m["final_force"], s["final_force"]),
-            f"{100 * max(c.differences.values()):.3g} %",
-            "yes" if c.agree else "NO",
-        ))  # fmt: skip
-    cal = check.calibration
-    notes = (
-        f"MuJoCo: the exported controller at {_g(check.rate)} Hz, step {_g(cal.get('timestep'))} s "
-        f"({cal.get('steps_per_sample')} per sample), solref {cal.get('solref')}, minimum "
-        "impedance; against hforce's sampled loop with the unilateral contact (MuJoCo's cannot "
-        f"pull). Agreement: the same verdicts and switches, and {100 * check.tolerance:g} % on "
-        "impact, peak and final force (the final force relative to f_c^d at least).",
-        "verdict: "
-        + ("ok" if check.ok else "FAILED")
-        + ("" if check.agree else ": the engines disagree")
-        + (": a certified start bounced in MuJoCo" if check.certified_bounce else ""),
-    )
-    return table("MuJoCo against the sampled loop", cols, rows, plain=plain, notes=notes)
-
-
-def _g(x) -> str:
-    return "-" if x is None else f"{x:.4g}"
-
-
-def arm_table(arm: dict, plain: bool = False) -> FitTable:
-    """``simulate --method mujoco --model``: the arm's effective mass along the run, and its tool.
-
-    Parameters
-    ----------
-    arm : dict
-        The run's ``arm`` (:meth:`hybridforce.simulation.mujoco_arm.ArmInfo.to_dict`).
-    plain : bool
-        Plain ASCII (not a terminal).
-
-    Returns
-    -------
-    Table
-    """
-    em = arm["effective_mass"]
-    rows = [
-        ("effective mass Lambda_n at the first contact", f"{_g(em['at_contact'])} kg"),
-        ("Lambda_n along the run (min..max)", f"{_g(em['min'])}..{_g(em['max'])} kg"),
-        ("Lambda_n at the design's contact pose", f"{_g(em['design_pose'])} kg"),
-        ("tangential drift of the tool (max)", f"{_g(arm['tangential_drift_mm'])} mm"),
-        ("tool's tilt (max)", f"{_g(arm['orientation_error_rad'])} rad"),
-        ("torque limits reached", "yes" if arm["torque_saturated"] else "no"),
-        ("MuJoCo step", f"{_g(arm['timestep'])} s ({arm['substeps']} per sample)"),
-    ]
-    return table("the arm", ["quantity", "value"], rows, plain=plain)
