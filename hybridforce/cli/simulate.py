@@ -213,10 +213,12 @@ def _arm(cfg, config, model, x0, q0, law, t_max, j_max, rate, json_, csv_file, p
     if not model.is_file():
         raise fail(f"hforce: error: --model {model}: expected an MJCF file, found none there")
     try:
-        run = simulate_arm_file(
-            cfg, x0, q0, factory, model=str(model), law=law.value, t_max=t_max, j_max=j_max,
-            dense=csv_file is not None or plot_file is not None, rate=rate,
-        )  # fmt: skip
+        rate_used = rate if rate is not None else (cfg.robot.rate or 1000.0)
+        with closing(progress("MuJoCo arm", samples(t_max, rate_used))) as advance:
+            run = simulate_arm_file(
+                cfg, x0, q0, factory, model=str(model), law=law.value, t_max=t_max, j_max=j_max,
+                dense=csv_file is not None or plot_file is not None, rate=rate, progress=advance,
+            )  # fmt: skip
     except ValueError as e:
         raise fail(f"hforce: error: --model {model}: {e}") from None
     from hybridforce.studies.run import DEFAULT_START

@@ -239,6 +239,7 @@ def run_arm(
     friction: float | None = None,
     joint_damping: float | None = None,
     pd_on: str = "free",
+    progress: Any = None,
     **changes,
 ) -> tuple[RobotRun, ArmInfo]:
     """Run a controller on the arm from (x0, q0); the loop of the module's docstring.
@@ -284,6 +285,8 @@ def run_arm(
         sampled, delayed derivative gain stays stable); ``held``, the diagonal of
         (J M^-1 J^T)^-1 (each direction's with the others held: 7 times heavier
         for the angle on the shipped arm, docs/mujoco.md).
+    progress : callable, optional
+        ``progress(done, total)`` in samples, now and then.
     **changes
         Fields of ``options`` to change.
 
@@ -439,6 +442,8 @@ def run_arm(
 
     for k in range(n + 1):
         t = k * h
+        if progress is not None and not k & 255:
+            progress(k, n)
         # the sample: state and force at t_k (kinematics current)
         rows = _rows(mujoco, m, data, sid, jacp, jacr)
         v = rows @ data.qvel

@@ -338,6 +338,7 @@ def simulate_arm_file(
     rate: float | None = None,
     friction: float | None = None,
     joint_damping: float | None = None,
+    progress: Any = None,
 ) -> ArmFileRun:
     """Design a file and run its controller on the arm: ``hforce simulate FILE --method mujoco``.
 
@@ -370,6 +371,8 @@ def simulate_arm_file(
         Tip-table friction (condim 3); default frictionless.
     joint_damping : float, optional
         Every joint's damping (N m s/rad); default the model's.
+    progress : callable, optional
+        ``progress(done, total)`` in samples.
 
     Returns
     -------
@@ -390,7 +393,7 @@ def simulate_arm_file(
     o = RunOptions(law=law, t_max=t_max, j_max=j_max, f_c_max=d.f_c_max, record=dense)
     run, info = run_arm(
         p, robot, start, q0, controller_factory(d, law, rate_used), o, model=m, site=site,
-        pose=pose, friction=friction, joint_damping=joint_damping,
+        pose=pose, friction=friction, joint_damping=joint_damping, progress=progress,
     )  # fmt: skip
     shown = robot.with_contact("unilateral", d.k_c, d.f_c_d)
     note = (
