@@ -28,7 +28,9 @@ from hybridforce.config.model import (
     Setpoint,
 )
 from hybridforce.config.schema import (
+    DELAY_SAMPLES_LIMIT,
     EXCLUSIVE,
+    HC_OMEGA_LIMIT,
     LAW_KEYS,
     MATRIX_ENTRY,
     MATRIX_TEXT,
@@ -38,6 +40,7 @@ from hybridforce.config.schema import (
     Key,
     Range,
 )
+from hybridforce.core.robot import HC_N
 from hybridforce.errors import ConfigError, Problem
 
 __all__ = [
@@ -46,6 +49,7 @@ __all__ = [
     "check_number",
     "check_unknown",
     "describe",
+    "hunt_crossley_omega",
     "in_file_order",
     "yaml_flow",
 ]
@@ -177,6 +181,8 @@ def check_config(
         )
 
     _check_robot(values, given, raw, report)
+    if not report.items:
+        _check_products(values, report)
     if report.items:
         raise ConfigError(in_file_order(report.items))
     return Config(
@@ -323,6 +329,65 @@ def _check_robot(
                     "environment.model: hunt-crossley with it",
                     f"model {model or 'kelvin-voigt'}",
                 )
+
+
+def _check_products(values: dict[str, dict[str, Any]], report: Problems) -> None:
+    """The products of keys that bound the work of a run (each key valid on its own).
+
+    controller.delay x controller.rate is the length of the delay line, in
+    samples; a Hunt-Crossley contact's frequency sqrt(k'/m) sets the RK4
+    sub-steps of every sample (docs/reliability.md).
+    """
+    ctrl = values["controller"]
+    rate, delay = ctrl.get("rate"), ctrl.get("delay")
+    if rate is not None and delay is not None and delay * rate > DELAY_SAMPLES_LIMIT:
+        report.add(
+            "controller.delay",
+            f"controller.delay x controller.rate at most {DELAY_SAMPLES_LIMIT:g} samples "
+            "(the delay line holds them)",
+            f"{delay:g} s x {rate:g} Hz = {delay * rate:.4g} samples",
+            "lower the delay or the rate",
+        )
+    env = values["environment"]
+    if env.get("model") == "hunt-crossley":
+        omega = hunt_crossley_omega(values)
+        if omega > HC_OMEGA_LIMIT:
+            mass = values["plant"].get("mass", 1.0)
+            key = "environment.k" if "k" in env else "environment.k_c"
+            report.add(
+                key,
+                f"a Hunt-Crossley contact frequency sqrt(k'/plant.mass) at most "
+                f"{HC_OMEGA_LIMIT:g} rad/s (the robot loop resolves it on RK4 sub-steps)",
+                f"{omega:.4g} rad/s (k' = {omega * omega * mass:.4g} N/mm at the run's force "
+                f"scale, plant.mass = {mass:g})",
+                "a softer k or a larger plant.mass",
+            )
+
+
+def hunt_crossley_omega(values: Mapping[str, Mapping[str, Any]]) -> float:
+    """The frequency sqrt(k'/m) (rad/s) of a Hunt-Crossley contact at the run's force scale.
+
+    k' = n k^(1/n) F^((n-1)/n) is the stiffness of k x1^n where its force is
+    F = max(3 f_c_d, f_c_max); k defaults to k_c x1_F^(1-n), x1_F = f_c_d/k_c.
+
+    Parameters
+    ----------
+    values : Mapping
+        The checked values, by section and key (environment, setpoint, plant).
+
+    Returns
+    -------
+    float
+    """
+    env, setpoint = values["environment"], values["setpoint"]
+    k_c, f_c_d = env["k_c"], setpoint["f_c_d"]
+    n = env.get("n", HC_N)
+    k = env.get("k")
+    if k is None:
+        k = k_c * (f_c_d / k_c) ** (1.0 - n)
+    force = max(3.0 * f_c_d, setpoint.get("f_c_max") or 0.0)
+    stiffness = n * math.exp(math.log(k) / n + math.log(force) * (n - 1.0) / n)
+    return math.sqrt(stiffness / values["plant"].get("mass", 1.0))
 
 
 def _check_range(

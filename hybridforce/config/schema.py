@@ -28,11 +28,14 @@ __all__ = [
     "RANGE_KEYS",
     "SECTIONS",
     "SUPPORTED_RANGES",
+    "DELAY_SAMPLES_LIMIT",
+    "HC_OMEGA_LIMIT",
     "SWEEP_CHOICES",
     "SWEEP_K_C",
     "SWEEP_NUMBERS",
     "SWEEP_POINTS",
     "SWEEP_RANGES",
+    "SWEEP_ROWS",
     "SWEEP_SECTION",
     "Choice",
     "Key",
@@ -133,9 +136,14 @@ MATRIX_ENTRY = _span(-1e12, 1e12)
 #: What P_f should be, for messages.
 MATRIX_TEXT = "a symmetric 2x2 matrix [[a, c], [c, b]]"
 _MASS = _span(1e-9, 1e6)  # N s^2/mm (1 kg = 0.001)
-_RATE = _span(1.0, 1e7)  # Hz
+_RATE = _span(1.0, 1e6)  # Hz: as --rate; rate x run length bounds the work (docs/reliability.md)
 _DELAY = _span(0.0, 10.0)  # s
-_DELAY_SAMPLES = _span(0.0, 1e4)
+#: The most samples a delay may span: controller.delay x controller.rate (or delay_samples).
+DELAY_SAMPLES_LIMIT = 1e4
+_DELAY_SAMPLES = _span(0.0, DELAY_SAMPLES_LIMIT)
+#: The fastest Hunt-Crossley contact (rad/s): sqrt(k' / m), k' its stiffness at the run's
+#: force scale; the robot loop integrates it on RK4 sub-steps, whose work grows with it.
+HC_OMEGA_LIMIT = 1e5
 _CUTOFF = _span(1e-3, 1e7)  # Hz
 _COEFFICIENT = Range("a number in (0, 1]", low=0.0, high=1.0, high_open=False)
 _SAMPLES = Range(
@@ -267,7 +275,9 @@ SECTIONS: tuple[Section, ...] = (
                 unit="N/mm^n",
                 default="k_c x1_F^(1−n), x1_F = f_c_d / k_c",
                 meaning="Hunt–Crossley stiffness; the default gives eq. (5)'s force at x1_F; "
-                "needs `model: hunt-crossley`",
+                "needs `model: hunt-crossley`. The contact's frequency √(k′/m), k′ = n k^(1/n) "
+                "F^((n−1)/n) its stiffness at F = max(3 f_c_d, f_c_max), must be at most 1e5 "
+                "rad/s: the robot loop resolves it on RK4 sub-steps",
             ),
             Key(
                 "n",
@@ -444,7 +454,10 @@ SECTIONS: tuple[Section, ...] = (
                 unit="Hz",
                 default="unset (continuous)",
                 meaning="the controller samples at this rate and holds u between samples "
-                "(zero-order hold); `hforce simulate` then runs the sampled loop",
+                "(zero-order hold); `hforce simulate` then runs the sampled loop. At most 1e6 Hz "
+                "(as `--rate`): the robot's checks step through every sample, so their work is "
+                "the rate times the runs' length, refused up front past a budget "
+                "(docs/reliability.md)",
             ),
             Key(
                 "delay",
@@ -453,7 +466,8 @@ SECTIONS: tuple[Section, ...] = (
                 unit="s",
                 default="0",
                 meaning="from a sample to applying its u (kept in seconds when rate_min varies "
-                "the rate); needs `rate`",
+                "the rate); needs `rate`; delay × rate at most 1e4 samples (the delay line "
+                "holds that many commands)",
             ),
             Key(
                 "delay_samples",
@@ -628,6 +642,8 @@ EXCLUSIVE: tuple[tuple[tuple[str, ...], str], ...] = (
 # Sweep files (hforce sweep CONFIG): one 'sweep' section
 # --------------------------------------------------------------------------
 
+#: The most rows a sweep may have: ``points``, or the entries of a k_c list.
+SWEEP_ROWS = 1000
 #: The rows' stiffnesses: a list of numbers, each in this range, or a range "A..B".
 SWEEP_K_C = Key(
     "k_c",
@@ -635,16 +651,24 @@ SWEEP_K_C = Key(
     "N/mm, the rows' stiffnesses",
     unit="N/mm",
     default="Table I's rows",
-    meaning='the rows\' stiffnesses: a list, or a range `"A..B"` (the 1-2-5 series in it, '
-    "or `points` log-spaced values)",
+    meaning=f'the rows\' stiffnesses: a list of at most {SWEEP_ROWS}, or a range `"A..B"` (the '
+    "1-2-5 series in it, or `points` log-spaced values)",
 )
 #: With a range of k_c, this many log-spaced values.
 SWEEP_POINTS = Key(
     "points",
-    Range("a whole number >= 1", 1.0, math.inf, low_open=False, integer=True),
+    Range(
+        f"an integer in [1, {SWEEP_ROWS}]",
+        1.0,
+        float(SWEEP_ROWS),
+        low_open=False,
+        high_open=False,
+        integer=True,
+    ),
     "the number of log-spaced k_c in a range",
     default="the 1-2-5 series",
-    meaning="with a range of k_c, this many log-spaced values",
+    meaning=f"with a range of k_c, this many log-spaced values (at most {SWEEP_ROWS}: a row "
+    "is a design and its frontier searches)",
 )
 #: The numbers of every row of a sweep.
 SWEEP_NUMBERS: tuple[Key, ...] = (

@@ -25,6 +25,7 @@ from hybridforce.config.schema import (
     SWEEP_K_C,
     SWEEP_NUMBERS,
     SWEEP_POINTS,
+    SWEEP_ROWS,
     SWEEP_SECTION,
 )
 from hybridforce.errors import ConfigError, Problem
@@ -159,7 +160,7 @@ def load_sweep_config(path: str | os.PathLike[str]) -> SweepFile:
                 report.add(f"sweep.{spec.name}", spec.kind.text, describe(body[spec.name]))
     if "points" in body:
         v = body["points"]
-        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= SWEEP_ROWS:
             report.add("sweep.points", SWEEP_POINTS.kind.text, describe(v))
         else:
             out["points"] = v
@@ -167,6 +168,13 @@ def load_sweep_config(path: str | os.PathLike[str]) -> SweepFile:
         v = body["k_c"]
         if isinstance(v, str) and ".." in v:
             out["k_c"] = v
+        elif isinstance(v, list) and len(v) > SWEEP_ROWS:
+            report.add(
+                "sweep.k_c",
+                f"a list of at most {SWEEP_ROWS} stiffnesses (a row is a design and its "
+                "frontier searches)",
+                describe(v),
+            )
         elif isinstance(v, list) and v:
             ks = [
                 check_number(x, SWEEP_K_C.kind, f"sweep.k_c[{i}]", report) for i, x in enumerate(v)
