@@ -19,7 +19,12 @@ import numpy as np
 from hybridforce.core.closed_form import affine_states, extremes
 from hybridforce.core.model import Flow
 
-__all__ = ["Block", "block_restore", "block_state"]
+__all__ = ["MAX_BLOCK_STATE", "Block", "block_restore", "block_state"]
+
+#: The largest block state (position, velocity, filter and delay line) the fast path takes:
+#: its maps are (n + 1)^2 numbers, so a long delay line or moving average is left to the
+#: scalar path (a delay of 1e4 samples made 800 MB maps).
+MAX_BLOCK_STATE = 256
 
 
 #: Per-piece data of :class:`Block` (maps, powers, eigen-structure, tail functionals), shared
@@ -94,7 +99,7 @@ class Block:
         self.K = 1024
         self.cut = False  # the last block stopped short, at a sample where something happens
         self.key = None  # the piece of the last block
-        self.usable = plant.affine and self.nf <= 32
+        self.usable = plant.affine and self.nf <= 32 and self.n <= MAX_BLOCK_STATE
 
     # -- the step of one piece, on columns of states ---------------------
 

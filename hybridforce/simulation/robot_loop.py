@@ -55,7 +55,7 @@ from hybridforce.simulation.results import (
 from hybridforce.simulation.robot_block import Block, block_restore, block_state
 from hybridforce.simulation.robot_plant import Plant, Sensor, Tape
 
-__all__ = ["RobotRun", "run_robot", "simulate_robot"]
+__all__ = ["RobotRun", "force_scale", "run_robot", "simulate_robot"]
 
 _SETTLE_BAND = 0.02  # as the continuous methods' settling time
 
@@ -122,8 +122,21 @@ class RobotRun:
         return self.bounces > 0
 
 
-def _f_scale(p: LoopParams, f_c_max: float | None) -> float:
-    """The force scale the run's stiffness is resolved at (non-affine contact)."""
+def force_scale(p: LoopParams, f_c_max: float | None) -> float:
+    """The force scale (N) a run's stiffness is resolved at (non-affine contact).
+
+    Parameters
+    ----------
+    p : LoopParams
+        The controller and set-point.
+    f_c_max : float or None
+        The force limit.
+
+    Returns
+    -------
+    float
+        max(3 f_c_d, 3 |gamma2|, f_c_max).
+    """
     return max(3.0 * p.f_c_d, 3.0 * abs(p.gamma2), f_c_max or 0.0)
 
 
@@ -180,7 +193,7 @@ def run_robot(
     n = int(round(t_max * rate))
     if model is None:
         model = contact_model(robot.contact, p.k_c, p.b_c, **dict(robot.contact_params))
-    plant = Plant(model, robot.mass, _f_scale(p, f_c_max))
+    plant = Plant(model, robot.mass, force_scale(p, f_c_max))
     sw = switching_law(law, p)
     ctrl = sw.controllers()
     sensor = Sensor(robot, rate)

@@ -171,7 +171,7 @@ class Plant:
     def _advance(self, x1, x2, contact, u, dt):
         if self.affine or not contact:
             return flow_state(self.flow(contact, u), x1, x2, dt)
-        return self._rk4(x1, x2, u, dt, self._substeps(dt))
+        return self._rk4(x1, x2, u, dt, self.substeps(dt))
 
     def _locate(self, x1, x2, side, contact, u, dt):
         """(tau, guard or None, x1, x2): the first region event within dt, and the state there."""
@@ -211,7 +211,18 @@ class Plant:
 
     # -- non-affine contact: RK4 -------------------------------------------
 
-    def _substeps(self, dt: float) -> int:
+    def substeps(self, dt: float) -> int:
+        """RK4 sub-steps of an interval of ``dt`` seconds (non-affine contact).
+
+        Parameters
+        ----------
+        dt : float
+            The interval (s).
+
+        Returns
+        -------
+        int
+        """
         return int(min(_RK4_MAX, max(4, math.ceil(dt * self.k_rate / _RK4_ANGLE))))
 
     def _accel(self, x1, x2, u):
@@ -235,7 +246,7 @@ class Plant:
         )
 
     def _rk4_locate(self, x1, x2, u, dt, guards):
-        n = self._substeps(dt)
+        n = self.substeps(dt)
         h = dt / n
         for i in range(n):
             y1, y2 = self._rk4_step(x1, x2, u, h)

@@ -25,8 +25,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from hybridforce.core.robot import Robot
+from hybridforce.errors import ConfigError, Problem
 from hybridforce.simulation.driver import simulate
-from hybridforce.simulation.robot_loop import run_robot
+from hybridforce.simulation.robot_block import MAX_BLOCK_STATE
+from hybridforce.simulation.robot_loop import force_scale, run_robot
+from hybridforce.simulation.robot_plant import Plant
 from hybridforce.studies.executors import chunk_ranges, using
 from hybridforce.synthesis.certify import free_flight, impact, slowest_rate
 from hybridforce.synthesis.checks import Check
@@ -37,6 +40,7 @@ __all__ = [
     "CHECK_ROBOT_PEAK",
     "CHECK_ROBOT_SETTLE",
     "RATE_TOL",
+    "WORK_LIMIT",
     "RateMin",
     "RobotCase",
     "RobotDesign",
@@ -44,6 +48,8 @@ __all__ = [
     "rate_min",
     "robot_cases",
     "robot_evidence",
+    "check_work",
+    "robot_work",
     "steady_force",
 ]
 
@@ -56,6 +62,20 @@ RATE_TOL = 0.02
 RATE_RANGE = (1.0, 1e5)
 #: rate_min looks upwards to this multiple of the robot's rate (or of 1 kHz) for a passing rate.
 UP_TO = 16.0
+#: The most work one request's robot runs may cost, in units of one sample of the robot
+#: loop's fast path (about 0.15 us on the project machine: about a minute in all).
+WORK_LIMIT = 4e8
+#: One sample on the scalar path (no fast path: a moving average over more than 33
+#: samples, a long delay line, a non-affine contact), in those units (measured: about 11 us).
+_SCALAR_UNITS = 75.0
+#: One RK4 sub-step of a non-affine contact, in those units (measured: about 8 us).
+_RK4_UNITS = 50.0
+#: One radian of a non-affine contact's oscillation on solve_ivp (continuous controller).
+_IVP_UNITS = 2000.0
+#: One continuous run on an affine contact (closed form: its length does not count).
+_EXACT_UNITS = 1e4
+#: Rates rate_min tries, for its estimate (the bisection's steps at about the starting rate).
+_RATE_MIN_TRIES = 6
 #: A decaying force error counts as settling only once it is within this fraction of f_c_d.
 CLOSING_BAND = 0.1
 #: The force has settled when it stays within this fraction of f_c_d over the last second.
@@ -194,6 +214,104 @@ def _run(d: Design, robot: Robot, law: str, case, quick: bool = False) -> RobotC
     return RobotCase(kind, at, x0, t_max, bounced, bounces, jumps, steady, final, peak, impact)
 
 
+def robot_work(d: Design, robot: Robot, cases) -> float:
+    """The work of running ``cases`` on ``robot``, in units of one fast-path sample.
+
+    A sampled run costs its samples (rate x length), each of them its RK4
+    sub-steps on a non-affine contact; a continuous run on an affine contact
+    is closed form, one on a non-affine contact costs solve_ivp's steps, in
+    proportion to the radians of the contact's oscillation it lasts.
+
+    Parameters
+    ----------
+    d : Design
+        The design (its surface and force scale).
+    robot : Robot
+        The robot the cases run on.
+    cases : list
+        :func:`robot_cases`' runs.
+
+    Returns
+    -------
+    float
+    """
+    length = sum(case[3] for case in cases)
+    model = robot.contact_model(d.k_c, d.b_c)
+    plant = None
+    if not model.is_affine:
+        plant = Plant(model, robot.mass, force_scale(d.loop_params(), d.f_c_max))
+    if robot.rate is None:
+        return len(cases) * _EXACT_UNITS if plant is None else length * plant.k_rate * _IVP_UNITS
+    rate = robot.rate
+    f = robot.filter
+    nf = 0 if f.ideal else {"lowpass": 1, "moving-average": f.samples - 1}.get(f.kind, 0)
+    line = robot.delay_at(rate) * rate
+    state = 2 + nf + math.floor(line + 1e-9) + (line % 1.0 > 1e-9)
+    fast = plant is None and nf <= 32 and state <= MAX_BLOCK_STATE
+    per = 1.0 if fast else _SCALAR_UNITS
+    if plant is not None:
+        per += _RK4_UNITS * plant.substeps(1.0 / rate)
+    return length * rate * per
+
+
+def check_work(d: Design, robot: Robot, cases, what: str, tries: int = 1) -> None:
+    """Refuse, before any run, robot runs whose :func:`robot_work` exceeds :data:`WORK_LIMIT`.
+
+    Parameters
+    ----------
+    d : Design
+        The design.
+    robot : Robot
+        The robot the cases run on.
+    cases : list
+        :func:`robot_cases`' runs.
+    what : str
+        What runs them, for the message ("the robot checks", "rate_min").
+    tries : int
+        How many times they run (a box's surfaces, rate_min's rates).
+
+    Raises
+    ------
+    ConfigError
+        One problem naming the keys whose product is the work.
+    """
+    work = tries * robot_work(d, robot, cases)
+    if work <= WORK_LIMIT:
+        return
+    longest = max(case[3] for case in cases)
+    nonaffine = not robot.contact_model(d.k_c, d.b_c).is_affine
+    at = f"{robot.rate:g} Hz" if robot.rate is not None else "a continuous controller"
+    keys = ["controller.rate" if robot.rate is not None else "plant.mass"]
+    if nonaffine:
+        keys.append("environment.model")
+    if longest > 60.0:
+        keys.append("the runs' length (controller.k_p, k_d, plant.mass)")
+    found = (
+        f"{tries} x {len(cases)} runs of up to {longest:.3g} s at {at}"
+        + (" on RK4 sub-steps" if nonaffine else "")
+        + f" = {work:.3g} units"
+    )
+    hint = (
+        (
+            "the certified starts land slowly: raise k_p or lower k_d or the mass; "
+            if longest > 60.0
+            else ""
+        )
+        + ("lower controller.rate" if d.robot.rate is not None else "rate_min starts from 1000 Hz")
+        + ("; hforce design --no-rate-min skips it" if what == "rate_min" else "")
+    )
+    raise ConfigError(
+        Problem(
+            d.source,
+            " x ".join(keys),
+            f"{what} within {WORK_LIMIT:.3g} units of work (one unit: a sample of the robot "
+            "loop; docs/reliability.md)",
+            found,
+            hint,
+        )
+    )
+
+
 def _passes(d: Design, robot: Robot, law: str, cases) -> bool:
     """No bounce and a settled force from every case (stops at the first failure)."""
     for case in cases:
@@ -247,6 +365,8 @@ def robot_evidence(
     """
     robot = d.robot if robot is None else robot
     cases = robot_cases(d, n, n)
+    if cases:
+        check_work(d, robot, cases, "the robot checks")
     longest = max((case[3] for case in cases), default=0.0)
     cost = _CONTINUOUS_COST if robot.rate is None else _SAMPLE_COST * longest * robot.rate
     parts = chunk_ranges(len(cases), cost)
@@ -364,6 +484,8 @@ def rate_min(
     cases = robot_cases(d, n, n)
     if d.certified is None or not cases:
         return RateMin(None, tol, low, high, len(cases))
+    start = robot.rate if robot.rate is not None and low <= robot.rate <= high else 1000.0
+    check_work(d, robot.at_rate(start), cases, "rate_min", _RATE_MIN_TRIES)
     ok = lambda r: _passes(d, robot.at_rate(r), law, cases)  # noqa: E731
     steps = int(math.ceil(math.log2(math.log(high / low) / math.log1p(tol)))) + 8
     done = 0
@@ -457,6 +579,10 @@ def design_on_robot(d: Design, *, find_rate_min: bool | None = None, progress=No
     if not want or d.certified is None:
         return RobotDesign(d)
     step = progress or (lambda stage, i, n: None)
+    if not d.robot.ideal:  # both refused up front, before either runs
+        cases = robot_cases(d, 11, 11)
+        if cases:
+            check_work(d, d.robot, cases, "the robot checks")
     rmin = rate_min(d, progress=lambda i, n: step("rate_min", i, n))
     if d.robot.ideal:
         return RobotDesign(d, rmin)

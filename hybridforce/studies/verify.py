@@ -39,7 +39,7 @@ from hybridforce.synthesis.design import Design, design
 
 __all__ = ["CHECK_IMPACT", "CHECK_K0", "CHECK_SWITCH", "VerifyReport", "verify"]
 from hybridforce.core.laws import switching_law
-from hybridforce.studies.robotcheck import rate_min, robot_evidence
+from hybridforce.studies.robotcheck import check_work, rate_min, robot_cases, robot_evidence
 
 CONTROLLER_KEYS = ("k_p", "k_d", "k_f", "P_f", "x1_d", "gamma1", "gamma2")
 
@@ -148,6 +148,10 @@ def verify(
     checks = list(d.checks)
     evidence: dict = {}
     why = blocked(d)
+    if why is None and not d.robot.ideal:  # refused up front, before any run
+        cases = robot_cases(d, robot_runs, robot_runs)
+        if cases:
+            check_work(d, d.robot, cases, "the robot checks")
     if why is not None:
         checks += [Check(name, False, None, "simulation", why) for name in (CHECK_IMPACT, CHECK_K0)]
         evidence["not_computed"] = why

@@ -18,7 +18,7 @@ import numpy as np
 from hybridforce.config.model import Config
 from hybridforce.studies.evidence import impact_checks, k0_check
 from hybridforce.studies.executors import chunk_ranges, using
-from hybridforce.studies.robotcheck import robot_evidence
+from hybridforce.studies.robotcheck import check_work, robot_cases, robot_evidence
 from hybridforce.synthesis.checks import Check
 from hybridforce.synthesis.design import design
 from hybridforce.synthesis.robust import (
@@ -36,6 +36,8 @@ __all__ = ["verify_box"]
 
 #: Estimated cost (s) of one surface of verify_box per evidence run, for chunk sizes only.
 _SURFACE_COST = 0.5e-3
+#: Starts and impacts each surface runs on the robot's loop.
+_ROBOT_RUNS = 5
 
 
 def _surfaces(args) -> list[tuple[float, list[Check]]]:
@@ -49,7 +51,7 @@ def _surfaces(args) -> list[tuple[float, list[Check]]]:
             checks += impact_checks(d, impacts, t_max, tol, law)[0]
             checks += k0_check(d, starts, t_max, tol, law)[0]
             if not d.robot.ideal:
-                checks += robot_evidence(d, law=law, n=5)[0]
+                checks += robot_evidence(d, law=law, n=_ROBOT_RUNS)[0]
         out.append((d.x2_star, checks))
     return out
 
@@ -127,6 +129,13 @@ def verify_box(
         for _ in range(random)
     ]  # fmt: skip
     surfaces = grid_surfaces(r.box, n) + extra
+    k0, b0 = cfg.environment.k_c, cfg.environment.b_c  # the nominal surface
+    nominal = design(config_at(cfg, k0, b0)) if fixed else design_at(cfg, r, k0, b0)
+    if not nominal.robot.ideal and nominal.certified is not None:  # refused up front, not midway
+        cases = robot_cases(nominal, _ROBOT_RUNS, _ROBOT_RUNS)
+        if cases:
+            what = "the robot checks of every surface"
+            check_work(nominal, nominal.robot, cases, what, len(surfaces))
     parts = chunk_ranges(len(surfaces), _SURFACE_COST * (impacts + starts))
     work = [(cfg, r, fixed, surfaces[a:b], impacts, starts, t_max, tol, law) for a, b in parts]
     with using(executor) as ex:
