@@ -19,6 +19,7 @@ __all__ = [
     "PER_WORKER",
     "PLOT_PER_SAMPLE",
     "RATE_LIMIT",
+    "ROBOT_PER_ENTRY",
     "SAMPLED_PER_SAMPLE",
     "SAMPLES_LIMIT",
     "SWEEP_PER_ROW",
@@ -52,14 +53,17 @@ JOBS_LIMIT = 256  # --jobs
 NOISE_PER_RUN = 400  # state arrays of one run of a chunk of a cell, while the chunk runs
 NOISE_PER_KEPT_RUN = 128  # one run's outcome, kept until its cell is summarised
 NOISE_PER_CELL = 4096  # one (law, sigma) result
-SAMPLED_PER_SAMPLE = 120  # one sample of a kept trace (simulate --sigma, noise --plot)
-CSV_PER_SAMPLE = 240  # one CSV row, as text and while it is built
+SAMPLED_PER_SAMPLE = 120  # one sample of a kept trace (a dense output: --csv, --plot)
+CSV_PER_SAMPLE = (
+    170  # one CSV row, as text and while it is built (with a kept trace: 284 B measured)
+)
 PLOT_PER_SAMPLE = 120  # one plotted sample
 BASIN_PER_POINT = 120  # one grid point's outcome
 VERIFY_PER_RUN = 256  # one sampled impact or start, worst case (every run listed as failing)
 SWEEP_PER_ROW = 64 << 10  # one Table I row
 SWEEP_PLOT_PER_ROW = 8 << 20  # one Fig. 8 trajectory with dense output, drawn
 PER_WORKER = 64 << 20  # one worker process of --jobs
+ROBOT_PER_ENTRY = 40  # one entry of the robot's moving average or delay line (a float in a deque)
 
 
 def bytes_text(n: float) -> str:

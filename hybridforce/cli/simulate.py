@@ -13,6 +13,7 @@ from hybridforce.cli.budget import (
     CSV_PER_SAMPLE,
     J_MAX_LIMIT,
     PLOT_PER_SAMPLE,
+    ROBOT_PER_ENTRY,
     SAMPLED_PER_SAMPLE,
     T_MAX_IVP_LIMIT,
     Budget,
@@ -106,9 +107,15 @@ def simulate_cmd(
     if sampled:
         n = samples(t_max, rate_used)
         budget = Budget(max_memory)
-        per = SAMPLED_PER_SAMPLE + CSV_PER_SAMPLE * (csv_file is not None)
+        # the samples are kept only for a dense output (--csv, --plot); a verdict keeps none
+        dense = csv_file is not None or plot_file is not None
+        per = SAMPLED_PER_SAMPLE * dense + CSV_PER_SAMPLE * (csv_file is not None)
         per += PLOT_PER_SAMPLE * (plot_file is not None)
         budget.add(n * per, f"--t-max {num(t_max)} at --rate {num(rate_used)} ({n} samples)")
+        # the robot's own buffers: its moving average and its delay line
+        window = robot.filter.samples if robot.filter.kind == "moving-average" else 0
+        line = robot.delay_at(rate_used) * rate_used + 3
+        budget.add((window + line) * ROBOT_PER_ENTRY, "the robot's filter and delay line")
         budget.check()
     check_outputs(("--csv", csv_file), ("--plot", plot_file), inputs=[("CONFIG", config)])
 
