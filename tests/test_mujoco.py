@@ -304,3 +304,11 @@ def test_bad_model_is_one_line_exit_2(args, fragment):
     r = _hforce("simulate", *args)
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert fragment in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_a_mujoco_run_of_too_many_steps_is_refused_up_front():
+    """robot_steel needs 200 MuJoCo steps per sample: 1000 s at 500 Hz is 1e8 steps."""
+    r = _hforce("simulate", "configs/robot_steel.yaml", "--method", "mujoco", "--t-max", "1000")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    line = r.stderr.strip().splitlines()
+    assert len(line) == 1 and "--t-max" in line[0] and "MuJoCo steps" in line[0]

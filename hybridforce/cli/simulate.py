@@ -13,6 +13,7 @@ from hybridforce.cli.budget import (
     CSV_PER_SAMPLE,
     J_MAX_LIMIT,
     PLOT_PER_SAMPLE,
+    ROBOT_PER_ENTRY,
     SAMPLED_PER_SAMPLE,
     T_MAX_IVP_LIMIT,
     Budget,
@@ -131,6 +132,7 @@ def simulate_cmd(
     factory = None
     if method is Method.mujoco:
         factory = _mujoco_factory(cfg, contact)
+        _mujoco_steps(cfg, t_max, rate_used)
         if model is not None:
             _arm(cfg, config, model, x0, q0, law, t_max, j_max, rate, json_, csv_file, plot_file,
                  factory)  # fmt: skip
@@ -138,9 +140,15 @@ def simulate_cmd(
     if sampled:
         n = samples(t_max, rate_used)
         budget = Budget(max_memory)
-        per = SAMPLED_PER_SAMPLE + CSV_PER_SAMPLE * (csv_file is not None)
+        # the samples are kept only for a dense output (--csv, --plot); a verdict keeps none
+        dense = csv_file is not None or plot_file is not None
+        per = SAMPLED_PER_SAMPLE * dense + CSV_PER_SAMPLE * (csv_file is not None)
         per += PLOT_PER_SAMPLE * (plot_file is not None)
         budget.add(n * per, f"--t-max {num(t_max)} at --rate {num(rate_used)} ({n} samples)")
+        # the robot's own buffers: its moving average and its delay line
+        window = robot.filter.samples if robot.filter.kind == "moving-average" else 0
+        line = robot.delay_at(rate_used) * rate_used + 3
+        budget.add((window + line) * ROBOT_PER_ENTRY, "the robot's filter and delay line")
         budget.check()
     check_outputs(("--csv", csv_file), ("--plot", plot_file), inputs=[("CONFIG", config)])
 
@@ -252,3 +260,19 @@ def _arm(cfg, config, model, x0, q0, law, t_max, j_max, rate, json_, csv_file, p
 
     emit(json_, lambda: {**r.to_dict(), "arm": run.arm}, render)
     raise typer.Exit(1 if run.failed else 0)
+
+
+def _mujoco_steps(cfg, t_max: float, rate: float) -> None:
+    """Refuse up front a MuJoCo run of more physics steps than MUJOCO_STEPS_LIMIT, naming why."""
+    from hybridforce.cli.budget import MUJOCO_STEPS_LIMIT
+    from hybridforce.simulation.mujoco_loop import calibrate
+
+    env = cfg.environment
+    cal = calibrate(cfg.robot.mass, env.k_c, env.b_c, rate)
+    steps = samples(t_max, rate) * cal.steps_per_sample
+    if steps > MUJOCO_STEPS_LIMIT:
+        raise fail(
+            f"hforce: error: --t-max {num(t_max)}: expected at most {MUJOCO_STEPS_LIMIT:.3g} MuJoCo "
+            f"steps with --method mujoco, found {steps:.3g} ({cal.steps_per_sample} per sample at "
+            f"{num(rate)} Hz, set by the {cal.limit}): lower --t-max or --rate"
+        )
