@@ -223,6 +223,18 @@ def _engine(cfg, engine: str | None, law: str):
     from hybridforce.studies.run import file_design
 
     d = file_design(cfg).design
+    from hybridforce.cli.budget import MUJOCO_STEPS_LIMIT
+    from hybridforce.simulation.mujoco_loop import calibrate
+
+    rate = d.robot.rate or 1000.0
+    cal = calibrate(d.robot.mass, d.k_c, d.b_c, rate)
+    steps = 7 * 5.0 * rate * cal.steps_per_sample  # seven cases of at most 5 s
+    if steps > 7 * MUJOCO_STEPS_LIMIT:
+        raise fail(
+            f"hforce: error: --engine mujoco: expected at most {7 * MUJOCO_STEPS_LIMIT:.3g} MuJoCo "
+            f"steps, found up to {steps:.3g} ({cal.steps_per_sample} per sample at {rate:g} Hz, "
+            f"set by the {cal.limit}): lower controller.rate"
+        )
     with closing(progress("MuJoCo", 7)) as advance:
         try:
             return compare_engines(d, exported_python, law=law, progress=advance)
