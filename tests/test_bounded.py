@@ -205,3 +205,26 @@ def test_the_memory_estimate_of_simulate_csv_is_within_30_percent_of_the_peak(
     value, unit = text.split()
     estimate = float(value) * {"MiB": 1 << 20, "GiB": 1 << 30, "KiB": 1 << 10}[unit]
     assert abs(estimate - measured) <= 0.3 * measured, (estimate, measured)
+
+
+@pytest.mark.parametrize(
+    "changes,args",
+    [
+        (
+            {
+                "controller__rate": 1e6,
+                "sensor__filter": "moving-average",
+                "sensor__samples": 1000,
+                "sensor__cutoff": None,
+            },
+            [],
+        ),
+        ({"controller__rate": 1e6}, ["--sigma", "0.5"]),
+    ],
+    ids=["a long moving average at 1 MHz", "noise at 1 MHz"],
+)
+def test_simulate_off_the_fast_path_is_refused_by_its_work(tmp_path, changes, args):
+    """10 s at 1 MHz on the scalar path (75 units a sample) is past the work limit: refused."""
+    r = _hforce("simulate", _file(tmp_path, _foam(**changes)), *args)
+    _refused(r, "controller.rate", "simulate within")
+    assert "--t-max" in r.stderr

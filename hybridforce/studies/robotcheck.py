@@ -214,7 +214,7 @@ def _run(d: Design, robot: Robot, law: str, case, quick: bool = False) -> RobotC
     return RobotCase(kind, at, x0, t_max, bounced, bounces, jumps, steady, final, peak, impact)
 
 
-def robot_work(d: Design, robot: Robot, cases) -> float:
+def robot_work(d: Design, robot: Robot, cases, noisy: bool = False) -> float:
     """The work of running ``cases`` on ``robot``, in units of one fast-path sample.
 
     A sampled run costs its samples (rate x length), each of them its RK4
@@ -230,6 +230,8 @@ def robot_work(d: Design, robot: Robot, cases) -> float:
         The robot the cases run on.
     cases : list
         :func:`robot_cases`' runs.
+    noisy : bool
+        The runs draw measurement noise (the fast path does not take them).
 
     Returns
     -------
@@ -247,14 +249,16 @@ def robot_work(d: Design, robot: Robot, cases) -> float:
     nf = 0 if f.ideal else {"lowpass": 1, "moving-average": f.samples - 1}.get(f.kind, 0)
     line = robot.delay_at(rate) * rate
     state = 2 + nf + math.floor(line + 1e-9) + (line % 1.0 > 1e-9)
-    fast = plant is None and nf <= 32 and state <= MAX_BLOCK_STATE
+    fast = plant is None and nf <= 32 and state <= MAX_BLOCK_STATE and not noisy
     per = 1.0 if fast else _SCALAR_UNITS
     if plant is not None:
         per += _RK4_UNITS * plant.substeps(1.0 / rate)
     return length * rate * per
 
 
-def check_work(d: Design, robot: Robot, cases, what: str, tries: int = 1) -> None:
+def check_work(
+    d: Design, robot: Robot, cases, what: str, tries: int = 1, noisy: bool = False
+) -> None:
     """Refuse, before any run, robot runs whose :func:`robot_work` exceeds :data:`WORK_LIMIT`.
 
     Parameters
@@ -269,13 +273,15 @@ def check_work(d: Design, robot: Robot, cases, what: str, tries: int = 1) -> Non
         What runs them, for the message ("the robot checks", "rate_min").
     tries : int
         How many times they run (a box's surfaces, rate_min's rates).
+    noisy : bool
+        The runs draw measurement noise (:func:`robot_work`).
 
     Raises
     ------
     ConfigError
         One problem naming the keys whose product is the work.
     """
-    work = tries * robot_work(d, robot, cases)
+    work = tries * robot_work(d, robot, cases, noisy)
     if work <= WORK_LIMIT:
         return
     longest = max(case[3] for case in cases)
@@ -299,6 +305,7 @@ def check_work(d: Design, robot: Robot, cases, what: str, tries: int = 1) -> Non
         )
         + ("lower controller.rate" if d.robot.rate is not None else "rate_min starts from 1000 Hz")
         + ("; hforce design --no-rate-min skips it" if what == "rate_min" else "")
+        + ("; or a shorter --t-max, a lower --rate" if what == "simulate" else "")
     )
     raise ConfigError(
         Problem(

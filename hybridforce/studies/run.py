@@ -23,6 +23,7 @@ from hybridforce.simulation.mujoco_loop import CONTACTS, run_mujoco
 from hybridforce.simulation.options import RunOptions
 from hybridforce.simulation.results import SimulationResult
 from hybridforce.simulation.robot_loop import robot_result, simulate_robot
+from hybridforce.studies.robotcheck import check_work
 from hybridforce.synthesis.certify import start_outside
 from hybridforce.synthesis.design import Design, design
 from hybridforce.synthesis.robust import (
@@ -425,6 +426,8 @@ def simulate_file(
     r = clean
     if sampled:
         rate_used = rate if rate is not None else (robot.rate or 1000.0)
+        check_work(d, robot.at_rate(rate_used), [("run", 0.0, start, t_max)], "simulate",
+                   noisy=bool(sigma or sigma_x))  # fmt: skip
         r = simulate_robot(
             p, robot.at_rate(rate_used), start, q0, law=law, t_max=t_max, j_max=j_max,
             f_c_max=d.f_c_max, sigma=sigma or 0.0, sigma_x=sigma_x, seed=seed, record=dense,
