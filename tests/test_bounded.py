@@ -195,7 +195,8 @@ def test_the_memory_estimate_of_simulate_csv_is_within_30_percent_of_the_peak(
     tmp_path: Path,
 ) -> None:
     path = _file(tmp_path, _foam(controller__rate=10000.0))
-    base = _peak_kib("simulate", path, "--t-max", "1", "--json")
+    # the same run without a dense output keeps no samples: the difference is the samples' memory
+    base = _peak_kib("simulate", path, "--t-max", "100", "--json")
     peak = _peak_kib("simulate", path, "--t-max", "100", "--csv", str(tmp_path / "o.csv"))
     measured = (peak - base) * 1024
     # the estimate, as --max-memory reports it: refused just below it, accepted above
