@@ -14,22 +14,74 @@ from pathlib import Path
 from hybridforce.cli.console import fail, input_errors, stderr
 
 __all__ = [
+    "STDIN",
+    "STDOUT",
     "check_outputs",
+    "check_stdin",
     "have_matplotlib",
     "load_design",
     "read_config",
+    "read_input",
     "same_file",
     "write",
     "write_plot",
 ]
 
 
-def read_config(path: Path | None):
-    """The command's configuration (:func:`hybridforce.config.load.load_config`); bad input: exit 2."""
+#: What ``-`` means as an input (cli/options.py ``in_path``) and as an output (``out_path``).
+STDIN, STDOUT = Path("/dev/stdin"), Path("/dev/stdout")
+
+
+def read_config(path: Path | None, raw: bytes | None = None):
+    """The command's configuration (:func:`hybridforce.config.load.load_config`); bad input: exit 2.
+
+    Parameters
+    ----------
+    path : Path or None
+        The file (None: the worked example).
+    raw : bytes, optional
+        Its bytes, already read by :func:`read_input`.
+    """
     from hybridforce.config.load import load_config
 
     with input_errors():
-        return load_config(path)
+        return load_config(path, raw)
+
+
+def read_input(path: Path | None) -> bytes | None:
+    """An input file's bytes, read once (stdin can be read only once); bad input: exit 2.
+
+    Parameters
+    ----------
+    path : Path or None
+        The file (None: no file, None returned).
+
+    Returns
+    -------
+    bytes or None
+    """
+    from hybridforce.config.load import read_bytes
+
+    if path is None:
+        return None
+    with input_errors():
+        return read_bytes(os.fsdecode(path))
+
+
+def check_stdin(inputs) -> None:
+    """At most one input may be stdin (``-``): a second would read nothing; exit 2 otherwise.
+
+    Parameters
+    ----------
+    inputs : iterable of (str, Path or None)
+        The command's input options and their paths.
+    """
+    given = [what for what, path in inputs if path is not None and path == STDIN]
+    if len(given) > 1:
+        raise fail(
+            f"hforce: error: {given[1]} -: expected at most one input read from stdin, "
+            f"found {given[0]} - too (stdin can be read only once)"
+        )
 
 
 def load_design(config: Path | None):
@@ -50,7 +102,7 @@ def write(path: Path, text: str, what: str) -> None:
         write_text_atomic(path, text)
     except OSError as e:
         raise fail(f"hforce: error: {path}: cannot write the {what}: {e.strerror or e}") from None
-    stderr().print(f"wrote {what} to {path}")
+    stderr().print(f"wrote {what} to {'stdout' if path == STDOUT else path}")
 
 
 def write_plot(path: Path, draw) -> None:
@@ -62,14 +114,16 @@ def write_plot(path: Path, draw) -> None:
     stderr().print(f"wrote plot to {path}")
 
 
-def check_outputs(*outputs: tuple[str, Path | None], inputs=()) -> None:
+def check_outputs(*outputs: tuple[str, Path | None], inputs=(), stdout_ok: bool = False) -> None:
     """Check every output file of a command before any work starts.
 
     Each (option, path): --plot must end in .png (and matplotlib be
     installed), the path must not be a directory and its directory must exist
     and be writable; no two options may name the same file, none may name an
     input file (by path or by inode: nothing is ever lost), and none may be
-    stdout when stdout is a file or a pipe (the report goes there).
+    stdout when stdout is a file or a pipe (the report goes there), unless
+    the command prints nothing else there (``stdout_ok``): then ``-`` is
+    stdout, refused only when stdout is a terminal.
 
     Parameters
     ----------
@@ -77,6 +131,9 @@ def check_outputs(*outputs: tuple[str, Path | None], inputs=()) -> None:
         Each output option and its path (None: not given).
     inputs : iterable of (str, Path or None)
         The files the command reads, as (what, path).
+    stdout_ok : bool
+        The command writes nothing else on stdout (``hforce report``), so an
+        output may be stdout when that is a file or a pipe.
     """
     seen: dict[tuple, str] = {}
     read = {}
@@ -88,6 +145,11 @@ def check_outputs(*outputs: tuple[str, Path | None], inputs=()) -> None:
         if path is None:
             continue
         where = f"hforce: error: {option} {path}"
+        if stdout_ok and path == STDOUT and _is_terminal():
+            raise fail(
+                f"hforce: error: {option} -: expected stdout redirected to a file or a pipe "
+                "(the output is not text for a terminal), found a terminal"
+            )
         if option == "--plot":
             if path.suffix.lower() != ".png":
                 found = repr(path.suffix) if path.suffix else "no suffix"
@@ -105,7 +167,7 @@ def check_outputs(*outputs: tuple[str, Path | None], inputs=()) -> None:
         if key in seen:
             raise fail(f"{where}: expected a file no other option writes, found {seen[key]} too")
         seen[key] = f"{option} {path}"
-        if stdout is not None and key == stdout:
+        if stdout is not None and key == stdout and not stdout_ok:
             raise fail(
                 f"{where}: expected a file other than stdout, where the report goes, found stdout"
             )
@@ -167,6 +229,14 @@ def _file_key(path: Path) -> tuple:
     except OSError:
         return ("path", os.path.realpath(path))
     return ("inode", st.st_dev, st.st_ino)
+
+
+def _is_terminal() -> bool:
+    """Whether stdout is a terminal."""
+    try:
+        return os.isatty(1)
+    except OSError:
+        return False
 
 
 def _stdout_key() -> tuple | None:

@@ -9,14 +9,23 @@ import typer
 
 from hybridforce.cli import options as opt
 from hybridforce.cli.console import fail, input_errors, progress
-from hybridforce.cli.files import check_outputs, have_matplotlib, read_config, write
+from hybridforce.cli.files import (
+    check_outputs,
+    check_stdin,
+    have_matplotlib,
+    read_config,
+    read_input,
+    write,
+)
 
 __all__ = ["report_cmd"]
 
 
 def report_cmd(
     config: opt.Config = None,
-    output: Path = opt.output("The HTML file to write.", required=True),
+    output: Path = opt.output(
+        "The HTML file to write; - is stdout (a file or a pipe, not a terminal).", required=True
+    ),
     sweep_file: Path | None = opt.input_file(
         "--sweep", "Add the Table I comparison for this sweep file.", metavar="SWEEP"
     ),
@@ -30,8 +39,9 @@ def report_cmd(
     """Write one self-contained HTML report: design, checks, the Fig. 7 run, verification.
 
     Inline CSS, figures embedded as PNG data, nothing fetched: readable offline
-    and printable. The header states the tool version, the input file's
-    SHA-256 and the exact command. Exit code 0 when the design and its
+    and printable; -o - writes it to stdout (a file or a pipe), the figures
+    inside it. The header states the tool version, the input file's
+    SHA-256 and the exact command. CONFIG or --sweep (one of them) may be -, stdin. Exit code 0 when the design and its
     verification pass, 1 otherwise, 2 for bad input.
 
     \b
@@ -39,6 +49,7 @@ def report_cmd(
       hforce report -o report.html
       hforce report configs/robot_foam.yaml -o foam.html --basin --noise
       hforce report -o table1.html --sweep configs/table1.yaml
+      generate-env | hforce report - -o - | gzip > report.html.gz
     """
     from hybridforce import __version__
     from hybridforce.output import figures, html
@@ -48,13 +59,18 @@ def report_cmd(
         raise fail(
             "hforce: error: report needs matplotlib for its figures: pip install 'hybridforce[plot]'"
         )
-    check_outputs(("-o", output), inputs=[("CONFIG", config), ("--sweep", sweep_file)])
-    read_config(config)
+    inputs = [("CONFIG", config), ("--sweep", sweep_file)]
+    check_stdin(inputs)
+    check_outputs(("-o", output), inputs=inputs, stdout_ok=True)
+    # each input is read once: stdin cannot be read again, and the digest is of what was read
+    config_bytes = read_input(config)
+    read_config(config, config_bytes)
+    sweep_bytes = read_input(sweep_file)
     if sweep_file is not None:
         from hybridforce.config.sweep_file import load_sweep_config
 
         with input_errors():
-            load_sweep_config(sweep_file)
+            load_sweep_config(sweep_file, sweep_bytes)
     stages = (
         ["simulate", "verify"]
         + ["basin"] * basin
@@ -71,7 +87,8 @@ def report_cmd(
     try:
         doc = dossier.build(
             config, basin_grid=60 if basin else 0, noise_runs=100 if noise else 0,
-            sweep_file=sweep_file, progress=step,
+            sweep_file=sweep_file, progress=step, config_bytes=config_bytes,
+            sweep_bytes=sweep_bytes,
         )  # fmt: skip
         doc = figures.with_figures(doc)
     finally:

@@ -33,6 +33,7 @@ __all__ = [
     "dump_config_yaml",
     "key_lines",
     "load_config",
+    "read_bytes",
     "read_yaml",
 ]
 
@@ -47,7 +48,7 @@ _HEADER = (
 # --------------------------------------------------------------------------
 
 
-def load_config(path: str | os.PathLike[str] | None) -> Config:
+def load_config(path: str | os.PathLike[str] | None, raw: bytes | None = None) -> Config:
     """Read and check a YAML input file.
 
     Every problem in the file is collected before anything is raised, so one
@@ -58,6 +59,10 @@ def load_config(path: str | os.PathLike[str] | None) -> Config:
     path : str, os.PathLike or None
         The YAML file. ``None`` gives :func:`default_config`, the paper's worked
         example (Section VII).
+    raw : bytes, optional
+        The file's bytes, already read (:func:`read_bytes`): parsed instead of
+        reading ``path`` again, which names them in messages. A command that
+        reads stdin, or hashes what it read, reads each input once this way.
 
     Returns
     -------
@@ -84,7 +89,7 @@ def load_config(path: str | os.PathLike[str] | None) -> Config:
     if path is None:
         return default_config()
     source = os.fsdecode(path)
-    node, data = read_yaml(source)
+    node, data = read_yaml(source, raw)
     if node is None:
         raise ConfigError(
             Problem(source, "", "a mapping with 'environment' and 'setpoint'", "an empty file")
@@ -216,13 +221,15 @@ MAX_YAML_NODES = 10_000
 _NODES_TEXT = f"at most {MAX_YAML_NODES} YAML values (an alias counts at every use)"
 
 
-def read_yaml(source: str) -> tuple[yaml.Node | None, Any]:
+def read_yaml(source: str, raw: bytes | None = None) -> tuple[yaml.Node | None, Any]:
     """Read a YAML file within the caps, and parse it with the bounded safe loader.
 
     Parameters
     ----------
     source : str
         The file's name.
+    raw : bytes, optional
+        Its bytes, already read by :func:`read_bytes` (then the file is not read again).
 
     Returns
     -------
@@ -237,14 +244,31 @@ def read_yaml(source: str) -> tuple[yaml.Node | None, Any]:
         If the file is missing, unreadable, too large, not UTF-8, not valid
         YAML, or holds too many nodes or a recursive alias.
     """
-    return _parse_yaml(_read_text(source), source)
+    if raw is None:
+        raw = read_bytes(source)
+    return _parse_yaml(_decode(raw, source), source)
 
 
-def _read_text(source: str) -> str:
-    """The file's text, or a ConfigError saying why it cannot be had.
+def read_bytes(source: str) -> bytes:
+    """An input file's bytes, read once, within the size cap, or a ConfigError saying why not.
 
     At most :data:`MAX_YAML_BYTES` + 1 bytes are read, so a device such as
     ``/dev/zero`` is refused at once; a FIFO without a writer reads as empty.
+
+    Parameters
+    ----------
+    source : str
+        The file's name (``/dev/stdin`` for stdin).
+
+    Returns
+    -------
+    bytes
+        At most :data:`MAX_YAML_BYTES` bytes.
+
+    Raises
+    ------
+    ConfigError
+        If the file is missing, a directory, unreadable or too large.
     """
     if source == "":
         raise ConfigError(Problem("''", "", "a YAML file name", "an empty string"))
@@ -270,6 +294,11 @@ def _read_text(source: str) -> str:
                 f"a larger file (more than {MAX_YAML_BYTES} bytes)",
             )
         )
+    return raw
+
+
+def _decode(raw: bytes, source: str) -> str:
+    """The file's text, or a ConfigError naming the first byte that is not UTF-8."""
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:

@@ -102,13 +102,16 @@ class SweepFile:
         return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
 
 
-def load_sweep_config(path: str | os.PathLike[str]) -> SweepFile:
+def load_sweep_config(path: str | os.PathLike[str], raw: bytes | None = None) -> SweepFile:
     """Read a sweep file: ``sweep: {k_c: [..] or "A..B", points, b_c, f_c_d, ...}``.
 
     Parameters
     ----------
     path : str or os.PathLike
         The YAML file.
+    raw : bytes, optional
+        Its bytes, already read (:func:`hybridforce.config.load.read_bytes`):
+        parsed instead of reading ``path`` again.
 
     Returns
     -------
@@ -122,7 +125,7 @@ def load_sweep_config(path: str | os.PathLike[str]) -> SweepFile:
         With every problem found.
     """
     source = os.fsdecode(path)
-    node, data = read_yaml(source)
+    node, data = read_yaml(source, raw)
     if node is None:
         raise ConfigError(Problem(source, "", "a mapping with a 'sweep' section", "an empty file"))
     problems: list[Problem] = []

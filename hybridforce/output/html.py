@@ -38,10 +38,23 @@ _SCRIPT = (
 )
 
 
+def _text(x: Any) -> str:
+    """``str(x)`` that can be written as UTF-8: a file name's undecodable bytes become U+FFFD.
+
+    A name that is not UTF-8 (``b'caf\\xe9.yaml'``) reaches Python as lone
+    surrogates (PEP 383), which no UTF-8 page may hold.
+    """
+    text = str(x)
+    try:
+        return text.encode("utf-8", "surrogateescape").decode("utf-8", "replace")
+    except UnicodeEncodeError:  # a surrogate that no byte made
+        return text.encode("utf-8", "replace").decode("utf-8")
+
+
 def _esc(x: Any) -> str:
     import html
 
-    return html.escape(str(x), quote=True)
+    return html.escape(_text(x), quote=True)
 
 
 def _html_table(headers: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
@@ -240,4 +253,4 @@ def html_report(dossier, command: str, version: str) -> str:
         parts.append("<h2>Table I, regenerated beside the printed numbers</h2>")
         parts.append(_html_table(SWEEP_COLUMNS, [sweep_cells(r) for r in dossier.sweep]))
     parts.append(f"<script>{_SCRIPT}</script></body></html>")
-    return "\n".join(parts)
+    return _text("\n".join(parts))  # whatever was missed, the page stays UTF-8

@@ -10,10 +10,11 @@ verification. It computes and never draws: the figures are
 from __future__ import annotations
 
 import hashlib
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hybridforce.config.load import load_config
+from hybridforce.config.load import load_config, read_bytes
 from hybridforce.config.model import Config
 from hybridforce.config.sweep_file import load_sweep_config
 from hybridforce.studies import sweep as sw
@@ -74,10 +75,10 @@ class Dossier:
         return self.design.ok and self.verify.ok
 
 
-def _digest(path: Path | None) -> str:
-    if path is None:
+def _digest(raw: bytes | None) -> str:
+    if raw is None:
         return "built-in defaults"
-    return "sha256:" + hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    return "sha256:" + hashlib.sha256(raw).hexdigest()
 
 
 def build(
@@ -88,6 +89,8 @@ def build(
     noise_runs: int = 0,
     sweep_file: Path | None = None,
     progress=None,
+    config_bytes: bytes | None = None,
+    sweep_bytes: bytes | None = None,
 ) -> Dossier:
     """Compute every section of a design report.
 
@@ -106,6 +109,12 @@ def build(
         A sweep file for the Table I section.
     progress : callable, optional
         ``progress(stage)`` before each stage.
+    config_bytes : bytes, optional
+        The input file's bytes, already read (stdin can be read only once):
+        the configuration and its SHA-256 come from them. Without them the
+        file is read here, once, for both.
+    sweep_bytes : bytes, optional
+        The sweep file's bytes, already read.
 
     Returns
     -------
@@ -113,7 +122,10 @@ def build(
     """
 
     step = progress or (lambda stage: None)
-    cfg: Config = load_config(config)
+    raw = config_bytes
+    if raw is None and config is not None:
+        raw = read_bytes(os.fsdecode(config))
+    cfg: Config = load_config(config, raw)
     d = design(cfg)
     step("simulate")
     fig7 = simulate_file(cfg, x0, 0, t_max=10.0)  # what 'hforce simulate FILE' runs
@@ -141,7 +153,7 @@ def build(
     sweep_rows: list = []
     if sweep_file is not None:
         step("sweep")
-        spec = load_sweep_config(sweep_file)
+        spec = load_sweep_config(sweep_file, sweep_bytes)
         opts = sw.SweepOptions(**spec.options())
         if spec.k_c is None:
             k_cs = [r.k_c for r in sw.paper.TABLE_I]
@@ -151,7 +163,7 @@ def build(
             k_cs = sw.parse_kc(spec.k_c, spec.points)
         sweep_rows = sw.sweep(k_cs, opts)
     return Dossier(
-        source=cfg.source, digest=_digest(config), design=d, run=run, verify=rep,
+        source=cfg.source, digest=_digest(raw), design=d, run=run, verify=rep,
         basin=basin_results, noise=noise_results, sweep=sweep_rows,
         run_method=fig7.method, run_notes=fig7.notes,
         noise_traces=traces, noise_sigmas=tuple(s for s in sigmas if s > 0),
