@@ -68,4 +68,18 @@ class SimulationError(RuntimeError):
 
 
 class ClusterError(RuntimeError):
-    """The workers a study runs on cannot be used: Dask missing, its scheduler unreachable or gone (exit code 2)."""
+    """The workers a study runs on cannot be used: Dask missing, its scheduler unreachable or gone (exit code 2).
+
+    Parameters
+    ----------
+    message : str
+        What was expected and what was found, in one line.
+    about : str
+        What the message is about, as the error line names it: ``--scheduler``
+        (the default), or ``Dask configuration (DASK_...)`` for Dask's own
+        settings from the environment.
+    """
+
+    def __init__(self, message: str, about: str = "--scheduler"):
+        super().__init__(message)
+        self.about = about

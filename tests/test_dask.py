@@ -315,16 +315,15 @@ def test_a_bad_scheduler_address_is_exit_2(address, why):
 
 @needs_dask
 def test_an_unreachable_scheduler_is_exit_2():
-    address = f"tcp://127.0.0.1:{_free_port()}"  # nothing listens there
-    env = {**ENV, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "2s"}
-    r = _hforce(*STUDIES["sweep"], "--scheduler", address, env=env, timeout=120)
+    """Nothing listens there: refused at once (tests/test_dask_faults.py has the other cases)."""
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    r = _hforce(*STUDIES["sweep"], "--scheduler", address, timeout=120)
     assert r.returncode == 2
     assert r.stdout == ""
-    assert (
-        r.stderr.strip()
-        .splitlines()[-1]
-        .startswith(f"hforce: error: --scheduler: cannot reach the Dask scheduler at {address}")
-    ), r.stderr
+    assert r.stderr == (
+        f"hforce: error: --scheduler: expected a Dask scheduler at {address}, found nothing "
+        "listening there (connection refused)\n"
+    )
 
 
 @pytest.mark.parametrize("study", ["sweep", "noise", "basin", "verify"])

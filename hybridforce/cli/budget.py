@@ -21,18 +21,22 @@ __all__ = [
     "RATE_LIMIT",
     "SAMPLED_PER_SAMPLE",
     "SAMPLES_LIMIT",
+    "SCHEDULER_TIMEOUT_ENV",
     "SWEEP_PER_ROW",
     "SWEEP_PLOT_PER_ROW",
     "SWEEP_SAMPLES_LIMIT",
     "T_MAX_IVP_LIMIT",
     "T_MAX_LIMIT",
     "VERIFY_PER_RUN",
+    "WAIT_LIMIT",
+    "WORKER_TIMEOUT_ENV",
     "X_LIMIT",
     "Budget",
     "bytes_text",
     "check_jobs",
     "executor",
     "samples",
+    "seconds_from_env",
     "workers",
 ]
 
@@ -125,9 +129,45 @@ def workers(jobs: int, tasks: int, scheduler: str | None = None) -> int:
     return max(1, min(jobs, tasks))
 
 
+#: The environment variables of the waits of --scheduler (seconds), and their defaults.
+SCHEDULER_TIMEOUT_ENV = "HFORCE_SCHEDULER_TIMEOUT"
+WORKER_TIMEOUT_ENV = "HFORCE_WORKER_TIMEOUT"
+WAIT_LIMIT = 86_400.0  # s: a day, the longest wait either may ask for
+
+
+def seconds_from_env(name: str) -> float | None:
+    """The seconds an environment variable sets (None when unset or empty); bad: exit 2."""
+    import math
+    import os
+
+    text = os.environ.get(name, "").strip()
+    if not text:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and 0 < value <= WAIT_LIMIT):
+        raise fail(
+            f"hforce: error: {name}: expected a number of seconds in (0, {num(WAIT_LIMIT)}], "
+            f"found {text!r}"
+        )
+    return value
+
+
 def executor(jobs: int, scheduler: str | None):
-    """The executor of --jobs and --scheduler (a context manager); ClusterError when Dask fails."""
+    """The executor of --jobs and --scheduler (a context manager); ClusterError when Dask fails.
+
+    With a scheduler, HFORCE_SCHEDULER_TIMEOUT and HFORCE_WORKER_TIMEOUT set
+    its waits (docs/cluster.md).
+    """
     from hybridforce.studies.executors import make_executor
 
     check_jobs(jobs, scheduler)
-    return make_executor(jobs, (scheduler or "").strip() or None)
+    scheduler = (scheduler or "").strip() or None
+    if scheduler is None:
+        return make_executor(jobs)
+    return make_executor(
+        jobs, scheduler, timeout=seconds_from_env(SCHEDULER_TIMEOUT_ENV),
+        worker_timeout=seconds_from_env(WORKER_TIMEOUT_ENV),
+    )  # fmt: skip

@@ -9,10 +9,14 @@ never depends on the executor or on the number of workers:
 * :class:`Serial` (``--jobs 1``): one chunk after the other, here.
 * :class:`Pool` (``--jobs N``): a :class:`concurrent.futures.ProcessPoolExecutor`.
 * :class:`Dask` (``--scheduler ADDRESS`` or ``HFORCE_SCHEDULER``; ``local``
-  starts a ``distributed.LocalCluster``): the chunks are Dask tasks. Dask
-  reruns the tasks of a worker that dies; a scheduler that goes away (or
-  cannot be reached) is a :class:`~hybridforce.errors.ClusterError`, never a
-  partial result.
+  starts a ``distributed.LocalCluster``): the chunks are Dask tasks. The
+  address is probed first (:func:`~hybridforce.studies.dask_checks.probe_scheduler`,
+  :data:`SCHEDULER_TIMEOUT`), and Dask's settings from the environment
+  checked (:func:`~hybridforce.studies.dask_checks.check_dask_config`). Dask
+  reruns the tasks of a worker that dies; a scheduler without workers for
+  :data:`WORKER_TIMEOUT` (none at the start, or the last one lost), or one
+  that goes away (or cannot be reached) is a
+  :class:`~hybridforce.errors.ClusterError`, never a partial result.
 
 Dask is an optional extra (``pip install 'hybridforce[dask]'``) and is
 imported only when a :class:`Dask` executor is made.
@@ -22,6 +26,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 from collections.abc import Callable, Sequence
 from contextlib import nullcontext
 from typing import Any
@@ -31,7 +36,9 @@ from hybridforce.errors import ClusterError
 __all__ = [
     "INSTALL_HINT",
     "MAX_TASKS",
+    "SCHEDULER_TIMEOUT",
     "TASK_SECONDS",
+    "WORKER_TIMEOUT",
     "Dask",
     "Executor",
     "Pool",
@@ -48,6 +55,10 @@ TASK_SECONDS = 0.2
 MAX_TASKS = 20_000
 #: How to get the optional Dask extra.
 INSTALL_HINT = "pip install 'hybridforce[dask]'"
+#: Seconds to wait for a scheduler's answer, at each step of the probe and after losing it.
+SCHEDULER_TIMEOUT = 5.0
+#: Seconds a scheduler may have no worker (at the start, or after losing the last one).
+WORKER_TIMEOUT = 30.0
 
 Progress = Callable[[int, int], None]
 
@@ -235,12 +246,28 @@ def code_identity() -> str:
 
 
 def _import_distributed():
-    """``distributed``, or a ClusterError saying how to install it."""
+    """``distributed``, or a ClusterError saying how to install it (or what in its settings is wrong)."""
     try:
         import distributed
     except ImportError:
         raise ClusterError(f"Dask is not installed (install it with: {INSTALL_HINT})") from None
+    except Exception as e:  # Dask reads its settings (DASK_... variables) as it is imported
+        raise ClusterError(
+            f"expected settings Dask can read, found {_reason(e)}", about=_config_about()
+        ) from None
     return distributed
+
+
+def _reason(e: BaseException) -> str:
+    """An exception in one line: its type and the first line of its message."""
+    text = str(e).strip()
+    return f"{type(e).__name__}: {text.splitlines()[0]}" if text else type(e).__name__
+
+
+def _config_about() -> str:
+    """``Dask configuration (DASK_A, DASK_B)``: the Dask variables set, which a bad setting is among."""
+    names = sorted(n for n in os.environ if n.startswith("DASK_"))
+    return f"Dask configuration ({', '.join(names)})" if names else "Dask configuration"
 
 
 class Dask(Executor):
@@ -253,13 +280,18 @@ class Dask(Executor):
     workers : int
         Worker processes of a LocalCluster (one thread each); ignored with an address.
     timeout : float, optional
-        Seconds to wait for the scheduler, at the start and after losing it
-        (default: Dask's ``distributed.comm.timeouts.connect``, 30 s).
+        Seconds to wait for the scheduler's answer, at each step of the probe
+        and after losing it (default :data:`SCHEDULER_TIMEOUT`).
+    worker_timeout : float, optional
+        Seconds the scheduler may have no worker, at the start or after losing
+        the last one, before a ClusterError (default :data:`WORKER_TIMEOUT`).
 
     Raises
     ------
     ClusterError
-        Dask is not installed, or the scheduler cannot be reached.
+        Dask is not installed, its settings in the environment are bad, the
+        address is not a scheduler's (nothing there, not Dask, a worker), or
+        the scheduler has no worker within ``worker_timeout``.
 
     Notes
     -----
@@ -267,7 +299,16 @@ class Dask(Executor):
     is a ClusterError of one line, not the client's tracebacks.
     """
 
-    def __init__(self, address: str, workers: int | None = None, timeout: float | None = None):
+    def __init__(
+        self,
+        address: str,
+        workers: int | None = None,
+        timeout: float | None = None,
+        worker_timeout: float | None = None,
+    ):
+        from hybridforce.studies.dask_checks import check_dask_config, probe_scheduler
+
+        check_dask_config()  # before distributed is imported: it reads some of them
         distributed = _import_distributed()
         import logging
 
@@ -277,7 +318,9 @@ class Dask(Executor):
                 logging.getLogger(name).setLevel(logging.CRITICAL)
         self.address = address
         self._cluster = None
-        kw = {} if timeout is None else {"timeout": timeout}
+        self.timeout = SCHEDULER_TIMEOUT if timeout is None else float(timeout)
+        self.worker_timeout = WORKER_TIMEOUT if worker_timeout is None else float(worker_timeout)
+        kw = {"timeout": self.timeout}
         if address != "local":
             try:
                 _host, port = distributed.comm.get_address_host_port(address)
@@ -288,6 +331,14 @@ class Dask(Executor):
                     f"expected 'local' or a scheduler address such as tcp://host:8786, "
                     f"found {address!r} ({e})"
                 ) from None
+            try:
+                kw["security"] = distributed.Security()  # TLS settings, from Dask's configuration
+            except Exception as e:
+                raise ClusterError(
+                    f"expected TLS settings Dask can use, found {_reason(e)}",
+                    about=_config_about(),
+                ) from None
+            probe_scheduler(address, self.timeout, kw["security"])
         try:
             if address == "local":
                 n = int(workers or os.cpu_count() or 1)
@@ -300,14 +351,43 @@ class Dask(Executor):
             else:
                 self.client = distributed.Client(address, set_as_default=False, **kw)
                 self.where = f"the Dask scheduler at {address}"
+        except (KeyError, TypeError) as e:  # a setting of Dask's that Dask cannot use
+            self.close()
+            raise ClusterError(
+                f"expected settings Dask can use, found {_reason(e)}", about=_config_about()
+            ) from None
         except (OSError, TimeoutError, RuntimeError, ValueError) as e:
             self.close()
             if address == "local":
                 raise ClusterError(f"cannot start a local Dask cluster ({e})") from None
             raise ClusterError(f"cannot reach the Dask scheduler at {address} ({e})") from None
+        self._wait_for_a_worker()
         if address != "local":
             self._check_code()
-        self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
+        self.workers = max(1, len(self._nthreads()))
+
+    def _nthreads(self) -> dict:
+        """The scheduler's workers now (address: threads), asked of the scheduler."""
+        try:
+            return dict(self.client.nthreads())
+        except (OSError, TimeoutError) as e:
+            raise self._lost(e) from None
+
+    def _wait_for_a_worker(self) -> None:
+        """Return once the scheduler has a worker; a ClusterError after ``worker_timeout`` without."""
+        if self._nthreads():
+            return
+        try:
+            self.client.wait_for_workers(1, timeout=self.worker_timeout)
+        except (TimeoutError, OSError):
+            pass
+        if not self._nthreads():
+            self.close()
+            raise ClusterError(
+                f"expected the Dask scheduler at {self.address} to have a worker, found none "
+                f"within {self.worker_timeout:g} s (start one: dask worker {self.address}; "
+                "HFORCE_WORKER_TIMEOUT sets the wait)"
+            )
 
     def _check_code(self) -> None:
         """The scheduler and every worker run this very hybridforce, or a ClusterError."""
@@ -344,7 +424,7 @@ class Dask(Executor):
         index = {f.key: i for i, f in enumerate(futures)}
         out: list = [None] * len(chunks)
         try:
-            for f in distributed.as_completed(futures, loop=self.client.loop):
+            for f in self._as_completed(distributed.as_completed(futures, loop=self.client.loop)):
                 # a cancelled future is the lost scheduler: never a result (nor a partial one)
                 if f.cancelled():
                     raise CancelledError(f"task {f.key} was cancelled")
@@ -376,6 +456,35 @@ class Dask(Executor):
                 f.release()
         return out
 
+    def _as_completed(self, ready, poll: float = 0.1, check: float = 1.0):
+        """``ready``'s futures as they complete, while the scheduler has a worker to run them.
+
+        Dask reruns a lost worker's tasks on the others; with none left, they
+        would wait for ever. Once a second without a result, this asks the
+        scheduler for its workers: none for ``worker_timeout`` is a ClusterError.
+        """
+        alone_since = None
+        last_check = time.monotonic()
+        while not ready.is_empty():
+            if ready.has_ready():
+                yield next(ready)
+                continue
+            time.sleep(poll)
+            now = time.monotonic()
+            if now - last_check < check:
+                continue
+            last_check = now
+            if self._nthreads():
+                alone_since = None
+            elif alone_since is None:
+                alone_since = now
+            elif now - alone_since >= self.worker_timeout:
+                raise ClusterError(
+                    f"the Dask scheduler at {self.address} lost its last worker during the "
+                    f"study and none joined within {self.worker_timeout:g} s (HFORCE_WORKER_TIMEOUT "
+                    "sets the wait); no result was printed"
+                )
+
     def _lost(self, e: BaseException) -> ClusterError:
         reason = str(e).strip() or type(e).__name__
         return ClusterError(
@@ -399,7 +508,12 @@ class Dask(Executor):
                 pass
 
 
-def make_executor(jobs: int = 1, scheduler: str | None = None) -> Executor:
+def make_executor(
+    jobs: int = 1,
+    scheduler: str | None = None,
+    timeout: float | None = None,
+    worker_timeout: float | None = None,
+) -> Executor:
     """The executor of ``--jobs`` and ``--scheduler``.
 
     Parameters
@@ -409,13 +523,20 @@ def make_executor(jobs: int = 1, scheduler: str | None = None) -> Executor:
         the LocalCluster's workers (1 means one per core).
     scheduler : str, optional
         A Dask scheduler address or ``"local"``; None or ``""``: no Dask.
+    timeout : float, optional
+        With a scheduler: seconds to wait for its answer (:data:`SCHEDULER_TIMEOUT`).
+    worker_timeout : float, optional
+        With a scheduler: seconds it may have no worker (:data:`WORKER_TIMEOUT`).
 
     Returns
     -------
     Executor
     """
     if scheduler:
-        return Dask(scheduler, workers=jobs if jobs > 1 else None)
+        return Dask(
+            scheduler, workers=jobs if jobs > 1 else None, timeout=timeout,
+            worker_timeout=worker_timeout,
+        )  # fmt: skip
     return Pool(jobs) if jobs > 1 else Serial()
 
 
