@@ -299,8 +299,9 @@ def test_a_worker_with_other_code_is_exit_2_before_any_work(tmp_path):
 @pytest.mark.parametrize(
     "address, why",
     [("nonsense", "missing port number"), ("ftp://h:1", "unknown address scheme 'ftp'"),
-     ("tcp://127.0.0.1:99999", "port 99999 is not in 1..65535")],
-    ids=["no-port", "scheme", "port"],
+     ("tcp://127.0.0.1:99999", "port 99999 is not in 1..65535"), ("tcp://:8786", "no host name"),
+     ("tcp://h:1/x", "invalid literal for int()")],
+    ids=["no-port", "scheme", "port", "no-host", "path"],
 )  # fmt: skip
 def test_a_bad_scheduler_address_is_exit_2(address, why):
     r = _runner().invoke(app, ["sweep", "--kc", "5", "--json", "--scheduler", address])

@@ -117,12 +117,23 @@ def test_nothing_listening_is_one_line():
     )
 
 
-def test_a_host_that_does_not_resolve_is_one_line():
-    line = _one_line(_hforce(*SMALL, "--scheduler", "tcp://no-such-host.invalid:8786"))
-    assert line.startswith(
-        "hforce: error: --scheduler: expected a Dask scheduler at tcp://no-such-host.invalid:8786, "
-        "found "
+@pytest.mark.parametrize(
+    "host",
+    ["no-such-host.invalid", "a" * 300, "caf\udce9"],
+    ids=["unknown", "too-long", "not-utf8"],
+)
+def test_a_host_that_does_not_resolve_is_one_line(host):
+    """An unknown name, one too long for DNS, one with a byte that is not UTF-8 (IDNA refuses it)."""
+    address = f"tcp://{host}:8786"
+    r = subprocess.run(
+        [sys.executable, "-m", "hybridforce", *SMALL, "--json", "--scheduler", address],
+        capture_output=True, env=ENV, timeout=120, cwd=REPO,
+    )  # fmt: skip
+    text = subprocess.CompletedProcess(
+        r.args, r.returncode, r.stdout.decode(), r.stderr.decode("utf-8", "backslashreplace")
     )
+    line = _one_line(text)
+    assert line.startswith("hforce: error: --scheduler: expected a Dask scheduler at tcp://")
     assert "does not resolve" in line or "no answer for the name" in line
 
 
@@ -346,3 +357,44 @@ def test_the_waits_are_read_only_with_a_scheduler():
     """Without --scheduler the Dask variables are not read: a bad one changes nothing."""
     r = _hforce("sweep", "--kc", "5", env={"HFORCE_WORKER_TIMEOUT": "banana"})
     assert r.returncode in (0, 1), r.stderr
+
+
+def _leaves(node: dict, path: tuple = ()):
+    for key, value in node.items():
+        if isinstance(value, dict):
+            yield from _leaves(value, (*path, key))
+        else:
+            yield (*path, key), value
+
+
+def test_every_default_of_dask_given_back_as_a_variable_is_accepted():
+    """No false alarm: Dask's own defaults, each written as its DASK_ variable, all pass."""
+    import dask.config
+
+    from hybridforce.studies.dask_checks import check_dask_config
+
+    defaults = dask.config.merge(*dask.config.defaults)
+    env = {
+        "DASK_" + "__".join(k.upper().replace("-", "_") for k in path): repr(value)
+        if not isinstance(value, str) else value
+        for path, value in _leaves(defaults)
+    }  # fmt: skip
+    assert len(env) > 100
+    check_dask_config(env)
+
+
+@pytest.mark.parametrize(
+    "name, value",
+    [("DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT", "5 minutes"),
+     ("DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT", "10"),
+     ("DASK_DISTRIBUTED__WORKER__MEMORY__TARGET", "False"),
+     ("DASK_DISTRIBUTED__COMM__SHARD", "1 MiB"),
+     ("DASK_DISTRIBUTED__ADAPTIVE__MAXIMUM", "inf"),
+     ("DASK_DISTRIBUTED__SCHEDULER__IDLE_TIMEOUT", "None"),
+     ("DASK_SOMETHING__NOT__OF__DASKS", "banana"),
+     ("DASK_CONFIG", "/etc/dask")],
+)  # fmt: skip
+def test_good_dask_settings_are_accepted(name, value):
+    from hybridforce.studies.dask_checks import check_dask_config
+
+    check_dask_config({name: value})

@@ -66,7 +66,7 @@ class _Commands(typer.core.TyperGroup):
                 "keep the inputs inside their supported ranges (docs/configuration.md)"
             )
         except ClusterError as e:
-            _last_resort(f"hforce: error: {e.about}: {e}")
+            _last_resort(f"hforce: error: {e.about}: {' '.join(str(e).splitlines())}")
         except _broken_pool() as e:
             _last_resort(f"hforce: error: a worker process died ({e}); try fewer --jobs")
 

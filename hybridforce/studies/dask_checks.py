@@ -212,7 +212,7 @@ def _connect(host: str, port: int, timeout: float, where: str) -> socket.socket:
     def resolve():
         try:
             found["addresses"] = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
-        except OSError as e:
+        except Exception as e:  # OSError, or UnicodeError for a name IDNA cannot encode
             found["error"] = e
 
     t = threading.Thread(target=resolve, daemon=True)  # a name server may never answer
@@ -224,9 +224,8 @@ def _connect(host: str, port: int, timeout: float, where: str) -> socket.socket:
         )
     if "error" in found:
         e = found["error"]
-        raise ClusterError(
-            f"expected {where}, found a host name that does not resolve ({e.strerror or e})"
-        )
+        reason = getattr(e, "strerror", None) or str(e) or type(e).__name__
+        raise ClusterError(f"expected {where}, found a host name that does not resolve ({reason})")
     last: OSError | None = None
     for family, kind, proto, _name, addr in found["addresses"]:
         sock = socket.socket(family, kind, proto)
@@ -319,8 +318,8 @@ def _silent(sock: socket.socket, timeout: float, plain) -> str:
     if answer.startswith(b"HTTP/"):
         line = answer.split(b"\r\n", 1)[0].decode("latin-1")
         return (
-            f"an HTTP server ({line}), not a Dask scheduler (the dashboard? the scheduler "
-            "listens on 8786 by default)"
+            f"an HTTP server ({line}), not a Dask scheduler (the dashboard? a ws:// scheduler? "
+            "a tcp:// one listens on 8786 by default)"
         )
     if answer[:1] == b"\x15" and answer[1:2] == b"\x03":  # a TLS alert: it wanted a ClientHello
         return "a TLS server: give its address as tls://, with Dask's TLS settings"

@@ -323,9 +323,11 @@ class Dask(Executor):
         kw = {"timeout": self.timeout}
         if address != "local":
             try:
-                _host, port = distributed.comm.get_address_host_port(address)
+                host, port = distributed.comm.get_address_host_port(address)
                 if not 0 < port < 65536:
                     raise ValueError(f"port {port} is not in 1..65535")
+                if not host:
+                    raise ValueError("no host name")
             except ValueError as e:
                 raise ClusterError(
                     f"expected 'local' or a scheduler address such as tcp://host:8786, "
