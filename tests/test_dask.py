@@ -299,8 +299,9 @@ def test_a_worker_with_other_code_is_exit_2_before_any_work(tmp_path):
 @pytest.mark.parametrize(
     "address, why",
     [("nonsense", "missing port number"), ("ftp://h:1", "unknown address scheme 'ftp'"),
-     ("tcp://127.0.0.1:99999", "port 99999 is not in 1..65535")],
-    ids=["no-port", "scheme", "port"],
+     ("tcp://127.0.0.1:99999", "port 99999 is not in 1..65535"), ("tcp://:8786", "no host name"),
+     ("tcp://h:1/x", "invalid literal for int()")],
+    ids=["no-port", "scheme", "port", "no-host", "path"],
 )  # fmt: skip
 def test_a_bad_scheduler_address_is_exit_2(address, why):
     r = _runner().invoke(app, ["sweep", "--kc", "5", "--json", "--scheduler", address])
@@ -315,16 +316,15 @@ def test_a_bad_scheduler_address_is_exit_2(address, why):
 
 @needs_dask
 def test_an_unreachable_scheduler_is_exit_2():
-    address = f"tcp://127.0.0.1:{_free_port()}"  # nothing listens there
-    env = {**ENV, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "2s"}
-    r = _hforce(*STUDIES["sweep"], "--scheduler", address, env=env, timeout=120)
+    """Nothing listens there: refused at once (tests/test_dask_faults.py has the other cases)."""
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    r = _hforce(*STUDIES["sweep"], "--scheduler", address, timeout=120)
     assert r.returncode == 2
     assert r.stdout == ""
-    assert (
-        r.stderr.strip()
-        .splitlines()[-1]
-        .startswith(f"hforce: error: --scheduler: cannot reach the Dask scheduler at {address}")
-    ), r.stderr
+    assert r.stderr == (
+        f"hforce: error: --scheduler: expected a Dask scheduler at {address}, found nothing "
+        "listening there (connection refused)\n"
+    )
 
 
 @pytest.mark.parametrize("study", ["sweep", "noise", "basin", "verify"])

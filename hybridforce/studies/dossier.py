@@ -10,10 +10,11 @@ verification. It computes and never draws: the figures are
 from __future__ import annotations
 
 import hashlib
+import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from hybridforce.config.load import load_config
+from hybridforce.config.load import load_config, read_bytes
 from hybridforce.config.model import Config
 from hybridforce.config.sweep_file import load_sweep_config
 from hybridforce.studies import sweep as sw
@@ -102,10 +103,10 @@ class Dossier:
         return self.design.ok and self.verify.ok and (self.box is None or self.box.ok)
 
 
-def _digest(path: Path | None) -> str:
-    if path is None:
+def _digest(raw: bytes | None) -> str:
+    if raw is None:
         return "built-in defaults"
-    return "sha256:" + hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    return "sha256:" + hashlib.sha256(raw).hexdigest()
 
 
 def build(
@@ -117,6 +118,8 @@ def build(
     sweep_file: Path | None = None,
     progress=None,
     surface=None,
+    config_bytes: bytes | None = None,
+    sweep_bytes: bytes | None = None,
 ) -> Dossier:
     """Compute every section of a design report.
 
@@ -139,6 +142,12 @@ def build(
         The surface the file's controller runs on
         (:func:`hybridforce.studies.run.file_design`; None: its nominal one).
         A box file also gets its verification over the box, whatever the surface.
+    config_bytes : bytes, optional
+        The input file's bytes, already read (stdin can be read only once):
+        the configuration and its SHA-256 come from them. Without them the
+        file is read here, once, for both.
+    sweep_bytes : bytes, optional
+        The sweep file's bytes, already read.
 
     Returns
     -------
@@ -146,7 +155,10 @@ def build(
     """
 
     step = progress or (lambda stage: None)
-    cfg: Config = load_config(config)
+    raw = config_bytes
+    if raw is None and config is not None:
+        raw = read_bytes(os.fsdecode(config))
+    cfg: Config = load_config(config, raw)
     step("simulate")
     # what 'hforce simulate FILE [--surface S]' runs
     fig7 = simulate_file(cfg, x0, 0, t_max=10.0, surface=surface)
@@ -191,7 +203,7 @@ def build(
     sweep_rows: list = []
     if sweep_file is not None:
         step("sweep")
-        spec = load_sweep_config(sweep_file)
+        spec = load_sweep_config(sweep_file, sweep_bytes)
         opts = sw.SweepOptions(**spec.options())
         if spec.k_c is None:
             k_cs = [r.k_c for r in sw.paper.TABLE_I]
@@ -201,7 +213,7 @@ def build(
             k_cs = sw.parse_kc(spec.k_c, spec.points)
         sweep_rows = sw.sweep(k_cs, opts)
     return Dossier(
-        source=cfg.source, digest=_digest(config), design=d, run=run, verify=rep,
+        source=cfg.source, digest=_digest(raw), design=d, run=run, verify=rep,
         basin=basin_results, noise=noise_results, sweep=sweep_rows,
         run_method=fig7.method, run_notes=fig7.notes,
         noise_traces=traces, noise_sigmas=tuple(traced_sigmas(sigmas, 0.0)),
