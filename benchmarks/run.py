@@ -31,6 +31,11 @@ when Dask is installed: basin on a 1000 x 1000 grid, 1e6 starts, 400 x 400
 with ``--quick``, on a 2-worker LocalCluster against this process and
 ``--jobs 2``; a 50 x 50
 basin on the running cluster and through the CLI against ``--jobs 1``).
+``mujoco.{t_max, cases}`` (with ``--mujoco``, the default when MuJoCo is
+installed): per design (the worked example, robot_foam, robot_steel) one run
+from (-1, 0) with ``--method mujoco``'s loop against the sampled loop on the
+same case (``mujoco_s``, ``sampled_s``, ``sampled_scalar_s``, ``ratio``,
+``steps_per_sample``, ``us_per_step``).
 ``calls.{mean_per_run, worked_example, seconds_per_run}``: Python function
 calls per single run (cProfile) of ``simulate`` (dense output and metrics,
 metrics without dense output, neither) and ``verdict`` on the simulate
@@ -265,6 +270,47 @@ def bench_simulate(ref: float, quick: bool) -> dict:
             "ivp_per_run": ref_units(per_i, ref),
         },
     }
+
+
+# ---------------------------------------------------------------------------
+# mujoco: the MuJoCo method against the sampled loop, on the same case
+
+
+def bench_mujoco(ref: float, quick: bool) -> dict:
+    """One run of 2 s (5 s in full mode) from (-1, 0), in MuJoCo and in the sampled loop."""
+    from hybridforce.config.load import load_config
+    from hybridforce.output.export import exported_python
+    from hybridforce.simulation.mujoco_loop import run_mujoco
+    from hybridforce.simulation.robot_loop import run_robot
+    from hybridforce.studies.run import file_design
+
+    t_max = 2.0 if quick else 5.0
+    out = {"t_max": t_max, "cases": {}}
+    for name in (None, "configs/robot_foam.yaml", "configs/robot_steel.yaml"):
+        d = file_design(load_config(None if name is None else str(REPO / name))).design
+        robot = d.robot.at_rate(d.robot.rate or 1000.0).with_contact("unilateral", d.k_c, d.f_c_d)
+        p = d.loop_params()
+        run_mujoco(p, robot, (-1.0, 0.0), 0, exported_python(d), t_max=0.05)  # warm-up
+
+        def mujoco_run(p=p, robot=robot, d=d):
+            return run_mujoco(p, robot, (-1.0, 0.0), 0, exported_python(d), t_max=t_max)
+
+        def sampled_run(fast, p=p, robot=robot):
+            return run_robot(p, robot, (-1.0, 0.0), 0, t_max=t_max, fast=fast)
+
+        tm, (mj, cal) = best_of(1 if quick else 3, mujoco_run)
+        ts, s = best_of(3, lambda: sampled_run(True))
+        tn, _ = best_of(3, lambda: sampled_run(False))
+        steps = cal.steps_per_sample * round(t_max * robot.rate)
+        key = name or "worked example"
+        out["cases"][key] = {
+            "mujoco_s": tm, "sampled_s": ts, "sampled_scalar_s": tn,
+            "ratio": tm / ts, "ratio_scalar": tm / tn, "steps_per_sample": cal.steps_per_sample,
+            "us_per_step": 1e6 * tm / steps, "peak_force_rel_diff": abs(mj.peak_force - s.peak_force)
+            / s.peak_force, "in_reference_units": {"mujoco": ref_units(tm, ref)},
+        }  # fmt: skip
+        log(f"  mujoco {key}: {tm:.3f} s against sampled {ts * 1e3:.2f} ms ({tm / ts:.0f}x)")
+    return out
 
 
 # ---------------------------------------------------------------------------
@@ -1249,6 +1295,13 @@ def text_report(doc: dict) -> str:
                 f"{vb['reference_s']:.2f} s against {vb['batched_s']:.2f} s ({vb['speedup']:.2f}x); "
                 f"identical JSON {ve['identical_json'] and vb['identical_json']}"
             )
+    for key, c in doc.get("mujoco", {}).get("cases", {}).items():
+        lines.append(
+            f"mujoco {key} ({doc['mujoco']['t_max']:g} s from (-1, 0)): {c['mujoco_s']:.3f} s, "
+            f"{c['ratio']:.0f}x the sampled loop ({1e3 * c['sampled_s']:.2f} ms; "
+            f"{c['ratio_scalar']:.0f}x its scalar path), {c['steps_per_sample']} steps per sample "
+            f"at {c['us_per_step']:.2f} us a step; peak force within {100 * c['peak_force_rel_diff']:.2g} %"
+        )
     lines.append(f"total wall time {doc['total_s']:.1f} s")
     return "\n".join(lines)
 
@@ -1276,6 +1329,13 @@ def main(argv=None) -> int:
         action=argparse.BooleanOptionalAction,
         default=importlib.util.find_spec("distributed") is not None,
         help="the Dask section: a 2-worker LocalCluster against 1 process (default: when Dask is installed)",
+    )
+    ap.add_argument(
+        "--mujoco",
+        action=argparse.BooleanOptionalAction,
+        default=importlib.util.find_spec("mujoco") is not None,
+        help="the MuJoCo section: --method mujoco against the sampled loop (default: when MuJoCo "
+        "is installed)",
     )
     args = ap.parse_args(argv)
     t_all = time.perf_counter()
@@ -1313,6 +1373,9 @@ def main(argv=None) -> int:
         doc["basin"] = bench_basin(ref, args.quick)
         log("batch ...")
         doc["batch"] = bench_batch(ref, args.quick)
+        if args.mujoco:
+            log("mujoco ...")
+            doc["mujoco"] = bench_mujoco(ref, args.quick)
         if args.dask:
             log("dask ...")
             doc["dask"] = bench_dask(ref, args.quick)

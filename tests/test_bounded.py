@@ -173,9 +173,15 @@ def test_a_k_c_list_past_the_row_limit_is_refused(tmp_path: Path) -> None:
 
 
 _PEAK = (
-    "import atexit, resource, sys\n"
-    "atexit.register(lambda: sys.stderr.write("
-    "f'peak {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}\\n'))\n"
+    # VmHWM, the peak RSS of this process's own memory map (reset at exec); ru_maxrss would
+    # start from the parent's RSS at fork (Linux keeps the high-water mark across exec), so a
+    # child of a large pytest process would report at least that
+    "import atexit, sys\n"
+    "def peak():\n"
+    "    for line in open('/proc/self/status'):\n"
+    "        if line.startswith('VmHWM:'):\n"
+    "            sys.stderr.write('peak ' + line.split()[1] + '\\n')\n"
+    "atexit.register(peak)\n"
     "sys.argv = ['hforce', *sys.argv[1:]]\n"
     "from hybridforce.cli.app import main\n"
     "main()\n"
