@@ -235,3 +235,24 @@ def test_simulate_off_the_fast_path_is_refused_by_its_work(tmp_path, changes, ar
     r = _hforce("simulate", _file(tmp_path, _foam(**changes)), *args)
     _refused(r, "controller.rate", "simulate within")
     assert "--t-max" in r.stderr
+
+
+def _estimate(r: subprocess.CompletedProcess) -> float:
+    text = r.stderr.split("needs about ")[1].split(";")[0]
+    value, unit = text.split()
+    return float(value) * {"MiB": 1 << 20, "GiB": 1 << 30, "KiB": 1 << 10}[unit]
+
+
+@pytest.mark.parametrize("output", [[], ["--csv", "b.csv"], ["--plot", "b.png"]],
+                         ids=["json", "csv", "plot"])  # fmt: skip
+def test_the_memory_estimate_of_basin_is_within_30_percent_of_the_peak(tmp_path, output):
+    """basin on 600 x 1200 starts (7.2e5 runs): the estimate against VmHWM over a tiny grid's."""
+    if "--plot" in output:
+        pytest.importorskip("matplotlib")
+    out = [str(tmp_path / a) if a.endswith((".csv", ".png")) else a for a in output]
+    base = _peak_kib("basin", "--grid", "4", "--t-max", "1", "--json")
+    peak = _peak_kib("basin", "--grid", "600", "--t-max", "1", *(out or ["--json"]))
+    measured = (peak - base) * 1024
+    estimate = _estimate(_hforce("basin", "--grid", "600", "--t-max", "1", *(out or ["--json"]),
+                                 "--max-memory", "1M"))  # fmt: skip
+    assert abs(estimate - measured) <= 0.3 * measured, (estimate, measured)

@@ -10,10 +10,11 @@ import typer
 
 from hybridforce.cli import options as opt
 from hybridforce.cli.budget import (
+    BASIN_CSV_PER_POINT,
     BASIN_PER_POINT,
-    CSV_PER_SAMPLE,
+    BASIN_PLOT_PER_POINT,
     PER_WORKER,
-    PLOT_PER_SAMPLE,
+    PLOT_FIXED,
     Budget,
     executor,
     workers,
@@ -118,13 +119,14 @@ def basin_cmd(
         raise fail(f"hforce: error: {e}") from None
     laws = ["hybrid", "disc"] if law.value == "both" else [law.value]
     jobs = workers(jobs, grid, scheduler)
-    per = BASIN_PER_POINT + CSV_PER_SAMPLE * (csv_file is not None)
-    per += PLOT_PER_SAMPLE * (plot_file is not None)
+    per = BASIN_PER_POINT + BASIN_CSV_PER_POINT * (csv_file is not None)
+    per += BASIN_PLOT_PER_POINT * (plot_file is not None)
     budget = Budget(max_memory)
     cols = grid + n_contact  # at most: the contact columns exist when the x1 range crosses 0
     flags = f"--grid {grid}" + (f" --contact-grid {n_contact}" if contact_grid is not None else "")
     budget.add(grid * cols * len(laws) * per, f"{flags} ({grid * cols * len(laws)} runs)")
     budget.add(PER_WORKER * jobs * (jobs > 1), f"--jobs {jobs}")
+    budget.add(PLOT_FIXED * (plot_file is not None), "--plot (matplotlib and the figure)")
     budget.check()
     check_outputs(("--csv", csv_file), ("--plot", plot_file), inputs=[("CONFIG", config)])
     chosen = load_design(config, where)

@@ -9,7 +9,10 @@ from __future__ import annotations
 from hybridforce.cli.console import fail, num
 
 __all__ = [
+    "BASIN_CSV_PER_POINT",
     "BASIN_PER_POINT",
+    "BASIN_PLOT_PER_POINT",
+    "PLOT_FIXED",
     "CSV_PER_SAMPLE",
     "JOBS_LIMIT",
     "J_MAX_LIMIT",
@@ -63,7 +66,10 @@ CSV_PER_SAMPLE = (
     170  # one CSV row, as text and while it is built (with a kept trace: 284 B measured)
 )
 PLOT_PER_SAMPLE = 120  # one plotted sample
-BASIN_PER_POINT = 120  # one grid point's outcome
+BASIN_PER_POINT = 60  # one grid point's outcome (54-63 B measured at 7.2e5 and 2e6 runs)
+BASIN_CSV_PER_POINT = 95  # its row of --csv, as written (88-100 B measured)
+BASIN_PLOT_PER_POINT = 65  # its share of the --plot figure's arrays
+PLOT_FIXED = 40 << 20  # matplotlib and one figure, whatever the size of the study
 VERIFY_PER_RUN = 256  # one sampled impact or start, worst case (every run listed as failing)
 SWEEP_PER_ROW = 64 << 10  # one Table I row
 SWEEP_PLOT_PER_ROW = 8 << 20  # one Fig. 8 trajectory with dense output, drawn
