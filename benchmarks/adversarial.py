@@ -375,7 +375,8 @@ def main(argv=None) -> int:
         for cls, make in makers.items():
             if a.only and cls != a.only:
                 continue
-            (d / cls[0]).mkdir(exist_ok=True)
+            for sub in "ovxrpsk":
+                (d / sub).mkdir(exist_ok=True)
             cases = make()
             tried = clean = 0
             for c in cases:
