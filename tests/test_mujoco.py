@@ -312,3 +312,9 @@ def test_a_mujoco_run_of_too_many_steps_is_refused_up_front():
     assert r.returncode == 2 and "Traceback" not in r.stderr
     line = r.stderr.strip().splitlines()
     assert len(line) == 1 and "--t-max" in line[0] and "MuJoCo steps" in line[0]
+
+
+def test_surface_with_model_is_one_line_exit_2():
+    r = _hforce("simulate", "--method", "mujoco", "--model", ARM, "--surface", "3,0.1")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "--surface" in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -105,6 +105,11 @@ def simulate_cmd(
     from hybridforce.studies.run import sampled_for, simulate_file
 
     where = opt.parse_surface(surface)
+    if model is not None and where is not None:
+        raise fail(
+            f"hforce: error: --surface {surface}: expected no --surface with --model (the arm's "
+            "table is the file's surface), found both"
+        )
 
     if model is not None and method is not Method.mujoco:
         found = "none" if method is None else f"--method {method.value}"
