@@ -27,7 +27,6 @@ Lambda_n / 1000 (N s^2/mm).
 from __future__ import annotations
 
 import math
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -51,6 +50,8 @@ __all__ = [
 
 #: What to run when MuJoCo is missing.
 INSTALL_HINT = "pip install 'hybridforce[mujoco]'"
+#: The package's models (package data, beside the code: an installed wheel or a checkout).
+_MODELS = Path(__file__).resolve().parent.parent / "models"
 #: The table's normal into the surface (world frame): x1 grows along it.
 NORMAL = (0.0, 0.0, -1.0)
 #: The table top of the shipped arm (m, world z).
@@ -90,7 +91,7 @@ def shipped_arm() -> Path:
     -------
     pathlib.Path
     """
-    return Path(str(resources.files("hybridforce").joinpath("models", "planar_arm.xml")))
+    return _MODELS / "planar_arm.xml"
 
 
 def shipped_design() -> Path:
@@ -100,7 +101,7 @@ def shipped_design() -> Path:
     -------
     pathlib.Path
     """
-    return Path(str(resources.files("hybridforce").joinpath("models", "planar_arm.yaml")))
+    return _MODELS / "planar_arm.yaml"
 
 
 def load_model(path: str | Path) -> Any:
