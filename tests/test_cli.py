@@ -433,3 +433,5 @@ def test_a_usage_error_is_one_line(args: list[str], fragment: str) -> None:
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("hforce: error: "), lines
     assert fragment in lines[0] and "--help" in lines[0]
+    if args[0] != "nocommand":  # the help it points to is the command's own
+        assert f"see 'hforce {args[0]} --help'" in lines[0], lines[0]

@@ -93,6 +93,10 @@ class _Commands(typer.core.TyperGroup):
                 e.show()
                 sys.exit(e.exit_code)
             where = e.ctx.command_path if e.ctx is not None else "hforce"
+            if where == "hforce":  # an option's missing value is reported from the group
+                given = args[0] if args else sys.argv[1:]
+                named = [a for a in given if a in {c[0] for c in COMMANDS}]
+                where = f"hforce {named[0]}" if named else where
             message = " ".join(e.format_message().split())
             sys.stderr.write(f"hforce: error: {message} (see '{where} --help')\n")
             sys.exit(2)

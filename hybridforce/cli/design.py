@@ -91,7 +91,6 @@ def design_cmd(
 
 def _robust_design(cfg, json_: bool, output) -> None:
     """``hforce design`` on a box of surfaces (environment.k_c or b_c a range)."""
-    from hybridforce.output import tables
     from hybridforce.synthesis.robust import robust_design
 
     if cfg.controller.rho is not None or cfg.controller.P_f is not None:
@@ -116,5 +115,7 @@ def _robust_design(cfg, json_: bool, output) -> None:
                 "Units: mm, s, N. simulate/verify/basin/noise/report run this controller.",
             )
             write(output, dump_config_yaml(box_config_mapping(cfg, r), header=header), "design")
-    emit(json_, r.to_dict, lambda plain: tables.robust_tables(r, plain=plain))
+    from hybridforce.output import robust as robust_out
+
+    emit(json_, r.to_dict, lambda plain: robust_out.robust_tables(r, plain=plain))
     raise typer.Exit(0 if r.ok else 1)

@@ -90,6 +90,7 @@ def verify_cmd(
       hforce verify box.yaml --surface worst   # the box's controller on its worst surface only
     """
     from hybridforce.output import mujoco as mujoco_tables
+    from hybridforce.output import robust as robust_out
     from hybridforce.output import tables
     from hybridforce.studies.verify import verify
 
@@ -136,7 +137,7 @@ def verify_cmd(
         eng = _engine(cfg, engine, law.value)
 
         def render_box(plain: bool):
-            yield from tables.robust_tables(rb, plain=plain, command="verify")
+            yield from robust_out.robust_tables(rb, plain=plain, command="verify")
             if eng is not None:
                 yield mujoco_tables.engine_table(eng, plain=plain)
 

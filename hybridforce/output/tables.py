@@ -17,13 +17,13 @@ __all__ = [
     "basin_table",
     "check_value",
     "checks_table",
+    "clean_value",
     "design_tables",
     "matrix_text",
     "next_step_command",
     "next_step_table",
     "noise_table",
     "robot_table",
-    "robust_tables",
     "simulation_tables",
     "surface_words",
     "sweep_fixed_table",
@@ -249,15 +249,7 @@ def check_value(c) -> Any:
     scale = getattr(c, "scale", None)
     if scale is None or c.value is None or not math.isfinite(c.value):
         return c.value
-    return _clean(c.value, abs(scale))
-
-
-def _worst_value(c) -> Any:
-    """A robust check's worst value as a table shows it (rounding noise as 0)."""
-    v, scale = c.worst.get("value"), getattr(c, "scale", None)
-    if scale is None or not isinstance(v, float) or not math.isfinite(v):
-        return v
-    return _clean(v, abs(scale))
+    return clean_value(c.value, abs(scale))
 
 
 def checks_table(checks, plain: bool = False, title: str = "checks", warnings=()) -> FitTable:
@@ -313,8 +305,20 @@ def matrix_text(M) -> str:
 # simulate
 
 
-def _clean(x: float, scale: float) -> float:
-    """Rounding noise (|x| < 1e-12 of the run's scale) as 0, for a table only."""
+def clean_value(x: float, scale: float) -> float:
+    """Rounding noise (|x| < 1e-12 of the run's scale) as 0, for a table only.
+
+    Parameters
+    ----------
+    x : float
+        The value.
+    scale : float
+        The run's (or the check's) scale.
+
+    Returns
+    -------
+    float
+    """
     return 0.0 if abs(x) < 1e-12 * scale else x
 
 
@@ -408,7 +412,7 @@ def simulation_tables(
         ),
         (
             "final state",
-            f"({fmt(_clean(m.final_state[0], s1), 6)} mm, {fmt(_clean(m.final_state[1], s2), 3)}"
+            f"({fmt(clean_value(m.final_state[0], s1), 6)} mm, {fmt(clean_value(m.final_state[1], s2), 3)}"
             f" mm/s), q = {m.final_q}",
         ),
         ("final force", f"{fmt(m.final_force, 6)} N (set-point {fmt(p.f_c_d)} N)"),
@@ -422,8 +426,8 @@ def simulation_tables(
             fmt(e.t, 6),
             str(e.j),
             e.kind,
-            fmt(_clean(e.x[0], s1), 6),
-            fmt(_clean(e.x[1], s2), 6),
+            fmt(clean_value(e.x[0], s1), 6),
+            fmt(clean_value(e.x[1], s2), 6),
             str(e.q),
         )
         for e in r.events[:50]
@@ -701,59 +705,6 @@ def robot_table(
             )
         )
     return table("robot", ["key", "value"], rows, plain)
-
-
-def robust_tables(r, plain: bool = False, command: str = "design") -> list[FitTable]:
-    """A robust design: the box and its shared controller, then every check with its coverage.
-
-    Parameters
-    ----------
-    r : RobustDesign
-        The design over the box.
-    plain : bool
-        Plain ASCII (not a terminal).
-    command : str
-        The command, for the title.
-
-    Returns
-    -------
-    list of Table
-    """
-    (k_lo, k_hi), (b_lo, b_hi) = r.box
-    rows = [
-        ("box", f"k_c in [{fmt(k_lo, 6)}, {fmt(k_hi, 6)}] N/mm, b_c in [{fmt(b_lo, 6)}, {fmt(b_hi, 6)}] N s/mm"),
-        ("checked on", f"{r.grid} x {r.grid} surfaces (geometric, corners included)" if r.grid > 1 else "one surface"),
-        ("objective", r.objective),
-    ]  # fmt: skip
-    if r.controller is not None:
-        rows += [(k, fmt(v, 6)) for k, v in r.controller.items()]
-        rows.append(("x2* worst", f"{fmt(r.x2_star_worst, 6)} mm/s (every surface certifies it)"))
-    if r.conflict:
-        rows.append(("conflict", r.conflict))
-    if r.subrange is not None:
-        (a, b), (c, e) = r.subrange
-        rows.append(
-            (
-                "sub-box that admits one",
-                f"k_c in [{fmt(a, 6)}, {fmt(b, 6)}], b_c in [{fmt(c, 6)}, {fmt(e, 6)}] "
-                "(checked on a 3 x 3 grid)",
-            )
-        )
-    out = [table(f"hforce {command} over a box: {r.source}", ["key", "value"], rows, plain)]
-    if r.checks:
-        crow = [
-            (c.name, verdict_cell(c.passed, plain), c.coverage, f"k_c {fmt(c.worst['k_c'], 4)}, b_c {fmt(c.worst['b_c'], 4)}: {fmt(_worst_value(c), 4)}", c.detail)
-            for c in r.checks
-        ]  # fmt: skip
-        out.append(
-            table(
-                f"checks over the box: {'all pass' if r.ok else 'FAILED'}",
-                ["check", "result", "coverage", "worst surface", "detail"],
-                crow,
-                plain,
-            )
-        )
-    return out
 
 
 def basin_table(
