@@ -175,7 +175,9 @@ def test_rounding_noise_rule_is_relative_to_the_check_scale() -> None:
     assert report.check_value(Check("c", True, 2e-17, "")) == 2e-17  # no scale: shown as is
     assert report.check_value(Check("c", False, None, "")) is None
     worst = {"k_c": 5.0, "b_c": 0.3, "value": 8.5e-18}
-    assert report._worst_value(RobustCheck("c", True, "grid:25", worst, scale=1.0)) == 0.0
+    from hybridforce.output.robust import worst_value
+
+    assert worst_value(RobustCheck("c", True, "grid:25", worst, scale=1.0)) == 0.0
     assert "scale" not in RobustCheck("c", True, "grid:25", worst, scale=1.0).to_dict()
 
 

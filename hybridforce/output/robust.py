@@ -9,11 +9,22 @@ from hybridforce.output.formats import fmt
 from hybridforce.output.tables import clean_value
 from hybridforce.output.terminal import FitTable, table, verdict_cell
 
-__all__ = ["robust_tables"]
+__all__ = ["robust_tables", "worst_value"]
 
 
-def _worst_value(c) -> Any:
-    """A robust check's worst value as a table shows it (rounding noise as 0)."""
+def worst_value(c) -> Any:
+    """A robust check's worst value as a table shows it (rounding noise as 0).
+
+    Parameters
+    ----------
+    c : RobustCheck
+        The check over the box.
+
+    Returns
+    -------
+    Any
+        Its worst value, 0 where it is within 1e-12 of the check's scale.
+    """
     v, scale = c.worst.get("value"), getattr(c, "scale", None)
     if scale is None or not isinstance(v, float) or not math.isfinite(v):
         return v
@@ -59,7 +70,7 @@ def robust_tables(r, plain: bool = False, command: str = "design") -> list[FitTa
     out = [table(f"hforce {command} over a box: {r.source}", ["key", "value"], rows, plain)]
     if r.checks:
         crow = [
-            (c.name, verdict_cell(c.passed, plain), c.coverage, f"k_c {fmt(c.worst['k_c'], 4)}, b_c {fmt(c.worst['b_c'], 4)}: {fmt(_worst_value(c), 4)}", c.detail)
+            (c.name, verdict_cell(c.passed, plain), c.coverage, f"k_c {fmt(c.worst['k_c'], 4)}, b_c {fmt(c.worst['b_c'], 4)}: {fmt(worst_value(c), 4)}", c.detail)
             for c in r.checks
         ]  # fmt: skip
         out.append(
